@@ -1,0 +1,61 @@
+cmake_minimum_required(VERSION 3.22)
+project(hsd VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(HSD_WERROR "Treat warnings as errors" ON)
+option(HSD_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(HSD_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(HSD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+add_compile_options(-Wall -Wextra)
+# GCC 12 reports -Wrestrict falsely on std::string concatenation at -O2 and
+# above (GCC bug 105329); the warning is kept for every other compiler.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  add_compile_options(-Wno-restrict)
+endif()
+if(HSD_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(HSD_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+# Only CVODES is linked: it is a superset of CVODE, and the two libraries
+# export the same symbol names, so linking both into one program is unsafe.
+find_package(SUNDIALS 6 REQUIRED)
+find_package(Ceres 2.0 REQUIRED)
+find_package(NLopt REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+find_path(FCCP_INCLUDE_DIR libfccp/csv.h REQUIRED)
+
+add_compile_definitions(HSD_VERSION="${PROJECT_VERSION}")
+
+add_subdirectory(model)
+foreach(dir controller identify)
+  if(EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
+add_subdirectory(app)
+
+if(HSD_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(HSD_BUILD_BENCH AND EXISTS ${PROJECT_SOURCE_DIR}/bench/CMakeLists.txt)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,8 @@
+file(GLOB HSD_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+add_executable(hsd ${HSD_APP_SOURCES})
+target_link_libraries(hsd PRIVATE hsd_model CLI11::CLI11)
+foreach(lib hsd_controller hsd_identify)
+  if(TARGET ${lib})
+    target_link_libraries(hsd PRIVATE ${lib})
+  endif()
+endforeach()

@@ -1,0 +1,145 @@
+// The one table of drive parameters: key, symbol, description, SI unit,
+// default and allowed range. Loaders, validation, help text and the README's
+// parameter reference are generated from kParameterTable; no other file
+// spells a key, a unit or a default.
+#ifndef HSD_MODEL_PARAMETERS_H_
+#define HSD_MODEL_PARAMETERS_H_
+
+#include <array>
+#include <cstddef>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+
+namespace hsd {
+
+// Index of every parameter. The order is the order of kParameterTable.
+enum class Param : int {
+  kSupplyPressure,
+  kTankPressure,
+  kPistonArea,
+  kAreaRatio,
+  kStroke,
+  kDeadVolume1,
+  kDeadVolume2,
+  kBore,
+  kSealLength,
+  kStopStiffness,
+  kStopDamping,
+  kBulkModulus,
+  kDensity,
+  kDischargeCoefficient,
+  kSpoolDiameter,
+  kTransitionPressure,
+  kSpoolMass,
+  kSpringStiffness,
+  kSpoolDamping,
+  kForceGain,
+  kMaxVoltage,
+  kLoadMass,
+  kLoadForce,
+  kViscousFriction,
+  kCoulombFriction,
+  kStictionFriction,
+  kStribeckVelocity,
+  kSealCoefficient,
+  kSmoothingVelocity,
+  kInternalLeakage,
+  kExternalLeakage,
+  kInitialPosition,
+  kInitialVelocity,
+  kInitialPressure1,
+  kInitialPressure2,
+  kInitialSpoolPosition,
+  kInitialSpoolVelocity,
+  kGainA0,
+  kGainA1,
+  kGainA2,
+  kGainKs,
+  kGainKi,
+  kSampleTime,
+  kGMin,
+  kCount
+};
+
+inline constexpr int kNumParams = static_cast<int>(Param::kCount);
+
+constexpr int Index(Param p) { return static_cast<int>(p); }
+
+// How a bound is applied.
+enum class Bound { kNone, kInclusive, kExclusive };
+
+struct ParamSpec {
+  Param id;
+  std::string_view key;          // TOML key, "section.name"
+  std::string_view symbol;       // symbol of MODEL.md
+  std::string_view description;  // one line
+  std::string_view unit;         // SI unit, "-" for dimensionless
+  double nominal;                // default value
+  double min;                    // lower bound (see min_kind)
+  Bound min_kind;
+  double max;  // upper bound (see max_kind)
+  Bound max_kind;
+  bool required;     // must a parameter file give it?
+  bool log_scale;    // positive and spans decades: fitted on a log scale
+  std::string_view source;  // where the nominal value comes from
+};
+
+// The table itself, in Param order.
+std::span<const ParamSpec> ParameterTable();
+const ParamSpec& Spec(Param p);
+// nullptr when no parameter has this key.
+const ParamSpec* FindSpec(std::string_view key);
+// The closest known key by edit distance (for "did you mean"), or "" when
+// nothing is close.
+std::string SuggestKey(std::string_view key);
+// "[0, 1]", "(0, inf)" and the like.
+std::string RangeText(const ParamSpec& spec);
+// True when value lies in the spec's allowed range and is finite.
+bool InRange(const ParamSpec& spec, double value);
+
+// A full parameter set, indexed by Param. Templated on the scalar so the
+// right-hand side can be evaluated with dual numbers for sensitivities.
+template <typename T>
+using ParamVector = std::array<T, kNumParams>;
+
+// A validated set of drive parameters (SI units).
+class Parameters {
+ public:
+  // The nominal set of MODEL.md section 3.
+  Parameters();
+
+  double operator[](Param p) const { return values_[Index(p)]; }
+  double Get(Param p) const { return values_[Index(p)]; }
+  // Throws std::invalid_argument naming the key and the allowed range when
+  // value is outside it.
+  void Set(Param p, double value);
+  // Set by key; throws for an unknown key (with a suggestion) or a bad value.
+  void Set(std::string_view key, double value);
+
+  const ParamVector<double>& values() const { return values_; }
+
+  // Cross-parameter checks (for example p2 of the initial state below the
+  // supply pressure is not required, but the initial position must lie in
+  // the stroke). Returns false and fills *error on the first violation.
+  bool IsValid(std::string* error) const;
+
+  // Derived quantities of MODEL.md section 2/3.
+  double RodArea() const;          // A2 = kappa A1 [m^2]
+  double FlowGain() const;         // K_q [m^2/(s Pa^0.5)]
+  double SealArea() const;         // A_u [m^2]
+  double Volume1(double x) const;  // V1(x) [m^3]
+  double Volume2(double x) const;  // V2(x) [m^3]
+  // omega_h at position x [rad/s].
+  double HydraulicNaturalFrequency(double x) const;
+  // The initial state of the initial.* keys, in DriveModel state order.
+  std::array<double, 6> InitialState() const;
+
+ private:
+  ParamVector<double> values_;
+};
+
+}  // namespace hsd
+
+#endif  // HSD_MODEL_PARAMETERS_H_
