@@ -1,0 +1,118 @@
+// Time integration of the drive model with SUNDIALS CVODES (BDF, Newton,
+// dense direct solver, analytic Jacobian). Options in, Summary out: a failed
+// integration is a status, never an abort.
+#ifndef HSD_MODEL_SIMULATOR_H_
+#define HSD_MODEL_SIMULATOR_H_
+
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "hsd/model/drive_model.h"
+#include "hsd/model/parameters.h"
+#include "hsd/model/signal.h"
+
+namespace hsd {
+
+// What to do when the piston reaches an end of its stroke.
+enum class EndStopPolicy {
+  // The stops are a stiff spring-damper contact (cylinder.stop_stiffness,
+  // cylinder.stop_damping): the piston penetrates by about force/stiffness
+  // (10 um at 10 kN with the defaults) and the summary records the contact.
+  kContact,
+  // The run stops with status kEndStop at the moment x_p reaches 0 or L.
+  kError,
+};
+
+struct SimulatorOptions {
+  // Relative tolerance of CVODES [-].
+  double rtol = 1e-6;
+  // Absolute tolerance per state [m, m/s, Pa, Pa, m, m/s].
+  std::array<double, kNumStates> atol = {1e-9, 1e-7, 10.0, 10.0, 1e-10, 1e-7};
+  // Largest internal step [s]; 0 leaves it to CVODES.
+  double max_step = 0.0;
+  // Most internal steps between two outputs or breakpoints [-].
+  long max_steps = 200000;
+  // End-stop handling.
+  EndStopPolicy end_stop = EndStopPolicy::kContact;
+
+  // Returns false and names the first bad field in *error.
+  bool IsValid(std::string* error) const;
+};
+
+enum class SimulationStatus {
+  kSuccess,
+  kSolverFailure,  // CVODES returned an error flag
+  kEndStop,        // the piston reached a stop under EndStopPolicy::kError
+  kInvalidInput,   // bad output times, initial state or the like
+};
+
+std::string ToString(SimulationStatus status);
+
+struct SimulationSummary {
+  SimulationStatus status = SimulationStatus::kSuccess;
+  std::string message;     // empty on success
+  double t_end = 0;        // time reached [s]
+  int solver_flag = 0;     // CVODES return flag of the failure (0 if none)
+  long steps = 0;          // internal steps
+  long rhs_evals = 0;      // right-hand-side evaluations
+  long jac_evals = 0;      // Jacobian evaluations
+  long error_test_failures = 0;
+  long restarts = 0;             // re-initialisations at input breakpoints
+  bool end_stop_contact = false;  // did the piston touch a stop?
+  double first_contact_time = 0;  // [s], when end_stop_contact
+  double wall_time = 0;           // [s]
+
+  bool ok() const { return status == SimulationStatus::kSuccess; }
+  // One line for humans.
+  std::string BriefReport() const;
+};
+
+// States at the output times, with the applied (saturated) coil voltage and
+// the piston acceleration there.
+struct Trajectory {
+  std::vector<double> t;       // [s]
+  std::vector<State> x;        // [m, m/s, Pa, Pa, m, m/s]
+  std::vector<double> u;       // applied coil voltage [V]
+  std::vector<double> accel;   // piston acceleration [m/s^2]
+  void Clear();
+};
+
+// The simulation output file: header t,u,x_p,v_p,a_p,p1,p2,x_s,v_s, SI.
+std::string FormatTrajectoryCsv(const Trajectory& trajectory);
+
+class Simulator {
+ public:
+  // Throws std::invalid_argument when the options or parameters are invalid.
+  Simulator(const Parameters& params, const SimulatorOptions& options);
+  ~Simulator();
+  Simulator(const Simulator&) = delete;
+  Simulator& operator=(const Simulator&) = delete;
+
+  const Parameters& params() const;
+
+  // Open-loop run from x0 at t0, recording the state at each of times
+  // (non-decreasing, times[0] >= t0). u is the coil voltage [V]; force the
+  // load force [N] (nullptr: the constant load.force). The integration stops
+  // at every breakpoint of u and force, so zero-order-hold inputs are exact.
+  SimulationSummary Run(const Signal& u, const Signal* force, double t0,
+                        const State& x0, std::span<const double> times,
+                        Trajectory* out);
+
+  // Stepping interface for closed loops: Reset, then AdvanceTo with the
+  // input held constant over each interval. x receives the state at t1.
+  void Reset(double t0, const State& x0);
+  SimulationSummary AdvanceTo(double t1, const DriveInput& input, State* x);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Output times t0, t0 + dt, ..., up to and including t_end (within dt/1e6).
+std::vector<double> UniformTimes(double t0, double t_end, double dt);
+
+}  // namespace hsd
+
+#endif  // HSD_MODEL_SIMULATOR_H_

@@ -1,0 +1,446 @@
+#include "hsd/model/simulator.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "hsd/model/sundials_raii.h"
+
+namespace hsd {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::string Num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+}  // namespace
+
+bool SimulatorOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& msg) {
+    if (error != nullptr) *error = msg;
+    return false;
+  };
+  if (!(rtol > 0 && rtol < 1)) {
+    return fail("rtol = " + Num(rtol) + " must lie in (0, 1)");
+  }
+  static constexpr const char* kNames[kNumStates] = {"x_p", "v_p", "p1",
+                                                     "p2",  "x_s", "v_s"};
+  for (int i = 0; i < kNumStates; ++i) {
+    if (!(atol[i] > 0 && std::isfinite(atol[i]))) {
+      return fail(std::string("atol of ") + kNames[i] + " = " + Num(atol[i]) +
+                  " must be positive and finite");
+    }
+  }
+  if (!(max_step >= 0 && std::isfinite(max_step))) {
+    return fail("max_step = " + Num(max_step) + " must be >= 0 and finite");
+  }
+  if (max_steps <= 0) {
+    return fail("max_steps = " + std::to_string(max_steps) +
+                " must be positive");
+  }
+  return true;
+}
+
+std::string ToString(SimulationStatus status) {
+  switch (status) {
+    case SimulationStatus::kSuccess:
+      return "success";
+    case SimulationStatus::kSolverFailure:
+      return "solver failure";
+    case SimulationStatus::kEndStop:
+      return "end stop reached";
+    case SimulationStatus::kInvalidInput:
+      return "invalid input";
+  }
+  return "unknown";
+}
+
+std::string SimulationSummary::BriefReport() const {
+  std::ostringstream os;
+  os << "simulation: " << ToString(status) << ", t_end " << Num(t_end)
+     << " s, " << steps << " steps, " << rhs_evals << " rhs evals, "
+     << jac_evals << " jacobian evals, " << restarts << " restarts, "
+     << Num(wall_time) << " s wall";
+  if (end_stop_contact) {
+    os << "; piston touched an end stop first at t = "
+       << Num(first_contact_time) << " s";
+  }
+  if (!message.empty()) os << "; " << message;
+  return os.str();
+}
+
+void Trajectory::Clear() {
+  t.clear();
+  x.clear();
+  u.clear();
+  accel.clear();
+}
+
+std::string FormatTrajectoryCsv(const Trajectory& tr) {
+  std::string out = "t,u,x_p,v_p,a_p,p1,p2,x_s,v_s\n";
+  out.reserve(out.size() + tr.t.size() * 120);
+  char buf[320];
+  for (std::size_t k = 0; k < tr.t.size(); ++k) {
+    const State& x = tr.x[k];
+    const int n = std::snprintf(
+        buf, sizeof buf, "%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n",
+        tr.t[k], tr.u[k], x[kXp], x[kVp], tr.accel[k], x[kP1], x[kP2], x[kXs],
+        x[kVs]);
+    out.append(buf, static_cast<std::size_t>(n));
+  }
+  return out;
+}
+
+std::vector<double> UniformTimes(double t0, double t_end, double dt) {
+  if (!(dt > 0) || !(t_end >= t0) || !std::isfinite(t_end) ||
+      !std::isfinite(t0)) {
+    throw std::invalid_argument("output times need dt > 0 and t_end >= t0");
+  }
+  const auto n = static_cast<std::size_t>(std::floor((t_end - t0) / dt + 1e-6));
+  std::vector<double> t(n + 1);
+  // Multiplying instead of accumulating keeps the grid free of drift.
+  for (std::size_t k = 0; k <= n; ++k) t[k] = t0 + static_cast<double>(k) * dt;
+  return t;
+}
+
+struct Simulator::Impl {
+  Parameters params;
+  SimulatorOptions options;
+  sundials::Context ctx;
+  sundials::Vector y;
+  sundials::Vector atol;
+  sundials::DenseMatrix jac_matrix;
+  sundials::DenseLinearSolver solver;
+  sundials::CvodeMemory mem;
+
+  // What drives the right-hand side now: either signals or a constant input.
+  const Signal* u_signal = nullptr;
+  const Signal* force_signal = nullptr;
+  double segment_end = kInf;  // the next breakpoint of the signals
+  DriveInput constant_input;
+  double t_current = 0;
+  std::string last_error;
+
+  // Counters of completed (re-initialised) integration pieces.
+  long steps = 0, rhs_evals = 0, jac_evals = 0, err_fails = 0;
+  long restarts = 0;
+
+  Impl(const Parameters& p, const SimulatorOptions& o)
+      : params(p),
+        options(o),
+        y(kNumStates, ctx.get()),
+        atol(kNumStates, ctx.get()),
+        jac_matrix(kNumStates, ctx.get()),
+        solver(y, jac_matrix, ctx.get()),
+        mem(ctx.get()) {
+    for (int i = 0; i < kNumStates; ++i) {
+      y.data()[i] = 0;
+      atol.data()[i] = options.atol[i];
+    }
+    void* m = mem.get();
+    sundials::Check(CVodeInit(m, &Impl::Rhs, 0.0, y.get()), "CVodeInit");
+    sundials::Check(CVodeSetUserData(m, this), "CVodeSetUserData");
+    sundials::Check(CVodeSVtolerances(m, options.rtol, atol.get()),
+                    "CVodeSVtolerances");
+    sundials::Check(CVodeSetLinearSolver(m, solver.get(), jac_matrix.get()),
+                    "CVodeSetLinearSolver");
+    sundials::Check(CVodeSetJacFn(m, &Impl::Jac), "CVodeSetJacFn");
+    sundials::Check(CVodeSetMaxNumSteps(m, options.max_steps),
+                    "CVodeSetMaxNumSteps");
+    if (options.max_step > 0) {
+      sundials::Check(CVodeSetMaxStep(m, options.max_step), "CVodeSetMaxStep");
+    }
+    sundials::Check(CVodeSetErrHandlerFn(m, &Impl::ErrorHandler, this),
+                    "CVodeSetErrHandlerFn");
+    sundials::Check(CVodeRootInit(m, 2, &Impl::Roots), "CVodeRootInit");
+    // Roots only when x_p falls through 0 or through L.
+    int directions[2] = {-1, 1};
+    sundials::Check(CVodeSetRootDirection(m, directions),
+                    "CVodeSetRootDirection");
+  }
+
+  DriveInput InputAt(double t) const {
+    if (u_signal == nullptr) return constant_input;
+    // Inside a segment the inputs are their values on [start, segment_end);
+    // at segment_end itself the left limit still belongs to this segment.
+    const bool at_end = t >= segment_end;
+    DriveInput in;
+    in.u = at_end ? u_signal->LeftValue(segment_end) : u_signal->Value(t);
+    if (force_signal != nullptr) {
+      in.force = at_end ? force_signal->LeftValue(segment_end)
+                        : force_signal->Value(t);
+    } else {
+      in.force = params[Param::kLoadForce];
+    }
+    return in;
+  }
+
+  static int Rhs(realtype t, N_Vector yv, N_Vector ydot, void* data) {
+    auto* self = static_cast<Impl*>(data);
+    const double* x = N_VGetArrayPointer(yv);
+    double* dx = N_VGetArrayPointer(ydot);
+    const DriveInput in = self->InputAt(t);
+    DriveModel::Derivatives<double>(self->params.values(), x, in.u, in.force,
+                                    dx, nullptr);
+    for (int i = 0; i < kNumStates; ++i) {
+      // A recoverable error: CVODES retries with a smaller step.
+      if (!std::isfinite(dx[i])) return 1;
+    }
+    return 0;
+  }
+
+  static int Jac(realtype t, N_Vector yv, N_Vector /*fy*/, SUNMatrix jm,
+                 void* data, N_Vector, N_Vector, N_Vector) {
+    auto* self = static_cast<Impl*>(data);
+    const DriveInput in = self->InputAt(t);
+    Jacobian j;
+    DriveModel::StateJacobian(self->params.values(), N_VGetArrayPointer(yv),
+                              in.u, in.force, &j);
+    for (int r = 0; r < kNumStates; ++r) {
+      for (int c = 0; c < kNumStates; ++c) {
+        if (!std::isfinite(j[r][c])) return 1;
+        SM_ELEMENT_D(jm, r, c) = j[r][c];
+      }
+    }
+    return 0;
+  }
+
+  static int Roots(realtype /*t*/, N_Vector yv, realtype* g, void* data) {
+    auto* self = static_cast<Impl*>(data);
+    const double xp = N_VGetArrayPointer(yv)[kXp];
+    g[0] = xp;
+    g[1] = xp - self->params[Param::kStroke];
+    return 0;
+  }
+
+  static void ErrorHandler(int /*code*/, const char* module,
+                           const char* function, char* msg, void* data) {
+    auto* self = static_cast<Impl*>(data);
+    self->last_error = std::string(module) + "::" + function + ": " + msg;
+  }
+
+  void AccumulateCounters() {
+    long v = 0;
+    void* m = mem.get();
+    if (CVodeGetNumSteps(m, &v) == CV_SUCCESS) steps += v;
+    if (CVodeGetNumRhsEvals(m, &v) == CV_SUCCESS) rhs_evals += v;
+    if (CVodeGetNumJacEvals(m, &v) == CV_SUCCESS) jac_evals += v;
+    if (CVodeGetNumErrTestFails(m, &v) == CV_SUCCESS) err_fails += v;
+  }
+
+  void ReInit(double t, const double* x) {
+    AccumulateCounters();
+    for (int i = 0; i < kNumStates; ++i) y.data()[i] = x[i];
+    sundials::Check(CVodeReInit(mem.get(), t, y.get()), "CVodeReInit");
+    t_current = t;
+    ++restarts;
+  }
+
+  void ResetCounters() {
+    steps = rhs_evals = jac_evals = err_fails = restarts = 0;
+  }
+
+  // Totals since ResetCounters: the finished pieces plus the current one.
+  void FillCounters(SimulationSummary* s) const {
+    long v = 0;
+    void* m = mem.get();
+    s->steps = steps + (CVodeGetNumSteps(m, &v) == CV_SUCCESS ? v : 0);
+    s->rhs_evals = rhs_evals + (CVodeGetNumRhsEvals(m, &v) == CV_SUCCESS ? v : 0);
+    s->jac_evals = jac_evals + (CVodeGetNumJacEvals(m, &v) == CV_SUCCESS ? v : 0);
+    s->error_test_failures =
+        err_fails + (CVodeGetNumErrTestFails(m, &v) == CV_SUCCESS ? v : 0);
+    s->restarts = restarts;
+  }
+
+  // Integrates to t_target (<= segment_end), handling root returns. Returns
+  // false with the summary filled on failure.
+  bool IntegrateTo(double t_target, SimulationSummary* s) {
+    void* m = mem.get();
+    while (t_current < t_target) {
+      realtype t_ret = t_current;
+      last_error.clear();
+      const int flag = CVode(m, t_target, y.get(), &t_ret, CV_NORMAL);
+      if (flag < 0) {
+        s->status = SimulationStatus::kSolverFailure;
+        s->solver_flag = flag;
+        realtype t_fail = t_current;
+        CVodeGetCurrentTime(m, &t_fail);
+        s->t_end = t_fail;
+        s->message = "CVODES failed at t = " + Num(t_fail) + " s with " +
+                     sundials::FlagName(flag) +
+                     (last_error.empty() ? "" : " (" + last_error + ")");
+        return false;
+      }
+      t_current = t_ret;
+      if (flag == CV_ROOT_RETURN) {
+        if (!s->end_stop_contact) {
+          s->end_stop_contact = true;
+          s->first_contact_time = t_ret;
+        }
+        if (options.end_stop == EndStopPolicy::kError) {
+          int found[2] = {0, 0};
+          CVodeGetRootInfo(m, found);
+          s->status = SimulationStatus::kEndStop;
+          s->t_end = t_ret;
+          s->message = std::string("piston reached the end stop at x_p = ") +
+                       (found[0] != 0 ? "0" : Num(params[Param::kStroke])) +
+                       " m at t = " + Num(t_ret) + " s";
+          return false;
+        }
+      }
+    }
+    return true;
+  }
+};
+
+Simulator::Simulator(const Parameters& params, const SimulatorOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) {
+    throw std::invalid_argument("invalid simulator options: " + error);
+  }
+  if (!params.IsValid(&error)) throw std::invalid_argument(error);
+  impl_ = std::make_unique<Impl>(params, options);
+}
+
+Simulator::~Simulator() = default;
+
+const Parameters& Simulator::params() const { return impl_->params; }
+
+void Simulator::Reset(double t0, const State& x0) {
+  impl_->ReInit(t0, x0.data());
+  impl_->ResetCounters();
+}
+
+SimulationSummary Simulator::AdvanceTo(double t1, const DriveInput& input,
+                                       State* x) {
+  Impl& im = *impl_;
+  SimulationSummary s;
+  const auto start = std::chrono::steady_clock::now();
+  if (!(t1 >= im.t_current) || !std::isfinite(t1)) {
+    s.status = SimulationStatus::kInvalidInput;
+    s.message = "AdvanceTo: t1 = " + Num(t1) + " lies before t = " +
+                Num(im.t_current);
+    return s;
+  }
+  // A new constant input is a discontinuity: restart the BDF history.
+  double xnow[kNumStates];
+  for (int i = 0; i < kNumStates; ++i) xnow[i] = im.y.data()[i];
+  im.u_signal = nullptr;
+  im.force_signal = nullptr;
+  im.constant_input = input;
+  im.segment_end = t1;
+  im.ReInit(im.t_current, xnow);
+  im.ResetCounters();  // the summary counts this interval only
+  sundials::Check(CVodeSetStopTime(im.mem.get(), t1), "CVodeSetStopTime");
+  if (im.IntegrateTo(t1, &s)) s.t_end = t1;
+  for (int i = 0; i < kNumStates; ++i) (*x)[i] = im.y.data()[i];
+  im.FillCounters(&s);
+  s.wall_time =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
+  return s;
+}
+
+SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
+                                 double t0, const State& x0,
+                                 std::span<const double> times,
+                                 Trajectory* out) {
+  Impl& im = *impl_;
+  SimulationSummary s;
+  const auto start = std::chrono::steady_clock::now();
+  out->Clear();
+  auto finish = [&]() {
+    im.FillCounters(&s);
+    s.wall_time =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+            .count();
+    im.u_signal = nullptr;
+    im.force_signal = nullptr;
+    return s;
+  };
+  for (std::size_t k = 0; k < times.size(); ++k) {
+    if (!std::isfinite(times[k]) || times[k] < t0 ||
+        (k > 0 && times[k] < times[k - 1])) {
+      s.status = SimulationStatus::kInvalidInput;
+      s.message = "output time " + std::to_string(k) + " (" + Num(times[k]) +
+                  " s) is not finite, before t0 or out of order";
+      return finish();
+    }
+  }
+  for (int i = 0; i < kNumStates; ++i) {
+    if (!std::isfinite(x0[i])) {
+      s.status = SimulationStatus::kInvalidInput;
+      s.message = "initial state component " + std::to_string(i) +
+                  " is not finite";
+      return finish();
+    }
+  }
+  im.u_signal = &u;
+  im.force_signal = force;
+  im.ReInit(t0, x0.data());
+  im.ResetCounters();
+
+  auto next_break = [&](double t) {
+    double b = u.NextBreak(t);
+    if (force != nullptr) b = std::min(b, force->NextBreak(t));
+    return b;
+  };
+  // CVODES keeps an old stop time across CVodeReInit, so one is always set:
+  // the next breakpoint, or the last output time when there is none.
+  const double t_last = times.empty() ? t0 : times.back();
+  auto set_segment = [&](double t) {
+    im.segment_end = next_break(t);
+    const double stop = std::min(im.segment_end, t_last);
+    if (stop > t) {
+      sundials::Check(CVodeSetStopTime(im.mem.get(), stop), "CVodeSetStopTime");
+    }
+  };
+  auto record = [&](double t) {
+    const State x = [&] {
+      State v;
+      for (int i = 0; i < kNumStates; ++i) v[i] = im.y.data()[i];
+      return v;
+    }();
+    DriveInput in;
+    in.u = u.Value(t);
+    in.force = force != nullptr ? force->Value(t) : im.params[Param::kLoadForce];
+    State dx;
+    DriveModel::Derivatives<double>(im.params.values(), x.data(), in.u,
+                                    in.force, dx.data(), nullptr);
+    out->t.push_back(t);
+    out->x.push_back(x);
+    out->u.push_back(DriveModel::SaturatedVoltage(im.params.values(), in.u));
+    out->accel.push_back(dx[kVp]);
+  };
+
+  set_segment(t0);
+  out->t.reserve(times.size());
+  out->x.reserve(times.size());
+  out->u.reserve(times.size());
+  out->accel.reserve(times.size());
+  for (const double t_out : times) {
+    // Cross every breakpoint before t_out, restarting the BDF history there.
+    while (im.segment_end <= t_out) {
+      if (!im.IntegrateTo(im.segment_end, &s)) return finish();
+      double xb[kNumStates];
+      for (int i = 0; i < kNumStates; ++i) xb[i] = im.y.data()[i];
+      const double t_break = im.segment_end;
+      im.ReInit(t_break, xb);
+      set_segment(t_break);
+    }
+    if (!im.IntegrateTo(t_out, &s)) return finish();
+    record(t_out);
+  }
+  s.t_end = times.empty() ? t0 : times.back();
+  return finish();
+}
+
+}  // namespace hsd
