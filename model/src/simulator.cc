@@ -120,6 +120,7 @@ struct Simulator::Impl {
   sundials::DenseMatrix jac_matrix;
   sundials::DenseLinearSolver solver;
   sundials::CvodeMemory mem;
+  sundials::Vector interp;  // interpolated output state
 
   // What drives the right-hand side now: either signals or a constant input.
   const Signal* u_signal = nullptr;
@@ -140,7 +141,8 @@ struct Simulator::Impl {
         atol(kNumStates, ctx.get()),
         jac_matrix(kNumStates, ctx.get()),
         solver(y, jac_matrix, ctx.get()),
-        mem(ctx.get()) {
+        mem(ctx.get()),
+        interp(kNumStates, ctx.get()) {
     for (int i = 0; i < kNumStates; ++i) {
       y.data()[i] = 0;
       atol.data()[i] = options.atol[i];
@@ -260,43 +262,70 @@ struct Simulator::Impl {
     s->restarts = restarts;
   }
 
-  // Integrates to t_target (<= segment_end), handling root returns. Returns
-  // false with the summary filled on failure.
-  bool IntegrateTo(double t_target, SimulationSummary* s) {
+  // Handles the return of one CVode call; false (summary filled) on failure.
+  bool HandleFlag(int flag, double t_ret, SimulationSummary* s) {
     void* m = mem.get();
+    if (flag < 0) {
+      s->status = SimulationStatus::kSolverFailure;
+      s->solver_flag = flag;
+      realtype t_fail = t_current;
+      CVodeGetCurrentTime(m, &t_fail);
+      s->t_end = t_fail;
+      s->message = "CVODES failed at t = " + Num(t_fail) + " s with " +
+                   sundials::FlagName(flag) +
+                   (last_error.empty() ? "" : " (" + last_error + ")");
+      return false;
+    }
+    if (flag == CV_ROOT_RETURN) {
+      if (!s->end_stop_contact) {
+        s->end_stop_contact = true;
+        s->first_contact_time = t_ret;
+      }
+      if (options.end_stop == EndStopPolicy::kError) {
+        int found[2] = {0, 0};
+        CVodeGetRootInfo(m, found);
+        s->status = SimulationStatus::kEndStop;
+        s->t_end = t_ret;
+        s->message = std::string("piston reached the end stop at x_p = ") +
+                     (found[0] != 0 ? "0" : Num(params[Param::kStroke])) +
+                     " m at t = " + Num(t_ret) + " s";
+        return false;
+      }
+    }
+    return true;
+  }
+
+  // Integrates exactly to t_target (the stop time or before it). y holds
+  // the state at t_target afterwards.
+  bool IntegrateTo(double t_target, SimulationSummary* s) {
     while (t_current < t_target) {
       realtype t_ret = t_current;
       last_error.clear();
-      const int flag = CVode(m, t_target, y.get(), &t_ret, CV_NORMAL);
-      if (flag < 0) {
-        s->status = SimulationStatus::kSolverFailure;
-        s->solver_flag = flag;
-        realtype t_fail = t_current;
-        CVodeGetCurrentTime(m, &t_fail);
-        s->t_end = t_fail;
-        s->message = "CVODES failed at t = " + Num(t_fail) + " s with " +
-                     sundials::FlagName(flag) +
-                     (last_error.empty() ? "" : " (" + last_error + ")");
-        return false;
-      }
+      const int flag = CVode(mem.get(), t_target, y.get(), &t_ret, CV_NORMAL);
+      if (!HandleFlag(flag, t_ret, s)) return false;
       t_current = t_ret;
-      if (flag == CV_ROOT_RETURN) {
-        if (!s->end_stop_contact) {
-          s->end_stop_contact = true;
-          s->first_contact_time = t_ret;
-        }
-        if (options.end_stop == EndStopPolicy::kError) {
-          int found[2] = {0, 0};
-          CVodeGetRootInfo(m, found);
-          s->status = SimulationStatus::kEndStop;
-          s->t_end = t_ret;
-          s->message = std::string("piston reached the end stop at x_p = ") +
-                       (found[0] != 0 ? "0" : Num(params[Param::kStroke])) +
-                       " m at t = " + Num(t_ret) + " s";
-          return false;
-        }
-      }
     }
+    return true;
+  }
+
+  // Takes internal steps until the integrator has passed t_out (< the stop
+  // time) and interpolates the state there into *x. Cheaper than a CV_NORMAL
+  // call per output when outputs are denser than the steps.
+  bool InterpolateAt(double t_out, double* x, SimulationSummary* s) {
+    void* m = mem.get();
+    realtype t_internal = t_current;
+    CVodeGetCurrentTime(m, &t_internal);
+    while (t_internal < t_out) {
+      realtype t_ret = t_internal;
+      last_error.clear();
+      const int flag = CVode(m, t_out, y.get(), &t_ret, CV_ONE_STEP);
+      if (!HandleFlag(flag, t_ret, s)) return false;
+      CVodeGetCurrentTime(m, &t_internal);
+    }
+    sundials::Vector& tmp = interp;
+    const int flag = CVodeGetDky(m, t_out, 0, tmp.get());
+    if (flag != CV_SUCCESS) return HandleFlag(flag, t_out, s);
+    for (int i = 0; i < kNumStates; ++i) x[i] = tmp.data()[i];
     return true;
   }
 };
@@ -403,12 +432,7 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
       sundials::Check(CVodeSetStopTime(im.mem.get(), stop), "CVodeSetStopTime");
     }
   };
-  auto record = [&](double t) {
-    const State x = [&] {
-      State v;
-      for (int i = 0; i < kNumStates; ++i) v[i] = im.y.data()[i];
-      return v;
-    }();
+  auto record = [&](double t, const State& x) {
     DriveInput in;
     in.u = u.Value(t);
     in.force = force != nullptr ? force->Value(t) : im.params[Param::kLoadForce];
@@ -436,8 +460,13 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
       im.ReInit(t_break, xb);
       set_segment(t_break);
     }
-    if (!im.IntegrateTo(t_out, &s)) return finish();
-    record(t_out);
+    State x;
+    if (t_out == im.t_current) {
+      for (int i = 0; i < kNumStates; ++i) x[i] = im.y.data()[i];
+    } else if (!im.InterpolateAt(t_out, x.data(), &s)) {
+      return finish();
+    }
+    record(t_out, x);
   }
   s.t_end = times.empty() ? t0 : times.back();
   return finish();

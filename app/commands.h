@@ -1,0 +1,27 @@
+// Registration of the subcommands and their option structs.
+#ifndef HSD_APP_COMMANDS_H_
+#define HSD_APP_COMMANDS_H_
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace hsd::app {
+
+// One entry per subcommand: the CLI11 subcommand and the function that runs
+// it after parsing (returning the exit code).
+struct Commands {
+  std::vector<std::pair<CLI::App*, std::function<int()>>> entries;
+};
+
+void RegisterCommands(CLI::App& app, Commands* commands);
+int RunSelected(const CLI::App& app, const Commands& commands);
+
+// Each subcommand file defines one of these.
+void AddSimulateCommand(CLI::App& app, Commands* commands);
+void AddParamsCommand(CLI::App& app, Commands* commands);
+
+}  // namespace hsd::app
+
+#endif  // HSD_APP_COMMANDS_H_

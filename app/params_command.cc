@@ -1,0 +1,59 @@
+// hsd params: the parameter reference (generated from the one table), a
+// template file, and a checker for parameter files.
+#include <iostream>
+
+#include "cli_common.h"
+#include "commands.h"
+#include "hsd/model/param_file.h"
+
+namespace hsd::app {
+namespace {
+
+struct ParamsOptions {
+  std::string check;     // file to validate
+  std::string write;     // file to write the nominal set to
+  bool markdown = false;  // print the Markdown reference
+};
+
+int RunParams(const ParamsOptions& o) {
+  try {
+    if (!o.check.empty()) {
+      LoadParameters(o.check, {});
+      std::cout << o.check << ": ok\n";
+      return kExitOk;
+    }
+    if (!o.write.empty()) {
+      FormatOptions f;
+      f.header = "hsd parameter file: the nominal set of MODEL.md section 3.";
+      SaveParameterFile(o.write, Parameters(), f);
+      return kExitOk;
+    }
+    std::cout << (o.markdown ? ParameterReferenceMarkdown()
+                             : ParameterHelpText());
+    return kExitOk;
+  } catch (const std::exception& e) {
+    PrintError("params", e.what());
+    return kExitBadInput;
+  }
+}
+
+}  // namespace
+
+void AddParamsCommand(CLI::App& app, Commands* commands) {
+  auto opts = std::make_shared<ParamsOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "params",
+      "List every parameter (key, unit, default, range), check a parameter "
+      "file, or write the nominal set as a commented template.");
+  sub->add_option("--check", opts->check,
+                  "Validate a parameter file and exit (0 when it is valid)");
+  sub->add_option("--write", opts->write,
+                  "Write the nominal parameter set to this TOML file");
+  sub->add_flag("--markdown", opts->markdown,
+                "Print the reference as a Markdown table");
+  sub->footer("\nParameters (TOML key, unit, default, range):\n" +
+              ParameterHelpText());
+  commands->entries.emplace_back(sub, [opts] { return RunParams(*opts); });
+}
+
+}  // namespace hsd::app

@@ -1,0 +1,162 @@
+// hsd simulate: the open-loop drive under a logged or built-in coil voltage.
+#include <cmath>
+#include <iostream>
+#include <memory>
+
+#include "cli_common.h"
+#include "commands.h"
+#include "hsd/model/atomic_file.h"
+#include "hsd/model/log.h"
+#include "hsd/model/signal_spec.h"
+#include "hsd/model/simulator.h"
+
+namespace hsd::app {
+namespace {
+
+struct SimulateOptions {
+  std::string params;
+  std::vector<std::string> overrides;
+  std::string input;
+  std::vector<std::string> columns;
+  std::string separator;
+  std::string signal;
+  double duration = 0;  // 0: the input's span, or 1 s for --signal
+  double rate = 1000;   // output rate [Hz]
+  double rtol = SimulatorOptions().rtol;
+  std::string end_stops = "contact";
+  std::string out;
+  bool quiet = false;
+};
+
+int RunSimulate(const SimulateOptions& o) {
+  const char* cmd = "simulate";
+  SimulatorOptions sim_options;
+  sim_options.rtol = o.rtol;
+  sim_options.end_stop = o.end_stops == "error" ? EndStopPolicy::kError
+                                                : EndStopPolicy::kContact;
+  std::unique_ptr<Signal> u;
+  std::unique_ptr<Signal> force;
+  double t0 = 0;
+  double t_end = 0;
+  Parameters params;
+  try {
+    params = LoadParameters(o.params, o.overrides);
+    if (!(o.rate > 0) || !std::isfinite(o.rate)) {
+      throw std::invalid_argument("--rate must be a positive number of Hz");
+    }
+    if (!(o.duration >= 0) || !std::isfinite(o.duration)) {
+      throw std::invalid_argument("--duration must be a positive number of s");
+    }
+    if (o.input.empty() == o.signal.empty()) {
+      throw std::invalid_argument(
+          "give exactly one of --input FILE or --signal SPEC");
+    }
+    if (!o.input.empty()) {
+      LogReadOptions log_options;
+      log_options.columns = ColumnMap::Parse(o.columns);
+      if (o.separator.size() > 1) {
+        throw std::invalid_argument("--separator takes one character");
+      }
+      log_options.separator = o.separator.empty() ? 0 : o.separator[0];
+      log_options.required_channels = {Channel::kT, Channel::kU};
+      std::string error;
+      if (!log_options.IsValid(&error)) throw std::invalid_argument(error);
+      Log log = ReadLog(o.input, log_options);
+      const std::vector<double>& t = log.get(Channel::kT);
+      t0 = t.front();
+      t_end = o.duration > 0 ? t0 + o.duration : t.back();
+      u = std::make_unique<SampledSignal>(t, log.get(Channel::kU));
+      if (log.has(Channel::kForce)) {
+        force = std::make_unique<SampledSignal>(t, log.get(Channel::kForce));
+      }
+    } else {
+      if (!o.columns.empty()) {
+        throw std::invalid_argument("--column applies to --input only");
+      }
+      SignalContext context;
+      context.duration = o.duration > 0 ? o.duration : 1.0;
+      u = ParseSignalSpec(o.signal, context);
+      t_end = context.duration;
+    }
+    std::string error;
+    if (!sim_options.IsValid(&error)) throw std::invalid_argument(error);
+  } catch (const std::exception& e) {
+    PrintError(cmd, e.what());
+    return kExitBadInput;
+  }
+
+  const std::vector<double> times = UniformTimes(t0, t_end, 1.0 / o.rate);
+  Simulator sim(params, sim_options);
+  Trajectory trajectory;
+  State x0;
+  const auto init = params.InitialState();
+  for (int i = 0; i < kNumStates; ++i) x0[i] = init[i];
+  const SimulationSummary summary =
+      sim.Run(*u, force.get(), t0, x0, times, &trajectory);
+  if (!summary.ok()) {
+    PrintError(cmd, summary.message);
+    return kExitRunFailed;
+  }
+  if (summary.end_stop_contact) {
+    PrintWarning(cmd, "the piston reached an end stop at t = " +
+                          std::to_string(summary.first_contact_time) +
+                          " s; the stops are modelled as a stiff contact");
+  }
+  try {
+    WriteFileAtomically(o.out, FormatTrajectoryCsv(trajectory));
+  } catch (const std::exception& e) {
+    PrintError(cmd, e.what());
+    return kExitRunFailed;
+  }
+  if (!o.quiet) std::cerr << summary.BriefReport() << "\n";
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddSimulateCommand(CLI::App& app, Commands* commands) {
+  auto o = std::make_shared<SimulateOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "simulate",
+      "Simulate the drive open loop under a coil voltage from a log "
+      "(--input, held constant between samples) or a built-in signal "
+      "(--signal), and write the states as CSV.");
+  sub->add_option("--params", o->params,
+                  "Parameter file (TOML); default: the nominal set")
+      ->check(CLI::ExistingFile);
+  sub->add_option("--set", o->overrides,
+                  "Override one parameter, KEY=VALUE in SI units (repeatable)");
+  sub->add_option("--input", o->input,
+                  "Input log (CSV) with columns t [s] and u [V] (optional "
+                  "force [N]); u is held constant between samples");
+  sub->add_option("--column", o->columns,
+                  "Map a channel to a column of --input and its unit: "
+                  "CHANNEL=COLUMN[:UNIT], e.g. t=time:ms (repeatable)");
+  sub->add_option("--separator", o->separator,
+                  "Field separator of --input; default: detected from the "
+                  "header (',', ';' or tab)");
+  sub->add_option("--signal", o->signal,
+                  "Built-in coil voltage [V] instead of --input, "
+                  "NAME[:key=value,...]; see the signal list below");
+  sub->add_option("--duration", o->duration,
+                  "Run length [s]; default: the span of --input, or 1 s")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--rate", o->rate, "Output sample rate [Hz]")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--rtol", o->rtol, "Relative tolerance of CVODES")
+      ->capture_default_str();
+  sub->add_option("--end-stops", o->end_stops,
+                  "End stops: 'contact' (stiff spring-damper, default) or "
+                  "'error' (stop the run when x_p reaches 0 or L)")
+      ->check(CLI::IsMember({"contact", "error"}));
+  sub->add_option("--out", o->out,
+                  "Output CSV: t,u,x_p,v_p,a_p,p1,p2,x_s,v_s in SI units "
+                  "(s, V, m, m/s, m/s^2, Pa, Pa, m, m/s)")
+      ->required();
+  sub->add_flag("--quiet", o->quiet, "No summary line on stderr");
+  sub->footer("\nBuilt-in signals (--signal):\n" + SignalSpecHelp());
+  commands->entries.emplace_back(sub, [o] { return RunSimulate(*o); });
+}
+
+}  // namespace hsd::app
