@@ -1,0 +1,176 @@
+// Reading rig logs: CSV files of time series of the coil voltage, piston
+// position, chamber pressures and friends. Rig software names its columns
+// and picks its units freely ("pos [mm]", "pA" in bar, time in ms), so the
+// reader maps file columns to the toolkit's channels and converts every value
+// to SI here, once; nothing downstream sees a file unit. Every problem found
+// in a file is reported as "FILE:LINE: column 'NAME': what is wrong", with
+// the line as an editor shows it (comment lines counted).
+#ifndef HSD_MODEL_LOG_H_
+#define HSD_MODEL_LOG_H_
+
+#include <array>
+#include <optional>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "hsd/model/units.h"
+
+namespace hsd {
+
+// The signals a log can hold. The order is the order of ChannelTable().
+enum class Channel : int {
+  kT,      // time [s], always required
+  kU,      // coil voltage [V]
+  kXp,     // piston position [m]
+  kP1,     // cap-side pressure [Pa]
+  kP2,     // rod-side pressure [Pa]
+  kXs,     // spool displacement [m]
+  kVp,     // piston velocity [m/s]
+  kXref,   // position reference [m]
+  kForce,  // external load force [N]
+  kCount
+};
+
+inline constexpr int kNumChannels = static_cast<int>(Channel::kCount);
+
+constexpr int Index(Channel c) { return static_cast<int>(c); }
+
+struct ChannelSpec {
+  Channel id;
+  std::string_view name;  // "x_p"; also the default column name
+  QuantityKind kind;      // its default unit is SiUnit(kind)
+  std::string_view description;
+};
+
+// Every channel, in Channel order.
+std::span<const ChannelSpec> ChannelTable();
+const ChannelSpec& Spec(Channel c);
+// By name ("x_p"); std::nullopt when no channel has this name.
+std::optional<Channel> FindChannel(std::string_view name);
+
+// Which file column feeds each channel, and in which unit the column is
+// written. Unmapped channels read the column named like the channel, in SI.
+class ColumnMap {
+ public:
+  ColumnMap();
+
+  // Adds one mapping "CHANNEL=COLUMN[:UNIT]" (for example "x_p=pos:mm") or
+  // "CHANNEL=:UNIT" (keep the column name, change the unit). The unit is
+  // split off at the last ':', so a column whose name holds a ':' must be
+  // given with a unit. Throws std::invalid_argument, naming the mapping, for
+  // a missing '=', an unknown channel (with a suggestion), an empty column or
+  // unit, an unknown unit or one of the wrong kind, a channel mapped twice
+  // and a column given to two channels.
+  void Add(std::string_view mapping);
+  // Add() for each mapping, in order.
+  static ColumnMap Parse(std::span<const std::string> mappings);
+
+  const std::string& column(Channel c) const {
+    return entries_[Index(c)].column;
+  }
+  const Unit& unit(Channel c) const { return *entries_[Index(c)].unit; }
+  // Has Add() named a column for this channel?
+  bool column_given(Channel c) const { return entries_[Index(c)].column_given; }
+
+  // A channel left on its default column loses that column to a channel
+  // mapped to it explicitly ("x_p=x_s" reads the file's x_s as the piston
+  // position, so the spool channel is not read). Returns the channel that
+  // took c's column, or std::nullopt.
+  std::optional<Channel> ShadowedBy(Channel c) const;
+
+ private:
+  struct Entry {
+    std::string column;
+    const Unit* unit = nullptr;
+    bool column_given = false;
+    std::string mapping;  // the Add() text, "" for the default
+  };
+  std::array<Entry, kNumChannels> entries_;
+};
+
+// How to read a log.
+struct LogReadOptions {
+  // File column and unit of every channel.
+  ColumnMap columns;
+
+  // Field separator: ',', ';' or '\t'; 0 picks the most frequent of the three
+  // in the header line. Columns separated by runs of spaces cannot be read:
+  // the CSV parser splits on one character, so the runs would give empty
+  // fields. With ';' and '\t' a decimal comma ("1,5") is accepted.
+  char separator = 0;
+
+  // Channels whose column must be in the file; the other channels are read
+  // when their column is there. The time is required whether listed or not.
+  // Tools that only need the inputs (simulate) ask for {kT, kU}.
+  std::vector<Channel> required_channels = {
+      Channel::kT, Channel::kU, Channel::kXp, Channel::kP1, Channel::kP2};
+
+  // Rig logs have gaps where a sensor dropped out. When true, a row with an
+  // empty or non-finite value in a required channel is skipped and counted
+  // in Log::num_dropped, and such a value in another channel is stored as
+  // NaN; when false, either is an error naming the line.
+  bool drop_missing = false;
+
+  // False, with the reason in *error, for a separator other than the ones
+  // above or an out-of-range channel.
+  bool IsValid(std::string* error) const;
+};
+
+// One channel of a log.
+struct LogChannel {
+  bool present = false;        // was its column in the file?
+  std::string column;          // the column it was read from
+  Unit unit;                   // the unit that column is written in
+  std::vector<double> values;  // SI, one per row
+};
+
+// The contents of a log file, in SI.
+struct Log {
+  std::string path;
+  char separator = ',';  // as detected or given
+  int header_line = 0;   // 1-based line of the column names
+  int num_rows = 0;      // rows read (dropped rows not counted)
+  int num_dropped = 0;   // rows skipped by drop_missing
+  // 1-based file line of each row, for messages about a row found later.
+  std::vector<int> lines;
+  std::array<LogChannel, kNumChannels> channels;
+
+  bool has(Channel c) const { return channels[Index(c)].present; }
+  // The SI values of c; throws std::out_of_range when c is not in the log.
+  const std::vector<double>& get(Channel c) const;
+  const LogChannel& channel(Channel c) const { return channels[Index(c)]; }
+};
+
+// A problem with a log file. what() is "FILE:LINE: column 'NAME': REASON",
+// without the line when the problem has none (the file cannot be opened) and
+// without the column when it concerns no single column.
+class LogError : public std::runtime_error {
+ public:
+  LogError(std::string path, int line, std::string column, std::string reason);
+
+  const std::string& path() const { return path_; }
+  int line() const { return line_; }  // 0 when none
+  const std::string& column() const { return column_; }
+  const std::string& reason() const { return reason_; }
+
+ private:
+  std::string path_;
+  int line_;
+  std::string column_;
+  std::string reason_;
+};
+
+// Reads a log. Lines starting with '#' and blank lines are skipped wherever
+// they are; the first other line holds the column names, which may be
+// quoted with '"'. Columns that feed no channel are ignored. Every value of a
+// channel's column must be a finite number (see drop_missing), and the time
+// must increase strictly. Throws std::invalid_argument for invalid options
+// and LogError for everything wrong with the file.
+Log ReadLog(const std::string& path, const LogReadOptions& options = {});
+
+}  // namespace hsd
+
+#endif  // HSD_MODEL_LOG_H_
