@@ -1,0 +1,754 @@
+#include "hsd/model/signal_spec.h"
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <numbers>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "hsd/model/parameters.h"  // Bound
+
+namespace hsd {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
+constexpr Bound kNo = Bound::kNone;
+constexpr Bound kIn = Bound::kInclusive;
+constexpr Bound kEx = Bound::kExclusive;
+
+// FunctionSignal keeps its breakpoints in a vector, so a fast square wave
+// over a long run would take unbounded memory; 10^7 breakpoints are 80 MB.
+constexpr double kMaxBreaks = 1e7;
+// The multisine peak search costs count * (n + 1) sine evaluations; 2^27
+// of them take about a second.
+constexpr double kMaxPeakEvaluations = 134217728.0;
+// The peak grid has at least this many intervals, and at least this many
+// points per period of f_max: a sine sampled 64 times a period shows its
+// peak to within 1 - cos(pi / 64) = 0.12 %.
+constexpr double kMinPeakIntervals = 4096;
+constexpr double kPeakPointsPerPeriod = 64;
+// The most keys a signal has (the length of SignalDoc::keys).
+constexpr std::size_t kMaxKeys = 8;
+
+struct KeyDoc {
+  std::string_view key;   // "" ends a signal's key list
+  std::string_view unit;  // "V|m" is the unit of the signal itself
+  double default_value;
+  double min;
+  Bound min_kind;
+  double max;
+  Bound max_kind;
+  bool integer;
+  std::string_view meaning;  // one short line
+};
+
+class BuildInput;
+using Builder = std::unique_ptr<SpecSignal> (*)(const BuildInput&);
+
+struct SignalDoc {
+  std::string_view name;
+  std::string_view summary;  // the shape, for the help text
+  Builder build;
+  std::array<KeyDoc, kMaxKeys> keys;
+};
+
+// Shortest text that reads back as the same double; whole numbers in full
+// ("10000000", not "1e+07"), as people write counts and limits.
+std::string FormatNumber(double v) {
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  if (v == std::floor(v) && std::abs(v) < 1e15) {
+    return std::to_string(static_cast<std::int64_t>(v));
+  }
+  std::array<char, 32> buf;
+  const auto result = std::to_chars(buf.data(), buf.data() + buf.size(), v);
+  return std::string(buf.data(), result.ptr);
+}
+
+std::string Prefix(std::string_view spec) {
+  return "signal spec '" + std::string(spec) + "': ";
+}
+
+// The parsed keys of one spec, with the context, handed to a builder.
+class BuildInput {
+ public:
+  BuildInput(std::string_view spec, const SignalDoc& doc,
+             const SignalContext& context)
+      : spec_(spec), doc_(doc), context_(context) {
+    for (std::size_t i = 0; i < kMaxKeys; ++i) {
+      values_[i] = doc.keys[i].default_value;
+    }
+  }
+
+  // The value of a key (given or default). A builder asking for a key its
+  // table row lacks is a bug here, not a user error.
+  double operator[](std::string_view key) const {
+    for (std::size_t i = 0; i < kMaxKeys && !doc_.keys[i].key.empty(); ++i) {
+      if (doc_.keys[i].key == key) return values_[i];
+    }
+    throw std::logic_error("signal table: signal '" + std::string(doc_.name) +
+                           "' has no key '" + std::string(key) + "'");
+  }
+  void Set(std::size_t index, double value) { values_[index] = value; }
+
+  std::string name() const { return std::string(doc_.name); }
+  double duration() const { return context_.duration; }
+
+  [[noreturn]] void Fail(const std::string& what) const {
+    throw std::invalid_argument(Prefix(spec_) + what);
+  }
+
+ private:
+  std::string_view spec_;
+  const SignalDoc& doc_;
+  const SignalContext& context_;
+  std::array<double, kMaxKeys> values_;
+};
+
+// Times At(k) = origin + (phase + k) * spacing, k = 0, 1, ...: the edges of
+// a square wave, the jumps of a sawtooth. The value functions find edges
+// through Index() and the break list is made of At(k), with the very same
+// arithmetic, so a signal's value changes exactly at its breakpoints.
+struct Lattice {
+  double origin;
+  double phase;
+  double spacing;
+
+  double At(double k) const { return origin + (phase + k) * spacing; }
+
+  // The largest k >= 0 with At(k) <= t, or -1 when t < At(0).
+  double Index(double t) const {
+    double k = std::floor((t - origin) / spacing - phase);
+    if (!std::isfinite(k)) return k;
+    k = std::max(k, -1.0);
+    // The estimate is off by at most one or two; the loops are bounded
+    // because k + 1 == k for huge k.
+    for (int i = 0; i < 4 && At(k + 1) <= t; ++i) k += 1;
+    for (int i = 0; i < 4 && k >= 0 && At(k) > t; ++i) k -= 1;
+    return k;
+  }
+
+  // Appends At(k) for every k with At(k) <= duration.
+  void AppendBreaks(const BuildInput& in, std::vector<double>* breaks) const {
+    const double last = Index(in.duration());
+    if (last < 0) return;
+    const double total = static_cast<double>(breaks->size()) + last + 1;
+    if (total > kMaxBreaks) {
+      in.Fail("signal '" + in.name() + "' would have " + FormatNumber(total) +
+              " breakpoints up to the run duration of " +
+              FormatNumber(in.duration()) + " s (at most " +
+              FormatNumber(kMaxBreaks) + ")");
+    }
+    for (double k = 0; k <= last; k += 1) breaks->push_back(At(k));
+  }
+};
+
+// --- Builders, one per signal of the table below. ---
+
+std::unique_ptr<SpecSignal> BuildConstant(const BuildInput& in) {
+  const double value = in["value"];
+  return std::make_unique<SpecSignal>(
+      in.name(), FunctionSignal([value](double) { return value; }), value,
+      value);
+}
+
+std::unique_ptr<SpecSignal> BuildStep(const BuildInput& in) {
+  const double amplitude = in["amplitude"];
+  const double start = in["start"];
+  const double offset = in["offset"];
+  return std::make_unique<SpecSignal>(
+      in.name(),
+      FunctionSignal(
+          [=](double t) { return t >= start ? offset + amplitude : offset; },
+          {start}),
+      std::min(offset, offset + amplitude),
+      std::max(offset, offset + amplitude));
+}
+
+std::unique_ptr<SpecSignal> BuildSine(const BuildInput& in) {
+  const double amplitude = in["amplitude"];
+  const double omega = kTwoPi * in["frequency"];
+  const double phase = in["phase"];
+  const double offset = in["offset"];
+  const double start = in["start"];
+  // The value jumps at start unless sin(phase) = 0, and the slope always
+  // does: the integrator must restart there.
+  return std::make_unique<SpecSignal>(
+      in.name(),
+      FunctionSignal(
+          [=](double t) {
+            if (t < start) return offset;
+            return offset + amplitude * std::sin(omega * (t - start) + phase);
+          },
+          {start}),
+      offset - std::abs(amplitude), offset + std::abs(amplitude));
+}
+
+std::unique_ptr<SpecSignal> BuildSquare(const BuildInput& in) {
+  const double amplitude = in["amplitude"];
+  const double offset = in["offset"];
+  const Lattice edges{in["start"], 0.0, 0.5 / in["frequency"]};
+  std::vector<double> breaks;
+  edges.AppendBreaks(in, &breaks);
+  return std::make_unique<SpecSignal>(
+      in.name(),
+      FunctionSignal(
+          [=](double t) {
+            const double k = edges.Index(t);
+            if (k < 0) return offset;
+            return std::fmod(k, 2.0) == 0 ? offset + amplitude
+                                          : offset - amplitude;
+          },
+          std::move(breaks)),
+      offset - std::abs(amplitude), offset + std::abs(amplitude));
+}
+
+std::unique_ptr<SpecSignal> BuildChirp(const BuildInput& in) {
+  const double amplitude = in["amplitude"];
+  const double f0 = in["f0"];
+  const double f1 = in["f1"];
+  const double offset = in["offset"];
+  const double start = in["start"];
+  const double sweep = in.duration() - start;
+  if (!(sweep > 0)) {
+    in.Fail("signal 'chirp' needs start < duration, got start = " +
+            FormatNumber(start) +
+            " s and duration = " + FormatNumber(in.duration()) + " s");
+  }
+  // The frequency f0 + (f1 - f0) tau / sweep integrates to the phase below;
+  // after the sweep the frequency stays at f1 so that a run longer than
+  // the context says does not sweep on past f1.
+  return std::make_unique<SpecSignal>(
+      in.name(),
+      FunctionSignal(
+          [=](double t) {
+            const double tau = t - start;
+            if (tau < 0) return offset;
+            const double cycles =
+                tau <= sweep ? f0 * tau + 0.5 * (f1 - f0) * tau * tau / sweep
+                             : 0.5 * (f0 + f1) * sweep + f1 * (tau - sweep);
+            return offset + amplitude * std::sin(kTwoPi * cycles);
+          },
+          {start}),
+      offset - std::abs(amplitude), offset + std::abs(amplitude));
+}
+
+std::unique_ptr<SpecSignal> BuildMultisine(const BuildInput& in) {
+  const double amplitude = in["amplitude"];
+  const double f_min = in["f_min"];
+  const double f_max = in["f_max"];
+  const double count = in["count"];
+  const bool log_spaced = in["log"] != 0;
+  const double seed = in["seed"];
+  const double offset = in["offset"];
+  if (!(f_min < f_max)) {
+    in.Fail("signal 'multisine' needs f_min < f_max, got f_min = " +
+            FormatNumber(f_min) + " Hz and f_max = " + FormatNumber(f_max) +
+            " Hz");
+  }
+  const double duration = in.duration();
+  const double intervals = std::max(
+      kMinPeakIntervals, std::ceil(kPeakPointsPerPeriod * f_max * duration));
+  if (count * (intervals + 1) > kMaxPeakEvaluations) {
+    in.Fail("signal 'multisine' needs " +
+            FormatNumber(count * (intervals + 1)) +
+            " sine evaluations to find its peak over the run duration of " +
+            FormatNumber(duration) + " s (at most " +
+            FormatNumber(kMaxPeakEvaluations) +
+            "); lower count, f_max or the duration");
+  }
+
+  const auto n = static_cast<std::size_t>(count);
+  std::vector<double> omega(n);
+  std::vector<double> phase(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const double x = n == 1 ? 0.0 : static_cast<double>(k) / (count - 1);
+    const double f = log_spaced ? f_min * std::pow(f_max / f_min, x)
+                                : f_min + (f_max - f_min) * x;
+    omega[k] = kTwoPi * f;
+  }
+  if (seed == 0) {
+    // Schroeder's phases -pi m (m - 1) / n, m = 1..n, keep the crest factor
+    // of equal-amplitude sines low. m (m - 1) / 2 is reduced modulo n in
+    // integers so that the phase is exact for every m.
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::size_t j = (k * (k + 1) / 2) % n;
+      phase[k] =
+          j == 0 ? 0.0
+                 : kTwoPi * static_cast<double>(n - j) / static_cast<double>(n);
+    }
+  } else {
+    // The engine's output is fixed by the standard but the distributions
+    // are not, so the top 53 bits are mapped to [0, 2 pi) here.
+    std::mt19937_64 rng(static_cast<std::uint64_t>(seed));
+    for (std::size_t k = 0; k < n; ++k) {
+      phase[k] = static_cast<double>(rng() >> 11) * 0x1p-53 * kTwoPi;
+    }
+  }
+  const auto sum = [omega, phase](double t) {
+    double s = 0;
+    for (std::size_t k = 0; k < omega.size(); ++k) {
+      s += std::sin(omega[k] * t + phase[k]);
+    }
+    return s;
+  };
+  // The grid t_k = k duration / n of signal_spec.h.
+  const auto n_grid = static_cast<std::size_t>(intervals);
+  double peak = 0;
+  for (std::size_t k = 0; k <= n_grid; ++k) {
+    const double t =
+        static_cast<double>(k) * duration / static_cast<double>(n_grid);
+    peak = std::max(peak, std::abs(sum(t)));
+  }
+  if (!(peak > 0)) {
+    in.Fail("signal 'multisine' vanishes on its peak grid");
+  }
+  const double scale = amplitude / peak;
+  return std::make_unique<SpecSignal>(in.name(), FunctionSignal([=](double t) {
+                                        return offset + scale * sum(t);
+                                      }),
+                                      offset - amplitude, offset + amplitude);
+}
+
+std::unique_ptr<SpecSignal> BuildRamp(const BuildInput& in) {
+  const double amplitude = in["amplitude"];
+  const double period = in["period"];
+  const double offset = in["offset"];
+  // Each At(k) is a jump back to offset (At(0) = start only a kink).
+  const Lattice jumps{in["start"], 0.0, period};
+  std::vector<double> breaks;
+  jumps.AppendBreaks(in, &breaks);
+  return std::make_unique<SpecSignal>(
+      in.name(),
+      FunctionSignal(
+          [=](double t) {
+            const double k = jumps.Index(t);
+            if (k < 0) return offset;
+            // Rounding may put (t - At(k)) / period a hair above 1.
+            const double fraction =
+                std::clamp((t - jumps.At(k)) / period, 0.0, 1.0);
+            return offset + amplitude * fraction;
+          },
+          std::move(breaks)),
+      std::min(offset, offset + amplitude),
+      std::max(offset, offset + amplitude));
+}
+
+std::unique_ptr<SpecSignal> BuildTriangle(const BuildInput& in) {
+  const double amplitude = in["amplitude"];
+  const double period = in["period"];
+  const double offset = in["offset"];
+  const double start = in["start"];
+  // The slope jumps at start and at every extreme, start + (k + 1/2) T/2;
+  // the integrator restarts there rather than step across the kink.
+  std::vector<double> breaks = {start};
+  Lattice{start, 0.5, 0.5 * period}.AppendBreaks(in, &breaks);
+  return std::make_unique<SpecSignal>(
+      in.name(),
+      FunctionSignal(
+          [=](double t) {
+            if (t < start) return offset;
+            const double cycles = (t - start) / period;
+            const double p = cycles - std::floor(cycles);  // in [0, 1)
+            const double shape =
+                p < 0.25 ? 4 * p : (p < 0.75 ? 2 - 4 * p : 4 * p - 4);
+            return offset + amplitude * shape;
+          },
+          std::move(breaks)),
+      offset - std::abs(amplitude), offset + std::abs(amplitude));
+}
+
+// The one table of test signals: name, shape, builder, and per key its
+// unit, default, allowed range (min, min kind, max, max kind), whether it
+// must be an integer, and its meaning. "V|m" is the unit of the signal
+// itself: V for a coil voltage, m for a position reference. Parsing, range
+// checks and the help text all read this table.
+const std::array<SignalDoc, 8> kSignalTable = {{
+    {"constant",
+     "value at every t",
+     &BuildConstant,
+     {{
+         {"value", "V|m", 0, -kInf, kNo, kInf, kNo, false, "the value"},
+     }}},
+    {"step",
+     "offset before start, offset + amplitude from start on",
+     &BuildStep,
+     {{
+         {"amplitude", "V|m", 1, -kInf, kNo, kInf, kNo, false,
+          "height of the step (< 0 steps down)"},
+         {"start", "s", 0, 0, kIn, kInf, kNo, false,
+          "time of the step (a breakpoint)"},
+         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, false,
+          "value before the step"},
+     }}},
+    {"sine",
+     "offset + amplitude sin(2 pi frequency (t - start) + phase) from start "
+     "on, offset before",
+     &BuildSine,
+     {{
+         {"amplitude", "V|m", 1, -kInf, kNo, kInf, kNo, false,
+          "peak deviation from offset"},
+         {"frequency", "Hz", 1, 0, kIn, kInf, kNo, false, "frequency"},
+         {"phase", "rad", 0, -kInf, kNo, kInf, kNo, false, "phase at start"},
+         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, false, "mean value"},
+         {"start", "s", 0, 0, kIn, kInf, kNo, false,
+          "time the sine starts (a breakpoint)"},
+     }}},
+    {"square",
+     "from start on offset + amplitude in the first half of each period and "
+     "offset - amplitude in the second, offset before; every edge is a "
+     "breakpoint",
+     &BuildSquare,
+     {{
+         {"amplitude", "V|m", 1, -kInf, kNo, kInf, kNo, false,
+          "deviation from offset"},
+         {"frequency", "Hz", 1, 0, kEx, kInf, kNo, false, "frequency"},
+         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, false, "mean value"},
+         {"start", "s", 0, 0, kIn, kInf, kNo, false,
+          "time of the first (rising) edge"},
+     }}},
+    {"chirp",
+     "offset + amplitude sin(phi(t)) from start on, offset before; the "
+     "frequency phi'(t) / (2 pi) sweeps linearly from f0 at start to f1 at "
+     "the end of the run",
+     &BuildChirp,
+     {{
+         {"amplitude", "V|m", 1, -kInf, kNo, kInf, kNo, false,
+          "peak deviation from offset"},
+         {"f0", "Hz", 0.5, 0, kIn, kInf, kNo, false, "frequency at start"},
+         {"f1", "Hz", 20, 0, kIn, kInf, kNo, false,
+          "frequency at the end of the run"},
+         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, false, "mean value"},
+         {"start", "s", 0, 0, kIn, kInf, kNo, false,
+          "time the sweep starts (before the end of the run)"},
+     }}},
+    {"multisine",
+     "offset + the sum of count equal sines from f_min to f_max, scaled so "
+     "that the peak of |value - offset| over the run is amplitude",
+     &BuildMultisine,
+     {{
+         {"amplitude", "V|m", 1, 0, kIn, kInf, kNo, false,
+          "peak deviation from offset"},
+         {"f_min", "Hz", 0.2, 0, kEx, kInf, kNo, false, "lowest frequency"},
+         {"f_max", "Hz", 20, 0, kEx, kInf, kNo, false,
+          "highest frequency (above f_min)"},
+         {"count", "-", 12, 1, kIn, 1000, kIn, true, "number of sines"},
+         {"log", "-", 1, 0, kIn, 1, kIn, true,
+          "1: log-spaced frequencies, 0: linear"},
+         {"seed", "-", 0, 0, kIn, 4294967295.0, kIn, true,
+          "0: Schroeder phases, n: random phases seeded with n"},
+         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, false, "mean value"},
+     }}},
+    {"ramp",
+     "sawtooth: from start on rises linearly from offset to offset + "
+     "amplitude over each period, then jumps back to offset (a breakpoint); "
+     "offset before start",
+     &BuildRamp,
+     {{
+         {"amplitude", "V|m", 1, -kInf, kNo, kInf, kNo, false,
+          "rise over each period"},
+         {"period", "s", 1, 0, kEx, kInf, kNo, false, "length of each ramp"},
+         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, false,
+          "value at the start of each ramp"},
+         {"start", "s", 0, 0, kIn, kInf, kNo, false,
+          "time the first ramp starts"},
+     }}},
+    {"triangle",
+     "from start on, like a sine: offset, up to offset + amplitude after a "
+     "quarter period, down to offset - amplitude, back to offset at the end "
+     "of the period; offset before start",
+     &BuildTriangle,
+     {{
+         {"amplitude", "V|m", 1, -kInf, kNo, kInf, kNo, false,
+          "peak deviation from offset"},
+         {"period", "s", 1, 0, kEx, kInf, kNo, false, "period"},
+         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, false, "mean value"},
+         {"start", "s", 0, 0, kIn, kInf, kNo, false,
+          "time the triangle starts"},
+     }}},
+}};
+
+std::size_t KeyCount(const SignalDoc& doc) {
+  std::size_t n = 0;
+  while (n < kMaxKeys && !doc.keys[n].key.empty()) ++n;
+  return n;
+}
+
+std::string_view Trim(std::string_view s) {
+  constexpr std::string_view kSpace = " \t\n\r\f\v";
+  const std::size_t first = s.find_first_not_of(kSpace);
+  if (first == std::string_view::npos) return {};
+  const std::size_t last = s.find_last_not_of(kSpace);
+  return s.substr(first, last - first + 1);
+}
+
+// A whole finite number in C locale syntax; std::from_chars does not
+// depend on the locale, which would otherwise turn "1.5" into an error
+// under a decimal-comma locale.
+bool ParseNumber(std::string_view text, double* value) {
+  // from_chars rejects a leading '+', which people write.
+  if (text.size() > 1 && text[0] == '+' && text[1] != '+' && text[1] != '-') {
+    text.remove_prefix(1);
+  }
+  if (text.empty()) return false;
+  const char* end = text.data() + text.size();
+  const auto result = std::from_chars(text.data(), end, *value);
+  return result.ec == std::errc() && result.ptr == end && std::isfinite(*value);
+}
+
+// Optimal string alignment distance (Levenshtein plus adjacent
+// transpositions), so "stpe" is one edit from "step".
+std::size_t EditDistance(std::string_view a, std::string_view b) {
+  std::vector<std::vector<std::size_t>> d(
+      a.size() + 1, std::vector<std::size_t>(b.size() + 1));
+  for (std::size_t i = 0; i <= a.size(); ++i) d[i][0] = i;
+  for (std::size_t j = 0; j <= b.size(); ++j) d[0][j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t cost = a[i - 1] == b[j - 1] ? 0 : 1;
+      d[i][j] =
+          std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + cost});
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) {
+        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+      }
+    }
+  }
+  return d[a.size()][b.size()];
+}
+
+// The known name the user probably meant, or "" when none is close: the
+// only name that starts with what was given (an abbreviation), else the
+// nearest name within max(2, length / 3) edits. Case is ignored.
+std::string Suggest(std::string_view given,
+                    const std::vector<std::string_view>& known) {
+  std::string lower(given);
+  for (char& c : lower) {
+    c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  }
+  std::vector<std::string_view> prefixed;
+  for (std::string_view name : known) {
+    if (!lower.empty() && name.starts_with(lower)) prefixed.push_back(name);
+  }
+  if (prefixed.size() == 1) return std::string(prefixed.front());
+  std::string best;
+  std::size_t best_distance = std::numeric_limits<std::size_t>::max();
+  for (std::string_view name : known) {
+    const std::size_t d = EditDistance(lower, name);
+    if (d < best_distance) {
+      best_distance = d;
+      best = std::string(name);
+    }
+  }
+  const std::size_t limit = std::max<std::size_t>(2, given.size() / 3);
+  return best_distance <= limit ? best : std::string();
+}
+
+std::string Join(const std::vector<std::string_view>& names) {
+  std::string out;
+  for (std::string_view name : names) {
+    if (!out.empty()) out += ", ";
+    out += name;
+  }
+  return out;
+}
+
+std::vector<std::string_view> SignalNames() {
+  std::vector<std::string_view> names;
+  for (const SignalDoc& doc : kSignalTable) names.push_back(doc.name);
+  return names;
+}
+
+std::vector<std::string_view> KeyNames(const SignalDoc& doc) {
+  std::vector<std::string_view> names;
+  for (std::size_t i = 0; i < KeyCount(doc); ++i) {
+    names.push_back(doc.keys[i].key);
+  }
+  return names;
+}
+
+std::string RangeText(const KeyDoc& k) {
+  if (k.min_kind == kNo && k.max_kind == kNo) return "any";
+  return std::string(k.min_kind == kIn ? "[" : "(") +
+         FormatNumber(k.min_kind == kNo ? -kInf : k.min) + ", " +
+         FormatNumber(k.max_kind == kNo ? kInf : k.max) +
+         (k.max_kind == kIn ? "]" : ")");
+}
+
+bool InRange(const KeyDoc& k, double v) {
+  if (k.min_kind == kIn && v < k.min) return false;
+  if (k.min_kind == kEx && v <= k.min) return false;
+  if (k.max_kind == kIn && v > k.max) return false;
+  if (k.max_kind == kEx && v >= k.max) return false;
+  return true;
+}
+
+// Greedy word wrap of text into lines of at most width characters, each
+// starting with indent.
+std::string Wrap(std::string_view text, std::size_t width,
+                 std::string_view indent) {
+  std::string out;
+  std::string line(indent);
+  std::size_t pos = 0;
+  while (pos < text.size()) {
+    std::size_t end = text.find(' ', pos);
+    if (end == std::string_view::npos) end = text.size();
+    const std::string_view word = text.substr(pos, end - pos);
+    if (line.size() > indent.size() && line.size() + 1 + word.size() > width) {
+      out += line + "\n";
+      line = std::string(indent);
+    }
+    if (line.size() > indent.size()) line += ' ';
+    line += word;
+    pos = end + 1;
+  }
+  if (line.size() > indent.size()) out += line + "\n";
+  return out;
+}
+
+std::string Pad(std::string s, std::size_t width) {
+  if (s.size() < width) s.append(width - s.size(), ' ');
+  return s;
+}
+
+}  // namespace
+
+double SpecSignal::Peak() const {
+  return std::max(std::abs(min_), std::abs(max_));
+}
+
+std::unique_ptr<SpecSignal> ParseSignalSpec(std::string_view spec,
+                                            const SignalContext& context) {
+  spec = Trim(spec);
+  const std::size_t colon = spec.find(':');
+  const std::string_view name = Trim(spec.substr(0, colon));
+  if (name.empty()) {
+    throw std::invalid_argument(
+        Prefix(spec) + "no signal name; known signals: " + Join(SignalNames()));
+  }
+  const SignalDoc* doc = nullptr;
+  for (const SignalDoc& d : kSignalTable) {
+    if (d.name == name) doc = &d;
+  }
+  if (doc == nullptr) {
+    std::string msg =
+        Prefix(spec) + "unknown signal '" + std::string(name) + "'";
+    const std::string hint = Suggest(name, SignalNames());
+    if (!hint.empty()) msg += " (did you mean '" + hint + "'?)";
+    throw std::invalid_argument(msg +
+                                "; known signals: " + Join(SignalNames()));
+  }
+  const std::string signal = "signal '" + std::string(doc->name) + "'";
+
+  BuildInput in(spec, *doc, context);
+  if (!(context.duration > 0) || !std::isfinite(context.duration)) {
+    in.Fail("the run duration must be positive and finite, got " +
+            FormatNumber(context.duration) + " s");
+  }
+  if (colon != std::string_view::npos) {
+    std::array<bool, kMaxKeys> given{};
+    std::string_view rest = spec.substr(colon + 1);
+    while (true) {
+      const std::size_t comma = rest.find(',');
+      const std::string_view item = Trim(rest.substr(0, comma));
+      if (item.empty()) {
+        in.Fail(signal + " has an empty item (a stray ',' or ':')");
+      }
+      const std::size_t equals = item.find('=');
+      const std::string_view key =
+          Trim(item.substr(0, std::min(equals, item.size())));
+      if (equals == std::string_view::npos || key.empty()) {
+        in.Fail("item '" + std::string(item) + "' of " + signal +
+                " is not key=value");
+      }
+      std::size_t index = 0;
+      while (index < KeyCount(*doc) && doc->keys[index].key != key) ++index;
+      if (index == KeyCount(*doc)) {
+        std::string msg = signal + " has no key '" + std::string(key) + "'";
+        const std::string hint = Suggest(key, KeyNames(*doc));
+        if (!hint.empty()) msg += " (did you mean '" + hint + "'?)";
+        in.Fail(msg + "; its keys: " + Join(KeyNames(*doc)));
+      }
+      const KeyDoc& k = doc->keys[index];
+      const std::string what = "key '" + std::string(key) + "' of " + signal;
+      if (given[index]) in.Fail(what + " is given twice");
+      given[index] = true;
+      const std::string_view text = Trim(item.substr(equals + 1));
+      double value = 0;
+      if (!ParseNumber(text, &value)) {
+        in.Fail(what + " is '" + std::string(text) + "', not a finite number");
+      }
+      if (!InRange(k, value)) {
+        in.Fail(what + " is " + std::string(text) +
+                ", outside its allowed range " + RangeText(k) + " [" +
+                std::string(k.unit) + "]");
+      }
+      if (k.integer && value != std::floor(value)) {
+        in.Fail(what + " is " + std::string(text) + ", not an integer");
+      }
+      in.Set(index, value);
+      if (comma == std::string_view::npos) break;
+      rest = rest.substr(comma + 1);
+    }
+  }
+  return doc->build(in);
+}
+
+std::string SignalSpecHelp() {
+  constexpr std::size_t kWidth = 79;
+  std::string out = Wrap(
+      "Test signals: NAME or NAME:key=value,key=value,... for example "
+      "sine:amplitude=1.5,frequency=2. Values are plain numbers in SI units; "
+      "V|m is the unit of the signal itself (V for a coil voltage, m for a "
+      "position reference) and a..b an integer from a to b. Keys not given "
+      "take their defaults; times count from the start of the run, whose "
+      "duration the chirp and the multisine use.",
+      kWidth, "");
+  // Integer keys are shown as a..b, which is shorter than "[a, b], integer"
+  // and leaves room for the meaning.
+  const auto range = [](const KeyDoc& k) {
+    return k.integer ? FormatNumber(k.min) + ".." + FormatNumber(k.max)
+                     : RangeText(k);
+  };
+  // One column layout for all signals, so the blocks line up.
+  std::size_t key_w = 3, default_w = 7, unit_w = 4, range_w = 5;
+  for (const SignalDoc& doc : kSignalTable) {
+    for (std::size_t i = 0; i < KeyCount(doc); ++i) {
+      const KeyDoc& k = doc.keys[i];
+      key_w = std::max(key_w, k.key.size());
+      default_w = std::max(default_w, FormatNumber(k.default_value).size());
+      unit_w = std::max(unit_w, k.unit.size());
+      range_w = std::max(range_w, range(k).size());
+    }
+  }
+  const auto row = [&](const std::string& key, const std::string& def,
+                       const std::string& unit, const std::string& rng) {
+    return "  " + Pad(key, key_w) + "  " + Pad(def, default_w) + "  " +
+           Pad(unit, unit_w) + "  " + Pad(rng, range_w) + "  ";
+  };
+  const std::string hanging(row("", "", "", "").size(), ' ');
+  for (const SignalDoc& doc : kSignalTable) {
+    out += "\n" + Wrap(std::string(doc.name) + ": " + std::string(doc.summary),
+                       kWidth, "");
+    out += row("key", "default", "unit", "range") + "meaning\n";
+    for (std::size_t i = 0; i < KeyCount(doc); ++i) {
+      const KeyDoc& k = doc.keys[i];
+      // The meaning wraps under itself; the first line replaces the
+      // indent by the columns.
+      const std::string meaning = Wrap(k.meaning, kWidth, hanging);
+      out += row(std::string(k.key), FormatNumber(k.default_value),
+                 std::string(k.unit), range(k)) +
+             (meaning.empty() ? "\n" : meaning.substr(hanging.size()));
+    }
+  }
+  return out;
+}
+
+}  // namespace hsd
