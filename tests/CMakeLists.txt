@@ -14,3 +14,18 @@ target_compile_definitions(hsd_tests PRIVATE
   HSD_BINARY="$<TARGET_FILE:hsd>"
   HSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(hsd_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+# The notebooks run headless against the freshly built hsd; a failing cell
+# fails the test.
+find_program(HSD_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+foreach(nb figure2)
+  add_test(NAME notebook_${nb}
+    COMMAND ${HSD_PYTHON3} -m nbconvert --to notebook --execute
+            --ExecutePreprocessor.timeout=600
+            --output-dir ${CMAKE_BINARY_DIR}/notebooks
+            ${PROJECT_SOURCE_DIR}/notebooks/${nb}.ipynb
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/notebooks)
+  set_tests_properties(notebook_${nb} PROPERTIES
+    ENVIRONMENT "HSD_BIN=$<TARGET_FILE:hsd>;HSD_NOTEBOOK_OUT=${CMAKE_BINARY_DIR}/notebooks;PYDEVD_DISABLE_FILE_VALIDATION=1"
+    TIMEOUT 900)
+endforeach()

@@ -315,7 +315,17 @@ struct Simulator::Impl {
     void* m = mem.get();
     realtype t_internal = t_current;
     CVodeGetCurrentTime(m, &t_internal);
+    // CV_ONE_STEP calls never hit CVODES' own per-call step limit, so the
+    // max_steps budget between two outputs is enforced here.
+    long steps_taken = 0;
     while (t_internal < t_out) {
+      if (++steps_taken > options.max_steps) {
+        last_error = "more than max_steps = " +
+                     std::to_string(options.max_steps) +
+                     " internal steps before the output at t = " + Num(t_out) +
+                     " s";
+        return HandleFlag(CV_TOO_MUCH_WORK, t_internal, s);
+      }
       realtype t_ret = t_internal;
       last_error.clear();
       const int flag = CVode(m, t_out, y.get(), &t_ret, CV_ONE_STEP);
