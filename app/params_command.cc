@@ -10,8 +10,8 @@ namespace hsd::app {
 namespace {
 
 struct ParamsOptions {
-  std::string check;     // file to validate
-  std::string write;     // file to write the nominal set to
+  std::string check;      // file to validate
+  std::string write;      // file to write the nominal set to
   bool markdown = false;  // print the Markdown reference
 };
 

@@ -32,8 +32,8 @@ int RunSimulate(const SimulateOptions& o) {
   const char* cmd = "simulate";
   SimulatorOptions sim_options;
   sim_options.rtol = o.rtol;
-  sim_options.end_stop = o.end_stops == "error" ? EndStopPolicy::kError
-                                                : EndStopPolicy::kContact;
+  sim_options.end_stop =
+      o.end_stops == "error" ? EndStopPolicy::kError : EndStopPolicy::kContact;
   std::unique_ptr<Signal> u;
   std::unique_ptr<Signal> force;
   double t0 = 0;

@@ -36,9 +36,9 @@ void BM_SimulateNominalMultisine(benchmark::State& state) {
     if (!summary.ok()) state.SkipWithError(summary.message.c_str());
     benchmark::DoNotOptimize(out.x.back());
   }
-  state.counters["real_time_factor"] = benchmark::Counter(
-      kDuration * static_cast<double>(state.iterations()),
-      benchmark::Counter::kIsRate);
+  state.counters["real_time_factor"] =
+      benchmark::Counter(kDuration * static_cast<double>(state.iterations()),
+                         benchmark::Counter::kIsRate);
   state.counters["steps"] = static_cast<double>(summary.steps);
   state.counters["rhs_evals"] = static_cast<double>(summary.rhs_evals);
   state.counters["jac_evals"] = static_cast<double>(summary.jac_evals);

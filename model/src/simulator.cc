@@ -65,10 +65,10 @@ std::string ToString(SimulationStatus status) {
 
 std::string SimulationSummary::BriefReport() const {
   std::ostringstream os;
-  os << "simulation: " << ToString(status) << ", t_end " << Num(t_end)
-     << " s, " << steps << " steps, " << rhs_evals << " rhs evals, "
-     << jac_evals << " jacobian evals, " << restarts << " restarts, "
-     << Num(wall_time) << " s wall";
+  os << "simulation: " << ToString(status) << ", t_end " << Num(t_end) << " s, "
+     << steps << " steps, " << rhs_evals << " rhs evals, " << jac_evals
+     << " jacobian evals, " << restarts << " restarts, " << Num(wall_time)
+     << " s wall";
   if (end_stop_contact) {
     os << "; piston touched an end stop first at t = "
        << Num(first_contact_time) << " s";
@@ -91,9 +91,9 @@ std::string FormatTrajectoryCsv(const Trajectory& tr) {
   for (std::size_t k = 0; k < tr.t.size(); ++k) {
     const State& x = tr.x[k];
     const int n = std::snprintf(
-        buf, sizeof buf, "%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n",
-        tr.t[k], tr.u[k], x[kXp], x[kVp], tr.accel[k], x[kP1], x[kP2], x[kXs],
-        x[kVs]);
+        buf, sizeof buf,
+        "%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n", tr.t[k],
+        tr.u[k], x[kXp], x[kVp], tr.accel[k], x[kP1], x[kP2], x[kXs], x[kVs]);
     out.append(buf, static_cast<std::size_t>(n));
   }
   return out;
@@ -185,13 +185,26 @@ struct Simulator::Impl {
     return in;
   }
 
+  // With an ideal spool the spool states are not integrated: they are the
+  // static response to the applied voltage.
+  void ApplyIdealSpool(const DriveInput& in, double* x) const {
+    const double u = DriveModel::SaturatedVoltage(params.values(), in.u);
+    x[kXs] =
+        0.3 * params[Param::kForceGain] * u / params[Param::kSpringStiffness];
+    x[kVs] = 0.0;
+  }
+
   static int Rhs(realtype t, N_Vector yv, N_Vector ydot, void* data) {
     auto* self = static_cast<Impl*>(data);
-    const double* x = N_VGetArrayPointer(yv);
+    double x[kNumStates];
+    const double* y = N_VGetArrayPointer(yv);
+    for (int i = 0; i < kNumStates; ++i) x[i] = y[i];
     double* dx = N_VGetArrayPointer(ydot);
     const DriveInput in = self->InputAt(t);
+    if (self->options.ideal_spool) self->ApplyIdealSpool(in, x);
     DriveModel::Derivatives<double>(self->params.values(), x, in.u, in.force,
                                     dx, nullptr);
+    if (self->options.ideal_spool) dx[kXs] = dx[kVs] = 0.0;
     for (int i = 0; i < kNumStates; ++i) {
       // A recoverable error: CVODES retries with a smaller step.
       if (!std::isfinite(dx[i])) return 1;
@@ -203,9 +216,18 @@ struct Simulator::Impl {
                  void* data, N_Vector, N_Vector, N_Vector) {
     auto* self = static_cast<Impl*>(data);
     const DriveInput in = self->InputAt(t);
+    double x[kNumStates];
+    const double* y = N_VGetArrayPointer(yv);
+    for (int i = 0; i < kNumStates; ++i) x[i] = y[i];
+    if (self->options.ideal_spool) self->ApplyIdealSpool(in, x);
     Jacobian j;
-    DriveModel::StateJacobian(self->params.values(), N_VGetArrayPointer(yv),
-                              in.u, in.force, &j);
+    DriveModel::StateJacobian(self->params.values(), x, in.u, in.force, &j);
+    if (self->options.ideal_spool) {
+      // The spool states are inputs now, not unknowns.
+      for (int r = 0; r < kNumStates; ++r) j[r][kXs] = j[r][kVs] = 0.0;
+      j[kXs].fill(0.0);
+      j[kVs].fill(0.0);
+    }
     for (int r = 0; r < kNumStates; ++r) {
       for (int c = 0; c < kNumStates; ++c) {
         if (!std::isfinite(j[r][c])) return 1;
@@ -255,8 +277,10 @@ struct Simulator::Impl {
     long v = 0;
     void* m = mem.get();
     s->steps = steps + (CVodeGetNumSteps(m, &v) == CV_SUCCESS ? v : 0);
-    s->rhs_evals = rhs_evals + (CVodeGetNumRhsEvals(m, &v) == CV_SUCCESS ? v : 0);
-    s->jac_evals = jac_evals + (CVodeGetNumJacEvals(m, &v) == CV_SUCCESS ? v : 0);
+    s->rhs_evals =
+        rhs_evals + (CVodeGetNumRhsEvals(m, &v) == CV_SUCCESS ? v : 0);
+    s->jac_evals =
+        jac_evals + (CVodeGetNumJacEvals(m, &v) == CV_SUCCESS ? v : 0);
     s->error_test_failures =
         err_fails + (CVodeGetNumErrTestFails(m, &v) == CV_SUCCESS ? v : 0);
     s->restarts = restarts;
@@ -320,10 +344,9 @@ struct Simulator::Impl {
     long steps_taken = 0;
     while (t_internal < t_out) {
       if (++steps_taken > options.max_steps) {
-        last_error = "more than max_steps = " +
-                     std::to_string(options.max_steps) +
-                     " internal steps before the output at t = " + Num(t_out) +
-                     " s";
+        last_error =
+            "more than max_steps = " + std::to_string(options.max_steps) +
+            " internal steps before the output at t = " + Num(t_out) + " s";
         return HandleFlag(CV_TOO_MUCH_WORK, t_internal, s);
       }
       realtype t_ret = t_internal;
@@ -340,7 +363,8 @@ struct Simulator::Impl {
   }
 };
 
-Simulator::Simulator(const Parameters& params, const SimulatorOptions& options) {
+Simulator::Simulator(const Parameters& params,
+                     const SimulatorOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) {
     throw std::invalid_argument("invalid simulator options: " + error);
@@ -365,8 +389,8 @@ SimulationSummary Simulator::AdvanceTo(double t1, const DriveInput& input,
   const auto start = std::chrono::steady_clock::now();
   if (!(t1 >= im.t_current) || !std::isfinite(t1)) {
     s.status = SimulationStatus::kInvalidInput;
-    s.message = "AdvanceTo: t1 = " + Num(t1) + " lies before t = " +
-                Num(im.t_current);
+    s.message =
+        "AdvanceTo: t1 = " + Num(t1) + " lies before t = " + Num(im.t_current);
     return s;
   }
   // A new constant input is a discontinuity: restart the BDF history.
@@ -381,6 +405,7 @@ SimulationSummary Simulator::AdvanceTo(double t1, const DriveInput& input,
   sundials::Check(CVodeSetStopTime(im.mem.get(), t1), "CVodeSetStopTime");
   if (im.IntegrateTo(t1, &s)) s.t_end = t1;
   for (int i = 0; i < kNumStates; ++i) (*x)[i] = im.y.data()[i];
+  if (im.options.ideal_spool) im.ApplyIdealSpool(input, x->data());
   im.FillCounters(&s);
   s.wall_time =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
@@ -417,8 +442,8 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
   for (int i = 0; i < kNumStates; ++i) {
     if (!std::isfinite(x0[i])) {
       s.status = SimulationStatus::kInvalidInput;
-      s.message = "initial state component " + std::to_string(i) +
-                  " is not finite";
+      s.message =
+          "initial state component " + std::to_string(i) + " is not finite";
       return finish();
     }
   }
@@ -442,10 +467,12 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
       sundials::Check(CVodeSetStopTime(im.mem.get(), stop), "CVodeSetStopTime");
     }
   };
-  auto record = [&](double t, const State& x) {
+  auto record = [&](double t, State x) {
     DriveInput in;
     in.u = u.Value(t);
-    in.force = force != nullptr ? force->Value(t) : im.params[Param::kLoadForce];
+    in.force =
+        force != nullptr ? force->Value(t) : im.params[Param::kLoadForce];
+    if (im.options.ideal_spool) im.ApplyIdealSpool(in, x.data());
     State dx;
     DriveModel::Derivatives<double>(im.params.values(), x.data(), in.u,
                                     in.force, dx.data(), nullptr);

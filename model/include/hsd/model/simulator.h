@@ -38,6 +38,10 @@ struct SimulatorOptions {
   long max_steps = 200000;
   // End-stop handling.
   EndStopPolicy end_stop = EndStopPolicy::kContact;
+  // An ideal spool follows its static position x_s = 0.3 K_e u / c_s at
+  // once (v_s = 0): the spool lag is removed, for checks of the linearising
+  // controller against its linear closed loop.
+  bool ideal_spool = false;
 
   // Returns false and names the first bad field in *error.
   bool IsValid(std::string* error) const;
@@ -54,14 +58,14 @@ std::string ToString(SimulationStatus status);
 
 struct SimulationSummary {
   SimulationStatus status = SimulationStatus::kSuccess;
-  std::string message;     // empty on success
-  double t_end = 0;        // time reached [s]
-  int solver_flag = 0;     // CVODES return flag of the failure (0 if none)
-  long steps = 0;          // internal steps
-  long rhs_evals = 0;      // right-hand-side evaluations
-  long jac_evals = 0;      // Jacobian evaluations
+  std::string message;  // empty on success
+  double t_end = 0;     // time reached [s]
+  int solver_flag = 0;  // CVODES return flag of the failure (0 if none)
+  long steps = 0;       // internal steps
+  long rhs_evals = 0;   // right-hand-side evaluations
+  long jac_evals = 0;   // Jacobian evaluations
   long error_test_failures = 0;
-  long restarts = 0;             // re-initialisations at input breakpoints
+  long restarts = 0;              // re-initialisations at input breakpoints
   bool end_stop_contact = false;  // did the piston touch a stop?
   double first_contact_time = 0;  // [s], when end_stop_contact
   double wall_time = 0;           // [s]
@@ -74,10 +78,10 @@ struct SimulationSummary {
 // States at the output times, with the applied (saturated) coil voltage and
 // the piston acceleration there.
 struct Trajectory {
-  std::vector<double> t;       // [s]
-  std::vector<State> x;        // [m, m/s, Pa, Pa, m, m/s]
-  std::vector<double> u;       // applied coil voltage [V]
-  std::vector<double> accel;   // piston acceleration [m/s^2]
+  std::vector<double> t;      // [s]
+  std::vector<State> x;       // [m, m/s, Pa, Pa, m, m/s]
+  std::vector<double> u;      // applied coil voltage [V]
+  std::vector<double> accel;  // piston acceleration [m/s^2]
   void Clear();
 };
 
