@@ -37,6 +37,10 @@ find_package(Ceres 2.0 REQUIRED)
 find_package(NLopt REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
+# Not in the original stack: JSON for report.json and log sidecars
+# (nlohmann-json3-dev), SHA-256 of input files (libssl-dev); see README.
+find_package(nlohmann_json 3 REQUIRED)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 find_package(Threads REQUIRED)
 find_path(FCCP_INCLUDE_DIR libfccp/csv.h REQUIRED)
 

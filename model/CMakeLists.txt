@@ -6,4 +6,5 @@ target_include_directories(hsd_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
 target_link_libraries(hsd_model
   PUBLIC SUNDIALS::cvodes_shared SUNDIALS::nvecserial_shared
          SUNDIALS::sunmatrixdense_shared SUNDIALS::sunlinsoldense_shared
-  PRIVATE tomlplusplus::tomlplusplus Threads::Threads)
+         nlohmann_json::nlohmann_json
+  PRIVATE tomlplusplus::tomlplusplus OpenSSL::Crypto Threads::Threads)
