@@ -86,7 +86,7 @@ SimulationSummary RunClosedLoop(const Parameters& plant, Controller& controller,
     total.rhs_evals += s.rhs_evals;
     total.jac_evals += s.jac_evals;
     total.error_test_failures += s.error_test_failures;
-    total.restarts += 1;
+    total.restarts += s.restarts;
     if (s.end_stop_contact && !total.end_stop_contact) {
       total.end_stop_contact = true;
       total.first_contact_time = s.first_contact_time;

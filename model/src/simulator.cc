@@ -8,6 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "hsd/model/spool.h"
 #include "hsd/model/sundials_raii.h"
 
 namespace hsd {
@@ -111,6 +112,219 @@ std::vector<double> UniformTimes(double t0, double t_end, double dt) {
   return t;
 }
 
+// The closed-loop path: with the coil voltage held over each sample, the
+// spool has a closed form (ExactSpool), so only the four hydraulic states
+// are integrated, and the integrator is not restarted when the voltage
+// changes: the spool position it sees is continuously differentiable across
+// samples, unlike the spool acceleration the six-state system would see.
+// The integrator is restarted only when the load force jumps.
+class HeldInputIntegrator {
+ public:
+  static constexpr int kN = 4;
+
+  HeldInputIntegrator(const Parameters& params, const SimulatorOptions& o)
+      : params_(params),
+        options_(o),
+        spool_(params),
+        y_(kN, ctx_.get()),
+        atol_(kN, ctx_.get()),
+        jac_matrix_(kN, ctx_.get()),
+        solver_(y_, jac_matrix_, ctx_.get()),
+        mem_(ctx_.get()) {
+    for (int i = 0; i < kN; ++i) {
+      y_.data()[i] = 0;
+      atol_.data()[i] = o.atol[i];
+    }
+    void* m = mem_.get();
+    sundials::Check(CVodeInit(m, &Rhs, 0.0, y_.get()), "CVodeInit");
+    sundials::Check(CVodeSetUserData(m, this), "CVodeSetUserData");
+    sundials::Check(CVodeSVtolerances(m, o.rtol, atol_.get()),
+                    "CVodeSVtolerances");
+    sundials::Check(CVodeSetLinearSolver(m, solver_.get(), jac_matrix_.get()),
+                    "CVodeSetLinearSolver");
+    sundials::Check(CVodeSetJacFn(m, &Jac), "CVodeSetJacFn");
+    sundials::Check(CVodeSetMaxNumSteps(m, o.max_steps), "CVodeSetMaxNumSteps");
+    if (o.max_step > 0) {
+      sundials::Check(CVodeSetMaxStep(m, o.max_step), "CVodeSetMaxStep");
+    }
+    sundials::Check(CVodeSetErrHandlerFn(m, &ErrorHandler, this),
+                    "CVodeSetErrHandlerFn");
+    sundials::Check(CVodeRootInit(m, 2, &Roots), "CVodeRootInit");
+    int directions[2] = {-1, 1};
+    sundials::Check(CVodeSetRootDirection(m, directions),
+                    "CVodeSetRootDirection");
+  }
+
+  void Invalidate() { fresh_ = false; }
+
+  // Advances the state x from t to t1 with the input held; fills the
+  // counters of this interval into *s. Returns false on failure.
+  bool Advance(double t, double t1, const DriveInput& in, State* x,
+               SimulationSummary* s) {
+    void* m = mem_.get();
+    if (!fresh_ || in.force != input_.force || t != t_now_) {
+      for (int i = 0; i < kN; ++i) y_.data()[i] = (*x)[i];
+      sundials::Check(CVodeReInit(m, t, y_.get()), "CVodeReInit");
+      AddCounters(&base_);
+      fresh_ = true;
+      ++s->restarts;
+    }
+    spool0_ = {(*x)[kXs], (*x)[kVs]};
+    input_ = in;
+    t_hold_ = t;
+    sundials::Check(CVodeSetStopTime(m, t1), "CVodeSetStopTime");
+    const Counters before = Totals();
+    double t_now = t;
+    while (t_now < t1) {
+      realtype t_ret = t_now;
+      last_error_.clear();
+      const int flag = CVode(m, t1, y_.get(), &t_ret, CV_NORMAL);
+      if (flag < 0) {
+        fresh_ = false;
+        realtype t_fail = t_now;
+        CVodeGetCurrentTime(m, &t_fail);
+        s->status = SimulationStatus::kSolverFailure;
+        s->solver_flag = flag;
+        s->t_end = t_fail;
+        s->message = "CVODES failed at t = " + Num(t_fail) + " s with " +
+                     sundials::FlagName(flag) +
+                     (last_error_.empty() ? "" : " (" + last_error_ + ")");
+        return Finish(before, s);
+      }
+      t_now = t_ret;
+      if (flag == CV_ROOT_RETURN) {
+        if (!s->end_stop_contact) {
+          s->end_stop_contact = true;
+          s->first_contact_time = t_ret;
+        }
+        if (options_.end_stop == EndStopPolicy::kError) {
+          int found[2] = {0, 0};
+          CVodeGetRootInfo(m, found);
+          fresh_ = false;
+          s->status = SimulationStatus::kEndStop;
+          s->t_end = t_ret;
+          s->message = std::string("piston reached the end stop at x_p = ") +
+                       (found[0] != 0 ? "0" : Num(params_[Param::kStroke])) +
+                       " m at t = " + Num(t_ret) + " s";
+          for (int i = 0; i < kN; ++i) (*x)[i] = y_.data()[i];
+          const SpoolState sp = SpoolAt(t_ret);
+          (*x)[kXs] = sp.x;
+          (*x)[kVs] = sp.v;
+          return Finish(before, s);
+        }
+      }
+    }
+    t_now_ = t1;
+    for (int i = 0; i < kN; ++i) (*x)[i] = y_.data()[i];
+    const SpoolState sp = SpoolAt(t1);
+    (*x)[kXs] = sp.x;
+    (*x)[kVs] = sp.v;
+    s->t_end = t1;
+    return Finish(before, s);
+  }
+
+ private:
+  struct Counters {
+    long steps = 0, rhs = 0, jac = 0, etf = 0;
+  };
+
+  void AddCounters(Counters* c) const {
+    long v = 0;
+    void* m = mem_.get();
+    if (CVodeGetNumSteps(m, &v) == CV_SUCCESS) c->steps += v;
+    if (CVodeGetNumRhsEvals(m, &v) == CV_SUCCESS) c->rhs += v;
+    if (CVodeGetNumJacEvals(m, &v) == CV_SUCCESS) c->jac += v;
+    if (CVodeGetNumErrTestFails(m, &v) == CV_SUCCESS) c->etf += v;
+  }
+  Counters Totals() const {
+    Counters c = base_;
+    AddCounters(&c);
+    return c;
+  }
+  bool Finish(const Counters& before, SimulationSummary* s) const {
+    const Counters after = Totals();
+    s->steps += after.steps - before.steps;
+    s->rhs_evals += after.rhs - before.rhs;
+    s->jac_evals += after.jac - before.jac;
+    s->error_test_failures += after.etf - before.etf;
+    return s->ok();
+  }
+
+  SpoolState SpoolAt(double t) const {
+    if (options_.ideal_spool) return {spool_.StaticPosition(input_.u), 0.0};
+    return spool_.Propagate(spool0_, input_.u, std::max(0.0, t - t_hold_));
+  }
+
+  void FullState(double t, const double* y, double* x) const {
+    for (int i = 0; i < kN; ++i) x[i] = y[i];
+    const SpoolState sp = SpoolAt(t);
+    x[kXs] = sp.x;
+    x[kVs] = sp.v;
+  }
+
+  static int Rhs(realtype t, N_Vector yv, N_Vector ydot, void* data) {
+    auto* self = static_cast<HeldInputIntegrator*>(data);
+    double x[kNumStates], dx[kNumStates];
+    self->FullState(t, N_VGetArrayPointer(yv), x);
+    DriveModel::Derivatives<double>(self->params_.values(), x, self->input_.u,
+                                    self->input_.force, dx, nullptr);
+    double* out = N_VGetArrayPointer(ydot);
+    for (int i = 0; i < kN; ++i) {
+      if (!std::isfinite(dx[i])) return 1;
+      out[i] = dx[i];
+    }
+    return 0;
+  }
+
+  static int Jac(realtype t, N_Vector yv, N_Vector, SUNMatrix jm, void* data,
+                 N_Vector, N_Vector, N_Vector) {
+    auto* self = static_cast<HeldInputIntegrator*>(data);
+    double x[kNumStates];
+    self->FullState(t, N_VGetArrayPointer(yv), x);
+    Jacobian j;
+    DriveModel::StateJacobian(self->params_.values(), x, self->input_.u,
+                              self->input_.force, &j);
+    for (int r = 0; r < kN; ++r) {
+      for (int c = 0; c < kN; ++c) {
+        if (!std::isfinite(j[r][c])) return 1;
+        SM_ELEMENT_D(jm, r, c) = j[r][c];
+      }
+    }
+    return 0;
+  }
+
+  static int Roots(realtype, N_Vector yv, realtype* g, void* data) {
+    auto* self = static_cast<HeldInputIntegrator*>(data);
+    const double xp = N_VGetArrayPointer(yv)[kXp];
+    g[0] = xp;
+    g[1] = xp - self->params_[Param::kStroke];
+    return 0;
+  }
+
+  static void ErrorHandler(int, const char* module, const char* function,
+                           char* msg, void* data) {
+    auto* self = static_cast<HeldInputIntegrator*>(data);
+    self->last_error_ = std::string(module) + "::" + function + ": " + msg;
+  }
+
+  const Parameters& params_;
+  SimulatorOptions options_;
+  ExactSpool spool_;
+  sundials::Context ctx_;
+  sundials::Vector y_;
+  sundials::Vector atol_;
+  sundials::DenseMatrix jac_matrix_;
+  sundials::DenseLinearSolver solver_;
+  sundials::CvodeMemory mem_;
+  bool fresh_ = false;  // does the CVODES history belong to this run?
+  double t_now_ = 0;
+  DriveInput input_;
+  SpoolState spool0_;
+  double t_hold_ = 0;
+  Counters base_;
+  std::string last_error_;
+};
+
 struct Simulator::Impl {
   Parameters params;
   SimulatorOptions options;
@@ -120,7 +334,9 @@ struct Simulator::Impl {
   sundials::DenseMatrix jac_matrix;
   sundials::DenseLinearSolver solver;
   sundials::CvodeMemory mem;
-  sundials::Vector interp;  // interpolated output state
+  sundials::Vector interp;                    // interpolated output state
+  std::unique_ptr<HeldInputIntegrator> held;  // made on first AdvanceTo
+  State held_state{};  // state of the held-input path at t_current
 
   // What drives the right-hand side now: either signals or a constant input.
   const Signal* u_signal = nullptr;
@@ -380,6 +596,8 @@ const Parameters& Simulator::params() const { return impl_->params; }
 void Simulator::Reset(double t0, const State& x0) {
   impl_->ReInit(t0, x0.data());
   impl_->ResetCounters();
+  impl_->held_state = x0;
+  if (impl_->held) impl_->held->Invalidate();
 }
 
 SimulationSummary Simulator::AdvanceTo(double t1, const DriveInput& input,
@@ -387,13 +605,32 @@ SimulationSummary Simulator::AdvanceTo(double t1, const DriveInput& input,
   Impl& im = *impl_;
   SimulationSummary s;
   const auto start = std::chrono::steady_clock::now();
+  auto finish = [&]() {
+    s.wall_time =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+            .count();
+    return s;
+  };
   if (!(t1 >= im.t_current) || !std::isfinite(t1)) {
     s.status = SimulationStatus::kInvalidInput;
     s.message =
         "AdvanceTo: t1 = " + Num(t1) + " lies before t = " + Num(im.t_current);
-    return s;
+    return finish();
   }
-  // A new constant input is a discontinuity: restart the BDF history.
+  if (im.options.exact_spool_hold) {
+    if (!im.held) {
+      im.held = std::make_unique<HeldInputIntegrator>(im.params, im.options);
+    }
+    State xs = im.held_state;
+    if (im.held->Advance(im.t_current, t1, input, &xs, &s)) {
+      im.t_current = t1;
+    }
+    im.held_state = xs;
+    *x = xs;
+    return finish();
+  }
+  // Six-state path: a new constant input is a discontinuity of the spool
+  // acceleration, so the BDF history is restarted.
   double xnow[kNumStates];
   for (int i = 0; i < kNumStates; ++i) xnow[i] = im.y.data()[i];
   im.u_signal = nullptr;
@@ -407,10 +644,8 @@ SimulationSummary Simulator::AdvanceTo(double t1, const DriveInput& input,
   for (int i = 0; i < kNumStates; ++i) (*x)[i] = im.y.data()[i];
   if (im.options.ideal_spool) im.ApplyIdealSpool(input, x->data());
   im.FillCounters(&s);
-  s.wall_time =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-          .count();
-  return s;
+  s.restarts = 1;
+  return finish();
 }
 
 SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
