@@ -122,8 +122,7 @@ void AddSimulateCommand(CLI::App& app, Commands* commands) {
       "(--input, held constant between samples) or a built-in signal "
       "(--signal), and write the states as CSV.");
   sub->add_option("--params", o->params,
-                  "Parameter file (TOML); default: the nominal set")
-      ->check(CLI::ExistingFile);
+                  "Parameter file (TOML); default: the nominal set");
   sub->add_option("--set", o->overrides,
                   "Override one parameter, KEY=VALUE in SI units (repeatable)");
   sub->add_option("--input", o->input,

@@ -1,0 +1,175 @@
+// hsd simulate end to end: outputs, input files with unit mapping, and the
+// bad-input contract (clear message, non-zero exit, no partial output,
+// existing output untouched).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+
+#include "test_util.h"
+
+namespace hsd {
+namespace {
+
+using testing::ReadFile;
+using testing::RunHsd;
+using testing::TempDir;
+using testing::WriteFile;
+
+std::vector<std::vector<double>> ReadCsv(const std::string& path,
+                                         std::string* header) {
+  std::istringstream in(ReadFile(path));
+  std::getline(in, *header);
+  std::vector<std::vector<double>> rows;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<double> row;
+    std::istringstream ls(line);
+    std::string cell;
+    while (std::getline(ls, cell, ',')) row.push_back(std::stod(cell));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+TEST(CliSimulate, SignalRunWritesTheDocumentedColumns) {
+  TempDir dir;
+  const auto r = RunHsd(
+      "simulate --signal step:amplitude=1,start=0.05 "
+      "--duration 0.5 --rate 200 --out " +
+      dir.File("sim.csv"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::string header;
+  const auto rows = ReadCsv(dir.File("sim.csv"), &header);
+  EXPECT_EQ(header, "t,u,x_p,v_p,a_p,p1,p2,x_s,v_s");
+  ASSERT_EQ(rows.size(), 101u);  // 0.5 s at 200 Hz, both ends
+  EXPECT_DOUBLE_EQ(rows[100][0], 0.5);
+  EXPECT_DOUBLE_EQ(rows[0][1], 0.0);
+  EXPECT_DOUBLE_EQ(rows[100][1], 1.0);
+  // The spool settles at 0.3 K_e u / c_s = 0.1 mm.
+  EXPECT_NEAR(rows[100][7], 1e-4, 1e-7);
+  EXPECT_NE(r.err.find("simulation: success"), std::string::npos);
+}
+
+TEST(CliSimulate, InputFileInMillisecondsAndMillivoltsEqualsTheSignal) {
+  TempDir dir;
+  // The same 1 V step at 50 ms, logged by a rig in ms and mV with its own
+  // column names, a comment header and ';' separators.
+  std::string log = "# rig 7, run 3\ntime_ms;coil_mV\n";
+  for (int k = 0; k <= 500; ++k) {
+    log += std::to_string(k) + ";" + (k >= 50 ? "1000" : "0") + "\n";
+  }
+  WriteFile(dir.File("u.csv"), log);
+  auto a = RunHsd("simulate --input " + dir.File("u.csv") +
+                  " --column t=time_ms:ms --column u=coil_mV:mV --rate 1000 "
+                  "--out " +
+                  dir.File("a.csv"));
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  auto b = RunHsd(
+      "simulate --signal step:amplitude=1,start=0.05 --duration 0.5 --out " +
+      dir.File("b.csv"));
+  ASSERT_EQ(b.exit_code, 0) << b.err;
+  std::string ha, hb;
+  const auto ra = ReadCsv(dir.File("a.csv"), &ha);
+  const auto rb = ReadCsv(dir.File("b.csv"), &hb);
+  ASSERT_EQ(ra.size(), rb.size());
+  for (std::size_t k = 0; k < ra.size(); ++k) {
+    // Same breakpoint, same held input: the runs differ only by the
+    // integrator's path, far below the 1e-7 m / 100 Pa level.
+    EXPECT_NEAR(ra[k][2], rb[k][2], 1e-7) << "row " << k;
+    EXPECT_NEAR(ra[k][5], rb[k][5], 100.0) << "row " << k;
+  }
+}
+
+struct BadCase {
+  const char* name;
+  std::string args;     // after "simulate"; {dir} is the temp folder
+  std::string message;  // expected on stderr
+  int exit_code;
+};
+
+std::string Expand(std::string s, const std::string& dir) {
+  for (std::size_t pos; (pos = s.find("{dir}")) != std::string::npos;) {
+    s.replace(pos, 5, dir);
+  }
+  return s;
+}
+
+class CliSimulateBadInput : public ::testing::TestWithParam<BadCase> {};
+
+TEST_P(CliSimulateBadInput, ClearErrorNoOutputExistingOutputKept) {
+  TempDir dir;
+  const std::string d = dir.path().string();
+  WriteFile(dir.File("bad_value.csv"), "t,u\n0,1\n0.001,abc\n");
+  WriteFile(dir.File("bad_time.csv"), "t,u\n0,1\n0.002,1\n0.001,1\n");
+  WriteFile(dir.File("no_u.csv"), "t,volts\n0,1\n0.001,1\n");
+  WriteFile(dir.File("unknown_key.toml"), "[load]\nmas = 100\n");
+  WriteFile(dir.File("bad_range.toml"), "[load]\nmass = -5\n");
+  WriteFile(dir.File("bad_syntax.toml"), "[load\nmass = 5\n");
+  const BadCase& c = GetParam();
+  const std::string out = dir.File("sim.csv");
+  // First: no file there, and none afterwards.
+  auto r = RunHsd("simulate " + Expand(c.args, d) + " --out " + out);
+  EXPECT_EQ(r.exit_code, c.exit_code) << r.err;
+  EXPECT_NE(r.err.find(Expand(c.message, d)), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(out));
+  // Second: an existing output keeps its bytes.
+  WriteFile(out, "previous content\n");
+  r = RunHsd("simulate " + Expand(c.args, d) + " --out " + out);
+  EXPECT_EQ(r.exit_code, c.exit_code);
+  EXPECT_EQ(ReadFile(out), "previous content\n");
+  // And no temporary file is left behind.
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir.path())) {
+    files += e.path().filename().string().rfind(".sim.csv.tmp", 0) == 0;
+  }
+  EXPECT_EQ(files, 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, CliSimulateBadInput,
+    ::testing::Values(
+        BadCase{"MissingParams", "--params {dir}/none.toml --signal step",
+                "hsd simulate: error: {dir}/none.toml: cannot open parameter "
+                "file: No such file or directory",
+                2},
+        BadCase{"UnknownKey", "--params {dir}/unknown_key.toml --signal step",
+                "{dir}/unknown_key.toml:2: unknown parameter 'load.mas' (did "
+                "you mean 'load.mass'?)",
+                2},
+        BadCase{"OutOfRange", "--params {dir}/bad_range.toml --signal step",
+                "{dir}/bad_range.toml:2: 'load.mass' = -5 is outside its "
+                "allowed range (0, inf) [kg]",
+                2},
+        BadCase{"TomlSyntax", "--params {dir}/bad_syntax.toml --signal step",
+                "{dir}/bad_syntax.toml:1:", 2},
+        BadCase{"NotANumber", "--input {dir}/bad_value.csv",
+                "hsd simulate: error: {dir}/bad_value.csv:3: column 'u': "
+                "value 'abc' is not a number",
+                2},
+        BadCase{"TimeNotIncreasing", "--input {dir}/bad_time.csv",
+                "{dir}/bad_time.csv:4: column 't':", 2},
+        BadCase{"MissingColumn", "--input {dir}/no_u.csv",
+                "{dir}/no_u.csv:1: column 'u'", 2},
+        BadCase{"UnknownSignal", "--signal sinus",
+                "unknown signal 'sinus' (did you mean 'sine'?)", 2},
+        BadCase{"BadOverride", "--signal step --set load.mass=-1",
+                "override 'load.mass=-1': 'load.mass' = -1 is outside its "
+                "allowed range (0, inf) [kg]",
+                2},
+        BadCase{"NeitherInput", "",
+                "give exactly one of --input FILE or "
+                "--signal SPEC",
+                2},
+        // A run that cannot finish: the stop policy ends it at the stop and
+        // the message names the time.
+        BadCase{"EndStop",
+                "--signal step:amplitude=10 --duration 2 --end-stops error",
+                "hsd simulate: error: piston reached the end stop at x_p = "
+                "0.2 m at t = ",
+                1}),
+    [](const auto& info) { return std::string(info.param.name); });
+
+}  // namespace
+}  // namespace hsd
