@@ -129,12 +129,13 @@ class HeldInputIntegrator {
         y_(kN, ctx_.get()),
         atol_(kN, ctx_.get()),
         jac_matrix_(kN, ctx_.get()),
-        solver_(y_, jac_matrix_, ctx_.get()),
+        solver_(kN, ctx_.get()),
         mem_(ctx_.get()) {
     for (int i = 0; i < kN; ++i) {
       y_.data()[i] = 0;
       atol_.data()[i] = o.atol[i];
     }
+    sundials::UseSmallVectorOps(y_.get());
     void* m = mem_.get();
     sundials::Check(CVodeInit(m, &Rhs, 0.0, y_.get()), "CVodeInit");
     sundials::Check(CVodeSetUserData(m, this), "CVodeSetUserData");
@@ -314,7 +315,7 @@ class HeldInputIntegrator {
   sundials::Vector y_;
   sundials::Vector atol_;
   sundials::DenseMatrix jac_matrix_;
-  sundials::DenseLinearSolver solver_;
+  sundials::SmallDenseLinearSolver solver_;
   sundials::CvodeMemory mem_;
   bool fresh_ = false;  // does the CVODES history belong to this run?
   double t_now_ = 0;
@@ -332,7 +333,7 @@ struct Simulator::Impl {
   sundials::Vector y;
   sundials::Vector atol;
   sundials::DenseMatrix jac_matrix;
-  sundials::DenseLinearSolver solver;
+  sundials::SmallDenseLinearSolver solver;
   sundials::CvodeMemory mem;
   sundials::Vector interp;                    // interpolated output state
   std::unique_ptr<HeldInputIntegrator> held;  // made on first AdvanceTo
@@ -343,6 +344,10 @@ struct Simulator::Impl {
   const Signal* force_signal = nullptr;
   double segment_end = kInf;  // the next breakpoint of the signals
   DriveInput constant_input;
+  // The last InputAt result (see there); NaN when invalid.
+  mutable double cached_t = std::numeric_limits<double>::quiet_NaN();
+  mutable double cached_segment_end = 0;
+  mutable DriveInput cached_input;
   double t_current = 0;
   std::string last_error;
 
@@ -356,13 +361,14 @@ struct Simulator::Impl {
         y(kNumStates, ctx.get()),
         atol(kNumStates, ctx.get()),
         jac_matrix(kNumStates, ctx.get()),
-        solver(y, jac_matrix, ctx.get()),
+        solver(kNumStates, ctx.get()),
         mem(ctx.get()),
         interp(kNumStates, ctx.get()) {
     for (int i = 0; i < kNumStates; ++i) {
       y.data()[i] = 0;
       atol.data()[i] = options.atol[i];
     }
+    sundials::UseSmallVectorOps(y.get());
     void* m = mem.get();
     sundials::Check(CVodeInit(m, &Impl::Rhs, 0.0, y.get()), "CVodeInit");
     sundials::Check(CVodeSetUserData(m, this), "CVodeSetUserData");
@@ -387,6 +393,9 @@ struct Simulator::Impl {
 
   DriveInput InputAt(double t) const {
     if (u_signal == nullptr) return constant_input;
+    // Newton iterations evaluate the right-hand side several times at the
+    // same t; a signal such as a multisine is worth evaluating once.
+    if (t == cached_t && segment_end == cached_segment_end) return cached_input;
     // Inside a segment the inputs are their values on [start, segment_end);
     // at segment_end itself the left limit still belongs to this segment.
     const bool at_end = t >= segment_end;
@@ -398,7 +407,13 @@ struct Simulator::Impl {
     } else {
       in.force = params[Param::kLoadForce];
     }
+    cached_t = t;
+    cached_segment_end = segment_end;
+    cached_input = in;
     return in;
+  }
+  void ClearInputCache() {
+    cached_t = std::numeric_limits<double>::quiet_NaN();
   }
 
   // With an ideal spool the spool states are not integrated: they are the
@@ -684,6 +699,7 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
   }
   im.u_signal = &u;
   im.force_signal = force;
+  im.ClearInputCache();
   im.ReInit(t0, x0.data());
   im.ResetCounters();
 

@@ -29,9 +29,10 @@ struct SimulatorOptions {
   // Relative tolerance of CVODES [-].
   double rtol = 1e-6;
   // Absolute tolerance per state [m, m/s, Pa, Pa, m, m/s]: two orders of
-  // magnitude below what a rig resolves (1 um position quantisation, 2e4 Pa
-  // pressure noise, 1 um/s velocity, 1 nm of a 1 mm spool stroke).
-  std::array<double, kNumStates> atol = {1e-8, 1e-6, 100.0, 100.0, 1e-9, 1e-6};
+  // magnitude below what a rig resolves (1 um position quantisation; the
+  // 1 mm/s velocity that 1 um over a 1 ms sample gives; 2e4 Pa pressure
+  // noise; 1 nm of a 1 mm spool stroke).
+  std::array<double, kNumStates> atol = {1e-8, 1e-5, 100.0, 100.0, 1e-9, 1e-6};
   // Largest internal step [s]; 0 leaves it to CVODES.
   double max_step = 0.0;
   // Most internal steps between two outputs or breakpoints [-].

@@ -98,6 +98,23 @@ class DenseLinearSolver {
   SUNLinearSolver ls_;
 };
 
+// A direct solver for dense systems of at most kMaxSize unknowns: LU with
+// partial pivoting written out for the small sizes of this model. The
+// generic SUNDIALS dense solver spends most of its time in loop overhead at
+// n = 4..6 (measured: 900 instructions per solve, against about 150 here).
+class SmallDenseLinearSolver {
+ public:
+  static constexpr int kMaxSize = 8;
+  SmallDenseLinearSolver(sunindextype n, SUNContext ctx);
+  ~SmallDenseLinearSolver();
+  SmallDenseLinearSolver(const SmallDenseLinearSolver&) = delete;
+  SmallDenseLinearSolver& operator=(const SmallDenseLinearSolver&) = delete;
+  SUNLinearSolver get() const { return ls_; }
+
+ private:
+  SUNLinearSolver ls_;
+};
+
 class CvodeMemory {
  public:
   explicit CvodeMemory(SUNContext ctx) : mem_(CVodeCreate(CV_BDF, ctx)) {
@@ -111,6 +128,10 @@ class CvodeMemory {
  private:
   void* mem_;
 };
+
+// Replaces the most called operations of a small serial vector (at most 64
+// elements) with plain loops; vectors cloned from it inherit them.
+void UseSmallVectorOps(N_Vector v);
 
 // The symbolic name of a CVODES return flag ("CV_TOO_MUCH_WORK").
 std::string FlagName(int flag);
