@@ -30,6 +30,7 @@ def _save(fig, path):
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=110)
+        os.chmod(tmp, 0o644)  # mkstemp makes it private; outputs are not
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
