@@ -44,8 +44,8 @@ CommandResult RunHsd(const std::string& args) {
   TempDir dir;
   const std::string out_path = dir.File("stdout");
   const std::string err_path = dir.File("stderr");
-  const std::string cmd = std::string("'") + HSD_BINARY + "' " + args +
-                          " >'" + out_path + "' 2>'" + err_path + "'";
+  const std::string cmd = std::string("'") + HSD_BINARY + "' " + args + " >'" +
+                          out_path + "' 2>'" + err_path + "'";
   const int status = std::system(cmd.c_str());
   CommandResult r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;

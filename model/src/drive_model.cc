@@ -32,8 +32,7 @@ void DriveModel::StateJacobian(const ParamVector<double>& p, const double* x,
   const double kw2 = at(Param::kExternalLeakage);
   const double m = at(Param::kLoadMass);
 
-  const double xp = x[kXp], vp = x[kVp], p1 = x[kP1], p2 = x[kP2],
-               xs = x[kXs];
+  const double xp = x[kXp], vp = x[kVp], p1 = x[kP1], p2 = x[kP2], xs = x[kXs];
   const double v1 = at(Param::kDeadVolume1) + a1 * xp;
   const double v2 = at(Param::kDeadVolume2) + a2 * (stroke - xp);
 
@@ -55,9 +54,9 @@ void DriveModel::StateJacobian(const ParamVector<double>& p, const double* x,
   const double qw2 = kw2 * p2;
 
   // Friction F_tc(v_p, p1, p2).
-  const double seal_half =
-      0.5 * at(Param::kSealCoefficient) * std::numbers::pi * at(Param::kBore) *
-      at(Param::kSealLength);
+  const double seal_half = 0.5 * at(Param::kSealCoefficient) *
+                           std::numbers::pi * at(Param::kBore) *
+                           at(Param::kSealLength);
   const double vst = at(Param::kStribeckVelocity);
   const double veps = at(Param::kSmoothingVelocity);
   const double r = vp / vst;

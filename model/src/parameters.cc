@@ -24,8 +24,9 @@ constexpr Bound kEx = Bound::kExclusive;
 const std::array<ParamSpec, kNumParams> kParameterTable = {{
     {Param::kSupplyPressure, "supply.pressure", "p_s", "supply pressure", "Pa",
      8.0e6, 0, kEx, kInf, kNo, true, false, "Table 2"},
-    {Param::kTankPressure, "supply.tank_pressure", "p_t", "tank (return) pressure",
-     "Pa", 0.0, 0, kIn, kInf, kNo, false, false, "paper: negligible"},
+    {Param::kTankPressure, "supply.tank_pressure", "p_t",
+     "tank (return) pressure", "Pa", 0.0, 0, kIn, kInf, kNo, false, false,
+     "paper: negligible"},
     {Param::kPistonArea, "cylinder.piston_area", "A1", "cap-side piston area",
      "m^2", 1.256e-3, 0, kEx, kInf, kNo, true, false, "Table 2 (40 mm bore)"},
     {Param::kAreaRatio, "cylinder.area_ratio", "kappa",
@@ -78,7 +79,8 @@ const std::array<ParamSpec, kNumParams> kParameterTable = {{
      "coil voltage saturation", "V", 10, 0, kEx, kInf, kNo, false, false,
      "assumed"},
     {Param::kLoadMass, "load.mass", "m_p", "moving mass (piston, rod, load)",
-     "kg", 100, 0, kEx, kInf, kNo, true, false, "Table 2 (20-125), Fig. 2 case"},
+     "kg", 100, 0, kEx, kInf, kNo, true, false,
+     "Table 2 (20-125), Fig. 2 case"},
     {Param::kLoadForce, "load.force", "F",
      "external load force opposing extension", "N", 0, -kInf, kNo, kInf, kNo,
      false, false, "assumed"},
@@ -133,12 +135,12 @@ const std::array<ParamSpec, kNumParams> kParameterTable = {{
     {Param::kGainA2, "controller.a2", "a2",
      "acceleration feedback gain of the linearised loop", "1/s", 75, 0, kEx,
      kInf, kNo, false, false, "triple pole at -25 rad/s"},
-    {Param::kGainKs, "controller.k_s", "k_s",
-     "outer position-error gain", "1/s^3", 15625, 0, kEx, kInf, kNo, false,
-     false, "triple pole at -25 rad/s"},
+    {Param::kGainKs, "controller.k_s", "k_s", "outer position-error gain",
+     "1/s^3", 15625, 0, kEx, kInf, kNo, false, false,
+     "triple pole at -25 rad/s"},
     {Param::kGainKi, "controller.k_i", "k_i",
-     "integral gain on the position error (0 = the paper's law)", "1/s^4", 0,
-     0, kIn, kInf, kNo, false, false, "extension, off by default"},
+     "integral gain on the position error (0 = the paper's law)", "1/s^4", 0, 0,
+     kIn, kInf, kNo, false, false, "extension, off by default"},
     {Param::kSampleTime, "controller.sample_time", "T_s",
      "controller sample time (zero-order hold)", "s", 1e-3, 0, kEx, 1, kIn,
      false, false, "MODEL.md default"},
@@ -156,8 +158,8 @@ std::size_t EditDistance(std::string_view a, std::string_view b) {
     row[0] = i;
     for (std::size_t j = 1; j <= b.size(); ++j) {
       const std::size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1,
-                         diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      row[j] = std::min(
+          {row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
       diag = up;
     }
   }
@@ -191,9 +193,9 @@ std::string SuggestKey(std::string_view key) {
     std::size_t d = EditDistance(key, s.key);
     // A key given without its section ("bulk_modulus") is close too.
     const std::string_view name = s.key.substr(s.key.find('.') + 1);
-    const std::string_view key_name =
-        key.find('.') == std::string_view::npos ? key
-                                                : key.substr(key.find('.') + 1);
+    const std::string_view key_name = key.find('.') == std::string_view::npos
+                                          ? key
+                                          : key.substr(key.find('.') + 1);
     d = std::min(d, EditDistance(key_name, name) + (key_name == key ? 0 : 1));
     if (d < best_d) {
       best_d = d;
@@ -310,7 +312,8 @@ std::array<double, 6> Parameters::InitialState() const {
   const double p1 = Get(Param::kInitialPressure1);
   double p2 = Get(Param::kInitialPressure2);
   if (std::isnan(p2)) p2 = p1 / Get(Param::kAreaRatio);
-  return {Get(Param::kInitialPosition), Get(Param::kInitialVelocity),
+  return {Get(Param::kInitialPosition),
+          Get(Param::kInitialVelocity),
           p1,
           p2,
           Get(Param::kInitialSpoolPosition),

@@ -19,9 +19,10 @@ SampledSignal::SampledSignal(std::vector<double> times,
                                   " is not finite");
     }
     if (k > 0 && !(times_[k] > times_[k - 1])) {
-      throw std::invalid_argument("signal times are not strictly increasing "
-                                  "at sample " +
-                                  std::to_string(k));
+      throw std::invalid_argument(
+          "signal times are not strictly increasing "
+          "at sample " +
+          std::to_string(k));
     }
   }
 }

@@ -84,13 +84,13 @@ class DriveModel {
   // Convenience for double parameters of this model.
   void Derivatives(const State& x, const DriveInput& in, State* dxdt) const {
     Derivatives<double>(params_.values(), x.data(), in.u, in.force,
-                                dxdt->data(), nullptr);
+                        dxdt->data(), nullptr);
   }
   DriveTerms<double> Terms(const State& x, const DriveInput& in) const {
     DriveTerms<double> t;
     State dx;
-    Derivatives<double>(params_.values(), x.data(), in.u, in.force,
-                                dx.data(), &t);
+    Derivatives<double>(params_.values(), x.data(), in.u, in.force, dx.data(),
+                        &t);
     return t;
   }
 
@@ -152,8 +152,8 @@ void DriveModel::Derivatives(const ParamVector<T>& p, const T* x, double u_raw,
   const T qw2 = at(Param::kExternalLeakage) * p2;
 
   // Friction: viscous + (Coulomb + Stribeck + seal) times a smoothed sign.
-  const T seal_area = std::numbers::pi * at(Param::kBore) *
-                      at(Param::kSealLength);
+  const T seal_area =
+      std::numbers::pi * at(Param::kBore) * at(Param::kSealLength);
   const T f_seal = at(Param::kSealCoefficient) * seal_area * 0.5 * (p1 + p2);
   const T ratio = vp / at(Param::kStribeckVelocity);
   const T f_dry = at(Param::kCoulombFriction) +
@@ -175,8 +175,8 @@ void DriveModel::Derivatives(const ParamVector<T>& p, const T* x, double u_raw,
     if (f < 0.0) stop = f;
   }
 
-  const T accel = (a1 * p1 - a2 * p2 - friction - force + stop) /
-                  at(Param::kLoadMass);
+  const T accel =
+      (a1 * p1 - a2 * p2 - friction - force + stop) / at(Param::kLoadMass);
 
   // The saturation limit is a fixed rig setting, never differentiated.
   const double u_max = internal::PrimalValue(at(Param::kMaxVoltage));
@@ -187,9 +187,10 @@ void DriveModel::Derivatives(const ParamVector<T>& p, const T* x, double u_raw,
   dxdt[kP1] = e / v1 * (q1 - a1 * vp - qw1);
   dxdt[kP2] = e / v2 * (-q2 + a2 * vp + qw1 - qw2);
   dxdt[kXs] = vs;
-  dxdt[kVs] = (0.3 * at(Param::kForceGain) * u -
-               at(Param::kSpringStiffness) * xs - at(Param::kSpoolDamping) * vs) /
-              at(Param::kSpoolMass);
+  dxdt[kVs] =
+      (0.3 * at(Param::kForceGain) * u - at(Param::kSpringStiffness) * xs -
+       at(Param::kSpoolDamping) * vs) /
+      at(Param::kSpoolMass);
 
   if (terms != nullptr) {
     terms->v1 = v1;

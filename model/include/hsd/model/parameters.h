@@ -81,8 +81,8 @@ struct ParamSpec {
   Bound min_kind;
   double max;  // upper bound (see max_kind)
   Bound max_kind;
-  bool required;     // must a parameter file give it?
-  bool log_scale;    // positive and spans decades: fitted on a log scale
+  bool required;            // must a parameter file give it?
+  bool log_scale;           // positive and spans decades: fitted on a log scale
   std::string_view source;  // where the nominal value comes from
 };
 
