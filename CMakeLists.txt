@@ -13,6 +13,7 @@ option(HSD_WERROR "Treat warnings as errors" ON)
 option(HSD_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(HSD_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(HSD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(HSD_FUZZ "Build only the libraries and the libFuzzer targets (clang)" OFF)
 
 add_compile_options(-Wall -Wextra)
 # GCC 12 reports -Wrestrict falsely on std::string concatenation at -O2 and
@@ -23,10 +24,14 @@ endif()
 if(HSD_WERROR)
   add_compile_options(-Werror)
 endif()
-if(HSD_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
-                      -fno-omit-frame-pointer)
+if(HSD_SANITIZE OR HSD_FUZZ)
+  # -O1 keeps the instrumented suite fast without hiding reports.
+  add_compile_options(-O1 -g -fsanitize=address,undefined
+                      -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
+endif()
+if(HSD_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -47,6 +52,10 @@ find_path(FCCP_INCLUDE_DIR libfccp/csv.h REQUIRED)
 add_compile_definitions(HSD_VERSION="${PROJECT_VERSION}")
 
 add_subdirectory(model)
+if(HSD_FUZZ)
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
 foreach(dir controller identify)
   if(EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})

@@ -1,9 +1,15 @@
 #!/usr/bin/env bash
 # The test command: installs what is missing, checks formatting, builds with
 # -Wall -Wextra -Werror and runs every test through CTest (unit and physics
-# tests, CLI tests, the notebooks executed headless).
+# tests, CLI tests, the notebooks executed headless); then runs the unit
+# tests again under AddressSanitizer + UndefinedBehaviorSanitizer, and each
+# libFuzzer target for a bounded time. Any failure, sanitizer report or
+# fuzzer crash fails the run.
+#   HSD_FUZZ_SECONDS  seconds per fuzz target (default 30)
+#   HSD_SKIP_SANITIZERS=1, HSD_SKIP_FUZZ=1  skip those passes (local use)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+jobs="$(nproc)"
 
 bash tools/setup.sh
 
@@ -11,4 +17,25 @@ echo "test: clang-format --dry-run -Werror" >&2
 git ls-files -- '*.h' '*.cc' | xargs clang-format --dry-run -Werror
 
 build_dir="${HSD_BUILD_DIR:-build}"
-ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)"
+ctest --test-dir "$build_dir" --output-on-failure -j "$jobs"
+
+if [ "${HSD_SKIP_SANITIZERS:-0}" != 1 ]; then
+  echo "test: AddressSanitizer + UndefinedBehaviorSanitizer build" >&2
+  cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DHSD_SANITIZE=ON \
+    -DHSD_BUILD_BENCH=OFF >/dev/null
+  cmake --build build-asan -j "$jobs"
+  exclude="$(sed -e 's/#.*//' -e 's/[[:space:]]*$//' tests/sanitizer_excluded.txt |
+             grep -v '^$' | paste -sd '|' -)"
+  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:halt_on_error=1 \
+  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    ctest --test-dir build-asan --output-on-failure -j "$jobs" -E "$exclude"
+fi
+
+if [ "${HSD_SKIP_FUZZ:-0}" != 1 ]; then
+  echo "test: libFuzzer targets, ${HSD_FUZZ_SECONDS:-30} s each" >&2
+  CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=Debug -DHSD_FUZZ=ON \
+    -DHSD_WERROR=OFF >/dev/null
+  cmake --build build-fuzz -j "$jobs"
+  bash tools/fuzz.sh "${HSD_FUZZ_SECONDS:-30}"
+fi
+echo "test: all passes green" >&2
