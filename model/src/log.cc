@@ -532,6 +532,12 @@ Log ReadWithSeparator(const std::string& path, const Header& header,
                          std::to_string(last_line) +
                          "; the time must increase strictly");
     }
+    if (log.num_rows >= options.max_rows) {
+      throw LogError(path, line, "",
+                     "the log has more than " +
+                         std::to_string(options.max_rows) +
+                         " data rows (max_rows); split it into shorter logs");
+    }
     last_time = row[kT];
     last_line = line;
     last_time_text = fields[kT];
@@ -688,6 +694,10 @@ bool LogReadOptions::IsValid(std::string* error) const {
                std::to_string(Index(c)) + ")";
       return false;
     }
+  }
+  if (max_rows < 1) {
+    *error = "max_rows must be at least 1, not " + std::to_string(max_rows);
+    return false;
   }
   return true;
 }

@@ -114,8 +114,14 @@ struct LogReadOptions {
   // NaN; when false, either is an error naming the line.
   bool drop_missing = false;
 
+  // Most data rows read [-]. A longer log is an error, not an unbounded
+  // allocation: the values take 8 bytes per present channel and row plus 4
+  // bytes for the row's line number, about 220 MB for 5 million rows of the
+  // five required channels (83 minutes at 1 kHz).
+  long max_rows = 5'000'000;
+
   // False, with the reason in *error, for a separator other than the ones
-  // above or an out-of-range channel.
+  // above, an out-of-range channel or max_rows < 1.
   bool IsValid(std::string* error) const;
 };
 
