@@ -20,8 +20,9 @@ struct SimulateOptions {
   std::vector<std::string> columns;
   std::string separator;
   std::string signal;
-  double duration = 0;  // 0: the input's span, or 1 s for --signal
-  double rate = 1000;   // output rate [Hz]
+  double duration = 0;      // 0: the input's span, or 1 s for --signal
+  double rate = 1000;       // output rate [Hz]
+  bool rate_given = false;  // else --input runs output at the log's times
   double rtol = SimulatorOptions().rtol;
   std::string end_stops = "contact";
   std::string out;
@@ -38,6 +39,7 @@ int RunSimulate(const SimulateOptions& o) {
   std::unique_ptr<Signal> force;
   double t0 = 0;
   double t_end = 0;
+  std::vector<double> times;
   Parameters params;
   try {
     params = LoadParameters(o.params, o.overrides);
@@ -66,6 +68,11 @@ int RunSimulate(const SimulateOptions& o) {
       t0 = t.front();
       t_end = o.duration > 0 ? t0 + o.duration : t.back();
       u = std::make_unique<SampledSignal>(t, log.get(Channel::kU));
+      if (!o.rate_given) {
+        for (double tk : t) {
+          if (tk <= t_end) times.push_back(tk);
+        }
+      }
       if (log.has(Channel::kForce)) {
         force = std::make_unique<SampledSignal>(t, log.get(Channel::kForce));
       }
@@ -85,7 +92,7 @@ int RunSimulate(const SimulateOptions& o) {
     return kExitBadInput;
   }
 
-  const std::vector<double> times = UniformTimes(t0, t_end, 1.0 / o.rate);
+  if (times.empty()) times = UniformTimes(t0, t_end, 1.0 / o.rate);
   Simulator sim(params, sim_options);
   Trajectory trajectory;
   State x0;
@@ -140,8 +147,9 @@ void AddSimulateCommand(CLI::App& app, Commands* commands) {
   sub->add_option("--duration", o->duration,
                   "Run length [s]; default: the span of --input, or 1 s")
       ->check(CLI::NonNegativeNumber);
-  sub->add_option("--rate", o->rate, "Output sample rate [Hz]")
-      ->capture_default_str()
+  sub->add_option("--rate", o->rate,
+                  "Output sample rate [Hz]; default 1000 with --signal, one "
+                  "row per input sample with --input")
       ->check(CLI::PositiveNumber);
   sub->add_option("--rtol", o->rtol, "Relative tolerance of CVODES")
       ->capture_default_str();
@@ -155,7 +163,10 @@ void AddSimulateCommand(CLI::App& app, Commands* commands) {
       ->required();
   sub->add_flag("--quiet", o->quiet, "No summary line on stderr");
   sub->footer("\nBuilt-in signals (--signal):\n" + SignalSpecHelp());
-  commands->entries.emplace_back(sub, [o] { return RunSimulate(*o); });
+  commands->entries.emplace_back(sub, [o, sub] {
+    o->rate_given = sub->count("--rate") > 0;
+    return RunSimulate(*o);
+  });
 }
 
 }  // namespace hsd::app

@@ -82,6 +82,22 @@ TEST(CliSimulate, InputFileInMillisecondsAndMillivoltsEqualsTheSignal) {
   }
 }
 
+TEST(CliSimulate, InputRunsOutputOneRowPerInputSampleByDefault) {
+  TempDir dir;
+  WriteFile(dir.File("u.csv"), "t,u\n0,0\n0.002,1\n0.005,1\n0.01,-1\n");
+  const auto r = RunHsd("simulate --quiet --input " + dir.File("u.csv") +
+                        " --out " + dir.File("o.csv"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::string header;
+  const auto rows = ReadCsv(dir.File("o.csv"), &header);
+  ASSERT_EQ(rows.size(), 4u);
+  EXPECT_DOUBLE_EQ(rows[1][0], 0.002);
+  EXPECT_DOUBLE_EQ(rows[3][0], 0.01);
+  // The held voltage of each row is the input's sample there.
+  EXPECT_DOUBLE_EQ(rows[1][1], 1.0);
+  EXPECT_DOUBLE_EQ(rows[3][1], -1.0);
+}
+
 struct BadCase {
   const char* name;
   std::string args;     // after "simulate"; {dir} is the temp folder
