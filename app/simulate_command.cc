@@ -24,6 +24,7 @@ struct SimulateOptions {
   double rate = 1000;       // output rate [Hz]
   bool rate_given = false;  // else --input runs output at the log's times
   double rtol = SimulatorOptions().rtol;
+  double atol_scale = 1.0;
   std::string end_stops = "contact";
   std::string out;
   bool quiet = false;
@@ -33,6 +34,7 @@ int RunSimulate(const SimulateOptions& o) {
   const char* cmd = "simulate";
   SimulatorOptions sim_options;
   sim_options.rtol = o.rtol;
+  for (double& a : sim_options.atol) a *= o.atol_scale;
   sim_options.end_stop =
       o.end_stops == "error" ? EndStopPolicy::kError : EndStopPolicy::kContact;
   std::unique_ptr<Signal> u;
@@ -153,6 +155,11 @@ void AddSimulateCommand(CLI::App& app, Commands* commands) {
       ->check(CLI::PositiveNumber);
   sub->add_option("--rtol", o->rtol, "Relative tolerance of CVODES")
       ->capture_default_str();
+  sub->add_option("--atol-scale", o->atol_scale,
+                  "Factor on the default absolute tolerances (1e-8 m, "
+                  "1e-5 m/s, 100 Pa, 100 Pa, 1e-9 m, 1e-6 m/s)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   sub->add_option("--end-stops", o->end_stops,
                   "End stops: 'contact' (stiff spring-damper, default) or "
                   "'error' (stop the run when x_p reaches 0 or L)")

@@ -29,3 +29,17 @@ foreach(nb figure2)
     ENVIRONMENT "HSD_BIN=$<TARGET_FILE:hsd>;HSD_NOTEBOOK_OUT=${CMAKE_BINARY_DIR}/notebooks;PYDEVD_DISABLE_FILE_VALIDATION=1"
     TIMEOUT 900)
 endforeach()
+
+# The bundled rig logs of datasets/ regenerate byte for byte, and each
+# folder's README holds the exact command of each of its logs.
+add_test(NAME datasets_regenerate
+  COMMAND bash ${PROJECT_SOURCE_DIR}/tools/make_datasets.sh --check
+          --hsd $<TARGET_FILE:hsd>)
+set_tests_properties(datasets_regenerate PROPERTIES TIMEOUT 120)
+
+# An independent Python implementation of MODEL.md (written from the text,
+# integrated with RK4) against hsd simulate on a non-nominal rig.
+add_test(NAME reference_model
+  COMMAND ${HSD_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/reference/reference_model.py
+          $<TARGET_FILE:hsd> ${CMAKE_BINARY_DIR}/reference_model)
+set_tests_properties(reference_model PROPERTIES TIMEOUT 300)
