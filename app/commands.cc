@@ -7,6 +7,7 @@ namespace hsd::app {
 void RegisterCommands(CLI::App& app, Commands* commands) {
   AddSimulateCommand(app, commands);
   AddParamsCommand(app, commands);
+  AddGenerateCommand(app, commands);
 }
 
 int RunSelected(const CLI::App& /*app*/, const Commands& commands) {

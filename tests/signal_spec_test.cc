@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <random>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -234,11 +235,15 @@ TEST(SignalSpecTest, WhitespaceAndSignsAreAllowed) {
 TEST(SignalSpecTest, HelpListsEverySignalAndKey) {
   const std::string help = SignalSpecHelp();
   for (const char* word :
-       {"constant:",  "step:",  "sine:",     "square:",   "chirp:",
-        "multisine:", "ramp:",  "triangle:", "amplitude", "frequency",
-        "phase",      "offset", "start",     "f0",        "f1",
-        "f_min",      "f_max",  "count",     "log",       "seed",
-        "period",     "value",  "Hz",        "rad",       "V|m"}) {
+       {"constant:",  "step:",   "sine:",      "square:",   "chirp:",
+        "multisine:", "ramp:",   "triangle:",  "amplitude", "frequency",
+        "phase",      "offset",  "start",      "f0",        "f1",
+        "f_min",      "f_max",   "count",      "log",       "seed",
+        "period",     "value",   "Hz",         "rad",       "V|m",
+        "steps:",     "p2p:",    "aprbs:",     "hold:",     "times",
+        "levels",     "initial", "from",       "to",        "move_time",
+        "order",      "low",     "high",       "hold_min",  "hold_max",
+        "rise",       "crest",   "Sequences:", " for ",     " then "}) {
     EXPECT_NE(help.find(word), std::string::npos) << word;
   }
   EXPECT_NE(help.find("\n  count      12       -     1..1000        number "
@@ -258,7 +263,7 @@ TEST(SignalSpecTest, HelpListsEverySignalAndKey) {
 TEST(SignalSpecErrorTest, UnknownSignal) {
   const std::string known =
       "; known signals: constant, step, sine, square, chirp, multisine, "
-      "ramp, triangle";
+      "ramp, triangle, steps, p2p, aprbs, hold";
   EXPECT_EQ(Error("sin:amplitude=1"),
             "signal spec 'sin:amplitude=1': unknown signal 'sin' (did you "
             "mean 'sine'?)" +
@@ -286,7 +291,7 @@ TEST(SignalSpecErrorTest, UnknownKey) {
   EXPECT_EQ(Error("multisine:fmax=10"),
             "signal spec 'multisine:fmax=10': signal 'multisine' has no key "
             "'fmax' (did you mean 'f_max'?); its keys: amplitude, f_min, "
-            "f_max, count, log, seed, offset");
+            "f_max, count, log, seed, offset, crest");
   EXPECT_EQ(Error("step:colour=1"),
             "signal spec 'step:colour=1': signal 'step' has no key 'colour'; "
             "its keys: amplitude, start, offset");
@@ -395,6 +400,345 @@ TEST(SignalSpecErrorTest, BadContextAndTooMuchWork) {
             "'multisine' needs 640001000 sine evaluations to find its peak "
             "over the run duration of 10 s (at most 134217728); lower count, "
             "f_max or the duration");
+}
+
+// peak / rms of a signal on the grid t_k = k duration / n, k = 0..n.
+double GridCrest(const Signal& s, double duration, int n) {
+  double peak = 0, square_sum = 0;
+  for (int k = 0; k <= n; ++k) {
+    const double v =
+        s.Value(static_cast<double>(k) * duration / static_cast<double>(n));
+    peak = std::max(peak, std::abs(v));
+    square_sum += v * v;
+  }
+  return peak / std::sqrt(square_sum / (n + 1));
+}
+
+TEST(SignalSpecTest, MultisineRedrawsPhasesForItsCrestFactor) {
+  // duration 1 s, f_max 10 Hz: the grid has n = 4096 intervals.
+  const std::string spec = "multisine:f_min=0.5,f_max=10,count=16,seed=7";
+  auto first = Parse(spec);
+  auto limited = Parse(spec + ",crest=2.6");
+  // The first draw misses the limit, so the limited signal is a redraw.
+  EXPECT_GT(GridCrest(*first, 1.0, 4096), 2.6);
+  EXPECT_LE(GridCrest(*limited, 1.0, 4096), 2.6 * (1 + 1e-12));
+  EXPECT_NEAR(GridPeak(*limited, 0.0, 1.0, 4096), 1.0, 1e-9);
+  // A limit the first draw meets keeps the signal of the spec without it.
+  auto loose = Parse(spec + ",crest=100");
+  for (double t : {0.0, 0.123, 0.77}) {
+    EXPECT_EQ(loose->Value(t), first->Value(t)) << t;
+  }
+}
+
+TEST(SignalSpecTest, StepsHoldEachLevelFromItsTime) {
+  auto s = Parse("steps:times=0.5;1;2,levels=0.05;0.1;0.08,initial=0.02", 3.0);
+  EXPECT_EQ(s->name(), "steps");
+  EXPECT_EQ(s->Value(0.0), 0.02);
+  EXPECT_EQ(s->Value(0.4999), 0.02);
+  EXPECT_EQ(s->Value(0.5), 0.05);
+  EXPECT_EQ(s->LeftValue(1.0), 0.05);
+  EXPECT_EQ(s->Value(1.0), 0.1);
+  EXPECT_EQ(s->Value(2.5), 0.08);
+  EXPECT_EQ(s->Value(100.0), 0.08);
+  EXPECT_EQ(Breaks(*s), (std::vector<double>{0.5, 1.0, 2.0}));
+  EXPECT_EQ(s->Min(), 0.02);
+  EXPECT_EQ(s->Max(), 0.1);
+  // From t = 0 on, the initial value never shows and does not widen the
+  // bounds.
+  auto from_zero = Parse("steps:times=0;1,levels=0.05;0.1");
+  EXPECT_EQ(from_zero->Min(), 0.05);
+  EXPECT_EQ(from_zero->Value(0.0), 0.05);
+  EXPECT_TRUE(s->holds().empty());
+}
+
+TEST(SignalSpecTest, P2pIsARestToRestPolynomial) {
+  // At a quarter of the move, s(1/4) = 3/16 - 2/64 = 0.15625 (cubic),
+  // 10/64 - 15/256 + 6/1024 = 0.103515625 (quintic) and 35/256 - 84/1024 +
+  // 70/4096 - 20/16384 = 0.070556640625 (7th order); s'(1/2) = 1.5, 1.875
+  // and 2.1875.
+  struct Case {
+    int order;
+    double quarter;
+    double mid_slope;
+  };
+  for (const Case c : {Case{3, 0.15625, 1.5}, Case{5, 0.103515625, 1.875},
+                       Case{7, 0.070556640625, 2.1875}}) {
+    auto s = Parse("p2p:from=0.05,to=0.15,start=1,move_time=2,order=" +
+                       std::to_string(c.order),
+                   4.0);
+    SCOPED_TRACE(c.order);
+    EXPECT_EQ(s->Value(0.5), 0.05);
+    EXPECT_EQ(s->Value(1.0), 0.05);
+    EXPECT_NEAR(s->Value(1.5), 0.05 + 0.1 * c.quarter, 1e-15);
+    EXPECT_NEAR(s->Value(2.0), 0.10, 1e-15);
+    EXPECT_NEAR(s->Value(2.5), 0.15 - 0.1 * c.quarter, 1e-15);
+    EXPECT_EQ(s->Value(3.0), 0.15);
+    EXPECT_EQ(s->Value(9.0), 0.15);
+    // At rest at both ends (the cubic's slope 6 tau (1 - tau) is 3e-8 m/s
+    // a micro-step in), full speed in the middle: central differences with
+    // h = 1e-6 s are good to about 1e-9 m/s here.
+    const double h = 1e-6;
+    EXPECT_LT((s->Value(1.0 + h) - s->Value(1.0)) / h, 1e-7);
+    EXPECT_LT((s->Value(3.0) - s->Value(3.0 - h)) / h, 1e-7);
+    EXPECT_NEAR((s->Value(2.0 + h) - s->Value(2.0 - h)) / (2 * h),
+                c.mid_slope * 0.1 / 2, 1e-8);
+    EXPECT_EQ(Breaks(*s), (std::vector<double>{1.0, 3.0}));
+    EXPECT_EQ(s->Min(), 0.05);
+    EXPECT_EQ(s->Max(), 0.15);
+  }
+  auto down = Parse("p2p:from=0.15,to=0.05");
+  EXPECT_EQ(down->Min(), 0.05);
+  EXPECT_EQ(down->Max(), 0.15);
+  EXPECT_NEAR(down->Value(0.5), 0.1, 1e-15);
+}
+
+TEST(SignalSpecTest, AprbsLevelsAndHoldTimesStayInTheirRanges) {
+  auto s =
+      Parse("aprbs:low=0.05,high=0.15,hold_min=0.2,hold_max=0.6,seed=3", 30.0);
+  const std::vector<double> b = Breaks(*s);
+  // At least 30 s / 0.6 s switches, each at a breakpoint.
+  ASSERT_GE(b.size(), 50u);
+  EXPECT_EQ(b.front(), 0.0);
+  EXPECT_EQ(s->LeftValue(0.0), 0.1);  // midway before the first level
+  double lowest = 1, highest = 0;
+  for (std::size_t k = 0; k + 1 < b.size(); ++k) {
+    const double level = s->Value(b[k]);
+    EXPECT_GE(level, 0.05);
+    EXPECT_LT(level, 0.15);
+    EXPECT_EQ(s->Value(0.5 * (b[k] + b[k + 1])), level);
+    EXPECT_EQ(s->LeftValue(b[k + 1]), level);
+    const double hold = b[k + 1] - b[k];
+    EXPECT_GE(hold, 0.2 - 1e-12);
+    EXPECT_LE(hold, 0.6 + 1e-12);
+    lowest = std::min(lowest, level);
+    highest = std::max(highest, level);
+  }
+  // Over 50 uniform levels the extremes come within 5 % of the range of
+  // the ends, failing with probability 2 * 0.95^50 = 15 %... for an
+  // unlucky seed; seed 3 is fixed, so this pins that the levels spread.
+  EXPECT_LT(lowest, 0.06);
+  EXPECT_GT(highest, 0.14);
+  EXPECT_EQ(s->Min(), 0.05);
+  EXPECT_EQ(s->Max(), 0.15);
+  // The first level and hold time are the engine's first two outputs,
+  // mapped by their top 53 bits.
+  std::mt19937_64 rng(3);
+  const double u0 = static_cast<double>(rng() >> 11) * 0x1p-53;
+  const double u1 = static_cast<double>(rng() >> 11) * 0x1p-53;
+  EXPECT_EQ(s->Value(0.0), 0.05 + (0.15 - 0.05) * u0);
+  EXPECT_EQ(b[1], 0.0 + (0.2 + (0.6 - 0.2) * u1));
+  // Another seed, other levels; the same seed, the same signal.
+  auto again =
+      Parse("aprbs:low=0.05,high=0.15,hold_min=0.2,hold_max=0.6,seed=3", 30.0);
+  auto other =
+      Parse("aprbs:low=0.05,high=0.15,hold_min=0.2,hold_max=0.6,seed=4", 30.0);
+  EXPECT_EQ(Breaks(*again), b);
+  EXPECT_NE(other->Value(0.0), s->Value(0.0));
+}
+
+TEST(SignalSpecTest, AprbsRiseBlendsWithoutJumps) {
+  auto s =
+      Parse("aprbs:low=0,high=1,hold_min=0.5,hold_max=1,rise=0.2,seed=4", 10.0);
+  const std::vector<double> b = Breaks(*s);
+  ASSERT_GE(b.size(), 20u);
+  EXPECT_EQ(b[0], 0.0);
+  EXPECT_EQ(b[1], 0.2);
+  for (double t : b) {
+    EXPECT_NEAR(s->Value(t), s->LeftValue(t), 1e-12) << t;
+  }
+  // Halfway through the first change, halfway from the midpoint 0.5 to
+  // the first level (the quintic blend is 1/2 at 1/2).
+  const double level0 = s->Value(0.3);
+  EXPECT_NEAR(s->Value(0.1), 0.5 + 0.5 * (level0 - 0.5), 1e-15);
+}
+
+TEST(SignalSpecTest, HoldIsAHoldEverywhere) {
+  auto s = Parse("hold:value=0.07");
+  EXPECT_EQ(s->Value(0.3), 0.07);
+  EXPECT_TRUE(s->InHold(0.0));
+  EXPECT_TRUE(s->InHold(1e6));
+  EXPECT_EQ(s->holds().size(), 1u);
+  EXPECT_FALSE(Parse("constant:value=0.07")->InHold(0.0));
+}
+
+TEST(SignalSequenceTest, SegmentsRunOnTheirOwnClocks) {
+  auto s = Parse(
+      "step:amplitude=1,start=0.5 for 1 then sine:amplitude=2,frequency=1 "
+      "for 2 then constant:value=7",
+      4.0);
+  EXPECT_EQ(s->name(), "sequence");
+  EXPECT_EQ(s->Value(0.25), 0.0);
+  EXPECT_EQ(s->Value(0.75), 1.0);
+  EXPECT_EQ(s->LeftValue(1.0), 1.0);
+  EXPECT_EQ(s->Value(1.0), 0.0);
+  EXPECT_NEAR(s->Value(1.25), 2.0, 1e-12);  // a quarter period in
+  EXPECT_NEAR(s->Value(2.75), -2.0, 1e-12);
+  EXPECT_EQ(s->Value(3.0), 7.0);
+  EXPECT_EQ(s->Value(100.0), 7.0);
+  // The step, the boundaries (the sine's start is its boundary).
+  EXPECT_EQ(Breaks(*s), (std::vector<double>{0.5, 1.0, 3.0}));
+  EXPECT_EQ(s->Min(), -2.0);
+  EXPECT_EQ(s->Max(), 7.0);
+  EXPECT_TRUE(s->holds().empty());
+  // A chirp sweeps over its own segment: 1 s here, as in ChirpValues.
+  auto chirp = Parse("constant for 1 then chirp:f0=1,f1=3", 2.0);
+  EXPECT_NEAR(chirp->Value(1.25), std::sin(2 * kPi * 0.3125), 1e-12);
+}
+
+TEST(SignalSequenceTest, HoldsAndContinuingSegments) {
+  auto s = Parse(
+      "p2p:from=0.05,to=0.1,move_time=0.5 for 1 then hold for 2 then "
+      "hold:value=0.09 for 1 then p2p:to=0.05 for 1 then "
+      "aprbs:low=0.06,high=0.08",
+      6.0);
+  EXPECT_EQ(s->Value(1.5), 0.1);   // held where the move ended
+  EXPECT_EQ(s->Value(3.5), 0.09);  // given
+  EXPECT_EQ(s->Value(4.0), 0.09);  // the second move starts there
+  EXPECT_NEAR(s->Value(4.5), 0.07, 1e-15);
+  ASSERT_EQ(s->holds().size(), 1u);  // the two holds merge
+  EXPECT_EQ(s->holds()[0].begin, 1.0);
+  EXPECT_EQ(s->holds()[0].end, 4.0);
+  EXPECT_FALSE(s->InHold(0.999));
+  EXPECT_TRUE(s->InHold(1.0));
+  EXPECT_TRUE(s->InHold(3.999));
+  EXPECT_FALSE(s->InHold(4.0));
+  // The aprbs starts from the left limit of the move's end, 0.05 to
+  // rounding.
+  EXPECT_NEAR(s->Min(), 0.05, 1e-15);
+  EXPECT_EQ(s->Max(), 0.1);
+}
+
+TEST(SignalSequenceTest, ValuesChangeExactlyAtShiftedBreakpoints) {
+  // Boundaries at 0.1 and 0.1 + 0.2 = 0.30000000000000004: the steps'
+  // breaks 0.3 and 0.7 land on sums that do not subtract back exactly.
+  auto s = Parse(
+      "constant:value=0 for 0.1 then constant:value=1 for 0.2 then "
+      "steps:times=0.3;0.7,levels=2;3,initial=1.5",
+      1.3);
+  const std::vector<double> b = Breaks(*s);
+  ASSERT_EQ(b.size(), 4u);
+  for (double t : b) {
+    EXPECT_NE(s->Value(t), s->LeftValue(t)) << t;
+    EXPECT_EQ(s->Value(t), s->Value(std::nextafter(t, kInf))) << t;
+    EXPECT_EQ(s->LeftValue(t), s->Value(std::nextafter(t, -kInf))) << t;
+  }
+  EXPECT_EQ(s->Value(b[2]), 2.0);
+  EXPECT_EQ(s->Value(b[3]), 3.0);
+}
+
+TEST(SignalSequenceTest, SegmentsShareOneBudget) {
+  // The first square has 2000 edges in its second, leaving 9998000 of the
+  // 10^7 breakpoints a spec may have.
+  EXPECT_EQ(
+      Error("square:frequency=1000 for 1 then square:frequency=8388608", 2.0),
+      "signal spec 'square:frequency=1000 for 1 then "
+      "square:frequency=8388608': segment 2: signal spec "
+      "'square:frequency=8388608': signal 'square' would have 16777217 "
+      "breakpoints up to the run duration of 1 s (at most 9998000)");
+  // The first multisine's peak search took 12 * 4097 of the 2^27 sine
+  // evaluations.
+  EXPECT_EQ(
+      Error("multisine for 1 then multisine:count=1000,f_max=2097.1", 2.0),
+      "signal spec 'multisine for 1 then "
+      "multisine:count=1000,f_max=2097.1': segment 2: signal spec "
+      "'multisine:count=1000,f_max=2097.1': signal 'multisine' needs "
+      "134216000 sine evaluations to find its peak over the run "
+      "duration of 1 s (at most 134168564); lower count, f_max or the "
+      "duration");
+}
+
+TEST(SignalSequenceTest, Length) {
+  EXPECT_FALSE(SignalSpecLength("sine").has_value());
+  EXPECT_EQ(SignalSpecLength("sine for 2"), 2.0);
+  EXPECT_EQ(SignalSpecLength("sine for 1 then hold for 2.5"), 3.5);
+  EXPECT_FALSE(SignalSpecLength("sine for 1 then step").has_value());
+  EXPECT_THROW(SignalSpecLength("sine then step"), std::invalid_argument);
+}
+
+TEST(SignalSpecErrorTest, NewSignalsCheckTheirKeys) {
+  EXPECT_EQ(Error("steps:times=0;1,levels=1"),
+            "signal spec 'steps:times=0;1,levels=1': signal 'steps' needs as "
+            "many levels as times, got 1 levels and 2 times");
+  EXPECT_EQ(Error("steps:times=1;0.5,levels=1;2"),
+            "signal spec 'steps:times=1;0.5,levels=1;2': signal 'steps' needs "
+            "increasing times, got 0.5 s after 1 s");
+  EXPECT_EQ(Error("steps:times=0;x"),
+            "signal spec 'steps:times=0;x': key 'times' of signal 'steps' has "
+            "item 'x', not a finite number");
+  EXPECT_EQ(Error("steps:times=0;-1"),
+            "signal spec 'steps:times=0;-1': key 'times' of signal 'steps' has "
+            "item -1, outside its allowed range [0, inf) [s]");
+  EXPECT_EQ(Error("steps:times=0;;1"),
+            "signal spec 'steps:times=0;;1': key 'times' of signal 'steps' has "
+            "an empty item in '0;;1' (items are separated by ';')");
+  EXPECT_EQ(Error("p2p:order=4"),
+            "signal spec 'p2p:order=4': signal 'p2p' needs order 3, 5 or 7, "
+            "got 4");
+  EXPECT_EQ(Error("p2p:move_time=0"),
+            "signal spec 'p2p:move_time=0': key 'move_time' of signal 'p2p' "
+            "is 0, outside its allowed range (0, inf) [s]");
+  EXPECT_EQ(Error("aprbs:low=1,high=1"),
+            "signal spec 'aprbs:low=1,high=1': signal 'aprbs' needs low < "
+            "high, got low = 1 and high = 1");
+  EXPECT_EQ(Error("aprbs:hold_min=2,hold_max=1"),
+            "signal spec 'aprbs:hold_min=2,hold_max=1': signal 'aprbs' needs "
+            "hold_min <= hold_max, got hold_min = 2 s and hold_max = 1 s");
+  EXPECT_EQ(Error("aprbs:hold_min=0.5,rise=0.6"),
+            "signal spec 'aprbs:hold_min=0.5,rise=0.6': signal 'aprbs' needs "
+            "rise <= hold_min, got rise = 0.6 s and hold_min = 0.5 s");
+  EXPECT_EQ(Error("aprbs:hold_min=1e-7,hold_max=1e-7", 2.0),
+            "signal spec 'aprbs:hold_min=1e-7,hold_max=1e-7': signal 'aprbs' "
+            "would have up to 20000001 breakpoints up to the run duration of "
+            "2 s (at most 10000000); raise hold_min");
+  EXPECT_EQ(Error("multisine:crest=1"),
+            "signal spec 'multisine:crest=1': key 'crest' of signal "
+            "'multisine' is 1, outside its allowed range (1, inf) [-]");
+  // The crest factors in the next two messages pin the phase derivation
+  // (Schroeder's formula; the engine stream of seed 1 and its redraws).
+  EXPECT_EQ(Error("multisine:crest=1.2"),
+            "signal spec 'multisine:crest=1.2': signal 'multisine' has crest "
+            "factor 2.519 with Schroeder phases (seed = 0), above crest = "
+            "1.2; give a seed to draw random phases");
+  EXPECT_EQ(Error("multisine:seed=1,crest=1.5"),
+            "signal spec 'multisine:seed=1,crest=1.5': signal 'multisine' "
+            "found no phases with crest factor <= 1.5 in 100 draws (the "
+            "lowest was 1.892); raise crest, or change count, the band or "
+            "the seed");
+}
+
+TEST(SignalSpecErrorTest, SequenceErrorsNameTheSegment) {
+  EXPECT_EQ(Error("sine then step"),
+            "signal spec 'sine then step': segment 1 'sine' needs 'for "
+            "SECONDS' (only the last segment may run to the end of the run)");
+  EXPECT_EQ(Error("sine for 0.5 then then step"),
+            "signal spec 'sine for 0.5 then then step': segment 2 is empty (a "
+            "stray 'then')");
+  EXPECT_EQ(Error("sine for x then step"),
+            "signal spec 'sine for x then step': segment 1 'sine for x': the "
+            "length after 'for' is 'x', not a positive number of s");
+  EXPECT_EQ(Error("sine for -1 then step"),
+            "signal spec 'sine for -1 then step': segment 1 'sine for -1': the "
+            "length after 'for' is '-1', not a positive number of s");
+  EXPECT_EQ(Error("for 2"),
+            "signal spec 'for 2': segment 1 has no signal before 'for'");
+  EXPECT_EQ(Error("sine for 1 for 2"),
+            "signal spec 'sine for 1 for 2': segment 1 'sine for 1 for 2' has "
+            "more than one 'for'");
+  EXPECT_EQ(Error("sine for 0.5 then stpe for 0.5"),
+            "signal spec 'sine for 0.5 then stpe for 0.5': segment 2: signal "
+            "spec 'stpe': unknown signal 'stpe' (did you mean 'step'?); known "
+            "signals: constant, step, sine, square, chirp, multisine, ramp, "
+            "triangle, steps, p2p, aprbs, hold");
+  EXPECT_EQ(Error("sine for 1 then step for 2", 4.0),
+            "signal spec 'sine for 1 then step for 2': the segments last 3 s "
+            "but the run lasts 4 s (leave out the last 'for' to let the last "
+            "segment run to the end)");
+  EXPECT_EQ(Error("sine for 2 then step", 1.5),
+            "signal spec 'sine for 2 then step': the segments before the last "
+            "end at 2 s, not before the end of the run at 1.5 s");
+  EXPECT_EQ(Error("sine for 1 then step", 0.0),
+            "signal spec 'sine for 1 then step': the run duration must be "
+            "positive and finite, got 0 s");
 }
 
 }  // namespace

@@ -38,17 +38,38 @@ constexpr double kMinPeakIntervals = 4096;
 constexpr double kPeakPointsPerPeriod = 64;
 // The most keys a signal has (the length of SignalDoc::keys).
 constexpr std::size_t kMaxKeys = 8;
+// The longest list a list key takes ("steps:times=..."); more would be a
+// file, not a spec.
+constexpr std::size_t kMaxListItems = 10000;
+// A sequence may not have more segments than this.
+constexpr std::size_t kMaxSegments = 1000;
+// How often the multisine draws new random phases to meet its crest factor.
+constexpr double kMaxCrestTries = 100;
+
+// What a key's value is.
+enum ValueKind {
+  kReal,  // a number
+  kInt,   // a whole number
+  kList,  // numbers separated by ';', each within the range
+};
 
 struct KeyDoc {
   std::string_view key;   // "" ends a signal's key list
   std::string_view unit;  // "V|m" is the unit of the signal itself
-  double default_value;
+  double default_value;   // a list key's default is this one item
   double min;
   Bound min_kind;
   double max;
   Bound max_kind;
-  bool integer;
+  ValueKind kind;
   std::string_view meaning;  // one short line
+};
+
+// What one spec may cost, shared by all segments of a sequence so that a
+// long sequence cannot multiply the limits above.
+struct Budget {
+  double evaluations = kMaxPeakEvaluations;  // multisine sine evaluations
+  double breaks = kMaxBreaks;                // breakpoints
 };
 
 class BuildInput;
@@ -81,36 +102,67 @@ std::string Prefix(std::string_view spec) {
 class BuildInput {
  public:
   BuildInput(std::string_view spec, const SignalDoc& doc,
-             const SignalContext& context)
-      : spec_(spec), doc_(doc), context_(context) {
+             const SignalContext& context, Budget* budget)
+      : spec_(spec), doc_(doc), context_(context), budget_(budget) {
     for (std::size_t i = 0; i < kMaxKeys; ++i) {
       values_[i] = doc.keys[i].default_value;
+      lists_[i] = {doc.keys[i].default_value};
     }
   }
 
-  // The value of a key (given or default). A builder asking for a key its
-  // table row lacks is a bug here, not a user error.
-  double operator[](std::string_view key) const {
-    for (std::size_t i = 0; i < kMaxKeys && !doc_.keys[i].key.empty(); ++i) {
-      if (doc_.keys[i].key == key) return values_[i];
-    }
-    throw std::logic_error("signal table: signal '" + std::string(doc_.name) +
-                           "' has no key '" + std::string(key) + "'");
+  // The value of a key (given or default).
+  double operator[](std::string_view key) const { return values_[At(key)]; }
+  // The items of a list key (given or default).
+  const std::vector<double>& List(std::string_view key) const {
+    return lists_[At(key)];
   }
-  void Set(std::size_t index, double value) { values_[index] = value; }
-
+  // Was the key given in the spec?
+  bool given(std::string_view key) const { return given_[At(key)]; }
+  void Set(std::size_t index, double value) {
+    values_[index] = value;
+    lists_[index] = {value};
+    given_[index] = true;
+  }
+  void SetList(std::size_t index, std::vector<double> items) {
+    values_[index] = items.front();
+    lists_[index] = std::move(items);
+    given_[index] = true;
+  }
   std::string name() const { return std::string(doc_.name); }
   double duration() const { return context_.duration; }
+  // What the spec may still cost; builders take their share.
+  Budget& budget() const { return *budget_; }
+  // The value the signal continues from, NaN when none (SignalContext).
+  double previous_value() const { return context_.previous_value; }
+  // The key's value when given, else the previous value when there is one,
+  // else the key's default.
+  double OrPrevious(std::string_view key) const {
+    if (!given(key) && !std::isnan(previous_value())) return previous_value();
+    return (*this)[key];
+  }
 
   [[noreturn]] void Fail(const std::string& what) const {
     throw std::invalid_argument(Prefix(spec_) + what);
   }
 
  private:
+  // A builder asking for a key its table row lacks is a bug here, not a
+  // user error.
+  std::size_t At(std::string_view key) const {
+    for (std::size_t i = 0; i < kMaxKeys && !doc_.keys[i].key.empty(); ++i) {
+      if (doc_.keys[i].key == key) return i;
+    }
+    throw std::logic_error("signal table: signal '" + std::string(doc_.name) +
+                           "' has no key '" + std::string(key) + "'");
+  }
+
   std::string_view spec_;
   const SignalDoc& doc_;
   const SignalContext& context_;
+  Budget* budget_;
   std::array<double, kMaxKeys> values_;
+  std::array<std::vector<double>, kMaxKeys> lists_;
+  std::array<bool, kMaxKeys> given_{};
 };
 
 // Times At(k) = origin + (phase + k) * spacing, k = 0, 1, ...: the edges of
@@ -141,11 +193,11 @@ struct Lattice {
     const double last = Index(in.duration());
     if (last < 0) return;
     const double total = static_cast<double>(breaks->size()) + last + 1;
-    if (total > kMaxBreaks) {
+    if (total > in.budget().breaks) {
       in.Fail("signal '" + in.name() + "' would have " + FormatNumber(total) +
               " breakpoints up to the run duration of " +
               FormatNumber(in.duration()) + " s (at most " +
-              FormatNumber(kMaxBreaks) + ")");
+              FormatNumber(in.budget().breaks) + ")");
     }
     for (double k = 0; k <= last; k += 1) breaks->push_back(At(k));
   }
@@ -249,6 +301,7 @@ std::unique_ptr<SpecSignal> BuildMultisine(const BuildInput& in) {
   const bool log_spaced = in["log"] != 0;
   const double seed = in["seed"];
   const double offset = in["offset"];
+  const double crest_limit = in["crest"];
   if (!(f_min < f_max)) {
     in.Fail("signal 'multisine' needs f_min < f_max, got f_min = " +
             FormatNumber(f_min) + " Hz and f_max = " + FormatNumber(f_max) +
@@ -257,14 +310,16 @@ std::unique_ptr<SpecSignal> BuildMultisine(const BuildInput& in) {
   const double duration = in.duration();
   const double intervals = std::max(
       kMinPeakIntervals, std::ceil(kPeakPointsPerPeriod * f_max * duration));
-  if (count * (intervals + 1) > kMaxPeakEvaluations) {
-    in.Fail("signal 'multisine' needs " +
-            FormatNumber(count * (intervals + 1)) +
+  const double cost = count * (intervals + 1);
+  Budget& budget = in.budget();
+  if (cost > budget.evaluations) {
+    in.Fail("signal 'multisine' needs " + FormatNumber(cost) +
             " sine evaluations to find its peak over the run duration of " +
             FormatNumber(duration) + " s (at most " +
-            FormatNumber(kMaxPeakEvaluations) +
+            FormatNumber(budget.evaluations) +
             "); lower count, f_max or the duration");
   }
+  budget.evaluations -= cost;
 
   const auto n = static_cast<std::size_t>(count);
   std::vector<double> omega(n);
@@ -285,37 +340,92 @@ std::unique_ptr<SpecSignal> BuildMultisine(const BuildInput& in) {
           j == 0 ? 0.0
                  : kTwoPi * static_cast<double>(n - j) / static_cast<double>(n);
     }
-  } else {
-    // The engine's output is fixed by the standard but the distributions
-    // are not, so the top 53 bits are mapped to [0, 2 pi) here.
-    std::mt19937_64 rng(static_cast<std::uint64_t>(seed));
+  }
+  // The engine's output is fixed by the standard but the distributions
+  // are not, so the top 53 bits are mapped to [0, 2 pi) here. Redraws for
+  // the crest factor continue the same stream, so the first draw is the
+  // one a spec without crest gets.
+  std::mt19937_64 rng(static_cast<std::uint64_t>(seed));
+  const auto draw = [&] {
     for (std::size_t k = 0; k < n; ++k) {
       phase[k] = static_cast<double>(rng() >> 11) * 0x1p-53 * kTwoPi;
     }
-  }
-  const auto sum = [omega, phase](double t) {
+  };
+  if (seed != 0) draw();
+  const auto sum = [&omega, &phase](double t) {
     double s = 0;
     for (std::size_t k = 0; k < omega.size(); ++k) {
       s += std::sin(omega[k] * t + phase[k]);
     }
     return s;
   };
-  // The grid t_k = k duration / n of signal_spec.h.
+  // The grid t_k = k duration / n of signal_spec.h; the crest factor is
+  // the peak over the rms on it.
   const auto n_grid = static_cast<std::size_t>(intervals);
   double peak = 0;
-  for (std::size_t k = 0; k <= n_grid; ++k) {
-    const double t =
-        static_cast<double>(k) * duration / static_cast<double>(n_grid);
-    peak = std::max(peak, std::abs(sum(t)));
-  }
+  double crest = kInf;
+  const auto measure = [&] {
+    peak = 0;
+    double square_sum = 0;
+    for (std::size_t k = 0; k <= n_grid; ++k) {
+      const double t =
+          static_cast<double>(k) * duration / static_cast<double>(n_grid);
+      const double v = sum(t);
+      peak = std::max(peak, std::abs(v));
+      square_sum += v * v;
+    }
+    const double rms = std::sqrt(square_sum / static_cast<double>(n_grid + 1));
+    crest = rms > 0 ? peak / rms : kInf;
+  };
+  measure();
   if (!(peak > 0)) {
     in.Fail("signal 'multisine' vanishes on its peak grid");
   }
+  const auto rounded = [](double v) {
+    return FormatNumber(std::round(v * 1000) / 1000);
+  };
+  if (crest > crest_limit) {
+    if (seed == 0) {
+      in.Fail("signal 'multisine' has crest factor " + rounded(crest) +
+              " with Schroeder phases (seed = 0), above crest = " +
+              FormatNumber(crest_limit) +
+              "; give a seed to draw random phases");
+    }
+    // Each draw costs one more peak search, taken from the budget.
+    const double tries =
+        std::min(kMaxCrestTries, 1 + std::floor(budget.evaluations / cost));
+    double best = crest;
+    double best_peak = peak;
+    std::vector<double> best_phase = phase;
+    for (double i = 1; i < tries && best > crest_limit; i += 1) {
+      draw();
+      measure();
+      budget.evaluations -= cost;
+      if (crest < best) {
+        best = crest;
+        best_peak = peak;
+        best_phase = phase;
+      }
+    }
+    if (best > crest_limit) {
+      in.Fail("signal 'multisine' found no phases with crest factor <= " +
+              FormatNumber(crest_limit) + " in " + FormatNumber(tries) +
+              " draws (the lowest was " + rounded(best) +
+              "); raise crest, or change count, the band or the seed");
+    }
+    phase = best_phase;
+    peak = best_peak;
+  }
   const double scale = amplitude / peak;
-  return std::make_unique<SpecSignal>(in.name(), FunctionSignal([=](double t) {
-                                        return offset + scale * sum(t);
-                                      }),
-                                      offset - amplitude, offset + amplitude);
+  return std::make_unique<SpecSignal>(
+      in.name(), FunctionSignal([=](double t) {
+        double s = 0;
+        for (std::size_t k = 0; k < omega.size(); ++k) {
+          s += std::sin(omega[k] * t + phase[k]);
+        }
+        return offset + scale * s;
+      }),
+      offset - amplitude, offset + amplitude);
 }
 
 std::unique_ptr<SpecSignal> BuildRamp(const BuildInput& in) {
@@ -366,27 +476,181 @@ std::unique_ptr<SpecSignal> BuildTriangle(const BuildInput& in) {
       offset - std::abs(amplitude), offset + std::abs(amplitude));
 }
 
+std::unique_ptr<SpecSignal> BuildHold(const BuildInput& in) {
+  const double value = in.OrPrevious("value");
+  return std::make_unique<SpecSignal>(
+      in.name(), FunctionSignal([value](double) { return value; }), value,
+      value, std::vector<TimeInterval>{{-kInf, kInf}});
+}
+
+// The rest-to-rest polynomial s(tau) of the given odd order on [0, 1]:
+// s(0) = 0, s(1) = 1, and the first (order - 1) / 2 derivatives vanish at
+// both ends (velocity for 3, also acceleration for 5, also jerk for 7).
+double RestToRest(int order, double tau) {
+  tau = std::clamp(tau, 0.0, 1.0);
+  const double t2 = tau * tau;
+  switch (order) {
+    case 3:
+      return t2 * (3 - 2 * tau);
+    case 5:
+      return t2 * tau * (10 + tau * (-15 + 6 * tau));
+    default:
+      return t2 * t2 * (35 + tau * (-84 + tau * (70 - 20 * tau)));
+  }
+}
+
+std::unique_ptr<SpecSignal> BuildP2p(const BuildInput& in) {
+  const double from = in.OrPrevious("from");
+  const double to = in["to"];
+  const double start = in["start"];
+  const double move = in["move_time"];
+  const double order_value = in["order"];
+  if (order_value != 3 && order_value != 5 && order_value != 7) {
+    in.Fail("signal 'p2p' needs order 3, 5 or 7, got " +
+            FormatNumber(order_value));
+  }
+  const int order = static_cast<int>(order_value);
+  // The highest continuous derivative jumps at both ends of the move.
+  return std::make_unique<SpecSignal>(
+      in.name(),
+      FunctionSignal(
+          [=](double t) {
+            if (t <= start) return from;
+            if (t >= start + move) return to;
+            return from + (to - from) * RestToRest(order, (t - start) / move);
+          },
+          {start, start + move}),
+      std::min(from, to), std::max(from, to));
+}
+
+// Uniform in [0, 1) from the top 53 bits of one engine output: the engine
+// is fixed by the standard, std::uniform_real_distribution is not.
+double Uniform(std::mt19937_64& rng) {
+  return static_cast<double>(rng() >> 11) * 0x1p-53;
+}
+
+std::unique_ptr<SpecSignal> BuildAprbs(const BuildInput& in) {
+  const double low = in["low"];
+  const double high = in["high"];
+  const double hold_min = in["hold_min"];
+  const double hold_max = in["hold_max"];
+  const double rise = in["rise"];
+  const double seed = in["seed"];
+  if (!(low < high)) {
+    in.Fail("signal 'aprbs' needs low < high, got low = " + FormatNumber(low) +
+            " and high = " + FormatNumber(high));
+  }
+  if (!std::isfinite(high - low)) {
+    in.Fail("signal 'aprbs' has low and high too far apart for a double");
+  }
+  if (!(hold_min <= hold_max)) {
+    in.Fail("signal 'aprbs' needs hold_min <= hold_max, got hold_min = " +
+            FormatNumber(hold_min) +
+            " s and hold_max = " + FormatNumber(hold_max) + " s");
+  }
+  if (!(rise <= hold_min)) {
+    in.Fail("signal 'aprbs' needs rise <= hold_min, got rise = " +
+            FormatNumber(rise) + " s and hold_min = " + FormatNumber(hold_min) +
+            " s");
+  }
+  const double levels_needed = std::floor(in.duration() / hold_min) + 1;
+  if (levels_needed * (rise > 0 ? 2 : 1) > in.budget().breaks) {
+    in.Fail("signal 'aprbs' would have up to " +
+            FormatNumber(levels_needed * (rise > 0 ? 2 : 1)) +
+            " breakpoints up to the run duration of " +
+            FormatNumber(in.duration()) + " s (at most " +
+            FormatNumber(in.budget().breaks) + "); raise hold_min");
+  }
+  const double initial = std::isnan(in.previous_value()) ? 0.5 * (low + high)
+                                                         : in.previous_value();
+  // Switch k at times[k] moves from level k - 1 (initial for k = 0) to
+  // level k; each level is drawn before its hold time.
+  std::mt19937_64 rng(static_cast<std::uint64_t>(seed));
+  std::vector<double> times;
+  std::vector<double> levels;
+  for (double t = 0; t <= in.duration();) {
+    times.push_back(t);
+    levels.push_back(low + (high - low) * Uniform(rng));
+    t += hold_min + (hold_max - hold_min) * Uniform(rng);
+  }
+  std::vector<double> breaks = times;
+  if (rise > 0) {
+    for (double t : times) breaks.push_back(t + rise);
+  }
+  return std::make_unique<SpecSignal>(
+      in.name(),
+      FunctionSignal(
+          [=](double t) {
+            const auto k = static_cast<std::size_t>(
+                std::upper_bound(times.begin(), times.end(), t) -
+                times.begin());
+            if (k == 0) return initial;
+            const double to = levels[k - 1];
+            const double tau = t - times[k - 1];
+            if (!(rise > 0) || tau >= rise) return to;
+            const double from = k == 1 ? initial : levels[k - 2];
+            return from + (to - from) * RestToRest(5, tau / rise);
+          },
+          std::move(breaks)),
+      std::min(low, initial), std::max(high, initial));
+}
+
+std::unique_ptr<SpecSignal> BuildSteps(const BuildInput& in) {
+  const std::vector<double>& times = in.List("times");
+  const std::vector<double>& levels = in.List("levels");
+  const double initial = in.OrPrevious("initial");
+  if (times.size() != levels.size()) {
+    in.Fail("signal 'steps' needs as many levels as times, got " +
+            std::to_string(levels.size()) + " levels and " +
+            std::to_string(times.size()) + " times");
+  }
+  for (std::size_t k = 1; k < times.size(); ++k) {
+    if (!(times[k] > times[k - 1])) {
+      in.Fail("signal 'steps' needs increasing times, got " +
+              FormatNumber(times[k]) + " s after " +
+              FormatNumber(times[k - 1]) + " s");
+    }
+  }
+  double lo = *std::min_element(levels.begin(), levels.end());
+  double hi = *std::max_element(levels.begin(), levels.end());
+  if (times.front() > 0) {
+    lo = std::min(lo, initial);
+    hi = std::max(hi, initial);
+  }
+  return std::make_unique<SpecSignal>(
+      in.name(),
+      FunctionSignal(
+          [=](double t) {
+            const auto k = static_cast<std::size_t>(
+                std::upper_bound(times.begin(), times.end(), t) -
+                times.begin());
+            return k == 0 ? initial : levels[k - 1];
+          },
+          times),
+      lo, hi);
+}
+
 // The one table of test signals: name, shape, builder, and per key its
 // unit, default, allowed range (min, min kind, max, max kind), whether it
 // must be an integer, and its meaning. "V|m" is the unit of the signal
 // itself: V for a coil voltage, m for a position reference. Parsing, range
 // checks and the help text all read this table.
-const std::array<SignalDoc, 8> kSignalTable = {{
+const std::array<SignalDoc, 12> kSignalTable = {{
     {"constant",
      "value at every t",
      &BuildConstant,
      {{
-         {"value", "V|m", 0, -kInf, kNo, kInf, kNo, false, "the value"},
+         {"value", "V|m", 0, -kInf, kNo, kInf, kNo, kReal, "the value"},
      }}},
     {"step",
      "offset before start, offset + amplitude from start on",
      &BuildStep,
      {{
-         {"amplitude", "V|m", 1, -kInf, kNo, kInf, kNo, false,
+         {"amplitude", "V|m", 1, -kInf, kNo, kInf, kNo, kReal,
           "height of the step (< 0 steps down)"},
-         {"start", "s", 0, 0, kIn, kInf, kNo, false,
+         {"start", "s", 0, 0, kIn, kInf, kNo, kReal,
           "time of the step (a breakpoint)"},
-         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, false,
+         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, kReal,
           "value before the step"},
      }}},
     {"sine",
@@ -394,12 +658,12 @@ const std::array<SignalDoc, 8> kSignalTable = {{
      "on, offset before",
      &BuildSine,
      {{
-         {"amplitude", "V|m", 1, -kInf, kNo, kInf, kNo, false,
+         {"amplitude", "V|m", 1, -kInf, kNo, kInf, kNo, kReal,
           "peak deviation from offset"},
-         {"frequency", "Hz", 1, 0, kIn, kInf, kNo, false, "frequency"},
-         {"phase", "rad", 0, -kInf, kNo, kInf, kNo, false, "phase at start"},
-         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, false, "mean value"},
-         {"start", "s", 0, 0, kIn, kInf, kNo, false,
+         {"frequency", "Hz", 1, 0, kIn, kInf, kNo, kReal, "frequency"},
+         {"phase", "rad", 0, -kInf, kNo, kInf, kNo, kReal, "phase at start"},
+         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, kReal, "mean value"},
+         {"start", "s", 0, 0, kIn, kInf, kNo, kReal,
           "time the sine starts (a breakpoint)"},
      }}},
     {"square",
@@ -408,11 +672,11 @@ const std::array<SignalDoc, 8> kSignalTable = {{
      "breakpoint",
      &BuildSquare,
      {{
-         {"amplitude", "V|m", 1, -kInf, kNo, kInf, kNo, false,
+         {"amplitude", "V|m", 1, -kInf, kNo, kInf, kNo, kReal,
           "deviation from offset"},
-         {"frequency", "Hz", 1, 0, kEx, kInf, kNo, false, "frequency"},
-         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, false, "mean value"},
-         {"start", "s", 0, 0, kIn, kInf, kNo, false,
+         {"frequency", "Hz", 1, 0, kEx, kInf, kNo, kReal, "frequency"},
+         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, kReal, "mean value"},
+         {"start", "s", 0, 0, kIn, kInf, kNo, kReal,
           "time of the first (rising) edge"},
      }}},
     {"chirp",
@@ -421,13 +685,13 @@ const std::array<SignalDoc, 8> kSignalTable = {{
      "the end of the run",
      &BuildChirp,
      {{
-         {"amplitude", "V|m", 1, -kInf, kNo, kInf, kNo, false,
+         {"amplitude", "V|m", 1, -kInf, kNo, kInf, kNo, kReal,
           "peak deviation from offset"},
-         {"f0", "Hz", 0.5, 0, kIn, kInf, kNo, false, "frequency at start"},
-         {"f1", "Hz", 20, 0, kIn, kInf, kNo, false,
+         {"f0", "Hz", 0.5, 0, kIn, kInf, kNo, kReal, "frequency at start"},
+         {"f1", "Hz", 20, 0, kIn, kInf, kNo, kReal,
           "frequency at the end of the run"},
-         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, false, "mean value"},
-         {"start", "s", 0, 0, kIn, kInf, kNo, false,
+         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, kReal, "mean value"},
+         {"start", "s", 0, 0, kIn, kInf, kNo, kReal,
           "time the sweep starts (before the end of the run)"},
      }}},
     {"multisine",
@@ -435,17 +699,20 @@ const std::array<SignalDoc, 8> kSignalTable = {{
      "that the peak of |value - offset| over the run is amplitude",
      &BuildMultisine,
      {{
-         {"amplitude", "V|m", 1, 0, kIn, kInf, kNo, false,
+         {"amplitude", "V|m", 1, 0, kIn, kInf, kNo, kReal,
           "peak deviation from offset"},
-         {"f_min", "Hz", 0.2, 0, kEx, kInf, kNo, false, "lowest frequency"},
-         {"f_max", "Hz", 20, 0, kEx, kInf, kNo, false,
+         {"f_min", "Hz", 0.2, 0, kEx, kInf, kNo, kReal, "lowest frequency"},
+         {"f_max", "Hz", 20, 0, kEx, kInf, kNo, kReal,
           "highest frequency (above f_min)"},
-         {"count", "-", 12, 1, kIn, 1000, kIn, true, "number of sines"},
-         {"log", "-", 1, 0, kIn, 1, kIn, true,
+         {"count", "-", 12, 1, kIn, 1000, kIn, kInt, "number of sines"},
+         {"log", "-", 1, 0, kIn, 1, kIn, kInt,
           "1: log-spaced frequencies, 0: linear"},
-         {"seed", "-", 0, 0, kIn, 4294967295.0, kIn, true,
+         {"seed", "-", 0, 0, kIn, 4294967295.0, kIn, kInt,
           "0: Schroeder phases, n: random phases seeded with n"},
-         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, false, "mean value"},
+         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, kReal, "mean value"},
+         {"crest", "-", kInf, 1, kEx, kInf, kNo, kReal,
+          "largest crest factor (peak / rms over the run): random phases are "
+          "drawn again, up to 100 times, until it is met"},
      }}},
     {"ramp",
      "sawtooth: from start on rises linearly from offset to offset + "
@@ -453,12 +720,12 @@ const std::array<SignalDoc, 8> kSignalTable = {{
      "offset before start",
      &BuildRamp,
      {{
-         {"amplitude", "V|m", 1, -kInf, kNo, kInf, kNo, false,
+         {"amplitude", "V|m", 1, -kInf, kNo, kInf, kNo, kReal,
           "rise over each period"},
-         {"period", "s", 1, 0, kEx, kInf, kNo, false, "length of each ramp"},
-         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, false,
+         {"period", "s", 1, 0, kEx, kInf, kNo, kReal, "length of each ramp"},
+         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, kReal,
           "value at the start of each ramp"},
-         {"start", "s", 0, 0, kIn, kInf, kNo, false,
+         {"start", "s", 0, 0, kIn, kInf, kNo, kReal,
           "time the first ramp starts"},
      }}},
     {"triangle",
@@ -467,12 +734,68 @@ const std::array<SignalDoc, 8> kSignalTable = {{
      "of the period; offset before start",
      &BuildTriangle,
      {{
-         {"amplitude", "V|m", 1, -kInf, kNo, kInf, kNo, false,
+         {"amplitude", "V|m", 1, -kInf, kNo, kInf, kNo, kReal,
           "peak deviation from offset"},
-         {"period", "s", 1, 0, kEx, kInf, kNo, false, "period"},
-         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, false, "mean value"},
-         {"start", "s", 0, 0, kIn, kInf, kNo, false,
+         {"period", "s", 1, 0, kEx, kInf, kNo, kReal, "period"},
+         {"offset", "V|m", 0, -kInf, kNo, kInf, kNo, kReal, "mean value"},
+         {"start", "s", 0, 0, kIn, kInf, kNo, kReal,
           "time the triangle starts"},
+     }}},
+    {"steps",
+     "levels[k] from times[k] until the next time, initial before the "
+     "first; every time is a breakpoint",
+     &BuildSteps,
+     {{
+         {"times", "s", 0, 0, kIn, kInf, kNo, kList,
+          "step times, increasing, e.g. 0;1.5;3"},
+         {"levels", "V|m", 0, -kInf, kNo, kInf, kNo, kList,
+          "value from each time on, as many as times"},
+         {"initial", "V|m", 0, -kInf, kNo, kInf, kNo, kReal,
+          "value before the first time (in a sequence: where the previous "
+          "segment ended)"},
+     }}},
+    {"p2p",
+     "point-to-point move: from until start, then a rest-to-rest "
+     "polynomial to to over move_time, then to; start and the end of the "
+     "move are breakpoints",
+     &BuildP2p,
+     {{
+         {"from", "V|m", 0, -kInf, kNo, kInf, kNo, kReal,
+          "start value (in a sequence: where the previous segment ended)"},
+         {"to", "V|m", 1, -kInf, kNo, kInf, kNo, kReal, "end value"},
+         {"start", "s", 0, 0, kIn, kInf, kNo, kReal, "time the move starts"},
+         {"move_time", "s", 1, 0, kEx, kInf, kNo, kReal, "length of the move"},
+         {"order", "-", 5, 3, kIn, 7, kIn, kInt,
+          "3, 5 or 7: velocity, also acceleration, also jerk continuous"},
+     }}},
+    {"aprbs",
+     "amplitude-modulated random steps: from t = 0 a new level, uniform in "
+     "[low, high], every hold time, uniform in [hold_min, hold_max]; each "
+     "change takes rise seconds (a quintic blend, 0: a jump); before the "
+     "first level midway between low and high (in a sequence: where the "
+     "previous segment ended)",
+     &BuildAprbs,
+     {{
+         {"low", "V|m", -1, -kInf, kNo, kInf, kNo, kReal, "lowest level"},
+         {"high", "V|m", 1, -kInf, kNo, kInf, kNo, kReal,
+          "highest level (above low)"},
+         {"hold_min", "s", 0.2, 0, kEx, kInf, kNo, kReal, "shortest hold"},
+         {"hold_max", "s", 1, 0, kEx, kInf, kNo, kReal,
+          "longest hold (at least hold_min)"},
+         {"rise", "s", 0, 0, kIn, kInf, kNo, kReal,
+          "length of each change (at most hold_min)"},
+         {"seed", "-", 1, 0, kIn, 4294967295.0, kIn, kInt,
+          "seed of the levels and hold times"},
+     }}},
+    {"hold",
+     "value at every t, and the whole signal is a hold: a closed loop "
+     "closes the valve (u = 0) and stops controlling, so the oil alone "
+     "holds the piston and leakage shows",
+     &BuildHold,
+     {{
+         {"value", "V|m", 0, -kInf, kNo, kInf, kNo, kReal,
+          "the held value (in a sequence: where the previous segment "
+          "ended)"},
      }}},
 }};
 
@@ -624,8 +947,45 @@ double SpecSignal::Peak() const {
   return std::max(std::abs(min_), std::abs(max_));
 }
 
-std::unique_ptr<SpecSignal> ParseSignalSpec(std::string_view spec,
-                                            const SignalContext& context) {
+namespace {
+
+// The items of a list value "1;2.5;3", each a finite number in the key's
+// range.
+std::vector<double> ParseList(const BuildInput& in, const KeyDoc& k,
+                              const std::string& what, std::string_view text) {
+  std::vector<double> items;
+  std::string_view rest = text;
+  while (true) {
+    const std::size_t semicolon = rest.find(';');
+    const std::string_view item = Trim(rest.substr(0, semicolon));
+    if (item.empty()) {
+      in.Fail(what + " has an empty item in '" + std::string(text) +
+              "' (items are separated by ';')");
+    }
+    double value = 0;
+    if (!ParseNumber(item, &value)) {
+      in.Fail(what + " has item '" + std::string(item) +
+              "', not a finite number");
+    }
+    if (!InRange(k, value)) {
+      in.Fail(what + " has item " + std::string(item) +
+              ", outside its allowed range " + RangeText(k) + " [" +
+              std::string(k.unit) + "]");
+    }
+    if (items.size() == kMaxListItems) {
+      in.Fail(what + " has more than " + std::to_string(kMaxListItems) +
+              " items");
+    }
+    items.push_back(value);
+    if (semicolon == std::string_view::npos) break;
+    rest = rest.substr(semicolon + 1);
+  }
+  return items;
+}
+
+std::unique_ptr<SpecSignal> ParseOne(std::string_view spec,
+                                     const SignalContext& context,
+                                     Budget* budget) {
   spec = Trim(spec);
   const std::size_t colon = spec.find(':');
   const std::string_view name = Trim(spec.substr(0, colon));
@@ -647,7 +1007,7 @@ std::unique_ptr<SpecSignal> ParseSignalSpec(std::string_view spec,
   }
   const std::string signal = "signal '" + std::string(doc->name) + "'";
 
-  BuildInput in(spec, *doc, context);
+  BuildInput in(spec, *doc, context, budget);
   if (!(context.duration > 0) || !std::isfinite(context.duration)) {
     in.Fail("the run duration must be positive and finite, got " +
             FormatNumber(context.duration) + " s");
@@ -681,24 +1041,242 @@ std::unique_ptr<SpecSignal> ParseSignalSpec(std::string_view spec,
       if (given[index]) in.Fail(what + " is given twice");
       given[index] = true;
       const std::string_view text = Trim(item.substr(equals + 1));
-      double value = 0;
-      if (!ParseNumber(text, &value)) {
-        in.Fail(what + " is '" + std::string(text) + "', not a finite number");
+      if (k.kind == kList) {
+        in.SetList(index, ParseList(in, k, what, text));
+      } else {
+        double value = 0;
+        if (!ParseNumber(text, &value)) {
+          in.Fail(what + " is '" + std::string(text) +
+                  "', not a finite number");
+        }
+        if (!InRange(k, value)) {
+          in.Fail(what + " is " + std::string(text) +
+                  ", outside its allowed range " + RangeText(k) + " [" +
+                  std::string(k.unit) + "]");
+        }
+        if (k.kind == kInt && value != std::floor(value)) {
+          in.Fail(what + " is " + std::string(text) + ", not an integer");
+        }
+        in.Set(index, value);
       }
-      if (!InRange(k, value)) {
-        in.Fail(what + " is " + std::string(text) +
-                ", outside its allowed range " + RangeText(k) + " [" +
-                std::string(k.unit) + "]");
-      }
-      if (k.integer && value != std::floor(value)) {
-        in.Fail(what + " is " + std::string(text) + ", not an integer");
-      }
-      in.Set(index, value);
       if (comma == std::string_view::npos) break;
       rest = rest.substr(comma + 1);
     }
   }
   return doc->build(in);
+}
+
+// Offsets of the whole-word occurrences of word in s (bounded by
+// whitespace or the ends of s). No signal name, key or number can be such
+// a word, so "then" and "for" are unambiguous.
+std::vector<std::size_t> FindWord(std::string_view s, std::string_view word) {
+  const auto space = [](char c) {
+    return std::isspace(static_cast<unsigned char>(c)) != 0;
+  };
+  std::vector<std::size_t> found;
+  for (std::size_t pos = s.find(word); pos != std::string_view::npos;
+       pos = s.find(word, pos + 1)) {
+    const std::size_t end = pos + word.size();
+    if ((pos == 0 || space(s[pos - 1])) && (end == s.size() || space(s[end]))) {
+      found.push_back(pos);
+    }
+  }
+  return found;
+}
+
+bool IsSequence(std::string_view spec) {
+  return !FindWord(spec, "then").empty() || !FindWord(spec, "for").empty();
+}
+
+struct Segment {
+  std::string_view text;  // the segment's own spec
+  double length = 0;      // [s], when has_length
+  bool has_length = false;
+};
+
+// Splits "SPEC for T then SPEC ..." into its segments; every segment but
+// the last must have a length.
+std::vector<Segment> SplitSequence(std::string_view spec) {
+  const auto fail = [spec](const std::string& what) {
+    throw std::invalid_argument(Prefix(spec) + what);
+  };
+  std::vector<std::string_view> parts;
+  std::size_t from = 0;
+  for (std::size_t pos : FindWord(spec, "then")) {
+    parts.push_back(spec.substr(from, pos - from));
+    from = pos + 4;
+  }
+  parts.push_back(spec.substr(from));
+  if (parts.size() > kMaxSegments) {
+    fail("more than " + std::to_string(kMaxSegments) + " segments");
+  }
+  std::vector<Segment> segments;
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    const std::string name = "segment " + std::to_string(k + 1);
+    const std::string_view part = Trim(parts[k]);
+    if (part.empty()) fail(name + " is empty (a stray 'then')");
+    const std::vector<std::size_t> fors = FindWord(part, "for");
+    Segment seg;
+    seg.text = part;
+    if (fors.size() > 1) {
+      fail(name + " '" + std::string(part) + "' has more than one 'for'");
+    }
+    if (fors.size() == 1) {
+      seg.text = Trim(part.substr(0, fors[0]));
+      const std::string_view length = Trim(part.substr(fors[0] + 3));
+      if (seg.text.empty()) fail(name + " has no signal before 'for'");
+      if (!ParseNumber(length, &seg.length) || !(seg.length > 0)) {
+        fail(name + " '" + std::string(part) + "': the length after 'for' " +
+             "is '" + std::string(length) + "', not a positive number of s");
+      }
+      seg.has_length = true;
+    } else if (k + 1 < parts.size()) {
+      fail(name + " '" + std::string(part) +
+           "' needs 'for SECONDS' (only the last segment may run to the end "
+           "of the run)");
+    }
+    segments.push_back(seg);
+  }
+  return segments;
+}
+
+std::unique_ptr<SpecSignal> ParseSequence(std::string_view spec,
+                                          const SignalContext& context) {
+  const auto fail = [spec](const std::string& what) {
+    throw std::invalid_argument(Prefix(spec) + what);
+  };
+  const double duration = context.duration;
+  if (!(duration > 0) || !std::isfinite(duration)) {
+    fail("the run duration must be positive and finite, got " +
+         FormatNumber(duration) + " s");
+  }
+  const std::vector<Segment> segments = SplitSequence(spec);
+  const std::size_t n = segments.size();
+  std::vector<double> starts(n, 0.0);
+  for (std::size_t k = 1; k < n; ++k) {
+    starts[k] = starts[k - 1] + segments[k - 1].length;
+  }
+  const double last_start = starts[n - 1];
+  if (!(last_start < duration)) {
+    fail("the segments before the last end at " + FormatNumber(last_start) +
+         " s, not before the end of the run at " + FormatNumber(duration) +
+         " s");
+  }
+  if (segments[n - 1].has_length) {
+    const double total = last_start + segments[n - 1].length;
+    if (std::abs(total - duration) > 1e-9 * duration) {
+      fail("the segments last " + FormatNumber(total) +
+           " s but the run lasts " + FormatNumber(duration) +
+           " s (leave out the last 'for' to let the last segment run to the "
+           "end)");
+    }
+  }
+
+  // Each segment is parsed on its own clock and its breakpoints, bounds
+  // and holds taken over at once, so that the budget of breakpoints and
+  // work a spec has is shared by its segments and an over-long sequence
+  // fails at the segment that exceeds it. local[k] are segment k's breaks
+  // on its own clock (the last one's up to the end of the run, as a single
+  // signal lists them), global[k] the same shifted by its start, with the
+  // very arithmetic Value() uses.
+  Budget budget;
+  std::vector<std::shared_ptr<const SpecSignal>> parts;
+  std::vector<std::vector<double>> local(n), global(n);
+  std::vector<double> breaks;
+  double min = kInf, max = -kInf;
+  std::vector<TimeInterval> holds;
+  double previous = context.previous_value;
+  for (std::size_t k = 0; k < n; ++k) {
+    const bool last = k + 1 == n;
+    const double length = last ? duration - last_start : segments[k].length;
+    SignalContext clock;
+    clock.duration = length;
+    clock.previous_value = previous;
+    try {
+      parts.push_back(ParseOne(segments[k].text, clock, &budget));
+    } catch (const std::invalid_argument& e) {
+      fail("segment " + std::to_string(k + 1) + ": " + e.what());
+    }
+    const SpecSignal& part = *parts.back();
+    previous = part.LeftValue(length);
+    for (double b = part.NextBreak(-kInf);
+         std::isfinite(b) && (last ? b <= length : b < length);
+         b = part.NextBreak(b)) {
+      local[k].push_back(b);
+      global[k].push_back(starts[k] + b);
+    }
+    if (k > 0) breaks.push_back(starts[k]);
+    breaks.insert(breaks.end(), global[k].begin(), global[k].end());
+    budget.breaks = kMaxBreaks - static_cast<double>(breaks.size());
+    if (budget.breaks < 0) {
+      fail("the segments would have more than " + FormatNumber(kMaxBreaks) +
+           " breakpoints");
+    }
+    min = std::min(min, part.Min());
+    max = std::max(max, part.Max());
+    const double end = last ? kInf : starts[k + 1];
+    for (const TimeInterval& h : part.holds()) {
+      const double begin = std::max(starts[k], starts[k] + h.begin);
+      const double finish = std::min(end, starts[k] + h.end);
+      if (!(begin < finish)) continue;
+      if (!holds.empty() && holds.back().end == begin) {
+        holds.back().end = finish;
+      } else {
+        holds.push_back({begin, finish});
+      }
+    }
+  }
+  std::sort(breaks.begin(), breaks.end());
+  breaks.erase(std::unique(breaks.begin(), breaks.end()), breaks.end());
+  auto value = [parts = std::move(parts), starts = std::move(starts),
+                local = std::move(local),
+                global = std::move(global)](double t) {
+    const auto after = std::upper_bound(starts.begin(), starts.end(), t);
+    const std::size_t k =
+        after == starts.begin()
+            ? 0
+            : static_cast<std::size_t>(after - starts.begin()) - 1;
+    // t - starts[k] may round across one of the segment's breaks; clamping
+    // it between the neighbouring breaks makes the value change exactly at
+    // the global breakpoints.
+    double tau = t - starts[k];
+    const std::vector<double>& g = global[k];
+    const auto i = static_cast<std::size_t>(
+        std::upper_bound(g.begin(), g.end(), t) - g.begin());
+    if (i > 0) tau = std::max(tau, local[k][i - 1]);
+    if (i < g.size()) tau = std::min(tau, std::nextafter(local[k][i], -kInf));
+    return parts[k]->Value(tau);
+  };
+  return std::make_unique<SpecSignal>(
+      "sequence", FunctionSignal(std::move(value), std::move(breaks)), min, max,
+      std::move(holds));
+}
+
+}  // namespace
+
+std::unique_ptr<SpecSignal> ParseSignalSpec(std::string_view spec,
+                                            const SignalContext& context) {
+  spec = Trim(spec);
+  if (IsSequence(spec)) return ParseSequence(spec, context);
+  Budget budget;
+  return ParseOne(spec, context, &budget);
+}
+
+std::optional<double> SignalSpecLength(std::string_view spec) {
+  spec = Trim(spec);
+  if (!IsSequence(spec)) return std::nullopt;
+  const std::vector<Segment> segments = SplitSequence(spec);
+  if (!segments.back().has_length) return std::nullopt;
+  double total = 0;
+  for (const Segment& s : segments) total += s.length;
+  return total;
+}
+
+bool SpecSignal::InHold(double t) const {
+  const auto it = std::upper_bound(
+      holds_.begin(), holds_.end(), t,
+      [](double v, const TimeInterval& h) { return v < h.end; });
+  return it != holds_.end() && it->begin <= t;
 }
 
 std::string SignalSpecHelp() {
@@ -707,15 +1285,24 @@ std::string SignalSpecHelp() {
       "Test signals: NAME or NAME:key=value,key=value,... for example "
       "sine:amplitude=1.5,frequency=2. Values are plain numbers in SI units; "
       "V|m is the unit of the signal itself (V for a coil voltage, m for a "
-      "position reference) and a..b an integer from a to b. Keys not given "
-      "take their defaults; times count from the start of the run, whose "
-      "duration the chirp and the multisine use.",
+      "position reference, N for a load force) and a..b an integer from a "
+      "to b. Keys not given take their defaults; times count from the start "
+      "of the run, whose duration the chirp and the multisine use.",
       kWidth, "");
+  out += "\n" + Wrap(
+                    "Sequences: SPEC for SECONDS then SPEC for SECONDS then "
+                    "SPEC, for example \"p2p:from=0.05,to=0.1 for 2 then "
+                    "hold for 3 then aprbs:low=0.06,high=0.14\". Each segment "
+                    "runs on its own clock from 0 over its own length; only "
+                    "the last may leave out 'for' and then runs to the end of "
+                    "the run. Keys that say 'in a sequence' default to the "
+                    "value the previous segment ended with.",
+                    kWidth, "");
   // Integer keys are shown as a..b, which is shorter than "[a, b], integer"
   // and leaves room for the meaning.
   const auto range = [](const KeyDoc& k) {
-    return k.integer ? FormatNumber(k.min) + ".." + FormatNumber(k.max)
-                     : RangeText(k);
+    return k.kind == kInt ? FormatNumber(k.min) + ".." + FormatNumber(k.max)
+                          : RangeText(k);
   };
   // One column layout for all signals, so the blocks line up.
   std::size_t key_w = 3, default_w = 7, unit_w = 4, range_w = 5;

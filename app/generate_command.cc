@@ -1,0 +1,534 @@
+// hsd generate: an emulated test rig. The truth parameters run in a
+// proportional position loop following a built-in reference, and the
+// sensors' readings are written as a rig log plus a sidecar that says how
+// it was made.
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <iterator>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+
+#include "cli_common.h"
+#include "commands.h"
+#include "hsd/controller/rig_emulator.h"
+#include "hsd/model/atomic_file.h"
+#include "hsd/model/file_hash.h"
+#include "hsd/model/param_file.h"
+#include "hsd/model/signal_spec.h"
+
+namespace hsd::app {
+namespace {
+
+constexpr const char* kCmd = "generate";
+// Above these fractions of the run a log is a poor identification input:
+// the loop was not in control, or the pressures were clipped by the model's
+// cavitation-free orifice law. Warned about, not refused.
+constexpr double kWarnSaturated = 0.02;
+constexpr double kWarnPressureOutside = 0.02;
+// A reference that starts farther than this from initial.position starts
+// the run with a step [m].
+constexpr double kWarnStartOffset = 1e-3;
+
+struct GenerateOptions {
+  std::string params;
+  std::vector<std::string> overrides;
+  std::string excitation;
+  std::string force;
+  double duration = 0;  // 0: the excitation's own length
+  std::string out;
+  RigEmulatorOptions rig;
+  std::string feedback = "true";
+  std::uint64_t seed = 1;
+  std::vector<std::string> noise;
+  std::vector<std::string> quantum;
+  std::vector<std::string> bias;
+  std::vector<std::string> range;
+  std::vector<std::string> extra;
+  std::vector<std::string> columns;
+  std::string separator = ",";
+  bool decimal_comma = false;
+  std::vector<std::string> comments;
+  bool quiet = false;
+};
+
+// Numbers in messages: six significant digits, "1000" rather than "1e3".
+std::string Num(double v) {
+  std::ostringstream os;
+  os << std::setprecision(6) << v;
+  return os.str();
+}
+
+bool ParseDouble(std::string_view text, double* value) {
+  if (text.size() > 1 && text[0] == '+') text.remove_prefix(1);
+  const char* end = text.data() + text.size();
+  const auto r = std::from_chars(text.data(), end, *value);
+  return !text.empty() && r.ec == std::errc() && r.ptr == end &&
+         std::isfinite(*value);
+}
+
+// "CH=VALUE" of a sensor option: the channel and the value text.
+std::pair<Channel, std::string> SensorAssignment(const std::string& option,
+                                                 const std::string& text) {
+  const std::size_t eq = text.find('=');
+  const std::string name = text.substr(0, std::min(eq, text.size()));
+  const std::optional<Channel> c = FindChannel(name);
+  const std::string known = "x_p, p1, p2, x_s, v_p, force";
+  if (eq == std::string::npos) {
+    throw std::invalid_argument(
+        option + " '" + text +
+        "' is not CHANNEL=VALUE (sensor channels: " + known + ")");
+  }
+  if (!c || !SensorOptions::HasSensor(*c)) {
+    throw std::invalid_argument(option + " '" + text +
+                                "': unknown sensor channel '" + name +
+                                "' (sensor channels: " + known + ")");
+  }
+  return {*c, text.substr(eq + 1)};
+}
+
+double SensorNumber(const std::string& option, const std::string& text,
+                    const std::string& value) {
+  double v = 0;
+  if (!ParseDouble(value, &v)) {
+    throw std::invalid_argument(option + " '" + text + "': '" + value +
+                                "' is not a finite number");
+  }
+  return v;
+}
+
+void ApplySensorOptions(const GenerateOptions& o, SensorOptions* s) {
+  for (const std::string& text : o.noise) {
+    const auto [c, value] = SensorAssignment("--noise", text);
+    s->channel(c).noise_std = SensorNumber("--noise", text, value);
+  }
+  for (const std::string& text : o.quantum) {
+    const auto [c, value] = SensorAssignment("--quantum", text);
+    s->channel(c).quantum = SensorNumber("--quantum", text, value);
+  }
+  for (const std::string& text : o.bias) {
+    const auto [c, value] = SensorAssignment("--bias", text);
+    s->channel(c).bias = SensorNumber("--bias", text, value);
+  }
+  for (const std::string& text : o.range) {
+    const auto [c, value] = SensorAssignment("--range", text);
+    const std::size_t colon = value.find(':');
+    if (colon == std::string::npos) {
+      throw std::invalid_argument("--range '" + text +
+                                  "' is not CHANNEL=MIN:MAX");
+    }
+    s->channel(c).min = SensorNumber("--range", text, value.substr(0, colon));
+    s->channel(c).max = SensorNumber("--range", text, value.substr(colon + 1));
+  }
+  for (const ChannelSpec& spec : ChannelTable()) {
+    if (!SensorOptions::HasSensor(spec.id)) continue;
+    std::string error;
+    if (!s->channel(spec.id).IsValid(&error)) {
+      throw std::invalid_argument("sensor channel " + std::string(spec.name) +
+                                  ": " + error);
+    }
+  }
+}
+
+// The command as typed, for the sidecar: argv from /proc/self/cmdline with
+// the program shown as "hsd" (the build folder is not part of how a log was
+// made), each argument quoted for a POSIX shell when it needs to be.
+std::string CommandLine() {
+  std::ifstream in("/proc/self/cmdline", std::ios::binary);
+  const std::string raw((std::istreambuf_iterator<char>(in)),
+                        std::istreambuf_iterator<char>());
+  std::vector<std::string> args;
+  std::string current;
+  for (char c : raw) {
+    if (c == '\0') {
+      args.push_back(current);
+      current.clear();
+    } else {
+      current += c;
+    }
+  }
+  if (args.empty()) return "hsd generate";
+  args[0] = "hsd";
+  std::string out;
+  for (const std::string& a : args) {
+    if (!out.empty()) out += ' ';
+    const bool plain =
+        !a.empty() && a.find_first_not_of(
+                          "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVW"
+                          "XYZ0123456789_@%+=:,./-") == std::string::npos;
+    if (plain) {
+      out += a;
+      continue;
+    }
+    out += '\'';
+    for (char c : a) {
+      if (c == '\'') {
+        out += "'\\''";
+      } else {
+        out += c;
+      }
+    }
+    out += '\'';
+  }
+  return out;
+}
+
+nlohmann::ordered_json ChannelJson(const SensorChannel& c) {
+  nlohmann::ordered_json j;
+  j["noise_std"] = c.noise_std;
+  j["quantum"] = c.quantum;
+  j["bias"] = c.bias;
+  // JSON has no infinity: an open end of the range is null.
+  j["min"] = std::isfinite(c.min) ? nlohmann::ordered_json(c.min) : nullptr;
+  j["max"] = std::isfinite(c.max) ? nlohmann::ordered_json(c.max) : nullptr;
+  return j;
+}
+
+int RunGenerate(GenerateOptions o) {
+  Parameters truth;
+  std::unique_ptr<SpecSignal> x_ref;
+  std::unique_ptr<SpecSignal> force;
+  RigLogFormat format;
+  try {
+    truth = LoadParameters(o.params, o.overrides);
+    if (!(o.duration >= 0) || !std::isfinite(o.duration)) {
+      throw std::invalid_argument("--duration must be a positive number of s");
+    }
+    if (!(o.rig.sensor.sample_rate > 0) ||
+        !std::isfinite(o.rig.sensor.sample_rate)) {
+      throw std::invalid_argument(
+          "--rate must be a positive number of Hz, got " +
+          Num(o.rig.sensor.sample_rate));
+    }
+    if (!(o.rig.controller_rate > 0) || !std::isfinite(o.rig.controller_rate)) {
+      throw std::invalid_argument(
+          "--controller-rate must be a positive number of Hz, got " +
+          Num(o.rig.controller_rate));
+    }
+    const double ratio = o.rig.controller_rate / o.rig.sensor.sample_rate;
+    if (std::abs(ratio - std::round(ratio)) > 1e-9 * ratio ||
+        std::round(ratio) < 1) {
+      throw std::invalid_argument("--controller-rate (" +
+                                  Num(o.rig.controller_rate) +
+                                  " Hz) must be a whole multiple of --rate (" +
+                                  Num(o.rig.sensor.sample_rate) + " Hz)");
+    }
+    if (!(o.rig.sensor.drop_probability >= 0 &&
+          o.rig.sensor.drop_probability < 1)) {
+      throw std::invalid_argument("--drop must lie in [0, 1), got " +
+                                  Num(o.rig.sensor.drop_probability));
+    }
+    o.rig.feedback =
+        o.feedback == "measured" ? RigFeedback::kMeasured : RigFeedback::kTrue;
+    o.rig.sensor.seed = o.seed;
+    ApplySensorOptions(o, &o.rig.sensor);
+
+    if (o.duration > 0) {
+      o.rig.duration = o.duration;
+    } else if (const auto length = SignalSpecLength(o.excitation)) {
+      o.rig.duration = *length;
+    } else {
+      throw std::invalid_argument(
+          "give --duration: the excitation does not say how long it lasts "
+          "(a sequence whose segments all have 'for SECONDS' does)");
+    }
+    SignalContext context;
+    context.duration = o.rig.duration;
+    try {
+      x_ref = ParseSignalSpec(o.excitation, context);
+      CheckReference(*x_ref, truth, o.rig.margin);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument("--excitation: " + std::string(e.what()));
+    }
+    if (!o.force.empty()) {
+      try {
+        force = ParseSignalSpec(o.force, context);
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument("--force: " + std::string(e.what()));
+      }
+    }
+    std::string error;
+    if (!o.rig.IsValid(&error)) throw std::invalid_argument(error);
+
+    for (const std::string& name : o.extra) {
+      const std::optional<Channel> c = FindChannel(name);
+      if (!c || (*c != Channel::kXs && *c != Channel::kVp &&
+                 *c != Channel::kXref && *c != Channel::kForce)) {
+        throw std::invalid_argument("--extra '" + name +
+                                    "' is not one of x_s, v_p, x_ref, force");
+      }
+      if (std::find(format.channels.begin(), format.channels.end(), *c) ==
+          format.channels.end()) {
+        format.channels.push_back(*c);
+      }
+    }
+    format.columns = ColumnMap::Parse(o.columns);
+    for (const ChannelSpec& spec : ChannelTable()) {
+      if (format.columns.column_given(spec.id) &&
+          std::find(format.channels.begin(), format.channels.end(), spec.id) ==
+              format.channels.end()) {
+        throw std::invalid_argument("--column maps '" + std::string(spec.name) +
+                                    "', which is not written (add --extra " +
+                                    std::string(spec.name) + ")");
+      }
+    }
+    if (o.separator == "tab" || o.separator == "\\t") o.separator = "\t";
+    if (o.separator.size() != 1) {
+      throw std::invalid_argument("--separator takes one character");
+    }
+    format.separator = o.separator[0];
+    format.decimal_comma = o.decimal_comma;
+    format.comments = o.comments;
+    format.resolution = LogResolutions(o.rig);
+    if (!format.IsValid(&error)) throw std::invalid_argument(error);
+  } catch (const std::exception& e) {
+    PrintError(kCmd, e.what());
+    return kExitBadInput;
+  }
+
+  const double x0 = truth[Param::kInitialPosition];
+  if (std::abs(x_ref->Value(0.0) - x0) > kWarnStartOffset) {
+    PrintWarning(kCmd, "the reference starts at " + Num(x_ref->Value(0.0)) +
+                           " m but the piston at initial.position = " +
+                           Num(x0) + " m: the run starts with a step");
+  }
+
+  RigLog log;
+  const RigSummary summary =
+      EmulateRig(truth, *x_ref, force.get(), o.rig, &log);
+  if (!summary.ok()) {
+    PrintError(kCmd, summary.BriefReport() + "; no log written");
+    return kExitRunFailed;
+  }
+  if (summary.saturated_fraction > kWarnSaturated) {
+    PrintWarning(kCmd,
+                 "the controller output was saturated in " +
+                     Num(std::round(summary.saturated_fraction * 1000) / 10) +
+                     " % of the samples; lower the reference's speed");
+  }
+  if (summary.pressure_outside_fraction > kWarnPressureOutside) {
+    PrintWarning(
+        kCmd,
+        "p1 or p2 left [0, supply.pressure] in " +
+            Num(std::round(summary.pressure_outside_fraction * 1000) / 10) +
+            " % of the samples");
+  }
+
+  std::string csv;
+  try {
+    csv = FormatRigLog(log, format);
+  } catch (const std::exception& e) {
+    PrintError(kCmd, e.what());
+    return kExitBadInput;
+  }
+
+  nlohmann::ordered_json meta;
+  meta["generator"] = "hsd generate";
+  meta["hsd_version"] = HSD_VERSION;
+  meta["command"] = CommandLine();
+  nlohmann::ordered_json jlog;
+  jlog["sha256"] = Sha256Hex(csv);
+  jlog["rows"] = summary.rows;
+  jlog["dropped_rows"] = summary.dropped_rows;
+  jlog["separator"] = std::string(1, format.separator);
+  jlog["decimal_comma"] = format.decimal_comma;
+  nlohmann::ordered_json cols = nlohmann::ordered_json::array();
+  for (Channel c : format.channels) {
+    nlohmann::ordered_json col;
+    col["channel"] = std::string(Spec(c).name);
+    col["column"] = format.columns.column(c);
+    col["unit"] = std::string(format.columns.unit(c).name);
+    cols.push_back(col);
+  }
+  jlog["columns"] = cols;
+  meta["log"] = jlog;
+  nlohmann::ordered_json jtruth;
+  jtruth["file"] = o.params.empty() ? nlohmann::ordered_json(nullptr)
+                                    : nlohmann::ordered_json(o.params);
+  try {
+    jtruth["sha256"] = o.params.empty()
+                           ? nlohmann::ordered_json(nullptr)
+                           : nlohmann::ordered_json(Sha256File(o.params));
+  } catch (const std::exception& e) {
+    PrintError(kCmd, e.what());
+    return kExitRunFailed;
+  }
+  jtruth["overrides"] = o.overrides;
+  // The parameters actually used, overrides applied, as the canonical file
+  // text FormatParameterToml writes.
+  jtruth["effective_sha256"] = Sha256Hex(FormatParameterToml(truth));
+  meta["truth"] = jtruth;
+  meta["excitation"] = o.excitation;
+  meta["force"] = o.force.empty() ? nlohmann::ordered_json(nullptr)
+                                  : nlohmann::ordered_json(o.force);
+  meta["duration"] = o.rig.duration;
+  nlohmann::ordered_json jctl;
+  jctl["law"] = "u = kp (x_ref - x_p) + ki integral - kd v_p, zero-order hold";
+  jctl["kp"] = o.rig.kp;
+  jctl["ki"] = o.rig.ki;
+  jctl["kd"] = o.rig.kd;
+  jctl["rate"] = o.rig.controller_rate;
+  jctl["u_resolution"] = o.rig.u_resolution;
+  jctl["u_max"] = truth[Param::kMaxVoltage];
+  jctl["feedback"] = o.feedback;
+  jctl["margin"] = o.rig.margin;
+  meta["controller"] = jctl;
+  nlohmann::ordered_json jsensor;
+  jsensor["seed"] = o.rig.sensor.seed;
+  jsensor["sample_rate"] = o.rig.sensor.sample_rate;
+  jsensor["drop_probability"] = o.rig.sensor.drop_probability;
+  jsensor["noise"] = "Gaussian, Box-Muller over std::mt19937_64";
+  nlohmann::ordered_json jchannels;
+  for (const ChannelSpec& spec : ChannelTable()) {
+    if (SensorOptions::HasSensor(spec.id)) {
+      jchannels[std::string(spec.name)] =
+          ChannelJson(o.rig.sensor.channel(spec.id));
+    }
+  }
+  jsensor["channels"] = jchannels;
+  meta["sensor"] = jsensor;
+  nlohmann::ordered_json jsum;
+  jsum["status"] = ToString(summary.status);
+  jsum["controller_samples"] = summary.controller_samples;
+  jsum["saturated_fraction"] = summary.saturated_fraction;
+  jsum["hold_fraction"] = summary.hold_fraction;
+  jsum["pressure_outside_fraction"] = summary.pressure_outside_fraction;
+  jsum["end_stop_contact"] = summary.end_stop_contact;
+  jsum["rtol"] = o.rig.simulator.rtol;
+  meta["summary"] = jsum;
+
+  try {
+    WriteFileAtomically(o.out, csv);
+    WriteFileAtomically(o.out + ".meta.json", meta.dump(2) + "\n");
+  } catch (const std::exception& e) {
+    PrintError(kCmd, e.what());
+    return kExitRunFailed;
+  }
+  if (!o.quiet) std::cerr << summary.BriefReport() << "\n";
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddGenerateCommand(CLI::App& app, Commands* commands) {
+  auto o = std::make_shared<GenerateOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "generate",
+      "Emulate a test rig: run the drive with the --params (truth) "
+      "parameters in a proportional position loop u = kp (x_ref - x_p), "
+      "sampled with zero-order hold and clamped to spool.max_voltage, "
+      "following the reference --excitation; log u (the applied voltage), "
+      "x_p, p1, p2 through the sensor model (bias, Gaussian noise, "
+      "quantisation, ADC range, dropped rows), and write the log CSV plus "
+      "OUT.meta.json (command, truth file SHA-256, seed, sensor settings). "
+      "The same command and seed give the same bytes.");
+  sub->add_option("--params", o->params,
+                  "Truth parameter file (TOML); default: the nominal set")
+      ->check(CLI::ExistingFile);
+  sub->add_option("--set", o->overrides,
+                  "Override one truth parameter, KEY=VALUE in SI units "
+                  "(repeatable)");
+  sub->add_option("--excitation", o->excitation,
+                  "Position reference x_ref [m], a signal spec or a sequence "
+                  "(see below); it must stay within [margin, stroke - "
+                  "margin]; hold segments close the valve")
+      ->required();
+  sub->add_option("--force", o->force,
+                  "Load force [N] over time, a signal spec (e.g. steps:...); "
+                  "default: the constant load.force");
+  sub->add_option("--duration", o->duration,
+                  "Run length [s]; default: the excitation's length when "
+                  "every segment has 'for SECONDS'");
+  sub->add_option("--out", o->out,
+                  "Output log (CSV); the sidecar is OUT.meta.json")
+      ->required();
+  sub->add_option("--kp", o->rig.kp,
+                  "Proportional gain [V/m]; the default is well damped from "
+                  "20 to 125 kg (see README)")
+      ->capture_default_str();
+  sub->add_option("--ki", o->rig.ki, "Integral gain [V/(m s)]")
+      ->capture_default_str();
+  sub->add_option("--kd", o->rig.kd,
+                  "Derivative gain on the piston velocity [V s/m]")
+      ->capture_default_str();
+  sub->add_option("--controller-rate", o->rig.controller_rate,
+                  "Controller sample rate [Hz], a whole multiple of --rate")
+      ->capture_default_str();
+  sub->add_option("--u-resolution", o->rig.u_resolution,
+                  "Resolution of the rig's analog output [V]; the controller "
+                  "output is rounded to it; 0: none")
+      ->capture_default_str();
+  sub->add_option("--feedback", o->feedback,
+                  "Position the controller sees: 'true' (the true state) or "
+                  "'measured' (the logged x_p reading, noise included)")
+      ->check(CLI::IsMember({"true", "measured"}))
+      ->capture_default_str();
+  sub->add_option("--margin", o->rig.margin,
+                  "Distance the reference keeps from both ends of the "
+                  "stroke [m]")
+      ->capture_default_str();
+  sub->add_flag("--allow-end-stops", o->rig.allow_end_stops,
+                "Let the piston touch an end stop (the model's stiff "
+                "contact) instead of failing the run");
+  sub->add_option("--rtol", o->rig.simulator.rtol,
+                  "Relative tolerance of CVODES")
+      ->capture_default_str();
+  sub->add_option("--rate", o->rig.sensor.sample_rate,
+                  "Logger sample rate [Hz]")
+      ->capture_default_str();
+  sub->add_option("--seed", o->seed,
+                  "Seed of the sensor noise and the dropped rows")
+      ->capture_default_str();
+  sub->add_option(
+      "--noise", o->noise,
+      "Noise standard deviation of a sensor channel, CHANNEL=STD in its SI "
+      "unit (repeatable); defaults: x_p=2e-6 m, p1=p2=2e4 Pa, x_s=v_p=force=0");
+  sub->add_option(
+      "--quantum", o->quantum,
+      "Quantisation step of a sensor channel, CHANNEL=STEP (repeatable); "
+      "defaults: x_p=1e-6 m, p1=p2=25e6/4095 Pa (12 bits over 0-25 MPa), "
+      "x_s=1e-8 m, v_p=1e-6 m/s, force=0.1 N; 0: none");
+  sub->add_option("--bias", o->bias,
+                  "Constant offset of a sensor channel, CHANNEL=VALUE "
+                  "(repeatable); default 0");
+  sub->add_option("--range", o->range,
+                  "Converter range of a sensor channel, CHANNEL=MIN:MAX; "
+                  "readings are clipped to it (repeatable); defaults: "
+                  "p1=p2=0:25e6 Pa, the others unbounded");
+  sub->add_option("--drop", o->rig.sensor.drop_probability,
+                  "Probability that a row is missing from the log [-]")
+      ->capture_default_str();
+  sub->add_option("--extra", o->extra,
+                  "Also log these channels: x_s, v_p, x_ref, force "
+                  "(comma-separated or repeated)")
+      ->delimiter(',');
+  sub->add_option("--column", o->columns,
+                  "Name and unit of a written channel, CHANNEL=COLUMN[:UNIT] "
+                  "as the log reader's --column takes it (repeatable), e.g. "
+                  "x_p=pos_mm:mm; default: the channel name in SI");
+  sub->add_option("--separator", o->separator,
+                  "Field separator: ',', ';' or 'tab'")
+      ->capture_default_str();
+  sub->add_flag("--decimal-comma", o->decimal_comma,
+                "Write 1,5 for 1.5 (with --separator ';' or 'tab')");
+  sub->add_option("--comment", o->comments,
+                  "A '#' comment line at the top of the log (repeatable)");
+  sub->add_flag("--quiet", o->quiet, "No summary line on stderr");
+  sub->footer(
+      "\nThe log has the columns t,u,x_p,p1,p2 (then the --extra ones) in SI "
+      "units\n(s, V, m, Pa, Pa; x_s m, v_p m/s, x_ref m, force N) unless "
+      "--column says\notherwise, one row per logger sample; numbers carry as "
+      "few digits as their\nquantisation allows. The controller runs at "
+      "--controller-rate; the logger takes\nevery (controller-rate / rate)-th "
+      "sample; u is the voltage applied from that\nsample on. Noise: each "
+      "channel has its own random stream derived from --seed.\n\nReference "
+      "signals (--excitation, in m; --force, in N):\n" +
+      SignalSpecHelp());
+  commands->entries.emplace_back(sub, [o] { return RunGenerate(*o); });
+}
+
+}  // namespace hsd::app
