@@ -7,6 +7,8 @@ namespace hsd::app {
 void RegisterCommands(CLI::App& app, Commands* commands) {
   AddSimulateCommand(app, commands);
   AddParamsCommand(app, commands);
+  AddVerifyCommand(app, commands);
+  AddTuneCommand(app, commands);
   AddGenerateCommand(app, commands);
 }
 

@@ -21,6 +21,8 @@ int RunSelected(const CLI::App& app, const Commands& commands);
 // Each subcommand file defines one of these.
 void AddSimulateCommand(CLI::App& app, Commands* commands);
 void AddParamsCommand(CLI::App& app, Commands* commands);
+void AddVerifyCommand(CLI::App& app, Commands* commands);
+void AddTuneCommand(CLI::App& app, Commands* commands);
 void AddGenerateCommand(CLI::App& app, Commands* commands);
 
 }  // namespace hsd::app

@@ -1,0 +1,77 @@
+// Control speed (issue 5). Floors, on the project's 2-core machines:
+//  - BM_ClosedLoopLinearizing: 2 s of the nominal drive under the
+//    linearising controller sampled at 1 kHz (zero-order hold), at least
+//    200x real time;
+//  - BM_TuneDefault: a full hsd tune at the default settings (GN_DIRECT_L
+//    1000 + LN_BOBYQA 300 evaluations, 3 masses in parallel threads), under
+//    60 s wall.
+#include <benchmark/benchmark.h>
+
+#include "hsd/controller/tuner.h"
+#include "hsd/controller/verification.h"
+#include "hsd/model/signal_spec.h"
+
+namespace {
+
+// Gains of a default tune of datasets/nominal.toml (rounded): the loop the
+// tuner evaluates most, saturating for 7 % of the run.
+hsd::LinearizingGains TunedGains() {
+  hsd::LinearizingGains g;
+  g.a0 = 0;
+  g.a1 = 31540;
+  g.a2 = 20.84;
+  g.k_s = 6.42e5;
+  return g;
+}
+
+void BM_ClosedLoopLinearizing(benchmark::State& state) {
+  constexpr double kDuration = 2.0;
+  const hsd::Parameters params;
+  hsd::SignalContext context;
+  context.duration = kDuration;
+  const auto ref = hsd::ParseSignalSpec(
+      hsd::DefaultReferences(params, kDuration).front(), context);
+  hsd::VerificationOptions options;
+  options.duration = kDuration;
+  hsd::VerificationRun run;
+  for (auto _ : state) {
+    run = hsd::RunVerification(params, params, TunedGains(), *ref, options);
+    if (!run.simulation.ok()) {
+      state.SkipWithError(run.simulation.message.c_str());
+    }
+    benchmark::DoNotOptimize(run.trajectory.plant.x.back());
+  }
+  state.counters["real_time_factor"] =
+      benchmark::Counter(kDuration * static_cast<double>(state.iterations()),
+                         benchmark::Counter::kIsRate);
+  state.counters["steps"] = static_cast<double>(run.simulation.steps);
+  state.counters["rhs_evals"] = static_cast<double>(run.simulation.rhs_evals);
+  state.counters["itae"] = run.figures.run.itae;
+}
+BENCHMARK(BM_ClosedLoopLinearizing)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();  // the floor is on wall time
+
+void BM_TuneDefault(benchmark::State& state) {
+  const hsd::Parameters model;
+  const hsd::Requirements requirements;
+  const hsd::TunerOptions options;
+  hsd::TuneSummary summary;
+  for (auto _ : state) {
+    summary = hsd::Tune(model, requirements, options);
+    if (!summary.ok()) state.SkipWithError(summary.message.c_str());
+  }
+  state.counters["evaluations"] = summary.evaluations;
+  state.counters["cost"] = summary.best.cost;
+  state.counters["meets_requirements"] = summary.best.meets_requirements;
+  state.counters["tune_wall_s"] = summary.wall_time;
+}
+// One tune is the measurement; repeating it would only cost minutes.
+BENCHMARK(BM_TuneDefault)
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond)
+    ->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();

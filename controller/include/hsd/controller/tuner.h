@@ -1,0 +1,176 @@
+// Tuning of the linearising controller on the nonlinear closed loop with
+// NLopt: a global stage, then a local stage from its best point.
+//
+// Decision variables: a0 on a linear scale (it is signed and 0 by default),
+// log a1, log a2, log k_s and, when Requirements::tune_k_i, log k_i, each
+// within Requirements::bounds; a gain whose bounds are equal is fixed. The
+// sample time and g_min are the model's and are not tuned.
+//
+// Cost of a candidate (smaller is better):
+//  - not Hurwitz (IsHurwitz): kUnstableCost, without simulating;
+//  - otherwise every (mass, reference) pair is simulated on the nonlinear
+//    model (spool dynamics, saturation, friction) with load.mass set to the
+//    mass; the controller always uses the model file as it is (it does not
+//    know the load). Per mass
+//        J_m = ITAE_m * (1 + W * sum_i min(v_i, kMaxViolation))
+//    with ITAE_m summed over the references, W = penalty_weight, and for
+//    each requirement i (overshoot, settling time, steady-state error,
+//    saturated fraction) the relative violation
+//        v_i = max(0, value_i - limit_i) / max(limit_i, floor_i)
+//    (floors 1 %, 0.01 s, 1e-5 m, 0.01 keep a zero limit usable); a step
+//    that does not settle or never reaches 90 % counts kMaxViolation. A
+//    mass whose simulation fails scores kFailedCost. The cost is the worst
+//    J_m over the masses.
+#ifndef HSD_CONTROLLER_TUNER_H_
+#define HSD_CONTROLLER_TUNER_H_
+
+#include <functional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "hsd/controller/linearizing_controller.h"
+#include "hsd/controller/requirements.h"
+#include "hsd/controller/verification.h"
+#include "hsd/model/parameters.h"
+#include "hsd/model/simulator.h"
+
+namespace hsd {
+
+// Cost of a candidate rejected by the Routh-Hurwitz test [-]: above any
+// simulated cost (ITAE is below stroke * duration^2 / 2 for a run that
+// stays in the stroke, times at most 1 + 4 W kMaxViolation).
+inline constexpr double kUnstableCost = 1e9;
+// Cost of a candidate whose closed loop failed to simulate [-].
+inline constexpr double kFailedCost = 1e8;
+// Cap of one relative requirement violation in the penalty [-].
+inline constexpr double kMaxViolation = 10.0;
+
+enum class GlobalAlgorithm {
+  kNone,     // skip the global stage
+  kDirectL,  // NLOPT_GN_DIRECT_L: deterministic, locally biased DIRECT
+  kCrs2Lm,   // NLOPT_GN_CRS2_LM: controlled random search (seeded)
+};
+enum class LocalAlgorithm {
+  kNone,    // skip the local stage
+  kBobyqa,  // NLOPT_LN_BOBYQA: bound-constrained quadratic models
+  kCobyla,  // NLOPT_LN_COBYLA: linear approximations
+};
+
+// "GN_DIRECT_L", "GN_CRS2_LM", "LN_BOBYQA", "LN_COBYLA", "none".
+std::string ToString(GlobalAlgorithm a);
+std::string ToString(LocalAlgorithm a);
+// The inverse of ToString; false for an unknown name.
+bool ParseGlobalAlgorithm(std::string_view name, GlobalAlgorithm* a);
+bool ParseLocalAlgorithm(std::string_view name, LocalAlgorithm* a);
+
+struct TuneProgress {
+  std::string stage;     // "start", "global" or "local"
+  int evaluations = 0;   // cost evaluations so far, all stages [-]
+  double best_cost = 0;  // lowest cost so far [-]
+  double elapsed = 0;    // since Tune started [s]
+};
+
+struct TunerOptions {
+  // Global stage algorithm.
+  GlobalAlgorithm global_algorithm = GlobalAlgorithm::kDirectL;
+  // Most cost evaluations of the global stage [-].
+  int global_max_evaluations = 1000;
+  // Wall-time limit of the global stage [s].
+  double global_max_time = 35.0;
+  // Local stage algorithm, started from the global stage's best point.
+  LocalAlgorithm local_algorithm = LocalAlgorithm::kBobyqa;
+  // Most cost evaluations of the local stage [-].
+  int local_max_evaluations = 300;
+  // Wall-time limit of the local stage [s].
+  double local_max_time = 15.0;
+  // The local stage stops when a step changes every decision variable by
+  // less than this (log gains: a relative change of the gain) [-].
+  double local_xtol = 1e-3;
+  // First step of the local stage on a log gain (a relative change; a0
+  // moves by this times half its range) [-].
+  double local_initial_step = 0.1;
+  // Seed of GN_CRS2_LM's random numbers [-].
+  unsigned seed = 1;
+  // Threads that simulate the (mass, reference) runs of a candidate in
+  // parallel, one Simulator each; 0: one per hardware thread [-].
+  int num_threads = 0;
+  // Options of the plant integration.
+  SimulatorOptions simulator;
+  // Least time between two progress calls [s].
+  double progress_interval = 1.0;
+  // Called from the tuning thread after an evaluation at most every
+  // progress_interval, and at the end of each stage; may be empty.
+  std::function<void(const TuneProgress&)> progress;
+
+  bool IsValid(std::string* error) const;
+};
+
+// One candidate, scored.
+struct DesignEvaluation {
+  LinearizingGains gains;
+  bool hurwitz = true;
+  std::string unstable_reason;  // IsHurwitz's explanation when not
+  double cost = 0;
+  std::vector<DesignFigures> figures;  // one per design mass, when simulated
+  bool meets_requirements = false;     // every mass meets every requirement
+};
+
+// The cost above for one gain set on model, over DesignMasses and
+// ReferenceSet of the requirements. Throws std::invalid_argument for
+// invalid options, requirements, model or gains (out of range).
+DesignEvaluation EvaluateDesign(const Parameters& model,
+                                const Requirements& requirements,
+                                const LinearizingGains& gains,
+                                const TunerOptions& options);
+
+enum class TuneTermination {
+  kConverged,         // the last stage met its tolerance
+  kEvaluationLimit,   // the last stage used its evaluations
+  kTimeLimit,         // the last stage used its time
+  kNoStableDesign,    // no candidate was Hurwitz and simulated cleanly
+  kOptimizerFailure,  // NLopt returned an error code (see the stages)
+};
+
+std::string ToString(TuneTermination t);
+
+struct TuneStage {
+  std::string algorithm;  // "GN_DIRECT_L", ...; "none" when skipped
+  int result_code = 0;    // nlopt_result of the stage (0 when skipped)
+  std::string result;     // its name, "NLOPT_MAXEVAL_REACHED", ...
+  int evaluations = 0;    // cost evaluations in the stage [-]
+  double best_cost = 0;   // lowest cost after the stage [-]
+  double wall_time = 0;   // [s]
+};
+
+struct TuneSummary {
+  TuneTermination termination = TuneTermination::kConverged;
+  std::string message;
+  // The start point (the model's controller.* gains, clamped into the
+  // bounds) and the best candidate found, each with its figures.
+  DesignEvaluation initial;
+  DesignEvaluation best;
+  TuneStage global;
+  TuneStage local;
+  int evaluations = 0;         // all stages, the start point included [-]
+  int rejected_unstable = 0;   // candidates not simulated [-]
+  int failed_simulations = 0;  // candidates whose closed loop failed [-]
+  double wall_time = 0;        // [s]
+
+  // The best candidate is usable: simulated, and the stages did not fail.
+  bool ok() const;
+  // One line for humans.
+  std::string BriefReport() const;
+};
+
+// Tunes a0, a1, a2, k_s (and k_i) on model for the requirements: first
+// the start point, then the global stage over the bounds, then the local
+// stage from the best point so far. Failures (NLopt errors, simulations
+// that fail) are statuses in the summary; throws std::invalid_argument
+// only for invalid options, requirements or model.
+TuneSummary Tune(const Parameters& model, const Requirements& requirements,
+                 const TunerOptions& options);
+
+}  // namespace hsd
+
+#endif  // HSD_CONTROLLER_TUNER_H_

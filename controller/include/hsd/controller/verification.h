@@ -1,0 +1,76 @@
+// Re-verification in closed loop: the linearising controller, built on its
+// own parameter set (the model), drives a plant that may differ from it,
+// and the run is measured (step_metrics.h). The tuner scores candidates
+// with the same functions, so what verify reports is what tune optimised.
+#ifndef HSD_CONTROLLER_VERIFICATION_H_
+#define HSD_CONTROLLER_VERIFICATION_H_
+
+#include <span>
+#include <string>
+#include <vector>
+
+#include "hsd/controller/closed_loop.h"
+#include "hsd/controller/linearizing_controller.h"
+#include "hsd/controller/requirements.h"
+#include "hsd/controller/step_metrics.h"
+#include "hsd/model/parameters.h"
+#include "hsd/model/signal.h"
+#include "hsd/model/simulator.h"
+
+namespace hsd {
+
+struct VerificationOptions {
+  // Run length [s] from t = 0.
+  double duration = 2.0;
+  // Options of the plant integration.
+  SimulatorOptions simulator;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct VerificationRun {
+  // The plant integration; a failure ends the run early and the figures
+  // then cover the rows up to it.
+  SimulationSummary simulation;
+  ClosedLoopTrajectory trajectory;
+  ClosedLoopFigures figures;
+};
+
+// One closed-loop run of LinearizingController(model, gains) on plant
+// (sampled at gains.sample_time) from the plant's initial state, and its
+// figures. Throws std::invalid_argument for invalid options, gains or
+// parameter sets; gains that are not Hurwitz are simulated all the same.
+VerificationRun RunVerification(const Parameters& plant,
+                                const Parameters& model,
+                                const LinearizingGains& gains,
+                                const Signal& x_ref,
+                                const VerificationOptions& options);
+
+// The figures of a design at one plant mass, over a set of reference runs:
+// what the requirements are checked against.
+struct DesignFigures {
+  double mass = 0;  // plant load.mass [kg]
+  // Every run simulated to its end; otherwise failure says why.
+  bool simulated = true;
+  std::string failure;
+  double itae = 0;           // sum over the runs [m s^2]
+  double rms_error = 0;      // largest over the runs [m]
+  double rise_time = 0;      // largest over the steps [s] (NaN: 90 % missed)
+  double settling_time = 0;  // largest over the steps [s] (inf: unsettled)
+  double overshoot = 0;      // largest over the steps [%]
+  double steady_state_error = 0;  // largest |.| over the steps [m]
+  double saturated_fraction = 0;  // largest over the runs [-]
+  double peak_u = 0;              // largest over the runs [V]
+  int steps = 0;                  // reference steps measured
+};
+
+DesignFigures SummarizeRuns(double mass, std::span<const VerificationRun> runs);
+
+// One line per requirement the figures miss ("overshoot 12.3 % > 5 %"),
+// empty when all are met. A run that did not simulate misses everything.
+std::vector<std::string> Violations(const Requirements& requirements,
+                                    const DesignFigures& figures);
+
+}  // namespace hsd
+
+#endif  // HSD_CONTROLLER_VERIFICATION_H_

@@ -1,0 +1,171 @@
+// hsd tune and hsd verify end to end through the built executable: the
+// tune -> verify sequence on the bundled nominal file, side-by-side
+// columns, the traces, and the bad-input messages.
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+#include "hsd/controller/gains_file.h"
+#include "hsd/model/file_hash.h"
+#include "test_util.h"
+
+namespace hsd {
+namespace {
+
+using testing::ReadFile;
+using testing::RunHsd;
+using testing::SourcePath;
+using testing::TempDir;
+using testing::WriteFile;
+
+std::string Quote(const std::string& s) { return "'" + s + "'"; }
+
+int CountOf(const std::string& text, const std::string& what) {
+  int n = 0;
+  for (std::size_t p = text.find(what); p != std::string::npos;
+       p = text.find(what, p + 1)) {
+    ++n;
+  }
+  return n;
+}
+
+int LineCount(const std::string& text) { return CountOf(text, "\n"); }
+
+constexpr const char* kTriplePole25 =
+    "[controller]\na0 = 0.0\na1 = 1875.0\na2 = 75.0\nk_s = 15625.0\n";
+
+TEST(CliControl, TuneThenVerifyOnTheNominalFile) {
+  TempDir dir;
+  const std::string nominal = SourcePath("datasets/nominal.toml");
+  const std::string req = dir.File("req.toml");
+  WriteFile(req, "max_overshoot = 5.0\nsettling_time = 0.25\n");
+  const std::string gains = dir.File("gains.toml");
+  // A small budget (about 2 s); the default is 1000 + 300 evaluations.
+  const auto tune = RunHsd("tune --params " + Quote(nominal) + " --out " +
+                           Quote(gains) + " --requirements " + Quote(req) +
+                           " --global-evals 150 --local-evals 60");
+  ASSERT_EQ(tune.exit_code, 0) << tune.err;
+  EXPECT_NE(tune.err.find("hsd tune: global: "), std::string::npos);
+  EXPECT_NE(tune.err.find(" evaluations, best cost "), std::string::npos);
+  EXPECT_EQ(CountOf(tune.out, ": meets the requirements"), 3) << tune.out;
+
+  GainsFileInfo info;
+  const LinearizingGains g = LoadGainsFile(gains, &info);
+  EXPECT_TRUE(info.has_tuning);
+  EXPECT_EQ(info.model_sha256, Sha256File(nominal));
+  EXPECT_TRUE(IsHurwitz(g, nullptr));
+  const std::string text = ReadFile(gains);
+  EXPECT_NE(text.find("global_algorithm = 'GN_DIRECT_L'"), std::string::npos);
+  EXPECT_NE(text.find("local_algorithm = 'LN_BOBYQA'"), std::string::npos);
+  EXPECT_EQ(CountOf(text, "[[tuning.achieved]]"), 3);
+
+  // verify with the same requirements: every mass meets them.
+  const std::string traces = dir.File("traces.csv");
+  const auto verify = RunHsd(
+      "verify --plant " + Quote(nominal) + " --model " + Quote(nominal) +
+      " --gains " + Quote(gains) + " --requirements " + Quote(req) + " --out " +
+      Quote(traces) + " --report " + Quote(dir.File("r.json")));
+  ASSERT_EQ(verify.exit_code, 0) << verify.out << verify.err;
+  EXPECT_EQ(CountOf(verify.out, "  [1] met\n"), 3) << verify.out;
+  EXPECT_EQ(CountOf(verify.out, "rise time 10-90 % [s]"), 6);  // 2 steps x 3
+  // One trace per mass, 1 s at 1 kHz plus the header.
+  for (const char* m : {"20", "100", "125"}) {
+    const std::string csv =
+        ReadFile(dir.File(std::string("traces.m") + m + ".csv"));
+    EXPECT_EQ(csv.rfind("t,x_ref,u,x_p,v_p,a_p,p1,p2,x_s,v_s,force\n", 0), 0u);
+    EXPECT_EQ(LineCount(csv), 1002) << m;
+  }
+  EXPECT_NE(ReadFile(dir.File("r.json")).find("\"settling_time\""),
+            std::string::npos);
+
+  // Side by side with the table's triple pole at -25 rad/s, which stops
+  // millimetres short (friction) and misses the settling time.
+  const std::string triple = dir.File("triple.toml");
+  WriteFile(triple, kTriplePole25);
+  const auto both = RunHsd("verify --plant " + Quote(nominal) + " --gains " +
+                           Quote(gains) + " --gains " + Quote(triple) +
+                           " --requirements " + Quote(req) + " --mass 100");
+  EXPECT_EQ(both.exit_code, 1) << both.err;  // a requirement is missed
+  EXPECT_NE(both.out.find("  [1] met\n"), std::string::npos) << both.out;
+  EXPECT_NE(both.out.find("  [2] MISSED: "), std::string::npos) << both.out;
+  EXPECT_NE(both.out.find("[2] gains " + triple), std::string::npos);
+}
+
+TEST(CliControl, VerifyWithoutGainsUsesTheModelKeys) {
+  const std::string nominal = SourcePath("datasets/nominal.toml");
+  const auto r = RunHsd("verify --plant " + Quote(nominal) +
+                        " --reference 'sine:amplitude=0.01,frequency=2,"
+                        "offset=0.05' --duration 0.5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("(the model's controller.* keys)"), std::string::npos);
+  EXPECT_NE(r.out.find("a1 1875, a2 75, k_s 1.562e+04"), std::string::npos);
+  EXPECT_EQ(r.out.find("step 1"), std::string::npos);  // a sine: no steps
+  EXPECT_NE(r.out.find("ITAE [m s^2]"), std::string::npos);
+}
+
+TEST(CliControl, BadRequirementsAreExitCode2WithTheirPlace) {
+  TempDir dir;
+  const std::string req = dir.File("req.toml");
+  const std::string out = dir.File("gains.toml");
+  WriteFile(req, "max_overshot = 5.0\n");
+  auto r = RunHsd("tune --out " + Quote(out) + " --requirements " + Quote(req));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err, "hsd tune: error: " + req +
+                       ":1: unknown requirement 'max_overshot' (did you mean "
+                       "'max_overshoot'?)\n");
+  WriteFile(req, "settling_time = 0.3\n\n[bounds]\nk_s = [1e6, 1e3]\n");
+  r = RunHsd("tune --out " + Quote(out) + " --requirements " + Quote(req));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err, "hsd tune: error: " + req +
+                       ":4: 'bounds.k_s': lower bound 1e6 is above upper "
+                       "bound 1e3\n");
+  r = RunHsd("tune --out " + Quote(out) + " --global GN_ISRES");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err,
+            "hsd tune: error: --global 'GN_ISRES' is not GN_DIRECT_L, "
+            "GN_CRS2_LM or none\n");
+  EXPECT_TRUE(ReadFile(out).empty());  // nothing written
+}
+
+TEST(CliControl, BadGainsAreExitCode2WithTheirPlace) {
+  TempDir dir;
+  const std::string nominal = SourcePath("datasets/nominal.toml");
+  const std::string gains = dir.File("gains.toml");
+  WriteFile(gains, "[controller]\na0 = 0.0\na1 = 100.0\na2 = 20.0\n");
+  auto r =
+      RunHsd("verify --plant " + Quote(nominal) + " --gains " + Quote(gains));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err, "hsd verify: error: " + gains +
+                       ": missing required gain 'controller.k_s'\n");
+
+  // Not Hurwitz: an error unless --allow-unstable, then a warning.
+  WriteFile(gains,
+            "[controller]\na0 = 0.0\na1 = 100.0\na2 = 20.0\nk_s = 5000.0\n");
+  r = RunHsd("verify --plant " + Quote(nominal) + " --gains " + Quote(gains));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err, "hsd verify: error: gains file '" + gains +
+                       "': the linear closed loop is not Hurwitz (a2 a1 = "
+                       "2000 is not > a0 + k_s = 5000); pass "
+                       "--allow-unstable to simulate it anyway\n");
+  r = RunHsd("verify --plant " + Quote(nominal) + " --gains " + Quote(gains) +
+             " --allow-unstable --duration 0.3");
+  EXPECT_NE(r.exit_code, 2) << r.err;
+  EXPECT_EQ(r.err.rfind("hsd verify: warning: gains file '" + gains +
+                            "': the linear closed loop is not Hurwitz",
+                        0),
+            0u)
+      << r.err;
+
+  const std::string triple = dir.File("triple.toml");
+  WriteFile(triple, kTriplePole25);
+  r = RunHsd("verify --plant " + Quote(nominal) + " --gains " + Quote(triple) +
+             " --gains " + Quote(triple) + " --model " + Quote(nominal) +
+             " --model " + Quote(nominal) + " --model " + Quote(nominal));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err,
+            "hsd verify: error: give --model once or once per --gains (2 "
+            "--gains, 3 --model)\n");
+}
+
+}  // namespace
+}  // namespace hsd

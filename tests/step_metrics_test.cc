@@ -1,0 +1,214 @@
+// Step-response and whole-run figures against responses whose figures are
+// known in closed form, sampled at 1 kHz like a closed-loop run.
+#include "hsd/controller/step_metrics.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <numbers>
+
+#include "hsd/model/signal_spec.h"
+
+namespace hsd {
+namespace {
+
+constexpr double kDt = 1e-3;
+
+// The unit step response of w^2 / (s^2 + 2 zeta w s + w^2).
+double SecondOrder(double tau, double zeta, double w) {
+  if (tau <= 0) return 0;
+  const double wd = w * std::sqrt(1 - zeta * zeta);
+  return 1 - std::exp(-zeta * w * tau) *
+                 (std::cos(wd * tau) +
+                  zeta / std::sqrt(1 - zeta * zeta) * std::sin(wd * tau));
+}
+
+// The root of f in [a, b] (f(a), f(b) of opposite signs) to 1e-13.
+double Bisect(const std::function<double(double)>& f, double a, double b) {
+  double fa = f(a);
+  for (int i = 0; i < 200 && b - a > 1e-13; ++i) {
+    const double m = 0.5 * (a + b);
+    const double fm = f(m);
+    if ((fm > 0) == (fa > 0)) {
+      a = m;
+      fa = fm;
+    } else {
+      b = m;
+    }
+  }
+  return 0.5 * (a + b);
+}
+
+struct Sampled {
+  std::vector<double> t, y;
+};
+
+Sampled SampleStep(double t0, double from, double to, double zeta, double w,
+                   double t_end) {
+  Sampled s;
+  const auto n = static_cast<int>(std::lround(t_end / kDt));
+  for (int k = 0; k <= n; ++k) {
+    const double t = k * kDt;
+    s.t.push_back(t);
+    s.y.push_back(from + (to - from) * SecondOrder(t - t0, zeta, w));
+  }
+  return s;
+}
+
+void CheckSecondOrder(double from, double to) {
+  const double zeta = 0.5, w = 20, t0 = 0.1, t_end = 1.0;
+  const Sampled s = SampleStep(t0, from, to, zeta, w, t_end);
+  const ReferenceStep step{t0, from, to, t_end};
+  const StepMetrics m = ComputeStepMetrics(s.t, s.y, step);
+
+  // By hand: z rises monotonically up to its first peak at pi / w_d, where
+  // it overshoots by exp(-pi zeta / sqrt(1 - zeta^2)).
+  const double wd = w * std::sqrt(1 - zeta * zeta);
+  const double t_peak = std::numbers::pi / wd;
+  auto z = [&](double tau) { return SecondOrder(tau, zeta, w); };
+  const double t10 = Bisect([&](double x) { return z(x) - 0.1; }, 0, t_peak);
+  const double t90 = Bisect([&](double x) { return z(x) - 0.9; }, 0, t_peak);
+  const double overshoot =
+      100 * std::exp(-std::numbers::pi * zeta / std::sqrt(1 - zeta * zeta));
+  // The last exit from the 2 % band: scan back on a 1 us grid, bisect.
+  double hi = t_end - t0;
+  while (std::abs(z(hi) - 1) <= 0.02) hi -= 1e-6;
+  const double t_settle = Bisect(
+      [&](double x) { return std::abs(z(x) - 1) - 0.02; }, hi, hi + 1e-6);
+
+  // Linear interpolation between 1 ms samples misplaces a crossing by
+  // about z'' dt^2 / (8 z'): below 1e-5 s for w = 20 rad/s.
+  EXPECT_NEAR(m.rise_time, t90 - t10, 2e-5);
+  EXPECT_NEAR(m.settling_time, t_settle, 2e-5);
+  // The sampled peak lies within dt / 2 of the true one: z'' (dt/2)^2 / 2
+  // = 5e-5, i.e. 0.005 percentage points.
+  EXPECT_NEAR(m.overshoot, overshoot, 0.01);
+  EXPECT_NEAR(m.steady_state_error, (to - from) * (1 - z(t_end - t0)),
+              1e-12 * std::abs(to - from));
+  EXPECT_TRUE(m.settled());
+}
+
+TEST(StepMetrics, SecondOrderStepUp) { CheckSecondOrder(0.02, 0.07); }
+
+TEST(StepMetrics, SecondOrderStepDown) { CheckSecondOrder(0.12, 0.07); }
+
+TEST(StepMetrics, SlowResponseIsNotSettledAndHasNoRiseTime) {
+  // First order with a 1 s time constant judged over 0.5 s: 39 % of the
+  // step at most.
+  Sampled s;
+  for (int k = 0; k <= 500; ++k) {
+    s.t.push_back(k * kDt);
+    s.y.push_back(0.05 + 0.01 * (1 - std::exp(-k * kDt / 1.0)));
+  }
+  const StepMetrics m = ComputeStepMetrics(s.t, s.y, {0.0, 0.05, 0.06, 0.5});
+  EXPECT_TRUE(std::isnan(m.rise_time));
+  EXPECT_TRUE(std::isinf(m.settling_time));
+  EXPECT_FALSE(m.settled());
+  EXPECT_EQ(m.overshoot, 0.0);
+  EXPECT_NEAR(m.steady_state_error, 0.01 * std::exp(-0.5), 1e-15);
+}
+
+ClosedLoopTrajectory MakeTrajectory(const std::function<double(double)>& y,
+                                    double t_end) {
+  ClosedLoopTrajectory tr;
+  const auto n = static_cast<int>(std::lround(t_end / kDt));
+  for (int k = 0; k <= n; ++k) {
+    const double t = k * kDt;
+    State x{};
+    x[kXp] = y(t);
+    tr.plant.t.push_back(t);
+    tr.plant.x.push_back(x);
+    tr.plant.u.push_back(0.0);
+    tr.plant.accel.push_back(0.0);
+    tr.x_ref.push_back(0.0);
+    tr.force.push_back(0.0);
+    tr.saturated.push_back(false);
+  }
+  return tr;
+}
+
+TEST(RunMetrics, FirstOrderErrorIntegrals) {
+  // e(t) = A exp(-t / tau) after a step at t = 0: by hand
+  //   ITAE = A [tau^2 - exp(-T/tau) (tau T + tau^2)],
+  //   ISE  = A^2 tau / 2 (1 - exp(-2 T / tau)).
+  const double a = 0.05, tau = 0.05, t_end = 1.0;
+  SignalContext ctx;
+  ctx.duration = t_end;
+  const auto ref = ParseSignalSpec("step:amplitude=0.05,offset=0.05", ctx);
+  ClosedLoopTrajectory tr = MakeTrajectory(
+      [&](double t) { return 0.1 - a * std::exp(-t / tau); }, t_end);
+  for (int k = 0; k < 100; ++k) tr.saturated[k] = true;
+  tr.saturated.back() = true;  // the last row holds no interval
+  tr.plant.u[10] = 2.5;
+  tr.plant.u[500] = -7.5;
+  const RunMetrics m = ComputeRunMetrics(tr, *ref);
+  const double itae =
+      a * (tau * tau - std::exp(-t_end / tau) * (tau * t_end + tau * tau));
+  const double ise = a * a * tau / 2 * (1 - std::exp(-2 * t_end / tau));
+  // Trapezoidal rule at dt / tau = 0.02: relative error near
+  // (dt / tau)^2 / 12 = 3e-5.
+  EXPECT_NEAR(m.itae, itae, 2e-4 * itae);
+  EXPECT_NEAR(m.rms_error, std::sqrt(ise / t_end),
+              2e-4 * std::sqrt(ise / t_end));
+  EXPECT_DOUBLE_EQ(m.peak_u, 7.5);
+  EXPECT_DOUBLE_EQ(m.saturated_fraction, 0.1);  // 100 of 1000 intervals
+  EXPECT_DOUBLE_EQ(m.duration, 1.0);
+}
+
+TEST(RunMetrics, JumpBetweenSamplesIsIntegratedExactly) {
+  // A constant output and a 20 mm jump at 0.1005 s, half-way between two
+  // samples: |e| is 0 before and 0.02 after, so ITAE = 0.02 (T^2 - t_s^2)
+  // / 2 and ISE = 0.02^2 (T - t_s) exactly; a trapezoid across the jump
+  // would be off by 0.01 * 0.1 * dt.
+  SignalContext ctx;
+  ctx.duration = 1.0;
+  const auto ref =
+      ParseSignalSpec("step:amplitude=0.02,offset=0.05,start=0.1005", ctx);
+  const ClosedLoopTrajectory tr =
+      MakeTrajectory([](double) { return 0.05; }, 1.0);
+  const RunMetrics m = ComputeRunMetrics(tr, *ref);
+  const double ts = 0.1005;
+  EXPECT_NEAR(m.itae, 0.02 * (1 - ts * ts) / 2, 1e-12);
+  EXPECT_NEAR(m.rms_error, std::sqrt(0.02 * 0.02 * (1 - ts)), 1e-12);
+}
+
+TEST(ReferenceSteps, FromBreakpointsAndTheInitialPosition) {
+  SignalContext ctx;
+  ctx.duration = 1.0;
+  const auto ref = ParseSignalSpec(
+      "steps:times=0;0.3;0.5;0.6,levels=0.1;0.08;0.08;0.12,initial=0.05", ctx);
+  const auto steps = FindReferenceSteps(*ref, 0.05, 1.0);
+  ASSERT_EQ(steps.size(), 3u);  // 0.5 s repeats 0.08: no step
+  EXPECT_EQ(steps[0].time, 0.0);
+  EXPECT_EQ(steps[0].from, 0.05);
+  EXPECT_EQ(steps[0].to, 0.1);
+  EXPECT_EQ(steps[0].end, 0.3);
+  EXPECT_EQ(steps[1].time, 0.3);
+  EXPECT_EQ(steps[1].from, 0.1);
+  EXPECT_EQ(steps[1].to, 0.08);
+  EXPECT_EQ(steps[1].end, 0.6);
+  EXPECT_EQ(steps[2].time, 0.6);
+  EXPECT_EQ(steps[2].to, 0.12);
+  EXPECT_EQ(steps[2].end, 1.0);
+  // Starting at the reference: no step at t = 0.
+  EXPECT_EQ(FindReferenceSteps(*ref, 0.1, 1.0).size(), 2u);
+  // A sine has no jumps (its start is continuous at offset).
+  const auto sine = ParseSignalSpec("sine:amplitude=0.01,offset=0.1", ctx);
+  EXPECT_TRUE(FindReferenceSteps(*sine, 0.1, 1.0).empty());
+}
+
+TEST(StepMetrics, RejectsAStepWithoutAmplitude) {
+  const std::vector<double> t = {0, 1}, y = {0, 0};
+  try {
+    ComputeStepMetrics(t, y, {0, 0.1, 0.1, 1});
+    FAIL() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "step metrics: the step has no amplitude");
+  }
+  const std::vector<double> y3 = {0, 0, 0};
+  EXPECT_THROW(ComputeStepMetrics(t, y3, {0, 0, 1, 1}), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace hsd

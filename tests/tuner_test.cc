@@ -1,0 +1,294 @@
+// The tuner (NLopt over the nonlinear closed loop), its cost, and the files
+// around it: req.toml and gains.toml.
+#include "hsd/controller/tuner.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "hsd/controller/gains_file.h"
+#include "hsd/controller/requirements.h"
+#include "hsd/controller/verification.h"
+#include "hsd/model/signal_spec.h"
+
+namespace hsd {
+namespace {
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "no exception";
+}
+
+double WorstItae(const DesignEvaluation& e) {
+  double w = 0;
+  for (const DesignFigures& f : e.figures) w = std::max(w, f.itae);
+  return w;
+}
+
+TEST(Tuner, NonHurwitzCandidateIsRejectedWithoutSimulating) {
+  LinearizingGains g;
+  g.a1 = 100;
+  g.a2 = 20;
+  g.k_s = 5000;  // a2 a1 = 2000 < k_s
+  const DesignEvaluation e =
+      EvaluateDesign(Parameters(), Requirements(), g, TunerOptions());
+  EXPECT_FALSE(e.hurwitz);
+  EXPECT_EQ(e.unstable_reason, "a2 a1 = 2000 is not > a0 + k_s = 5000");
+  EXPECT_EQ(e.cost, kUnstableCost);
+  EXPECT_TRUE(e.figures.empty());  // nothing was simulated
+  EXPECT_FALSE(e.meets_requirements);
+}
+
+TEST(Tuner, FailedSimulationScoresAsInfeasibleAndNeverAborts) {
+  TunerOptions o;
+  // Two internal steps per sample interval are too few for CVODES, so
+  // every closed loop fails.
+  o.simulator.max_steps = 2;
+  o.global_max_evaluations = 20;
+  o.local_max_evaluations = 10;
+  Requirements r;
+  r.duration = 0.2;
+  const DesignEvaluation e =
+      EvaluateDesign(Parameters(), r, LinearizingGains(), o);
+  EXPECT_TRUE(e.hurwitz);
+  EXPECT_EQ(e.cost, kFailedCost);
+  ASSERT_EQ(e.figures.size(), 3u);
+  for (const DesignFigures& f : e.figures) {
+    EXPECT_FALSE(f.simulated);
+    EXPECT_FALSE(f.failure.empty());
+  }
+  const TuneSummary s = Tune(Parameters(), r, o);
+  EXPECT_EQ(s.termination, TuneTermination::kNoStableDesign);
+  EXPECT_FALSE(s.ok());
+  EXPECT_EQ(s.message, "no candidate simulated without failure");
+  EXPECT_EQ(s.failed_simulations + s.rejected_unstable, s.evaluations);
+}
+
+TEST(Tuner, TunedGainsMeetTheirRequirementsOnEveryMassAndBeatTriplePoles) {
+  const Parameters model;
+  Requirements r;  // the defaults: 5 %, 0.25 s, 0.5 mm, 0.2; 20, 100, 125 kg
+  TunerOptions o;
+  // A small budget: the three-gain DIRECT search reaches the basin of the
+  // default tune (cost 1.62e-3 at 1000 evaluations) within about 150.
+  o.global_max_evaluations = 200;
+  o.local_max_evaluations = 100;
+  o.num_threads = 2;
+  const TuneSummary s = Tune(model, r, o);
+  ASSERT_TRUE(s.ok()) << s.BriefReport();
+  EXPECT_EQ(s.global.algorithm, "GN_DIRECT_L");
+  EXPECT_EQ(s.local.algorithm, "LN_BOBYQA");
+  EXPECT_GE(s.global.result_code, 1) << s.global.result;
+  EXPECT_GE(s.local.result_code, 1) << s.local.result;
+  EXPECT_EQ(s.evaluations, 1 + s.global.evaluations + s.local.evaluations);
+  EXPECT_LE(s.global.evaluations, o.global_max_evaluations + 10);
+  EXPECT_LT(s.best.cost, s.initial.cost);
+  EXPECT_TRUE(s.best.meets_requirements) << s.BriefReport();
+  const LinearizingGains& g = s.best.gains;
+  EXPECT_EQ(g.a0, 0.0);  // fixed by the default bounds
+  EXPECT_EQ(g.k_i, 0.0);
+  EXPECT_TRUE(IsHurwitz(g, nullptr));
+
+  // Verified independently of the tuner's bookkeeping: one closed loop per
+  // mass, the plant at that mass, the controller on the model as it is.
+  const auto refs = ReferenceSet(r, model);
+  ASSERT_EQ(refs.size(), 1u);
+  SignalContext ctx;
+  ctx.duration = r.duration;
+  const auto ref = ParseSignalSpec(refs[0], ctx);
+  VerificationOptions vo;
+  vo.duration = r.duration;
+  double worst_itae = 0;
+  for (const double m : DesignMasses(r, model)) {
+    Parameters plant = model;
+    plant.Set(Param::kLoadMass, m);
+    const VerificationRun run = RunVerification(plant, model, g, *ref, vo);
+    ASSERT_TRUE(run.simulation.ok()) << run.simulation.message;
+    ASSERT_EQ(run.figures.steps.size(), 2u);
+    const DesignFigures f = SummarizeRuns(m, std::span(&run, 1));
+    const auto v = Violations(r, f);
+    EXPECT_TRUE(v.empty()) << m << " kg: " << v.front();
+    worst_itae = std::max(worst_itae, f.itae);
+  }
+  EXPECT_DOUBLE_EQ(worst_itae, WorstItae(s.best));
+
+  // The pole-placement baseline: a triple pole at -lambda, the best lambda
+  // of a scan over the bounds (k_s = lambda^3 <= 1e6), on the same
+  // worst-case ITAE. Measured: lambda = 95, 2.28e-3 m s^2 (and 24 %
+  // overshoot) against 1.63e-3 for the tuned gains.
+  double best_triple = std::numeric_limits<double>::infinity();
+  for (double lambda = 10; lambda <= 100; lambda += 5) {
+    const DesignEvaluation e =
+        EvaluateDesign(model, r, TriplePoleGains(lambda), o);
+    ASSERT_TRUE(e.hurwitz);
+    best_triple = std::min(best_triple, WorstItae(e));
+  }
+  EXPECT_LT(worst_itae, 0.9 * best_triple);
+}
+
+TEST(Tuner, TunesA0AndKiWithinTheirBounds) {
+  Requirements r;
+  r.tune_k_i = true;
+  r.bounds[static_cast<int>(TunedGain::kA0)] = {-10.0, 10.0};
+  r.bounds[static_cast<int>(TunedGain::kKi)] = {100.0, 1e5};
+  r.masses = {};  // the model's mass only
+  r.duration = 0.6;
+  TunerOptions o;
+  o.global_max_evaluations = 80;
+  o.local_max_evaluations = 40;
+  const TuneSummary s = Tune(Parameters(), r, o);
+  ASSERT_TRUE(s.ok()) << s.BriefReport();
+  const LinearizingGains& g = s.best.gains;
+  EXPECT_GE(g.a0, -10.0);
+  EXPECT_LE(g.a0, 10.0);
+  EXPECT_GE(g.k_i, 100.0);
+  EXPECT_LE(g.k_i, 1e5);
+  EXPECT_LT(s.best.cost, s.initial.cost);
+  ASSERT_EQ(s.best.figures.size(), 1u);
+  EXPECT_EQ(s.best.figures[0].mass, 100.0);
+}
+
+TEST(Tuner, RejectsInvalidOptions) {
+  TunerOptions o;
+  o.global_max_time = 0;
+  EXPECT_EQ(ErrorOf([&] { Tune(Parameters(), Requirements(), o); }),
+            "invalid tuner options: global_max_time must be a positive "
+            "number of s");
+  Requirements r;
+  r.bounds[1] = {1e5, 50};
+  EXPECT_EQ(ErrorOf([&] { Tune(Parameters(), r, TunerOptions()); }),
+            "invalid requirements: 'bounds.a1': lower bound 1e5 is above "
+            "upper bound 50");
+}
+
+TEST(Requirements, ReadsEveryKey) {
+  const Requirements r = ParseRequirementsToml(
+      "max_overshoot = 2\n"
+      "settling_time = 0.4\n"
+      "steady_state_error = 1e-4\n"
+      "saturation_fraction = inf\n"
+      "masses = [30, 90.5]\n"
+      "references = ['steps:times=0;0.5,levels=0.08;0.06,initial=0.05']\n"
+      "duration = 1.2\n"
+      "tune_k_i = true\n"
+      "penalty_weight = 10\n"
+      "[bounds]\n"
+      "a0 = [-1.0, 1.0]\n"
+      "k_s = [1e3, 1e5]\n",
+      "req.toml");
+  EXPECT_EQ(r.max_overshoot, 2.0);
+  EXPECT_EQ(r.settling_time, 0.4);
+  EXPECT_EQ(r.steady_state_error, 1e-4);
+  EXPECT_TRUE(std::isinf(r.saturation_fraction));
+  EXPECT_EQ(r.masses, (std::vector<double>{30.0, 90.5}));
+  ASSERT_EQ(r.references.size(), 1u);
+  EXPECT_EQ(r.duration, 1.2);
+  EXPECT_TRUE(r.tune_k_i);
+  EXPECT_EQ(r.penalty_weight, 10.0);
+  EXPECT_EQ(r.bounds[0].lower, -1.0);
+  EXPECT_EQ(r.bounds[3].upper, 1e5);
+  EXPECT_EQ(r.bounds[1].lower, Requirements().bounds[1].lower);  // default
+  EXPECT_EQ(DesignMasses(r, Parameters()),
+            (std::vector<double>{30.0, 90.5, 100.0}));
+}
+
+TEST(Requirements, ErrorsNameFileLineAndKey) {
+  auto parse = [](const std::string& text) {
+    return ErrorOf([&] { ParseRequirementsToml(text, "req.toml"); });
+  };
+  EXPECT_EQ(parse("max_overshoot = 5\nmax_overshot = 3\n"),
+            "req.toml:2: unknown requirement 'max_overshot' (did you mean "
+            "'max_overshoot'?)");
+  EXPECT_EQ(parse("[bounds]\na1 = [1e5, 50.0]\n"),
+            "req.toml:2: 'bounds.a1': lower bound 1e5 is above upper bound "
+            "50");
+  EXPECT_EQ(parse("[bounds]\nks = [1.0, 2.0]\n"),
+            "req.toml:2: unknown gain 'bounds.ks' in [bounds] (did you mean "
+            "'bounds.k_s'?); tunable gains: a0, a1, a2, k_s, k_i");
+  EXPECT_EQ(parse("settling_time = \"fast\"\n"),
+            "req.toml:1: 'settling_time' must be a number, not a string");
+  EXPECT_EQ(parse("[bounds]\na2 = [0.0, 10.0]\n"),
+            "req.toml:2: 'bounds.a2': bounds must be > 0 (a2 is tuned on a "
+            "log scale)");
+  EXPECT_EQ(parse("settling_time = -1\n"),
+            "req.toml:1: 'settling_time' = -1 must be > 0 (inf: no limit)");
+  EXPECT_EQ(parse("masses = [20, -3]\n"),
+            "req.toml:1: 'masses' must hold positive numbers [kg]");
+  EXPECT_EQ(parse("references = ['stepp']\n")
+                .rfind("req.toml:1: signal spec 'stepp': ", 0),
+            0u);
+}
+
+TEST(GainsFile, RoundTripsExactlyAndRecordsTheTuning) {
+  LinearizingGains g;
+  g.a0 = 0.1 + 0.2;  // not a short decimal
+  g.a1 = 26243.123456789012;
+  g.a2 = 1.0 / 3.0;
+  g.k_s = 4.4619e5;
+  g.k_i = 12.5;
+  g.sample_time = 5e-4;
+  g.g_min = 2e4;
+  GainsRecord record;
+  record.model_file = "datasets/nominal.toml";
+  record.model_sha256 = std::string(64, 'a');
+  record.references = DefaultReferences(Parameters(), 1.0);
+  record.summary.best.gains = g;
+  DesignFigures f;
+  f.mass = 20;
+  f.settling_time = std::numeric_limits<double>::infinity();
+  record.summary.best.figures.push_back(f);
+  const std::string text = FormatGainsToml(g, &record);
+  GainsFileInfo info;
+  const LinearizingGains back = ParseGainsToml(text, "gains.toml", &info);
+  EXPECT_EQ(back.a0, g.a0);
+  EXPECT_EQ(back.a1, g.a1);
+  EXPECT_EQ(back.a2, g.a2);
+  EXPECT_EQ(back.k_s, g.k_s);
+  EXPECT_EQ(back.k_i, g.k_i);
+  EXPECT_EQ(back.sample_time, g.sample_time);
+  EXPECT_EQ(back.g_min, g.g_min);
+  EXPECT_TRUE(info.has_tuning);
+  EXPECT_EQ(info.model_sha256, record.model_sha256);
+  EXPECT_EQ(info.model_file, record.model_file);
+  EXPECT_NE(text.find("global_algorithm = "), std::string::npos);
+  EXPECT_NE(text.find("settling_time = inf"), std::string::npos);
+}
+
+TEST(GainsFile, ErrorsNameFileLineAndKey) {
+  auto parse = [](const std::string& text) {
+    return ErrorOf([&] { ParseGainsToml(text, "gains.toml"); });
+  };
+  const std::string head = "[controller]\na0 = 0.0\n";
+  EXPECT_EQ(parse(head + "a1 = 100.0\na2 = 20.0\n"),
+            "gains.toml: missing required gain 'controller.k_s'");
+  EXPECT_EQ(parse(head),
+            "gains.toml: missing required gains 'controller.a1', "
+            "'controller.a2', 'controller.k_s'");
+  EXPECT_EQ(parse(head + "a1 = 1.0\na2 = 1.0\nks = 5.0\n"),
+            "gains.toml:5: unknown gain 'controller.ks' (did you mean "
+            "'controller.k_s'?)");
+  EXPECT_EQ(parse(head + "a1 = \"x\"\n"),
+            "gains.toml:3: 'controller.a1' must be a number, not a string");
+  EXPECT_EQ(parse(head + "a1 = -5.0\n"),
+            "gains.toml:3: 'controller.a1' = -5 is outside its allowed range "
+            "(0, inf) [1/s^2]");
+  EXPECT_EQ(parse("[controler]\na0 = 0.0\n"),
+            "gains.toml:1: unknown table 'controler' (did you mean "
+            "'controller'?); a gains file holds [controller] and [tuning]");
+  EXPECT_EQ(parse("[tuning]\ncost = 1.0\n"),
+            "gains.toml: no [controller] table with the gains a0, a1, a2, k_s");
+  // Optional gains keep the parameter table's defaults.
+  const LinearizingGains g = ParseGainsToml(
+      head + "a1 = 100.0\na2 = 20.0\nk_s = 1000.0\n", "gains.toml");
+  EXPECT_EQ(g.k_i, Spec(Param::kGainKi).nominal);
+  EXPECT_EQ(g.sample_time, Spec(Param::kSampleTime).nominal);
+  EXPECT_EQ(g.g_min, Spec(Param::kGMin).nominal);
+}
+
+}  // namespace
+}  // namespace hsd
