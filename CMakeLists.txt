@@ -53,6 +53,7 @@ add_compile_definitions(HSD_VERSION="${PROJECT_VERSION}")
 
 add_subdirectory(model)
 if(HSD_FUZZ)
+  add_subdirectory(controller)
   add_subdirectory(tests/fuzz)
   return()
 endif()
