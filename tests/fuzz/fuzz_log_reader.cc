@@ -32,7 +32,8 @@ std::string TempPath() {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string input(reinterpret_cast<const char*>(data), size);
   const std::size_t nl = input.find('\n');
-  const std::string first = nl == std::string::npos ? input : input.substr(0, nl);
+  const std::string first =
+      nl == std::string::npos ? input : input.substr(0, nl);
   const std::string body = nl == std::string::npos ? "" : input.substr(nl + 1);
   std::vector<std::string> mappings;
   std::istringstream words(first);
