@@ -10,6 +10,8 @@ void RegisterCommands(CLI::App& app, Commands* commands) {
   AddVerifyCommand(app, commands);
   AddTuneCommand(app, commands);
   AddGenerateCommand(app, commands);
+  AddIdentifyCommand(app, commands);
+  AddCompareCommand(app, commands);
 }
 
 int RunSelected(const CLI::App& /*app*/, const Commands& commands) {

@@ -24,6 +24,8 @@ void AddParamsCommand(CLI::App& app, Commands* commands);
 void AddVerifyCommand(CLI::App& app, Commands* commands);
 void AddTuneCommand(CLI::App& app, Commands* commands);
 void AddGenerateCommand(CLI::App& app, Commands* commands);
+void AddIdentifyCommand(CLI::App& app, Commands* commands);
+void AddCompareCommand(CLI::App& app, Commands* commands);
 
 }  // namespace hsd::app
 

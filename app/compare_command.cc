@@ -1,0 +1,115 @@
+// hsd compare: simulate parameter sets on a log and report how well each
+// reproduces the measured channels.
+#include <iostream>
+#include <memory>
+
+#include "cli_common.h"
+#include "commands.h"
+#include "hsd/identify/compare.h"
+#include "hsd/model/atomic_file.h"
+#include "hsd/model/log.h"
+
+namespace hsd::app {
+namespace {
+
+constexpr const char* kCmd = "compare";
+
+struct CompareCliOptions {
+  std::string data;
+  std::vector<std::string> params;
+  std::vector<std::string> columns;
+  std::string separator;
+  std::string out;
+  double segment_length = CompareOptions().segment_length;
+  double rtol = CompareOptions().rtol;
+};
+
+int RunCompare(const CompareCliOptions& c) {
+  Log log;
+  std::vector<Parameters> sets;
+  CompareOptions o;
+  try {
+    for (const std::string& p : c.params) sets.push_back(LoadParameters(p, {}));
+    LogReadOptions lo;
+    lo.columns = ColumnMap::Parse(c.columns);
+    if (c.separator.size() > 1) {
+      throw std::invalid_argument("--separator takes one character");
+    }
+    lo.separator = c.separator.empty() ? 0 : c.separator[0];
+    std::string error;
+    if (!lo.IsValid(&error)) throw std::invalid_argument(error);
+    log = ReadLog(c.data, lo);
+    o.segment_length = c.segment_length;
+    o.rtol = c.rtol;
+    if (!o.IsValid(&error)) throw std::invalid_argument(error);
+  } catch (const std::exception& e) {
+    PrintError(kCmd, e.what());
+    return kExitBadInput;
+  }
+  CompareResult result;
+  try {
+    result = Compare(log, sets, o);
+  } catch (const std::invalid_argument& e) {
+    PrintError(kCmd, e.what());
+    return kExitBadInput;
+  }
+  std::cout << "data: " << c.data << " (" << result.t.size() << " samples)\n"
+            << "free-run: one simulation over the whole log on its u, from "
+               "its first sample (x_p, p1, p2 measured, v_p logged or from a "
+               "local fit, spool from initial.spool_* or the logged x_s); "
+               "the logs are taken in closed loop and the cylinder "
+               "integrates flow, so its x_p drifts whatever the parameters\n"
+            << "segments: " << result.num_segments << " pieces of "
+            << c.segment_length
+            << " s, each re-initialised from the data at its start (the "
+               "meaningful fit for x_p)\n"
+            << "fit = 100 (1 - ||y - y_hat|| / ||y - mean(y)||)\n\n"
+            << FormatCompareTable(result, c.params);
+  if (!c.out.empty()) {
+    try {
+      WriteFileAtomically(c.out, FormatCompareCsv(log, result));
+    } catch (const std::exception& e) {
+      PrintError(kCmd, e.what());
+      return kExitRunFailed;
+    }
+  }
+  if (!result.ok()) {
+    PrintError(kCmd, "a simulation failed (see the table)");
+    return kExitRunFailed;
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddCompareCommand(CLI::App& app, Commands* commands) {
+  auto o = std::make_shared<CompareCliOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "compare",
+      "Simulate parameter sets on a log's u and print the per-channel fit "
+      "% (MATLAB compare) and RMS error, for a free run over the whole log "
+      "and for shooting segments re-initialised from the data.");
+  sub->add_option("--data", o->data, "Log (CSV) with t, u, x_p, p1, p2")
+      ->required();
+  sub->add_option("--params", o->params,
+                  "Parameter file (TOML) to compare; repeat for each set")
+      ->required()
+      ->check(CLI::ExistingFile);
+  sub->add_option("--column", o->columns,
+                  "Map a channel to a column of --data and its unit: "
+                  "CHANNEL=COLUMN[:UNIT] (repeatable)");
+  sub->add_option("--separator", o->separator,
+                  "Field separator of --data; default: detected");
+  sub->add_option("--out", o->out,
+                  "Traces (CSV): t, the measured channels, then per set i "
+                  "and mode x_p_free_i, ..., x_p_segments_i, ... (SI)");
+  sub->add_option("--segment-length", o->segment_length,
+                  "Length of a segment of the segment fit [s]")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--rtol", o->rtol, "Relative tolerance of CVODES")
+      ->capture_default_str();
+  commands->entries.emplace_back(sub, [o] { return RunCompare(*o); });
+}
+
+}  // namespace hsd::app

@@ -1,0 +1,312 @@
+// Identification of the drive parameters from a rig log: output error on
+// the measured channels, multiple shooting over segments of the log, Ceres
+// Levenberg-Marquardt with a Jacobian from CVODES forward sensitivities, and
+// a covariance that says what the data determines. Options in, Summary out;
+// user-input errors throw std::invalid_argument, solver failures are
+// statuses.
+#ifndef HSD_IDENTIFY_IDENTIFY_H_
+#define HSD_IDENTIFY_IDENTIFY_H_
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "hsd/identify/parameter_space.h"
+#include "hsd/model/log.h"
+#include "hsd/model/parameters.h"
+
+namespace ceres {
+class Problem;
+}
+
+namespace hsd {
+
+// Where the Jacobian comes from.
+enum class JacobianMode {
+  kSensitivity,  // CVODES forward sensitivities (the default)
+  kNumeric,      // Ceres' central differences of the segment residuals
+};
+
+// Ceres' numeric differentiation scheme of JacobianMode::kNumeric.
+enum class NumericMethod {
+  kCentral,  // central differences: 2 evaluations per unknown
+  kRidders,  // Ridders' extrapolation: several steps per unknown, accurate
+};
+
+// Robust loss applied to each measurement residual (in units of its sigma).
+enum class RobustLoss { kNone, kHuber, kCauchy };
+
+// Linear solver of the Levenberg-Marquardt step.
+enum class StepSolver {
+  kDenseSchur,            // Schur complement on the segment states
+  kSparseNormalCholesky,  // sparse Cholesky of J^T J
+  kDenseQr,               // dense QR of J (small problems)
+};
+
+std::string ToString(JacobianMode mode);
+std::string ToString(RobustLoss loss);
+std::string ToString(StepSolver solver);
+
+// The channels that enter the output error, in residual order. x_s enters
+// only when the log has it.
+inline constexpr std::array<Channel, 4> kFitChannels = {
+    Channel::kXp, Channel::kP1, Channel::kP2, Channel::kXs};
+
+struct IdentifyOptions {
+  // Parameters to fit; empty: DefaultFreeParameters().
+  std::vector<Param> free;
+  // Bound overrides [unit of each parameter]; the rest: DefaultBounds().
+  std::vector<ParameterBound> bounds;
+  // Length of a shooting segment [s]. Shorter segments keep the problem
+  // closer to linear (measured on rig_a: 0.2 s segments ran into local
+  // minima from the nominal start, 0.1 s did not).
+  double segment_length = 0.1;
+  // Weight of the continuity residuals, which are the state defects at the
+  // segment joints divided by the state scales [-]. 1 lets a joint open by
+  // about one noise level, which measured as the most robust from a far
+  // start; the noise-free optimum is continuous whatever the weight.
+  double continuity_weight = 1.0;
+  // Noise standard deviation per channel of kFitChannels [m, Pa, Pa, m];
+  // 0 estimates it from the data (EstimateNoiseSigma).
+  std::array<double, 4> noise_sigma = {0, 0, 0, 0};
+  // Samples of the local quadratic fit to x_p that gives v_p at a segment
+  // start when the log has no v_p [-].
+  int velocity_window = 11;
+  // Jacobian of the residuals.
+  JacobianMode jacobian = JacobianMode::kSensitivity;
+  // Scheme and relative step of the numeric Jacobian (the initial step for
+  // Ridders) [-]. The step is relative to |unknown|; the segment
+  // integrations are accurate to about rtol, so steps far below
+  // rtol^(1/3) measure integration noise.
+  NumericMethod numeric_method = NumericMethod::kCentral;
+  double numeric_relative_step = 1e-4;
+  // Robust loss on the measurement residuals, and its scale [sigma].
+  RobustLoss loss = RobustLoss::kNone;
+  double loss_scale = 3.0;
+  // Number of starts: the start parameter file, then Latin hypercube points
+  // in the (scaled) bounds [-].
+  int starts = 1;
+  // Seed of the Latin hypercube [-].
+  std::uint64_t seed = 1;
+  // Threads: parallel starts, or Ceres' parallel segment evaluation when
+  // there is one start [-].
+  int num_threads = 1;
+  // Levenberg-Marquardt iteration limit [-].
+  int max_iterations = 100;
+  // Ceres' convergence tolerances [-].
+  double function_tolerance = 1e-6;
+  double gradient_tolerance = 1e-10;
+  double parameter_tolerance = 1e-8;
+  // Fit first with friction.stiction and friction.stribeck_velocity held
+  // at their start values (when they are free with others), then all.
+  bool staged_start = true;
+  // Iteration limit of that first stage [-].
+  int staged_iterations = 10;
+  // Initial trust region radius of Levenberg-Marquardt (in Ceres' Jacobi-
+  // scaled unknowns) [-]. Ceres' default 1e4 let the first steps throw the
+  // weakly determined friction parameters onto their bounds.
+  double initial_trust_region_radius = 1.0;
+  // Linear solver of each step.
+  StepSolver step_solver = StepSolver::kSparseNormalCholesky;
+  // Error control of CVODES on the sensitivities as well as the states
+  // (CVodeSetSensErrCon): more steps, a more accurate Jacobian.
+  bool sensitivity_error_control = true;
+  // CVODES relative tolerance of the segment integrations [-].
+  double rtol = 1e-7;
+  // CVODES absolute tolerance per state as a fraction of the state's
+  // residual scale (sigma of x_p, p1, p2; sigma_x / segment_length for v_p)
+  // [-].
+  double atol_fraction = 1e-3;
+  // Most CVODES steps between two samples [-].
+  long max_steps = 20000;
+  // Identifiability thresholds: relative standard deviation [-] and
+  // |correlation| [-] above which a parameter is reported as not determined.
+  double max_relative_std = 0.5;
+  double max_correlation = 0.95;
+  // Called with one line per Ceres iteration (iteration, cost, gradient
+  // norm, step norm, elapsed time); nullptr: silent. Calls are serialised.
+  std::function<void(std::string_view)> progress;
+
+  // Returns false and names the first bad field in *error.
+  bool IsValid(std::string* error) const;
+};
+
+// How the run ended.
+enum class IdentifyTermination {
+  kConverged,      // a Ceres convergence tolerance was met
+  kMaxIterations,  // max_iterations reached: the result is the last point
+  kFailure,        // no start produced a usable fit (see message)
+};
+
+std::string ToString(IdentifyTermination termination);
+
+struct ParameterEstimate {
+  Param param;
+  double start = 0;     // start value of the best start [unit]
+  double estimate = 0;  // [unit]
+  double lower_bound = 0, upper_bound = 0;  // fit bounds [unit]
+  bool at_bound = false;                    // the estimate sits on a bound
+  // Standard deviation [unit] (delta method for log-scale entries) and the
+  // 95 % interval [unit] (exp of the theta interval for log-scale entries);
+  // +inf / (-inf, +inf) when the data does not determine the parameter.
+  double std = 0;
+  double lower95 = 0, upper95 = 0;
+  bool identifiable = true;  // false: named in a warning
+};
+
+// Residual statistics of one measured channel at the estimate.
+struct ChannelResidualStats {
+  Channel channel;
+  double sigma = 0;              // noise std used [SI unit of the channel]
+  bool sigma_estimated = false;  // estimated from the data, not given
+  long samples = 0;              // finite samples used
+  double mean = 0;               // mean residual model - data [SI]
+  double std = 0;                // residual standard deviation [SI]
+  double rms = 0;                // RMS residual [SI]
+  double max_abs = 0;            // largest |residual| [SI]
+  // 100 (1 - ||y - y_hat|| / ||y - mean(y)||) over the shooting segments.
+  double fit_percent = 0;
+};
+
+// One start of a multistart run.
+struct StartResult {
+  int index = 0;  // 0: the start file, 1...: Latin hypercube points
+  IdentifyTermination termination = IdentifyTermination::kFailure;
+  std::string message;
+  double initial_cost = 0, final_cost = 0;
+  int iterations = 0;
+  std::vector<double> start;      // per free parameter [unit]
+  std::vector<double> estimates;  // per free parameter [unit]
+};
+
+struct IdentifySummary {
+  IdentifyTermination termination = IdentifyTermination::kFailure;
+  std::string message;                       // Ceres' message, or what failed
+  std::string ceres_termination;             // Ceres' TerminationType name
+  Parameters calibrated;                     // start set with the estimates
+  std::vector<ParameterEstimate> estimates;  // in free-set order
+  // Correlation of the estimates (free-set order); NaN where not determined.
+  std::vector<std::vector<double>> correlation;
+  std::vector<ChannelResidualStats> channels;  // channels used, in order
+  std::vector<std::string> warnings;  // identifiability, bounds, spread
+  std::vector<std::string> notes;     // start values moved into bounds etc.
+  bool covariance_ok = false;         // ceres::Covariance succeeded
+  int jacobian_rank = 0;              // numerical rank of the theta information
+  double reduced_chi2 = 0;            // 2 cost / (residuals - unknowns)
+  double initial_cost = 0, final_cost = 0;  // 0.5 sum r^2 [-]
+  int iterations = 0;                       // of the best start
+  int num_samples = 0, num_segments = 0, num_residuals = 0;
+  int num_unknowns = 0;           // free parameters + 4 per segment
+  long jacobian_evaluations = 0;  // of the whole problem, all starts
+  long residual_evaluations = 0;  // of the whole problem, all starts
+  long segment_integrations = 0;  // CVODES segment solves, all starts
+  int best_start = 0;
+  std::vector<StartResult> starts;
+  // Per free parameter: min and max estimate over the starts that reached
+  // a cost within 1 % of the best [unit].
+  std::vector<double> spread_min, spread_max;
+  int starts_near_best = 0;
+  double wall_time = 0;  // [s]
+
+  bool ok() const { return termination != IdentifyTermination::kFailure; }
+  // A few lines for humans: termination, cost, iterations, estimates.
+  std::string BriefReport() const;
+};
+
+// Fits options.free (default set) to the log, from start. The log needs
+// t, u, x_p, p1, p2 (x_s, v_p, force are used when present). Throws
+// std::invalid_argument for invalid options, a parameter list or bounds
+// MakeFreeParameters rejects, a log without a needed channel and a log
+// shorter than one segment. Solver failures are in the summary.
+IdentifySummary Identify(const Parameters& start, const Log& log,
+                         const IdentifyOptions& options);
+
+// Noise standard deviation of a sampled channel from its high-frequency
+// content, assuming white noise on a smooth signal: 1.4826 * MAD of the
+// third difference / sqrt(20) (the third difference of white noise has
+// variance 20 sigma^2, and that of a smooth signal is tiny at rig sample
+// rates). Falls back to the RMS of the third difference when the MAD is 0
+// (quantised, still data); NaN samples are skipped. 0 when there is nothing
+// to estimate from.
+double EstimateNoiseSigma(const std::vector<double>& y);
+
+// Counters the cost functions update while Ceres runs (from several
+// threads).
+struct ShootingCounters {
+  // CVODES solves of one segment, with or without sensitivities.
+  std::atomic<long> integrations{0};
+};
+
+// The multiple-shooting least-squares problem of one log: the segment
+// layout, the residual scales, the data-based start of the segment states
+// and the Ceres cost functions. Identify uses it; it is public so that tests
+// can compare the two Jacobians.
+class ShootingProblem {
+ public:
+  // Throws std::invalid_argument as Identify does. free may be empty (a
+  // problem to simulate only). single_segment: the whole log is one
+  // segment (the free run of Compare), whatever options.segment_length.
+  ShootingProblem(const Parameters& start, const Log& log,
+                  std::vector<FreeParameter> free,
+                  const IdentifyOptions& options, bool single_segment = false);
+  ~ShootingProblem();
+  ShootingProblem(const ShootingProblem&) = delete;
+  ShootingProblem& operator=(const ShootingProblem&) = delete;
+
+  int num_theta() const;
+  int num_segments() const;
+  int num_samples() const;
+  int num_residuals() const;
+  // Residuals that carry data: finite measurements and continuity defects.
+  int num_finite_residuals() const;
+  const std::vector<FreeParameter>& free() const;
+  // Channels used (kFitChannels present in the log), their sigma and
+  // whether it was estimated.
+  const std::vector<Channel>& channels() const;
+  double sigma(Channel c) const;
+  bool sigma_estimated(Channel c) const;
+  // Scales of the segment states [m, m/s, Pa, Pa]: the Ceres unknowns are
+  // the states divided by these.
+  const std::array<double, 4>& state_scale() const;
+  // First and last sample of segment j (the last is the next one's first).
+  std::pair<int, int> segment(int j) const;
+
+  // theta of the start values, and the scaled segment states from the data
+  // (x_p, p1, p2 measured, v_p logged or from the local fit), 4 per segment.
+  std::vector<double> StartTheta() const;
+  std::vector<double> StartStates() const;
+  // The full parameter set at theta.
+  Parameters ParametersAt(const double* theta) const;
+
+  // Adds one residual block per segment to *problem, with parameter blocks
+  // theta (num_theta doubles), the segment's states and the next segment's
+  // states (4 doubles each at states + 4 j), and theta's bounds. The arrays
+  // must outlive the problem. counters may be nullptr.
+  void AddResidualBlocks(ceres::Problem* problem, double* theta, double* states,
+                         JacobianMode mode, ShootingCounters* counters) const;
+
+  // The model states [x_p, v_p, p1, p2] at every sample, integrated segment
+  // by segment from the given segment states (x_s from the spool
+  // trajectory). false with *error on a CVODES failure.
+  bool Simulate(const double* theta, const double* states,
+                std::vector<std::array<double, 5>>* x,
+                std::string* error) const;
+  // Per channel statistics of model - data over the segments at (theta,
+  // states). false with *error on a CVODES failure.
+  bool ResidualStatistics(const double* theta, const double* states,
+                          std::vector<ChannelResidualStats>* stats,
+                          std::string* error) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace hsd
+
+#endif  // HSD_IDENTIFY_IDENTIFY_H_

@@ -1,0 +1,501 @@
+#include "hsd/identify/identify.h"
+
+#include <ceres/iteration_callback.h>
+#include <ceres/manifold.h>
+#include <ceres/problem.h>
+#include <ceres/solver.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <mutex>
+#include <numeric>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include "analysis.h"
+#include "hsd/model/param_file.h"
+
+namespace hsd {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+std::string Num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+// One line per iteration to options.progress, serialised across the
+// threads of a multistart.
+class ProgressCallback final : public ceres::IterationCallback {
+ public:
+  ProgressCallback(const std::function<void(std::string_view)>& sink,
+                   std::mutex* mutex, std::string prefix, Clock::time_point t0)
+      : sink_(sink), mutex_(mutex), prefix_(std::move(prefix)), t0_(t0) {}
+
+  ceres::CallbackReturnType operator()(
+      const ceres::IterationSummary& s) override {
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "%siter %3d  cost %.6e  |gradient| %.3e  |step| %.3e  "
+                  "elapsed %.2f s",
+                  prefix_.c_str(), s.iteration, s.cost, s.gradient_norm,
+                  s.step_norm, Seconds(t0_));
+    std::lock_guard<std::mutex> lock(*mutex_);
+    sink_(buf);
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const std::function<void(std::string_view)>& sink_;
+  std::mutex* mutex_;
+  std::string prefix_;
+  Clock::time_point t0_;
+};
+
+struct StartRun {
+  StartResult result;
+  std::vector<double> theta;
+  std::vector<double> states;
+  std::string ceres_termination;
+  long jacobian_evaluations = 0;
+  long residual_evaluations = 0;
+};
+
+ceres::LinearSolverType ToCeres(StepSolver s) {
+  switch (s) {
+    case StepSolver::kDenseSchur:
+      return ceres::DENSE_SCHUR;
+    case StepSolver::kSparseNormalCholesky:
+      return ceres::SPARSE_NORMAL_CHOLESKY;
+    case StepSolver::kDenseQr:
+      return ceres::DENSE_QR;
+  }
+  return ceres::SPARSE_NORMAL_CHOLESKY;
+}
+
+StartRun SolveOne(const ShootingProblem& problem,
+                  const std::vector<double>& theta0,
+                  const std::vector<double>& states0,
+                  const IdentifyOptions& options, int index, int threads,
+                  ShootingCounters* counters, std::mutex* progress_mutex,
+                  Clock::time_point t0) {
+  StartRun run;
+  run.theta = theta0;
+  run.states = states0;
+  run.result.index = index;
+  for (int i = 0; i < problem.num_theta(); ++i) {
+    run.result.start.push_back(problem.free()[i].FromTheta(theta0[i]));
+  }
+  ceres::Problem cp;
+  problem.AddResidualBlocks(&cp, run.theta.data(), run.states.data(),
+                            options.jacobian, counters);
+  ceres::Solver::Options so;
+  so.minimizer_type = ceres::TRUST_REGION;
+  so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  so.linear_solver_type = ToCeres(options.step_solver);
+  so.num_threads = threads;
+  so.max_num_iterations = options.max_iterations;
+  so.function_tolerance = options.function_tolerance;
+  so.gradient_tolerance = options.gradient_tolerance;
+  so.parameter_tolerance = options.parameter_tolerance;
+  so.initial_trust_region_radius = options.initial_trust_region_radius;
+  // With bounds, Ceres line-searches along each projected step; bisection
+  // needs no gradient (a cubic fit would evaluate the Jacobian at every
+  // trial point), and two halvings are enough before the trust region
+  // takes over again.
+  so.line_search_interpolation_type = ceres::BISECTION;
+  so.max_num_line_search_step_size_iterations = 2;
+  so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
+  std::unique_ptr<ProgressCallback> callback;
+  if (options.progress) {
+    callback = std::make_unique<ProgressCallback>(
+        options.progress, progress_mutex,
+        options.starts > 1 ? "start " + std::to_string(index) + ": "
+                           : std::string(),
+        t0);
+    so.callbacks.push_back(callback.get());
+  }
+  // Stage 1 holds the parameters that act only near zero velocity: from a
+  // far start, Levenberg-Marquardt otherwise drives them onto their bounds
+  // (stiction to 0, or a Stribeck velocity so large that stiction acts as
+  // Coulomb friction) before the rest is near, and stays in that valley.
+  std::vector<int> held;
+  if (options.staged_start) {
+    for (int i = 0; i < problem.num_theta(); ++i) {
+      const Param p = problem.free()[i].param;
+      if (p == Param::kStictionFriction || p == Param::kStribeckVelocity) {
+        held.push_back(i);
+      }
+    }
+    if (static_cast<int>(held.size()) == problem.num_theta()) held.clear();
+  }
+  ceres::Solver::Summary cs;
+  double initial_cost = -1;
+  int iterations = 0;
+  if (!held.empty()) {
+    cp.SetManifold(run.theta.data(),
+                   new ceres::SubsetManifold(problem.num_theta(), held));
+    // Only a warm-up: with the held parameters off, it cannot converge to
+    // the noise level.
+    ceres::Solver::Options stage1 = so;
+    stage1.max_num_iterations =
+        std::min(options.max_iterations, options.staged_iterations);
+    std::unique_ptr<ProgressCallback> stage1_callback;
+    if (options.progress) {
+      stage1_callback = std::make_unique<ProgressCallback>(
+          options.progress, progress_mutex,
+          (options.starts > 1 ? "start " + std::to_string(index) + ": "
+                              : std::string()) +
+              "stage 1: ",
+          t0);
+      stage1.callbacks = {stage1_callback.get()};
+    }
+    ceres::Solve(stage1, &cp, &cs);
+    initial_cost = cs.initial_cost;
+    iterations += static_cast<int>(cs.iterations.size()) - 1;
+    run.jacobian_evaluations += cs.num_jacobian_evaluations;
+    run.residual_evaluations += cs.num_residual_evaluations;
+    cp.SetManifold(run.theta.data(), nullptr);
+  }
+  ceres::Solve(so, &cp, &cs);
+  run.ceres_termination = ceres::TerminationTypeToString(cs.termination_type);
+  run.result.message = cs.message;
+  run.result.initial_cost = initial_cost >= 0 ? initial_cost : cs.initial_cost;
+  run.result.final_cost = cs.final_cost;
+  run.result.iterations =
+      iterations + static_cast<int>(cs.iterations.size()) - 1;
+  run.jacobian_evaluations += cs.num_jacobian_evaluations;
+  run.residual_evaluations += cs.num_residual_evaluations;
+  if (!cs.IsSolutionUsable() || cs.termination_type == ceres::FAILURE ||
+      cs.termination_type == ceres::USER_FAILURE) {
+    run.result.termination = IdentifyTermination::kFailure;
+  } else if (cs.termination_type == ceres::CONVERGENCE) {
+    run.result.termination = IdentifyTermination::kConverged;
+  } else {
+    run.result.termination = IdentifyTermination::kMaxIterations;
+  }
+  for (int i = 0; i < problem.num_theta(); ++i) {
+    run.result.estimates.push_back(problem.free()[i].FromTheta(run.theta[i]));
+  }
+  return run;
+}
+
+// Latin hypercube in the theta box: each coordinate takes each of the n
+// strata once, at a uniform point inside it.
+std::vector<std::vector<double>> LatinHypercube(
+    const std::vector<FreeParameter>& free, int n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::vector<std::vector<double>> points(static_cast<std::size_t>(n),
+                                          std::vector<double>(free.size()));
+  for (std::size_t d = 0; d < free.size(); ++d) {
+    std::vector<int> strata(static_cast<std::size_t>(n));
+    std::iota(strata.begin(), strata.end(), 0);
+    std::shuffle(strata.begin(), strata.end(), rng);
+    const double lo = free[d].theta_lower();
+    const double hi = free[d].theta_upper();
+    for (int i = 0; i < n; ++i) {
+      const double u = (strata[i] + unit(rng)) / n;
+      points[i][d] = lo + u * (hi - lo);
+    }
+  }
+  return points;
+}
+
+}  // namespace
+
+std::string ToString(JacobianMode mode) {
+  return mode == JacobianMode::kSensitivity ? "sensitivity" : "numeric";
+}
+
+std::string ToString(RobustLoss loss) {
+  switch (loss) {
+    case RobustLoss::kNone:
+      return "none";
+    case RobustLoss::kHuber:
+      return "huber";
+    case RobustLoss::kCauchy:
+      return "cauchy";
+  }
+  return "none";
+}
+
+std::string ToString(StepSolver solver) {
+  switch (solver) {
+    case StepSolver::kDenseSchur:
+      return "dense_schur";
+    case StepSolver::kSparseNormalCholesky:
+      return "sparse_normal_cholesky";
+    case StepSolver::kDenseQr:
+      return "dense_qr";
+  }
+  return "sparse_normal_cholesky";
+}
+
+std::string ToString(IdentifyTermination termination) {
+  switch (termination) {
+    case IdentifyTermination::kConverged:
+      return "converged";
+    case IdentifyTermination::kMaxIterations:
+      return "iteration limit";
+    case IdentifyTermination::kFailure:
+      return "failure";
+  }
+  return "failure";
+}
+
+bool IdentifyOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& message) {
+    if (error != nullptr) *error = message;
+    return false;
+  };
+  auto positive = [](double v) { return v > 0 && std::isfinite(v); };
+  if (!positive(segment_length)) {
+    return fail("segment_length = " + Num(segment_length) +
+                " s must be positive");
+  }
+  if (!positive(continuity_weight)) {
+    return fail("continuity_weight = " + Num(continuity_weight) +
+                " must be positive");
+  }
+  for (std::size_t i = 0; i < noise_sigma.size(); ++i) {
+    if (!(noise_sigma[i] >= 0) || !std::isfinite(noise_sigma[i])) {
+      return fail("noise_sigma of " + std::string(Spec(kFitChannels[i]).name) +
+                  " = " + Num(noise_sigma[i]) + " must be >= 0 (0: estimate)");
+    }
+  }
+  if (velocity_window < 3) {
+    return fail("velocity_window = " + std::to_string(velocity_window) +
+                " must be at least 3 samples");
+  }
+  if (!positive(numeric_relative_step) || numeric_relative_step >= 1) {
+    return fail("numeric_relative_step = " + Num(numeric_relative_step) +
+                " must lie in (0, 1)");
+  }
+  if (!positive(loss_scale)) {
+    return fail("loss_scale = " + Num(loss_scale) + " must be positive");
+  }
+  if (starts < 1) {
+    return fail("starts = " + std::to_string(starts) + " must be at least 1");
+  }
+  if (num_threads < 1) {
+    return fail("num_threads = " + std::to_string(num_threads) +
+                " must be at least 1");
+  }
+  if (staged_iterations < 0) {
+    return fail("staged_iterations = " + std::to_string(staged_iterations) +
+                " must be >= 0");
+  }
+  if (max_iterations < 0) {
+    return fail("max_iterations = " + std::to_string(max_iterations) +
+                " must be >= 0");
+  }
+  for (const double tol :
+       {function_tolerance, gradient_tolerance, parameter_tolerance}) {
+    if (!(tol >= 0) || !std::isfinite(tol)) {
+      return fail("Ceres tolerances must be >= 0 and finite");
+    }
+  }
+  if (!positive(initial_trust_region_radius)) {
+    return fail("initial_trust_region_radius = " +
+                Num(initial_trust_region_radius) + " must be positive");
+  }
+  if (!(rtol > 0 && rtol < 1)) {
+    return fail("rtol = " + Num(rtol) + " must lie in (0, 1)");
+  }
+  if (!positive(atol_fraction)) {
+    return fail("atol_fraction = " + Num(atol_fraction) + " must be positive");
+  }
+  if (max_steps < 1) {
+    return fail("max_steps = " + std::to_string(max_steps) +
+                " must be at least 1");
+  }
+  if (!positive(max_relative_std)) {
+    return fail("max_relative_std = " + Num(max_relative_std) +
+                " must be positive");
+  }
+  if (!(max_correlation > 0 && max_correlation <= 1)) {
+    return fail("max_correlation = " + Num(max_correlation) +
+                " must lie in (0, 1]");
+  }
+  return true;
+}
+
+std::string IdentifySummary::BriefReport() const {
+  std::ostringstream os;
+  os << "identify: " << ToString(termination) << " (" << ceres_termination
+     << ") after " << iterations << " iterations, cost " << Num(initial_cost)
+     << " -> " << Num(final_cost) << ", " << num_samples << " samples in "
+     << num_segments << " segments, " << jacobian_evaluations
+     << " jacobian evaluations, " << Num(wall_time) << " s wall";
+  if (starts.size() > 1) {
+    os << "; best of " << starts.size() << " starts: " << best_start << " ("
+       << starts_near_best << " within 1 % of its cost)";
+  }
+  if (!ok()) os << "; " << message;
+  os << "\n";
+  for (const ParameterEstimate& e : estimates) {
+    const ParamSpec& spec = Spec(e.param);
+    os << "  " << spec.key << " = " << FormatNumber(e.estimate) << " "
+       << spec.unit;
+    if (std::isfinite(e.std)) {
+      os << "  (std " << Num(e.std) << ", 95 % [" << Num(e.lower95) << ", "
+         << Num(e.upper95) << "])";
+    } else {
+      os << "  (not determined)";
+    }
+    if (!e.identifiable) os << "  [see warnings]";
+    os << "\n";
+  }
+  return os.str();
+}
+
+IdentifySummary Identify(const Parameters& start, const Log& log,
+                         const IdentifyOptions& options) {
+  const Clock::time_point t0 = Clock::now();
+  std::string error;
+  if (!options.IsValid(&error)) {
+    throw std::invalid_argument("invalid identify options: " + error);
+  }
+  if (!start.IsValid(&error)) throw std::invalid_argument(error);
+  IdentifySummary summary;
+  summary.calibrated = start;
+  std::vector<FreeParameter> free = MakeFreeParameters(
+      start, options.free.empty() ? DefaultFreeParameters() : options.free,
+      options.bounds, &summary.notes);
+  const ShootingProblem problem(start, log, free, options);
+  summary.num_samples = problem.num_samples();
+  summary.num_segments = problem.num_segments();
+  summary.num_residuals = problem.num_residuals();
+  summary.num_unknowns = problem.num_theta() + 4 * problem.num_segments();
+
+  std::vector<std::vector<double>> thetas = {problem.StartTheta()};
+  if (options.starts > 1) {
+    for (auto& p : LatinHypercube(free, options.starts - 1, options.seed)) {
+      thetas.push_back(std::move(p));
+    }
+  }
+  const std::vector<double> states0 = problem.StartStates();
+  const int n = options.starts;
+  const int workers = std::min(n, options.num_threads);
+  const int ceres_threads = n == 1 ? options.num_threads : 1;
+  ShootingCounters counters;
+  std::mutex progress_mutex;
+  std::vector<StartRun> runs(static_cast<std::size_t>(n));
+  std::atomic<int> next{0};
+  auto work = [&]() {
+    for (int i = next++; i < n; i = next++) {
+      runs[i] = SolveOne(problem, thetas[i], states0, options, i, ceres_threads,
+                         &counters, &progress_mutex, t0);
+    }
+  };
+  if (workers == 1) {
+    work();
+  } else {
+    std::vector<std::thread> pool;
+    for (int w = 0; w < workers; ++w) pool.emplace_back(work);
+    for (std::thread& t : pool) t.join();
+  }
+  for (const StartRun& r : runs) {
+    summary.jacobian_evaluations += r.jacobian_evaluations;
+    summary.residual_evaluations += r.residual_evaluations;
+  }
+  summary.segment_integrations = counters.integrations;
+
+  int best = -1;
+  for (int i = 0; i < n; ++i) {
+    summary.starts.push_back(runs[i].result);
+    if (runs[i].result.termination == IdentifyTermination::kFailure) continue;
+    if (best < 0 || runs[i].result.final_cost < runs[best].result.final_cost) {
+      best = i;
+    }
+  }
+  auto finish = [&]() {
+    summary.wall_time = Seconds(t0);
+    return summary;
+  };
+  if (best < 0) {
+    summary.termination = IdentifyTermination::kFailure;
+    summary.ceres_termination = runs[0].ceres_termination;
+    summary.initial_cost = runs[0].result.initial_cost;
+    summary.message =
+        n == 1 ? runs[0].result.message
+               : "none of the " + std::to_string(n) +
+                     " starts succeeded; the first: " + runs[0].result.message;
+    return finish();
+  }
+  const StartRun& b = runs[best];
+  summary.best_start = best;
+  summary.termination = b.result.termination;
+  summary.ceres_termination = b.ceres_termination;
+  summary.message = b.result.message;
+  summary.initial_cost = b.result.initial_cost;
+  summary.final_cost = b.result.final_cost;
+  summary.iterations = b.result.iterations;
+  summary.calibrated = problem.ParametersAt(b.theta.data());
+
+  // The spread over the starts that reached (nearly) the best cost.
+  const int nt = problem.num_theta();
+  summary.spread_min = b.result.estimates;
+  summary.spread_max = b.result.estimates;
+  for (const StartRun& r : runs) {
+    if (r.result.termination == IdentifyTermination::kFailure ||
+        r.result.final_cost > 1.01 * b.result.final_cost) {
+      continue;
+    }
+    ++summary.starts_near_best;
+    for (int i = 0; i < nt; ++i) {
+      summary.spread_min[i] =
+          std::min(summary.spread_min[i], r.result.estimates[i]);
+      summary.spread_max[i] =
+          std::max(summary.spread_max[i], r.result.estimates[i]);
+    }
+  }
+
+  internal_identify::Analyze(problem, b.theta, b.states, options, &summary);
+  if (summary.reduced_chi2 > 2) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.3g", summary.reduced_chi2);
+    summary.warnings.push_back(
+        std::string("the residuals are ") + buf +
+        " times larger (in variance) than the noise explains: a local "
+        "minimum, wrong noise levels or a model that does not fit this rig; "
+        "try more starts (--starts) or check --noise; the intervals are "
+        "widened by that factor's square root");
+  }
+  if (summary.termination == IdentifyTermination::kMaxIterations) {
+    summary.warnings.push_back(
+        "the fit stopped at the iteration limit (" +
+        std::to_string(options.max_iterations) +
+        ") before converging; the estimates are the last iterate");
+  }
+  if (n > 1) {
+    for (int i = 0; i < nt; ++i) {
+      const ParameterEstimate& e = summary.estimates[i];
+      if (summary.spread_min[i] < e.lower95 ||
+          summary.spread_max[i] > e.upper95) {
+        summary.warnings.push_back(
+            std::string(Spec(e.param).key) +
+            ": starts within 1 % of the best cost reach " +
+            FormatNumber(summary.spread_min[i]) + " .. " +
+            FormatNumber(summary.spread_max[i]) +
+            ", outside its 95 % interval: the cost is flat or has several "
+            "minima there");
+      }
+    }
+  }
+  return finish();
+}
+
+}  // namespace hsd

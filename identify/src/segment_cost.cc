@@ -1,0 +1,136 @@
+#include "segment_cost.h"
+
+#include <ceres/loss_function.h>
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+
+namespace hsd::internal_identify {
+namespace {
+
+// sqrt(rho(e^2)) with the sign of e, so that the squared residuals sum to
+// the robust cost per sample (a Ceres loss function would act on the whole
+// segment's block), and its derivative with respect to e.
+void Robustify(const ceres::LossFunction* loss, double e, double* r,
+               double* g) {
+  if (loss == nullptr) {
+    *r = e;
+    *g = 1.0;
+    return;
+  }
+  double rho[3];
+  loss->Evaluate(e * e, rho);
+  const double root = std::sqrt(rho[0]);
+  *r = e < 0 ? -root : root;
+  *g = root > 0 ? rho[1] * std::abs(e) / root : 1.0;
+}
+
+}  // namespace
+
+int SegmentCost::NumResiduals(const ResidualLayout& layout, int k0, int k1,
+                              bool last) {
+  const int samples = (last ? k1 + 1 : k1) - k0;
+  return samples * static_cast<int>(layout.sigma.size()) +
+         (last ? 0 : kNumHydraulic);
+}
+
+SegmentCost::SegmentCost(const HydraulicLog& log, const ResidualLayout& layout,
+                         int k0, int k1, bool last, ShootingCounters* counters)
+    : log_(log),
+      layout_(layout),
+      k0_(k0),
+      k1_(k1),
+      last_(last),
+      counters_(counters),
+      integrator_(log, layout.state_scale, layout.tolerances, k1 - k0) {
+  set_num_residuals(NumResiduals(layout, k0, k1, last));
+  mutable_parameter_block_sizes()->push_back(static_cast<int>(log.free.size()));
+  mutable_parameter_block_sizes()->push_back(kNumHydraulic);
+  if (!last) mutable_parameter_block_sizes()->push_back(kNumHydraulic);
+}
+
+bool SegmentCost::Evaluate(double const* const* parameters, double* residuals,
+                           double** jacobians) const {
+  // Nothing may escape into Ceres: a failed evaluation is a rejected step.
+  try {
+    const double* theta = parameters[0];
+    const double* z = parameters[1];
+    const double* z_next = last_ ? nullptr : parameters[2];
+    const std::array<double, kNumHydraulic>& scale = layout_.state_scale;
+    double x0[kNumHydraulic];
+    for (int r = 0; r < kNumHydraulic; ++r) x0[r] = z[r] * scale[r];
+
+    double* j_theta = jacobians != nullptr ? jacobians[0] : nullptr;
+    double* j_z = jacobians != nullptr ? jacobians[1] : nullptr;
+    double* j_next = jacobians != nullptr && !last_ ? jacobians[2] : nullptr;
+    const bool sens = j_theta != nullptr || j_z != nullptr;
+    if (counters_ != nullptr) ++counters_->integrations;
+    if (!integrator_.Run(theta, x0, k0_, k1_, sens, nullptr)) return false;
+
+    const int nt = static_cast<int>(log_.free.size());
+    const int nc = static_cast<int>(layout_.sigma.size());
+    const int rows = num_residuals();
+    if (j_next != nullptr) {
+      std::fill(j_next, j_next + rows * kNumHydraulic, 0.0);
+    }
+    const ceres::LossFunction* loss = layout_.loss_function.get();
+    const int k_end = last_ ? k1_ : k1_ - 1;
+    int row = 0;
+    for (int k = k0_; k <= k_end; ++k) {
+      const int i = k - k0_;
+      for (int c = 0; c < nc; ++c, ++row) {
+        const int s = layout_.state_of_channel[c];
+        const double measured = (*layout_.y[c])[static_cast<std::size_t>(k)];
+        const double model = s >= 0 ? integrator_.State(i)[s]
+                                    : layout_.spool_x[static_cast<size_t>(k)];
+        double r = 0, g = 0;
+        if (std::isfinite(measured)) {
+          Robustify(loss, (model - measured) / layout_.sigma[c], &r, &g);
+        }
+        residuals[row] = r;
+        // x_s and missing samples do not depend on the unknowns.
+        const double f = s >= 0 ? g / layout_.sigma[c] : 0.0;
+        if (j_theta != nullptr) {
+          for (int col = 0; col < nt; ++col) {
+            j_theta[row * nt + col] =
+                f == 0 ? 0.0 : f * integrator_.Sens(i, col)[s];
+          }
+        }
+        if (j_z != nullptr) {
+          for (int m = 0; m < kNumHydraulic; ++m) {
+            j_z[row * kNumHydraulic + m] =
+                f == 0 ? 0.0 : f * integrator_.Sens(i, nt + m)[s];
+          }
+        }
+      }
+    }
+    if (!last_) {
+      const int i = k1_ - k0_;
+      const double w = layout_.continuity_weight;
+      for (int s = 0; s < kNumHydraulic; ++s, ++row) {
+        const double f = w / scale[s];
+        residuals[row] = f * integrator_.State(i)[s] - w * z_next[s];
+        if (j_theta != nullptr) {
+          for (int col = 0; col < nt; ++col) {
+            j_theta[row * nt + col] = f * integrator_.Sens(i, col)[s];
+          }
+        }
+        if (j_z != nullptr) {
+          for (int m = 0; m < kNumHydraulic; ++m) {
+            j_z[row * kNumHydraulic + m] = f * integrator_.Sens(i, nt + m)[s];
+          }
+        }
+        if (j_next != nullptr) j_next[row * kNumHydraulic + s] = -w;
+      }
+    }
+    for (int r = 0; r < rows; ++r) {
+      if (!std::isfinite(residuals[r])) return false;
+    }
+    return true;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+}  // namespace hsd::internal_identify

@@ -1,0 +1,75 @@
+// The Ceres cost function of one shooting segment: output-error residuals of
+// the measured channels at the segment's samples and the continuity defect
+// to the next segment's state. Internal to hsd_identify.
+#ifndef HSD_IDENTIFY_SRC_SEGMENT_COST_H_
+#define HSD_IDENTIFY_SRC_SEGMENT_COST_H_
+
+#include <ceres/cost_function.h>
+#include <ceres/loss_function.h>
+
+#include <array>
+#include <memory>
+#include <vector>
+
+#include "hsd/identify/identify.h"
+#include "segment_integrator.h"
+
+namespace hsd::internal_identify {
+
+// What the residuals of every segment share (owned by the ShootingProblem).
+struct ResidualLayout {
+  // Measured channels in residual order; state index (0..3) or -1 for x_s.
+  std::vector<int> state_of_channel;
+  std::vector<double> sigma;                  // per channel [SI]
+  std::vector<const std::vector<double>*> y;  // per channel, per sample [SI]
+  std::vector<double> spool_x;                // model x_s per sample [m]
+  std::array<double, kNumHydraulic> state_scale{};
+  double continuity_weight = 1;
+  // Robust loss of the measurement residuals; nullptr: plain squares.
+  std::unique_ptr<ceres::LossFunction> loss_function;
+  IntegratorTolerances tolerances;
+};
+
+// Residuals of the samples k0 .. k_last (k1 - 1, or k1 for the last
+// segment) for every channel, then, unless last, 4 continuity residuals
+// w (x(t_k1) / scale - z_next). Parameter blocks: theta, z_j and, unless
+// last, z_{j+1}.
+class SegmentCost final : public ceres::CostFunction {
+ public:
+  SegmentCost(const HydraulicLog& log, const ResidualLayout& layout, int k0,
+              int k1, bool last, ShootingCounters* counters);
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+  static int NumResiduals(const ResidualLayout& layout, int k0, int k1,
+                          bool last);
+
+ private:
+  const HydraulicLog& log_;
+  const ResidualLayout& layout_;
+  int k0_, k1_;
+  bool last_;
+  ShootingCounters* counters_;
+  // Each cost function owns its CVODES memory: Ceres evaluates different
+  // residual blocks from different threads.
+  mutable SegmentIntegrator integrator_;
+};
+
+// The residual functor of the numeric Jacobian: the same residuals without
+// sensitivities, so the two Jacobians differ only in how they are made.
+class SegmentResidualFunctor {
+ public:
+  explicit SegmentResidualFunctor(std::unique_ptr<SegmentCost> cost)
+      : cost_(std::move(cost)) {}
+  bool operator()(double const* const* parameters, double* residuals) const {
+    return cost_->Evaluate(parameters, residuals, nullptr);
+  }
+
+ private:
+  std::unique_ptr<SegmentCost> cost_;
+};
+
+}  // namespace hsd::internal_identify
+
+#endif  // HSD_IDENTIFY_SRC_SEGMENT_COST_H_

@@ -1,0 +1,442 @@
+// The multiple-shooting problem: segment layout, residual scales, data-based
+// segment states and the Ceres residual blocks.
+#include <ceres/dynamic_numeric_diff_cost_function.h>
+#include <ceres/problem.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+#include "drive_model_jet.h"
+#include "hsd/identify/identify.h"
+#include "segment_cost.h"
+#include "segment_integrator.h"
+
+namespace hsd {
+
+using internal_identify::kNumHydraulic;
+
+namespace {
+
+std::string Num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+// Smallest sigma a channel may have: a constant channel has no measurable
+// noise, and a zero would divide the residuals by zero. One tenth of a
+// micrometre, one pascal: far below what a rig resolves.
+double SigmaFloor(Channel c) {
+  return c == Channel::kP1 || c == Channel::kP2 ? 1.0 : 1e-10;
+}
+
+}  // namespace
+
+double EstimateNoiseSigma(const std::vector<double>& y) {
+  std::vector<double> d;
+  d.reserve(y.size());
+  for (std::size_t k = 3; k < y.size(); ++k) {
+    const double v = y[k] - 3 * y[k - 1] + 3 * y[k - 2] - y[k - 3];
+    if (std::isfinite(v)) d.push_back(v);
+  }
+  if (d.empty()) return 0;
+  const double center = Median(d);
+  std::vector<double> dev(d.size());
+  for (std::size_t i = 0; i < d.size(); ++i) dev[i] = std::abs(d[i] - center);
+  const double mad = Median(dev);
+  if (mad > 0) return 1.482602218505602 * mad / std::sqrt(20.0);
+  double ss = 0;
+  for (const double v : d) ss += v * v;
+  return std::sqrt(ss / static_cast<double>(d.size()) / 20.0);
+}
+
+struct ShootingProblem::Impl {
+  Parameters start;
+  std::vector<FreeParameter> free;
+  internal_identify::HydraulicLog hlog;
+  internal_identify::ResidualLayout layout;
+  std::vector<Channel> channels;
+  std::vector<bool> estimated;
+  std::vector<std::vector<double>> y;    // per channel of `channels`
+  std::vector<double> x_p, p1, p2, v_p;  // v_p empty when not logged
+  std::vector<std::pair<int, int>> segments;
+  int max_intervals = 0;
+  int num_residuals = 0;
+  int num_finite_residuals = 0;
+  int velocity_window = 11;
+  double numeric_step = 1e-6;
+  bool numeric_ridders = false;
+
+  double EstimateVelocity(int k0) const {
+    if (!v_p.empty() && std::isfinite(v_p[static_cast<std::size_t>(k0)])) {
+      return v_p[static_cast<std::size_t>(k0)];
+    }
+    // Local quadratic least squares through the window around k0.
+    const int n = static_cast<int>(x_p.size());
+    const int w = std::min(velocity_window, n);
+    int lo = std::max(0, k0 - w / 2);
+    const int hi = std::min(n - 1, lo + w - 1);
+    lo = std::max(0, hi - w + 1);
+    Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d b = Eigen::Vector3d::Zero();
+    const double t0 = hlog.t[static_cast<std::size_t>(k0)];
+    const double x0 = x_p[static_cast<std::size_t>(k0)];
+    for (int k = lo; k <= hi; ++k) {
+      const double xv = x_p[static_cast<std::size_t>(k)];
+      if (!std::isfinite(xv)) continue;
+      const double tau = hlog.t[static_cast<std::size_t>(k)] - t0;
+      const Eigen::Vector3d phi(1.0, tau, tau * tau);
+      a += phi * phi.transpose();
+      b += phi * (xv - x0);
+    }
+    const Eigen::Vector3d c = a.ldlt().solve(b);
+    return std::isfinite(c[1]) ? c[1] : 0.0;
+  }
+};
+
+ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
+                                 std::vector<FreeParameter> free,
+                                 const IdentifyOptions& options,
+                                 bool single_segment)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& im = *impl_;
+  im.start = start;
+  im.free = std::move(free);
+  im.velocity_window = options.velocity_window;
+  im.numeric_step = options.numeric_relative_step;
+  im.numeric_ridders = options.numeric_method == NumericMethod::kRidders;
+
+  for (const Channel c :
+       {Channel::kT, Channel::kU, Channel::kXp, Channel::kP1, Channel::kP2}) {
+    if (!log.has(c)) {
+      throw std::invalid_argument(
+          "the log has no channel '" + std::string(Spec(c).name) +
+          "'; identification needs t, u, x_p, p1 and p2");
+    }
+  }
+  const std::vector<double>& t = log.get(Channel::kT);
+  const int n = static_cast<int>(t.size());
+  for (const Channel c : {Channel::kT, Channel::kU}) {
+    for (const double v : log.get(c)) {
+      if (!std::isfinite(v)) {
+        throw std::invalid_argument("the log's channel '" +
+                                    std::string(Spec(c).name) +
+                                    "' has a missing or non-finite value");
+      }
+    }
+  }
+  if (n < 2) {
+    throw std::invalid_argument("the log has " + std::to_string(n) +
+                                " sample(s); identification needs a time "
+                                "series");
+  }
+  std::vector<double> dts(static_cast<std::size_t>(n - 1));
+  for (int k = 1; k < n; ++k)
+    dts[static_cast<std::size_t>(k - 1)] = t[k] - t[k - 1];
+  const double dt = Median(dts);
+  const int per_segment =
+      single_segment
+          ? n - 1
+          : static_cast<int>(std::lround(options.segment_length / dt));
+  if (per_segment < 2) {
+    throw std::invalid_argument(
+        "the segment length " + Num(options.segment_length) +
+        " s spans fewer than 2 sample intervals of " + Num(dt) + " s");
+  }
+  if (n - 1 < per_segment) {
+    throw std::invalid_argument(
+        "the log spans " + Num(t.back() - t.front()) + " s (" +
+        std::to_string(n) + " samples), shorter than one shooting segment of " +
+        Num(options.segment_length) +
+        " s; give a longer log or a shorter segment length");
+  }
+  const int m = (n - 1) / per_segment;
+  for (int j = 0; j < m; ++j) {
+    const int k0 = j * per_segment;
+    const int k1 = j == m - 1 ? n - 1 : k0 + per_segment;
+    im.segments.emplace_back(k0, k1);
+    im.max_intervals = std::max(im.max_intervals, k1 - k0);
+  }
+  // The velocity scale of the continuity defects: one noise level of x_p
+  // over one segment.
+  const double segment_duration =
+      std::min(per_segment,
+               static_cast<int>(std::lround(options.segment_length / dt))) *
+      dt;
+
+  // Channels and their noise.
+  for (std::size_t i = 0; i < kFitChannels.size(); ++i) {
+    const Channel c = kFitChannels[i];
+    if (!log.has(c)) continue;
+    double sigma = options.noise_sigma[i];
+    const bool estimate = !(sigma > 0);
+    if (estimate)
+      sigma = std::max(EstimateNoiseSigma(log.get(c)), SigmaFloor(c));
+    im.channels.push_back(c);
+    im.estimated.push_back(estimate);
+    im.y.push_back(log.get(c));
+    im.layout.sigma.push_back(sigma);
+    im.layout.state_of_channel.push_back(c == Channel::kXp   ? kXp
+                                         : c == Channel::kP1 ? kP1
+                                         : c == Channel::kP2 ? kP2
+                                                             : -1);
+  }
+  for (const auto& yc : im.y) im.layout.y.push_back(&yc);
+  im.x_p = log.get(Channel::kXp);
+  im.p1 = log.get(Channel::kP1);
+  im.p2 = log.get(Channel::kP2);
+  if (log.has(Channel::kVp)) im.v_p = log.get(Channel::kVp);
+  const double sx = im.layout.sigma[0];
+  im.layout.state_scale = {sx, sx / segment_duration, im.layout.sigma[1],
+                           im.layout.sigma[2]};
+  im.layout.continuity_weight = options.continuity_weight;
+  if (options.loss == RobustLoss::kHuber) {
+    im.layout.loss_function =
+        std::make_unique<ceres::HuberLoss>(options.loss_scale);
+  } else if (options.loss == RobustLoss::kCauchy) {
+    im.layout.loss_function =
+        std::make_unique<ceres::CauchyLoss>(options.loss_scale);
+  }
+  im.layout.tolerances.rtol = options.rtol;
+  for (int i = 0; i < kNumHydraulic; ++i) {
+    im.layout.tolerances.atol[i] =
+        options.atol_fraction * im.layout.state_scale[i];
+  }
+  im.layout.tolerances.max_steps = options.max_steps;
+  im.layout.tolerances.sensitivity_error_control =
+      options.sensitivity_error_control;
+
+  // The spool over the whole log, from the logged x_s at the first sample
+  // when there is one, else from the parameter file's initial spool state.
+  internal_identify::HydraulicLog& h = im.hlog;
+  h.t = t;
+  h.u = std::make_unique<SampledSignal>(t, log.get(Channel::kU));
+  SpoolState s0{start[Param::kInitialSpoolPosition],
+                start[Param::kInitialSpoolVelocity]};
+  if (log.has(Channel::kXs) && std::isfinite(log.get(Channel::kXs)[0])) {
+    s0.x = log.get(Channel::kXs)[0];
+  }
+  h.spool = std::make_unique<SpoolTrajectory>(start, *h.u, s0);
+  if (log.has(Channel::kForce)) {
+    h.force = log.get(Channel::kForce);
+    for (const double v : h.force) {
+      if (!std::isfinite(v)) {
+        throw std::invalid_argument(
+            "the log's channel 'force' has a missing or non-finite value");
+      }
+    }
+  }
+  h.constant_force = start[Param::kLoadForce];
+  h.base = start.values();
+  h.free = im.free;
+  im.layout.spool_x.resize(static_cast<std::size_t>(n));
+  for (int k = 0; k < n; ++k) {
+    im.layout.spool_x[static_cast<std::size_t>(k)] = h.spool->At(t[k]).x;
+  }
+  for (int j = 0; j < m; ++j) {
+    im.num_residuals += internal_identify::SegmentCost::NumResiduals(
+        im.layout, im.segments[j].first, im.segments[j].second, j == m - 1);
+  }
+  im.num_finite_residuals = kNumHydraulic * (m - 1);
+  for (const auto& yc : im.y) {
+    for (const double v : yc) im.num_finite_residuals += std::isfinite(v);
+  }
+}
+
+ShootingProblem::~ShootingProblem() = default;
+
+int ShootingProblem::num_theta() const {
+  return static_cast<int>(impl_->free.size());
+}
+int ShootingProblem::num_segments() const {
+  return static_cast<int>(impl_->segments.size());
+}
+int ShootingProblem::num_samples() const {
+  return static_cast<int>(impl_->hlog.t.size());
+}
+int ShootingProblem::num_residuals() const { return impl_->num_residuals; }
+int ShootingProblem::num_finite_residuals() const {
+  return impl_->num_finite_residuals;
+}
+const std::vector<FreeParameter>& ShootingProblem::free() const {
+  return impl_->free;
+}
+const std::vector<Channel>& ShootingProblem::channels() const {
+  return impl_->channels;
+}
+double ShootingProblem::sigma(Channel c) const {
+  for (std::size_t i = 0; i < impl_->channels.size(); ++i) {
+    if (impl_->channels[i] == c) return impl_->layout.sigma[i];
+  }
+  return 0;
+}
+bool ShootingProblem::sigma_estimated(Channel c) const {
+  for (std::size_t i = 0; i < impl_->channels.size(); ++i) {
+    if (impl_->channels[i] == c) return impl_->estimated[i];
+  }
+  return false;
+}
+const std::array<double, 4>& ShootingProblem::state_scale() const {
+  return impl_->layout.state_scale;
+}
+std::pair<int, int> ShootingProblem::segment(int j) const {
+  return impl_->segments[static_cast<std::size_t>(j)];
+}
+
+std::vector<double> ShootingProblem::StartTheta() const {
+  std::vector<double> theta;
+  for (const FreeParameter& f : impl_->free)
+    theta.push_back(f.ToTheta(f.start));
+  return theta;
+}
+
+std::vector<double> ShootingProblem::StartStates() const {
+  const Impl& im = *impl_;
+  std::vector<double> z;
+  for (const auto& [k0, k1] : im.segments) {
+    const auto k = static_cast<std::size_t>(k0);
+    const double x[kNumHydraulic] = {im.x_p[k], im.EstimateVelocity(k0),
+                                     im.p1[k], im.p2[k]};
+    for (int i = 0; i < kNumHydraulic; ++i) {
+      z.push_back(x[i] / im.layout.state_scale[i]);
+    }
+  }
+  return z;
+}
+
+Parameters ShootingProblem::ParametersAt(const double* theta) const {
+  Parameters p = impl_->start;
+  for (std::size_t i = 0; i < impl_->free.size(); ++i) {
+    const FreeParameter& f = impl_->free[i];
+    p.Set(f.param, std::clamp(f.FromTheta(theta[i]), f.lower, f.upper));
+  }
+  return p;
+}
+
+void ShootingProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
+                                        double* states, JacobianMode mode,
+                                        ShootingCounters* counters) const {
+  const Impl& im = *impl_;
+  const int m = num_segments();
+  const int nt = num_theta();
+  for (int j = 0; j < m; ++j) {
+    const auto [k0, k1] = im.segments[static_cast<std::size_t>(j)];
+    const bool last = j == m - 1;
+    auto segment = std::make_unique<internal_identify::SegmentCost>(
+        im.hlog, im.layout, k0, k1, last, counters);
+    std::unique_ptr<ceres::CostFunction> cost;
+    if (mode == JacobianMode::kSensitivity) {
+      cost = std::move(segment);
+    } else {
+      const int rows = segment->num_residuals();
+      ceres::NumericDiffOptions nd;
+      nd.relative_step_size = im.numeric_step;
+      nd.ridders_relative_initial_step_size = im.numeric_step;
+      auto* functor =
+          new internal_identify::SegmentResidualFunctor(std::move(segment));
+      auto add_blocks = [&](auto* numeric) {
+        numeric->AddParameterBlock(nt);
+        numeric->AddParameterBlock(kNumHydraulic);
+        if (!last) numeric->AddParameterBlock(kNumHydraulic);
+        numeric->SetNumResiduals(rows);
+        cost.reset(numeric);
+      };
+      if (im.numeric_ridders) {
+        add_blocks(new ceres::DynamicNumericDiffCostFunction<
+                   internal_identify::SegmentResidualFunctor, ceres::RIDDERS>(
+            functor, ceres::TAKE_OWNERSHIP, nd));
+      } else {
+        add_blocks(new ceres::DynamicNumericDiffCostFunction<
+                   internal_identify::SegmentResidualFunctor, ceres::CENTRAL>(
+            functor, ceres::TAKE_OWNERSHIP, nd));
+      }
+    }
+    std::vector<double*> blocks = {theta, states + kNumHydraulic * j};
+    if (!last) blocks.push_back(states + kNumHydraulic * (j + 1));
+    problem->AddResidualBlock(cost.release(), nullptr, blocks);
+  }
+  for (int i = 0; i < nt; ++i) {
+    const FreeParameter& f = im.free[static_cast<std::size_t>(i)];
+    problem->SetParameterLowerBound(theta, i, f.theta_lower());
+    problem->SetParameterUpperBound(theta, i, f.theta_upper());
+  }
+}
+
+bool ShootingProblem::Simulate(const double* theta, const double* states,
+                               std::vector<std::array<double, 5>>* x,
+                               std::string* error) const {
+  const Impl& im = *impl_;
+  internal_identify::SegmentIntegrator integrator(
+      im.hlog, im.layout.state_scale, im.layout.tolerances, im.max_intervals);
+  x->assign(im.hlog.t.size(), {});
+  for (int j = 0; j < num_segments(); ++j) {
+    const auto [k0, k1] = im.segments[static_cast<std::size_t>(j)];
+    double x0[kNumHydraulic];
+    for (int i = 0; i < kNumHydraulic; ++i) {
+      x0[i] = states[kNumHydraulic * j + i] * im.layout.state_scale[i];
+    }
+    if (!integrator.Run(theta, x0, k0, k1, false, error)) return false;
+    for (int k = k0; k <= k1; ++k) {
+      const double* s = integrator.State(k - k0);
+      (*x)[static_cast<std::size_t>(k)] = {
+          s[0], s[1], s[2], s[3],
+          im.layout.spool_x[static_cast<std::size_t>(k)]};
+    }
+  }
+  return true;
+}
+
+bool ShootingProblem::ResidualStatistics(
+    const double* theta, const double* states,
+    std::vector<ChannelResidualStats>* stats, std::string* error) const {
+  const Impl& im = *impl_;
+  stats->clear();
+  std::vector<std::array<double, 5>> x;
+  if (!Simulate(theta, states, &x, error)) return false;
+  for (std::size_t c = 0; c < im.channels.size(); ++c) {
+    const int s =
+        im.layout.state_of_channel[c] >= 0 ? im.layout.state_of_channel[c] : 4;
+    ChannelResidualStats st;
+    st.channel = im.channels[c];
+    st.sigma = im.layout.sigma[c];
+    st.sigma_estimated = im.estimated[c];
+    double sum = 0, sum2 = 0, ysum = 0;
+    for (std::size_t k = 0; k < x.size(); ++k) {
+      const double y = im.y[c][k];
+      if (!std::isfinite(y)) continue;
+      const double r = x[k][static_cast<std::size_t>(s)] - y;
+      ++st.samples;
+      sum += r;
+      sum2 += r * r;
+      ysum += y;
+      st.max_abs = std::max(st.max_abs, std::abs(r));
+    }
+    if (st.samples > 0) {
+      const double n = static_cast<double>(st.samples);
+      const double ymean = ysum / n;
+      double spread = 0;
+      for (const double y : im.y[c]) {
+        if (std::isfinite(y)) spread += (y - ymean) * (y - ymean);
+      }
+      st.mean = sum / n;
+      st.rms = std::sqrt(sum2 / n);
+      st.std = std::sqrt(std::max(0.0, sum2 / n - st.mean * st.mean));
+      st.fit_percent =
+          spread > 0 ? 100.0 * (1.0 - std::sqrt(sum2 / spread)) : 0.0;
+    }
+    stats->push_back(st);
+  }
+  return true;
+}
+
+}  // namespace hsd

@@ -1,0 +1,418 @@
+// Identification on closed-loop logs made in the test: recovery from
+// noise-free data, the statistics on noisy data, identifiability warnings,
+// the sensitivity Jacobian against Ceres' numeric one, failures and the
+// user-input errors.
+#include "hsd/identify/identify.h"
+
+#include <ceres/crs_matrix.h>
+#include <ceres/problem.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <stdexcept>
+
+#include "hsd/identify/report.h"
+#include "hsd/model/param_file.h"
+#include "identify_test_util.h"
+
+namespace hsd {
+namespace {
+
+using testing::kSigmaP;
+using testing::kSigmaX;
+using testing::MakeClosedLoopLog;
+using testing::WornRigTruth;
+
+IdentifyOptions GivenNoise() {
+  IdentifyOptions o;
+  o.noise_sigma = {kSigmaX, kSigmaP, kSigmaP, 0};
+  return o;
+}
+
+double RelativeError(const ParameterEstimate& e, const Parameters& truth) {
+  return (e.estimate - truth[e.param]) / truth[e.param];
+}
+
+TEST(Identify, NoiseFreeLogRecoversEveryFreeParameter) {
+  // Truth: the worn rig, 17 % to 300 % away from the nominal start.
+  const Parameters truth = WornRigTruth();
+  testing::TestLogOptions lo;
+  lo.duration = 2.0;
+  const Log log = MakeClosedLoopLog(truth, lo);
+  IdentifyOptions o = GivenNoise();
+  // The log is accurate to rtol 1e-10; so must the model be, or its
+  // integration error biases the weakly seen parameters (measured: 1e-4 of
+  // leakage.external at rtol 1e-7).
+  o.rtol = 1e-10;
+  o.atol_fraction = 1e-6;
+  const IdentifySummary s = Identify(Parameters(), log, o);
+  ASSERT_TRUE(s.ok()) << s.message;
+  EXPECT_EQ(s.termination, IdentifyTermination::kConverged);
+  ASSERT_EQ(s.estimates.size(), 8u);
+  for (const ParameterEstimate& e : s.estimates) {
+    // Measured: at most 2.1e-5.
+    EXPECT_NEAR(RelativeError(e, truth), 0.0, 1e-4) << Spec(e.param).key;
+    EXPECT_DOUBLE_EQ(s.calibrated[e.param], e.estimate);
+  }
+  // The residuals are integration error only: far below one noise level.
+  EXPECT_LT(s.final_cost, 1e-2);
+}
+
+TEST(Identify, NoisyWornRigLogGivesEstimatesWithinTheirUncertainty) {
+  const Parameters truth = WornRigTruth();
+  testing::TestLogOptions lo;
+  lo.duration = 4.0;
+  Log log = MakeClosedLoopLog(truth, lo);
+  testing::AddNoise(&log, kSigmaX, kSigmaP, 7);
+  // Noise estimated from the data, as on a rig.
+  const IdentifySummary s = Identify(Parameters(), log, IdentifyOptions());
+  ASSERT_TRUE(s.ok()) << s.message;
+  ASSERT_EQ(s.channels.size(), 3u);
+  for (const ChannelResidualStats& c : s.channels) {
+    EXPECT_TRUE(c.sigma_estimated);
+    const double sigma = c.channel == Channel::kXp ? kSigmaX : kSigmaP;
+    // The third-difference estimate of 4000 samples: within 10 %.
+    EXPECT_NEAR(c.sigma, sigma, 0.1 * sigma) << Spec(c.channel).name;
+    // At the estimate the residuals are the noise.
+    EXPECT_NEAR(c.rms, sigma, 0.1 * sigma) << Spec(c.channel).name;
+  }
+  EXPECT_NEAR(s.reduced_chi2, 1.0, 0.1);
+  for (const ParameterEstimate& e : s.estimates) {
+    ASSERT_TRUE(std::isfinite(e.std)) << Spec(e.param).key;
+    EXPECT_LT(std::abs(e.estimate - truth[e.param]), 3 * e.std)
+        << Spec(e.param).key;
+  }
+  for (const ParameterEstimate& e : s.estimates) {
+    if (e.param == Param::kBulkModulus || e.param == Param::kViscousFriction ||
+        e.param == Param::kCoulombFriction ||
+        e.param == Param::kInternalLeakage) {
+      EXPECT_NEAR(RelativeError(e, truth), 0.0, 0.1) << Spec(e.param).key;
+    }
+  }
+  // A correlation matrix with a unit diagonal.
+  ASSERT_EQ(s.correlation.size(), 8u);
+  for (int i = 0; i < 8; ++i) EXPECT_DOUBLE_EQ(s.correlation[i][i], 1.0);
+}
+
+TEST(Identify, NinetyFivePercentIntervalsCoverTheTruth) {
+  // One noise-free run, 20 noise draws, each fit warm-started at the truth.
+  const Parameters truth = WornRigTruth();
+  testing::TestLogOptions lo;
+  lo.duration = 1.0;
+  const Log clean = MakeClosedLoopLog(truth, lo);
+  IdentifyOptions o = GivenNoise();
+  o.staged_start = false;  // the start is the truth: no far-start warm-up
+  int inside = 0, total = 0;
+  for (int seed = 1; seed <= 20; ++seed) {
+    Log log = clean;
+    testing::AddNoise(&log, kSigmaX, kSigmaP, 1000 + seed);
+    const IdentifySummary s = Identify(truth, log, o);
+    ASSERT_TRUE(s.ok()) << s.message;
+    for (const ParameterEstimate& e : s.estimates) {
+      ++total;
+      if (e.lower95 <= truth[e.param] && truth[e.param] <= e.upper95) ++inside;
+    }
+  }
+  ASSERT_EQ(total, 160);
+  RecordProperty("inside", inside);
+  // Nominal 95 %; measured 153 of 160. At least 80 % as required.
+  EXPECT_GE(inside, 128) << inside << " of " << total;
+}
+
+TEST(Identify, LogWithoutExcitationNamesTheUndeterminedParameters) {
+  // The reference holds the piston where it starts: the friction never
+  // acts, so no friction parameter can be determined.
+  const Parameters truth = WornRigTruth();
+  testing::TestLogOptions lo;
+  lo.duration = 1.0;
+  lo.reference = "constant:value=0.05";
+  Log log = MakeClosedLoopLog(truth, lo);
+  testing::AddNoise(&log, kSigmaX, kSigmaP, 3);
+  const IdentifySummary s = Identify(Parameters(), log, IdentifyOptions());
+  ASSERT_TRUE(s.ok()) << s.message;
+  ASSERT_FALSE(s.warnings.empty());
+  std::string all;
+  for (const std::string& w : s.warnings) all += w + "\n";
+  for (const ParameterEstimate& e : s.estimates) {
+    const std::string key(Spec(e.param).key);
+    if (key.rfind("friction.", 0) != 0) continue;
+    EXPECT_FALSE(e.identifiable) << key;
+    EXPECT_NE(all.find(key), std::string::npos) << key << "\n" << all;
+  }
+  // The warnings say what would help.
+  EXPECT_NE(all.find("needs"), std::string::npos) << all;
+}
+
+// The Jacobian of the whole problem as a dense matrix, at (theta, states).
+Eigen::MatrixXd ProblemJacobian(const ShootingProblem& sp, JacobianMode mode,
+                                std::vector<double> theta,
+                                std::vector<double> states) {
+  ceres::Problem cp;
+  sp.AddResidualBlocks(&cp, theta.data(), states.data(), mode, nullptr);
+  ceres::Problem::EvaluateOptions eo;
+  eo.parameter_blocks.push_back(theta.data());
+  for (int j = 0; j < sp.num_segments(); ++j) {
+    eo.parameter_blocks.push_back(states.data() + 4 * j);
+  }
+  double cost = 0;
+  ceres::CRSMatrix crs;
+  EXPECT_TRUE(cp.Evaluate(eo, &cost, nullptr, nullptr, &crs));
+  Eigen::MatrixXd j = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+  for (int r = 0; r < crs.num_rows; ++r) {
+    for (int i = crs.rows[r]; i < crs.rows[r + 1]; ++i) {
+      j(r, crs.cols[i]) = crs.values[i];
+    }
+  }
+  return j;
+}
+
+TEST(Identify, SensitivityJacobianMatchesCeresNumericJacobian) {
+  const Parameters truth = WornRigTruth();
+  testing::TestLogOptions lo;
+  lo.duration = 0.3;
+  const Log log = MakeClosedLoopLog(truth, lo);
+  IdentifyOptions o = GivenNoise();
+  // Both at tight tolerances, so that the difference is the
+  // differentiation; Ridders' extrapolation from 1e-3 steps, because
+  // central differences of an adaptive integration are limited by its
+  // noise (measured: 1e-4 at best).
+  o.rtol = 1e-12;
+  o.atol_fraction = 1e-8;
+  o.numeric_method = NumericMethod::kRidders;
+  o.numeric_relative_step = 1e-3;
+  const Parameters start;  // nominal: far from the optimum for this log
+  const ShootingProblem sp(
+      start, log,
+      MakeFreeParameters(start, DefaultFreeParameters(), {}, nullptr), o);
+  ASSERT_EQ(sp.num_segments(), 3);
+  const Eigen::MatrixXd js = ProblemJacobian(sp, JacobianMode::kSensitivity,
+                                             sp.StartTheta(), sp.StartStates());
+  const Eigen::MatrixXd jn = ProblemJacobian(sp, JacobianMode::kNumeric,
+                                             sp.StartTheta(), sp.StartStates());
+  ASSERT_EQ(js.rows(), jn.rows());
+  ASSERT_EQ(js.cols(), 8 + 4 * 3);
+  // Measured: 8e-7 for each block.
+  const Eigen::MatrixXd dt = js.leftCols(8) - jn.leftCols(8);
+  EXPECT_LT(dt.norm() / jn.leftCols(8).norm(), 1e-5);
+  const Eigen::MatrixXd dz = js.rightCols(12) - jn.rightCols(12);
+  EXPECT_LT(dz.norm() / jn.rightCols(12).norm(), 1e-5);
+  // Column by column for the parameters; the worst measured 1.4e-5.
+  for (int c = 0; c < 8; ++c) {
+    EXPECT_LT((js.col(c) - jn.col(c)).norm() / jn.col(c).norm(), 1e-4)
+        << "column " << c;
+  }
+}
+
+TEST(Identify, CvodesFailureRejectsTheEvaluationAndFailsTheRunCleanly) {
+  const Parameters truth = WornRigTruth();
+  testing::TestLogOptions lo;
+  lo.duration = 0.3;
+  const Log log = MakeClosedLoopLog(truth, lo);
+  IdentifyOptions o = GivenNoise();
+  o.max_steps = 1;  // no sample interval can be integrated in one step
+  const Parameters start;
+  const ShootingProblem sp(
+      start, log,
+      MakeFreeParameters(start, DefaultFreeParameters(), {}, nullptr), o);
+  std::vector<double> theta = sp.StartTheta();
+  std::vector<double> states = sp.StartStates();
+  ceres::Problem cp;
+  sp.AddResidualBlocks(&cp, theta.data(), states.data(),
+                       JacobianMode::kSensitivity, nullptr);
+  double cost = 0;
+  EXPECT_FALSE(cp.Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr,
+                           nullptr, nullptr));
+  const IdentifySummary s = Identify(start, log, o);
+  EXPECT_EQ(s.termination, IdentifyTermination::kFailure);
+  EXPECT_FALSE(s.ok());
+  EXPECT_FALSE(s.message.empty());
+}
+
+TEST(Identify, RobustLossResistsOutliers) {
+  const Parameters truth = WornRigTruth();
+  testing::TestLogOptions lo;
+  lo.duration = 2.0;
+  Log log = MakeClosedLoopLog(truth, lo);
+  testing::AddNoise(&log, kSigmaX, kSigmaP, 11);
+  // 1 % of the p1 samples are spikes of 50 noise levels.
+  std::vector<double>& p1 = log.channels[Index(Channel::kP1)].values;
+  for (std::size_t k = 50; k < p1.size(); k += 100) p1[k] += 50 * kSigmaP;
+  IdentifyOptions o = GivenNoise();
+  const IdentifySummary plain = Identify(Parameters(), log, o);
+  o.loss = RobustLoss::kHuber;
+  o.loss_scale = 3;
+  const IdentifySummary huber = Identify(Parameters(), log, o);
+  ASSERT_TRUE(plain.ok() && huber.ok());
+  // Spikes of 50 sigma in 1 % of one of three channels: plain least
+  // squares sees 1 + 0.01 * 50^2 / 3 = 9.3 times the noise variance
+  // (measured 9.25), and its intervals widen by that; Huber's residuals are
+  // near the noise (measured 1.96: the spikes still count linearly).
+  EXPECT_GT(plain.reduced_chi2, 5.0);
+  EXPECT_LT(huber.reduced_chi2, 2.5);
+  ASSERT_EQ(huber.estimates.size(), plain.estimates.size());
+  for (std::size_t i = 0; i < huber.estimates.size(); ++i) {
+    const ParameterEstimate& e = huber.estimates[i];
+    EXPECT_LT(std::abs(e.estimate - truth[e.param]), 3 * e.std)
+        << Spec(e.param).key;
+    // Measured: each Huber std at most 0.5 of the plain one.
+    EXPECT_LT(e.std, 0.7 * plain.estimates[i].std) << Spec(e.param).key;
+  }
+}
+
+TEST(Identify, MultistartKeepsTheBestAndReportsTheSpread) {
+  const Parameters truth = WornRigTruth();
+  testing::TestLogOptions lo;
+  lo.duration = 1.0;
+  Log log = MakeClosedLoopLog(truth, lo);
+  testing::AddNoise(&log, kSigmaX, kSigmaP, 5);
+  IdentifyOptions o = GivenNoise();
+  o.free = {Param::kBulkModulus, Param::kViscousFriction,
+            Param::kCoulombFriction};
+  // Bounds near the truth keep the Latin hypercube starts integrable fast.
+  o.bounds = {ParseBound("fluid.bulk_modulus=5e7:3e8"),
+              ParseBound("friction.viscous=100:2000"),
+              ParseBound("friction.coulomb=20:400")};
+  o.starts = 3;
+  o.num_threads = 2;
+  const IdentifySummary s = Identify(Parameters(), log, o);
+  ASSERT_TRUE(s.ok()) << s.message;
+  ASSERT_EQ(s.starts.size(), 3u);
+  for (const StartResult& r : s.starts) {
+    if (r.termination != IdentifyTermination::kFailure) {
+      EXPECT_GE(r.final_cost, s.final_cost);
+    }
+  }
+  EXPECT_DOUBLE_EQ(s.starts[s.best_start].final_cost, s.final_cost);
+  ASSERT_EQ(s.spread_min.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_LE(s.spread_min[i], s.estimates[i].estimate);
+    EXPECT_GE(s.spread_max[i], s.estimates[i].estimate);
+  }
+  EXPECT_GE(s.starts_near_best, 1);
+}
+
+TEST(Identify, IdentificationTableLoadsAsAParameterFile) {
+  const Parameters truth = WornRigTruth();
+  testing::TestLogOptions lo;
+  lo.duration = 0.5;
+  Log log = MakeClosedLoopLog(truth, lo);
+  testing::AddNoise(&log, kSigmaX, kSigmaP, 2);
+  IdentifyOptions o;
+  o.free = {Param::kBulkModulus, Param::kViscousFriction};
+  const IdentifySummary s = Identify(Parameters(), log, o);
+  ASSERT_TRUE(s.ok());
+  IdentificationProvenance src;
+  src.data_file = "a \"quoted\" name.csv";
+  src.data_sha256 = "00ff";
+  src.date = UtcNow();
+  src.version = ToolkitVersion();
+  FormatOptions fo;
+  fo.extra_toml = FormatIdentificationToml(s, o, src);
+  const std::string text = FormatParameterToml(s.calibrated, fo);
+  const Parameters back = ParseParameterToml(text, "calibrated.toml");
+  for (int i = 0; i < kNumParams; ++i) {
+    const double a = back.values()[i], b = s.calibrated.values()[i];
+    EXPECT_TRUE(a == b || (std::isnan(a) && std::isnan(b))) << i;
+  }
+  EXPECT_NE(text.find("[identification.parameters.\"fluid.bulk_modulus\"]"),
+            std::string::npos);
+  EXPECT_NE(text.find("data_file = \"a \\\"quoted\\\" name.csv\""),
+            std::string::npos);
+  EXPECT_NE(text.find("toolkit_version = \"" + std::string(HSD_VERSION)),
+            std::string::npos);
+  const nlohmann::json j = IdentificationReportJson(s, o, src);
+  EXPECT_EQ(j["correlation"]["matrix"].size(), 2u);
+  EXPECT_EQ(j["channels"].size(), 3u);
+}
+
+TEST(Identify, BadInputIsRejectedWithAClearMessage) {
+  const Parameters truth = WornRigTruth();
+  testing::TestLogOptions lo;
+  lo.duration = 0.3;
+  const Log log = MakeClosedLoopLog(truth, lo);
+  auto message = [&](const Log& l, const IdentifyOptions& o) {
+    try {
+      Identify(Parameters(), l, o);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no exception");
+  };
+  Log no_p2 = log;
+  no_p2.channels[Index(Channel::kP2)].present = false;
+  EXPECT_EQ(message(no_p2, IdentifyOptions()),
+            "the log has no channel 'p2'; identification needs t, u, x_p, p1 "
+            "and p2");
+  IdentifyOptions longer;
+  longer.segment_length = 0.5;
+  EXPECT_EQ(message(log, longer),
+            "the log spans 0.3 s (301 samples), shorter than one shooting "
+            "segment of 0.5 s; give a longer log or a shorter segment length");
+  IdentifyOptions bounds;
+  bounds.bounds = {ParseBound("friction.coulomb=500:100")};
+  EXPECT_EQ(message(log, bounds),
+            "bounds of friction.coulomb: lower bound 500 N is not below upper "
+            "bound 100 N");
+  IdentifyOptions spool;
+  spool.free = {Param::kSpoolMass};
+  EXPECT_EQ(message(log, spool),
+            "parameter 'spool.mass' cannot be fitted: the spool trajectory is "
+            "computed from u with the spool parameters fixed (MODEL.md "
+            "section 5)");
+  IdentifyOptions bad;
+  bad.segment_length = -1;
+  EXPECT_EQ(message(log, bad),
+            "invalid identify options: segment_length = -1 s must be "
+            "positive");
+  try {
+    ParseParameterList("fluid.bulk_modulus, friction.coulom");
+    ADD_FAILURE() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(),
+                 "unknown parameter 'friction.coulom' (did you mean "
+                 "'friction.coulomb'?)");
+  }
+  try {
+    ParseBound("friction.coulomb=5");
+    ADD_FAILURE() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "bound 'friction.coulomb=5' is not KEY=LOWER:UPPER");
+  }
+}
+
+TEST(ParameterSpace, ThetaIsTheLogarithmOrTheScaledValue) {
+  Parameters start;
+  start.Set(Param::kInternalLeakage, 0.0);  // a start file without leakage
+  std::vector<std::string> notes;
+  const std::vector<FreeParameter> f = MakeFreeParameters(
+      start, {Param::kInternalLeakage, Param::kCoulombFriction},
+      {ParseBound("friction.coulomb=:400")}, &notes);
+  ASSERT_EQ(f.size(), 2u);
+  // Log scale: the default bounds span two decades either way of the
+  // table nominal, and a zero start is floored at the lower bound.
+  EXPECT_DOUBLE_EQ(f[0].lower, 1e-14);
+  EXPECT_DOUBLE_EQ(f[0].upper, 1e-10);
+  EXPECT_DOUBLE_EQ(f[0].start, 1e-14);
+  EXPECT_DOUBLE_EQ(f[0].ToTheta(1e-12), std::log(1e-12));
+  EXPECT_DOUBLE_EQ(f[0].Derivative(std::log(2e-12)), 2e-12);
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_NE(notes[0].find("positive floor"), std::string::npos) << notes[0];
+  // Linear: theta = p / start, lower bound from the table, upper given.
+  EXPECT_DOUBLE_EQ(f[1].ToTheta(150), 1.5);
+  EXPECT_DOUBLE_EQ(f[1].lower, 0);
+  EXPECT_DOUBLE_EQ(f[1].upper, 400);
+}
+
+TEST(EstimateNoiseSigma, RecoversWhiteNoiseOnASmoothSignal) {
+  testing::NormalSource normal(42);
+  std::vector<double> y(20000);
+  for (std::size_t k = 0; k < y.size(); ++k) {
+    y[k] = 1e5 * std::sin(1e-3 * k) + 3.0 * normal.Next();
+  }
+  // 20000 samples: the MAD estimate has a relative std near 1 %.
+  EXPECT_NEAR(EstimateNoiseSigma(y), 3.0, 0.1);
+}
+
+}  // namespace
+}  // namespace hsd
