@@ -46,24 +46,6 @@ bool IsSection(std::string_view name) {
   return std::find(s.begin(), s.end(), name) != s.end();
 }
 
-// Levenshtein distance, for "did you mean" on section names (SuggestKey
-// covers full keys only).
-std::size_t EditDistance(std::string_view a, std::string_view b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diag = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min(
-          {row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diag = up;
-    }
-  }
-  return row[b.size()];
-}
-
 // Closest parameter section or reserved table (a misspelt [identification]
 // is as likely as a misspelt [fluid]); "" when nothing is close.
 std::string SuggestSection(std::string_view name) {

@@ -149,7 +149,15 @@ const std::array<ParamSpec, kNumParams> kParameterTable = {{
      kEx, kInf, kNo, false, false, "this project"},
 }};
 
-// Levenshtein distance, for "did you mean".
+std::string FormatBound(double v) {
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+}  // namespace
+
 std::size_t EditDistance(std::string_view a, std::string_view b) {
   std::vector<std::size_t> row(b.size() + 1);
   for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
@@ -165,15 +173,6 @@ std::size_t EditDistance(std::string_view a, std::string_view b) {
   }
   return row[b.size()];
 }
-
-std::string FormatBound(double v) {
-  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  std::ostringstream os;
-  os << v;
-  return os.str();
-}
-
-}  // namespace
 
 std::span<const ParamSpec> ParameterTable() { return kParameterTable; }
 
