@@ -1,6 +1,9 @@
 #include "cli_common.h"
 
+#include <cmath>
+#include <cstdio>
 #include <iostream>
+#include <stdexcept>
 
 #include "hsd/model/param_file.h"
 
@@ -21,6 +24,31 @@ Parameters LoadParameters(const std::string& path,
   std::string error;
   if (!p.IsValid(&error)) throw std::invalid_argument(error);
   return p;
+}
+
+std::string Figure(double v) {
+  if (std::isnan(v)) return "n/a";
+  if (std::isinf(v)) return v > 0 ? "not settled" : "-inf";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.4g", v);
+  return buf;
+}
+
+LogReadOptions MakeLogReadOptions(const std::vector<std::string>& columns,
+                                  const std::string& separator) {
+  LogReadOptions lo;
+  lo.columns = ColumnMap::Parse(columns);
+  // "tab" because a tab is awkward to type in a shell, as hsd generate.
+  const std::string sep =
+      separator == "tab" || separator == "\\t" ? "\t" : separator;
+  if (sep.size() > 1) {
+    throw std::invalid_argument(
+        "--separator takes one character (or 'tab'), got '" + separator + "'");
+  }
+  lo.separator = sep.empty() ? 0 : sep[0];
+  std::string error;
+  if (!lo.IsValid(&error)) throw std::invalid_argument(error);
+  return lo;
 }
 
 }  // namespace hsd::app

@@ -7,6 +7,7 @@
 #include <string_view>
 #include <vector>
 
+#include "hsd/model/log.h"
 #include "hsd/model/parameters.h"
 
 namespace hsd::app {
@@ -26,6 +27,14 @@ void PrintWarning(std::string_view command, std::string_view message);
 // and applies --set KEY=VALUE overrides. Throws on bad input.
 Parameters LoadParameters(const std::string& path,
                           const std::vector<std::string>& overrides);
+
+// A figure in a table: "%.4g", "n/a" for NaN, "not settled" for +inf.
+std::string Figure(double v);
+
+// The log reading options of --column CHANNEL=COLUMN[:UNIT] and
+// --separator ("" = detect). Throws std::invalid_argument for a bad value.
+LogReadOptions MakeLogReadOptions(const std::vector<std::string>& columns,
+                                  const std::string& separator);
 
 }  // namespace hsd::app
 

@@ -30,17 +30,10 @@ int RunCompare(const CompareCliOptions& c) {
   CompareOptions o;
   try {
     for (const std::string& p : c.params) sets.push_back(LoadParameters(p, {}));
-    LogReadOptions lo;
-    lo.columns = ColumnMap::Parse(c.columns);
-    if (c.separator.size() > 1) {
-      throw std::invalid_argument("--separator takes one character");
-    }
-    lo.separator = c.separator.empty() ? 0 : c.separator[0];
-    std::string error;
-    if (!lo.IsValid(&error)) throw std::invalid_argument(error);
-    log = ReadLog(c.data, lo);
+    log = ReadLog(c.data, MakeLogReadOptions(c.columns, c.separator));
     o.segment_length = c.segment_length;
     o.rtol = c.rtol;
+    std::string error;
     if (!o.IsValid(&error)) throw std::invalid_argument(error);
   } catch (const std::exception& e) {
     PrintError(kCmd, e.what());

@@ -56,12 +56,7 @@ int RunSimulate(const SimulateOptions& o) {
           "give exactly one of --input FILE or --signal SPEC");
     }
     if (!o.input.empty()) {
-      LogReadOptions log_options;
-      log_options.columns = ColumnMap::Parse(o.columns);
-      if (o.separator.size() > 1) {
-        throw std::invalid_argument("--separator takes one character");
-      }
-      log_options.separator = o.separator.empty() ? 0 : o.separator[0];
+      LogReadOptions log_options = MakeLogReadOptions(o.columns, o.separator);
       log_options.required_channels = {Channel::kT, Channel::kU};
       std::string error;
       if (!log_options.IsValid(&error)) throw std::invalid_argument(error);

@@ -11,6 +11,7 @@
 
 #include "cli_common.h"
 #include "commands.h"
+#include "figures_json.h"
 #include "hsd/controller/gains_file.h"
 #include "hsd/controller/linearizing_controller.h"
 #include "hsd/controller/requirements.h"
@@ -50,14 +51,6 @@ struct Column {
   LinearizingGains gains;
 };
 
-std::string Num(double v) {
-  if (std::isnan(v)) return "n/a";
-  if (std::isinf(v)) return v > 0 ? "not settled" : "-inf";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.4g", v);
-  return buf;
-}
-
 std::string Row(const std::string& label,
                 const std::vector<std::string>& cells) {
   char buf[64];
@@ -82,30 +75,6 @@ std::string TracePath(const std::string& out, std::size_t gi, std::size_t ng,
   if (nr > 1) tag += ".r" + std::to_string(ri + 1);
   return (p.parent_path() / (p.stem().string() + tag + p.extension().string()))
       .string();
-}
-
-nlohmann::json FiguresJson(const ClosedLoopFigures& f) {
-  auto num = [](double v) -> nlohmann::json {
-    if (std::isfinite(v)) return v;
-    return nullptr;  // JSON has no inf or NaN
-  };
-  nlohmann::json j;
-  j["itae"] = num(f.run.itae);
-  j["rms_error"] = num(f.run.rms_error);
-  j["peak_u"] = num(f.run.peak_u);
-  j["saturated_fraction"] = num(f.run.saturated_fraction);
-  j["steps"] = nlohmann::json::array();
-  for (const StepMetrics& s : f.steps) {
-    j["steps"].push_back({{"time", s.step.time},
-                          {"from", s.step.from},
-                          {"to", s.step.to},
-                          {"rise_time", num(s.rise_time)},
-                          {"settling_time", num(s.settling_time)},
-                          {"settled", s.settled()},
-                          {"overshoot", num(s.overshoot)},
-                          {"steady_state_error", num(s.steady_state_error)}});
-  }
-  return j;
 }
 
 int RunVerify(const VerifyOptions& o) {
@@ -245,10 +214,10 @@ int RunVerify(const VerifyOptions& o) {
                                std::to_string(r + 1) + ": " +
                                run.simulation.message);
         } else if (run.simulation.end_stop_contact) {
-          PrintWarning(kCmd, columns[c].label + " mass " +
-                                 FormatNumber(masses[m]) +
-                                 " kg: the piston reached an end stop at t = " +
-                                 Num(run.simulation.first_contact_time) + " s");
+          PrintWarning(kCmd,
+                       columns[c].label + " mass " + FormatNumber(masses[m]) +
+                           " kg: the piston reached an end stop at t = " +
+                           Figure(run.simulation.first_contact_time) + " s");
         }
       }
     }
@@ -262,9 +231,10 @@ int RunVerify(const VerifyOptions& o) {
                                 : c.gains_file)
        << ", model "
        << (c.model_file.empty() ? "(the plant file)" : c.model_file) << ": a0 "
-       << Num(c.gains.a0) << ", a1 " << Num(c.gains.a1) << ", a2 "
-       << Num(c.gains.a2) << ", k_s " << Num(c.gains.k_s) << ", k_i "
-       << Num(c.gains.k_i) << ", T_s " << Num(c.gains.sample_time) << " s\n";
+       << Figure(c.gains.a0) << ", a1 " << Figure(c.gains.a1) << ", a2 "
+       << Figure(c.gains.a2) << ", k_s " << Figure(c.gains.k_s) << ", k_i "
+       << Figure(c.gains.k_i) << ", T_s " << Figure(c.gains.sample_time)
+       << " s\n";
   }
   bool missed = false;
   std::vector<std::string> header;
@@ -284,7 +254,7 @@ int RunVerify(const VerifyOptions& o) {
           std::vector<std::string> v;
           for (std::size_t c = 0; c < nc; ++c) {
             const auto& steps = at(c, m, r).figures.steps;
-            v.push_back(s < steps.size() ? Num(field(steps[s])) : "n/a");
+            v.push_back(s < steps.size() ? Figure(field(steps[s])) : "n/a");
           }
           return v;
         };
@@ -301,7 +271,7 @@ int RunVerify(const VerifyOptions& o) {
       auto run_cells = [&](auto field) {
         std::vector<std::string> v;
         for (std::size_t c = 0; c < nc; ++c) {
-          v.push_back(Num(field(at(c, m, r).figures.run)));
+          v.push_back(Figure(field(at(c, m, r).figures.run)));
         }
         return v;
       };
@@ -373,7 +343,7 @@ int RunVerify(const VerifyOptions& o) {
         col["runs"] = nlohmann::json::array();
         for (std::size_t m = 0; m < nm; ++m) {
           for (std::size_t r = 0; r < nr; ++r) {
-            nlohmann::json run = FiguresJson(at(c, m, r).figures);
+            nlohmann::json run = ClosedLoopFiguresJson(at(c, m, r).figures);
             run["mass"] = masses[m];
             run["reference"] = references[r];
             run["simulated"] = at(c, m, r).simulation.ok();

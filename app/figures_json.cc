@@ -1,0 +1,48 @@
+#include "figures_json.h"
+
+#include <cmath>
+
+namespace hsd::app {
+
+nlohmann::json JsonFigure(double v) {
+  if (std::isfinite(v)) return v;
+  return nullptr;
+}
+
+nlohmann::json ClosedLoopFiguresJson(const ClosedLoopFigures& f) {
+  nlohmann::json j;
+  j["itae"] = JsonFigure(f.run.itae);
+  j["rms_error"] = JsonFigure(f.run.rms_error);
+  j["peak_u"] = JsonFigure(f.run.peak_u);
+  j["saturated_fraction"] = JsonFigure(f.run.saturated_fraction);
+  j["steps"] = nlohmann::json::array();
+  for (const StepMetrics& s : f.steps) {
+    j["steps"].push_back(
+        {{"time", s.step.time},
+         {"from", s.step.from},
+         {"to", s.step.to},
+         {"rise_time", JsonFigure(s.rise_time)},
+         {"settling_time", JsonFigure(s.settling_time)},
+         {"settled", s.settled()},
+         {"overshoot", JsonFigure(s.overshoot)},
+         {"steady_state_error", JsonFigure(s.steady_state_error)}});
+  }
+  return j;
+}
+
+nlohmann::json DesignFiguresJson(const DesignFigures& f) {
+  return {{"mass", f.mass},
+          {"simulated", f.simulated},
+          {"failure", f.failure},
+          {"itae", JsonFigure(f.itae)},
+          {"rms_error", JsonFigure(f.rms_error)},
+          {"rise_time", JsonFigure(f.rise_time)},
+          {"settling_time", JsonFigure(f.settling_time)},
+          {"overshoot", JsonFigure(f.overshoot)},
+          {"steady_state_error", JsonFigure(f.steady_state_error)},
+          {"saturated_fraction", JsonFigure(f.saturated_fraction)},
+          {"peak_u", JsonFigure(f.peak_u)},
+          {"steps", f.steps}};
+}
+
+}  // namespace hsd::app

@@ -1,0 +1,23 @@
+// JSON of closed-loop figures, shared by hsd verify and hsd calibrate.
+// JSON has no inf or NaN: they are written as null.
+#ifndef HSD_APP_FIGURES_JSON_H_
+#define HSD_APP_FIGURES_JSON_H_
+
+#include <nlohmann/json.hpp>
+
+#include "hsd/controller/step_metrics.h"
+#include "hsd/controller/verification.h"
+
+namespace hsd::app {
+
+nlohmann::json JsonFigure(double v);
+
+// ITAE, RMS error, peak |u|, saturated fraction and every step's figures.
+nlohmann::json ClosedLoopFiguresJson(const ClosedLoopFigures& f);
+
+// The worst case of a design at one mass over its runs.
+nlohmann::json DesignFiguresJson(const DesignFigures& f);
+
+}  // namespace hsd::app
+
+#endif  // HSD_APP_FIGURES_JSON_H_

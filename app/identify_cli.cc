@@ -1,0 +1,173 @@
+#include "identify_cli.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "hsd/identify/parameter_space.h"
+#include "hsd/identify/report.h"
+#include "hsd/model/file_hash.h"
+#include "hsd/model/param_file.h"
+
+namespace hsd::app {
+namespace {
+
+// --noise CHANNEL=SIGMA for the fitted channels.
+void ApplyNoise(const std::string& text, IdentifyOptions* o) {
+  const std::size_t eq = text.find('=');
+  if (eq == std::string::npos) {
+    throw std::invalid_argument("--noise '" + text +
+                                "' is not CHANNEL=SIGMA (e.g. p1=2e4)");
+  }
+  const std::string name = text.substr(0, eq);
+  for (std::size_t i = 0; i < kFitChannels.size(); ++i) {
+    if (Spec(kFitChannels[i]).name != name) continue;
+    std::size_t used = 0;
+    double v = 0;
+    try {
+      v = std::stod(text.substr(eq + 1), &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != text.size() - eq - 1 || !(v > 0) ||
+        !std::isfinite(v)) {
+      throw std::invalid_argument("--noise '" + text +
+                                  "': the sigma must be a positive number in "
+                                  "SI units");
+    }
+    o->noise_sigma[i] = v;
+    return;
+  }
+  throw std::invalid_argument("--noise '" + text +
+                              "': the channel must be x_p, p1, p2 or x_s");
+}
+
+}  // namespace
+
+void AddFitOptions(CLI::App* sub, FitCliOptions* o) {
+  sub->add_option("--free", o->free,
+                  "Parameters to fit, KEY,KEY,... (repeatable); default: "
+                  "fluid.bulk_modulus, leakage.internal, leakage.external, "
+                  "friction.viscous, friction.coulomb, friction.stiction, "
+                  "friction.stribeck_velocity, friction.seal_coefficient");
+  sub->add_option("--fix", o->fix,
+                  "Parameters to keep at their start value, KEY,KEY,... "
+                  "(removed from the free set; repeatable)");
+  sub->add_option("--bound", o->bounds,
+                  "Bounds of a free parameter, KEY=LOWER:UPPER in SI units; "
+                  "either side may be empty to keep its default (e.g. "
+                  "friction.coulomb=0:500, leakage.internal=1e-14:); "
+                  "defaults: log-scale keys nominal/100..nominal*100, others "
+                  "the table range with an infinite side at 10x the start");
+  sub->add_option("--noise", o->noise,
+                  "Noise standard deviation of a channel in SI units, "
+                  "CHANNEL=SIGMA (x_p, p1, p2, x_s); default: estimated from "
+                  "the data (repeatable)");
+  sub->add_option("--segment-length", o->segment_length,
+                  "Length of a shooting segment [s]")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--continuity-weight", o->continuity_weight,
+                  "Weight of the continuity residuals at the segment joints")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--jacobian", o->jacobian,
+                  "'sensitivity' (CVODES forward sensitivities) or 'numeric' "
+                  "(Ceres central differences, the reference)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"sensitivity", "numeric"}));
+  sub->add_option("--loss", o->loss,
+                  "Robust loss on each measurement residual: none, huber or "
+                  "cauchy")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"none", "huber", "cauchy"}));
+  sub->add_option("--loss-scale", o->loss_scale,
+                  "Scale of the robust loss, in noise standard deviations")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--starts", o->starts,
+                  "Starts: the start file, then Latin hypercube points in "
+                  "the bounds; the best fit is kept")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--seed", o->seed, "Seed of the Latin hypercube")
+      ->capture_default_str();
+  sub->add_option("--threads", o->threads,
+                  "Threads: parallel starts, or parallel segments for one "
+                  "start")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--max-iterations", o->max_iterations,
+                  "Levenberg-Marquardt iteration limit")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--rtol", o->rtol,
+                  "Relative tolerance of the CVODES segment integrations")
+      ->capture_default_str();
+}
+
+IdentifyOptions MakeIdentifyOptions(const FitCliOptions& c) {
+  IdentifyOptions o;
+  std::vector<Param> free;
+  for (const std::string& f : c.free) {
+    for (const Param p : ParseParameterList(f)) {
+      if (std::find(free.begin(), free.end(), p) == free.end()) {
+        free.push_back(p);
+      }
+    }
+  }
+  if (free.empty()) free = DefaultFreeParameters();
+  for (const std::string& f : c.fix) {
+    for (const Param p : ParseParameterList(f)) {
+      free.erase(std::remove(free.begin(), free.end(), p), free.end());
+    }
+  }
+  o.free = free;
+  if (o.free.empty()) {
+    throw std::invalid_argument("--fix leaves no parameter to fit");
+  }
+  for (const std::string& b : c.bounds) o.bounds.push_back(ParseBound(b));
+  for (const std::string& n : c.noise) ApplyNoise(n, &o);
+  o.segment_length = c.segment_length;
+  o.continuity_weight = c.continuity_weight;
+  o.jacobian = c.jacobian == "numeric" ? JacobianMode::kNumeric
+                                       : JacobianMode::kSensitivity;
+  o.loss = c.loss == "huber"    ? RobustLoss::kHuber
+           : c.loss == "cauchy" ? RobustLoss::kCauchy
+                                : RobustLoss::kNone;
+  o.loss_scale = c.loss_scale;
+  o.starts = c.starts;
+  o.seed = c.seed;
+  o.num_threads = c.threads;
+  o.max_iterations = c.max_iterations;
+  o.rtol = c.rtol;
+  std::string error;
+  if (!o.IsValid(&error)) throw std::invalid_argument(error);
+  return o;
+}
+
+IdentifyOutputs FormatIdentifyOutputs(const IdentifySummary& summary,
+                                      const IdentifyOptions& options,
+                                      const std::string& data_path,
+                                      const std::string& start_path,
+                                      std::string_view tool) {
+  IdentificationProvenance src;
+  src.data_file = data_path;
+  src.data_sha256 = Sha256File(data_path);
+  src.start_file = start_path;
+  src.date = UtcNow();
+  src.version = ToolkitVersion();
+  FormatOptions fo;
+  fo.header = "Calibrated by " + std::string(tool) + " " + src.version +
+              " on " + src.date + " from " + data_path + " (sha256 " +
+              src.data_sha256 +
+              ").\nThe [identification] table at the end holds the "
+              "estimates, their uncertainty and the run.";
+  fo.extra_toml = FormatIdentificationToml(summary, options, src);
+  IdentifyOutputs out;
+  out.toml = FormatParameterToml(summary.calibrated, fo);
+  out.report = IdentificationReportJson(summary, options, src);
+  return out;
+}
+
+}  // namespace hsd::app

@@ -1,0 +1,57 @@
+// The fit options shared by hsd identify and hsd calibrate: one definition
+// of the flags, their help text and their translation into IdentifyOptions.
+#ifndef HSD_APP_IDENTIFY_CLI_H_
+#define HSD_APP_IDENTIFY_CLI_H_
+
+#include <CLI/CLI.hpp>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "hsd/identify/identify.h"
+
+namespace hsd::app {
+
+struct FitCliOptions {
+  std::vector<std::string> free;
+  std::vector<std::string> fix;
+  std::vector<std::string> bounds;
+  std::vector<std::string> noise;
+  double segment_length = IdentifyOptions().segment_length;
+  double continuity_weight = IdentifyOptions().continuity_weight;
+  std::string jacobian = "sensitivity";
+  std::string loss = "none";
+  double loss_scale = IdentifyOptions().loss_scale;
+  int starts = 1;
+  std::uint64_t seed = 1;
+  int threads = 1;
+  int max_iterations = IdentifyOptions().max_iterations;
+  double rtol = IdentifyOptions().rtol;
+};
+
+// Adds --free, --fix, --bound, --noise, --segment-length, ... to sub.
+void AddFitOptions(CLI::App* sub, FitCliOptions* o);
+
+// The IdentifyOptions of the flags (progress unset). Throws
+// std::invalid_argument naming the flag for a bad value.
+IdentifyOptions MakeIdentifyOptions(const FitCliOptions& c);
+
+// The calibrated parameter file (the estimates, with the [identification]
+// table) and report.json of a fit of data_path from start_path ("" = the
+// built-in nominal set), both stamped with the tool that made them. Throws
+// std::runtime_error when the data file cannot be hashed.
+struct IdentifyOutputs {
+  std::string toml;
+  nlohmann::json report;
+};
+IdentifyOutputs FormatIdentifyOutputs(const IdentifySummary& summary,
+                                      const IdentifyOptions& options,
+                                      const std::string& data_path,
+                                      const std::string& start_path,
+                                      std::string_view tool);
+
+}  // namespace hsd::app
+
+#endif  // HSD_APP_IDENTIFY_CLI_H_

@@ -1,0 +1,159 @@
+#include "tune_cli.h"
+
+#include <stdexcept>
+
+#include "cli_common.h"
+#include "hsd/controller/verification.h"
+#include "hsd/model/param_file.h"
+#include "hsd/model/parameters.h"
+
+namespace hsd::app {
+
+void AddTunerOptions(CLI::App* sub, TunerCliOptions* o,
+                     const std::string& thread_flag,
+                     const std::string& rtol_flag) {
+  const Requirements d;
+  sub->add_option(
+         "--requirements", o->requirements,
+         "Requirements file (req.toml, keys below); default: "
+         "overshoot <= " +
+             FormatNumber(d.max_overshoot) +
+             " %, settling time <= " + FormatNumber(d.settling_time) +
+             " s, steady-state error <= " + FormatNumber(d.steady_state_error) +
+             " m, saturated fraction <= " +
+             FormatNumber(d.saturation_fraction) +
+             ", the file's mass and the masses below, the default "
+             "reference over " +
+             FormatNumber(d.duration) + " s")
+      ->check(CLI::ExistingFile);
+  sub->add_flag("--tune-ki", o->tune_k_i,
+                "Tune k_i too (as tune_k_i = true in req.toml)");
+  sub->add_option("--mass", o->masses,
+                  "Design mass [kg] besides the file's load.mass "
+                  "(repeatable; replaces the requirements' masses)");
+  sub->add_option("--global", o->global,
+                  "Global algorithm: GN_DIRECT_L, GN_CRS2_LM or none")
+      ->capture_default_str();
+  sub->add_option("--global-evals", o->global_evals,
+                  "Evaluation limit of the global stage")
+      ->capture_default_str();
+  sub->add_option("--global-time", o->global_time,
+                  "Time limit of the global stage [s]")
+      ->capture_default_str();
+  sub->add_option("--local", o->local,
+                  "Local algorithm: LN_BOBYQA, LN_COBYLA or none")
+      ->capture_default_str();
+  sub->add_option("--local-evals", o->local_evals,
+                  "Evaluation limit of the local stage")
+      ->capture_default_str();
+  sub->add_option("--local-time", o->local_time,
+                  "Time limit of the local stage [s]")
+      ->capture_default_str();
+  if (!thread_flag.empty()) {
+    sub->add_option(thread_flag, o->threads,
+                    "Threads simulating the masses of a candidate in "
+                    "parallel; 0: one per hardware thread")
+        ->capture_default_str();
+  }
+  if (!rtol_flag.empty()) {
+    sub->add_option(rtol_flag, o->rtol,
+                    "Relative tolerance of CVODES in the closed loops")
+        ->capture_default_str();
+  }
+}
+
+void MakeTunerSetup(const TunerCliOptions& c, Requirements* requirements,
+                    TunerOptions* options) {
+  *requirements = c.requirements.empty() ? Requirements()
+                                         : LoadRequirementsFile(c.requirements);
+  if (c.tune_k_i) requirements->tune_k_i = true;
+  if (!c.masses.empty()) requirements->masses = c.masses;
+  *options = TunerOptions();
+  if (!ParseGlobalAlgorithm(c.global, &options->global_algorithm)) {
+    throw std::invalid_argument("--global '" + c.global +
+                                "' is not GN_DIRECT_L, GN_CRS2_LM or none");
+  }
+  if (!ParseLocalAlgorithm(c.local, &options->local_algorithm)) {
+    throw std::invalid_argument("--local '" + c.local +
+                                "' is not LN_BOBYQA, LN_COBYLA or none");
+  }
+  options->global_max_evaluations = c.global_evals;
+  options->global_max_time = c.global_time;
+  options->local_max_evaluations = c.local_evals;
+  options->local_max_time = c.local_time;
+  options->num_threads = c.threads;
+  options->simulator.rtol = c.rtol;
+  std::string error;
+  if (!options->IsValid(&error)) throw std::invalid_argument(error);
+  if (!requirements->IsValid(&error)) throw std::invalid_argument(error);
+}
+
+std::string RequirementsHelp() {
+  const Requirements d;
+  std::string bounds;
+  for (int i = 0; i < kNumTunedGains; ++i) {
+    const auto g = static_cast<TunedGain>(i);
+    bounds += "  " + std::string(GainName(g)) + " = [" +
+              FormatNumber(d.bounds[i].lower) + ", " +
+              FormatNumber(d.bounds[i].upper) + "]" +
+              (TunedOnLogScale(g) ? "  # log scale" : "  # linear scale") +
+              "\n";
+  }
+  std::string masses;
+  for (const double m : d.masses) {
+    masses += (masses.empty() ? "" : ", ") + FormatNumber(m);
+  }
+  return "\nRequirements file (every key optional, the defaults shown; inf "
+         "switches a limit off):\n"
+         "  max_overshoot = " +
+         FormatNumber(d.max_overshoot) +
+         "  # [%]\n"
+         "  settling_time = " +
+         FormatNumber(d.settling_time) +
+         "  # [s], 2 % band\n"
+         "  steady_state_error = " +
+         FormatNumber(d.steady_state_error) +
+         "  # [m]\n"
+         "  saturation_fraction = " +
+         FormatNumber(d.saturation_fraction) +
+         "  # [-]\n"
+         "  masses = [" +
+         masses +
+         "]  # [kg], the file's load.mass is added\n"
+         "  references = [\"SPEC\", ...]  # default: " +
+         DefaultReferences(Parameters(), d.duration).front() +
+         " (from initial.position)\n"
+         "  duration = " +
+         FormatNumber(d.duration) +
+         "  # [s] per reference run\n"
+         "  tune_k_i = false\n"
+         "  penalty_weight = " +
+         FormatNumber(d.penalty_weight) +
+         "  # W in cost = max over masses ITAE (1 + W sum v_i)\n"
+         "  [bounds]  # [lower, upper]; equal bounds fix a gain (a0 by "
+         "default)\n" +
+         bounds;
+}
+
+std::string FormatDesignLines(const TuneSummary& summary,
+                              const Requirements& requirements, bool* missed) {
+  std::string out;
+  *missed = false;
+  for (const DesignFigures& f : summary.best.figures) {
+    const auto v = Violations(requirements, f);
+    out += "mass " + FormatNumber(f.mass) + " kg: ITAE " + Figure(f.itae) +
+           " m s^2, overshoot " + Figure(f.overshoot) + " %, settling " +
+           Figure(f.settling_time) + " s, steady-state error " +
+           Figure(f.steady_state_error) + " m, saturated " +
+           Figure(f.saturated_fraction) + ": " +
+           (v.empty() ? "meets the requirements" : "MISSES");
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      out += (i > 0 ? ";" : "") + std::string(" ") + v[i];
+    }
+    out += "\n";
+    if (!v.empty()) *missed = true;
+  }
+  return out;
+}
+
+}  // namespace hsd::app

@@ -1,0 +1,52 @@
+// The tuning options shared by hsd tune and hsd calibrate: one definition
+// of the flags, their help text and their translation into Requirements
+// and TunerOptions.
+#ifndef HSD_APP_TUNE_CLI_H_
+#define HSD_APP_TUNE_CLI_H_
+
+#include <CLI/CLI.hpp>
+#include <string>
+#include <vector>
+
+#include "hsd/controller/requirements.h"
+#include "hsd/controller/tuner.h"
+
+namespace hsd::app {
+
+struct TunerCliOptions {
+  std::string requirements;
+  bool tune_k_i = false;
+  std::vector<double> masses;
+  std::string global = ToString(TunerOptions().global_algorithm);
+  int global_evals = TunerOptions().global_max_evaluations;
+  double global_time = TunerOptions().global_max_time;
+  std::string local = ToString(TunerOptions().local_algorithm);
+  int local_evals = TunerOptions().local_max_evaluations;
+  double local_time = TunerOptions().local_max_time;
+  int threads = 0;
+  double rtol = SimulatorOptions().rtol;
+};
+
+// Adds --requirements, --tune-ki, --mass, --global..., --local...,
+// --threads (as thread_flag) and --rtol (as rtol_flag) to sub; an empty
+// flag name leaves that option out (the caller sets the field itself).
+void AddTunerOptions(CLI::App* sub, TunerCliOptions* o,
+                     const std::string& thread_flag = "--threads",
+                     const std::string& rtol_flag = "--rtol");
+
+// The requirements (the file's, or the defaults) and tuner options of the
+// flags (progress unset). Throws std::invalid_argument for bad values.
+void MakeTunerSetup(const TunerCliOptions& c, Requirements* requirements,
+                    TunerOptions* options);
+
+// The help footer: the requirements file's keys with their defaults.
+std::string RequirementsHelp();
+
+// "mass 100 kg: ITAE ..., overshoot ... %: meets the requirements" per
+// design mass of the best design; *missed tells whether one missed.
+std::string FormatDesignLines(const TuneSummary& summary,
+                              const Requirements& requirements, bool* missed);
+
+}  // namespace hsd::app
+
+#endif  // HSD_APP_TUNE_CLI_H_
