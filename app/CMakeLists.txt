@@ -6,3 +6,7 @@ foreach(lib hsd_controller hsd_identify)
     target_link_libraries(hsd PRIVATE ${lib})
   endif()
 endforeach()
+# hsd calibrate draws its pictures with the source tree's plotting script
+# unless HSD_PLOT_SCRIPT says otherwise at run time.
+target_compile_definitions(hsd PRIVATE
+  HSD_PLOT_SCRIPT_DEFAULT="${PROJECT_SOURCE_DIR}/tools/plot.py")

@@ -12,6 +12,7 @@ void RegisterCommands(CLI::App& app, Commands* commands) {
   AddGenerateCommand(app, commands);
   AddIdentifyCommand(app, commands);
   AddCompareCommand(app, commands);
+  AddCalibrateCommand(app, commands);
 }
 
 int RunSelected(const CLI::App& /*app*/, const Commands& commands) {

@@ -26,6 +26,7 @@ void AddTuneCommand(CLI::App& app, Commands* commands);
 void AddGenerateCommand(CLI::App& app, Commands* commands);
 void AddIdentifyCommand(CLI::App& app, Commands* commands);
 void AddCompareCommand(CLI::App& app, Commands* commands);
+void AddCalibrateCommand(CLI::App& app, Commands* commands);
 
 }  // namespace hsd::app
 

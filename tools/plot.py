@@ -6,6 +6,14 @@ written to a temporary file and renamed, so a failed run leaves no partial
 PNG. Usage:
 
     plot.py figure2 SIM.csv OUT.png      the paper's Fig. 2 panels
+    plot.py calibrate DIR                the pictures of an hsd calibrate
+                                         folder (reads report.json, writes
+                                         traces.png, residuals.png,
+                                         parameters.png, steps.png and
+                                         plots.json listing them)
+
+Exit codes: 0 drawn, 1 an input is unusable, 3 matplotlib or pandas is
+missing (hsd calibrate then skips the pictures and says so).
 """
 import argparse
 import os
@@ -13,15 +21,21 @@ import sys
 import tempfile
 
 
+LIBRARY_MISSING = 3
+
+
 def _pyplot():
     try:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+        import pandas  # noqa: F401  (every reader below needs it)
         return plt
     except ImportError as e:  # pragma: no cover - depends on the machine
-        sys.exit(f"plot.py: matplotlib is not available ({e}); "
-                 "install python3-matplotlib to get the pictures")
+        print(f"plot.py: matplotlib or pandas is not available ({e}); "
+              "install python3-matplotlib and python3-pandas to get the "
+              "pictures", file=sys.stderr)
+        sys.exit(LIBRARY_MISSING)
 
 
 def _save(fig, path):
@@ -79,6 +93,218 @@ def figure2(sim_csv, out_png, title=None):
     _save(fig, out_png)
 
 
+# Channels of a compare.csv in plotting units: (column, scale, label).
+CHANNEL_UNITS = {
+    "x_p": (1e3, "x_p [mm]"),
+    "p1": (1e-5, "p1 [bar]"),
+    "p2": (1e-5, "p2 [bar]"),
+    "x_s": (1e3, "x_s [mm]"),
+}
+SET_STYLE = {"nominal": dict(color="tab:orange", lw=0.8),
+             "calibrated": dict(color="tab:blue", lw=0.8)}
+
+
+def _load_report(folder):
+    import json
+    path = os.path.join(folder, "report.json")
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError) as e:
+        sys.exit(f"plot.py: {path}: {e}")
+
+
+def _compare_channels(d):
+    return [c for c in CHANNEL_UNITS if c in d.columns
+            and f"{c}_segments_1" in d.columns]
+
+
+def _zoom_window(t, width=1.0):
+    """A window of width seconds in the middle of the log, for detail."""
+    mid = 0.5 * (t.iloc[0] + t.iloc[-1])
+    return mid - 0.5 * width, mid + 0.5 * width
+
+
+def calibrate_traces(plt, folder, report, d):
+    channels = _compare_channels(d)
+    sets = report["compare"]["sets"]
+    lo, hi = _zoom_window(d["t"])
+    fig, axes = plt.subplots(len(channels), 2, figsize=(13, 2.6 * len(channels)),
+                             squeeze=False, gridspec_kw={"width_ratios": [2, 1]})
+    for row, ch in enumerate(channels):
+        scale, label = CHANNEL_UNITS[ch]
+        for col, (a, b) in enumerate([(d["t"].iloc[0], d["t"].iloc[-1]),
+                                      (lo, hi)]):
+            ax = axes[row][col]
+            w = (d["t"] >= a) & (d["t"] <= b)
+            ax.plot(d["t"][w], d[ch][w] * scale, color="0.2", lw=0.6,
+                    label="measured")
+            for s in sets:
+                y = d[f"{ch}_segments_{s['column_suffix']}"][w] * scale
+                fit = _fit_of(s, "segments", ch)
+                ax.plot(d["t"][w], y, label=f"{s['label']} ({fit})",
+                        **SET_STYLE.get(s["label"], {}))
+            ax.grid(True, alpha=0.3)
+            if col == 0:
+                ax.set_ylabel(label)
+            if row == 0:
+                ax.set_title("whole validation log" if col == 0
+                             else f"detail {a:.1f}-{b:.1f} s")
+            if col == 1:
+                ax.legend(loc="best", fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("time t [s]")
+    fig.suptitle("Validation log: measured and simulated (shooting segments of "
+                 f"{report['compare']['segment_length_s']:g} s started from "
+                 "the data); fit % in the legend")
+    fig.tight_layout()
+    _save(fig, os.path.join(folder, "traces.png"))
+    return "traces.png"
+
+
+def _fit_of(s, mode, ch):
+    for c in s.get(mode, {}).get("channels", []):
+        if c["channel"] == ch and c["fit_percent"] is not None:
+            return f"fit {c['fit_percent']:.1f} %"
+    return "fit n/a"
+
+
+def calibrate_residuals(plt, folder, report, d):
+    channels = _compare_channels(d)
+    sets = report["compare"]["sets"]
+    fig, axes = plt.subplots(len(channels), 2, figsize=(13, 2.4 * len(channels)),
+                             squeeze=False, gridspec_kw={"width_ratios": [3, 1]})
+    for row, ch in enumerate(channels):
+        scale, label = CHANNEL_UNITS[ch]
+        ax, hx = axes[row]
+        for s in sets:
+            r = (d[f"{ch}_segments_{s['column_suffix']}"] - d[ch]) * scale
+            rms = float((r ** 2).mean() ** 0.5)
+            style = SET_STYLE.get(s["label"], {})
+            ax.plot(d["t"], r, label=f"{s['label']} (RMS {rms:.3g})",
+                    alpha=0.8, **style)
+            hx.hist(r.dropna(), bins=80, histtype="step",
+                    color=style.get("color"), label=s["label"])
+        ax.axhline(0, color="0.2", lw=0.5)
+        ax.set_ylabel(f"model - data, {label}")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+        hx.set_xlabel(label)
+        hx.grid(True, alpha=0.3)
+    axes[-1][0].set_xlabel("time t [s]")
+    fig.suptitle("Validation residuals over the shooting segments, nominal and "
+                 "calibrated")
+    fig.tight_layout()
+    _save(fig, os.path.join(folder, "residuals.png"))
+    return "residuals.png"
+
+
+def calibrate_parameters(plt, folder, report):
+    params = report.get("parameters", [])
+    if not params:
+        return None
+    fig, ax = plt.subplots(figsize=(9, 0.55 * len(params) + 1.6))
+    for i, p in enumerate(params):
+        nominal = p["nominal"]
+        if not nominal:
+            continue  # a ratio to 0 says nothing
+        est = p["estimate"] / nominal
+        lo, hi = p["lower95"], p["upper95"]
+        if lo is not None and hi is not None and p["identifiable"]:
+            ax.errorbar([est], [i], xerr=[[est - lo / nominal],
+                                          [hi / nominal - est]],
+                        fmt="o", color="tab:blue", capsize=4,
+                        label="calibrated, 95 % interval" if i == 0 else None)
+        else:
+            ax.plot([est], [i], "o", mfc="none", color="tab:red",
+                    label="calibrated, not determined")
+        if "truth" in p:
+            ax.plot([p["truth"] / nominal], [i], "x", color="k", ms=9,
+                    label="truth" if i == 0 else None)
+    ax.axvline(1.0, color="tab:orange", lw=1.5, label="nominal")
+    ax.set_yticks(range(len(params)))
+    ax.set_yticklabels([f"{p['key']} [{p['unit']}]" for p in params])
+    ax.invert_yaxis()
+    ax.set_xscale("log")
+    from matplotlib.ticker import FuncFormatter
+    plain = FuncFormatter(lambda v, _: f"{v:g}")
+    ax.xaxis.set_major_formatter(plain)
+    ax.xaxis.set_minor_formatter(plain)
+    ax.tick_params(axis="x", which="minor", labelsize=7)
+    ax.set_xlabel("value / nominal value")
+    ax.grid(True, which="both", axis="x", alpha=0.3)
+    handles, labels = ax.get_legend_handles_labels()
+    seen = {}
+    for h, l in zip(handles, labels):
+        seen.setdefault(l, h)
+    ax.legend(seen.values(), seen.keys(), loc="best", fontsize=8)
+    ax.set_title("Identified parameters against nominal"
+                 + (" and truth" if any("truth" in p for p in params) else ""))
+    fig.tight_layout()
+    _save(fig, os.path.join(folder, "parameters.png"))
+    return "parameters.png"
+
+
+def calibrate_steps(plt, folder, report):
+    traces = report.get("files", {}).get("closed_loop", [])
+    if not traces:
+        return None
+    plants = list(dict.fromkeys(t["plant"] for t in traces))
+    fig, axes = plt.subplots(3, len(plants), figsize=(6.5 * len(plants), 8.5),
+                             squeeze=False, sharex=True,
+                             gridspec_kw={"height_ratios": [3, 2, 1]})
+    for col, plant in enumerate(plants):
+        ax, ex, ux = axes[0][col], axes[1][col], axes[2][col]
+        ref_drawn = False
+        for t in (t for t in traces if t["plant"] == plant):
+            d = _read_csv(os.path.join(folder, t["file"]))
+            if not ref_drawn:
+                ax.plot(d["t"], d["x_ref"] * 1e3, color="0.2", lw=1,
+                        ls="--", label="reference")
+                ref_drawn = True
+            style = dict(SET_STYLE.get(t["design"], {}))
+            style["lw"] = 1.3
+            ax.plot(d["t"], d["x_p"] * 1e3, label=f"{t['design']} design",
+                    **style)
+            ex.plot(d["t"], (d["x_p"] - d["x_ref"]) * 1e3, **style)
+            ux.plot(d["t"], d["u"], **style)
+        ax.set_title(f"{plant} plant, {traces[0]['mass']:g} kg")
+        ax.set_ylabel("x_p [mm]")
+        ax.legend(loc="best", fontsize=8)
+        # The error near the settled value is what the designs differ in.
+        ex.set_ylim(-2, 2)
+        ex.set_ylabel("x_p - x_ref [mm]\n(clipped at ±2)")
+        ux.set_ylabel("u [V]")
+        ux.set_xlabel("time t [s]")
+        for a in (ax, ex, ux):
+            a.grid(True, alpha=0.3)
+    fig.suptitle("Closed-loop step responses: each design is the linearising "
+                 "controller on its own model with the gains tuned on it")
+    fig.tight_layout()
+    _save(fig, os.path.join(folder, "steps.png"))
+    return "steps.png"
+
+
+def calibrate(folder):
+    import json
+    plt = _pyplot()
+    report = _load_report(folder)
+    drawn = []
+    if "compare" in report:
+        d = _read_csv(os.path.join(folder, report["files"]["compare"]))
+        drawn.append(calibrate_traces(plt, folder, report, d))
+        drawn.append(calibrate_residuals(plt, folder, report, d))
+    drawn.append(calibrate_parameters(plt, folder, report))
+    drawn.append(calibrate_steps(plt, folder, report))
+    drawn = [f for f in drawn if f]
+    listing = os.path.join(folder, "plots.json")
+    fd, tmp = tempfile.mkstemp(prefix=".plots.", suffix=".json", dir=folder)
+    with os.fdopen(fd, "w") as f:
+        json.dump(drawn, f)
+    os.chmod(tmp, 0o644)
+    os.replace(tmp, listing)
+
+
 def main(argv):
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawTextHelpFormatter)
@@ -87,9 +313,13 @@ def main(argv):
     f2.add_argument("sim_csv")
     f2.add_argument("out_png")
     f2.add_argument("--title")
+    cal = sub.add_parser("calibrate", help="the pictures of hsd calibrate")
+    cal.add_argument("folder")
     args = parser.parse_args(argv)
     if args.kind == "figure2":
         figure2(args.sim_csv, args.out_png, args.title)
+    elif args.kind == "calibrate":
+        calibrate(args.folder)
     return 0
 
 
