@@ -18,7 +18,7 @@ gtest_discover_tests(hsd_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 # The notebooks run headless against the freshly built hsd; a failing cell
 # fails the test.
 find_program(HSD_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
-foreach(nb figure2)
+foreach(nb figure2 identification tuning)
   add_test(NAME notebook_${nb}
     COMMAND ${HSD_PYTHON3} -m nbconvert --to notebook --execute
             --ExecutePreprocessor.timeout=600
