@@ -1,15 +1,21 @@
 #!/usr/bin/env bash
-# The main job on the bundled data: installs what is missing, builds, and
-# simulates the paper's Fig. 2 case (nominal drive, 100 kg) into out/figure2/
-# (figure2.csv and figure2.png).
+# The main job on the bundled data: installs what is missing, builds, then
+#  1. simulates the paper's Fig. 2 case (nominal drive, 100 kg) into
+#     out/figure2/ (figure2.csv and figure2.png), and
+#  2. runs `hsd calibrate` on the emulated worn rig datasets/rig_a (train,
+#     validate, and its truth) into out/rig_a/: calibrated.toml, gains.toml,
+#     gains_nominal.toml, report.json, compare.csv, closed_loop.*.csv,
+#     summary.txt and the PNGs, and prints the summary table.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 bash tools/setup.sh
 build_dir="${HSD_BUILD_DIR:-build}"
+hsd="$build_dir/app/hsd"
+
 out=out/figure2
 mkdir -p "$out"
-"$build_dir/app/hsd" simulate --params datasets/nominal.toml \
+"$hsd" simulate --params datasets/nominal.toml \
   --signal "square:amplitude=1.5,frequency=1,start=0.05" \
   --duration 1 --rate 1000 --out "$out/figure2.csv"
 if /usr/bin/python3 -c "import matplotlib, pandas" 2>/dev/null; then
@@ -18,3 +24,8 @@ if /usr/bin/python3 -c "import matplotlib, pandas" 2>/dev/null; then
 else
   echo "main job: wrote $out/figure2.csv; no picture (python3-matplotlib or python3-pandas missing)" >&2
 fi
+
+"$hsd" calibrate --params datasets/nominal.toml \
+  --data datasets/rig_a/train.csv --validate datasets/rig_a/validate.csv \
+  --truth datasets/rig_a/truth.toml --out out/rig_a
+echo "main job: wrote out/rig_a (see out/rig_a/summary.txt)"
