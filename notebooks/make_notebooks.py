@@ -297,6 +297,11 @@ TUNING = [
 
 def write(name, cells):
     nb = new_notebook(cells=cells)
+    # Fixed cell ids: nbformat draws random ones, which would make every
+    # regeneration a diff.
+    stem = os.path.splitext(name)[0]
+    for i, cell in enumerate(nb.cells):
+        cell["id"] = f"{stem}-{i}"
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
                                  "language": "python"}
     path = os.path.join(HERE, name)
