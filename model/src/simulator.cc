@@ -369,6 +369,9 @@ struct Simulator::Impl {
       atol.data()[i] = options.atol[i];
     }
     sundials::UseSmallVectorOps(y.get());
+    // CVodeGetDky combines the history vectors with the output vector's
+    // own operations, once per output.
+    sundials::UseSmallVectorOps(interp.get());
     void* m = mem.get();
     sundials::Check(CVodeInit(m, &Impl::Rhs, 0.0, y.get()), "CVodeInit");
     sundials::Check(CVodeSetUserData(m, this), "CVodeSetUserData");

@@ -69,10 +69,15 @@ class VectorArray {
   int count_;
 };
 
+// Replaces the copy, zero and scale-add-identity operations of a dense
+// matrix (and of its clones) with plain loops over the column-major data.
+void UseSmallMatrixOps(SUNMatrix a);
+
 class DenseMatrix {
  public:
   DenseMatrix(sunindextype n, SUNContext ctx) : m_(SUNDenseMatrix(n, n, ctx)) {
     if (m_ == nullptr) throw std::runtime_error("SUNDenseMatrix failed");
+    UseSmallMatrixOps(m_);
   }
   ~DenseMatrix() { SUNMatDestroy(m_); }
   DenseMatrix(const DenseMatrix&) = delete;
@@ -129,8 +134,12 @@ class CvodeMemory {
   void* mem_;
 };
 
-// Replaces the most called operations of a small serial vector (at most 64
-// elements) with plain loops; vectors cloned from it inherit them.
+// Replaces the operations CVODES calls in every step (linear sums, scaling,
+// norms, the fused linear combination and scale-add) of a small serial
+// vector (at most 64 elements) with plain loops, unrolled for 4 and 6
+// elements; vectors cloned from it inherit them. Results are bit for bit
+// those of the serial vector. Apply it to every vector CVODES is handed,
+// including the output vector of CVodeGetDky.
 void UseSmallVectorOps(N_Vector v);
 
 // The symbolic name of a CVODES return flag ("CV_TOO_MUCH_WORK").
