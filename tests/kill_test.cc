@@ -1,16 +1,14 @@
 // Outputs are never half-written: each command is killed with SIGKILL at
 // random moments, many times, and every output path must then be absent,
-// hold its previous content, or be complete and loadable.
+// hold its previous content, or be complete and loadable
+// (testing::KillRepeatedly does the killing and the checks).
 #include <gtest/gtest.h>
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
-#include <chrono>
-#include <filesystem>
-#include <functional>
-#include <random>
-#include <thread>
+#include <cmath>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 #include "hsd/model/log.h"
 #include "hsd/model/param_file.h"
@@ -19,109 +17,140 @@
 namespace hsd {
 namespace {
 
-// Runs hsd with args (already split) and kills it after delay; returns true
-// when the kill landed before the process finished by itself.
-bool RunAndKill(const std::vector<std::string>& args,
-                std::chrono::microseconds delay) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    std::vector<char*> argv;
-    std::string binary = HSD_BINARY;
-    argv.push_back(binary.data());
-    std::vector<std::string> copy = args;
-    for (std::string& a : copy) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    // Silence the child; the test reads files, not streams.
-    freopen("/dev/null", "w", stdout);
-    freopen("/dev/null", "w", stderr);
-    execv(HSD_BINARY, argv.data());
-    _exit(127);
-  }
-  std::this_thread::sleep_for(delay);
-  const bool killed = kill(pid, SIGKILL) == 0;
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return killed && WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL;
-}
+using testing::KillOutput;
+using testing::KillRepeatedly;
+using testing::KillTally;
 
 // A complete simulation CSV: it loads, and it has the last row.
-bool CompleteSimulation(const std::string& path, double t_end) {
+bool CompleteSimulation(const std::string& path, double t_end,
+                        std::string* why) {
   LogReadOptions o;
   o.required_channels = {Channel::kT, Channel::kU, Channel::kXp, Channel::kP1,
                          Channel::kP2};
-  const Log log = ReadLog(path, o);
-  return std::abs(log.get(Channel::kT).back() - t_end) < 1e-9;
+  try {
+    const Log log = ReadLog(path, o);
+    const double last = log.get(Channel::kT).back();
+    if (std::abs(last - t_end) < 1e-9) return true;
+    *why = "the last row is at t = " + std::to_string(last) + " s";
+  } catch (const std::exception& e) {
+    *why = e.what();
+  }
+  return false;
 }
 
-struct KillCase {
-  std::string name;
-  std::vector<std::string> args;  // {out} is replaced by the output path
-  std::function<bool(const std::string&)> complete;
-};
-
-// Wall time of one uninterrupted run [s].
-double TimeOneRun(const std::vector<std::string>& args) {
-  std::string cmd;
-  for (const std::string& a : args) cmd += " '" + a + "'";
-  const auto start = std::chrono::steady_clock::now();
-  const auto r = testing::RunHsd(cmd);
-  EXPECT_EQ(r.exit_code, 0) << r.err;
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-      .count();
-}
-
-void RunKillCase(const KillCase& c, int runs) {
-  testing::TempDir dir;
-  const std::string out = dir.File("out.csv");
-  const std::string previous = "previous content\n";
-  std::vector<std::string> timed = c.args;
-  for (std::string& a : timed) {
-    if (a == "{out}") a = dir.File("timed.csv");
+// Every output got each of its three outcomes at least once: kills landed
+// before the write with and without an old file there, and runs finished
+// (the timed ones at least).
+void ExpectEveryOutcome(const KillTally& t) {
+  std::printf("%d runs, %d killed\n", t.runs, t.killed);
+  for (std::size_t i = 0; i < t.complete.size(); ++i) {
+    std::printf("  output %zu: %d absent, %d previous, %d complete\n", i,
+                t.absent[i], t.kept[i], t.complete[i]);
   }
-  // Kill anywhere from the start to past the end of a typical run, so that
-  // the kills land before, during and after the output is written (the
-  // run's length differs between plain and instrumented builds).
-  const double run_time = TimeOneRun(timed);
-  std::mt19937_64 rng(12345);
-  std::uniform_int_distribution<int> delay_us(
-      0, static_cast<int>(1.3e6 * run_time));
-  int killed = 0, complete = 0, kept = 0;
-  for (int r = 0; r < runs; ++r) {
-    // Half the runs start with an existing output, half without.
-    std::filesystem::remove(out);
-    if (r % 2 == 0) testing::WriteFile(out, previous);
-    std::vector<std::string> args = c.args;
-    for (std::string& a : args) {
-      if (a == "{out}") a = out;
-    }
-    killed += RunAndKill(args, std::chrono::microseconds(delay_us(rng)));
-    if (!std::filesystem::exists(out)) {
-      EXPECT_NE(r % 2, 0) << "run " << r << " removed the previous output";
-      continue;
-    }
-    const std::string content = testing::ReadFile(out);
-    if (content == previous) {
-      ++kept;
-      continue;
-    }
-    ASSERT_TRUE(c.complete(out)) << "run " << r << ": a partial output";
-    ++complete;
+  EXPECT_GT(t.killed, 0);
+  EXPECT_LT(t.killed, t.runs);
+  for (std::size_t i = 0; i < t.complete.size(); ++i) {
+    EXPECT_GT(t.absent[i], 0) << "output " << i;
+    EXPECT_GT(t.kept[i], 0) << "output " << i;
+    EXPECT_GT(t.complete[i], 0) << "output " << i;
   }
-  // The delays must hit both sides of the write for the test to mean
-  // anything: some kills land, some runs finish.
-  EXPECT_GT(killed, 0);
-  EXPECT_GT(complete, 0);
-  EXPECT_GT(kept, 0);
 }
 
 TEST(Kill, SimulateNeverLeavesAPartialOutput) {
-  RunKillCase(
-      {"simulate",
-       {"simulate", "--signal",
-        "multisine:amplitude=1,f_min=0.5,f_max=10,count=10,seed=1",
-        "--duration", "20", "--rate", "5000", "--quiet", "--out", "{out}"},
-       [](const std::string& p) { return CompleteSimulation(p, 20); }},
+  testing::TempDir dir;
+  const std::string out = dir.File("out.csv");
+  const KillTally t = KillRepeatedly(
+      {"simulate", "--signal",
+       "multisine:amplitude=1,f_min=0.5,f_max=10,count=10,seed=1", "--duration",
+       "20", "--rate", "5000", "--quiet", "--out", out},
+      {{out, [](const std::string& p,
+                std::string* why) { return CompleteSimulation(p, 20, why); }}},
       30);
+  ExpectEveryOutcome(t);
+}
+
+// The default free set of hsd identify (MODEL.md section 5).
+constexpr int kFreeParameters = 8;
+
+// The calibrated file loads as a parameter file, has one
+// [identification.parameters."KEY"] table per free parameter, and the last
+// of them ends with its last key, identifiable.
+bool CompleteCalibration(const std::string& path, std::string* why) {
+  try {
+    LoadParameterFile(path);
+  } catch (const std::exception& e) {
+    *why = e.what();
+    return false;
+  }
+  const std::string toml = testing::ReadFile(path);
+  const std::string table = "\n[identification.parameters.\"";
+  int tables = 0;
+  for (std::size_t pos = toml.find(table); pos != std::string::npos;
+       pos = toml.find(table, pos + 1)) {
+    ++tables;
+  }
+  if (tables != kFreeParameters) {
+    *why = std::to_string(tables) + " parameter tables, not " +
+           std::to_string(kFreeParameters);
+    return false;
+  }
+  const std::string last = toml.substr(toml.rfind(table));
+  if (last.find("\nidentifiable = true\n") == std::string::npos &&
+      last.find("\nidentifiable = false\n") == std::string::npos) {
+    *why = "the last parameter table has no 'identifiable' line";
+    return false;
+  }
+  return true;
+}
+
+bool CompleteReport(const std::string& path, std::string* why) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(testing::ReadFile(path));
+  } catch (const std::exception& e) {
+    *why = e.what();
+    return false;
+  }
+  for (const char* key :
+       {"toolkit_version", "data", "termination", "final_cost", "parameters",
+        "correlation", "channels", "warnings", "multistart"}) {
+    if (!j.contains(key)) {
+      *why = std::string("no key '") + key + "'";
+      return false;
+    }
+  }
+  if (j["parameters"].size() != kFreeParameters) {
+    *why =
+        "parameters has " + std::to_string(j["parameters"].size()) + " entries";
+    return false;
+  }
+  return true;
+}
+
+// hsd identify, the default free set from the truth, on a 1.5 s log of the
+// worn rig with a load step (about 1 s per run in Release): both outputs,
+// the calibrated file and the report, are written atomically one after the
+// other, so a kill between the two leaves a new calibrated file next to an
+// old or absent report, which is allowed.
+TEST(Kill, IdentifyNeverLeavesAPartialOutput) {
+  testing::TempDir dir;
+  const std::string log = dir.File("log.csv");
+  const auto g = testing::RunHsd(
+      "generate --quiet --params '" +
+      testing::SourcePath("datasets/rig_a/truth.toml") +
+      "' --excitation 'p2p:from=0.05,to=0.1,move_time=0.6 for 0.8 then "
+      "hold for 0.7' --force 'steps:times=0.9,levels=1500' --extra force "
+      "--duration 1.5 --seed 3 --out '" +
+      log + "'");
+  ASSERT_EQ(g.exit_code, 0) << g.err;
+  const std::string calibrated = dir.File("calibrated.toml");
+  const std::string report = dir.File("report.json");
+  const KillTally t = KillRepeatedly(
+      {"identify", "--quiet", "--params",
+       testing::SourcePath("datasets/rig_a/truth.toml"), "--data", log, "--out",
+       calibrated, "--report", report},
+      {{calibrated, CompleteCalibration}, {report, CompleteReport}}, 30);
+  ExpectEveryOutcome(t);
 }
 
 }  // namespace

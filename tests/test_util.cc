@@ -1,12 +1,20 @@
 #include "test_util.h"
 
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <random>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 
 namespace hsd::testing {
 
@@ -52,6 +60,157 @@ CommandResult RunHsd(const std::string& args) {
   r.out = ReadFile(out_path);
   r.err = ReadFile(err_path);
   return r;
+}
+
+namespace {
+
+// Starts hsd with args (its output streams to /dev/null), kills it with
+// SIGKILL after delay [s] unless it finishes first, and reaps it. Returns
+// true when the kill ended it; else *exit_code is its exit code and
+// *duration its wall time [s] (to 0.2 ms).
+bool RunAndKill(const std::vector<std::string>& args, double delay,
+                int* exit_code, double* duration) {
+  // Everything the child needs is built before fork: only async-signal-safe
+  // calls between fork and exec.
+  std::vector<std::string> copy = args;
+  std::string binary = HSD_BINARY;
+  std::vector<char*> argv = {binary.data()};
+  for (std::string& a : copy) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const int null = open("/dev/null", O_WRONLY);
+    if (null >= 0) {
+      dup2(null, STDOUT_FILENO);
+      dup2(null, STDERR_FILENO);
+    }
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  if (pid < 0) throw std::runtime_error("fork failed");
+  const auto start = std::chrono::steady_clock::now();
+  const auto deadline =
+      start + std::chrono::microseconds(static_cast<long>(delay * 1e6));
+  int status = 0;
+  while (waitpid(pid, &status, WNOHANG) == 0) {
+    const auto now = std::chrono::steady_clock::now();
+    if (now >= deadline) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      break;
+    }
+    std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(
+        deadline - now, std::chrono::microseconds(200)));
+  }
+  *duration =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
+  *exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL;
+}
+
+std::string Quoted(const std::vector<std::string>& args) {
+  std::string cmd;
+  for (const std::string& a : args) cmd += " '" + a + "'";
+  return cmd;
+}
+
+}  // namespace
+
+KillTally KillRepeatedly(const std::vector<std::string>& args,
+                         const std::vector<KillOutput>& outputs, int runs,
+                         std::uint64_t seed) {
+  KillTally tally;
+  const std::size_t n = outputs.size();
+  tally.absent.assign(n, 0);
+  tally.kept.assign(n, 0);
+  tally.complete.assign(n, 0);
+  for (const KillOutput& o : outputs) std::filesystem::remove(o.path);
+
+  // One uninterrupted run: its wall time, and outputs the validators must
+  // accept whole and reject cut short (else the test could not fail).
+  const auto start = std::chrono::steady_clock::now();
+  const CommandResult r = RunHsd(Quoted(args));
+  const double run_time =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  for (const KillOutput& o : outputs) {
+    std::string why;
+    const std::string whole = ReadFile(o.path);
+    EXPECT_TRUE(o.complete(o.path, &why)) << o.path << ": " << why;
+    const std::string cut = o.path + ".cut";
+    const std::size_t last_line =
+        whole.rfind('\n', whole.empty() ? 0 : whole.size() - 2);
+    for (const std::size_t size :
+         {whole.size() / 2,
+          last_line == std::string::npos ? 0 : last_line + 1}) {
+      WriteFile(cut, whole.substr(0, size));
+      EXPECT_FALSE(o.complete(cut, &why))
+          << o.path << ": the validator accepts the output cut to " << size
+          << " of " << whole.size() << " bytes";
+    }
+    std::filesystem::remove(cut);
+  }
+
+  // The run time is re-estimated as the mean wall time of the runs left to
+  // finish (the first, then every fifth): on a loaded machine one run alone
+  // can be far off, and the runs that beat their kill are the fast ones.
+  double time_sum = run_time;
+  int timed_runs = 1;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int k = 0; k < runs; ++k) {
+    const double mean_time = time_sum / timed_runs;
+    std::vector<std::string> previous(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      std::filesystem::remove(outputs[i].path);
+      if (k % 3 == 1 || (k % 3 == 2 && i == 0)) {
+        previous[i] = "previous content of " + outputs[i].path + "\n";
+        WriteFile(outputs[i].path, previous[i]);
+      }
+    }
+    const bool timed = k % 5 == 4;
+    const double delay = timed ? 60 + 100 * mean_time
+                               : mean_time * (k % 3 == 2 ? 0.9 + 0.2 * unit(rng)
+                                                         : 1.3 * unit(rng));
+    int exit_code = 0;
+    double duration = 0;
+    const bool killed = RunAndKill(args, delay, &exit_code, &duration);
+    EXPECT_FALSE(timed && killed)
+        << "run " << k << " took over " << delay << " s";
+    if (!killed) {
+      EXPECT_EQ(exit_code, 0) << "run " << k << " finished but failed";
+    }
+    if (timed) {
+      time_sum += duration;
+      ++timed_runs;
+    }
+    tally.killed += killed;
+    ++tally.runs;
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::string& path = outputs[i].path;
+      if (!std::filesystem::exists(path)) {
+        EXPECT_TRUE(previous[i].empty())
+            << "run " << k << " removed the previous " << path;
+        EXPECT_TRUE(killed) << "run " << k << " finished without " << path;
+        ++tally.absent[i];
+        continue;
+      }
+      if (!previous[i].empty() && ReadFile(path) == previous[i]) {
+        EXPECT_TRUE(killed)
+            << "run " << k << " finished without writing " << path;
+        ++tally.kept[i];
+        continue;
+      }
+      std::string why;
+      EXPECT_TRUE(outputs[i].complete(path, &why))
+          << "run " << k << " (killed at " << delay << " s of " << mean_time
+          << " s): a partial " << path << ": " << why;
+      ++tally.complete[i];
+    }
+  }
+  return tally;
 }
 
 }  // namespace hsd::testing

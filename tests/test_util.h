@@ -1,10 +1,13 @@
 // Helpers shared by the tests: temporary folders, running the hsd binary,
-// reading whole files.
+// reading whole files, killing hsd at random moments.
 #ifndef HSD_TESTS_TEST_UTIL_H_
 #define HSD_TESTS_TEST_UTIL_H_
 
+#include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
+#include <vector>
 
 namespace hsd::testing {
 
@@ -36,6 +39,37 @@ CommandResult RunHsd(const std::string& args);
 
 std::string ReadFile(const std::string& path);
 void WriteFile(const std::string& path, const std::string& content);
+
+// One output path of a command under a kill test, with the check of a
+// complete file: complete(path, &why) returns true when the file at path is
+// complete and loadable, else false with the reason in *why.
+struct KillOutput {
+  std::string path;
+  std::function<bool(const std::string& path, std::string* why)> complete;
+};
+
+// What the kills of KillRepeatedly did, per output path.
+struct KillTally {
+  int runs = 0;
+  int killed = 0;  // runs the SIGKILL ended (the others had finished)
+  std::vector<int> absent, kept, complete;  // per output, in order
+};
+
+// Outputs are never half-written: runs `hsd args...` (args already split,
+// without the binary) `runs` times and checks (with gtest assertions) that
+// every output path is then absent (only if it was absent before), holds its
+// previous bytes, or is complete. First it runs the command once to the end,
+// to time it and to check the validators: each must accept that complete
+// output and reject it cut in half and without its last line. Every fifth
+// run is left to finish (it re-times the command: the kill delays scale
+// with the mean of those wall times); the others are killed with SIGKILL
+// after a random delay, uniform over [0, 1.3 x the run time] in two rounds
+// of three and within 10 % of the run's end (when the outputs are written)
+// in the third. Rounds seed the outputs with previous content in turn:
+// none, all, only the first.
+KillTally KillRepeatedly(const std::vector<std::string>& args,
+                         const std::vector<KillOutput>& outputs, int runs,
+                         std::uint64_t seed = 12345);
 
 // Path of a file in the source tree, e.g. SourcePath("datasets/nominal.toml").
 std::string SourcePath(const std::string& relative);
