@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <numbers>
 #include <random>
@@ -224,6 +226,106 @@ TEST(SignalSpecTest, MultisineIsDeterministicForASeed) {
   // implementation of mt19937_64 and the peak grid.
   EXPECT_NEAR(a->Value(0.0), -0.44892570260353054, 1e-12);
   EXPECT_NEAR(a->Value(0.123), 0.1782981021162518, 1e-12);
+}
+
+// The multisine's defining formula, written out here independently of
+// signal_spec.cc (which evaluates it from a table between grid points):
+// offset + scale sum_k sin(omega_k t + phi_k), frequencies log- or
+// linearly spaced, phases drawn from mt19937_64 (top 53 bits times 2^-53
+// 2 pi) or Schroeder's, and scale = amplitude / the peak of the sum on the
+// grid t_m = m T / n, n = max(4096, ceil(64 f_max T)).
+struct ReferenceMultisine {
+  std::vector<double> omega;
+  std::vector<double> phase;
+  double scale = 1;
+  double offset = 0;
+
+  double Sum(double t) const {
+    double s = 0;
+    for (std::size_t k = 0; k < omega.size(); ++k) {
+      s += std::sin(omega[k] * t + phase[k]);
+    }
+    return s;
+  }
+  double operator()(double t) const { return offset + scale * Sum(t); }
+};
+
+ReferenceMultisine MakeReferenceMultisine(double amplitude, double offset,
+                                          double f_min, double f_max, int count,
+                                          bool log_spaced, std::uint64_t seed,
+                                          double duration) {
+  ReferenceMultisine r;
+  r.offset = offset;
+  std::mt19937_64 rng(seed);
+  for (int k = 0; k < count; ++k) {
+    const double x = count == 1 ? 0.0 : static_cast<double>(k) / (count - 1);
+    r.omega.push_back(2 * kPi *
+                      (log_spaced ? f_min * std::pow(f_max / f_min, x)
+                                  : f_min + (f_max - f_min) * x));
+    const int j = (k * (k + 1) / 2) % count;
+    r.phase.push_back(seed != 0
+                          ? static_cast<double>(rng() >> 11) * 0x1p-53 * 2 * kPi
+                      : j == 0 ? 0.0
+                               : 2 * kPi * (count - j) / count);
+  }
+  const double n = std::max(4096.0, std::ceil(64 * f_max * duration));
+  double peak = 0;
+  for (double m = 0; m <= n; m += 1) {
+    peak = std::max(peak, std::abs(r.Sum(m * duration / n)));
+  }
+  r.scale = amplitude / peak;
+  return r;
+}
+
+TEST(SignalSpecTest, MultisineMatchesItsDefiningFormula) {
+  struct Case {
+    std::string spec;
+    double amplitude, offset, f_min, f_max;
+    int count;
+    bool log_spaced;
+    std::uint64_t seed;
+    double duration;
+  };
+  const std::vector<Case> cases = {
+      // The open-loop benchmark's input.
+      {"multisine:amplitude=1,f_min=0.5,f_max=10,count=10,seed=1", 1, 0, 0.5,
+       10, 10, true, 1, 10},
+      {"multisine:amplitude=2,f_min=0.2,f_max=20,count=12,log=0,seed=3", 2, 0,
+       0.2, 20, 12, false, 3, 1},
+      {"multisine:amplitude=0.5,offset=0.1,f_min=1,f_max=20,count=7", 0.5, 0.1,
+       1, 20, 7, true, 0, 3},
+      {"multisine:amplitude=1,f_min=1,f_max=20,count=1", 1, 0, 1, 20, 1, true,
+       0, 1},
+      // Long: arguments of thousands of radians.
+      {"multisine:amplitude=1,f_min=0.1,f_max=2,count=4,seed=9", 1, 0, 0.1, 2,
+       4, true, 9, 1000},
+      // Too large a table (100 * 25601 pairs): the direct sum.
+      {"multisine:amplitude=1,f_min=0.5,f_max=20,count=100,seed=2", 1, 0, 0.5,
+       20, 100, true, 2, 20},
+  };
+  std::mt19937_64 rng(42);
+  for (const Case& c : cases) {
+    auto s = Parse(c.spec, c.duration);
+    const ReferenceMultisine ref =
+        MakeReferenceMultisine(c.amplitude, c.offset, c.f_min, c.f_max, c.count,
+                               c.log_spaced, c.seed, c.duration);
+    std::vector<double> times = {0.0, c.duration, -0.3, c.duration + 0.7,
+                                 c.duration * (1 + 1e-9)};
+    std::uniform_real_distribution<double> in_run(0.0, c.duration);
+    for (int i = 0; i < 3000; ++i) times.push_back(in_run(rng));
+    // Grid points (exactly the direct sum there) and midpoints between
+    // them (farthest from the tabulated values).
+    const double n = std::max(4096.0, std::ceil(64 * c.f_max * c.duration));
+    for (double m : {0.0, 1.0, 17.0, n / 2, n - 1}) {
+      times.push_back(m * c.duration / n);
+      times.push_back((m + 0.5) * c.duration / n);
+    }
+    double worst = 0;
+    for (const double t : times) {
+      worst = std::max(worst, std::abs(s->Value(t) - ref(t)) / c.amplitude);
+    }
+    EXPECT_LT(worst, 1e-12) << c.spec;
+  }
 }
 
 TEST(SignalSpecTest, WhitespaceAndSignsAreAllowed) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <numbers>
 #include <random>
 #include <stdexcept>
@@ -293,6 +294,115 @@ std::unique_ptr<SpecSignal> BuildChirp(const BuildInput& in) {
       offset - std::abs(amplitude), offset + std::abs(amplitude));
 }
 
+// The multisine before scaling, sum_k sin(omega_k t + phi_k), evaluated
+// fast. Summing count sine calls directly was a fifth of all instructions
+// of a simulation under a multisine. The peak search evaluates every
+// component on the grid t_m = m T / n anyway, so it tabulates sin and cos of
+// each argument a_k(t_m) = omega_k t_m + phi_k there. At any other t within
+// the grid, with t_m the nearest grid point and d_k = a_k(t) - a_k(t_m)
+// formed from the same rounded arguments the direct sum takes the sine of,
+//   sin(a_k(t)) = sin(a_k(t_m)) cos(d_k) + cos(a_k(t_m)) sin(d_k),
+// with short Taylor series for cos(d_k) and sin(d_k): the grid has at least
+// 64 points per period of f_max, so |d_k| <= pi / 64 and the truncation
+// error is below 1e-17. The result agrees with the direct sum to a few ulps
+// of each term at every t (not only near t = 0, since d_k carries the
+// rounding of the direct argument), and exactly at grid points. The table
+// is filled once while the signal is built and never changes, so the
+// signal stays a pure, thread-safe function of t. Outside the grid, or when
+// the table would be large, the direct sum is used.
+class MultisineSum {
+ public:
+  // The table holds 2 count (n + 1) doubles; beyond this many pairs (32 MB)
+  // the direct sum is used instead.
+  static constexpr double kMaxTablePairs = 2097152;
+
+  MultisineSum(std::vector<double> omega, double duration, std::size_t n_grid)
+      : omega_(std::move(omega)),
+        phase_(omega_.size(), 0.0),
+        duration_(duration),
+        n_grid_(n_grid),
+        tabulate_(static_cast<double>(omega_.size()) *
+                      static_cast<double>(n_grid + 1) <=
+                  kMaxTablePairs) {}
+
+  std::vector<double>& phase() { return phase_; }
+
+  // The grid point t_m, computed as the peak search defines it.
+  double GridTime(std::size_t m) const {
+    return static_cast<double>(m) * duration_ / static_cast<double>(n_grid_);
+  }
+
+  // The defining formula.
+  double Direct(double t) const {
+    double s = 0;
+    for (std::size_t k = 0; k < omega_.size(); ++k) {
+      s += std::sin(omega_[k] * t + phase_[k]);
+    }
+    return s;
+  }
+
+  // The sums at the grid points for the current phases, filling the table
+  // on the way (the values are those of Direct, bit for bit).
+  std::vector<double> GridValues() {
+    const std::size_t n = omega_.size();
+    std::vector<double> values(n_grid_ + 1);
+    if (!tabulate_) {
+      for (std::size_t m = 0; m <= n_grid_; ++m)
+        values[m] = Direct(GridTime(m));
+      return values;
+    }
+    table_.resize(2 * n * (n_grid_ + 1));
+    for (std::size_t m = 0; m <= n_grid_; ++m) {
+      const double t = GridTime(m);
+      double* row = &table_[2 * n * m];
+      double s = 0;
+      for (std::size_t k = 0; k < n; ++k) {
+        const double a = omega_[k] * t + phase_[k];
+        row[2 * k] = std::sin(a);
+        row[2 * k + 1] = std::cos(a);
+        s += row[2 * k];
+      }
+      values[m] = s;
+    }
+    return values;
+  }
+
+  double operator()(double t) const {
+    if (table_.empty()) return Direct(t);
+    const double pos = t * static_cast<double>(n_grid_) / duration_;
+    // The negated test also sends NaN to the direct sum.
+    if (!(pos >= 0.0 && pos <= static_cast<double>(n_grid_))) {
+      return Direct(t);
+    }
+    const auto m = static_cast<std::size_t>(std::lround(pos));
+    const double tm = GridTime(m);
+    const std::size_t n = omega_.size();
+    const double* row = &table_[2 * n * m];
+    double s = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      const double d =
+          (omega_[k] * t + phase_[k]) - (omega_[k] * tm + phase_[k]);
+      const double d2 = d * d;
+      // Truncation: d^9 / 9! and d^10 / 10! at |d| = pi / 64.
+      const double sin_d =
+          d * (1.0 + d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 - d2 / 5040.0)));
+      const double cos_d =
+          1.0 +
+          d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0 + d2 / 40320.0)));
+      s += row[2 * k] * cos_d + row[2 * k + 1] * sin_d;
+    }
+    return s;
+  }
+
+ private:
+  std::vector<double> omega_;
+  std::vector<double> phase_;
+  double duration_;
+  std::size_t n_grid_;
+  bool tabulate_;
+  std::vector<double> table_;  // per grid point: sin, cos of each component
+};
+
 std::unique_ptr<SpecSignal> BuildMultisine(const BuildInput& in) {
   const double amplitude = in["amplitude"];
   const double f_min = in["f_min"];
@@ -322,14 +432,18 @@ std::unique_ptr<SpecSignal> BuildMultisine(const BuildInput& in) {
   budget.evaluations -= cost;
 
   const auto n = static_cast<std::size_t>(count);
+  // The grid t_k = k duration / n of signal_spec.h; the crest factor is
+  // the peak over the rms on it.
+  const auto n_grid = static_cast<std::size_t>(intervals);
   std::vector<double> omega(n);
-  std::vector<double> phase(n);
   for (std::size_t k = 0; k < n; ++k) {
     const double x = n == 1 ? 0.0 : static_cast<double>(k) / (count - 1);
     const double f = log_spaced ? f_min * std::pow(f_max / f_min, x)
                                 : f_min + (f_max - f_min) * x;
     omega[k] = kTwoPi * f;
   }
+  auto sum = std::make_shared<MultisineSum>(std::move(omega), duration, n_grid);
+  std::vector<double>& phase = sum->phase();
   if (seed == 0) {
     // Schroeder's phases -pi m (m - 1) / n, m = 1..n, keep the crest factor
     // of equal-amplitude sines low. m (m - 1) / 2 is reduced modulo n in
@@ -352,28 +466,17 @@ std::unique_ptr<SpecSignal> BuildMultisine(const BuildInput& in) {
     }
   };
   if (seed != 0) draw();
-  const auto sum = [&omega, &phase](double t) {
-    double s = 0;
-    for (std::size_t k = 0; k < omega.size(); ++k) {
-      s += std::sin(omega[k] * t + phase[k]);
-    }
-    return s;
-  };
-  // The grid t_k = k duration / n of signal_spec.h; the crest factor is
-  // the peak over the rms on it.
-  const auto n_grid = static_cast<std::size_t>(intervals);
   double peak = 0;
   double crest = kInf;
+  std::vector<double> measured_phase;  // the phases the table holds
   const auto measure = [&] {
     peak = 0;
     double square_sum = 0;
-    for (std::size_t k = 0; k <= n_grid; ++k) {
-      const double t =
-          static_cast<double>(k) * duration / static_cast<double>(n_grid);
-      const double v = sum(t);
+    for (const double v : sum->GridValues()) {
       peak = std::max(peak, std::abs(v));
       square_sum += v * v;
     }
+    measured_phase = phase;
     const double rms = std::sqrt(square_sum / static_cast<double>(n_grid + 1));
     crest = rms > 0 ? peak / rms : kInf;
   };
@@ -415,15 +518,14 @@ std::unique_ptr<SpecSignal> BuildMultisine(const BuildInput& in) {
     }
     phase = best_phase;
     peak = best_peak;
+    // The table must hold the chosen phases, not the last draw's.
+    if (phase != measured_phase) sum->GridValues();
   }
   const double scale = amplitude / peak;
+  std::shared_ptr<const MultisineSum> fast = std::move(sum);
   return std::make_unique<SpecSignal>(
-      in.name(), FunctionSignal([=](double t) {
-        double s = 0;
-        for (std::size_t k = 0; k < omega.size(); ++k) {
-          s += std::sin(omega[k] * t + phase[k]);
-        }
-        return offset + scale * s;
+      in.name(), FunctionSignal([fast, offset, scale](double t) {
+        return offset + scale * (*fast)(t);
       }),
       offset - amplitude, offset + amplitude);
 }
