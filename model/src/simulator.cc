@@ -266,10 +266,10 @@ class HeldInputIntegrator {
   static int Rhs(realtype t, N_Vector yv, N_Vector ydot, void* data) {
     auto* self = static_cast<HeldInputIntegrator*>(data);
     double x[kNumStates], dx[kNumStates];
-    self->FullState(t, N_VGetArrayPointer(yv), x);
+    self->FullState(t, NV_DATA_S(yv), x);
     DriveModel::Derivatives<double>(self->params_.values(), x, self->input_.u,
                                     self->input_.force, dx, nullptr);
-    double* out = N_VGetArrayPointer(ydot);
+    double* out = NV_DATA_S(ydot);
     for (int i = 0; i < kN; ++i) {
       if (!std::isfinite(dx[i])) return 1;
       out[i] = dx[i];
@@ -281,7 +281,7 @@ class HeldInputIntegrator {
                  N_Vector, N_Vector, N_Vector) {
     auto* self = static_cast<HeldInputIntegrator*>(data);
     double x[kNumStates];
-    self->FullState(t, N_VGetArrayPointer(yv), x);
+    self->FullState(t, NV_DATA_S(yv), x);
     Jacobian j;
     DriveModel::StateJacobian(self->params_.values(), x, self->input_.u,
                               self->input_.force, &j);
@@ -296,7 +296,7 @@ class HeldInputIntegrator {
 
   static int Roots(realtype, N_Vector yv, realtype* g, void* data) {
     auto* self = static_cast<HeldInputIntegrator*>(data);
-    const double xp = N_VGetArrayPointer(yv)[kXp];
+    const double xp = NV_DATA_S(yv)[kXp];
     g[0] = xp;
     g[1] = xp - self->params_[Param::kStroke];
     return 0;
@@ -431,9 +431,9 @@ struct Simulator::Impl {
   static int Rhs(realtype t, N_Vector yv, N_Vector ydot, void* data) {
     auto* self = static_cast<Impl*>(data);
     double x[kNumStates];
-    const double* y = N_VGetArrayPointer(yv);
+    const double* y = NV_DATA_S(yv);
     for (int i = 0; i < kNumStates; ++i) x[i] = y[i];
-    double* dx = N_VGetArrayPointer(ydot);
+    double* dx = NV_DATA_S(ydot);
     const DriveInput in = self->InputAt(t);
     if (self->options.ideal_spool) self->ApplyIdealSpool(in, x);
     DriveModel::Derivatives<double>(self->params.values(), x, in.u, in.force,
@@ -451,7 +451,7 @@ struct Simulator::Impl {
     auto* self = static_cast<Impl*>(data);
     const DriveInput in = self->InputAt(t);
     double x[kNumStates];
-    const double* y = N_VGetArrayPointer(yv);
+    const double* y = NV_DATA_S(yv);
     for (int i = 0; i < kNumStates; ++i) x[i] = y[i];
     if (self->options.ideal_spool) self->ApplyIdealSpool(in, x);
     Jacobian j;
@@ -473,7 +473,7 @@ struct Simulator::Impl {
 
   static int Roots(realtype /*t*/, N_Vector yv, realtype* g, void* data) {
     auto* self = static_cast<Impl*>(data);
-    const double xp = N_VGetArrayPointer(yv)[kXp];
+    const double xp = NV_DATA_S(yv)[kXp];
     g[0] = xp;
     g[1] = xp - self->params[Param::kStroke];
     return 0;
