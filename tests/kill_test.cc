@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "hsd/controller/gains_file.h"
 #include "hsd/model/log.h"
 #include "hsd/model/param_file.h"
 #include "test_util.h"
@@ -150,6 +151,158 @@ TEST(Kill, IdentifyNeverLeavesAPartialOutput) {
        testing::SourcePath("datasets/rig_a/truth.toml"), "--data", log, "--out",
        calibrated, "--report", report},
       {{calibrated, CompleteCalibration}, {report, CompleteReport}}, 30);
+  ExpectEveryOutcome(t);
+}
+
+// The outputs of hsd calibrate, each with what a complete one holds.
+std::size_t Count(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t pos = text.find(what); pos != std::string::npos;
+       pos = text.find(what, pos + 1)) {
+    ++n;
+  }
+  return n;
+}
+
+bool Fail(std::string* why, const std::string& what) {
+  *why = what;
+  return false;
+}
+
+// Two free parameters, three design masses (20, 125 kg and the file's).
+constexpr int kCalibrateFree = 2;
+constexpr int kDesignMasses = 3;
+
+bool CompleteCalibrated(const std::string& path, std::string* why) {
+  try {
+    LoadParameterFile(path);
+  } catch (const std::exception& e) {
+    return Fail(why, e.what());
+  }
+  const std::string toml = testing::ReadFile(path);
+  const std::string table = "\n[identification.parameters.\"";
+  if (Count(toml, table) != kCalibrateFree) {
+    return Fail(why, "not " + std::to_string(kCalibrateFree) + " tables");
+  }
+  if (toml.substr(toml.rfind(table)).find("\nidentifiable = ") ==
+      std::string::npos) {
+    return Fail(why, "the last parameter table has no 'identifiable' line");
+  }
+  return true;
+}
+
+// Stage by stage report.json grows; any version that parses and lists its
+// stages is a complete file.
+bool CompleteCalibrateReport(const std::string& path, std::string* why) {
+  try {
+    const auto j = nlohmann::json::parse(testing::ReadFile(path));
+    if (!j.contains("stages") || j["stages"].empty() || !j.contains("files")) {
+      return Fail(why, "no stages or files");
+    }
+  } catch (const std::exception& e) {
+    return Fail(why, e.what());
+  }
+  return true;
+}
+
+bool CompleteGains(const std::string& path, std::string* why) {
+  try {
+    LoadGainsFile(path);
+  } catch (const std::exception& e) {
+    return Fail(why, e.what());
+  }
+  const std::string toml = testing::ReadFile(path);
+  const std::string block = "\n[[tuning.achieved]]\n";
+  if (Count(toml, block) != kDesignMasses) {
+    return Fail(why, "not one [[tuning.achieved]] per design mass");
+  }
+  if (toml.substr(toml.rfind(block)).find("\nmeets_requirements = ") ==
+      std::string::npos) {
+    return Fail(why, "the last [[tuning.achieved]] is cut short");
+  }
+  return true;
+}
+
+// A CSV with a header and exactly rows data rows, each with the header's
+// field count.
+bool CompleteCsv(const std::string& path, std::size_t rows, std::string* why) {
+  const std::string csv = testing::ReadFile(path);
+  if (csv.empty() || csv.back() != '\n') return Fail(why, "no final newline");
+  const std::size_t fields = Count(csv.substr(0, csv.find('\n')), ",") + 1;
+  std::size_t lines = 0, start = 0;
+  while (start < csv.size()) {
+    const std::size_t end = csv.find('\n', start);
+    if (Count(csv.substr(start, end - start), ",") + 1 != fields) {
+      return Fail(why, "line " + std::to_string(lines + 1) + " is short");
+    }
+    ++lines;
+    start = end + 1;
+  }
+  if (lines != rows + 1) {
+    return Fail(
+        why, std::to_string(lines) + " lines, not " + std::to_string(rows + 1));
+  }
+  return true;
+}
+
+bool CompleteSummary(const std::string& path, std::string* why) {
+  const std::string text = testing::ReadFile(path);
+  const std::string last = "closed loop on the truth plant: ";
+  const std::size_t at = text.rfind(last);
+  if (at == std::string::npos) return Fail(why, "no closed-loop verdict");
+  if (text.find(" mm)\n", at) == std::string::npos) {
+    return Fail(why, "the verdict is cut short");
+  }
+  return true;
+}
+
+// hsd calibrate on 1.5 s logs with small budgets (about a second per run):
+// every stage writes its files atomically before the next starts, so each
+// output is absent (killed before its stage), the previous run's, or
+// complete, whatever the moment. Each output is checked alone: a kill
+// between two stages leaves new early files next to old later ones, which
+// report.json's stages list tells apart. Without the pictures: drawing
+// them costs seconds per run, and tools/plot.py writes each PNG through a
+// temporary file and a rename of its own.
+TEST(Kill, CalibrateNeverLeavesAPartialOutput) {
+  testing::TempDir dir;
+  const std::string truth = testing::SourcePath("datasets/rig_a/truth.toml");
+  const std::string train = dir.File("train.csv");
+  const std::string validate = dir.File("validate.csv");
+  for (const auto& [file, seed] : {std::pair{train, 3}, {validate, 4}}) {
+    const auto g = testing::RunHsd(
+        "generate --quiet --params '" + truth +
+        "' --excitation 'p2p:from=0.05,to=0.1,move_time=0.6 for 0.8 then "
+        "hold for 0.7' --force 'steps:times=0.9,levels=1500' --duration 1.5 "
+        "--seed " +
+        std::to_string(seed) + " --out '" + file + "'");
+    ASSERT_EQ(g.exit_code, 0) << g.err;
+  }
+  const std::size_t samples = 1501;           // 1.5 s at 1 kHz, both ends
+  const std::size_t closed_loop_rows = 1001;  // 1 s at T_s = 1 ms
+  const std::string out = dir.File("out");
+  auto at = [&](const char* name) { return out + "/" + name; };
+  std::vector<KillOutput> outputs = {
+      {at("calibrated.toml"), CompleteCalibrated},
+      {at("report.json"), CompleteCalibrateReport},
+      {at("compare.csv"),
+       [&](const std::string& p, std::string* why) {
+         return CompleteCsv(p, samples, why);
+       }},
+      {at("gains.toml"), CompleteGains},
+      {at("gains_nominal.toml"), CompleteGains},
+      {at("closed_loop.truth.calibrated.csv"),
+       [&](const std::string& p, std::string* why) {
+         return CompleteCsv(p, closed_loop_rows, why);
+       }},
+      {at("summary.txt"), CompleteSummary},
+  };
+  const KillTally t = KillRepeatedly(
+      {"calibrate", "--quiet", "--data", train, "--validate", validate,
+       "--truth", truth, "--free", "friction.viscous,friction.coulomb",
+       "--max-iterations", "8", "--global-evals", "40", "--local-evals", "10",
+       "--no-plots", "--out", out},
+      outputs, 30);
   ExpectEveryOutcome(t);
 }
 
