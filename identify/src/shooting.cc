@@ -9,8 +9,8 @@
 #include <cstdio>
 #include <stdexcept>
 
-#include "drive_model_jet.h"
 #include "hsd/identify/identify.h"
+#include "hsd/model/drive_model.h"
 #include "segment_cost.h"
 #include "segment_integrator.h"
 

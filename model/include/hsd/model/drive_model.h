@@ -117,6 +117,12 @@ template <typename T>
 void DriveModel::Derivatives(const ParamVector<T>& p, const T* x, double u_raw,
                              double force, T* dxdt, DriveTerms<T>* terms) {
   using internal::SignedRoot;
+  // Unqualified calls after these using-declarations: double takes the std
+  // overloads, and a dual number finds its own through argument-dependent
+  // lookup (a qualified call would turn that lookup off).
+  using std::exp;
+  using std::sqrt;
+  using std::tanh;
   auto at = [&p](Param k) -> const T& { return p[Index(k)]; };
   const T& ps = at(Param::kSupplyPressure);
   const T& pt = at(Param::kTankPressure);
@@ -125,8 +131,7 @@ void DriveModel::Derivatives(const ParamVector<T>& p, const T* x, double u_raw,
   const T& stroke = at(Param::kStroke);
   const T& e = at(Param::kBulkModulus);
   const T kq = at(Param::kDischargeCoefficient) * std::numbers::pi *
-               at(Param::kSpoolDiameter) *
-               internal::sqrt(2.0 / at(Param::kDensity));
+               at(Param::kSpoolDiameter) * sqrt(2.0 / at(Param::kDensity));
   const T& peps = at(Param::kTransitionPressure);
 
   const T& xp = x[kXp];
@@ -157,10 +162,9 @@ void DriveModel::Derivatives(const ParamVector<T>& p, const T* x, double u_raw,
   const T f_seal = at(Param::kSealCoefficient) * seal_area * 0.5 * (p1 + p2);
   const T ratio = vp / at(Param::kStribeckVelocity);
   const T f_dry = at(Param::kCoulombFriction) +
-                  at(Param::kStictionFriction) * internal::exp(-ratio * ratio) +
-                  f_seal;
+                  at(Param::kStictionFriction) * exp(-ratio * ratio) + f_seal;
   const T friction = at(Param::kViscousFriction) * vp +
-                     f_dry * internal::tanh(vp / at(Param::kSmoothingVelocity));
+                     f_dry * tanh(vp / at(Param::kSmoothingVelocity));
 
   // End stops: a spring-damper that acts only while the piston penetrates a
   // stop and only pushes (never pulls) it back into the stroke.
