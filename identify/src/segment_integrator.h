@@ -1,7 +1,8 @@
-// CVODES integration of the four hydraulic states over one shooting
+// CVODE integration of the four hydraulic states over one shooting
 // segment, with the spool taken from its exact trajectory, and optionally
 // the forward sensitivities with respect to the free parameters (theta) and
-// the segment's (scaled) initial state. Internal to hsd_identify.
+// the segment's (scaled) initial state, integrated with the states as one
+// system. Internal to hsd_identify.
 #ifndef HSD_IDENTIFY_SRC_SEGMENT_INTEGRATOR_H_
 #define HSD_IDENTIFY_SRC_SEGMENT_INTEGRATOR_H_
 
@@ -72,6 +73,7 @@ class SegmentIntegrator {
 
  private:
   struct Impl;
+  struct System;
   std::unique_ptr<Impl> impl_;
   int num_sens_;
   std::vector<double> states_;

@@ -113,8 +113,8 @@ struct IdentifyOptions {
   double initial_trust_region_radius = 1.0;
   // Linear solver of each step.
   StepSolver step_solver = StepSolver::kSparseNormalCholesky;
-  // Error control of CVODES on the sensitivities as well as the states
-  // (CVodeSetSensErrCon): more steps, a more accurate Jacobian.
+  // Error control on the sensitivities as well as the states (their rows
+  // take the states' tolerances): more steps, a more accurate Jacobian.
   bool sensitivity_error_control = true;
   // CVODES relative tolerance of the segment integrations [-].
   double rtol = 1e-7;
