@@ -35,6 +35,7 @@ constexpr double kWarnPressureOutside = 0.02;
 constexpr double kWarnStartOffset = 1e-3;
 
 struct GenerateOptions {
+  double atol_scale = 1.0;  // on RigEmulatorOptions::PlantSimulatorOptions()
   std::string params;
   std::vector<std::string> overrides;
   std::string excitation;
@@ -189,6 +190,7 @@ nlohmann::ordered_json ChannelJson(const SensorChannel& c) {
 }
 
 int RunGenerate(GenerateOptions o) {
+  for (double& a : o.rig.simulator.atol) a *= o.atol_scale;
   Parameters truth;
   std::unique_ptr<SpecSignal> x_ref;
   std::unique_ptr<SpecSignal> force;
@@ -399,6 +401,7 @@ int RunGenerate(GenerateOptions o) {
   jsum["pressure_outside_fraction"] = summary.pressure_outside_fraction;
   jsum["end_stop_contact"] = summary.end_stop_contact;
   jsum["rtol"] = o.rig.simulator.rtol;
+  jsum["atol"] = o.rig.simulator.atol;
   meta["summary"] = jsum;
 
   try {
@@ -475,8 +478,20 @@ void AddGenerateCommand(CLI::App& app, Commands* commands) {
                 "Let the piston touch an end stop (the model's stiff "
                 "contact) instead of failing the run");
   sub->add_option("--rtol", o->rig.simulator.rtol,
-                  "Relative tolerance of CVODES")
+                  "Relative tolerance of CVODES for the emulated plant (far "
+                  "below the simulator's 1e-6: the log stands for a real "
+                  "rig, so its integration error must be far below the "
+                  "sensor noise)")
       ->capture_default_str();
+  std::string atol;
+  for (const double a : o->rig.simulator.atol) {
+    atol += (atol.empty() ? "" : ", ") + Num(a);
+  }
+  sub->add_option("--atol-scale", o->atol_scale,
+                  "Factor on the plant's absolute tolerances (" + atol +
+                      " for x_p, v_p, p1, p2, x_s, v_s in SI units)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   sub->add_option("--rate", o->rig.sensor.sample_rate,
                   "Logger sample rate [Hz]")
       ->capture_default_str();

@@ -136,6 +136,13 @@ std::string HeaderField(const std::string& name, char separator) {
 
 }  // namespace
 
+SimulatorOptions RigEmulatorOptions::PlantSimulatorOptions() {
+  SimulatorOptions o;
+  o.rtol = 1e-9;
+  for (double& a : o.atol) a *= 1e-3;
+  return o;
+}
+
 bool RigEmulatorOptions::IsValid(std::string* error) const {
   auto fail = [&](const std::string& msg) {
     if (error != nullptr) *error = msg;

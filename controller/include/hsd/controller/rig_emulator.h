@@ -66,8 +66,16 @@ struct RigEmulatorOptions {
   // The sensors and the logger.
   SensorOptions sensor;
   // The plant integration (its end_stop policy is set from
-  // allow_end_stops).
-  SimulatorOptions simulator;
+  // allow_end_stops): PlantSimulatorOptions(), far tighter than the
+  // simulator's defaults. The log stands for a real rig, so its integration
+  // error must sit far below the sensor noise: at the defaults (atol 1e-5
+  // m/s on v_p) it biased identification by 3 standard deviations on
+  // datasets/rig_a (Coulomb friction and seal coefficient).
+  SimulatorOptions simulator = PlantSimulatorOptions();
+
+  // rtol 1e-9 and every absolute tolerance of SimulatorOptions at 1e-3 of
+  // its default (about 2.5x the steps, well under a second per log).
+  static SimulatorOptions PlantSimulatorOptions();
 
   // False with the first bad field in *error.
   bool IsValid(std::string* error) const;
