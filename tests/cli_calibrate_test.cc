@@ -17,13 +17,12 @@ namespace hsd {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::Quote;
 using testing::ReadFile;
 using testing::RunHsd;
 using testing::SourcePath;
 using testing::TempDir;
 using testing::WriteFile;
-
-std::string Quote(const std::string& s) { return "'" + s + "'"; }
 
 // Sets an environment variable for the scope (hsd inherits it).
 class ScopedEnv {

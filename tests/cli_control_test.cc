@@ -12,13 +12,12 @@
 namespace hsd {
 namespace {
 
+using testing::Quote;
 using testing::ReadFile;
 using testing::RunHsd;
 using testing::SourcePath;
 using testing::TempDir;
 using testing::WriteFile;
-
-std::string Quote(const std::string& s) { return "'" + s + "'"; }
 
 int CountOf(const std::string& text, const std::string& what) {
   int n = 0;

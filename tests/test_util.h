@@ -37,6 +37,9 @@ struct CommandResult {
 // captures its exit code and both output streams.
 CommandResult RunHsd(const std::string& args);
 
+// path in single quotes, for the shell-syntax argument string of RunHsd.
+inline std::string Quote(const std::string& path) { return "'" + path + "'"; }
+
 std::string ReadFile(const std::string& path);
 void WriteFile(const std::string& path, const std::string& content);
 
