@@ -103,59 +103,67 @@ TEST(CliSimulate, InputRunsOutputOneRowPerInputSampleByDefault) {
 // middle of the run. A soft end stop (1e6 N/m instead of 1e9, a rubber
 // bumper) and a cap-side dead volume of 0.1 ml (instead of 50 ml): at -10 V
 // the piston retracts and reaches x_p = 0 at t = 0.13517 s at 0.84 m/s with
-// 35 J of kinetic energy (100 kg). The cap oil, p1 = E ln(V0 / V1) in the
-// model, can take at most E V01 = 172e6 Pa * 1e-7 m^3 = 17 J, the stop's
-// damper about c v dx = 1e5 * 0.84 * 8e-5 = 7 J over the 80 um of dead
-// volume and its spring nothing worth naming: the piston crushes the cap
-// chamber. Past x_p = -V01 / A1 = -80 um the volume V1 = V01 + A1 x_p is
-// negative, dp1/dt = E / V1 (...) changes sign, and p1 runs away to about
-// -1.9e10 Pa within 0.2 ms while the piston accelerates into the stop;
-// CVODES' steps shrink until it gives up with CV_TOO_MUCH_WORK.
+// 35 J of kinetic energy (100 kg). The cap oil can take at most about
+// E V01 = 172e6 Pa * 1e-7 m^3 = 17 J, the stop's damper about
+// c v dx = 1e5 * 0.84 * 8e-5 = 7 J over the 80 um of dead volume, and its
+// spring nothing worth naming: the piston crushes the cap chamber towards
+// x_p = -V01 / A1 = -79.6 um, where V1 = V01 + A1 x_p is zero. The model
+// means nothing there (a negative volume flips the sign of dp1/dt; before
+// the simulator refused such states, the 1e-9 case below "succeeded" with
+// x_p = -21.6 m and p1 = -1.8e10 Pa), so the right-hand side refuses a
+// non-positive volume, p1 rises without bound as V1 shrinks, CVODES' steps
+// shrink until it gives up, and the message says why.
 const char kCrushedChamber[] =
     "--signal step:amplitude=-10,start=0.05 --set "
-    "cylinder.dead_volume_1=1e-7 --set cylinder.stop_stiffness=1e6";
+    "cylinder.stop_stiffness=1e6 --set cylinder.dead_volume_1=";
 
 TEST(CliSimulateSolverFailure, CrushedChamberFailsMidRunNamingTimeAndFlag) {
   TempDir dir;
-  // The run up to just before the failure succeeds and shows the mechanism:
-  // at 0.1355 s the piston is past -V01 / A1 = -7.96e-5 m and p1 far below
-  // any physical pressure (a vacuum is -1e5 Pa).
+  // The run up to the contact succeeds: the failure is mid-run.
   const std::string before = dir.File("before.csv");
   auto r = RunHsd(std::string("simulate ") + kCrushedChamber +
-                  " --duration 0.1355 --rate 100000 --out " + before);
+                  "1e-7 --duration 0.135 --out " + before);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   std::string header;
   const auto rows = ReadCsv(before, &header);
   ASSERT_EQ(header, "t,u,x_p,v_p,a_p,p1,p2,x_s,v_s");
-  EXPECT_LT(rows.back()[2], -1e-7 / 1.256e-3);
-  EXPECT_LT(rows.back()[5], -1e9);
-  EXPECT_NE(r.err.find("piston touched an end stop first at t = 0.1351"),
-            std::string::npos)
-      << r.err;
+  EXPECT_GT(rows.back()[2], 0.0);
 
-  // The whole run: exit code 1 (the run failed), one line naming the time
-  // and the flag, no output, and an existing output keeps its bytes.
+  // The whole run: exit code 1 (the run failed), one line naming the time,
+  // the flag and the crushed chamber, no output, and an existing output
+  // keeps its bytes. Both dead volumes fail; 1e-9 used to return numbers.
   const std::string out = dir.File("sim.csv");
-  for (const bool existing : {false, true}) {
-    if (existing) WriteFile(out, "previous content\n");
-    r = RunHsd(std::string("simulate ") + kCrushedChamber +
-               " --duration 1 --out " + out);
-    EXPECT_EQ(r.exit_code, 1) << r.err;
-    const std::string prefix = "hsd simulate: error: CVODES failed at t = ";
-    ASSERT_EQ(r.err.rfind(prefix, 0), 0u) << r.err;
-    std::size_t end = 0;
-    const double t = std::stod(r.err.substr(prefix.size()), &end);
-    // After the contact at 0.13517 s, and within 2 ms of it: the volume
-    // reaches zero 0.1 ms after the contact and p1 runs away at once.
-    EXPECT_GT(t, 0.13517) << r.err;
-    EXPECT_LT(t, 0.1372) << r.err;
-    EXPECT_EQ(r.err.substr(prefix.size() + end, 24), " s with CV_TOO_MUCH_WORK")
-        << r.err;
-    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-    if (existing) {
-      EXPECT_EQ(ReadFile(out), "previous content\n");
-    } else {
-      EXPECT_FALSE(std::filesystem::exists(out));
+  for (const char* v01 : {"1e-7", "1e-9"}) {
+    for (const bool existing : {false, true}) {
+      if (existing) {
+        WriteFile(out, "previous content\n");
+      } else {
+        std::filesystem::remove(out);
+      }
+      r = RunHsd(std::string("simulate ") + kCrushedChamber + v01 +
+                 " --duration 1 --out " + out);
+      EXPECT_EQ(r.exit_code, 1) << r.err;
+      const std::string prefix = "hsd simulate: error: CVODES failed at t = ";
+      ASSERT_EQ(r.err.rfind(prefix, 0), 0u) << r.err;
+      std::size_t end = 0;
+      const double t = std::stod(r.err.substr(prefix.size()), &end);
+      // After the contact at 0.13517 s, and within 2 ms of it: the chamber
+      // is crushed in well under a millisecond.
+      EXPECT_GT(t, 0.13517) << r.err;
+      EXPECT_LT(t, 0.1372) << r.err;
+      EXPECT_EQ(r.err.substr(prefix.size() + end, 8), " s with ") << r.err;
+      EXPECT_NE(r.err.find("the cap-side chamber "), std::string::npos)
+          << r.err;
+      EXPECT_NE(r.err.find("cylinder.stop_stiffness or the dead volume is too "
+                           "small for this run"),
+                std::string::npos)
+          << r.err;
+      EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+      if (existing) {
+        EXPECT_EQ(ReadFile(out), "previous content\n");
+      } else {
+        EXPECT_FALSE(std::filesystem::exists(out));
+      }
     }
   }
   // No temporary file is left behind.

@@ -22,6 +22,73 @@ std::string Num(double v) {
   return buf;
 }
 
+// The piston positions at which a chamber volume, V1 = V01 + A1 x_p or
+// V2 = V02 + A2 (L - x_p), reaches zero. Beyond them the model means
+// nothing (a negative volume flips the sign of dp/dt, and the pressure runs
+// away or, worse, settles at a finite wrong value), so the right-hand side
+// refuses such states and a run that is driven there fails with a reason
+// instead of returning numbers.
+class ChamberLimits {
+ public:
+  explicit ChamberLimits(const Parameters& p)
+      : v01_(p[Param::kDeadVolume1]),
+        v02_(p[Param::kDeadVolume2]),
+        a1_(p[Param::kPistonArea]),
+        a2_(p[Param::kAreaRatio] * p[Param::kPistonArea]),
+        stroke_(p[Param::kStroke]),
+        supply_(p[Param::kSupplyPressure]),
+        lo_(-p[Param::kDeadVolume1] / p[Param::kPistonArea]),
+        hi_(p[Param::kStroke] +
+            p[Param::kDeadVolume2] /
+                (p[Param::kAreaRatio] * p[Param::kPistonArea])) {}
+
+  // Empty when x_p leaves both chambers a positive volume.
+  bool Inside(double xp) const { return xp > lo_ && xp < hi_; }
+  std::string Why(double xp) const {
+    const bool cap = xp <= lo_;
+    return std::string(cap ? "the cap-side chamber volume V1 = V01 + A1 x_p"
+                           : "the rod-side chamber volume V2 = V02 + A2 (L - "
+                             "x_p)") +
+           " is not positive at x_p = " + Num(xp) + " m (limit " +
+           Num(cap ? lo_ : hi_) +
+           " m): the load has crushed the oil column through the end stop; "
+           "cylinder.stop_stiffness or the dead volume is too small for this "
+           "run";
+  }
+
+  // What the last good state [x_p, v_p, p1, p2, ...] says about a failure
+  // that the right-hand side did not refuse: a chamber squeezed to a
+  // sliver of its dead volume, or a pressure far outside the supply range,
+  // is the model leaving its validity; empty when neither.
+  std::string Diagnose(const double* x) const {
+    const double v1 = v01_ + a1_ * x[kXp];
+    const double v2 = v02_ + a2_ * (stroke_ - x[kXp]);
+    std::string why;
+    if (v1 < 0.01 * v01_ || v2 < 0.01 * v02_) {
+      const bool cap = v1 < 0.01 * v01_;
+      why = std::string(cap ? "the cap-side chamber is squeezed to V1 = "
+                            : "the rod-side chamber is squeezed to V2 = ") +
+            Num(cap ? v1 : v2) +
+            " m^3 (below 1 % of its dead volume) at x_p = " + Num(x[kXp]) +
+            " m: the load drives the piston through the end stop; "
+            "cylinder.stop_stiffness or the dead volume is too small for this "
+            "run";
+    }
+    for (const int i : {kP1, kP2}) {
+      if (std::abs(x[i]) > 100 * supply_) {
+        why += std::string(why.empty() ? "" : "; ") + (i == kP1 ? "p1" : "p2") +
+               " = " + Num(x[i]) + " Pa, over 100 times the supply pressure";
+        break;
+      }
+    }
+    return why.empty() ? "" : ": " + why;
+  }
+
+ private:
+  double v01_, v02_, a1_, a2_, stroke_, supply_;
+  double lo_, hi_;
+};
+
 }  // namespace
 
 bool SimulatorOptions::IsValid(std::string* error) const {
@@ -125,6 +192,7 @@ class HeldInputIntegrator {
   HeldInputIntegrator(const Parameters& params, const SimulatorOptions& o)
       : params_(params),
         options_(o),
+        limits_(params),
         spool_(params),
         y_(kN, ctx_.get()),
         atol_(kN, ctx_.get()),
@@ -179,6 +247,7 @@ class HeldInputIntegrator {
     while (t_now < t1) {
       realtype t_ret = t_now;
       last_error_.clear();
+      chamber_note_.clear();
       const int flag = CVode(m, t1, y_.get(), &t_ret, CV_NORMAL);
       if (flag < 0) {
         fresh_ = false;
@@ -189,7 +258,9 @@ class HeldInputIntegrator {
         s->t_end = t_fail;
         s->message = "CVODES failed at t = " + Num(t_fail) + " s with " +
                      sundials::FlagName(flag) +
-                     (last_error_.empty() ? "" : " (" + last_error_ + ")");
+                     (last_error_.empty() ? "" : " (" + last_error_ + ")") +
+                     (chamber_note_.empty() ? limits_.Diagnose(y_.data())
+                                            : ": " + chamber_note_);
         return Finish(before, s);
       }
       t_now = t_ret;
@@ -267,6 +338,10 @@ class HeldInputIntegrator {
     auto* self = static_cast<HeldInputIntegrator*>(data);
     double x[kNumStates], dx[kNumStates];
     self->FullState(t, NV_DATA_S(yv), x);
+    if (!self->limits_.Inside(x[kXp])) {
+      self->chamber_note_ = self->limits_.Why(x[kXp]);
+      return 1;  // recoverable: a smaller step may stay inside
+    }
     DriveModel::Derivatives<double>(self->params_.values(), x, self->input_.u,
                                     self->input_.force, dx, nullptr);
     double* out = NV_DATA_S(ydot);
@@ -310,6 +385,7 @@ class HeldInputIntegrator {
 
   const Parameters& params_;
   SimulatorOptions options_;
+  ChamberLimits limits_;
   ExactSpool spool_;
   sundials::Context ctx_;
   sundials::Vector y_;
@@ -324,11 +400,13 @@ class HeldInputIntegrator {
   double t_hold_ = 0;
   Counters base_;
   std::string last_error_;
+  std::string chamber_note_;  // why the right-hand side refused a state
 };
 
 struct Simulator::Impl {
   Parameters params;
   SimulatorOptions options;
+  ChamberLimits limits;
   sundials::Context ctx;
   sundials::Vector y;
   sundials::Vector atol;
@@ -350,6 +428,7 @@ struct Simulator::Impl {
   mutable DriveInput cached_input;
   double t_current = 0;
   std::string last_error;
+  std::string chamber_note;  // why the right-hand side refused a state
 
   // Counters of completed (re-initialised) integration pieces.
   long steps = 0, rhs_evals = 0, jac_evals = 0, err_fails = 0;
@@ -358,6 +437,7 @@ struct Simulator::Impl {
   Impl(const Parameters& p, const SimulatorOptions& o)
       : params(p),
         options(o),
+        limits(p),
         y(kNumStates, ctx.get()),
         atol(kNumStates, ctx.get()),
         jac_matrix(kNumStates, ctx.get()),
@@ -434,6 +514,10 @@ struct Simulator::Impl {
     const double* y = NV_DATA_S(yv);
     for (int i = 0; i < kNumStates; ++i) x[i] = y[i];
     double* dx = NV_DATA_S(ydot);
+    if (!self->limits.Inside(x[kXp])) {
+      self->chamber_note = self->limits.Why(x[kXp]);
+      return 1;  // recoverable: a smaller step may stay inside
+    }
     const DriveInput in = self->InputAt(t);
     if (self->options.ideal_spool) self->ApplyIdealSpool(in, x);
     DriveModel::Derivatives<double>(self->params.values(), x, in.u, in.force,
@@ -531,7 +615,9 @@ struct Simulator::Impl {
       s->t_end = t_fail;
       s->message = "CVODES failed at t = " + Num(t_fail) + " s with " +
                    sundials::FlagName(flag) +
-                   (last_error.empty() ? "" : " (" + last_error + ")");
+                   (last_error.empty() ? "" : " (" + last_error + ")") +
+                   (chamber_note.empty() ? limits.Diagnose(y.data())
+                                         : ": " + chamber_note);
       return false;
     }
     if (flag == CV_ROOT_RETURN) {
@@ -559,6 +645,7 @@ struct Simulator::Impl {
     while (t_current < t_target) {
       realtype t_ret = t_current;
       last_error.clear();
+      chamber_note.clear();
       const int flag = CVode(mem.get(), t_target, y.get(), &t_ret, CV_NORMAL);
       if (!HandleFlag(flag, t_ret, s)) return false;
       t_current = t_ret;
@@ -585,6 +672,7 @@ struct Simulator::Impl {
       }
       realtype t_ret = t_internal;
       last_error.clear();
+      chamber_note.clear();
       const int flag = CVode(m, t_out, y.get(), &t_ret, CV_ONE_STEP);
       if (!HandleFlag(flag, t_ret, s)) return false;
       CVodeGetCurrentTime(m, &t_internal);
