@@ -1,9 +1,9 @@
 // hsd calibrate: the main job in one command. identify on a training log,
 // compare nominal and calibrated on a validation log, tune the controller
-// on both models, verify both designs in closed loop on the calibrated
-// model (and on a true plant when given), draw the pictures and print a
-// summary. Each stage writes its outputs atomically into the output folder
-// before the next starts, so a failing stage leaves the earlier ones.
+// on both models, verify both designs in closed loop on the nominal and the
+// calibrated model (and on a true plant when given), draw the pictures and
+// print a summary. Each stage writes its outputs atomically into the output
+// folder before the next starts, so a failing stage leaves the earlier ones.
 //
 // This file only sequences library calls and writes their results; the
 // numerics live in identify/ and controller/.
@@ -805,8 +805,9 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands) {
       "calibrate",
       "The main job in one command: identify the drive on --data, compare "
       "nominal and calibrated on --validate, tune the controller on both "
-      "models, verify both designs in closed loop on the calibrated model "
-      "(and on --truth), draw the pictures and print a summary. --out DIR "
+      "models, verify both designs in closed loop on the nominal and the "
+      "calibrated model (and on --truth), draw the pictures and print a "
+      "summary. --out DIR "
       "receives calibrated.toml, gains.toml (tuned on the calibrated model), "
       "gains_nominal.toml, report.json, compare.csv, closed_loop.*.csv, "
       "summary.txt and the PNGs; a failing stage is named and leaves the "
