@@ -854,8 +854,10 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands) {
       "HSD_PYTHON); without Python or matplotlib they are skipped with a "
       "message.\n" +
       RequirementsHelp() +
-      "\nExit codes: 0 ok, 1 a stage's solver did not succeed, 2 bad input "
-      "(including a bad --validate log, found in the compare stage).\n");
+      "\nExit codes: 0 ok (also when a design misses the requirements: "
+      "that is a finding, shown as MISSED in the summary, not a failure), 1 "
+      "a stage's solver did not succeed, 2 bad input (including a bad "
+      "--validate log, found in the compare stage).\n");
   commands->entries.emplace_back(sub, [o] { return Calibration(*o).Run(); });
 }
 
