@@ -629,7 +629,7 @@ std::string Calibration::SummaryText() const {
      << ToString(identify_.termination) << " after " << identify_.iterations
      << " iterations, " << Sig(identify_.wall_time, 3) << " s\n";
   os << "  " << Pad("parameter", 28) << Pad("unit", 12) << Pad("nominal", 11)
-     << Pad("calibrated", 11) << Pad("95 % interval", 24);
+     << Pad("calibrated", 11) << Pad("95 % interval", 26);
   if (truth_) os << Pad("truth", 11) << "in interval";
   os << "\n";
   for (const ParameterEstimate& e : identify_.estimates) {
@@ -637,10 +637,9 @@ std::string Calibration::SummaryText() const {
     os << "  " << Pad(std::string(spec.key), 28)
        << Pad(std::string(spec.unit), 12) << Pad(Sig(nominal_[e.param]), 11)
        << Pad(Sig(e.estimate), 11)
-       << Pad(e.identifiable
-                  ? "[" + Sig(e.lower95) + ", " + Sig(e.upper95) + "]"
-                  : "not determined",
-              24);
+       << Pad("[" + Sig(e.lower95) + ", " + Sig(e.upper95) + "]" +
+                  (e.identifiable ? "" : " *"),
+              26);
     if (truth_) {
       const double t = (*truth_)[e.param];
       os << Pad(Sig(t), 11)
@@ -648,9 +647,13 @@ std::string Calibration::SummaryText() const {
     }
     os << "\n";
   }
-  if (!identify_.warnings.empty()) {
-    os << "  (" << identify_.warnings.size()
-       << " identifiability warning(s) above)\n";
+  bool undetermined = false;
+  for (const ParameterEstimate& e : identify_.estimates) {
+    undetermined = undetermined || !e.identifiable;
+  }
+  if (undetermined) {
+    os << "  * not determined by this log (named in a warning on stderr, "
+          "with the excitation that would help)\n";
   }
 
   if (compare_.runs.size() == 2) {

@@ -95,6 +95,50 @@ TEST(Identify, NoisyWornRigLogGivesEstimatesWithinTheirUncertainty) {
   for (int i = 0; i < 8; ++i) EXPECT_DOUBLE_EQ(s.correlation[i][i], 1.0);
 }
 
+// Rig loggers lose rows. The input over a gap is unknown, so segments must
+// not span one (measured before they were cut at gaps: 0.5 % of rows lost
+// put bulk modulus and viscous friction 5 and 9 std off the truth, with a
+// reduced chi-square of 1.0 that hid it). Rows go singly, in pairs, and so
+// that one sample stands alone between two gaps.
+TEST(Identify, LogWithLostRowsGivesEstimatesWithinTheirUncertainty) {
+  const Parameters truth = WornRigTruth();
+  testing::TestLogOptions lo;
+  lo.duration = 4.0;
+  Log full = MakeClosedLoopLog(truth, lo);
+  testing::AddNoise(&full, kSigmaX, kSigmaP, 7);
+  std::vector<bool> keep(static_cast<std::size_t>(full.num_rows), true);
+  for (int k = 37; k < full.num_rows - 3; k += 97) {
+    keep[static_cast<std::size_t>(k)] = false;
+    if (k % 3 == 0) keep[static_cast<std::size_t>(k + 1)] = false;
+    if (k % 3 == 1) keep[static_cast<std::size_t>(k + 2)] = false;
+  }
+  Log log = full;
+  int lost = 0;
+  for (LogChannel& ch : log.channels) {
+    if (!ch.present) continue;
+    std::vector<double> kept;
+    for (std::size_t k = 0; k < ch.values.size(); ++k) {
+      if (keep[k]) kept.push_back(ch.values[k]);
+    }
+    ch.values = kept;
+  }
+  for (const bool k : keep) lost += !k;
+  log.num_rows -= lost;
+  log.lines.resize(static_cast<std::size_t>(log.num_rows));
+  ASSERT_GT(lost, 50);
+
+  const IdentifySummary s = Identify(Parameters(), log, IdentifyOptions());
+  ASSERT_TRUE(s.ok()) << s.message;
+  // Each gap closes a segment early: more segments than the 40 of 4 s.
+  EXPECT_GT(s.num_segments, 40);
+  EXPECT_NEAR(s.reduced_chi2, 1.0, 0.1);
+  for (const ParameterEstimate& e : s.estimates) {
+    ASSERT_TRUE(std::isfinite(e.std)) << Spec(e.param).key;
+    EXPECT_LT(std::abs(e.estimate - truth[e.param]), 3 * e.std)
+        << Spec(e.param).key;
+  }
+}
+
 TEST(Identify, NinetyFivePercentIntervalsCoverTheTruth) {
   // One noise-free run, 20 noise draws, each fit warm-started at the truth.
   const Parameters truth = WornRigTruth();

@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
+#include <memory>
 #include <stdexcept>
 
 #include "hsd/identify/identify.h"
@@ -60,6 +62,40 @@ double EstimateNoiseSigma(const std::vector<double>& y) {
   return std::sqrt(ss / static_cast<double>(d.size()) / 20.0);
 }
 
+namespace {
+
+// A sample interval longer than this many median intervals is a gap (rows
+// lost by the logger).
+constexpr double kGapFactor = 1.5;
+
+// The logged input with the rows lost in each gap put back by linear
+// interpolation at the regular sample times: the true input there is
+// unknown, and holding the last value over the whole gap is a worse guess
+// (in closed loop u moves every sample). Only the spool sees u.
+std::unique_ptr<SampledSignal> GapFilledInput(const std::vector<double>& t,
+                                              const std::vector<double>& u,
+                                              double dt, double gap) {
+  std::vector<double> tt, uu;
+  tt.reserve(t.size());
+  uu.reserve(t.size());
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    if (k > 0 && t[k] - t[k - 1] > gap) {
+      const double span = t[k] - t[k - 1];
+      const int missing = static_cast<int>(std::lround(span / dt)) - 1;
+      for (int i = 1; i <= missing; ++i) {
+        const double f = static_cast<double>(i) / (missing + 1);
+        tt.push_back(t[k - 1] + f * span);
+        uu.push_back(u[k - 1] + f * (u[k] - u[k - 1]));
+      }
+    }
+    tt.push_back(t[k]);
+    uu.push_back(u[k]);
+  }
+  return std::make_unique<SampledSignal>(tt, uu);
+}
+
+}  // namespace
+
 struct ShootingProblem::Impl {
   Parameters start;
   std::vector<FreeParameter> free;
@@ -70,6 +106,12 @@ struct ShootingProblem::Impl {
   std::vector<std::vector<double>> y;    // per channel of `channels`
   std::vector<double> x_p, p1, p2, v_p;  // v_p empty when not logged
   std::vector<std::pair<int, int>> segments;
+  // Per segment: does it end where the next one starts (a continuity
+  // residual joins them)? Not at a gap in the log, nor for the last one.
+  std::vector<bool> joined;
+  // Per sample: does a segment cover it? Samples of runs too short for a
+  // segment (between two gaps) are not fitted.
+  std::vector<bool> covered;
   int max_intervals = 0;
   int num_residuals = 0;
   int num_finite_residuals = 0;
@@ -160,13 +202,44 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
         Num(options.segment_length) +
         " s; give a longer log or a shorter segment length");
   }
-  const int m = (n - 1) / per_segment;
-  for (int j = 0; j < m; ++j) {
-    const int k0 = j * per_segment;
-    const int k1 = j == m - 1 ? n - 1 : k0 + per_segment;
-    im.segments.emplace_back(k0, k1);
-    im.max_intervals = std::max(im.max_intervals, k1 - k0);
+  // Rig logs lose rows. The input over a gap is unknown, so no segment
+  // spans one: each run of regular samples is cut into its own segments,
+  // and the two segments beside a gap are not joined by a continuity
+  // residual (measured: 0.5 % of rows dropped at random from a 26 s log put
+  // five parameters 4 to 17 std off the truth when segments spanned the
+  // gaps). The free run of Compare (single_segment) must cross them.
+  const double gap = kGapFactor * dt;
+  std::vector<std::pair<int, int>> runs;
+  int r0 = 0;
+  for (int k = 1; k < n; ++k) {
+    if (!single_segment && t[k] - t[k - 1] > gap) {
+      runs.emplace_back(r0, k - 1);
+      r0 = k;
+    }
   }
+  runs.emplace_back(r0, n - 1);
+  im.covered.assign(static_cast<std::size_t>(n), false);
+  for (const auto& [a, b] : runs) {
+    const int intervals = b - a;
+    if (intervals < 2) continue;  // not enough for a segment
+    const int pieces = std::max(1, intervals / per_segment);
+    for (int i = 0; i < pieces; ++i) {
+      const int k0 = a + i * per_segment;
+      const int k1 = i == pieces - 1 ? b : k0 + per_segment;
+      im.segments.emplace_back(k0, k1);
+      im.joined.push_back(i < pieces - 1);
+      im.max_intervals = std::max(im.max_intervals, k1 - k0);
+      for (int k = k0; k <= k1; ++k) {
+        im.covered[static_cast<std::size_t>(k)] = true;
+      }
+    }
+  }
+  if (im.segments.empty()) {
+    throw std::invalid_argument(
+        "the log has no run of 3 regular samples between its gaps; "
+        "identification needs stretches without missing rows");
+  }
+  const int m = static_cast<int>(im.segments.size());
   // The velocity scale of the continuity defects: one noise level of x_p
   // over one segment.
   const double segment_duration =
@@ -220,7 +293,7 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
   // when there is one, else from the parameter file's initial spool state.
   internal_identify::HydraulicLog& h = im.hlog;
   h.t = t;
-  h.u = std::make_unique<SampledSignal>(t, log.get(Channel::kU));
+  h.u = GapFilledInput(t, log.get(Channel::kU), dt, gap);
   SpoolState s0{start[Param::kInitialSpoolPosition],
                 start[Param::kInitialSpoolVelocity]};
   if (log.has(Channel::kXs) && std::isfinite(log.get(Channel::kXs)[0])) {
@@ -243,13 +316,19 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
   for (int k = 0; k < n; ++k) {
     im.layout.spool_x[static_cast<std::size_t>(k)] = h.spool->At(t[k]).x;
   }
+  int joints = 0;
   for (int j = 0; j < m; ++j) {
     im.num_residuals += internal_identify::SegmentCost::NumResiduals(
-        im.layout, im.segments[j].first, im.segments[j].second, j == m - 1);
+        im.layout, im.segments[j].first, im.segments[j].second,
+        !im.joined[static_cast<std::size_t>(j)]);
+    joints += im.joined[static_cast<std::size_t>(j)];
   }
-  im.num_finite_residuals = kNumHydraulic * (m - 1);
+  im.num_finite_residuals = kNumHydraulic * joints;
   for (const auto& yc : im.y) {
-    for (const double v : yc) im.num_finite_residuals += std::isfinite(v);
+    for (int k = 0; k < n; ++k) {
+      im.num_finite_residuals += im.covered[static_cast<std::size_t>(k)] &&
+                                 std::isfinite(yc[static_cast<std::size_t>(k)]);
+    }
   }
 }
 
@@ -331,7 +410,9 @@ void ShootingProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
   const int nt = num_theta();
   for (int j = 0; j < m; ++j) {
     const auto [k0, k1] = im.segments[static_cast<std::size_t>(j)];
-    const bool last = j == m - 1;
+    // Unjoined: the segment's own last sample is fitted and there is no
+    // continuity residual (at a gap, and at the end of the log).
+    const bool last = !im.joined[static_cast<std::size_t>(j)];
     auto segment = std::make_unique<internal_identify::SegmentCost>(
         im.hlog, im.layout, k0, k1, last, counters);
     std::unique_ptr<ceres::CostFunction> cost;
@@ -378,7 +459,9 @@ bool ShootingProblem::Simulate(const double* theta, const double* states,
   const Impl& im = *impl_;
   internal_identify::SegmentIntegrator integrator(
       im.hlog, im.layout.state_scale, im.layout.tolerances, im.max_intervals);
-  x->assign(im.hlog.t.size(), {});
+  // Samples no segment covers stay NaN.
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  x->assign(im.hlog.t.size(), {kNaN, kNaN, kNaN, kNaN, kNaN});
   for (int j = 0; j < num_segments(); ++j) {
     const auto [k0, k1] = im.segments[static_cast<std::size_t>(j)];
     double x0[kNumHydraulic];
@@ -413,7 +496,7 @@ bool ShootingProblem::ResidualStatistics(
     double sum = 0, sum2 = 0, ysum = 0;
     for (std::size_t k = 0; k < x.size(); ++k) {
       const double y = im.y[c][k];
-      if (!std::isfinite(y)) continue;
+      if (!std::isfinite(y) || !im.covered[k]) continue;
       const double r = x[k][static_cast<std::size_t>(s)] - y;
       ++st.samples;
       sum += r;
@@ -425,8 +508,11 @@ bool ShootingProblem::ResidualStatistics(
       const double n = static_cast<double>(st.samples);
       const double ymean = ysum / n;
       double spread = 0;
-      for (const double y : im.y[c]) {
-        if (std::isfinite(y)) spread += (y - ymean) * (y - ymean);
+      for (std::size_t k = 0; k < x.size(); ++k) {
+        const double y = im.y[c][k];
+        if (std::isfinite(y) && im.covered[k]) {
+          spread += (y - ymean) * (y - ymean);
+        }
       }
       st.mean = sum / n;
       st.rms = std::sqrt(sum2 / n);
