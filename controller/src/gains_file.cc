@@ -9,8 +9,8 @@
 #include <sstream>
 
 #include "hsd/model/atomic_file.h"
+#include "hsd/model/internal/toml_util.h"
 #include "hsd/model/param_file.h"
-#include "toml_util.h"
 
 namespace hsd {
 namespace {

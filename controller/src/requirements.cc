@@ -9,9 +9,9 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "hsd/model/internal/toml_util.h"
 #include "hsd/model/param_file.h"
 #include "hsd/model/signal_spec.h"
-#include "toml_util.h"
 
 namespace hsd {
 namespace {

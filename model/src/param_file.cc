@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "hsd/model/atomic_file.h"
+#include "hsd/model/internal/toml_util.h"
 
 namespace hsd {
 namespace {
@@ -52,17 +53,7 @@ std::string SuggestSection(std::string_view name) {
   std::vector<std::string_view> candidates = Sections();
   candidates.insert(candidates.end(), kReservedTables.begin(),
                     kReservedTables.end());
-  std::string_view best;
-  std::size_t best_d = std::numeric_limits<std::size_t>::max();
-  for (std::string_view c : candidates) {
-    const std::size_t d = EditDistance(name, c);
-    if (d < best_d) {
-      best_d = d;
-      best = c;
-    }
-  }
-  const std::size_t limit = std::max<std::size_t>(2, name.size() / 3);
-  return best_d <= limit ? std::string(best) : std::string();
+  return internal::ClosestName(name, candidates);
 }
 
 std::string Join(const std::vector<std::string_view>& items,
@@ -97,33 +88,6 @@ std::string OutOfRangeText(const ParamSpec& spec, double v) {
 std::string NonFiniteText(const ParamSpec& spec, std::string_view value) {
   return Quoted(spec.key) + " = " + std::string(value) +
          " is not a finite number";
-}
-
-// "a string", "an array": the wrong-type message reads as a sentence.
-std::string TypeName(toml::node_type t) {
-  switch (t) {
-    case toml::node_type::table:
-      return "a table";
-    case toml::node_type::array:
-      return "an array";
-    case toml::node_type::string:
-      return "a string";
-    case toml::node_type::integer:
-      return "an integer";
-    case toml::node_type::floating_point:
-      return "a floating-point number";
-    case toml::node_type::boolean:
-      return "a boolean";
-    case toml::node_type::date:
-      return "a date";
-    case toml::node_type::time:
-      return "a time";
-    case toml::node_type::date_time:
-      return "a date-time";
-    case toml::node_type::none:
-      break;
-  }
-  return "nothing";
 }
 
 // One thing the file defines at a place: a parameter value, or a top-level
@@ -263,7 +227,7 @@ class Loader {
       }
       case Entry::Kind::kSectionNotTable:
         Fail(e, Quoted(e.key) + " is a section and must be a table, not " +
-                    TypeName(e.node->type()));
+                    internal::TypeName(e.node->type()));
       case Entry::Kind::kValue:
         CheckValue(e);
         return;
@@ -280,7 +244,7 @@ class Loader {
       v = f->get();
     } else {
       Fail(e, Quoted(spec->key) + " must be a number, not " +
-                  TypeName(e.node->type()));
+                  internal::TypeName(e.node->type()));
     }
     if (!std::isfinite(v)) Fail(e, NonFiniteText(*spec, FormatNumber(v)));
     if (!InRange(*spec, v)) Fail(e, OutOfRangeText(*spec, v));

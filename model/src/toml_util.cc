@@ -1,4 +1,4 @@
-#include "toml_util.h"
+#include "hsd/model/internal/toml_util.h"
 
 #include <algorithm>
 #include <limits>

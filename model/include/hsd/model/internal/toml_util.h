@@ -1,7 +1,9 @@
-// Pieces shared by the TOML readers and writers of controller/ (req.toml,
-// gains.toml). Internal: toml++ stays out of the public headers.
-#ifndef HSD_CONTROLLER_SRC_TOML_UTIL_H_
-#define HSD_CONTROLLER_SRC_TOML_UTIL_H_
+// Pieces shared by the TOML readers of model/ (parameter files) and
+// controller/ (req.toml, gains.toml). Internal: not part of the model's
+// API, and only for code that links toml++ itself; the public headers stay
+// free of toml++.
+#ifndef HSD_MODEL_INTERNAL_TOML_UTIL_H_
+#define HSD_MODEL_INTERNAL_TOML_UTIL_H_
 
 #include <toml++/toml.h>
 
@@ -27,4 +29,4 @@ bool AsNumber(const toml::node& node, double* value);
 
 }  // namespace hsd::internal
 
-#endif  // HSD_CONTROLLER_SRC_TOML_UTIL_H_
+#endif  // HSD_MODEL_INTERNAL_TOML_UTIL_H_
