@@ -68,14 +68,7 @@ class Reader {
   explicit Reader(const std::string& file) : file_(file) {}
 
   LinearizingGains Run(std::string_view text, GainsFileInfo* info) {
-    toml::table root;
-    try {
-      root = toml::parse(text, file_);
-    } catch (const toml::parse_error& e) {
-      throw ParamFileError(file_, static_cast<int>(e.source().begin.line),
-                           static_cast<int>(e.source().begin.column), "",
-                           std::string(e.description()));
-    }
+    const toml::table root = internal::ParseTomlFile(text, file_);
     GainsFileInfo found;
     const toml::table* controller = nullptr;
     std::vector<std::pair<std::string, const toml::node*>> tops;

@@ -114,14 +114,7 @@ class Reader {
   explicit Reader(const std::string& file) : file_(file) {}
 
   Requirements Run(std::string_view text) {
-    toml::table root;
-    try {
-      root = toml::parse(text, file_);
-    } catch (const toml::parse_error& e) {
-      throw ParamFileError(file_, static_cast<int>(e.source().begin.line),
-                           static_cast<int>(e.source().begin.column), "",
-                           std::string(e.description()));
-    }
+    const toml::table root = internal::ParseTomlFile(text, file_);
     // toml++ iterates sorted by key; the first problem reported should be
     // the first in the file.
     std::vector<std::pair<std::string, const toml::node*>> items;

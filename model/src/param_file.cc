@@ -125,14 +125,7 @@ class Loader {
   explicit Loader(const std::string& file) : file_(file) {}
 
   Parameters Run(std::string_view text) {
-    toml::table root;
-    try {
-      root = toml::parse(text, file_);
-    } catch (const toml::parse_error& e) {
-      throw ParamFileError(file_, static_cast<int>(e.source().begin.line),
-                           static_cast<int>(e.source().begin.column), "",
-                           std::string(e.description()));
-    }
+    const toml::table root = internal::ParseTomlFile(text, file_);
     std::vector<Entry> entries = Collect(root);
     std::stable_sort(entries.begin(), entries.end(),
                      [](const Entry& a, const Entry& b) {

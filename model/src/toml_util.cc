@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <limits>
 
+#include "hsd/model/param_file.h"
 #include "hsd/model/parameters.h"
 
 namespace hsd::internal {
@@ -46,6 +47,16 @@ std::string TypeName(toml::node_type t) {
       break;
   }
   return "nothing";
+}
+
+toml::table ParseTomlFile(std::string_view text, const std::string& file) {
+  try {
+    return toml::parse(text, file);
+  } catch (const toml::parse_error& e) {
+    throw ParamFileError(file, static_cast<int>(e.source().begin.line),
+                         static_cast<int>(e.source().begin.column), "",
+                         std::string(e.description()));
+  }
 }
 
 int LineOf(const toml::node& node) {

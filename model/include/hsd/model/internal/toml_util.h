@@ -21,6 +21,10 @@ std::string ClosestName(std::string_view name,
 // "a string", "an array", ... for "must be a number, not a string".
 std::string TypeName(toml::node_type type);
 
+// The parsed text; a syntax error throws ParamFileError naming file, line
+// and column, as every reader reports it.
+toml::table ParseTomlFile(std::string_view text, const std::string& file);
+
 // 1-based line of a node, 0 when toml++ does not know it.
 int LineOf(const toml::node& node);
 
