@@ -82,8 +82,8 @@ std::string Relative(const std::filesystem::path& p) {
 }
 
 int LineOf(const std::string& text, std::size_t pos) {
-  return 1 + static_cast<int>(std::count(text.begin(), text.begin() + pos,
-                                         '\n'));
+  return 1 +
+         static_cast<int>(std::count(text.begin(), text.begin() + pos, '\n'));
 }
 
 // "2" for every "## 2. Title" heading and "2.7" for every "### 2.7 Title".
@@ -105,8 +105,8 @@ TEST(ModelDoc, HasTheEightSectionsTheSourcesCite) {
   const std::set<std::string> sections =
       Sections(testing::ReadFile(testing::SourcePath("docs/model.md")));
   for (const char* n : {"1", "2", "3", "4", "5", "6", "7", "8"}) {
-    EXPECT_TRUE(sections.count(n) == 1) << "docs/model.md has no '## " << n
-                                        << ". ...' heading";
+    EXPECT_TRUE(sections.count(n) == 1)
+        << "docs/model.md has no '## " << n << ". ...' heading";
   }
 }
 
@@ -146,13 +146,13 @@ TEST(ModelDoc, NoSourceCitesTheOldSpecName) {
     const std::string text = testing::ReadFile(path.string());
     for (auto pos = text.find(old_name); pos != std::string::npos;
          pos = text.find(old_name, pos + 1)) {
-      found += "\n  " + Relative(path) + ":" +
-               std::to_string(LineOf(text, pos));
+      found +=
+          "\n  " + Relative(path) + ":" + std::to_string(LineOf(text, pos));
     }
   }
   EXPECT_TRUE(found.empty())
-      << old_name << " is not in the repository; cite docs/model.md instead:"
-      << found;
+      << old_name
+      << " is not in the repository; cite docs/model.md instead:" << found;
 }
 
 }  // namespace
