@@ -42,21 +42,17 @@ double Uniform(std::mt19937_64& rng) {
 
 std::unique_ptr<SpecSignal> BuildConstant(const BuildInput& in) {
   const double value = in["value"];
-  return std::make_unique<SpecSignal>(
-      in.name(), FunctionSignal([value](double) { return value; }), value,
-      value);
+  return MakeSignal(
+      in, [value](double) { return value; }, {}, value, value);
 }
 
 std::unique_ptr<SpecSignal> BuildStep(const BuildInput& in) {
   const double amplitude = in["amplitude"];
   const double start = in["start"];
   const double offset = in["offset"];
-  return std::make_unique<SpecSignal>(
-      in.name(),
-      FunctionSignal(
-          [=](double t) { return t >= start ? offset + amplitude : offset; },
-          {start}),
-      std::min(offset, offset + amplitude),
+  return MakeSignal(
+      in, [=](double t) { return t >= start ? offset + amplitude : offset; },
+      {start}, std::min(offset, offset + amplitude),
       std::max(offset, offset + amplitude));
 }
 
@@ -68,34 +64,28 @@ std::unique_ptr<SpecSignal> BuildSine(const BuildInput& in) {
   const double start = in["start"];
   // The value jumps at start unless sin(phase) = 0, and the slope always
   // does: the integrator must restart there.
-  return std::make_unique<SpecSignal>(
-      in.name(),
-      FunctionSignal(
-          [=](double t) {
-            if (t < start) return offset;
-            return offset + amplitude * std::sin(omega * (t - start) + phase);
-          },
-          {start}),
-      offset - std::abs(amplitude), offset + std::abs(amplitude));
+  return MakeSignal(
+      in,
+      [=](double t) {
+        if (t < start) return offset;
+        return offset + amplitude * std::sin(omega * (t - start) + phase);
+      },
+      {start}, offset - std::abs(amplitude), offset + std::abs(amplitude));
 }
 
 std::unique_ptr<SpecSignal> BuildSquare(const BuildInput& in) {
   const double amplitude = in["amplitude"];
   const double offset = in["offset"];
   const Lattice edges{in["start"], 0.0, 0.5 / in["frequency"]};
-  std::vector<double> breaks;
-  edges.AppendBreaks(in, &breaks);
-  return std::make_unique<SpecSignal>(
-      in.name(),
-      FunctionSignal(
-          [=](double t) {
-            const double k = edges.Index(t);
-            if (k < 0) return offset;
-            return std::fmod(k, 2.0) == 0 ? offset + amplitude
-                                          : offset - amplitude;
-          },
-          std::move(breaks)),
-      offset - std::abs(amplitude), offset + std::abs(amplitude));
+  return MakeSignal(
+      in,
+      [=](double t) {
+        const double k = edges.Index(t);
+        if (k < 0) return offset;
+        return std::fmod(k, 2.0) == 0 ? offset + amplitude : offset - amplitude;
+      },
+      edges.Breaks(in), offset - std::abs(amplitude),
+      offset + std::abs(amplitude));
 }
 
 std::unique_ptr<SpecSignal> BuildChirp(const BuildInput& in) {
@@ -113,19 +103,17 @@ std::unique_ptr<SpecSignal> BuildChirp(const BuildInput& in) {
   // The frequency f0 + (f1 - f0) tau / sweep integrates to the phase below;
   // after the sweep the frequency stays at f1 so that a run longer than
   // the context says does not sweep on past f1.
-  return std::make_unique<SpecSignal>(
-      in.name(),
-      FunctionSignal(
-          [=](double t) {
-            const double tau = t - start;
-            if (tau < 0) return offset;
-            const double cycles =
-                tau <= sweep ? f0 * tau + 0.5 * (f1 - f0) * tau * tau / sweep
-                             : 0.5 * (f0 + f1) * sweep + f1 * (tau - sweep);
-            return offset + amplitude * std::sin(kTwoPi * cycles);
-          },
-          {start}),
-      offset - std::abs(amplitude), offset + std::abs(amplitude));
+  return MakeSignal(
+      in,
+      [=](double t) {
+        const double tau = t - start;
+        if (tau < 0) return offset;
+        const double cycles =
+            tau <= sweep ? f0 * tau + 0.5 * (f1 - f0) * tau * tau / sweep
+                         : 0.5 * (f0 + f1) * sweep + f1 * (tau - sweep);
+        return offset + amplitude * std::sin(kTwoPi * cycles);
+      },
+      {start}, offset - std::abs(amplitude), offset + std::abs(amplitude));
 }
 
 std::unique_ptr<SpecSignal> BuildRamp(const BuildInput& in) {
@@ -134,21 +122,17 @@ std::unique_ptr<SpecSignal> BuildRamp(const BuildInput& in) {
   const double offset = in["offset"];
   // Each At(k) is a jump back to offset (At(0) = start only a kink).
   const Lattice jumps{in["start"], 0.0, period};
-  std::vector<double> breaks;
-  jumps.AppendBreaks(in, &breaks);
-  return std::make_unique<SpecSignal>(
-      in.name(),
-      FunctionSignal(
-          [=](double t) {
-            const double k = jumps.Index(t);
-            if (k < 0) return offset;
-            // Rounding may put (t - At(k)) / period a hair above 1.
-            const double fraction =
-                std::clamp((t - jumps.At(k)) / period, 0.0, 1.0);
-            return offset + amplitude * fraction;
-          },
-          std::move(breaks)),
-      std::min(offset, offset + amplitude),
+  return MakeSignal(
+      in,
+      [=](double t) {
+        const double k = jumps.Index(t);
+        if (k < 0) return offset;
+        // Rounding may put (t - At(k)) / period a hair above 1.
+        const double fraction =
+            std::clamp((t - jumps.At(k)) / period, 0.0, 1.0);
+        return offset + amplitude * fraction;
+      },
+      jumps.Breaks(in), std::min(offset, offset + amplitude),
       std::max(offset, offset + amplitude));
 }
 
@@ -161,26 +145,24 @@ std::unique_ptr<SpecSignal> BuildTriangle(const BuildInput& in) {
   // the integrator restarts there rather than step across the kink.
   std::vector<double> breaks = {start};
   Lattice{start, 0.5, 0.5 * period}.AppendBreaks(in, &breaks);
-  return std::make_unique<SpecSignal>(
-      in.name(),
-      FunctionSignal(
-          [=](double t) {
-            if (t < start) return offset;
-            const double cycles = (t - start) / period;
-            const double p = cycles - std::floor(cycles);  // in [0, 1)
-            const double shape =
-                p < 0.25 ? 4 * p : (p < 0.75 ? 2 - 4 * p : 4 * p - 4);
-            return offset + amplitude * shape;
-          },
-          std::move(breaks)),
-      offset - std::abs(amplitude), offset + std::abs(amplitude));
+  return MakeSignal(
+      in,
+      [=](double t) {
+        if (t < start) return offset;
+        const double cycles = (t - start) / period;
+        const double p = cycles - std::floor(cycles);  // in [0, 1)
+        const double shape =
+            p < 0.25 ? 4 * p : (p < 0.75 ? 2 - 4 * p : 4 * p - 4);
+        return offset + amplitude * shape;
+      },
+      std::move(breaks), offset - std::abs(amplitude),
+      offset + std::abs(amplitude));
 }
 
 std::unique_ptr<SpecSignal> BuildHold(const BuildInput& in) {
   const double value = in.OrPrevious("value");
-  return std::make_unique<SpecSignal>(
-      in.name(), FunctionSignal([value](double) { return value; }), value,
-      value, std::vector<TimeInterval>{{-kInf, kInf}});
+  return MakeSignal(in, [value](double) { return value; }, {}, value, value,
+                    {{-kInf, kInf}});
 }
 
 std::unique_ptr<SpecSignal> BuildP2p(const BuildInput& in) {
@@ -195,16 +177,14 @@ std::unique_ptr<SpecSignal> BuildP2p(const BuildInput& in) {
   }
   const int order = static_cast<int>(order_value);
   // The highest continuous derivative jumps at both ends of the move.
-  return std::make_unique<SpecSignal>(
-      in.name(),
-      FunctionSignal(
-          [=](double t) {
-            if (t <= start) return from;
-            if (t >= start + move) return to;
-            return from + (to - from) * RestToRest(order, (t - start) / move);
-          },
-          {start, start + move}),
-      std::min(from, to), std::max(from, to));
+  return MakeSignal(
+      in,
+      [=](double t) {
+        if (t <= start) return from;
+        if (t >= start + move) return to;
+        return from + (to - from) * RestToRest(order, (t - start) / move);
+      },
+      {start, start + move}, std::min(from, to), std::max(from, to));
 }
 
 std::unique_ptr<SpecSignal> BuildAprbs(const BuildInput& in) {
@@ -255,22 +235,19 @@ std::unique_ptr<SpecSignal> BuildAprbs(const BuildInput& in) {
   if (rise > 0) {
     for (double t : times) breaks.push_back(t + rise);
   }
-  return std::make_unique<SpecSignal>(
-      in.name(),
-      FunctionSignal(
-          [=](double t) {
-            const auto k = static_cast<std::size_t>(
-                std::upper_bound(times.begin(), times.end(), t) -
-                times.begin());
-            if (k == 0) return initial;
-            const double to = levels[k - 1];
-            const double tau = t - times[k - 1];
-            if (!(rise > 0) || tau >= rise) return to;
-            const double from = k == 1 ? initial : levels[k - 2];
-            return from + (to - from) * RestToRest(5, tau / rise);
-          },
-          std::move(breaks)),
-      std::min(low, initial), std::max(high, initial));
+  return MakeSignal(
+      in,
+      [=](double t) {
+        const auto k = static_cast<std::size_t>(
+            std::upper_bound(times.begin(), times.end(), t) - times.begin());
+        if (k == 0) return initial;
+        const double to = levels[k - 1];
+        const double tau = t - times[k - 1];
+        if (!(rise > 0) || tau >= rise) return to;
+        const double from = k == 1 ? initial : levels[k - 2];
+        return from + (to - from) * RestToRest(5, tau / rise);
+      },
+      std::move(breaks), std::min(low, initial), std::max(high, initial));
 }
 
 std::unique_ptr<SpecSignal> BuildSteps(const BuildInput& in) {
@@ -295,17 +272,14 @@ std::unique_ptr<SpecSignal> BuildSteps(const BuildInput& in) {
     lo = std::min(lo, initial);
     hi = std::max(hi, initial);
   }
-  return std::make_unique<SpecSignal>(
-      in.name(),
-      FunctionSignal(
-          [=](double t) {
-            const auto k = static_cast<std::size_t>(
-                std::upper_bound(times.begin(), times.end(), t) -
-                times.begin());
-            return k == 0 ? initial : levels[k - 1];
-          },
-          times),
-      lo, hi);
+  return MakeSignal(
+      in,
+      [=](double t) {
+        const auto k = static_cast<std::size_t>(
+            std::upper_bound(times.begin(), times.end(), t) - times.begin());
+        return k == 0 ? initial : levels[k - 1];
+      },
+      times, lo, hi);
 }
 
 }  // namespace hsd::internal::spec

@@ -253,11 +253,10 @@ std::unique_ptr<SpecSignal> BuildMultisine(const BuildInput& in) {
   }
   const double scale = amplitude / peak;
   std::shared_ptr<const MultisineSum> fast = std::move(sum);
-  return std::make_unique<SpecSignal>(
-      in.name(), FunctionSignal([fast, offset, scale](double t) {
-        return offset + scale * (*fast)(t);
-      }),
-      offset - amplitude, offset + amplitude);
+  return MakeSignal(
+      in,
+      [fast, offset, scale](double t) { return offset + scale * (*fast)(t); },
+      {}, offset - amplitude, offset + amplitude);
 }
 
 }  // namespace hsd::internal::spec

@@ -38,27 +38,7 @@ std::string Prefix(std::string_view spec) {
   return "signal spec '" + std::string(spec) + "': ";
 }
 
-}  // namespace internal::spec
-
 namespace {
-
-using internal::spec::Budget;
-using internal::spec::BuildInput;
-using internal::spec::FormatNumber;
-using internal::spec::InRange;
-using internal::spec::KeyCount;
-using internal::spec::KeyDoc;
-using internal::spec::KeyNames;
-using internal::spec::kInf;
-using internal::spec::kInt;
-using internal::spec::kList;
-using internal::spec::kMaxBreaks;
-using internal::spec::kMaxKeys;
-using internal::spec::kSignalTable;
-using internal::spec::Prefix;
-using internal::spec::RangeText;
-using internal::spec::SignalDoc;
-using internal::spec::SignalNames;
 
 // The longest list a list key takes ("steps:times=..."); more would be a
 // file, not a spec.
@@ -144,13 +124,24 @@ std::string Join(const std::vector<std::string_view>& names) {
   return out;
 }
 
-}  // namespace
-
-double SpecSignal::Peak() const {
-  return std::max(std::abs(min_), std::abs(max_));
+// The value text of key k, a finite number in its range (and whole for an
+// integer key); the messages start with subject ("key 'f0' of signal
+// 'chirp' is ").
+double ParseValue(const BuildInput& in, const KeyDoc& k,
+                  const std::string& subject, std::string_view text) {
+  double value = 0;
+  if (!ParseNumber(text, &value)) {
+    in.Fail(subject + "'" + std::string(text) + "', not a finite number");
+  }
+  if (!InRange(k, value)) {
+    in.Fail(subject + std::string(text) + ", outside its allowed range " +
+            RangeText(k) + " [" + std::string(k.unit) + "]");
+  }
+  if (k.kind == kInt && value != std::floor(value)) {
+    in.Fail(subject + std::string(text) + ", not an integer");
+  }
+  return value;
 }
-
-namespace {
 
 // The items of a list value "1;2.5;3", each a finite number in the key's
 // range.
@@ -165,16 +156,7 @@ std::vector<double> ParseList(const BuildInput& in, const KeyDoc& k,
       in.Fail(what + " has an empty item in '" + std::string(text) +
               "' (items are separated by ';')");
     }
-    double value = 0;
-    if (!ParseNumber(item, &value)) {
-      in.Fail(what + " has item '" + std::string(item) +
-              "', not a finite number");
-    }
-    if (!InRange(k, value)) {
-      in.Fail(what + " has item " + std::string(item) +
-              ", outside its allowed range " + RangeText(k) + " [" +
-              std::string(k.unit) + "]");
-    }
+    const double value = ParseValue(in, k, what + " has item ", item);
     if (items.size() == kMaxListItems) {
       in.Fail(what + " has more than " + std::to_string(kMaxListItems) +
               " items");
@@ -247,20 +229,7 @@ std::unique_ptr<SpecSignal> ParseOne(std::string_view spec,
       if (k.kind == kList) {
         in.SetList(index, ParseList(in, k, what, text));
       } else {
-        double value = 0;
-        if (!ParseNumber(text, &value)) {
-          in.Fail(what + " is '" + std::string(text) +
-                  "', not a finite number");
-        }
-        if (!InRange(k, value)) {
-          in.Fail(what + " is " + std::string(text) +
-                  ", outside its allowed range " + RangeText(k) + " [" +
-                  std::string(k.unit) + "]");
-        }
-        if (k.kind == kInt && value != std::floor(value)) {
-          in.Fail(what + " is " + std::string(text) + ", not an integer");
-        }
-        in.Set(index, value);
+        in.Set(index, ParseValue(in, k, what + " is ", text));
       }
       if (comma == std::string_view::npos) break;
       rest = rest.substr(comma + 1);
@@ -456,22 +425,29 @@ std::unique_ptr<SpecSignal> ParseSequence(std::string_view spec,
 }
 
 }  // namespace
+}  // namespace internal::spec
+
+double SpecSignal::Peak() const {
+  return std::max(std::abs(min_), std::abs(max_));
+}
 
 std::unique_ptr<SpecSignal> ParseSignalSpec(std::string_view spec,
                                             const SignalContext& context) {
-  spec = Trim(spec);
-  if (IsSequence(spec)) return ParseSequence(spec, context);
-  Budget budget;
-  return ParseOne(spec, context, &budget);
+  spec = internal::spec::Trim(spec);
+  if (internal::spec::IsSequence(spec))
+    return internal::spec::ParseSequence(spec, context);
+  internal::spec::Budget budget;
+  return internal::spec::ParseOne(spec, context, &budget);
 }
 
 std::optional<double> SignalSpecLength(std::string_view spec) {
-  spec = Trim(spec);
-  if (!IsSequence(spec)) return std::nullopt;
-  const std::vector<Segment> segments = SplitSequence(spec);
+  spec = internal::spec::Trim(spec);
+  if (!internal::spec::IsSequence(spec)) return std::nullopt;
+  const std::vector<internal::spec::Segment> segments =
+      internal::spec::SplitSequence(spec);
   if (!segments.back().has_length) return std::nullopt;
   double total = 0;
-  for (const Segment& s : segments) total += s.length;
+  for (const internal::spec::Segment& s : segments) total += s.length;
   return total;
 }
 

@@ -6,15 +6,8 @@
 #include "signal_spec_internal.h"
 
 namespace hsd {
+namespace internal::spec {
 namespace {
-
-using internal::spec::FormatNumber;
-using internal::spec::KeyCount;
-using internal::spec::KeyDoc;
-using internal::spec::kInt;
-using internal::spec::kSignalTable;
-using internal::spec::RangeText;
-using internal::spec::SignalDoc;
 
 // Greedy word wrap of text into lines of at most width characters, each
 // starting with indent.
@@ -46,7 +39,7 @@ std::string Pad(std::string s, std::size_t width) {
 
 }  // namespace
 
-std::string SignalSpecHelp() {
+std::string HelpText() {
   constexpr std::size_t kWidth = 79;
   std::string out = Wrap(
       "Test signals: NAME or NAME:key=value,key=value,... for example "
@@ -104,5 +97,9 @@ std::string SignalSpecHelp() {
   }
   return out;
 }
+
+}  // namespace internal::spec
+
+std::string SignalSpecHelp() { return internal::spec::HelpText(); }
 
 }  // namespace hsd

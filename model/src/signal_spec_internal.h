@@ -11,6 +11,7 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <numbers>
@@ -186,21 +187,31 @@ struct Lattice {
     }
     for (double k = 0; k <= last; k += 1) breaks->push_back(At(k));
   }
+
+  // At(k) for every k with At(k) <= duration.
+  std::vector<double> Breaks(const BuildInput& in) const {
+    std::vector<double> breaks;
+    AppendBreaks(in, &breaks);
+    return breaks;
+  }
 };
 
+// The signal a builder returns: the value function f with its breakpoints,
+// bounded by min and max, with the holds of a `hold` signal.
+inline std::unique_ptr<SpecSignal> MakeSignal(
+    const BuildInput& in, std::function<double(double)> f,
+    std::vector<double> breaks, double min, double max,
+    std::vector<TimeInterval> holds = {}) {
+  return std::make_unique<SpecSignal>(
+      in.name(), FunctionSignal(std::move(f), std::move(breaks)), min, max,
+      std::move(holds));
+}
+
 // The builders, one per signal of kSignalTable.
-std::unique_ptr<SpecSignal> BuildConstant(const BuildInput& in);
-std::unique_ptr<SpecSignal> BuildStep(const BuildInput& in);
-std::unique_ptr<SpecSignal> BuildSine(const BuildInput& in);
-std::unique_ptr<SpecSignal> BuildSquare(const BuildInput& in);
-std::unique_ptr<SpecSignal> BuildChirp(const BuildInput& in);
-std::unique_ptr<SpecSignal> BuildMultisine(const BuildInput& in);
-std::unique_ptr<SpecSignal> BuildRamp(const BuildInput& in);
-std::unique_ptr<SpecSignal> BuildTriangle(const BuildInput& in);
-std::unique_ptr<SpecSignal> BuildHold(const BuildInput& in);
-std::unique_ptr<SpecSignal> BuildP2p(const BuildInput& in);
-std::unique_ptr<SpecSignal> BuildAprbs(const BuildInput& in);
-std::unique_ptr<SpecSignal> BuildSteps(const BuildInput& in);
+using BuildFunction = std::unique_ptr<SpecSignal>(const BuildInput& in);
+BuildFunction BuildConstant, BuildStep, BuildSine, BuildSquare, BuildChirp,
+    BuildMultisine, BuildRamp, BuildTriangle, BuildHold, BuildP2p, BuildAprbs,
+    BuildSteps;
 
 // The one table of test signals (signal_table.cc).
 extern const std::array<SignalDoc, 12> kSignalTable;
@@ -212,6 +223,9 @@ std::vector<std::string_view> KeyNames(const SignalDoc& doc);
 // A key's allowed range as "[0, inf)", or "any".
 std::string RangeText(const KeyDoc& k);
 bool InRange(const KeyDoc& k, double v);
+
+// The text of SignalSpecHelp() (signal_spec_help.cc).
+std::string HelpText();
 
 }  // namespace hsd::internal::spec
 
