@@ -1,3 +1,5 @@
+// Reading a rig log: the header is found and split, the CSV parser reads
+// the mapped columns, and every field is parsed exactly and converted to SI.
 #include "hsd/model/log.h"
 
 #include <algorithm>
@@ -25,108 +27,10 @@
 #pragma GCC diagnostic pop
 #endif
 
+#include "log_internal.h"
+
 namespace hsd {
-namespace {
-
-using K = QuantityKind;
-
-constexpr std::array<ChannelSpec, kNumChannels> kChannels = {{
-    {Channel::kT, "t", K::kTime, "time"},
-    {Channel::kU, "u", K::kVoltage, "coil voltage"},
-    {Channel::kXp, "x_p", K::kLength, "piston position"},
-    {Channel::kP1, "p1", K::kPressure, "cap-side pressure"},
-    {Channel::kP2, "p2", K::kPressure, "rod-side pressure"},
-    {Channel::kXs, "x_s", K::kLength, "spool displacement"},
-    {Channel::kVp, "v_p", K::kVelocity, "piston velocity"},
-    {Channel::kXref, "x_ref", K::kLength, "position reference"},
-    {Channel::kForce, "force", K::kForce, "external load force"},
-}};
-
-constexpr std::string_view kMappingSyntax =
-    "expected CHANNEL=COLUMN[:UNIT] or CHANNEL=:UNIT, e.g. x_p=pos:mm";
-
-// Longest piece of file text quoted in a message: a 1 MB field must give a
-// readable message, not a 1 MB one.
-constexpr std::size_t kMaxQuoted = 40;
-// Most header columns listed in a message.
-constexpr std::size_t kMaxListed = 20;
-
-std::string Quoted(std::string_view text) {
-  if (text.size() <= kMaxQuoted) return "'" + std::string(text) + "'";
-  return "'" + std::string(text.substr(0, kMaxQuoted - 8)) + "...' (" +
-         std::to_string(text.size()) + " characters)";
-}
-
-std::string KnownChannels() {
-  std::string out;
-  for (const ChannelSpec& s : kChannels) {
-    if (!out.empty()) out += ", ";
-    out += s.name;
-  }
-  return out;
-}
-
-std::string_view Trim(std::string_view s) {
-  const auto space = [](char c) { return c == ' ' || c == '\t'; };
-  while (!s.empty() && space(s.front())) s.remove_prefix(1);
-  while (!s.empty() && space(s.back())) s.remove_suffix(1);
-  return s;
-}
-
-char Lower(char c) {
-  return static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-}
-
-// Levenshtein distance, ignoring case: "P1" is as close to "p1" as it gets.
-std::size_t EditDistance(std::string_view a, std::string_view b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diagonal = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      const std::size_t cost = Lower(a[i - 1]) == Lower(b[j - 1]) ? 0 : 1;
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + cost});
-      diagonal = up;
-    }
-  }
-  return row[b.size()];
-}
-
-// The candidate closest to name, or "" when none is close enough to be a
-// plausible typo. A candidate that starts with the name followed by a
-// non-name character ("x_p [mm]" for "x_p") counts as close too.
-std::string Closest(std::string_view name,
-                    std::span<const std::string_view> candidates) {
-  // One-letter names ("t", "u") are a typo away from any one-letter column.
-  const std::size_t limit =
-      name.size() < 2 ? 0 : std::max<std::size_t>(1, name.size() / 3);
-  std::string_view best;
-  std::size_t best_d = std::numeric_limits<std::size_t>::max();
-  for (std::string_view c : candidates) {
-    std::size_t d;
-    if (c.size() > name.size() &&
-        EditDistance(c.substr(0, name.size()), name) == 0 &&
-        !std::isalnum(static_cast<unsigned char>(c[name.size()])) &&
-        c[name.size()] != '_') {
-      d = 0;
-    } else if (c.size() > name.size() + limit ||
-               name.size() > c.size() + limit) {
-      continue;  // also keeps the distance cheap for huge header fields
-    } else {
-      d = EditDistance(name, c);
-    }
-    if (d <= limit && d < best_d) {
-      best_d = d;
-      best = c;
-    }
-  }
-  return std::string(best);
-}
-
-// What a field holds.
-enum class Field { kNumber, kEmpty, kNonFinite, kNotNumber, kOutOfRange };
+namespace internal::logs {
 
 // Parses a trimmed field. std::from_chars is exact (correctly rounded) and
 // knows "nan" and "inf", unlike the CSV library's own float parser, which
@@ -154,65 +58,14 @@ Field ParseNumber(std::string_view text, bool decimal_comma, double* value) {
   return Field::kNumber;
 }
 
-// Bytes that never occur in a text log. A NUL would also silently cut a line
-// short in the CSV parser, which works on NUL-terminated lines.
-bool IsBinaryByte(unsigned char c) {
-  return (c < 0x20 && c != '\t' && c != '\n' && c != '\r' && c != '\f' &&
-          c != '\v') ||
-         c == 0x7f;
-}
+}  // namespace internal::logs
 
-std::string Hex(unsigned char c) {
-  char buf[8];
-  std::snprintf(buf, sizeof(buf), "0x%02x", c);
-  return buf;
-}
+namespace {
 
-// Fails for a path that cannot be read, an empty file and a file that is not
-// text, before the CSV parser sees it.
-void CheckTextFile(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) {
-    throw LogError(path, 0, "", "is a directory, not a log file");
-  }
-  std::unique_ptr<FILE, int (*)(FILE*)> file(std::fopen(path.c_str(), "rb"),
-                                             &std::fclose);
-  if (file == nullptr) {
-    throw LogError(path, 0, "",
-                   std::string("cannot open: ") + std::strerror(errno));
-  }
-  std::vector<unsigned char> buffer(1 << 16);
-  int line = 1;
-  long long offset = 0;
-  for (;;) {
-    const std::size_t n =
-        std::fread(buffer.data(), 1, buffer.size(), file.get());
-    if (n == 0) {
-      if (std::ferror(file.get())) {
-        throw LogError(path, 0, "",
-                       std::string("cannot read: ") + std::strerror(errno));
-      }
-      break;
-    }
-    for (std::size_t i = 0; i < n; ++i) {
-      const unsigned char c = buffer[i];
-      if (c == '\n') {
-        ++line;
-      } else if (IsBinaryByte(c)) {
-        throw LogError(path, line, "",
-                       "not a text file (byte " + Hex(c) + " at offset " +
-                           std::to_string(offset + static_cast<long long>(i)) +
-                           "); a log must be CSV text");
-      }
-    }
-    offset += static_cast<long long>(n);
-  }
-  if (offset == 0) {
-    throw LogError(path, 0, "",
-                   "empty file (expected a header line with the column "
-                   "names, then one row per sample)");
-  }
-}
+using internal::logs::ChannelLabel;
+using internal::logs::Field;
+using internal::logs::ParseNumber;
+using internal::logs::Quoted;
 
 using CommentPolicy = io::single_and_empty_line_comment<'#'>;
 using TrimPolicy = io::trim_chars<' ', '\t'>;
@@ -292,23 +145,6 @@ char DetectSeparator(std::string_view header) {
   return ',';
 }
 
-std::string SeparatorName(char sep) {
-  switch (sep) {
-    case ',':
-      return "','";
-    case ';':
-      return "';'";
-    case '\t':
-      return "tab";
-    case ' ':
-      return "space";
-  }
-  if (static_cast<unsigned char>(sep) < 0x20) {
-    return Hex(static_cast<unsigned char>(sep));
-  }
-  return std::string("'") + sep + "'";
-}
-
 // The header's column names, split by the CSV library's own column chopping,
 // trimming and unquoting, so they are the names the reader matches.
 template <char kSep>
@@ -332,80 +168,6 @@ std::vector<std::string> SplitHeader(const std::string& path,
                    "a quoted column name is not closed (missing '\"')");
   }
   return names;
-}
-
-std::string ListColumns(const std::vector<std::string>& names) {
-  std::string out;
-  for (std::size_t i = 0; i < names.size() && i < kMaxListed; ++i) {
-    if (i > 0) out += ", ";
-    out += Quoted(names[i]);
-  }
-  if (names.size() > kMaxListed) {
-    out += ", ... (" + std::to_string(names.size()) + " in all)";
-  }
-  return out;
-}
-
-std::string ChannelLabel(Channel c) {
-  return "'" + std::string(Spec(c).name) + "'";
-}
-
-// The message for a required channel whose column is not in the header.
-[[noreturn]] void ThrowMissingColumn(
-    const std::string& path, int header_line, char sep, bool sep_detected,
-    const ColumnMap& columns, const std::vector<std::string>& found,
-    const std::array<bool, kNumChannels>& present,
-    const std::vector<Channel>& missing) {
-  const Channel c = missing.front();
-  const std::string& column = columns.column(c);
-  std::string reason = "required for channel " + ChannelLabel(c) + " (" +
-                       std::string(Spec(c).description) +
-                       ") but not in the header";
-  if (const std::optional<Channel> by = columns.ShadowedBy(c)) {
-    reason += " (column " + Quoted(column) + " is mapped to channel " +
-              ChannelLabel(*by) + ")";
-  }
-  reason += ".";
-  const bool looks_like_data =
-      std::all_of(found.begin(), found.end(), [sep](const std::string& s) {
-        double v;
-        return ParseNumber(s, sep != ',', &v) == Field::kNumber;
-      });
-  const bool single_column = found.size() == 1 && sep_detected;
-  if (!looks_like_data && !single_column) {
-    // Suggest only columns no other channel reads: "p2" is no fix for "p1".
-    std::vector<std::string_view> free;
-    for (const std::string& name : found) {
-      bool used = false;
-      for (int i = 0; i < kNumChannels; ++i) {
-        used = used || (present[i] && columns.column(Channel(i)) == name);
-      }
-      if (!used) free.push_back(name);
-    }
-    const std::string hint = Closest(column, free);
-    if (!hint.empty()) reason += " Did you mean " + Quoted(hint) + "?";
-  }
-  reason += " Found columns: " + ListColumns(found) + ".";
-  if (looks_like_data) {
-    reason += " Line " + std::to_string(header_line) +
-              " looks like data: the file needs a header line with the "
-              "column names.";
-  } else if (single_column) {
-    reason +=
-        " The header has a single column: columns must be separated by ',', "
-        "';' or tab.";
-  }
-  reason += " Map another column with --column " + std::string(Spec(c).name) +
-            "=NAME[:UNIT].";
-  if (missing.size() > 1) {
-    reason += " Also missing:";
-    for (std::size_t i = 1; i < missing.size(); ++i) {
-      reason += (i > 1 ? ", " : " ") + Quoted(columns.column(missing[i])) +
-                " (channel " + std::string(Spec(missing[i]).name) + ")";
-    }
-    reason += ".";
-  }
-  throw LogError(path, header_line, column, reason);
 }
 
 template <char kSep>
@@ -457,8 +219,9 @@ Log ReadWithSeparator(const std::string& path, const Header& header,
     if (required[i] && !present[i]) missing.push_back(Channel(i));
   }
   if (!missing.empty()) {
-    ThrowMissingColumn(path, header.line, kSep, options.separator == 0, columns,
-                       found, present, missing);
+    internal::logs::ThrowMissingColumn(path, header.line, kSep,
+                                       options.separator == 0, columns, found,
+                                       present, missing);
   }
 
   Log log;
@@ -563,172 +326,12 @@ Log ReadWithSeparator(const std::string& path, const Header& header,
 
 }  // namespace
 
-std::span<const ChannelSpec> ChannelTable() { return kChannels; }
-
-const ChannelSpec& Spec(Channel c) { return kChannels[Index(c)]; }
-
-std::optional<Channel> FindChannel(std::string_view name) {
-  for (const ChannelSpec& s : kChannels) {
-    if (s.name == name) return s.id;
-  }
-  return std::nullopt;
-}
-
-ColumnMap::ColumnMap() {
-  for (const ChannelSpec& s : kChannels) {
-    Entry& e = entries_[Index(s.id)];
-    e.column = std::string(s.name);
-    e.unit = &SiUnit(s.kind);
-  }
-}
-
-void ColumnMap::Add(std::string_view mapping) {
-  const std::string where = "column mapping " + Quoted(mapping) + ": ";
-  const std::size_t eq = mapping.find('=');
-  if (eq == std::string_view::npos) {
-    throw std::invalid_argument(where + "no '=' (" +
-                                std::string(kMappingSyntax) + ")");
-  }
-  const std::string_view name = Trim(mapping.substr(0, eq));
-  if (name.empty()) {
-    throw std::invalid_argument(where + "no channel before '=' (" +
-                                std::string(kMappingSyntax) + ")");
-  }
-  const std::optional<Channel> channel = FindChannel(name);
-  if (!channel) {
-    std::vector<std::string_view> known;
-    for (const ChannelSpec& s : kChannels) known.push_back(s.name);
-    const std::string hint = Closest(name, known);
-    throw std::invalid_argument(
-        where + "unknown channel " + Quoted(name) +
-        (hint.empty() ? "" : " (did you mean '" + hint + "'?)") +
-        "; known channels: " + KnownChannels());
-  }
-  const ChannelSpec& spec = Spec(*channel);
-  Entry& entry = entries_[Index(*channel)];
-  if (!entry.mapping.empty()) {
-    throw std::invalid_argument(where + "channel '" + std::string(spec.name) +
-                                "' is already mapped by " +
-                                Quoted(entry.mapping));
-  }
-
-  const std::string_view rest = mapping.substr(eq + 1);
-  const std::size_t colon = rest.rfind(':');
-  const std::string_view column = Trim(rest.substr(0, colon));
-  const bool has_unit = colon != std::string_view::npos;
-  if (column.empty() && !has_unit) {
-    throw std::invalid_argument(where + "empty column name (" +
-                                std::string(kMappingSyntax) + ")");
-  }
-  const Unit* unit = entry.unit;
-  if (has_unit) {
-    const std::string_view unit_name = Trim(rest.substr(colon + 1));
-    if (unit_name.empty()) {
-      throw std::invalid_argument(where + "empty unit after ':' (" +
-                                  std::string(kMappingSyntax) + ")");
-    }
-    const std::string quantity(QuantityName(spec.kind));
-    unit = FindUnit(unit_name);
-    if (unit == nullptr) {
-      throw std::invalid_argument(where + "unknown " + quantity + " unit " +
-                                  Quoted(unit_name) +
-                                  " (known: " + KnownUnits(spec.kind) + ")");
-    }
-    if (unit->kind != spec.kind) {
-      throw std::invalid_argument(
-          where + "unit " + Quoted(unit_name) + " is a " +
-          std::string(QuantityName(unit->kind)) + " unit, but channel '" +
-          std::string(spec.name) + "' is a " + quantity + " (known " +
-          quantity + " units: " + KnownUnits(spec.kind) + ")");
-    }
-  }
-  if (!column.empty()) {
-    for (int i = 0; i < kNumChannels; ++i) {
-      const Entry& other = entries_[i];
-      if (other.column_given && other.column == column) {
-        throw std::invalid_argument(where + "column " + Quoted(column) +
-                                    " is already mapped to channel '" +
-                                    std::string(kChannels[i].name) + "' by " +
-                                    Quoted(other.mapping));
-      }
-    }
-    entry.column = std::string(column);
-    entry.column_given = true;
-  }
-  entry.unit = unit;
-  entry.mapping = std::string(mapping);
-}
-
-ColumnMap ColumnMap::Parse(std::span<const std::string> mappings) {
-  ColumnMap map;
-  for (const std::string& m : mappings) map.Add(m);
-  return map;
-}
-
-std::optional<Channel> ColumnMap::ShadowedBy(Channel c) const {
-  const Entry& entry = entries_[Index(c)];
-  if (entry.column_given) return std::nullopt;
-  for (int i = 0; i < kNumChannels; ++i) {
-    if (entries_[i].column_given && entries_[i].column == entry.column) {
-      return Channel(i);
-    }
-  }
-  return std::nullopt;
-}
-
-bool LogReadOptions::IsValid(std::string* error) const {
-  if (separator != 0 && separator != ',' && separator != ';' &&
-      separator != '\t') {
-    *error = "separator must be ',', ';', tab or 0 (detect), not " +
-             SeparatorName(separator);
-    if (separator == ' ') {
-      *error +=
-          "; columns separated by spaces are not supported, as runs of "
-          "spaces would read as empty fields";
-    }
-    return false;
-  }
-  for (Channel c : required_channels) {
-    if (Index(c) < 0 || Index(c) >= kNumChannels) {
-      *error = "required_channels holds an invalid channel (" +
-               std::to_string(Index(c)) + ")";
-      return false;
-    }
-  }
-  if (max_rows < 1) {
-    *error = "max_rows must be at least 1, not " + std::to_string(max_rows);
-    return false;
-  }
-  return true;
-}
-
-const std::vector<double>& Log::get(Channel c) const {
-  const LogChannel& channel = channels[Index(c)];
-  if (!channel.present) {
-    throw std::out_of_range("channel '" + std::string(Spec(c).name) +
-                            "' is not in log '" + path + "'");
-  }
-  return channel.values;
-}
-
-LogError::LogError(std::string path, int line, std::string column,
-                   std::string reason)
-    : std::runtime_error(
-          path + (line > 0 ? ":" + std::to_string(line) : std::string()) +
-          ": " +
-          (column.empty() ? std::string() : "column " + Quoted(column) + ": ") +
-          reason),
-      path_(std::move(path)),
-      line_(line),
-      column_(std::move(column)),
-      reason_(std::move(reason)) {}
-
 Log ReadLog(const std::string& path, const LogReadOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) {
     throw std::invalid_argument("log reader options: " + error);
   }
-  CheckTextFile(path);
+  internal::logs::CheckTextFile(path);
   const Header header = FindHeader(path);
   const char sep =
       options.separator != 0 ? options.separator : DetectSeparator(header.text);

@@ -1,0 +1,236 @@
+// The checks of a log file and of the reader's options before reading, and
+// the text of the reader's errors: LogError, the missing-column message
+// with its hints, quoting and naming of file text.
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <system_error>
+#include <utility>
+#include <vector>
+
+#include "hsd/model/log.h"
+#include "log_internal.h"
+
+namespace hsd {
+namespace internal::logs {
+namespace {
+
+// Longest piece of file text quoted in a message.
+constexpr std::size_t kMaxQuoted = 40;
+// Most header columns listed in a message.
+constexpr std::size_t kMaxListed = 20;
+
+// Bytes that never occur in a text log. A NUL would also silently cut a line
+// short in the CSV parser, which works on NUL-terminated lines.
+bool IsBinaryByte(unsigned char c) {
+  return (c < 0x20 && c != '\t' && c != '\n' && c != '\r' && c != '\f' &&
+          c != '\v') ||
+         c == 0x7f;
+}
+
+std::string Hex(unsigned char c) {
+  char buf[8];
+  std::snprintf(buf, sizeof(buf), "0x%02x", c);
+  return buf;
+}
+
+std::string SeparatorName(char sep) {
+  switch (sep) {
+    case ',':
+      return "','";
+    case ';':
+      return "';'";
+    case '\t':
+      return "tab";
+    case ' ':
+      return "space";
+  }
+  if (static_cast<unsigned char>(sep) < 0x20) {
+    return Hex(static_cast<unsigned char>(sep));
+  }
+  return std::string("'") + sep + "'";
+}
+
+std::string ListColumns(const std::vector<std::string>& names) {
+  std::string out;
+  for (std::size_t i = 0; i < names.size() && i < kMaxListed; ++i) {
+    if (i > 0) out += ", ";
+    out += Quoted(names[i]);
+  }
+  if (names.size() > kMaxListed) {
+    out += ", ... (" + std::to_string(names.size()) + " in all)";
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string Quoted(std::string_view text) {
+  if (text.size() <= kMaxQuoted) return "'" + std::string(text) + "'";
+  return "'" + std::string(text.substr(0, kMaxQuoted - 8)) + "...' (" +
+         std::to_string(text.size()) + " characters)";
+}
+
+void CheckTextFile(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    throw LogError(path, 0, "", "is a directory, not a log file");
+  }
+  std::unique_ptr<FILE, int (*)(FILE*)> file(std::fopen(path.c_str(), "rb"),
+                                             &std::fclose);
+  if (file == nullptr) {
+    throw LogError(path, 0, "",
+                   std::string("cannot open: ") + std::strerror(errno));
+  }
+  std::vector<unsigned char> buffer(1 << 16);
+  int line = 1;
+  long long offset = 0;
+  for (;;) {
+    const std::size_t n =
+        std::fread(buffer.data(), 1, buffer.size(), file.get());
+    if (n == 0) {
+      if (std::ferror(file.get())) {
+        throw LogError(path, 0, "",
+                       std::string("cannot read: ") + std::strerror(errno));
+      }
+      break;
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      const unsigned char c = buffer[i];
+      if (c == '\n') {
+        ++line;
+      } else if (IsBinaryByte(c)) {
+        throw LogError(path, line, "",
+                       "not a text file (byte " + Hex(c) + " at offset " +
+                           std::to_string(offset + static_cast<long long>(i)) +
+                           "); a log must be CSV text");
+      }
+    }
+    offset += static_cast<long long>(n);
+  }
+  if (offset == 0) {
+    throw LogError(path, 0, "",
+                   "empty file (expected a header line with the column "
+                   "names, then one row per sample)");
+  }
+}
+
+std::string ChannelLabel(Channel c) {
+  return "'" + std::string(Spec(c).name) + "'";
+}
+
+[[noreturn]] void ThrowMissingColumn(
+    const std::string& path, int header_line, char sep, bool sep_detected,
+    const ColumnMap& columns, const std::vector<std::string>& found,
+    const std::array<bool, kNumChannels>& present,
+    const std::vector<Channel>& missing) {
+  const Channel c = missing.front();
+  const std::string& column = columns.column(c);
+  std::string reason = "required for channel " + ChannelLabel(c) + " (" +
+                       std::string(Spec(c).description) +
+                       ") but not in the header";
+  if (const std::optional<Channel> by = columns.ShadowedBy(c)) {
+    reason += " (column " + Quoted(column) + " is mapped to channel " +
+              ChannelLabel(*by) + ")";
+  }
+  reason += ".";
+  const bool looks_like_data =
+      std::all_of(found.begin(), found.end(), [sep](const std::string& s) {
+        double v;
+        return ParseNumber(s, sep != ',', &v) == Field::kNumber;
+      });
+  const bool single_column = found.size() == 1 && sep_detected;
+  if (!looks_like_data && !single_column) {
+    // Suggest only columns no other channel reads: "p2" is no fix for "p1".
+    std::vector<std::string_view> free;
+    for (const std::string& name : found) {
+      bool used = false;
+      for (int i = 0; i < kNumChannels; ++i) {
+        used = used || (present[i] && columns.column(Channel(i)) == name);
+      }
+      if (!used) free.push_back(name);
+    }
+    const std::string hint = Closest(column, free);
+    if (!hint.empty()) reason += " Did you mean " + Quoted(hint) + "?";
+  }
+  reason += " Found columns: " + ListColumns(found) + ".";
+  if (looks_like_data) {
+    reason += " Line " + std::to_string(header_line) +
+              " looks like data: the file needs a header line with the "
+              "column names.";
+  } else if (single_column) {
+    reason +=
+        " The header has a single column: columns must be separated by ',', "
+        "';' or tab.";
+  }
+  reason += " Map another column with --column " + std::string(Spec(c).name) +
+            "=NAME[:UNIT].";
+  if (missing.size() > 1) {
+    reason += " Also missing:";
+    for (std::size_t i = 1; i < missing.size(); ++i) {
+      reason += (i > 1 ? ", " : " ") + Quoted(columns.column(missing[i])) +
+                " (channel " + std::string(Spec(missing[i]).name) + ")";
+    }
+    reason += ".";
+  }
+  throw LogError(path, header_line, column, reason);
+}
+
+}  // namespace internal::logs
+
+bool LogReadOptions::IsValid(std::string* error) const {
+  if (separator != 0 && separator != ',' && separator != ';' &&
+      separator != '\t') {
+    *error = "separator must be ',', ';', tab or 0 (detect), not " +
+             internal::logs::SeparatorName(separator);
+    if (separator == ' ') {
+      *error +=
+          "; columns separated by spaces are not supported, as runs of "
+          "spaces would read as empty fields";
+    }
+    return false;
+  }
+  for (Channel c : required_channels) {
+    if (Index(c) < 0 || Index(c) >= kNumChannels) {
+      *error = "required_channels holds an invalid channel (" +
+               std::to_string(Index(c)) + ")";
+      return false;
+    }
+  }
+  if (max_rows < 1) {
+    *error = "max_rows must be at least 1, not " + std::to_string(max_rows);
+    return false;
+  }
+  return true;
+}
+
+const std::vector<double>& Log::get(Channel c) const {
+  const LogChannel& channel = channels[Index(c)];
+  if (!channel.present) {
+    throw std::out_of_range("channel '" + std::string(Spec(c).name) +
+                            "' is not in log '" + path + "'");
+  }
+  return channel.values;
+}
+
+LogError::LogError(std::string path, int line, std::string column,
+                   std::string reason)
+    : std::runtime_error(
+          path + (line > 0 ? ":" + std::to_string(line) : std::string()) +
+          ": " +
+          (column.empty() ? std::string()
+                          : "column " + internal::logs::Quoted(column) + ": ") +
+          reason),
+      path_(std::move(path)),
+      line_(line),
+      column_(std::move(column)),
+      reason_(std::move(reason)) {}
+
+}  // namespace hsd
