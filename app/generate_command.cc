@@ -189,123 +189,130 @@ nlohmann::ordered_json ChannelJson(const SensorChannel& c) {
   return j;
 }
 
-int RunGenerate(GenerateOptions o) {
-  for (double& a : o.rig.simulator.atol) a *= o.atol_scale;
+// What a run is made of once its options are checked.
+struct GeneratePlan {
   Parameters truth;
   std::unique_ptr<SpecSignal> x_ref;
-  std::unique_ptr<SpecSignal> force;
+  std::unique_ptr<SpecSignal> force;  // nullptr: the constant load.force
   RigLogFormat format;
+};
+
+// The rates, the drop probability and the sensor options into o->rig.
+void ApplyRigOptions(GenerateOptions* o) {
+  if (!(o->duration >= 0) || !std::isfinite(o->duration)) {
+    throw std::invalid_argument("--duration must be a positive number of s");
+  }
+  if (!(o->rig.sensor.sample_rate > 0) ||
+      !std::isfinite(o->rig.sensor.sample_rate)) {
+    throw std::invalid_argument("--rate must be a positive number of Hz, got " +
+                                Num(o->rig.sensor.sample_rate));
+  }
+  if (!(o->rig.controller_rate > 0) || !std::isfinite(o->rig.controller_rate)) {
+    throw std::invalid_argument(
+        "--controller-rate must be a positive number of Hz, got " +
+        Num(o->rig.controller_rate));
+  }
+  const double ratio = o->rig.controller_rate / o->rig.sensor.sample_rate;
+  if (std::abs(ratio - std::round(ratio)) > 1e-9 * ratio ||
+      std::round(ratio) < 1) {
+    throw std::invalid_argument("--controller-rate (" +
+                                Num(o->rig.controller_rate) +
+                                " Hz) must be a whole multiple of --rate (" +
+                                Num(o->rig.sensor.sample_rate) + " Hz)");
+  }
+  if (!(o->rig.sensor.drop_probability >= 0 &&
+        o->rig.sensor.drop_probability < 1)) {
+    throw std::invalid_argument("--drop must lie in [0, 1), got " +
+                                Num(o->rig.sensor.drop_probability));
+  }
+  o->rig.feedback =
+      o->feedback == "measured" ? RigFeedback::kMeasured : RigFeedback::kTrue;
+  o->rig.sensor.seed = o->seed;
+  ApplySensorOptions(*o, &o->rig.sensor);
+}
+
+// The run length into o->rig.duration, and the reference and load signals
+// over it.
+void ParseSignals(GenerateOptions* o, GeneratePlan* plan) {
+  if (o->duration > 0) {
+    o->rig.duration = o->duration;
+  } else if (const auto length = SignalSpecLength(o->excitation)) {
+    o->rig.duration = *length;
+  } else {
+    throw std::invalid_argument(
+        "give --duration: the excitation does not say how long it lasts "
+        "(a sequence whose segments all have 'for SECONDS' does)");
+  }
+  SignalContext context;
+  context.duration = o->rig.duration;
   try {
-    truth = LoadParameters(o.params, o.overrides);
-    if (!(o.duration >= 0) || !std::isfinite(o.duration)) {
-      throw std::invalid_argument("--duration must be a positive number of s");
-    }
-    if (!(o.rig.sensor.sample_rate > 0) ||
-        !std::isfinite(o.rig.sensor.sample_rate)) {
-      throw std::invalid_argument(
-          "--rate must be a positive number of Hz, got " +
-          Num(o.rig.sensor.sample_rate));
-    }
-    if (!(o.rig.controller_rate > 0) || !std::isfinite(o.rig.controller_rate)) {
-      throw std::invalid_argument(
-          "--controller-rate must be a positive number of Hz, got " +
-          Num(o.rig.controller_rate));
-    }
-    const double ratio = o.rig.controller_rate / o.rig.sensor.sample_rate;
-    if (std::abs(ratio - std::round(ratio)) > 1e-9 * ratio ||
-        std::round(ratio) < 1) {
-      throw std::invalid_argument("--controller-rate (" +
-                                  Num(o.rig.controller_rate) +
-                                  " Hz) must be a whole multiple of --rate (" +
-                                  Num(o.rig.sensor.sample_rate) + " Hz)");
-    }
-    if (!(o.rig.sensor.drop_probability >= 0 &&
-          o.rig.sensor.drop_probability < 1)) {
-      throw std::invalid_argument("--drop must lie in [0, 1), got " +
-                                  Num(o.rig.sensor.drop_probability));
-    }
-    o.rig.feedback =
-        o.feedback == "measured" ? RigFeedback::kMeasured : RigFeedback::kTrue;
-    o.rig.sensor.seed = o.seed;
-    ApplySensorOptions(o, &o.rig.sensor);
-
-    if (o.duration > 0) {
-      o.rig.duration = o.duration;
-    } else if (const auto length = SignalSpecLength(o.excitation)) {
-      o.rig.duration = *length;
-    } else {
-      throw std::invalid_argument(
-          "give --duration: the excitation does not say how long it lasts "
-          "(a sequence whose segments all have 'for SECONDS' does)");
-    }
-    SignalContext context;
-    context.duration = o.rig.duration;
+    plan->x_ref = ParseSignalSpec(o->excitation, context);
+    CheckReference(*plan->x_ref, plan->truth, o->rig.margin);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument("--excitation: " + std::string(e.what()));
+  }
+  if (!o->force.empty()) {
     try {
-      x_ref = ParseSignalSpec(o.excitation, context);
-      CheckReference(*x_ref, truth, o.rig.margin);
+      plan->force = ParseSignalSpec(o->force, context);
     } catch (const std::invalid_argument& e) {
-      throw std::invalid_argument("--excitation: " + std::string(e.what()));
+      throw std::invalid_argument("--force: " + std::string(e.what()));
     }
-    if (!o.force.empty()) {
-      try {
-        force = ParseSignalSpec(o.force, context);
-      } catch (const std::invalid_argument& e) {
-        throw std::invalid_argument("--force: " + std::string(e.what()));
-      }
-    }
-    std::string error;
-    if (!o.rig.IsValid(&error)) throw std::invalid_argument(error);
-
-    for (const std::string& name : o.extra) {
-      const std::optional<Channel> c = FindChannel(name);
-      if (!c || (*c != Channel::kXs && *c != Channel::kVp &&
-                 *c != Channel::kXref && *c != Channel::kForce)) {
-        throw std::invalid_argument("--extra '" + name +
-                                    "' is not one of x_s, v_p, x_ref, force");
-      }
-      if (std::find(format.channels.begin(), format.channels.end(), *c) ==
-          format.channels.end()) {
-        format.channels.push_back(*c);
-      }
-    }
-    format.columns = ColumnMap::Parse(o.columns);
-    for (const ChannelSpec& spec : ChannelTable()) {
-      if (format.columns.column_given(spec.id) &&
-          std::find(format.channels.begin(), format.channels.end(), spec.id) ==
-              format.channels.end()) {
-        throw std::invalid_argument("--column maps '" + std::string(spec.name) +
-                                    "', which is not written (add --extra " +
-                                    std::string(spec.name) + ")");
-      }
-    }
-    if (o.separator == "tab" || o.separator == "\\t") o.separator = "\t";
-    if (o.separator.size() != 1) {
-      throw std::invalid_argument("--separator takes one character");
-    }
-    format.separator = o.separator[0];
-    format.decimal_comma = o.decimal_comma;
-    format.comments = o.comments;
-    format.resolution = LogResolutions(o.rig);
-    if (!format.IsValid(&error)) throw std::invalid_argument(error);
-  } catch (const std::exception& e) {
-    PrintError(kCmd, e.what());
-    return kExitBadInput;
   }
+}
 
-  const double x0 = truth[Param::kInitialPosition];
-  if (std::abs(x_ref->Value(0.0) - x0) > kWarnStartOffset) {
-    PrintWarning(kCmd, "the reference starts at " + Num(x_ref->Value(0.0)) +
-                           " m but the piston at initial.position = " +
-                           Num(x0) + " m: the run starts with a step");
+// The written channels, their columns and units, and the number format.
+RigLogFormat LogFormat(const GenerateOptions& o) {
+  RigLogFormat format;
+  for (const std::string& name : o.extra) {
+    const std::optional<Channel> c = FindChannel(name);
+    if (!c || (*c != Channel::kXs && *c != Channel::kVp &&
+               *c != Channel::kXref && *c != Channel::kForce)) {
+      throw std::invalid_argument("--extra '" + name +
+                                  "' is not one of x_s, v_p, x_ref, force");
+    }
+    if (std::find(format.channels.begin(), format.channels.end(), *c) ==
+        format.channels.end()) {
+      format.channels.push_back(*c);
+    }
   }
+  format.columns = ColumnMap::Parse(o.columns);
+  for (const ChannelSpec& spec : ChannelTable()) {
+    if (format.columns.column_given(spec.id) &&
+        std::find(format.channels.begin(), format.channels.end(), spec.id) ==
+            format.channels.end()) {
+      throw std::invalid_argument("--column maps '" + std::string(spec.name) +
+                                  "', which is not written (add --extra " +
+                                  std::string(spec.name) + ")");
+    }
+  }
+  std::string separator = o.separator;
+  if (separator == "tab" || separator == "\\t") separator = "\t";
+  if (separator.size() != 1) {
+    throw std::invalid_argument("--separator takes one character");
+  }
+  format.separator = separator[0];
+  format.decimal_comma = o.decimal_comma;
+  format.comments = o.comments;
+  format.resolution = LogResolutions(o.rig);
+  std::string error;
+  if (!format.IsValid(&error)) throw std::invalid_argument(error);
+  return format;
+}
 
-  RigLog log;
-  const RigSummary summary =
-      EmulateRig(truth, *x_ref, force.get(), o.rig, &log);
-  if (!summary.ok()) {
-    PrintError(kCmd, summary.BriefReport() + "; no log written");
-    return kExitRunFailed;
-  }
+// Checks every option and builds what the run needs; throws for bad input.
+GeneratePlan Plan(GenerateOptions* o) {
+  GeneratePlan plan;
+  plan.truth = LoadParameters(o->params, o->overrides);
+  ApplyRigOptions(o);
+  ParseSignals(o, &plan);
+  std::string error;
+  if (!o->rig.IsValid(&error)) throw std::invalid_argument(error);
+  plan.format = LogFormat(*o);
+  return plan;
+}
+
+// Warnings about a run that worked but makes a poor identification input.
+void WarnAboutRun(const RigSummary& summary) {
   if (summary.saturated_fraction > kWarnSaturated) {
     PrintWarning(kCmd,
                  "the controller output was saturated in " +
@@ -319,19 +326,12 @@ int RunGenerate(GenerateOptions o) {
             Num(std::round(summary.pressure_outside_fraction * 1000) / 10) +
             " % of the samples");
   }
+}
 
-  std::string csv;
-  try {
-    csv = FormatRigLog(log, format);
-  } catch (const std::exception& e) {
-    PrintError(kCmd, e.what());
-    return kExitBadInput;
-  }
-
-  nlohmann::ordered_json meta;
-  meta["generator"] = "hsd generate";
-  meta["hsd_version"] = HSD_VERSION;
-  meta["command"] = CommandLine();
+// The sidecar's "log" block: the CSV's hash, size and layout.
+nlohmann::ordered_json LogJson(const std::string& csv,
+                               const RigLogFormat& format,
+                               const RigSummary& summary) {
   nlohmann::ordered_json jlog;
   jlog["sha256"] = Sha256Hex(csv);
   jlog["rows"] = summary.rows;
@@ -347,27 +347,28 @@ int RunGenerate(GenerateOptions o) {
     cols.push_back(col);
   }
   jlog["columns"] = cols;
-  meta["log"] = jlog;
+  return jlog;
+}
+
+// The sidecar's "truth" block; throws when the parameter file cannot be
+// hashed.
+nlohmann::ordered_json TruthJson(const GenerateOptions& o,
+                                 const Parameters& truth) {
   nlohmann::ordered_json jtruth;
   jtruth["file"] = o.params.empty() ? nlohmann::ordered_json(nullptr)
                                     : nlohmann::ordered_json(o.params);
-  try {
-    jtruth["sha256"] = o.params.empty()
-                           ? nlohmann::ordered_json(nullptr)
-                           : nlohmann::ordered_json(Sha256File(o.params));
-  } catch (const std::exception& e) {
-    PrintError(kCmd, e.what());
-    return kExitRunFailed;
-  }
+  jtruth["sha256"] = o.params.empty()
+                         ? nlohmann::ordered_json(nullptr)
+                         : nlohmann::ordered_json(Sha256File(o.params));
   jtruth["overrides"] = o.overrides;
   // The parameters actually used, overrides applied, as the canonical file
   // text FormatParameterToml writes.
   jtruth["effective_sha256"] = Sha256Hex(FormatParameterToml(truth));
-  meta["truth"] = jtruth;
-  meta["excitation"] = o.excitation;
-  meta["force"] = o.force.empty() ? nlohmann::ordered_json(nullptr)
-                                  : nlohmann::ordered_json(o.force);
-  meta["duration"] = o.rig.duration;
+  return jtruth;
+}
+
+nlohmann::ordered_json ControllerJson(const GenerateOptions& o,
+                                      const Parameters& truth) {
   nlohmann::ordered_json jctl;
   jctl["law"] = "u = kp (x_ref - x_p) + ki integral - kd v_p, zero-order hold";
   jctl["kp"] = o.rig.kp;
@@ -378,21 +379,27 @@ int RunGenerate(GenerateOptions o) {
   jctl["u_max"] = truth[Param::kMaxVoltage];
   jctl["feedback"] = o.feedback;
   jctl["margin"] = o.rig.margin;
-  meta["controller"] = jctl;
+  return jctl;
+}
+
+nlohmann::ordered_json SensorJson(const SensorOptions& sensor) {
   nlohmann::ordered_json jsensor;
-  jsensor["seed"] = o.rig.sensor.seed;
-  jsensor["sample_rate"] = o.rig.sensor.sample_rate;
-  jsensor["drop_probability"] = o.rig.sensor.drop_probability;
+  jsensor["seed"] = sensor.seed;
+  jsensor["sample_rate"] = sensor.sample_rate;
+  jsensor["drop_probability"] = sensor.drop_probability;
   jsensor["noise"] = "Gaussian, Box-Muller over std::mt19937_64";
   nlohmann::ordered_json jchannels;
   for (const ChannelSpec& spec : ChannelTable()) {
     if (SensorOptions::HasSensor(spec.id)) {
-      jchannels[std::string(spec.name)] =
-          ChannelJson(o.rig.sensor.channel(spec.id));
+      jchannels[std::string(spec.name)] = ChannelJson(sensor.channel(spec.id));
     }
   }
   jsensor["channels"] = jchannels;
-  meta["sensor"] = jsensor;
+  return jsensor;
+}
+
+nlohmann::ordered_json SummaryJson(const RigSummary& summary,
+                                   const SimulatorOptions& simulator) {
   nlohmann::ordered_json jsum;
   jsum["status"] = ToString(summary.status);
   jsum["controller_samples"] = summary.controller_samples;
@@ -400,11 +407,67 @@ int RunGenerate(GenerateOptions o) {
   jsum["hold_fraction"] = summary.hold_fraction;
   jsum["pressure_outside_fraction"] = summary.pressure_outside_fraction;
   jsum["end_stop_contact"] = summary.end_stop_contact;
-  jsum["rtol"] = o.rig.simulator.rtol;
-  jsum["atol"] = o.rig.simulator.atol;
-  meta["summary"] = jsum;
+  jsum["rtol"] = simulator.rtol;
+  jsum["atol"] = simulator.atol;
+  return jsum;
+}
 
+// OUT.meta.json: how the log was made. Throws like TruthJson.
+nlohmann::ordered_json Sidecar(const GenerateOptions& o,
+                               const GeneratePlan& plan,
+                               const RigSummary& summary,
+                               const std::string& csv) {
+  nlohmann::ordered_json meta;
+  meta["generator"] = "hsd generate";
+  meta["hsd_version"] = HSD_VERSION;
+  meta["command"] = CommandLine();
+  meta["log"] = LogJson(csv, plan.format, summary);
+  meta["truth"] = TruthJson(o, plan.truth);
+  meta["excitation"] = o.excitation;
+  meta["force"] = o.force.empty() ? nlohmann::ordered_json(nullptr)
+                                  : nlohmann::ordered_json(o.force);
+  meta["duration"] = o.rig.duration;
+  meta["controller"] = ControllerJson(o, plan.truth);
+  meta["sensor"] = SensorJson(o.rig.sensor);
+  meta["summary"] = SummaryJson(summary, o.rig.simulator);
+  return meta;
+}
+
+int RunGenerate(GenerateOptions o) {
+  for (double& a : o.rig.simulator.atol) a *= o.atol_scale;
+  GeneratePlan plan;
   try {
+    plan = Plan(&o);
+  } catch (const std::exception& e) {
+    PrintError(kCmd, e.what());
+    return kExitBadInput;
+  }
+
+  const double x0 = plan.truth[Param::kInitialPosition];
+  if (std::abs(plan.x_ref->Value(0.0) - x0) > kWarnStartOffset) {
+    PrintWarning(kCmd,
+                 "the reference starts at " + Num(plan.x_ref->Value(0.0)) +
+                     " m but the piston at initial.position = " + Num(x0) +
+                     " m: the run starts with a step");
+  }
+  RigLog log;
+  const RigSummary summary =
+      EmulateRig(plan.truth, *plan.x_ref, plan.force.get(), o.rig, &log);
+  if (!summary.ok()) {
+    PrintError(kCmd, summary.BriefReport() + "; no log written");
+    return kExitRunFailed;
+  }
+  WarnAboutRun(summary);
+
+  std::string csv;
+  try {
+    csv = FormatRigLog(log, plan.format);
+  } catch (const std::exception& e) {
+    PrintError(kCmd, e.what());
+    return kExitBadInput;
+  }
+  try {
+    const nlohmann::ordered_json meta = Sidecar(o, plan, summary, csv);
     WriteFileAtomically(o.out, csv);
     WriteFileAtomically(o.out + ".meta.json", meta.dump(2) + "\n");
   } catch (const std::exception& e) {

@@ -193,7 +193,6 @@ std::unique_ptr<SpecSignal> BuildAprbs(const BuildInput& in) {
   const double hold_min = in["hold_min"];
   const double hold_max = in["hold_max"];
   const double rise = in["rise"];
-  const double seed = in["seed"];
   if (!(low < high)) {
     in.Fail("signal 'aprbs' needs low < high, got low = " + FormatNumber(low) +
             " and high = " + FormatNumber(high));
@@ -223,7 +222,7 @@ std::unique_ptr<SpecSignal> BuildAprbs(const BuildInput& in) {
                                                          : in.previous_value();
   // Switch k at times[k] moves from level k - 1 (initial for k = 0) to
   // level k; each level is drawn before its hold time.
-  std::mt19937_64 rng(static_cast<std::uint64_t>(seed));
+  std::mt19937_64 rng(static_cast<std::uint64_t>(in["seed"]));
   std::vector<double> times;
   std::vector<double> levels;
   for (double t = 0; t <= in.duration();) {
