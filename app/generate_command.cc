@@ -179,14 +179,14 @@ std::string CommandLine() {
 }
 
 nlohmann::ordered_json ChannelJson(const SensorChannel& c) {
-  nlohmann::ordered_json j;
-  j["noise_std"] = c.noise_std;
-  j["quantum"] = c.quantum;
-  j["bias"] = c.bias;
-  // JSON has no infinity: an open end of the range is null.
-  j["min"] = std::isfinite(c.min) ? nlohmann::ordered_json(c.min) : nullptr;
-  j["max"] = std::isfinite(c.max) ? nlohmann::ordered_json(c.max) : nullptr;
-  return j;
+  return {
+      {"noise_std", c.noise_std},
+      {"quantum", c.quantum},
+      {"bias", c.bias},
+      // JSON has no infinity: an open end of the range is null.
+      {"min", std::isfinite(c.min) ? nlohmann::ordered_json(c.min) : nullptr},
+      {"max", std::isfinite(c.max) ? nlohmann::ordered_json(c.max) : nullptr},
+  };
 }
 
 // What a run is made of once its options are checked.
@@ -354,32 +354,32 @@ nlohmann::ordered_json LogJson(const std::string& csv,
 // hashed.
 nlohmann::ordered_json TruthJson(const GenerateOptions& o,
                                  const Parameters& truth) {
-  nlohmann::ordered_json jtruth;
-  jtruth["file"] = o.params.empty() ? nlohmann::ordered_json(nullptr)
-                                    : nlohmann::ordered_json(o.params);
-  jtruth["sha256"] = o.params.empty()
-                         ? nlohmann::ordered_json(nullptr)
-                         : nlohmann::ordered_json(Sha256File(o.params));
-  jtruth["overrides"] = o.overrides;
-  // The parameters actually used, overrides applied, as the canonical file
-  // text FormatParameterToml writes.
-  jtruth["effective_sha256"] = Sha256Hex(FormatParameterToml(truth));
-  return jtruth;
+  return {
+      {"file", o.params.empty() ? nlohmann::ordered_json(nullptr)
+                                : nlohmann::ordered_json(o.params)},
+      {"sha256", o.params.empty()
+                     ? nlohmann::ordered_json(nullptr)
+                     : nlohmann::ordered_json(Sha256File(o.params))},
+      {"overrides", o.overrides},
+      // The parameters actually used, overrides applied, as the canonical file
+      // text FormatParameterToml writes.
+      {"effective_sha256", Sha256Hex(FormatParameterToml(truth))},
+  };
 }
 
 nlohmann::ordered_json ControllerJson(const GenerateOptions& o,
                                       const Parameters& truth) {
-  nlohmann::ordered_json jctl;
-  jctl["law"] = "u = kp (x_ref - x_p) + ki integral - kd v_p, zero-order hold";
-  jctl["kp"] = o.rig.kp;
-  jctl["ki"] = o.rig.ki;
-  jctl["kd"] = o.rig.kd;
-  jctl["rate"] = o.rig.controller_rate;
-  jctl["u_resolution"] = o.rig.u_resolution;
-  jctl["u_max"] = truth[Param::kMaxVoltage];
-  jctl["feedback"] = o.feedback;
-  jctl["margin"] = o.rig.margin;
-  return jctl;
+  return {
+      {"law", "u = kp (x_ref - x_p) + ki integral - kd v_p, zero-order hold"},
+      {"kp", o.rig.kp},
+      {"ki", o.rig.ki},
+      {"kd", o.rig.kd},
+      {"rate", o.rig.controller_rate},
+      {"u_resolution", o.rig.u_resolution},
+      {"u_max", truth[Param::kMaxVoltage]},
+      {"feedback", o.feedback},
+      {"margin", o.rig.margin},
+  };
 }
 
 nlohmann::ordered_json SensorJson(const SensorOptions& sensor) {
@@ -400,16 +400,16 @@ nlohmann::ordered_json SensorJson(const SensorOptions& sensor) {
 
 nlohmann::ordered_json SummaryJson(const RigSummary& summary,
                                    const SimulatorOptions& simulator) {
-  nlohmann::ordered_json jsum;
-  jsum["status"] = ToString(summary.status);
-  jsum["controller_samples"] = summary.controller_samples;
-  jsum["saturated_fraction"] = summary.saturated_fraction;
-  jsum["hold_fraction"] = summary.hold_fraction;
-  jsum["pressure_outside_fraction"] = summary.pressure_outside_fraction;
-  jsum["end_stop_contact"] = summary.end_stop_contact;
-  jsum["rtol"] = simulator.rtol;
-  jsum["atol"] = simulator.atol;
-  return jsum;
+  return {
+      {"status", ToString(summary.status)},
+      {"controller_samples", summary.controller_samples},
+      {"saturated_fraction", summary.saturated_fraction},
+      {"hold_fraction", summary.hold_fraction},
+      {"pressure_outside_fraction", summary.pressure_outside_fraction},
+      {"end_stop_contact", summary.end_stop_contact},
+      {"rtol", simulator.rtol},
+      {"atol", simulator.atol},
+  };
 }
 
 // OUT.meta.json: how the log was made. Throws like TruthJson.

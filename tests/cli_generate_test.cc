@@ -31,6 +31,13 @@ std::string Generate(const std::string& out, const std::string& more = "") {
          kExcitation + " --out '" + out + "' " + more;
 }
 
+// "hsd generate --quiet ARGS" writing DIR/log.csv.
+testing::CommandResult GenerateLog(const TempDir& dir,
+                                   const std::string& args) {
+  return RunHsd("generate --quiet " + args + " --out '" + dir.File("log.csv") +
+                "'");
+}
+
 TEST(CliGenerateTest, SameSeedSameBytesOtherSeedOtherBytes) {
   TempDir dir;
   const auto a = RunHsd(Generate(dir.File("a.csv"), "--seed 5"));
@@ -154,10 +161,9 @@ TEST(CliGenerateTest, RigStyleLogReadsBackToTheSiLog) {
 
 TEST(CliGenerateTest, DurationComesFromTheSequence) {
   TempDir dir;
-  const auto r = RunHsd(
-      "generate --quiet --excitation 'p2p:from=0.05,to=0.06 for 0.5 then "
-      "hold for 0.25' --out '" +
-      dir.File("log.csv") + "'");
+  const auto r = GenerateLog(dir,
+                             "--excitation 'p2p:from=0.05,to=0.06 for 0.5 "
+                             "then hold for 0.25'");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const Log log = ReadLog(dir.File("log.csv"));
   EXPECT_EQ(log.num_rows, 751);
@@ -166,10 +172,8 @@ TEST(CliGenerateTest, DurationComesFromTheSequence) {
 
 TEST(CliGenerateTest, WarnsWhenTheReferenceStartsAwayFromThePiston) {
   TempDir dir;
-  const auto r = RunHsd(
-      "generate --quiet --duration 0.5 --excitation "
-      "constant:value=0.06 --out '" +
-      dir.File("log.csv") + "'");
+  const auto r =
+      GenerateLog(dir, "--duration 0.5 --excitation constant:value=0.06");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.err,
             "hsd generate: warning: the reference starts at 0.06 m but the "

@@ -5,8 +5,10 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <initializer_list>
 #include <limits>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -35,6 +37,16 @@ std::string RequiredKeys(std::initializer_list<std::string_view> skip = {}) {
 }
 
 // The message of the ParamFileError that parsing text throws.
+// The ParamFileError f throws, or nothing.
+std::optional<ParamFileError> Failure(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const ParamFileError& e) {
+    return e;
+  }
+  return std::nullopt;
+}
+
 std::string ParseError(const std::string& text,
                        const std::string& name = "t.toml") {
   try {
@@ -280,23 +292,17 @@ TEST(ParamFileTest, NominalFileMatchesTheTable) {
 TEST(ParamFileTest, MissingFile) {
   testing::TempDir dir;
   const std::string path = dir.File("absent.toml");
-  try {
-    LoadParameterFile(path);
-    FAIL() << "no error";
-  } catch (const ParamFileError& e) {
-    EXPECT_EQ(std::string(e.what()),
-              path + ": cannot open parameter file: No such file or directory");
-    EXPECT_EQ(e.file(), path);
-    EXPECT_EQ(e.line(), 0);
-  }
-  try {
-    LoadParameterFile(dir.path().string());
-    FAIL() << "no error";
-  } catch (const ParamFileError& e) {
-    EXPECT_EQ(std::string(e.what()), dir.path().string() +
-                                         ": cannot read parameter file: Is a "
-                                         "directory");
-  }
+  const auto absent = Failure([&] { LoadParameterFile(path); });
+  ASSERT_TRUE(absent.has_value()) << "no error";
+  EXPECT_EQ(std::string(absent->what()),
+            path + ": cannot open parameter file: No such file or directory");
+  EXPECT_EQ(absent->file(), path);
+  EXPECT_EQ(absent->line(), 0);
+  const auto folder = Failure([&] { LoadParameterFile(dir.path().string()); });
+  ASSERT_TRUE(folder.has_value()) << "no error";
+  EXPECT_EQ(
+      std::string(folder->what()),
+      dir.path().string() + ": cannot read parameter file: Is a directory");
 }
 
 TEST(ParamFileTest, SyntaxErrorsGiveLineAndColumn) {
@@ -309,15 +315,13 @@ TEST(ParamFileTest, SyntaxErrorsGiveLineAndColumn) {
   EXPECT_EQ(ParseError("[load]\nmass = 1\nmass = 2\n"),
             "t.toml:3:8: Error while parsing key-value pair: cannot redefine "
             "existing integer 'mass'");
-  try {
-    ParseParameterToml("[load]\nmass = \n", "t.toml");
-    FAIL() << "no error";
-  } catch (const ParamFileError& e) {
-    EXPECT_EQ(e.line(), 2);
-    EXPECT_EQ(e.column(), 8);
-    EXPECT_EQ(e.detail(),
-              "Error while parsing key-value pair: expected value, saw '\\n'");
-  }
+  const auto e =
+      Failure([] { ParseParameterToml("[load]\nmass = \n", "t.toml"); });
+  ASSERT_TRUE(e.has_value()) << "no error";
+  EXPECT_EQ(e->line(), 2);
+  EXPECT_EQ(e->column(), 8);
+  EXPECT_EQ(e->detail(),
+            "Error while parsing key-value pair: expected value, saw '\\n'");
 }
 
 TEST(ParamFileTest, UnknownKeys) {
@@ -338,15 +342,13 @@ TEST(ParamFileTest, UnknownKeys) {
   EXPECT_EQ(ParseError("\"load.mass\" = 1\n"),
             "t.toml:1: quoted key \"load.mass\" is not section 'load' and "
             "name 'mass'; remove the quotes");
-  try {
-    ParseParameterToml("\n[load]\nmas = 1\n", "t.toml");
-    FAIL() << "no error";
-  } catch (const ParamFileError& e) {
-    EXPECT_EQ(e.line(), 3);
-    EXPECT_EQ(e.column(), 0);
-    EXPECT_EQ(e.key(), "load.mas");
-    EXPECT_EQ(e.file(), "t.toml");
-  }
+  const auto e =
+      Failure([] { ParseParameterToml("\n[load]\nmas = 1\n", "t.toml"); });
+  ASSERT_TRUE(e.has_value()) << "no error";
+  EXPECT_EQ(e->line(), 3);
+  EXPECT_EQ(e->column(), 0);
+  EXPECT_EQ(e->key(), "load.mas");
+  EXPECT_EQ(e->file(), "t.toml");
 }
 
 TEST(ParamFileTest, UnknownSections) {
