@@ -4,7 +4,7 @@
 // (values in V), position references x_ref(t) (values in m) and load forces
 // (values in N) of `hsd generate`, so the spec carries plain SI numbers and
 // no unit of its own. The signals, their keys, units, defaults and allowed
-// ranges live in one table in signal_spec.cc; the help text is generated
+// ranges live in one table in signal_table.cc; the help text is generated
 // from it.
 //
 // Specs chain into sequences: "SPEC for SECONDS then SPEC for SECONDS then
