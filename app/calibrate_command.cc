@@ -111,13 +111,11 @@ struct Display {
   double scale;
   const char* unit;
 };
-Display DisplayOf(Channel c) {
-  switch (c) {
-    case Channel::kXp:
-    case Channel::kXs:
+Display DisplayOf(QuantityKind kind) {
+  switch (kind) {
+    case QuantityKind::kLength:
       return {1e3, "mm"};
-    case Channel::kP1:
-    case Channel::kP2:
+    case QuantityKind::kPressure:
       return {1e-5, "bar"};
     default:
       return {1.0, "SI"};
@@ -346,7 +344,7 @@ void Calibration::StageCompare() {
     for (const CompareRun& run : compare_.runs[i]) {
       json channels = json::array();
       for (const ChannelFit& f : run.channels) {
-        channels.push_back({{"channel", Spec(f.channel).name},
+        channels.push_back({{"channel", f.name},
                             {"fit_percent", JsonFigure(f.fit_percent)},
                             {"rms", JsonFigure(f.rms)}});
       }
@@ -662,11 +660,11 @@ std::string Calibration::SummaryText() const {
     os << "  " << Pad("", 20) << Pad("nominal", 22) << "calibrated\n";
     for (int mode = 1; mode >= 0; --mode) {
       for (std::size_t ch = 0; ch < compare_.channels.size(); ++ch) {
-        const Channel channel = compare_.channels[ch];
-        const Display disp = DisplayOf(channel);
+        const OutputChannel& channel = compare_.channels[ch];
+        const Display disp = DisplayOf(channel.kind);
         os << "  "
            << Pad(std::string(mode == 1 ? "segments " : "free run ") +
-                      std::string(Spec(channel).name),
+                      channel.name,
                   20);
         for (std::size_t i = 0; i < 2; ++i) {
           const CompareRun& run = compare_.runs[i][mode];
@@ -734,8 +732,7 @@ std::string Calibration::Verdict() const {
     for (std::size_t i = 0; i < nom.size() && i < cal.size(); ++i) {
       std::string& list =
           cal[i].fit_percent > nom[i].fit_percent ? better : worse;
-      list +=
-          (list.empty() ? "" : ", ") + std::string(Spec(nom[i].channel).name);
+      list += (list.empty() ? "" : ", ") + nom[i].name;
     }
     out += "validation: the calibrated model fits " +
            (worse.empty() ? "every channel better than nominal (" + better + ")"

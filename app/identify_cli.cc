@@ -20,8 +20,7 @@ void ApplyNoise(const std::string& text, IdentifyOptions* o) {
                                 "' is not CHANNEL=SIGMA (e.g. p1=2e4)");
   }
   const std::string name = text.substr(0, eq);
-  for (std::size_t i = 0; i < kFitChannels.size(); ++i) {
-    if (Spec(kFitChannels[i]).name != name) continue;
+  if (OutputChannel* channel = FindOutputChannel(o->channels, name)) {
     std::size_t used = 0;
     double v = 0;
     try {
@@ -35,11 +34,18 @@ void ApplyNoise(const std::string& text, IdentifyOptions* o) {
                                   "': the sigma must be a positive number in "
                                   "SI units");
     }
-    o->noise_sigma[i] = v;
+    channel->noise_sigma = v;
     return;
   }
-  throw std::invalid_argument("--noise '" + text +
-                              "': the channel must be x_p, p1, p2 or x_s");
+  std::string names;
+  for (std::size_t i = 0; i < o->channels.size(); ++i) {
+    names += (i == 0                        ? ""
+              : i + 1 == o->channels.size() ? " or "
+                                            : ", ") +
+             o->channels[i].name;
+  }
+  throw std::invalid_argument("--noise '" + text + "': the channel must be " +
+                              names);
 }
 
 }  // namespace

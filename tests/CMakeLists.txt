@@ -1,7 +1,9 @@
 include(GoogleTest)
 file(GLOB HSD_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
 add_executable(hsd_tests ${HSD_TEST_SOURCES} test_util.cc)
-target_include_directories(hsd_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# identify/src: the tests reach the shooting problem behind Identify.
+target_include_directories(hsd_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+                                             ${PROJECT_SOURCE_DIR}/identify/src)
 target_link_libraries(hsd_tests PRIVATE hsd_model GTest::gtest GTest::gtest_main)
 foreach(lib hsd_controller hsd_identify)
   if(TARGET ${lib})

@@ -42,7 +42,7 @@ TEST(Compare, TruthFitsItsOwnNoiseFreeLogExactly) {
   for (const CompareRun& run : r.runs[0]) {
     for (const ChannelFit& f : run.channels) {
       EXPECT_NEAR(f.fit_percent, 100.0, 1e-6)
-          << ToString(run.mode) << " " << Spec(f.channel).name;
+          << ToString(run.mode) << " " << f.name;
     }
   }
   // The nominal set on the worn rig's log: its free run drifts, and even

@@ -15,10 +15,12 @@
 #include "hsd/identify/report.h"
 #include "hsd/model/param_file.h"
 #include "identify_test_util.h"
+#include "shooting_problem.h"
 
 namespace hsd {
 namespace {
 
+using internal::ShootingProblem;
 using testing::kSigmaP;
 using testing::kSigmaX;
 using testing::MakeClosedLoopLog;
@@ -26,7 +28,9 @@ using testing::WornRigTruth;
 
 IdentifyOptions GivenNoise() {
   IdentifyOptions o;
-  o.noise_sigma = {kSigmaX, kSigmaP, kSigmaP, 0};
+  FindOutputChannel(o.channels, "x_p")->noise_sigma = kSigmaX;
+  FindOutputChannel(o.channels, "p1")->noise_sigma = kSigmaP;
+  FindOutputChannel(o.channels, "p2")->noise_sigma = kSigmaP;
   return o;
 }
 
@@ -71,11 +75,11 @@ TEST(Identify, NoisyWornRigLogGivesEstimatesWithinTheirUncertainty) {
   ASSERT_EQ(s.channels.size(), 3u);
   for (const ChannelResidualStats& c : s.channels) {
     EXPECT_TRUE(c.sigma_estimated);
-    const double sigma = c.channel == Channel::kXp ? kSigmaX : kSigmaP;
+    const double sigma = c.name == "x_p" ? kSigmaX : kSigmaP;
     // The third-difference estimate of 4000 samples: within 10 %.
-    EXPECT_NEAR(c.sigma, sigma, 0.1 * sigma) << Spec(c.channel).name;
+    EXPECT_NEAR(c.sigma, sigma, 0.1 * sigma) << c.name;
     // At the estimate the residuals are the noise.
-    EXPECT_NEAR(c.rms, sigma, 0.1 * sigma) << Spec(c.channel).name;
+    EXPECT_NEAR(c.rms, sigma, 0.1 * sigma) << c.name;
   }
   EXPECT_NEAR(s.reduced_chi2, 1.0, 0.1);
   for (const ParameterEstimate& e : s.estimates) {

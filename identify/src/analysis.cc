@@ -15,7 +15,7 @@
 
 #include "hsd/model/param_file.h"
 
-namespace hsd::internal_identify {
+namespace hsd::internal {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -347,4 +347,4 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
   }
 }
 
-}  // namespace hsd::internal_identify
+}  // namespace hsd::internal

@@ -6,8 +6,9 @@
 #include <vector>
 
 #include "hsd/identify/identify.h"
+#include "shooting_problem.h"
 
-namespace hsd::internal_identify {
+namespace hsd::internal {
 
 // Fills summary->estimates (std, intervals, identifiable), correlation,
 // covariance_ok, jacobian_rank, reduced_chi2, channels and the
@@ -19,6 +20,6 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
 // What excitation helps determine p, for the warnings.
 std::string ExcitationHint(Param p);
 
-}  // namespace hsd::internal_identify
+}  // namespace hsd::internal
 
 #endif  // HSD_IDENTIFY_SRC_ANALYSIS_H_

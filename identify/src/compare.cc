@@ -7,7 +7,9 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "channel_eval.h"
 #include "hsd/identify/identify.h"
+#include "shooting_problem.h"
 
 namespace hsd {
 namespace {
@@ -18,19 +20,8 @@ std::string Num(double v) {
   return buf;
 }
 
-// Index into the trace row of a measured channel.
-int TraceIndex(Channel c) {
-  switch (c) {
-    case Channel::kXp:
-      return 0;
-    case Channel::kP1:
-      return 2;
-    case Channel::kP2:
-      return 3;
-    default:
-      return 4;  // x_s
-  }
-}
+using internal::Predict;
+using internal::ShootingProblem;
 
 IdentifyOptions ShootingOptions(const CompareOptions& o) {
   IdentifyOptions io;
@@ -39,11 +30,11 @@ IdentifyOptions ShootingOptions(const CompareOptions& o) {
   io.rtol = o.rtol;
   io.atol_fraction = o.atol_fraction;
   io.max_steps = o.max_steps;
+  io.channels = o.channels;
   return io;
 }
 
-CompareRun Run(const ShootingProblem& problem, const Log& log,
-               CompareMode mode) {
+CompareRun Run(const ShootingProblem& problem, CompareMode mode) {
   CompareRun run;
   run.mode = mode;
   const std::vector<double> states = problem.StartStates();
@@ -52,23 +43,26 @@ CompareRun Run(const ShootingProblem& problem, const Log& log,
     run.trace.clear();
     return run;
   }
-  for (const Channel c : problem.channels()) {
-    const std::vector<double>& y = log.get(c);
+  for (std::size_t c = 0; c < problem.channels().size(); ++c) {
+    const OutputChannel& ch = problem.channels()[c];
+    const std::vector<double>& y = problem.measured(static_cast<int>(c));
     std::vector<double> y_hat(y.size());
     double ss = 0;
     long n = 0;
     for (std::size_t k = 0; k < y.size(); ++k) {
-      y_hat[k] = run.trace[k][static_cast<std::size_t>(TraceIndex(c))];
+      y_hat[k] = Predict(ch, run.trace[k], problem.start());
       if (std::isfinite(y[k])) {
         ss += (y_hat[k] - y[k]) * (y_hat[k] - y[k]);
         ++n;
       }
     }
     ChannelFit fit;
-    fit.channel = c;
+    fit.name = ch.name;
+    fit.kind = ch.kind;
     fit.fit_percent = FitPercent(y, y_hat);
     fit.rms = n > 0 ? std::sqrt(ss / static_cast<double>(n)) : 0.0;
     run.channels.push_back(fit);
+    run.predicted.push_back(std::move(y_hat));
   }
   return run;
 }
@@ -98,7 +92,7 @@ bool CompareOptions::IsValid(std::string* error) const {
     return fail("max_steps = " + std::to_string(max_steps) +
                 " must be at least 1");
   }
-  return true;
+  return internal::ValidChannels(channels, error);
 }
 
 std::string ToString(CompareMode mode) {
@@ -157,8 +151,8 @@ CompareResult Compare(const Log& log, const std::vector<Parameters>& sets,
       result.t = log.get(Channel::kT);
       result.num_segments = segments.num_segments();
     }
-    result.runs.push_back({Run(free_run, log, CompareMode::kFreeRun),
-                           Run(segments, log, CompareMode::kSegments)});
+    result.runs.push_back({Run(free_run, CompareMode::kFreeRun),
+                           Run(segments, CompareMode::kSegments)});
   }
   return result;
 }
@@ -184,12 +178,11 @@ std::string FormatCompareTable(const CompareResult& result,
         continue;
       }
       for (const ChannelFit& f : run.channels) {
-        const std::string unit(SiUnit(Spec(f.channel).kind).name);
+        const std::string unit(SiUnit(f.kind).name);
         std::snprintf(buf, sizeof buf,
                       "%-3zu  %-*s  %-8s  %-7s  %10.3f  %.4g %s\n", i + 1,
                       static_cast<int>(width), label.c_str(),
-                      ToString(run.mode).c_str(),
-                      std::string(Spec(f.channel).name).c_str(), f.fit_percent,
+                      ToString(run.mode).c_str(), f.name.c_str(), f.fit_percent,
                       f.rms, unit.c_str());
         os << buf;
       }
@@ -200,15 +193,18 @@ std::string FormatCompareTable(const CompareResult& result,
 
 std::string FormatCompareCsv(const Log& log, const CompareResult& result) {
   std::string out = "t";
-  for (const Channel c : result.channels)
-    out += "," + std::string(Spec(c).name);
+  std::vector<std::vector<double>> measured;
+  for (const OutputChannel& c : result.channels) {
+    out += "," + c.name;
+    measured.push_back(internal::Measure(c, log));
+  }
   for (std::size_t i = 0; i < result.runs.size(); ++i) {
     for (const CompareRun& run : result.runs[i]) {
       const std::string suffix =
           (run.mode == CompareMode::kFreeRun ? "_free_" : "_segments_") +
           std::to_string(i + 1);
-      for (const Channel c : result.channels) {
-        out += "," + std::string(Spec(c).name) + suffix;
+      for (const OutputChannel& c : result.channels) {
+        out += "," + c.name + suffix;
       }
     }
   }
@@ -217,17 +213,15 @@ std::string FormatCompareCsv(const Log& log, const CompareResult& result) {
   for (std::size_t k = 0; k < result.t.size(); ++k) {
     std::snprintf(buf, sizeof buf, "%.12g", result.t[k]);
     out += buf;
-    for (const Channel c : result.channels) {
-      std::snprintf(buf, sizeof buf, ",%.12g", log.get(c)[k]);
+    for (const std::vector<double>& y : measured) {
+      std::snprintf(buf, sizeof buf, ",%.12g", y[k]);
       out += buf;
     }
     for (const auto& pair : result.runs) {
       for (const CompareRun& run : pair) {
-        for (const Channel c : result.channels) {
+        for (std::size_t c = 0; c < result.channels.size(); ++c) {
           if (run.ok) {
-            std::snprintf(
-                buf, sizeof buf, ",%.12g",
-                run.trace[k][static_cast<std::size_t>(TraceIndex(c))]);
+            std::snprintf(buf, sizeof buf, ",%.12g", run.predicted[c][k]);
             out += buf;
           } else {
             out += ",nan";

@@ -17,7 +17,9 @@
 #include <thread>
 
 #include "analysis.h"
+#include "channel_eval.h"
 #include "hsd/model/param_file.h"
+#include "shooting_problem.h"
 
 namespace hsd {
 namespace {
@@ -27,6 +29,8 @@ constexpr double kMaxReducedChi2 = 1.5;
 }  // namespace
 namespace {
 
+using internal::ShootingCounters;
+using internal::ShootingProblem;
 using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::time_point since) {
@@ -274,11 +278,14 @@ bool IdentifyOptions::IsValid(std::string* error) const {
     return fail("continuity_weight = " + Num(continuity_weight) +
                 " must be positive");
   }
-  for (std::size_t i = 0; i < noise_sigma.size(); ++i) {
-    if (!(noise_sigma[i] >= 0) || !std::isfinite(noise_sigma[i])) {
-      return fail("noise_sigma of " + std::string(Spec(kFitChannels[i]).name) +
-                  " = " + Num(noise_sigma[i]) + " must be >= 0 (0: estimate)");
+  for (const OutputChannel& c : channels) {
+    if (!(c.noise_sigma >= 0) || !std::isfinite(c.noise_sigma)) {
+      return fail("noise_sigma of " + c.name + " = " + Num(c.noise_sigma) +
+                  " must be >= 0 (0: estimate)");
     }
+  }
+  if (std::string why; !internal::ValidChannels(channels, &why)) {
+    return fail(why);
   }
   if (velocity_window < 3) {
     return fail("velocity_window = " + std::to_string(velocity_window) +
@@ -468,7 +475,7 @@ IdentifySummary Identify(const Parameters& start, const Log& log,
     }
   }
 
-  internal_identify::Analyze(problem, b.theta, b.states, options, &summary);
+  internal::Analyze(problem, b.theta, b.states, options, &summary);
   // With tens of thousands of residuals a reduced chi-square of 1.5 is far
   // outside its sampling spread (sqrt(2 / dof) ~ 0.005) and beyond what an
   // estimated noise level misses (a few %): measured, a fit from the

@@ -96,7 +96,7 @@ std::string FormatIdentificationToml(const IdentifySummary& s,
   os << "# Noise standard deviation per channel [SI]; estimated ones come\n"
         "# from the third difference of the data.\n";
   for (const ChannelResidualStats& c : s.channels) {
-    os << Spec(c.channel).name << " = " << Float(c.sigma) << "  # "
+    os << c.name << " = " << Float(c.sigma) << "  # "
        << (c.sigma_estimated ? "estimated" : "given") << "\n";
   }
   for (const ParameterEstimate& e : s.estimates) {
@@ -176,8 +176,8 @@ nlohmann::json IdentificationReportJson(const IdentifySummary& s,
   j["correlation"] = {{"keys", keys}, {"matrix", matrix}};
   json channels = json::array();
   for (const ChannelResidualStats& c : s.channels) {
-    channels.push_back({{"channel", Spec(c.channel).name},
-                        {"unit", SiUnit(Spec(c.channel).kind).name},
+    channels.push_back({{"channel", c.name},
+                        {"unit", SiUnit(c.kind).name},
                         {"sigma", c.sigma},
                         {"sigma_estimated", c.sigma_estimated},
                         {"samples", c.samples},

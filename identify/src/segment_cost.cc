@@ -6,7 +6,9 @@
 #include <cmath>
 #include <exception>
 
-namespace hsd::internal_identify {
+#include "hsd/model/drive_model.h"
+
+namespace hsd::internal {
 namespace {
 
 // sqrt(rho(e^2)) with the sign of e, so that the squared residuals sum to
@@ -82,25 +84,41 @@ bool SegmentCost::Evaluate(double const* const* parameters, double* residuals,
       for (int c = 0; c < nc; ++c, ++row) {
         const int s = layout_.state_of_channel[c];
         const double measured = (*layout_.y[c])[static_cast<std::size_t>(k)];
-        const double model = s >= 0 ? integrator_.State(i)[s]
-                                    : layout_.spool_x[static_cast<size_t>(k)];
+        const double x_s = layout_.spool_x[static_cast<size_t>(k)];
+        // d model / d hydraulic state of a predicted channel.
+        double gradient[kNumHydraulic] = {0, 0, 0, 0};
+        double model = x_s;
+        if (s >= 0 && s != kXs) {
+          model = integrator_.State(i)[s];
+        } else if (s < 0) {
+          const double* x = integrator_.State(i);
+          model = layout_.predicted[c]->predict({x[0], x[1], x[2], x[3], x_s},
+                                                *layout_.parameters,
+                                                sens ? gradient : nullptr);
+        }
         double r = 0, g = 0;
         if (std::isfinite(measured)) {
           Robustify(loss, (model - measured) / layout_.sigma[c], &r, &g);
         }
         residuals[row] = r;
         // x_s and missing samples do not depend on the unknowns.
-        const double f = s >= 0 ? g / layout_.sigma[c] : 0.0;
+        const double f = s != kXs ? g / layout_.sigma[c] : 0.0;
+        auto derivative = [&](int column) {
+          if (f == 0) return 0.0;
+          const double* ds = integrator_.Sens(i, column);
+          if (s >= 0) return f * ds[s];
+          double sum = 0;
+          for (int q = 0; q < kNumHydraulic; ++q) sum += gradient[q] * ds[q];
+          return f * sum;
+        };
         if (j_theta != nullptr) {
           for (int col = 0; col < nt; ++col) {
-            j_theta[row * nt + col] =
-                f == 0 ? 0.0 : f * integrator_.Sens(i, col)[s];
+            j_theta[row * nt + col] = derivative(col);
           }
         }
         if (j_z != nullptr) {
           for (int m = 0; m < kNumHydraulic; ++m) {
-            j_z[row * kNumHydraulic + m] =
-                f == 0 ? 0.0 : f * integrator_.Sens(i, nt + m)[s];
+            j_z[row * kNumHydraulic + m] = derivative(nt + m);
           }
         }
       }
@@ -133,4 +151,4 @@ bool SegmentCost::Evaluate(double const* const* parameters, double* residuals,
   }
 }
 
-}  // namespace hsd::internal_identify
+}  // namespace hsd::internal

@@ -11,18 +11,28 @@
 #include <memory>
 #include <vector>
 
-#include "hsd/identify/identify.h"
+#include "hsd/identify/output_channel.h"
 #include "segment_integrator.h"
+#include "shooting_problem.h"
 
-namespace hsd::internal_identify {
+namespace hsd::internal {
+
+// The segment integrator's names, in this one internal namespace.
+using internal_identify::HydraulicLog;
+using internal_identify::IntegratorTolerances;
+using internal_identify::kNumHydraulic;
+using internal_identify::SegmentIntegrator;
 
 // What the residuals of every segment share (owned by the ShootingProblem).
 struct ResidualLayout {
-  // Measured channels in residual order; state index (0..3) or -1 for x_s.
+  // Measured channels in residual order: the ModelOutput entry that
+  // predicts each (kXp .. kXs), or -1 when predicted holds its channel.
   std::vector<int> state_of_channel;
-  std::vector<double> sigma;                  // per channel [SI]
-  std::vector<const std::vector<double>*> y;  // per channel, per sample [SI]
-  std::vector<double> spool_x;                // model x_s per sample [m]
+  std::vector<const OutputChannel*> predicted;  // per channel, or nullptr
+  const Parameters* parameters = nullptr;       // what predict reads
+  std::vector<double> sigma;                    // per channel [SI]
+  std::vector<const std::vector<double>*> y;    // per channel, per sample [SI]
+  std::vector<double> spool_x;                  // model x_s per sample [m]
   std::array<double, kNumHydraulic> state_scale{};
   double continuity_weight = 1;
   // Robust loss of the measurement residuals; nullptr: plain squares.
@@ -70,6 +80,6 @@ class SegmentResidualFunctor {
   std::unique_ptr<SegmentCost> cost_;
 };
 
-}  // namespace hsd::internal_identify
+}  // namespace hsd::internal
 
 #endif  // HSD_IDENTIFY_SRC_SEGMENT_COST_H_

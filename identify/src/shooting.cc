@@ -11,15 +11,14 @@
 #include <memory>
 #include <stdexcept>
 
+#include "channel_eval.h"
 #include "hsd/identify/identify.h"
 #include "hsd/model/drive_model.h"
 #include "segment_cost.h"
 #include "segment_integrator.h"
+#include "shooting_problem.h"
 
 namespace hsd {
-
-using internal_identify::kNumHydraulic;
-
 namespace {
 
 std::string Num(double v) {
@@ -33,13 +32,6 @@ double Median(std::vector<double> v) {
   const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
   std::nth_element(v.begin(), mid, v.end());
   return *mid;
-}
-
-// Smallest sigma a channel may have: a constant channel has no measurable
-// noise, and a zero would divide the residuals by zero. One tenth of a
-// micrometre, one pascal: far below what a rig resolves.
-double SigmaFloor(Channel c) {
-  return c == Channel::kP1 || c == Channel::kP2 ? 1.0 : 1e-10;
 }
 
 }  // namespace
@@ -96,12 +88,14 @@ std::unique_ptr<SampledSignal> GapFilledInput(const std::vector<double>& t,
 
 }  // namespace
 
+namespace internal {
+
 struct ShootingProblem::Impl {
   Parameters start;
   std::vector<FreeParameter> free;
-  internal_identify::HydraulicLog hlog;
-  internal_identify::ResidualLayout layout;
-  std::vector<Channel> channels;
+  HydraulicLog hlog;
+  ResidualLayout layout;
+  std::vector<OutputChannel> channels;  // used, noise_sigma as used
   std::vector<bool> estimated;
   std::vector<std::vector<double>> y;    // per channel of `channels`
   std::vector<double> x_p, p1, p2, v_p;  // v_p empty when not logged
@@ -248,30 +242,63 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
       dt;
 
   // Channels and their noise.
-  for (std::size_t i = 0; i < kFitChannels.size(); ++i) {
-    const Channel c = kFitChannels[i];
-    if (!log.has(c)) continue;
-    double sigma = options.noise_sigma[i];
-    const bool estimate = !(sigma > 0);
-    if (estimate)
-      sigma = std::max(EstimateNoiseSigma(log.get(c)), SigmaFloor(c));
-    im.channels.push_back(c);
+  for (const OutputChannel& ch : options.channels) {
+    if (!LogHas(ch, log)) {
+      if (ch.optional) continue;
+      for (const Channel c : ch.reads) {
+        if (log.has(c)) continue;
+        throw std::invalid_argument(
+            "the log has no channel '" + std::string(Spec(c).name) +
+            "', which the output channel '" + ch.name + "' reads");
+      }
+    }
+    for (const Param p : ch.depends_on) {
+      for (const FreeParameter& f : im.free) {
+        if (f.param != p) continue;
+        throw std::invalid_argument("the output channel '" + ch.name +
+                                    "' depends on " + std::string(Spec(p).key) +
+                                    ", which must not be fitted");
+      }
+    }
+    std::vector<double> y = Measure(ch, log);
+    if (static_cast<int>(y.size()) != n) {
+      throw std::invalid_argument("the output channel '" + ch.name +
+                                  "' measures " + std::to_string(y.size()) +
+                                  " samples of a log of " + std::to_string(n));
+    }
+    const bool estimate = !(ch.noise_sigma > 0);
+    OutputChannel& used = im.channels.emplace_back(ch);
+    if (estimate) {
+      used.noise_sigma = std::max(EstimateNoiseSigma(y), ch.sigma_floor);
+    }
     im.estimated.push_back(estimate);
-    im.y.push_back(log.get(c));
-    im.layout.sigma.push_back(sigma);
-    im.layout.state_of_channel.push_back(c == Channel::kXp   ? kXp
-                                         : c == Channel::kP1 ? kP1
-                                         : c == Channel::kP2 ? kP2
-                                                             : -1);
+    im.y.push_back(std::move(y));
+    im.layout.sigma.push_back(used.noise_sigma);
+    im.layout.state_of_channel.push_back(ch.state);
   }
   for (const auto& yc : im.y) im.layout.y.push_back(&yc);
+  for (const OutputChannel& ch : im.channels) {
+    im.layout.predicted.push_back(ch.state < 0 ? &ch : nullptr);
+  }
+  im.layout.parameters = &im.start;
   im.x_p = log.get(Channel::kXp);
   im.p1 = log.get(Channel::kP1);
   im.p2 = log.get(Channel::kP2);
   if (log.has(Channel::kVp)) im.v_p = log.get(Channel::kVp);
-  const double sx = im.layout.sigma[0];
-  im.layout.state_scale = {sx, sx / segment_duration, im.layout.sigma[1],
-                           im.layout.sigma[2]};
+  // The noise of the channel that measures a state scales that state; v_p
+  // takes one noise level of x_p over one segment.
+  auto sigma_of_state = [&](int state) {
+    for (const OutputChannel& ch : im.channels) {
+      if (ch.state == state) return ch.noise_sigma;
+    }
+    throw std::invalid_argument(
+        "the output channels measure no state " + std::to_string(state) +
+        "; x_p, p1 and p2 must be measured: their noise scales the segment "
+        "states");
+  };
+  const double sx = sigma_of_state(kXp);
+  im.layout.state_scale = {sx, sx / segment_duration, sigma_of_state(kP1),
+                           sigma_of_state(kP2)};
   im.layout.continuity_weight = options.continuity_weight;
   if (options.loss == RobustLoss::kHuber) {
     im.layout.loss_function =
@@ -291,7 +318,7 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
 
   // The spool over the whole log, from the logged x_s at the first sample
   // when there is one, else from the parameter file's initial spool state.
-  internal_identify::HydraulicLog& h = im.hlog;
+  HydraulicLog& h = im.hlog;
   h.t = t;
   h.u = GapFilledInput(t, log.get(Channel::kU), dt, gap);
   SpoolState s0{start[Param::kInitialSpoolPosition],
@@ -318,7 +345,7 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
   }
   int joints = 0;
   for (int j = 0; j < m; ++j) {
-    im.num_residuals += internal_identify::SegmentCost::NumResiduals(
+    im.num_residuals += SegmentCost::NumResiduals(
         im.layout, im.segments[j].first, im.segments[j].second,
         !im.joined[static_cast<std::size_t>(j)]);
     joints += im.joined[static_cast<std::size_t>(j)];
@@ -350,21 +377,16 @@ int ShootingProblem::num_finite_residuals() const {
 const std::vector<FreeParameter>& ShootingProblem::free() const {
   return impl_->free;
 }
-const std::vector<Channel>& ShootingProblem::channels() const {
+const std::vector<OutputChannel>& ShootingProblem::channels() const {
   return impl_->channels;
 }
-double ShootingProblem::sigma(Channel c) const {
-  for (std::size_t i = 0; i < impl_->channels.size(); ++i) {
-    if (impl_->channels[i] == c) return impl_->layout.sigma[i];
-  }
-  return 0;
+bool ShootingProblem::sigma_estimated(int channel) const {
+  return impl_->estimated[static_cast<std::size_t>(channel)];
 }
-bool ShootingProblem::sigma_estimated(Channel c) const {
-  for (std::size_t i = 0; i < impl_->channels.size(); ++i) {
-    if (impl_->channels[i] == c) return impl_->estimated[i];
-  }
-  return false;
+const std::vector<double>& ShootingProblem::measured(int channel) const {
+  return impl_->y[static_cast<std::size_t>(channel)];
 }
+const Parameters& ShootingProblem::start() const { return impl_->start; }
 const std::array<double, 4>& ShootingProblem::state_scale() const {
   return impl_->layout.state_scale;
 }
@@ -413,8 +435,8 @@ void ShootingProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
     // Unjoined: the segment's own last sample is fitted and there is no
     // continuity residual (at a gap, and at the end of the log).
     const bool last = !im.joined[static_cast<std::size_t>(j)];
-    auto segment = std::make_unique<internal_identify::SegmentCost>(
-        im.hlog, im.layout, k0, k1, last, counters);
+    auto segment = std::make_unique<SegmentCost>(im.hlog, im.layout, k0, k1,
+                                                 last, counters);
     std::unique_ptr<ceres::CostFunction> cost;
     if (mode == JacobianMode::kSensitivity) {
       cost = std::move(segment);
@@ -423,8 +445,7 @@ void ShootingProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
       ceres::NumericDiffOptions nd;
       nd.relative_step_size = im.numeric_step;
       nd.ridders_relative_initial_step_size = im.numeric_step;
-      auto* functor =
-          new internal_identify::SegmentResidualFunctor(std::move(segment));
+      auto* functor = new SegmentResidualFunctor(std::move(segment));
       auto add_blocks = [&](auto* numeric) {
         numeric->AddParameterBlock(nt);
         numeric->AddParameterBlock(kNumHydraulic);
@@ -433,13 +454,15 @@ void ShootingProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
         cost.reset(numeric);
       };
       if (im.numeric_ridders) {
-        add_blocks(new ceres::DynamicNumericDiffCostFunction<
-                   internal_identify::SegmentResidualFunctor, ceres::RIDDERS>(
-            functor, ceres::TAKE_OWNERSHIP, nd));
+        add_blocks(
+            new ceres::DynamicNumericDiffCostFunction<SegmentResidualFunctor,
+                                                      ceres::RIDDERS>(
+                functor, ceres::TAKE_OWNERSHIP, nd));
       } else {
-        add_blocks(new ceres::DynamicNumericDiffCostFunction<
-                   internal_identify::SegmentResidualFunctor, ceres::CENTRAL>(
-            functor, ceres::TAKE_OWNERSHIP, nd));
+        add_blocks(
+            new ceres::DynamicNumericDiffCostFunction<SegmentResidualFunctor,
+                                                      ceres::CENTRAL>(
+                functor, ceres::TAKE_OWNERSHIP, nd));
       }
     }
     std::vector<double*> blocks = {theta, states + kNumHydraulic * j};
@@ -454,11 +477,11 @@ void ShootingProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
 }
 
 bool ShootingProblem::Simulate(const double* theta, const double* states,
-                               std::vector<std::array<double, 5>>* x,
+                               std::vector<ModelOutput>* x,
                                std::string* error) const {
   const Impl& im = *impl_;
-  internal_identify::SegmentIntegrator integrator(
-      im.hlog, im.layout.state_scale, im.layout.tolerances, im.max_intervals);
+  SegmentIntegrator integrator(im.hlog, im.layout.state_scale,
+                               im.layout.tolerances, im.max_intervals);
   // Samples no segment covers stay NaN.
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   x->assign(im.hlog.t.size(), {kNaN, kNaN, kNaN, kNaN, kNaN});
@@ -484,20 +507,20 @@ bool ShootingProblem::ResidualStatistics(
     std::vector<ChannelResidualStats>* stats, std::string* error) const {
   const Impl& im = *impl_;
   stats->clear();
-  std::vector<std::array<double, 5>> x;
+  std::vector<ModelOutput> x;
   if (!Simulate(theta, states, &x, error)) return false;
   for (std::size_t c = 0; c < im.channels.size(); ++c) {
-    const int s =
-        im.layout.state_of_channel[c] >= 0 ? im.layout.state_of_channel[c] : 4;
+    const OutputChannel& ch = im.channels[c];
     ChannelResidualStats st;
-    st.channel = im.channels[c];
+    st.name = ch.name;
+    st.kind = ch.kind;
     st.sigma = im.layout.sigma[c];
     st.sigma_estimated = im.estimated[c];
     double sum = 0, sum2 = 0, ysum = 0;
     for (std::size_t k = 0; k < x.size(); ++k) {
       const double y = im.y[c][k];
       if (!std::isfinite(y) || !im.covered[k]) continue;
-      const double r = x[k][static_cast<std::size_t>(s)] - y;
+      const double r = Predict(ch, x[k], im.start) - y;
       ++st.samples;
       sum += r;
       sum2 += r * r;
@@ -525,4 +548,5 @@ bool ShootingProblem::ResidualStatistics(
   return true;
 }
 
+}  // namespace internal
 }  // namespace hsd

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "hsd/identify/output_channel.h"
 #include "hsd/model/log.h"
 #include "hsd/model/parameters.h"
 
@@ -31,6 +32,8 @@ struct CompareOptions {
   double atol_fraction = 1e-3;
   // Most CVODES steps between two samples [-].
   long max_steps = 20000;
+  // The channels compared (those the log has), as IdentifyOptions::channels.
+  std::vector<OutputChannel> channels = DefaultOutputChannels();
 
   bool IsValid(std::string* error) const;
 };
@@ -43,7 +46,8 @@ enum class CompareMode {
 std::string ToString(CompareMode mode);
 
 struct ChannelFit {
-  Channel channel;
+  std::string name;                                  // OutputChannel::name
+  QuantityKind kind = QuantityKind::kDimensionless;  // unit: SiUnit(kind)
   double fit_percent = 0;  // [%]; 100 is a perfect fit
   double rms = 0;          // RMS of model - data [SI unit of the channel]
 };
@@ -54,13 +58,16 @@ struct CompareRun {
   std::string message;               // what failed when !ok
   std::vector<ChannelFit> channels;  // in the order of CompareResult
   // Model x_p, v_p, p1, p2, x_s at every sample [m, m/s, Pa, Pa, m].
-  std::vector<std::array<double, 5>> trace;
+  std::vector<ModelOutput> trace;
+  // The model's prediction of each channel of CompareResult at every
+  // sample [SI].
+  std::vector<std::vector<double>> predicted;
 };
 
 struct CompareResult {
-  std::vector<Channel> channels;  // measured channels compared
-  std::vector<double> t;          // sample times [s]
-  int num_segments = 0;           // of the segment mode
+  std::vector<OutputChannel> channels;  // measured channels compared
+  std::vector<double> t;                // sample times [s]
+  int num_segments = 0;                 // of the segment mode
   // runs[i] = {free run, segments} of parameter set i.
   std::vector<std::array<CompareRun, 2>> runs;
 

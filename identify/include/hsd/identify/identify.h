@@ -7,22 +7,16 @@
 #ifndef HSD_IDENTIFY_IDENTIFY_H_
 #define HSD_IDENTIFY_IDENTIFY_H_
 
-#include <array>
-#include <atomic>
 #include <cstdint>
 #include <functional>
-#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "hsd/identify/output_channel.h"
 #include "hsd/identify/parameter_space.h"
 #include "hsd/model/log.h"
 #include "hsd/model/parameters.h"
-
-namespace ceres {
-class Problem;
-}
 
 namespace hsd {
 
@@ -52,11 +46,6 @@ std::string ToString(JacobianMode mode);
 std::string ToString(RobustLoss loss);
 std::string ToString(StepSolver solver);
 
-// The channels that enter the output error, in residual order. x_s enters
-// only when the log has it.
-inline constexpr std::array<Channel, 4> kFitChannels = {
-    Channel::kXp, Channel::kP1, Channel::kP2, Channel::kXs};
-
 struct IdentifyOptions {
   // Parameters to fit; empty: DefaultFreeParameters().
   std::vector<Param> free;
@@ -71,9 +60,11 @@ struct IdentifyOptions {
   // about one noise level, which measured as the most robust from a far
   // start; the noise-free optimum is continuous whatever the weight.
   double continuity_weight = 1.0;
-  // Noise standard deviation per channel of kFitChannels [m, Pa, Pa, m];
-  // 0 estimates it from the data (EstimateNoiseSigma).
-  std::array<double, 4> noise_sigma = {0, 0, 0, 0};
+  // The measured channels of the output error, in residual order, each with
+  // its noise level (OutputChannel::noise_sigma, 0: estimated). They must
+  // include x_p, p1 and p2 as measured states: their noise levels scale the
+  // segment states.
+  std::vector<OutputChannel> channels = DefaultOutputChannels();
   // Samples of the local quadratic fit to x_p that gives v_p at a segment
   // start when the log has no v_p [-].
   int velocity_window = 11;
@@ -161,7 +152,8 @@ struct ParameterEstimate {
 
 // Residual statistics of one measured channel at the estimate.
 struct ChannelResidualStats {
-  Channel channel;
+  std::string name;                                  // OutputChannel::name
+  QuantityKind kind = QuantityKind::kDimensionless;  // unit: SiUnit(kind)
   double sigma = 0;              // noise std used [SI unit of the channel]
   bool sigma_estimated = false;  // estimated from the data, not given
   long samples = 0;              // finite samples used
@@ -219,10 +211,11 @@ struct IdentifySummary {
 };
 
 // Fits options.free (default set) to the log, from start. The log needs
-// t, u, x_p, p1, p2 (x_s, v_p, force are used when present). Throws
-// std::invalid_argument for invalid options, a parameter list or bounds
-// MakeFreeParameters rejects, a log without a needed channel and a log
-// shorter than one segment. Solver failures are in the summary.
+// t, u, x_p, p1, p2 and what the channels that are not optional read (v_p
+// and force are used when present). Throws std::invalid_argument for
+// invalid options, a parameter list or bounds MakeFreeParameters rejects, a
+// log without a needed channel, a channel that depends on a free parameter
+// and a log shorter than one segment. Solver failures are in the summary.
 IdentifySummary Identify(const Parameters& start, const Log& log,
                          const IdentifyOptions& options);
 
@@ -234,78 +227,6 @@ IdentifySummary Identify(const Parameters& start, const Log& log,
 // (quantised, still data); NaN samples are skipped. 0 when there is nothing
 // to estimate from.
 double EstimateNoiseSigma(const std::vector<double>& y);
-
-// Counters the cost functions update while Ceres runs (from several
-// threads).
-struct ShootingCounters {
-  // CVODES solves of one segment, with or without sensitivities.
-  std::atomic<long> integrations{0};
-};
-
-// The multiple-shooting least-squares problem of one log: the segment
-// layout, the residual scales, the data-based start of the segment states
-// and the Ceres cost functions. Identify uses it; it is public so that tests
-// can compare the two Jacobians.
-class ShootingProblem {
- public:
-  // Throws std::invalid_argument as Identify does. free may be empty (a
-  // problem to simulate only). single_segment: the whole log is one
-  // segment (the free run of Compare), whatever options.segment_length.
-  ShootingProblem(const Parameters& start, const Log& log,
-                  std::vector<FreeParameter> free,
-                  const IdentifyOptions& options, bool single_segment = false);
-  ~ShootingProblem();
-  ShootingProblem(const ShootingProblem&) = delete;
-  ShootingProblem& operator=(const ShootingProblem&) = delete;
-
-  int num_theta() const;
-  int num_segments() const;
-  int num_samples() const;
-  int num_residuals() const;
-  // Residuals that carry data: finite measurements and continuity defects.
-  int num_finite_residuals() const;
-  const std::vector<FreeParameter>& free() const;
-  // Channels used (kFitChannels present in the log), their sigma and
-  // whether it was estimated.
-  const std::vector<Channel>& channels() const;
-  double sigma(Channel c) const;
-  bool sigma_estimated(Channel c) const;
-  // Scales of the segment states [m, m/s, Pa, Pa]: the Ceres unknowns are
-  // the states divided by these.
-  const std::array<double, 4>& state_scale() const;
-  // First and last sample of segment j (the last is the next one's first).
-  std::pair<int, int> segment(int j) const;
-
-  // theta of the start values, and the scaled segment states from the data
-  // (x_p, p1, p2 measured, v_p logged or from the local fit), 4 per segment.
-  std::vector<double> StartTheta() const;
-  std::vector<double> StartStates() const;
-  // The full parameter set at theta.
-  Parameters ParametersAt(const double* theta) const;
-
-  // Adds one residual block per segment to *problem, with parameter blocks
-  // theta (num_theta doubles), the segment's states and the next segment's
-  // states (4 doubles each at states + 4 j), and theta's bounds. The arrays
-  // must outlive the problem. counters may be nullptr.
-  void AddResidualBlocks(ceres::Problem* problem, double* theta, double* states,
-                         JacobianMode mode, ShootingCounters* counters) const;
-
-  // The model states [x_p, v_p, p1, p2] at every sample, integrated segment
-  // by segment from the given segment states (x_s from the spool
-  // trajectory). false with *error on a CVODES failure.
-  bool Simulate(const double* theta, const double* states,
-                std::vector<std::array<double, 5>>* x,
-                std::string* error) const;
-  // Per channel statistics of model - data over the segments at (theta,
-  // states). false with *error on a CVODES failure.
-  bool ResidualStatistics(const double* theta, const double* states,
-                          std::vector<ChannelResidualStats>* stats,
-                          std::string* error) const;
-
- private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
-};
 
 }  // namespace hsd
 

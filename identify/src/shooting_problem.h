@@ -1,0 +1,101 @@
+// The multiple-shooting least-squares problem of one log, which Identify
+// solves and Compare simulates. Internal to hsd_identify; the tests include
+// it to compare the two Jacobians and count residuals.
+#ifndef HSD_IDENTIFY_SRC_SHOOTING_PROBLEM_H_
+#define HSD_IDENTIFY_SRC_SHOOTING_PROBLEM_H_
+
+#include <array>
+#include <atomic>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "hsd/identify/identify.h"
+#include "hsd/identify/output_channel.h"
+#include "hsd/identify/parameter_space.h"
+#include "hsd/model/log.h"
+#include "hsd/model/parameters.h"
+
+namespace ceres {
+class Problem;
+}
+
+namespace hsd::internal {
+
+// Counters the cost functions update while Ceres runs (from several
+// threads).
+struct ShootingCounters {
+  // CVODES solves of one segment, with or without sensitivities.
+  std::atomic<long> integrations{0};
+};
+
+// The segment layout, the residual scales, the data-based start of the
+// segment states and the Ceres cost functions of one log.
+class ShootingProblem {
+ public:
+  // Throws std::invalid_argument as Identify does. free may be empty (a
+  // problem to simulate only). single_segment: the whole log is one
+  // segment (the free run of Compare), whatever options.segment_length.
+  ShootingProblem(const Parameters& start, const Log& log,
+                  std::vector<FreeParameter> free,
+                  const IdentifyOptions& options, bool single_segment = false);
+  ~ShootingProblem();
+  ShootingProblem(const ShootingProblem&) = delete;
+  ShootingProblem& operator=(const ShootingProblem&) = delete;
+
+  int num_theta() const;
+  int num_segments() const;
+  int num_samples() const;
+  int num_residuals() const;
+  // Residuals that carry data: finite measurements and continuity defects.
+  int num_finite_residuals() const;
+  const std::vector<FreeParameter>& free() const;
+  // Channels used (those of options.channels the log has), in residual
+  // order, with noise_sigma the sigma used.
+  const std::vector<OutputChannel>& channels() const;
+  // Per channel of channels(): was its sigma estimated from the data?
+  bool sigma_estimated(int channel) const;
+  // The measurement of a channel of channels() at every sample [SI].
+  const std::vector<double>& measured(int channel) const;
+  // The start parameter set (the fixed parameters of the predictions).
+  const Parameters& start() const;
+  // Scales of the segment states [m, m/s, Pa, Pa]: the Ceres unknowns are
+  // the states divided by these.
+  const std::array<double, 4>& state_scale() const;
+  // First and last sample of segment j (the last is the next one's first).
+  std::pair<int, int> segment(int j) const;
+
+  // theta of the start values, and the scaled segment states from the data
+  // (x_p, p1, p2 measured, v_p logged or from the local fit), 4 per segment.
+  std::vector<double> StartTheta() const;
+  std::vector<double> StartStates() const;
+  // The full parameter set at theta.
+  Parameters ParametersAt(const double* theta) const;
+
+  // Adds one residual block per segment to *problem, with parameter blocks
+  // theta (num_theta doubles), the segment's states and the next segment's
+  // states (4 doubles each at states + 4 j), and theta's bounds. The arrays
+  // must outlive the problem. counters may be nullptr.
+  void AddResidualBlocks(ceres::Problem* problem, double* theta, double* states,
+                         JacobianMode mode, ShootingCounters* counters) const;
+
+  // The model output at every sample, integrated segment by segment from
+  // the given segment states (x_s from the spool trajectory); NaN where no
+  // segment covers a sample. false with *error on a CVODES failure.
+  bool Simulate(const double* theta, const double* states,
+                std::vector<ModelOutput>* x, std::string* error) const;
+  // Per channel statistics of model - data over the segments at (theta,
+  // states). false with *error on a CVODES failure.
+  bool ResidualStatistics(const double* theta, const double* states,
+                          std::vector<ChannelResidualStats>* stats,
+                          std::string* error) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace hsd::internal
+
+#endif  // HSD_IDENTIFY_SRC_SHOOTING_PROBLEM_H_
