@@ -65,10 +65,15 @@ void AddFitOptions(CLI::App* sub, FitCliOptions* o) {
                   "friction.coulomb=0:500, leakage.internal=1e-14:); "
                   "defaults: log-scale keys nominal/100..nominal*100, others "
                   "the table range with an infinite side at 10x the start");
+  std::string channels;
+  for (const OutputChannel& c : IdentifyOptions().channels) {
+    channels += (channels.empty() ? "" : ", ") + c.name;
+  }
   sub->add_option("--noise", o->noise,
                   "Noise standard deviation of a channel in SI units, "
-                  "CHANNEL=SIGMA (x_p, p1, p2, x_s); default: estimated from "
-                  "the data (repeatable)");
+                  "CHANNEL=SIGMA (" +
+                      channels +
+                      "); default: estimated from the data (repeatable)");
   sub->add_option("--segment-length", o->segment_length,
                   "Length of a shooting segment [s]")
       ->capture_default_str()
