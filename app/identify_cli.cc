@@ -20,8 +20,7 @@ void ApplyNoise(const std::string& text, IdentifyOptions* o) {
                                 "' is not CHANNEL=SIGMA (e.g. p1=2e4)");
   }
   const std::string name = text.substr(0, eq);
-  for (std::size_t i = 0; i < kFitChannels.size(); ++i) {
-    if (Spec(kFitChannels[i]).name != name) continue;
+  if (OutputChannel* channel = FindOutputChannel(o->channels, name)) {
     std::size_t used = 0;
     double v = 0;
     try {
@@ -35,11 +34,18 @@ void ApplyNoise(const std::string& text, IdentifyOptions* o) {
                                   "': the sigma must be a positive number in "
                                   "SI units");
     }
-    o->noise_sigma[i] = v;
+    channel->noise_sigma = v;
     return;
   }
-  throw std::invalid_argument("--noise '" + text +
-                              "': the channel must be x_p, p1, p2 or x_s");
+  std::string names;
+  for (std::size_t i = 0; i < o->channels.size(); ++i) {
+    names += (i == 0                        ? ""
+              : i + 1 == o->channels.size() ? " or "
+                                            : ", ") +
+             o->channels[i].name;
+  }
+  throw std::invalid_argument("--noise '" + text + "': the channel must be " +
+                              names);
 }
 
 }  // namespace
@@ -59,10 +65,15 @@ void AddFitOptions(CLI::App* sub, FitCliOptions* o) {
                   "friction.coulomb=0:500, leakage.internal=1e-14:); "
                   "defaults: log-scale keys nominal/100..nominal*100, others "
                   "the table range with an infinite side at 10x the start");
+  std::string channels;
+  for (const OutputChannel& c : IdentifyOptions().channels) {
+    channels += (channels.empty() ? "" : ", ") + c.name;
+  }
   sub->add_option("--noise", o->noise,
                   "Noise standard deviation of a channel in SI units, "
-                  "CHANNEL=SIGMA (x_p, p1, p2, x_s); default: estimated from "
-                  "the data (repeatable)");
+                  "CHANNEL=SIGMA (" +
+                      channels +
+                      "); default: estimated from the data (repeatable)");
   sub->add_option("--segment-length", o->segment_length,
                   "Length of a shooting segment [s]")
       ->capture_default_str()
