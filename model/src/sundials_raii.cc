@@ -1,29 +1,24 @@
-#include "hsd/model/sundials_raii.h"
+// The small-size operations and the block-dense linear solver of
+// sundials_raii.h.
+#include "sundials_raii.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <utility>
 
-namespace hsd::sundials {
+namespace hsd::internal {
 
-std::string FlagName(int flag) {
+std::string CvodeFlagName(int flag) {
   char* name = CVodeGetReturnFlagName(flag);
   std::string result = name != nullptr ? name : "CV_UNKNOWN";
   std::free(name);  // CVodeGetReturnFlagName allocates
   return result;
 }
 
-void Check(int flag, const char* call) {
-  if (flag < 0) {
-    throw std::runtime_error(std::string(call) + " failed with " +
-                             FlagName(flag));
-  }
-}
+}  // namespace hsd::internal
 
-}  // namespace hsd::sundials
-
-namespace hsd::sundials {
+namespace hsd::internal {
 namespace {
 
 // Plain loops for the vector operations CVODES calls in every step. The
@@ -229,28 +224,28 @@ void UseSmallMatrixOps(SUNMatrix a) {
   if (SUNMatGetID(a) == SUNMATRIX_DENSE) InstallSmallMatrixOps(a);
 }
 
-}  // namespace hsd::sundials
+}  // namespace hsd::internal
 
-namespace hsd::sundials {
+namespace hsd::internal {
 namespace {
 
-struct SmallDenseContent {
-  sunindextype n = 0;
-  sunindextype pivots[SmallDenseLinearSolver::kMaxSize] = {};
+struct BlockDenseContent {
+  sunindextype n = 0;  // block size
+  sunindextype pivots[BlockDenseLinearSolver::kMaxBlock] = {};
   sunindextype last_flag = 0;
 };
 
-SmallDenseContent* Content(SUNLinearSolver s) {
-  return static_cast<SmallDenseContent*>(s->content);
+BlockDenseContent* Content(SUNLinearSolver s) {
+  return static_cast<BlockDenseContent*>(s->content);
 }
 
-SUNLinearSolver_Type SmallGetType(SUNLinearSolver) {
+SUNLinearSolver_Type BlockGetType(SUNLinearSolver) {
   return SUNLINEARSOLVER_DIRECT;
 }
-SUNLinearSolver_ID SmallGetId(SUNLinearSolver) {
+SUNLinearSolver_ID BlockGetId(SUNLinearSolver) {
   return SUNLINEARSOLVER_CUSTOM;
 }
-int SmallInitialize(SUNLinearSolver s) {
+int BlockInitialize(SUNLinearSolver s) {
   Content(s)->last_flag = 0;
   return SUNLS_SUCCESS;
 }
@@ -289,26 +284,28 @@ int LuFactor(sunindextype n_runtime, realtype* d, sunindextype* pivots,
   return SUNLS_SUCCESS;
 }
 
-// Solves with the factors of LuFactor; x and b may be the same vector.
+// Solves in place, with the factors of LuFactor, each n-element block of
+// the len elements of x.
 template <int N>
-void LuSolve(sunindextype n_runtime, const realtype* d,
-             const sunindextype* pivots, realtype* xd, const realtype* bd) {
+void LuSolveBlocks(sunindextype n_runtime, const realtype* d,
+                   const sunindextype* pivots, realtype* x, sunindextype len) {
   const sunindextype n = N > 0 ? N : n_runtime;
-  for (sunindextype i = 0; i < n; ++i) xd[i] = bd[i];
-  for (sunindextype k = 0; k < n; ++k) {
-    if (pivots[k] != k) std::swap(xd[k], xd[pivots[k]]);
-  }
-  for (sunindextype i = 1; i < n; ++i) {
-    for (sunindextype j = 0; j < i; ++j) xd[i] -= d[j * n + i] * xd[j];
-  }
-  for (sunindextype i = n - 1; i >= 0; --i) {
-    for (sunindextype j = i + 1; j < n; ++j) xd[i] -= d[j * n + i] * xd[j];
-    xd[i] /= d[i * n + i];
+  for (realtype* xd = x; xd < x + len; xd += n) {
+    for (sunindextype k = 0; k < n; ++k) {
+      if (pivots[k] != k) std::swap(xd[k], xd[pivots[k]]);
+    }
+    for (sunindextype i = 1; i < n; ++i) {
+      for (sunindextype j = 0; j < i; ++j) xd[i] -= d[j * n + i] * xd[j];
+    }
+    for (sunindextype i = n - 1; i >= 0; --i) {
+      for (sunindextype j = i + 1; j < n; ++j) xd[i] -= d[j * n + i] * xd[j];
+      xd[i] /= d[i * n + i];
+    }
   }
 }
 
-int SmallSetup(SUNLinearSolver s, SUNMatrix a) {
-  SmallDenseContent* c = Content(s);
+int BlockSetup(SUNLinearSolver s, SUNMatrix a) {
+  BlockDenseContent* c = Content(s);
   realtype* d = SM_DATA_D(a);
   switch (c->n) {
     case 4:
@@ -320,29 +317,32 @@ int SmallSetup(SUNLinearSolver s, SUNMatrix a) {
   }
 }
 
-int SmallSolve(SUNLinearSolver s, SUNMatrix a, N_Vector x, N_Vector b,
+// x and b may be the same vector.
+int BlockSolve(SUNLinearSolver s, SUNMatrix a, N_Vector x, N_Vector b,
                realtype) {
-  SmallDenseContent* c = Content(s);
+  BlockDenseContent* c = Content(s);
   const realtype* d = SM_DATA_D(a);
+  const sunindextype len = NV_LENGTH_S(x);
   realtype* xd = NV_DATA_S(x);
   const realtype* bd = NV_DATA_S(b);
+  if (xd != bd) std::copy(bd, bd + len, xd);
   switch (c->n) {
     case 4:
-      LuSolve<4>(4, d, c->pivots, xd, bd);
+      LuSolveBlocks<4>(4, d, c->pivots, xd, len);
       break;
     case 6:
-      LuSolve<6>(6, d, c->pivots, xd, bd);
+      LuSolveBlocks<6>(6, d, c->pivots, xd, len);
       break;
     default:
-      LuSolve<0>(c->n, d, c->pivots, xd, bd);
+      LuSolveBlocks<0>(c->n, d, c->pivots, xd, len);
   }
   c->last_flag = 0;
   return SUNLS_SUCCESS;
 }
 
-sunindextype SmallLastFlag(SUNLinearSolver s) { return Content(s)->last_flag; }
+sunindextype BlockLastFlag(SUNLinearSolver s) { return Content(s)->last_flag; }
 
-int SmallFree(SUNLinearSolver s) {
+int BlockFree(SUNLinearSolver s) {
   if (s == nullptr) return SUNLS_SUCCESS;
   delete Content(s);
   s->content = nullptr;
@@ -352,24 +352,24 @@ int SmallFree(SUNLinearSolver s) {
 
 }  // namespace
 
-SmallDenseLinearSolver::SmallDenseLinearSolver(sunindextype n, SUNContext ctx)
+BlockDenseLinearSolver::BlockDenseLinearSolver(sunindextype n, SUNContext ctx)
     : ls_(SUNLinSolNewEmpty(ctx)) {
-  if (ls_ == nullptr || n < 1 || n > kMaxSize) {
+  if (ls_ == nullptr || n < 1 || n > kMaxBlock) {
     if (ls_ != nullptr) SUNLinSolFreeEmpty(ls_);
-    throw std::runtime_error("SmallDenseLinearSolver: bad size or no memory");
+    throw std::runtime_error("BlockDenseLinearSolver: bad size or no memory");
   }
-  ls_->ops->gettype = SmallGetType;
-  ls_->ops->getid = SmallGetId;
-  ls_->ops->initialize = SmallInitialize;
-  ls_->ops->setup = SmallSetup;
-  ls_->ops->solve = SmallSolve;
-  ls_->ops->lastflag = SmallLastFlag;
-  ls_->ops->free = SmallFree;
-  auto* content = new SmallDenseContent;
+  ls_->ops->gettype = BlockGetType;
+  ls_->ops->getid = BlockGetId;
+  ls_->ops->initialize = BlockInitialize;
+  ls_->ops->setup = BlockSetup;
+  ls_->ops->solve = BlockSolve;
+  ls_->ops->lastflag = BlockLastFlag;
+  ls_->ops->free = BlockFree;
+  auto* content = new BlockDenseContent;
   content->n = n;
   ls_->content = content;
 }
 
-SmallDenseLinearSolver::~SmallDenseLinearSolver() { SUNLinSolFree(ls_); }
+BlockDenseLinearSolver::~BlockDenseLinearSolver() { SUNLinSolFree(ls_); }
 
-}  // namespace hsd::sundials
+}  // namespace hsd::internal

@@ -1,0 +1,69 @@
+// The simulator's closed-loop path, private to hsd_model: Simulator::AdvanceTo
+// with SimulatorOptions::exact_spool_hold.
+//
+// With the coil voltage u held over each sample, the spool is linear and
+// driven by u alone, so its state has a closed form (ExactSpool, spool.h),
+// and CVODES integrates only the four hydraulic states
+//   y = [x_p, v_p, p1, p2],  y' = f(y, x_s(t), v_s(t), F)
+// (docs/model.md section 2), with the tolerances of SimulatorOptions. The
+// integrator is not restarted when u changes: the spool position it sees
+// is continuously differentiable across samples, unlike the spool
+// acceleration the six-state system would see. It restarts only when the
+// load force F jumps or the caller moves the state.
+#ifndef HSD_MODEL_SRC_HELD_INPUT_INTEGRATOR_H_
+#define HSD_MODEL_SRC_HELD_INPUT_INTEGRATOR_H_
+
+#include <string>
+
+#include "hsd/model/drive_model.h"
+#include "hsd/model/internal/cvodes_driver.h"
+#include "hsd/model/parameters.h"
+#include "hsd/model/simulator.h"
+#include "hsd/model/spool.h"
+#include "simulator_internal.h"
+
+namespace hsd::internal {
+
+class HeldInputIntegrator final : public CvodesSystem {
+ public:
+  static constexpr int kN = 4;
+
+  // params must outlive this object.
+  HeldInputIntegrator(const Parameters& params, const SimulatorOptions& o);
+
+  // The next Advance restarts from its state argument.
+  void Invalidate() { fresh_ = false; }
+
+  // Advances the state x from t to t1 with the input held; adds the
+  // counters of this interval to *s. Returns false on failure, or at an end
+  // stop under EndStopPolicy::kError (*x then holds the state there).
+  bool Advance(double t, double t1, const DriveInput& in, State* x,
+               SimulationSummary* s);
+
+  int Rhs(double t, const double* y, double* ydot) override;
+  int Jacobian(double t, const double* y, double* jac) override;
+  std::string Diagnose(const double* y) const override {
+    return limits_.Diagnose(y);
+  }
+
+ private:
+  SpoolState SpoolAt(double t) const;
+  // The six-state vector at t: the hydraulic states y and the spool.
+  void FullState(double t, const double* y, double* x) const;
+  bool Finish(const CvodesCounters& before, SimulationSummary* s) const;
+
+  const Parameters& params_;
+  SimulatorOptions options_;
+  ChamberLimits limits_;
+  ExactSpool spool_;
+  CvodesDriver driver_;
+  bool fresh_ = false;  // does the CVODES history belong to this run?
+  double t_now_ = 0;
+  DriveInput input_;
+  SpoolState spool0_;
+  double t_hold_ = 0;
+};
+
+}  // namespace hsd::internal
+
+#endif  // HSD_MODEL_SRC_HELD_INPUT_INTEGRATOR_H_
