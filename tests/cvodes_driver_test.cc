@@ -77,6 +77,14 @@ class Oscillators final : public CvodesSystem {
   int blocks_;
 };
 
+// Starts one oscillator block at (y0, y1) at t = 0, to stop at t_stop.
+void Start(CvodesDriver* driver, double y0, double y1, double t_stop) {
+  driver->y()[0] = y0;
+  driver->y()[1] = y1;
+  driver->Restart(0.0);
+  driver->SetStopTime(t_stop);
+}
+
 CvodesSettings Tight(int n, int block) {
   CvodesSettings s;
   s.rtol = 1e-10;
@@ -120,10 +128,7 @@ TEST(CvodesDriver, BlockDiagonalNewtonSolvesEveryBlock) {
 TEST(CvodesDriver, DenseSolveAndInterpolation) {
   Oscillators sys(1);
   CvodesDriver driver(&sys, Tight(2, 0));
-  driver.y()[0] = 1.0;
-  driver.y()[1] = 0.0;
-  driver.Restart(0.0);
-  driver.SetStopTime(1.0);
+  Start(&driver, 1.0, 0.0, 1.0);
   double t = 0;
   while (driver.CurrentTime() < 0.3) {
     ASSERT_EQ(driver.Step(0.3, &t), CvodesStatus::kSuccess);
@@ -144,10 +149,7 @@ TEST(CvodesDriver, EndStopRootsFindTheCrossing) {
   CvodesSettings s = Tight(2, 0);
   s.end_stop_stroke = 0.5;
   CvodesDriver driver(&sys, s);
-  driver.y()[0] = 0.1;  // inside (0, L)
-  driver.y()[1] = 15.0;
-  driver.Restart(0.0);
-  driver.SetStopTime(1.0);
+  Start(&driver, 0.1, 15.0, 1.0);
   double t = 0;
   ASSERT_EQ(driver.Advance(1.0, &t), CvodesStatus::kEndStop);
   // At the root y_0 = L to CVODES' root tolerance (~1e-14 s of time here).
@@ -167,10 +169,7 @@ TEST(CvodesDriver, FailureTextCarriesSundialsMessageAndNothingIsPrinted) {
   s.max_steps = 3;
   s.name = "CVODE";
   CvodesDriver driver(&sys, s);
-  driver.y()[0] = 1.0;
-  driver.y()[1] = 0.0;
-  driver.Restart(0.0);
-  driver.SetStopTime(1.0);
+  Start(&driver, 1.0, 0.0, 1.0);
   double t = 0;
   testing::internal::CaptureStderr();
   const CvodesStatus status = driver.Advance(1.0, &t);
@@ -201,10 +200,7 @@ TEST(CvodesDriver, RefusalEndsTheFailureMessage) {
   CvodesDriver driver(&sys, Tight(2, 0));
   sys.driver = &driver;
   sys.limit = 0.5;
-  driver.y()[0] = 0.1;
-  driver.y()[1] = 15.0;
-  driver.Restart(0.0);
-  driver.SetStopTime(1.0);
+  Start(&driver, 0.1, 15.0, 1.0);
   double t = 0;
   ASSERT_EQ(driver.Advance(1.0, &t), CvodesStatus::kFailure);
   const std::string m = driver.FailureMessage();
@@ -214,14 +210,12 @@ TEST(CvodesDriver, RefusalEndsTheFailureMessage) {
   EXPECT_LT(Oscillators::Position(driver.CurrentTime(), 0.1, 15.0), 0.5 + 1e-6);
 }
 
-// Counters add up over restarts until ResetCounters.
+// Counters add up over restarts; ResetCounters starts them again from the
+// last restart.
 TEST(CvodesDriver, CountersSpanRestarts) {
   Oscillators sys(1);
   CvodesDriver driver(&sys, Tight(2, 0));
-  driver.y()[0] = 1.0;
-  driver.y()[1] = 0.0;
-  driver.Restart(0.0);
-  driver.SetStopTime(0.1);
+  Start(&driver, 1.0, 0.0, 0.1);
   double t = 0;
   ASSERT_EQ(driver.Advance(0.1, &t), CvodesStatus::kSuccess);
   const CvodesCounters first = driver.Totals();
@@ -232,10 +226,12 @@ TEST(CvodesDriver, CountersSpanRestarts) {
   EXPECT_GT(both.steps, first.steps);
   EXPECT_EQ(both.rhs_evals, sys.rhs_calls);
   EXPECT_EQ(both.restarts, 2);
-  driver.ResetCounters();
+  // The simulator resets right after a restart: the counts start there.
   driver.Restart(0.2);
-  EXPECT_EQ(driver.Totals().restarts, 1);
+  driver.ResetCounters();
+  EXPECT_EQ(driver.Totals().restarts, 0);
   EXPECT_EQ(driver.Totals().steps, 0);
+  EXPECT_EQ(driver.Totals().rhs_evals, 0);
 }
 
 }  // namespace

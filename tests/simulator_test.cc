@@ -689,6 +689,28 @@ TEST(SimulatorFailure, MaxStepsInAdvanceToIsASolverFailure) {
   EXPECT_EQ(s2.t_end, 1e-6);
 }
 
+// CVODES' own explanation of a failure is part of the message, in
+// parentheses after the flag, on the six-state and the held-input path
+// alike; SUNDIALS itself prints nothing.
+TEST(SimulatorFailure, SundialsExplanationInTheMessageNothingOnStderr) {
+  const Parameters p;
+  SimulatorOptions o = FiveSteps();
+  for (const bool held : {false, true}) {
+    o.exact_spool_hold = held;
+    Simulator sim(p, o);
+    sim.Reset(0.0, p.InitialState());
+    State x;
+    testing::internal::CaptureStderr();
+    const SimulationSummary s = sim.AdvanceTo(1.0, DriveInput{5.0, 0.0}, &x);
+    EXPECT_EQ(testing::internal::GetCapturedStderr(), "") << "held " << held;
+    ExpectTooMuchWork(s);
+    EXPECT_TRUE(Contains(s.message, "CVODES failed at t = " + Num(s.t_end) +
+                                        " s with CV_TOO_MUCH_WORK (CVODES::"
+                                        "CVode: At t = "))
+        << "held " << held;
+  }
+}
+
 // ---------------------------------------------------------------------------
 // 11. Input breakpoints.
 

@@ -14,7 +14,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <stdexcept>
 
@@ -23,15 +22,12 @@
 #include "simulator_internal.h"
 
 namespace hsd {
+
+using internal::Num;
+
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
 
 }  // namespace
 

@@ -1,4 +1,5 @@
-// The chamber limits and the return bookkeeping of simulator_internal.h.
+// The number format, chamber limits, settings and return bookkeeping of
+// simulator_internal.h.
 #include "simulator_internal.h"
 
 #include <cmath>
@@ -7,15 +8,12 @@
 #include "hsd/model/drive_model.h"
 
 namespace hsd::internal {
-namespace {
 
 std::string Num(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.9g", v);
   return buf;
 }
-
-}  // namespace
 
 ChamberLimits::ChamberLimits(const Parameters& p)
     : params_(&p),

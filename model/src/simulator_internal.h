@@ -13,6 +13,9 @@
 
 namespace hsd::internal {
 
+// A number as the simulator's messages print it (%.9g).
+std::string Num(double v);
+
 // The piston positions at which a chamber volume, V1 = V01 + A1 x_p or
 // V2 = V02 + A2 (L - x_p), reaches zero. Beyond them the model means
 // nothing (a negative volume flips the sign of dp/dt, and the pressure runs

@@ -6,17 +6,11 @@
 #include <stdexcept>
 
 #include "hsd/model/simulator.h"
+#include "simulator_internal.h"
 
 namespace hsd {
-namespace {
 
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
-
-}  // namespace
+using internal::Num;
 
 bool SimulatorOptions::IsValid(std::string* error) const {
   auto fail = [&](const std::string& msg) {

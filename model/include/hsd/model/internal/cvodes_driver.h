@@ -64,7 +64,8 @@ enum class CvodesStatus {
   kFailure,  // CVODES failed: see FailureMessage
 };
 
-// Counts since the last ResetCounters, over re-initialisations.
+// Counts over re-initialisations, since the Restart before the last
+// ResetCounters.
 struct CvodesCounters {
   long steps = 0;
   long rhs_evals = 0;
@@ -122,6 +123,7 @@ class CvodesDriver {
   std::string EndStopMessage(double t) const;
 
   CvodesCounters Totals() const;
+  // Counting starts again from the last Restart (call it right after one).
   void ResetCounters();
 
  private:
