@@ -74,8 +74,9 @@ struct CvodesDriver::Impl {
           "CVodeSetLinearSolver");
     Check(CVodeSetJacFn(m, &Jac), "CVodeSetJacFn");
     Check(CVodeSetMaxNumSteps(m, s.max_steps), "CVodeSetMaxNumSteps");
-    if (s.max_step > 0)
+    if (s.max_step > 0) {
       Check(CVodeSetMaxStep(m, s.max_step), "CVodeSetMaxStep");
+    }
     if (stroke > 0) {
       Check(CVodeRootInit(m, 2, &Roots), "CVodeRootInit");
       // Roots only when x_p falls through 0 or rises through L.
