@@ -1,8 +1,10 @@
-// Physics checks of DriveModel: the hand-derived state Jacobian against
-// central differences of the right-hand side, and the derived quantities of
+// Physics checks of DriveModel: the state Jacobian composed from the parts'
+// hand-derived partials against central differences and against ceres::Jet
+// derivatives of the right-hand side, and the derived quantities of
 // MODEL.md section 3.
 #include "hsd/model/drive_model.h"
 
+#include <ceres/jet.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -11,6 +13,8 @@
 #include <cstdio>
 #include <random>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "hsd/model/parameters.h"
 
@@ -251,6 +255,68 @@ TEST(DriveModelJacobian, MatchesCentralDifferencesAtRandomStates) {
   }
   EXPECT_EQ(checked, 36 * kPerRegion * static_cast<int>(Region::kCount));
   EXPECT_EQ(failures, 0);
+}
+
+// The composed Jacobian against the derivative ceres::Jet takes of
+// Derivatives itself: both are exact derivatives of the same rounded
+// function, so they agree to rounding in the order of the chain rule, about
+// 1e-15 of the row scale (largest seen 3e-15). 1e-12 keeps a 300x margin and
+// is still a million times below the smallest term the test above shows to
+// matter. Unlike central differences, the Jet check also holds on the kinks
+// themselves: x_s = 0, dp = 0, v_p = 0 and the stop positions.
+TEST(DriveModelJacobian, MatchesJetDerivativesIncludingKinks) {
+  using Jet = ceres::Jet<double, kNumStates>;
+  Parameters other;
+  other.Set(Param::kTankPressure, 3.0e5);
+  other.Set(Param::kAreaRatio, 0.5);
+  for (const Parameters& params : {Parameters(), other}) {
+    const DriveModel model(params);
+    ParamVector<Jet> pj;
+    for (int k = 0; k < kNumParams; ++k) pj[k] = Jet(params.values()[k]);
+    Sampler sampler(params, 77u);
+    std::vector<std::pair<State, DriveInput>> states;
+    for (int r = 0; r < static_cast<int>(Region::kCount); ++r) {
+      for (int n = 0; n < 20; ++n) {
+        states.push_back({sampler.Draw(static_cast<Region>(r)),
+                          DriveInput{sampler.Uniform(-12.0, 12.0),
+                                     sampler.Uniform(-3000.0, 3000.0)}});
+      }
+    }
+    const double ps = params[Param::kSupplyPressure];
+    const double pt = params[Param::kTankPressure];
+    const double stroke = params[Param::kStroke];
+    for (const State& x : std::vector<State>{{0.1, 0.0, ps, pt, 0.0, 0.0},
+                                             {0.1, 0.0, pt, ps, -0.0, 0.0},
+                                             {0.0, -0.01, ps, pt, 1e-4, 0.0},
+                                             {stroke, 0.01, pt, ps, -1e-4, 0},
+                                             {0.05, 0.0, 3e6, 4e6, 2e-4, 0}}) {
+      states.push_back({x, DriveInput{}});
+    }
+    for (const auto& [x, in] : states) {
+      Jacobian jac;
+      model.StateJacobian(x, in, &jac);
+      Jet xj[kNumStates], dx[kNumStates];
+      for (int i = 0; i < kNumStates; ++i) xj[i] = Jet(x[i], i);
+      DriveModel::Derivatives<Jet>(pj, xj, in.u, in.force, dx, nullptr);
+      std::array<double, kNumStates> scale;
+      for (int j = 0; j < kNumStates; ++j) {
+        scale[j] = std::max(std::abs(x[j]), kFloor[j]);
+      }
+      for (int i = 0; i < kNumStates; ++i) {
+        double row = 0;
+        for (int j = 0; j < kNumStates; ++j) {
+          row = std::max(row, std::abs(dx[i].v[j]) * scale[j]);
+        }
+        for (int j = 0; j < kNumStates; ++j) {
+          EXPECT_LE(std::abs(jac[i][j] - dx[i].v[j]), 1e-12 * row / scale[j])
+              << "d f[" << i << "] / d x[" << j << "] composed " << jac[i][j]
+              << ", Jet " << dx[i].v[j] << "; x = {" << x[0] << ", " << x[1]
+              << ", " << x[2] << ", " << x[3] << ", " << x[4] << ", " << x[5]
+              << "}";
+        }
+      }
+    }
+  }
 }
 
 // The check itself must be sharp enough to see a realistic slip: dropping the

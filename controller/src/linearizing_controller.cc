@@ -121,7 +121,8 @@ LinearizingController::LinearizingController(const Parameters& model,
   p.Set(Param::kStictionFriction, 0.0);
   p.Set(Param::kSealCoefficient, 0.0);
   model_ = p.values();
-  u_per_xs_ = p[Param::kSpringStiffness] / (0.3 * p[Param::kForceGain]);
+  u_per_xs_ = p[Param::kSpringStiffness] /
+              (physics::kCoilForceFactor * p[Param::kForceGain]);
   u_max_ = p[Param::kMaxVoltage];
 }
 

@@ -503,8 +503,8 @@ struct Simulator::Impl {
   // static response to the applied voltage.
   void ApplyIdealSpool(const DriveInput& in, double* x) const {
     const double u = DriveModel::SaturatedVoltage(params.values(), in.u);
-    x[kXs] =
-        0.3 * params[Param::kForceGain] * u / params[Param::kSpringStiffness];
+    x[kXs] = physics::kCoilForceFactor * params[Param::kForceGain] * u /
+             params[Param::kSpringStiffness];
     x[kVs] = 0.0;
   }
 

@@ -3,12 +3,14 @@
 #include <algorithm>
 #include <cmath>
 
+#include "hsd/model/physics/spool_dynamics.h"
+
 namespace hsd {
 
 ExactSpool::ExactSpool(const Parameters& p) {
   const double m = p[Param::kSpoolMass];
   const double c = p[Param::kSpringStiffness];
-  gain_ = 0.3 * p[Param::kForceGain] / c;
+  gain_ = physics::kCoilForceFactor * p[Param::kForceGain] / c;
   sigma_ = p[Param::kSpoolDamping] / (2.0 * m);
   stiffness_over_mass_ = c / m;
   omega2_ = stiffness_over_mass_ - sigma_ * sigma_;

@@ -1,16 +1,23 @@
 // The valve-cylinder drive of MODEL.md section 2: one class that declares
-// its state, inputs, parameters and outputs. The physics is written once, in
-// DriveModel::Derivatives, templated on the scalar type so that the same code
-// serves simulation (double) and parameter sensitivities (dual numbers).
+// its state, inputs, parameters and outputs, and composes the physics parts
+// of hsd/model/physics/ (valve, leakage, chambers, friction, end stops,
+// spool). Each part holds its formula and its partial derivatives once;
+// DriveModel::Derivatives and DriveModel::StateJacobian only connect them
+// (continuity of the chambers, force balance of the piston). Templated on
+// the scalar so the same code serves simulation (double) and parameter
+// sensitivities (dual numbers).
 #ifndef HSD_MODEL_DRIVE_MODEL_H_
 #define HSD_MODEL_DRIVE_MODEL_H_
 
-#include <algorithm>
 #include <array>
-#include <cmath>
-#include <numbers>
 
 #include "hsd/model/parameters.h"
+#include "hsd/model/physics/chamber.h"
+#include "hsd/model/physics/end_stop.h"
+#include "hsd/model/physics/friction.h"
+#include "hsd/model/physics/orifice.h"
+#include "hsd/model/physics/spool_dynamics.h"
+#include "hsd/model/physics/valve.h"
 
 namespace hsd {
 
@@ -46,37 +53,15 @@ struct DriveTerms {
   T acceleration;  // dv_p/dt [m/s^2]
 };
 
-namespace internal {
-
-using std::exp;
-using std::pow;
-using std::sqrt;
-using std::tanh;
-
-inline double PrimalValue(double v) { return v; }
-// The value part of a dual number (ceres::Jet and the like).
-template <typename J>
-auto PrimalValue(const J& j) -> decltype(double(j.a)) {
-  return j.a;
-}
-
-// Signed, regularised square root s(dp) = dp / (dp^2 + eps^2)^(1/4).
-template <typename T>
-T SignedRoot(const T& dp, const T& eps) {
-  return dp / sqrt(sqrt(dp * dp + eps * eps));
-}
-
-}  // namespace internal
-
 class DriveModel {
  public:
   explicit DriveModel(const Parameters& params) : params_(params) {}
 
   const Parameters& params() const { return params_; }
 
-  // The right-hand side dx/dt = f(x, input; p) of MODEL.md section 2, the
-  // only copy of the physics. T is double or a dual number (for example
-  // ceres::Jet) for derivatives with respect to states and parameters.
+  // The right-hand side dx/dt = f(x, input; p) of MODEL.md section 2. T is
+  // double or a dual number (for example ceres::Jet) for derivatives with
+  // respect to states and parameters.
   template <typename T>
   static void Derivatives(const ParamVector<T>& p, const T* x, double u_raw,
                           double force, T* dxdt, DriveTerms<T>* terms);
@@ -94,8 +79,9 @@ class DriveModel {
     return t;
   }
 
-  // The analytic Jacobian d(dx/dt)/dx, hand-derived from Derivatives and
-  // checked against central differences in the tests.
+  // The analytic Jacobian d(dx/dt)/dx: the chain rule over the parts'
+  // hand-derived partials, checked against dual numbers and central
+  // differences in the tests.
   static void StateJacobian(const ParamVector<double>& p, const double* x,
                             double u_raw, double force, Jacobian* jac);
   void StateJacobian(const State& x, const DriveInput& in,
@@ -105,34 +91,34 @@ class DriveModel {
 
   // The applied coil voltage: u clamped to [-u_max, u_max].
   static double SaturatedVoltage(const ParamVector<double>& p, double u) {
-    const double u_max = p[Index(Param::kMaxVoltage)];
-    return std::clamp(u, -u_max, u_max);
+    return physics::SpoolDynamics<double>(p).SaturatedVoltage(u);
   }
 
  private:
+  // The net inflows [m^3/s] of chamber 1 and chamber 2 (continuity,
+  // docs/model.md section 2): valve flow, piston displacement, leakage.
+  template <typename T>
+  static std::array<T, 2> NetInflows(const T& q1, const T& q2, const T& qw1,
+                                     const T& qw2, const T& a1, const T& a2,
+                                     const T& vp) {
+    return {q1 - a1 * vp - qw1, -q2 + a2 * vp + qw1 - qw2};
+  }
+
   Parameters params_;
 };
 
 template <typename T>
 void DriveModel::Derivatives(const ParamVector<T>& p, const T* x, double u_raw,
                              double force, T* dxdt, DriveTerms<T>* terms) {
-  using internal::SignedRoot;
-  // Unqualified calls after these using-declarations: double takes the std
-  // overloads, and a dual number finds its own through argument-dependent
-  // lookup (a qualified call would turn that lookup off).
-  using std::exp;
-  using std::sqrt;
-  using std::tanh;
-  auto at = [&p](Param k) -> const T& { return p[Index(k)]; };
-  const T& ps = at(Param::kSupplyPressure);
-  const T& pt = at(Param::kTankPressure);
-  const T& a1 = at(Param::kPistonArea);
-  const T a2 = at(Param::kAreaRatio) * a1;
-  const T& stroke = at(Param::kStroke);
-  const T& e = at(Param::kBulkModulus);
-  const T kq = at(Param::kDischargeCoefficient) * std::numbers::pi *
-               at(Param::kSpoolDiameter) * sqrt(2.0 / at(Param::kDensity));
-  const T& peps = at(Param::kTransitionPressure);
+  const physics::Chamber<T> cap(p, physics::ChamberSide::kCap);
+  const physics::Chamber<T> rod(p, physics::ChamberSide::kRod);
+  const physics::ServoValve<T> valve(p);
+  const physics::Leakage<T> leakage(p);
+  const physics::Friction<T> friction(p);
+  const physics::EndStops<T> stops(p);
+  const physics::SpoolDynamics<T> spool(p);
+  const T& a1 = cap.area();
+  const T& a2 = rod.area();
 
   const T& xp = x[kXp];
   const T& vp = x[kVp];
@@ -141,69 +127,32 @@ void DriveModel::Derivatives(const ParamVector<T>& p, const T* x, double u_raw,
   const T& xs = x[kXs];
   const T& vs = x[kVs];
 
-  const T v1 = at(Param::kDeadVolume1) + a1 * xp;
-  const T v2 = at(Param::kDeadVolume2) + a2 * (stroke - xp);
-
-  // Valve: the metering edges are chosen by the sign of the opening.
-  T q1, q2;
-  if (xs >= 0.0) {
-    q1 = kq * xs * SignedRoot<T>(ps - p1, peps);
-    q2 = kq * xs * SignedRoot<T>(p2 - pt, peps);
-  } else {
-    q1 = kq * xs * SignedRoot<T>(p1 - pt, peps);
-    q2 = kq * xs * SignedRoot<T>(ps - p2, peps);
-  }
-  const T qw1 = at(Param::kInternalLeakage) * (p1 - p2);
-  const T qw2 = at(Param::kExternalLeakage) * p2;
-
-  // Friction: viscous + (Coulomb + Stribeck + seal) times a smoothed sign.
-  const T seal_area =
-      std::numbers::pi * at(Param::kBore) * at(Param::kSealLength);
-  const T f_seal = at(Param::kSealCoefficient) * seal_area * 0.5 * (p1 + p2);
-  const T ratio = vp / at(Param::kStribeckVelocity);
-  const T f_dry = at(Param::kCoulombFriction) +
-                  at(Param::kStictionFriction) * exp(-ratio * ratio) + f_seal;
-  const T friction = at(Param::kViscousFriction) * vp +
-                     f_dry * tanh(vp / at(Param::kSmoothingVelocity));
-
-  // End stops: a spring-damper that acts only while the piston penetrates a
-  // stop and only pushes (never pulls) it back into the stroke.
-  T stop(0.0);
-  const T& kc = at(Param::kStopStiffness);
-  const T& cc = at(Param::kStopDamping);
-  if (xp < 0.0) {
-    const T f = -kc * xp - cc * vp;
-    if (f > 0.0) stop = f;
-  } else if (xp > stroke) {
-    const T f = -kc * (xp - stroke) - cc * vp;
-    if (f < 0.0) stop = f;
-  }
-
-  const T accel =
-      (a1 * p1 - a2 * p2 - friction - force + stop) / at(Param::kLoadMass);
-
-  // The saturation limit is a fixed rig setting, never differentiated.
-  const double u_max = internal::PrimalValue(at(Param::kMaxVoltage));
-  const double u = std::clamp(u_raw, -u_max, u_max);
+  const T v1 = cap.Volume(xp);
+  const T v2 = rod.Volume(xp);
+  const physics::ValveFlows<T> q = valve.Flows(p1, p2, xs);
+  const T qw1 = leakage.Internal(p1, p2);
+  const T qw2 = leakage.External(p2);
+  const std::array<T, 2> inflow = NetInflows(q.q1, q.q2, qw1, qw2, a1, a2, vp);
+  const T f_friction = friction.Force(vp, p1, p2);
+  const T stop = stops.Force(xp, vp);
+  const T accel = (a1 * p1 - a2 * p2 - f_friction - force + stop) /
+                  p[Index(Param::kLoadMass)];
 
   dxdt[kXp] = vp;
   dxdt[kVp] = accel;
-  dxdt[kP1] = e / v1 * (q1 - a1 * vp - qw1);
-  dxdt[kP2] = e / v2 * (-q2 + a2 * vp + qw1 - qw2);
+  dxdt[kP1] = cap.PressureRate(v1, p1, inflow[0]);
+  dxdt[kP2] = rod.PressureRate(v2, p2, inflow[1]);
   dxdt[kXs] = vs;
-  dxdt[kVs] =
-      (0.3 * at(Param::kForceGain) * u - at(Param::kSpringStiffness) * xs -
-       at(Param::kSpoolDamping) * vs) /
-      at(Param::kSpoolMass);
+  dxdt[kVs] = spool.Acceleration(xs, vs, u_raw);
 
   if (terms != nullptr) {
     terms->v1 = v1;
     terms->v2 = v2;
-    terms->q1 = q1;
-    terms->q2 = q2;
+    terms->q1 = q.q1;
+    terms->q2 = q.q2;
     terms->qw1 = qw1;
     terms->qw2 = qw2;
-    terms->friction = friction;
+    terms->friction = f_friction;
     terms->stop_force = stop;
     terms->acceleration = accel;
   }

@@ -1,11 +1,12 @@
 // The exact solution of the spool equation of MODEL.md section 2,
-//   m_s x_s'' + f_s x_s' + c_s x_s = 0.3 K_e u,
+//   m_s x_s'' + f_s x_s' + c_s x_s = c_u K_e u  (c_u = kCoilForceFactor),
 // for a voltage held constant over an interval (zero-order hold). The spool
 // is linear and driven by u alone, so its state at any time follows from the
 // sampled u without integrating the hydraulics: the closed loop uses this to
 // avoid restarting the integrator at every sample, and identification to
 // take the spool out of the shooting unknowns (MODEL.md section 5). Tests
-// check it against the spool rows of DriveModel::Derivatives.
+// check it against the spool rows of DriveModel::Derivatives, whose spool part
+// is physics::SpoolDynamics.
 #ifndef HSD_MODEL_SPOOL_H_
 #define HSD_MODEL_SPOOL_H_
 
@@ -27,11 +28,11 @@ class ExactSpool {
   // The state tau >= 0 seconds after s0 with the coil voltage u held
   // (saturated to [-u_max, u_max] as in the model).
   SpoolState Propagate(const SpoolState& s0, double u, double tau) const;
-  // The static position 0.3 K_e u / c_s for the saturated u.
+  // The static position c_u K_e u / c_s for the saturated u.
   double StaticPosition(double u) const;
 
  private:
-  double gain_;    // 0.3 K_e / c_s [m/V]
+  double gain_;    // c_u K_e / c_s [m/V]
   double sigma_;   // f_s / (2 m_s) [1/s]
   double omega2_;  // c_s / m_s - sigma^2 [1/s^2]; < 0 when overdamped
   double stiffness_over_mass_;  // c_s / m_s [1/s^2]
