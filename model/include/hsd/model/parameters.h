@@ -43,6 +43,7 @@ enum class Param : int {
   kCoulombFriction,
   kStictionFriction,
   kStribeckVelocity,
+  kStribeckExponent,
   kSealCoefficient,
   kSmoothingVelocity,
   kInternalLeakage,
