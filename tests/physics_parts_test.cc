@@ -58,7 +58,6 @@ std::vector<ParamVector<double>> ParameterSets() {
   other.Set(Param::kTankPressure, 3.0e5);
   other.Set(Param::kTransitionPressure, 5.0e4);
   other.Set(Param::kStribeckVelocity, 0.02);
-  other.Set(Param::kStribeckExponent, 1.5);
   other.Set(Param::kSmoothingVelocity, 2e-3);
   other.Set(Param::kAreaRatio, 0.5);
   return {nominal.values(), other.values()};

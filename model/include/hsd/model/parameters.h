@@ -43,7 +43,6 @@ enum class Param : int {
   kCoulombFriction,
   kStictionFriction,
   kStribeckVelocity,
-  kStribeckExponent,
   kSealCoefficient,
   kSmoothingVelocity,
   kInternalLeakage,

@@ -1,7 +1,7 @@
 // The friction force F_tc of the piston seals (docs/model.md section 2):
 // viscous, plus Coulomb, Stribeck and pressure-loaded seal friction times a
 // smoothed sign,
-//   F_tc = f_l v + (F_tk + F_tp exp(-|v/v_st|^delta) + F_tu) tanh(v/v_eps),
+//   F_tc = f_l v + (F_tk + F_tp exp(-(v/v_st)^2) + F_tu) tanh(v/v_eps),
 //   F_tu = (f_u A_u / 2)(p1 + p2),  A_u = pi D l_u.
 // Value and hand-derived partials together; a new friction law is a change
 // of this file (and its parameter rows and test) only.
@@ -19,19 +19,20 @@ namespace hsd::physics {
 template <typename T>
 class Friction {
  public:
-  static constexpr std::array<Param, 9> kParams = {
-      Param::kViscousFriction,  Param::kStribeckExponent,
-      Param::kCoulombFriction,  Param::kStictionFriction,
-      Param::kStribeckVelocity, Param::kSmoothingVelocity,
-      Param::kSealCoefficient,  Param::kBore,
-      Param::kSealLength};
+  static constexpr std::array<Param, 8> kParams = {Param::kViscousFriction,
+                                                   Param::kCoulombFriction,
+                                                   Param::kStictionFriction,
+                                                   Param::kStribeckVelocity,
+                                                   Param::kSmoothingVelocity,
+                                                   Param::kSealCoefficient,
+                                                   Param::kBore,
+                                                   Param::kSealLength};
 
   explicit Friction(const ParamVector<T>& p)
       : viscous_(p[Index(Param::kViscousFriction)]),
         coulomb_(p[Index(Param::kCoulombFriction)]),
         stiction_(p[Index(Param::kStictionFriction)]),
         stribeck_velocity_(p[Index(Param::kStribeckVelocity)]),
-        exponent_(p[Index(Param::kStribeckExponent)]),
         smoothing_velocity_(p[Index(Param::kSmoothingVelocity)]),
         seal_half_(p[Index(Param::kSealCoefficient)] *
                    (std::numbers::pi * p[Index(Param::kBore)] *
@@ -51,12 +52,11 @@ class Friction {
   };
   Linearization Linearize(const T& v, const T& p1, const T& p2) const {
     const Terms k = Evaluate(v, p1, p2);
-    return {
-        ForceOf(v, k),
-        viscous_ +
-            k.stribeck * (-DecaySlope(k.ratio) / stribeck_velocity_) * k.sign +
-            (k.dry * (1.0 - k.sign * k.sign)) / smoothing_velocity_,
-        seal_half_ * k.sign};
+    return {ForceOf(v, k),
+            viscous_ +
+                k.stribeck * (-2.0 * k.ratio / stribeck_velocity_) * k.sign +
+                (k.dry * (1.0 - k.sign * k.sign)) / smoothing_velocity_,
+            seal_half_ * k.sign};
   }
 
  private:
@@ -71,25 +71,10 @@ class Friction {
     using std::tanh;
     Terms k;
     k.ratio = v / stribeck_velocity_;
-    k.stribeck = stiction_ * exp(-Decay(k.ratio));
+    k.stribeck = stiction_ * exp(-k.ratio * k.ratio);
     k.dry = coulomb_ + k.stribeck + seal_half_ * (p1 + p2);
     k.sign = tanh(v / smoothing_velocity_);
     return k;
-  }
-  // |r|^delta and its slope; delta = 2 is the Gaussian decay, written as
-  // r^2 so that the default needs no pow.
-  T Decay(const T& r) const {
-    using std::abs;
-    using std::pow;
-    if (exponent_ == 2.0) return r * r;
-    return pow(abs(r), exponent_);
-  }
-  T DecaySlope(const T& r) const {
-    using std::abs;
-    using std::pow;
-    if (exponent_ == 2.0) return 2.0 * r;
-    const T slope = exponent_ * pow(abs(r), exponent_ - 1.0);
-    return r < 0.0 ? T(-slope) : slope;
   }
   T ForceOf(const T& v, const Terms& k) const {
     return viscous_ * v + k.dry * k.sign;
@@ -99,7 +84,6 @@ class Friction {
   T coulomb_;
   T stiction_;
   T stribeck_velocity_;
-  T exponent_;  // delta
   T smoothing_velocity_;
   T seal_half_;  // f_u A_u / 2 [N/Pa]
 };
