@@ -1,50 +1,9 @@
 // DriveModel::StateJacobian: the chain rule over the hand-derived partials
 // of the physics parts, composed exactly as DriveModel::Derivatives composes
 // their values.
-//
-// A few entries keep the rounding order of the Jacobian that preceded the
-// parts: CVODES's Newton iterations see the Jacobian's last bits, and the
-// bundled datasets regenerate byte for byte only with them. Those are the
-// piston-velocity column of the chamber rows (-E A / V rather than
-// (E / V) (-A)), the chamber inflows the position column sees
-// (Q = (dQ/dx_s) x_s), and the friction partials (f_u A_u / 2 and F_dry
-// summed in that order). Each is marked "rounding order" below; the tests
-// check them against ceres::Jet (tests/drive_model_test.cc) and the parts'
-// own partials against Jet (tests/physics_parts_test.cc).
 #include "hsd/model/drive_model.h"
 
-#include <cmath>
-#include <numbers>
-
 namespace hsd {
-namespace {
-
-// Rounding order: dF_tc/dv_p and dF_tc/dp1 = dF_tc/dp2 as the pre-parts
-// Jacobian summed them; physics::Friction::Linearize gives the same values
-// to rounding.
-struct FrictionSlopes {
-  double d_velocity;
-  double d_pressure;
-};
-FrictionSlopes FrictionSlopesInRoundingOrder(const ParamVector<double>& p,
-                                             double vp, double p1, double p2) {
-  auto at = [&p](Param k) { return p[Index(k)]; };
-  const double seal_half = 0.5 * at(Param::kSealCoefficient) *
-                           std::numbers::pi * at(Param::kBore) *
-                           at(Param::kSealLength);
-  const double vst = at(Param::kStribeckVelocity);
-  const double veps = at(Param::kSmoothingVelocity);
-  const double r = vp / vst;
-  const double stribeck = at(Param::kStictionFriction) * std::exp(-r * r);
-  const double f_dry =
-      at(Param::kCoulombFriction) + stribeck + seal_half * (p1 + p2);
-  const double th = std::tanh(vp / veps);
-  return {at(Param::kViscousFriction) + stribeck * (-2.0 * r / vst) * th +
-              f_dry * (1.0 - th * th) / veps,
-          seal_half * th};
-}
-
-}  // namespace
 
 void DriveModel::StateJacobian(const ParamVector<double>& p, const double* x,
                                double u_raw, double /*force*/, Jacobian* jac) {
@@ -52,6 +11,7 @@ void DriveModel::StateJacobian(const ParamVector<double>& p, const double* x,
   const physics::Chamber<double> rod(p, physics::ChamberSide::kRod);
   const physics::ServoValve<double> valve(p);
   const physics::Leakage<double> leakage(p);
+  const physics::Friction<double> friction(p);
   const physics::EndStops<double> stops(p);
   const physics::SpoolDynamics<double> spool(p);
   const double a1 = cap.area();
@@ -59,19 +19,16 @@ void DriveModel::StateJacobian(const ParamVector<double>& p, const double* x,
   const double kw1 = leakage.internal_conductance();
   const double kw2 = leakage.external_conductance();
   const double m = p[Index(Param::kLoadMass)];
-  const double e = p[Index(Param::kBulkModulus)];
 
   const double xp = x[kXp], vp = x[kVp], p1 = x[kP1], p2 = x[kP2];
   const double xs = x[kXs], vs = x[kVs];
 
   const physics::ValveLinearization<double> q = valve.Linearize(p1, p2, xs);
-  // Rounding order: the flows as (dQ/dx_s) x_s.
-  const std::array<double, 2> inflow =
-      NetInflows(q.dq1_dxs * xs, q.dq2_dxs * xs, leakage.Internal(p1, p2),
-                 leakage.External(p2), a1, a2, vp);
+  const std::array<double, 2> inflow = NetInflows(
+      q.q1, q.q2, leakage.Internal(p1, p2), leakage.External(p2), a1, a2, vp);
   const auto c1 = cap.Linearize(cap.Volume(xp), p1, inflow[0]);
   const auto c2 = rod.Linearize(rod.Volume(xp), p2, inflow[1]);
-  const FrictionSlopes fr = FrictionSlopesInRoundingOrder(p, vp, p1, p2);
+  const auto fr = friction.Linearize(vp, p1, p2);
   const auto st = stops.Linearize(xp, vp);
   const auto sp = spool.Linearize(xs, vs, u_raw);
 
@@ -87,14 +44,14 @@ void DriveModel::StateJacobian(const ParamVector<double>& p, const double* x,
 
   // The inflow of chamber 1 is Q1 - A1 v_p - Q_w1.
   j[kP1][kXp] = c1.d_position;
-  j[kP1][kVp] = -e * a1 / cap.Volume(xp);  // rounding order
+  j[kP1][kVp] = c1.d_inflow * -a1;
   j[kP1][kP1] = c1.d_inflow * (q.dq1_dp1 - kw1) + c1.d_pressure;
   j[kP1][kP2] = c1.d_inflow * kw1;
   j[kP1][kXs] = c1.d_inflow * q.dq1_dxs;
 
   // The inflow of chamber 2 is -Q2 + A2 v_p + Q_w1 - Q_w2.
   j[kP2][kXp] = c2.d_position;
-  j[kP2][kVp] = e * a2 / rod.Volume(xp);  // rounding order
+  j[kP2][kVp] = c2.d_inflow * a2;
   j[kP2][kP1] = c2.d_inflow * kw1;
   j[kP2][kP2] = c2.d_inflow * (-q.dq2_dp2 - kw1 - kw2) + c2.d_pressure;
   j[kP2][kXs] = c2.d_inflow * -q.dq2_dxs;
