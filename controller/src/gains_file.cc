@@ -15,20 +15,20 @@
 namespace hsd {
 namespace {
 
-struct GainKey {
-  std::string_view name;  // key inside [controller]
-  Param param;
-  bool required;
-};
-
-constexpr GainKey kGainKeys[] = {
-    {"a0", Param::kGainA0, true},   {"a1", Param::kGainA1, true},
-    {"a2", Param::kGainA2, true},   {"k_s", Param::kGainKs, true},
-    {"k_i", Param::kGainKi, false}, {"sample_time", Param::kSampleTime, false},
-    {"g_min", Param::kGMin, false},
-};
-
 std::string Quoted(std::string_view s) { return "'" + std::string(s) + "'"; }
+
+// "a0, a1" or, quoted with a prefix, "'controller.a0', 'controller.a1'".
+std::string Join(const std::vector<std::string_view>& names,
+                 std::string_view separator, std::string_view prefix,
+                 bool quoted = false) {
+  std::string out;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (i > 0) out += separator;
+    const std::string item = std::string(prefix) + std::string(names[i]);
+    out += quoted ? Quoted(item) : item;
+  }
+  return out;
+}
 
 // A float literal that reads back to exactly v.
 std::string TomlNumber(double v) {
@@ -65,9 +65,10 @@ std::string TomlNumberArray(const std::vector<double>& items) {
 
 class Reader {
  public:
-  explicit Reader(const std::string& file) : file_(file) {}
+  Reader(const std::string& file, const ControllerFamily& family)
+      : file_(file), family_(family) {}
 
-  LinearizingGains Run(std::string_view text, GainsFileInfo* info) {
+  GainSet Run(std::string_view text, GainsFileInfo* info) {
     const toml::table root = internal::ParseTomlFile(text, file_);
     GainsFileInfo found;
     const toml::table* controller = nullptr;
@@ -108,15 +109,19 @@ class Reader {
         Fail(*node, name, msg);
       }
     }
-    if (controller == nullptr) {
-      throw ParamFileError(
-          file_, 0, 0, "",
-          "no [controller] table with the gains a0, a1, a2, k_s");
+    const std::span<const GainSpec> specs = family_.gains;
+    std::vector<std::string_view> names, required;
+    for (const GainSpec& g : specs) {
+      names.push_back(g.name);
+      if (g.required) required.push_back(g.name);
     }
-    LinearizingGains g;
-    Parameters p;
-    g.ToParameters(&p);
-    bool given[std::size(kGainKeys)] = {};
+    if (controller == nullptr) {
+      throw ParamFileError(file_, 0, 0, "",
+                           "no [controller] table with the gains " +
+                               Join(required, ", ", ""));
+    }
+    GainSet gains(family_);
+    std::vector<bool> given(specs.size(), false);
     std::vector<std::pair<std::string, const toml::node*>> items;
     for (auto&& [k, node] : *controller) {
       items.emplace_back(std::string(k.str()), &node);
@@ -125,54 +130,39 @@ class Reader {
       return internal::LineOf(*a.second) < internal::LineOf(*b.second);
     });
     for (const auto& [name, node] : items) {
-      const std::string key = "controller." + name;
-      std::size_t i = 0;
-      while (i < std::size(kGainKeys) && kGainKeys[i].name != name) ++i;
-      if (i == std::size(kGainKeys)) {
-        std::string msg = "unknown gain " + Quoted(key);
-        const std::string hint = SuggestKey(key);
-        if (hint.rfind("controller.", 0) == 0) {
-          msg += " (did you mean " + Quoted(hint) + "?)";
-        } else {
-          msg +=
-              " ([controller] holds a0, a1, a2, k_s, k_i, sample_time, g_min)";
-        }
-        Fail(*node, key, msg);
-      }
+      const std::string key = std::string(kControllerSection) + "." + name;
+      const std::size_t i = gains.IndexOf(name);
+      if (i == specs.size()) Fail(*node, key, UnknownGainText(name, names));
       double v = 0;
       if (!internal::AsNumber(*node, &v)) {
         Fail(*node, key,
              Quoted(key) + " must be a number, not " +
                  internal::TypeName(node->type()));
       }
-      const ParamSpec& spec = Spec(kGainKeys[i].param);
+      const GainSpec& spec = specs[i];
       if (!InRange(spec, v)) {
         Fail(*node, key,
              Quoted(key) + " = " + FormatNumber(v) +
                  " is outside its allowed range " + RangeText(spec) + " [" +
                  std::string(spec.unit) + "]");
       }
-      p.Set(kGainKeys[i].param, v);
+      gains.Set(i, v);
       given[i] = true;
     }
-    std::vector<std::string> missing;
-    for (std::size_t i = 0; i < std::size(kGainKeys); ++i) {
-      if (kGainKeys[i].required && !given[i]) {
-        missing.push_back(
-            Quoted("controller." + std::string(kGainKeys[i].name)));
-      }
+    std::vector<std::string_view> missing;
+    for (std::size_t i = 0; i < specs.size(); ++i) {
+      if (specs[i].required && !given[i]) missing.push_back(specs[i].name);
     }
     if (!missing.empty()) {
-      std::string list;
-      for (std::size_t i = 0; i < missing.size(); ++i) {
-        list += (i > 0 ? ", " : "") + missing[i];
-      }
-      throw ParamFileError(file_, 0, 0, missing.size() == 1 ? missing[0] : "",
-                           std::string("missing required gain") +
-                               (missing.size() == 1 ? " " : "s ") + list);
+      const std::string prefix = std::string(kControllerSection) + ".";
+      throw ParamFileError(
+          file_, 0, 0, missing.size() == 1 ? prefix + std::string(missing[0]) : "",
+          std::string("missing required gain") +
+              (missing.size() == 1 ? " " : "s ") +
+              Join(missing, ", ", prefix, true));
     }
     if (info != nullptr) *info = found;
-    return LinearizingGains::FromParameters(p);
+    return gains;
   }
 
  private:
@@ -181,7 +171,33 @@ class Reader {
     throw ParamFileError(file_, internal::LineOf(node), 0, key, detail);
   }
 
+  // A key of another family says which family the file is for.
+  std::string UnknownGainText(const std::string& name,
+                              const std::vector<std::string_view>& names) {
+    const std::string key = std::string(kControllerSection) + "." + name;
+    for (const ControllerFamily* other : ControllerFamilies()) {
+      if (other == &family_) continue;
+      for (const GainSpec& g : other->gains) {
+        if (g.name == name) {
+          return Quoted(key) + " is a gain of the " +
+                 std::string(other->name) + " controller, not of the " +
+                 std::string(family_.name) + " one";
+        }
+      }
+    }
+    std::string msg = "unknown gain " + Quoted(key);
+    const std::string hint = internal::ClosestName(name, names);
+    if (!hint.empty()) {
+      msg += " (did you mean " +
+             Quoted(std::string(kControllerSection) + "." + hint) + "?)";
+    } else {
+      msg += " ([controller] holds " + Join(names, ", ", "") + ")";
+    }
+    return msg;
+  }
+
   const std::string& file_;
+  const ControllerFamily& family_;
 };
 
 void AppendFigures(std::string* out, const DesignFigures& f,
@@ -217,7 +233,8 @@ void AppendStage(std::string* out, const std::string& prefix,
 
 }  // namespace
 
-LinearizingGains LoadGainsFile(const std::string& path, GainsFileInfo* info) {
+GainSet LoadGainsFile(const std::string& path, const ControllerFamily& family,
+                      GainsFileInfo* info) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) {
     throw ParamFileError(path, 0, 0, "",
@@ -231,31 +248,37 @@ LinearizingGains LoadGainsFile(const std::string& path, GainsFileInfo* info) {
   }
   std::ostringstream os;
   os << in.rdbuf();
-  return ParseGainsToml(os.str(), path, info);
+  return ParseGainsToml(os.str(), path, family, info);
+}
+
+GainSet ParseGainsToml(std::string_view text, const std::string& source_name,
+                       const ControllerFamily& family, GainsFileInfo* info) {
+  return Reader(source_name, family).Run(text, info);
+}
+
+LinearizingGains LoadGainsFile(const std::string& path, GainsFileInfo* info) {
+  return LinearizingGains::FromGainSet(
+      LoadGainsFile(path, LinearizingFamily(), info));
 }
 
 LinearizingGains ParseGainsToml(std::string_view text,
                                 const std::string& source_name,
                                 GainsFileInfo* info) {
-  return Reader(source_name).Run(text, info);
+  return LinearizingGains::FromGainSet(
+      ParseGainsToml(text, source_name, LinearizingFamily(), info));
 }
 
-std::string FormatGainsToml(const LinearizingGains& g,
-                            const GainsRecord* record) {
-  std::string out =
-      "# Gains of the linearising controller (MODEL.md section 4).\n"
-      "# [controller] holds the controller.* keys of the parameter table.\n";
+std::string FormatGainsToml(const GainSet& g, const GainsRecord* record) {
+  std::string out(g.family().file_header);
   if (record != nullptr) {
     out += "# Tuned by hsd tune on " + record->model_file + "; see [tuning].\n";
   }
-  out += "\n[controller]\n";
-  Parameters p;
-  g.ToParameters(&p);
-  for (const GainKey& k : kGainKeys) {
-    const ParamSpec& spec = Spec(k.param);
+  out += "\n[" + std::string(kControllerSection) + "]\n";
+  for (std::size_t i = 0; i < g.specs().size(); ++i) {
+    const GainSpec& spec = g.specs()[i];
     out += "# " + std::string(spec.description) + " [" +
            std::string(spec.unit) + "]\n";
-    out += std::string(k.name) + " = " + TomlNumber(p[k.param]) + "\n";
+    out += std::string(spec.name) + " = " + TomlNumber(g[i]) + "\n";
   }
   if (record == nullptr) return out;
 
@@ -305,17 +328,29 @@ std::string FormatGainsToml(const LinearizingGains& g,
   out += "tune_k_i = " + std::string(r.tune_k_i ? "true" : "false") + "\n";
   out += "penalty_weight = " + TomlNumber(r.penalty_weight) + "\n";
   out += "\n[tuning.requirements.bounds]\n";
-  for (int i = 0; i < kNumTunedGains; ++i) {
-    out += std::string(GainName(static_cast<TunedGain>(i))) + " = " +
-           TomlNumberArray({r.bounds[i].lower, r.bounds[i].upper}) + "\n";
+  for (const GainSpec& spec : g.specs()) {
+    if (spec.tuning == GainSpec::Tuning::kFixed) continue;
+    const GainRange b = SearchBounds(r, spec);
+    out += std::string(spec.name) + " = " +
+           TomlNumberArray({b.lower, b.upper}) + "\n";
   }
   for (const DesignFigures& f : s.best.figures) AppendFigures(&out, f, r);
   return out;
 }
 
-void SaveGainsFile(const std::string& path, const LinearizingGains& gains,
+std::string FormatGainsToml(const LinearizingGains& gains,
+                            const GainsRecord* record) {
+  return FormatGainsToml(gains.ToGainSet(), record);
+}
+
+void SaveGainsFile(const std::string& path, const GainSet& gains,
                    const GainsRecord* record) {
   WriteFileAtomically(path, FormatGainsToml(gains, record));
+}
+
+void SaveGainsFile(const std::string& path, const LinearizingGains& gains,
+                   const GainsRecord* record) {
+  SaveGainsFile(path, gains.ToGainSet(), record);
 }
 
 }  // namespace hsd

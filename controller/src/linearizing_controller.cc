@@ -4,7 +4,11 @@
 #include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <iterator>
+#include <memory>
 #include <stdexcept>
+#include <utility>
+#include <vector>
 
 #include "hsd/model/param_file.h"
 
@@ -16,20 +20,14 @@ namespace {
 // the spool's stroke at 10 V, so nothing is near a rounding limit.
 constexpr double kProbeOpening = 1e-4;
 
-struct GainField {
-  Param id;
-  double LinearizingGains::*field;
+// The fields in the order of the family's rows.
+constexpr double LinearizingGains::* kFields[] = {
+    &LinearizingGains::a0,  &LinearizingGains::a1,
+    &LinearizingGains::a2,  &LinearizingGains::k_s,
+    &LinearizingGains::k_i, &LinearizingGains::sample_time,
+    &LinearizingGains::g_min,
 };
-
-constexpr GainField kGainFields[] = {
-    {Param::kGainA0, &LinearizingGains::a0},
-    {Param::kGainA1, &LinearizingGains::a1},
-    {Param::kGainA2, &LinearizingGains::a2},
-    {Param::kGainKs, &LinearizingGains::k_s},
-    {Param::kGainKi, &LinearizingGains::k_i},
-    {Param::kSampleTime, &LinearizingGains::sample_time},
-    {Param::kGMin, &LinearizingGains::g_min},
-};
+static_assert(std::size(kFields) == kNumLinearizingGains);
 
 // Whole numbers in full ("2000", not "2e3"): products of gains read as
 // people compute them by hand.
@@ -46,28 +44,39 @@ std::string Num(double v) {
 
 LinearizingGains LinearizingGains::FromParameters(const Parameters& p) {
   LinearizingGains g;
-  for (const GainField& f : kGainFields) g.*f.field = p[f.id];
+  for (std::size_t i = 0; i < kNumLinearizingGains; ++i) {
+    g.*kFields[i] = p.controller_gains()[i];
+  }
   return g;
 }
 
 void LinearizingGains::ToParameters(Parameters* p) const {
-  for (const GainField& f : kGainFields) p->Set(f.id, this->*f.field);
+  for (std::size_t i = 0; i < kNumLinearizingGains; ++i) {
+    p->SetControllerGain(i, this->*kFields[i]);
+  }
+}
+
+LinearizingGains LinearizingGains::FromGainSet(const GainSet& gains) {
+  if (&gains.family() != &LinearizingFamily()) {
+    throw std::invalid_argument("gains of the " +
+                                std::string(gains.family().name) +
+                                " controller given to the linearizing one");
+  }
+  LinearizingGains g;
+  for (std::size_t i = 0; i < kNumLinearizingGains; ++i) {
+    g.*kFields[i] = gains[i];
+  }
+  return g;
+}
+
+GainSet LinearizingGains::ToGainSet() const {
+  std::vector<double> values;
+  for (const auto field : kFields) values.push_back(this->*field);
+  return GainSet(LinearizingFamily(), std::move(values));
 }
 
 bool LinearizingGains::IsValid(std::string* error) const {
-  for (const GainField& f : kGainFields) {
-    const ParamSpec& spec = Spec(f.id);
-    const double v = this->*f.field;
-    if (!InRange(spec, v)) {
-      if (error != nullptr) {
-        *error = "'" + std::string(spec.key) + "' = " + FormatNumber(v) +
-                 " is outside its allowed range " + RangeText(spec) + " [" +
-                 std::string(spec.unit) + "]";
-      }
-      return false;
-    }
-  }
-  return true;
+  return ToGainSet().IsValid(error);
 }
 
 LinearizingGains TriplePoleGains(double lambda, const LinearizingGains& base) {
@@ -178,6 +187,39 @@ double LinearizingController::Update(double /*t*/, const State& x,
   saturated_ = u != raw;
   if (!saturated_) integral_ += e * gains_.sample_time;
   return u;
+}
+
+
+namespace {
+
+std::unique_ptr<Controller> MakeLinearizing(const Parameters& model,
+                                            const GainSet& gains) {
+  return std::make_unique<LinearizingController>(
+      model, LinearizingGains::FromGainSet(gains));
+}
+
+GainSet LinearizingStart(const Parameters& model) {
+  return LinearizingGains::FromParameters(model).ToGainSet();
+}
+
+bool LinearizingStable(const GainSet& gains, std::string* why) {
+  return IsHurwitz(LinearizingGains::FromGainSet(gains), why);
+}
+
+}  // namespace
+
+const ControllerFamily& LinearizingFamily() {
+  static const ControllerFamily family{
+      "linearizing",
+      "the linearising controller",
+      ControllerSectionTable(),
+      kRowSampleTime,
+      "# Gains of the linearising controller (MODEL.md section 4).\n"
+      "# [controller] holds the controller.* keys of the parameter table.\n",
+      &MakeLinearizing,
+      &LinearizingStart,
+      &LinearizingStable};
+  return family;
 }
 
 }  // namespace hsd

@@ -16,12 +16,6 @@
 namespace hsd {
 namespace {
 
-constexpr std::string_view kGainNames[kNumTunedGains] = {"a0", "a1", "a2",
-                                                         "k_s", "k_i"};
-constexpr Param kGainParams[kNumTunedGains] = {Param::kGainA0, Param::kGainA1,
-                                               Param::kGainA2, Param::kGainKs,
-                                               Param::kGainKi};
-
 // The top-level keys of req.toml, in the order of the documentation.
 const std::vector<std::string_view>& TopKeys() {
   static const std::vector<std::string_view> keys = {"max_overshoot",
@@ -49,9 +43,25 @@ std::string CheckLimit(std::string_view key, double v, bool allow_zero) {
   return "";
 }
 
-std::string CheckBounds(int i, const GainRange& b) {
-  const auto g = static_cast<TunedGain>(i);
-  const std::string key = "bounds." + std::string(GainName(g));
+// The gains the tuner may move ("a0, a1, a2, k_s, k_i").
+std::vector<std::string_view> SearchableNames(const ControllerFamily& family) {
+  std::vector<std::string_view> names;
+  for (const GainSpec& g : family.gains) {
+    if (g.tuning != GainSpec::Tuning::kFixed) names.push_back(g.name);
+  }
+  return names;
+}
+
+std::string Join(const std::vector<std::string_view>& names) {
+  std::string out;
+  for (const std::string_view n : names) {
+    out += (out.empty() ? "" : ", ") + std::string(n);
+  }
+  return out;
+}
+
+std::string CheckBounds(const GainSpec& g, const GainRange& b) {
+  const std::string key = "bounds." + std::string(g.name);
   if (!std::isfinite(b.lower) || !std::isfinite(b.upper)) {
     return Quoted(key) + ": bounds must be finite";
   }
@@ -59,22 +69,23 @@ std::string CheckBounds(int i, const GainRange& b) {
     return Quoted(key) + ": lower bound " + FormatNumber(b.lower) +
            " is above upper bound " + FormatNumber(b.upper);
   }
-  if (TunedOnLogScale(g) && !(b.lower > 0)) {
-    return Quoted(key) + ": bounds must be > 0 (" + std::string(GainName(g)) +
+  if (g.log_scale && !(b.lower > 0)) {
+    return Quoted(key) + ": bounds must be > 0 (" + std::string(g.name) +
            " is tuned on a log scale)";
   }
-  const ParamSpec& spec = Spec(GainParam(g));
   for (const double v : {b.lower, b.upper}) {
-    if (!InRange(spec, v)) {
+    if (!InRange(g, v)) {
       return Quoted(key) + ": " + FormatNumber(v) +
-             " is outside the allowed range " + RangeText(spec) + " of " +
-             Quoted(spec.key);
+             " is outside the allowed range " + RangeText(g) + " of " +
+             Quoted(std::string(kControllerSection) + "." +
+                    std::string(g.name));
     }
   }
   return "";
 }
 
-std::string ValueProblem(const Requirements& r) {
+std::string ValueProblem(const Requirements& r,
+                         const ControllerFamily& family) {
   std::string e;
   if (!(e = CheckLimit("max_overshoot", r.max_overshoot, true)).empty()) {
     return e;
@@ -103,15 +114,25 @@ std::string ValueProblem(const Requirements& r) {
     return "'penalty_weight' = " + FormatNumber(r.penalty_weight) +
            " must be >= 0";
   }
-  for (int i = 0; i < kNumTunedGains; ++i) {
-    if (!(e = CheckBounds(i, r.bounds[i])).empty()) return e;
+  const std::vector<std::string_view> names = SearchableNames(family);
+  for (const auto& [name, range] : r.bounds) {
+    if (std::find(names.begin(), names.end(), name) == names.end()) {
+      return Quoted("bounds." + name) + ": " + std::string(family.title) +
+             " has no tunable gain " + Quoted(name) +
+             " (tunable gains: " + Join(names) + ")";
+    }
+  }
+  for (const GainSpec& g : family.gains) {
+    if (g.tuning == GainSpec::Tuning::kFixed) continue;
+    if (!(e = CheckBounds(g, SearchBounds(r, g))).empty()) return e;
   }
   return "";
 }
 
 class Reader {
  public:
-  explicit Reader(const std::string& file) : file_(file) {}
+  Reader(const std::string& file, const ControllerFamily& family)
+      : file_(file), family_(family) {}
 
   Requirements Run(std::string_view text) {
     const toml::table root = internal::ParseTomlFile(text, file_);
@@ -134,7 +155,7 @@ class Reader {
         throw ParamFileError(file_, line, 0, "references", e.what());
       }
     }
-    const std::string problem = ValueProblem(r_);
+    const std::string problem = ValueProblem(r_, family_);
     if (!problem.empty()) throw ParamFileError(file_, 0, 0, "", problem);
     return r_;
   }
@@ -260,8 +281,7 @@ class Reader {
       Fail(node, "bounds",
            "'bounds' must be a table, not " + internal::TypeName(node.type()));
     }
-    std::vector<std::string_view> names(std::begin(kGainNames),
-                                        std::end(kGainNames));
+    const std::vector<std::string_view> names = SearchableNames(family_);
     for (auto&& [k, v] : *t) {
       const std::string name(k.str());
       const std::string key = "bounds." + name;
@@ -270,7 +290,7 @@ class Reader {
         std::string msg = "unknown gain " + Quoted(key) + " in [bounds]";
         const std::string hint = internal::ClosestName(name, names);
         if (!hint.empty()) msg += " (did you mean 'bounds." + hint + "'?)";
-        msg += "; tunable gains: a0, a1, a2, k_s, k_i";
+        msg += "; tunable gains: " + Join(names);
         Fail(v, key, msg);
       }
       const toml::array* a = v.as_array();
@@ -279,30 +299,34 @@ class Reader {
           !internal::AsNumber((*a)[1], &hi)) {
         Fail(v, key, Quoted(key) + " must be [lower, upper], two numbers");
       }
-      const int i = static_cast<int>(it - names.begin());
-      r_.bounds[i] = {lo, hi};
-      const std::string e = CheckBounds(i, r_.bounds[i]);
+      r_.bounds[name] = {lo, hi};
+      const GainSpec& gain = family_.gains[static_cast<std::size_t>(
+          std::find_if(family_.gains.begin(), family_.gains.end(),
+                       [&](const GainSpec& g) { return g.name == name; }) -
+          family_.gains.begin())];
+      const std::string e = CheckBounds(gain, r_.bounds[name]);
       if (!e.empty()) Fail(v, key, e);
     }
   }
 
   const std::string& file_;
+  const ControllerFamily& family_;
   Requirements r_;
   std::vector<std::pair<std::string, int>> reference_lines_;
 };
 
 }  // namespace
 
-std::string_view GainName(TunedGain g) {
-  return kGainNames[static_cast<int>(g)];
+GainRange SearchBounds(const Requirements& requirements,
+                       const GainSpec& gain) {
+  const auto it = requirements.bounds.find(gain.name);
+  if (it != requirements.bounds.end()) return it->second;
+  return {gain.search_lower, gain.search_upper};
 }
 
-Param GainParam(TunedGain g) { return kGainParams[static_cast<int>(g)]; }
-
-bool TunedOnLogScale(TunedGain g) { return g != TunedGain::kA0; }
-
-bool Requirements::IsValid(std::string* error) const {
-  std::string problem = ValueProblem(*this);
+bool Requirements::IsValid(std::string* error,
+                           const ControllerFamily& family) const {
+  std::string problem = ValueProblem(*this, family);
   if (problem.empty()) {
     for (const std::string& spec : references) {
       SignalContext context;
@@ -349,7 +373,8 @@ std::vector<double> DesignMasses(const Requirements& requirements,
   return m;
 }
 
-Requirements LoadRequirementsFile(const std::string& path) {
+Requirements LoadRequirementsFile(const std::string& path,
+                                  const ControllerFamily& family) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) {
     throw ParamFileError(path, 0, 0, "",
@@ -366,12 +391,13 @@ Requirements LoadRequirementsFile(const std::string& path) {
   if (in.bad()) {
     throw ParamFileError(path, 0, 0, "", "cannot read requirements file");
   }
-  return ParseRequirementsToml(os.str(), path);
+  return ParseRequirementsToml(os.str(), path, family);
 }
 
 Requirements ParseRequirementsToml(std::string_view text,
-                                   const std::string& source_name) {
-  return Reader(source_name).Run(text);
+                                   const std::string& source_name,
+                                   const ControllerFamily& family) {
+  return Reader(source_name, family).Run(text);
 }
 
 }  // namespace hsd

@@ -47,6 +47,8 @@ class RigController final : public Controller {
         position_noise_(position_noise),
         u_max_(gains.u_max) {}
 
+  double SampleTime() const override { return pid_.SampleTime(); }
+
   void Reset() override {
     pid_.Reset();
     sample_ = 0;

@@ -111,12 +111,13 @@ class Evaluator {
     threads_ = std::clamp(threads, 1, std::max(1, jobs));
   }
 
-  DesignEvaluation Evaluate(const LinearizingGains& gains) {
+  DesignEvaluation Evaluate(const GainSet& gains) {
     DesignEvaluation e;
     e.gains = gains;
     std::string error;
     if (!gains.IsValid(&error)) throw std::invalid_argument(error);
-    if (!IsHurwitz(gains, &e.unstable_reason)) {
+    const auto stable = gains.family().stable;
+    if (stable != nullptr && !stable(gains, &e.unstable_reason)) {
       e.hurwitz = false;
       e.cost = kUnstableCost;
       return e;
@@ -176,7 +177,7 @@ void CheckInputs(const Parameters& model, const Requirements& requirements,
   if (!options.IsValid(&error)) {
     throw std::invalid_argument("invalid tuner options: " + error);
   }
-  if (!requirements.IsValid(&error)) {
+  if (!requirements.IsValid(&error, FindControllerFamily(options.controller))) {
     throw std::invalid_argument("invalid requirements: " + error);
   }
   if (!model.IsValid(&error)) {
@@ -186,32 +187,11 @@ void CheckInputs(const Parameters& model, const Requirements& requirements,
 
 // A decision variable: one gain, on its scale, within its bounds.
 struct Variable {
-  TunedGain gain;
+  std::size_t row;  // in the family's gains
   bool log;
   double lower;  // on the variable's scale
   double upper;
 };
-
-double* GainField(LinearizingGains* g, TunedGain which) {
-  switch (which) {
-    case TunedGain::kA0:
-      return &g->a0;
-    case TunedGain::kA1:
-      return &g->a1;
-    case TunedGain::kA2:
-      return &g->a2;
-    case TunedGain::kKs:
-      return &g->k_s;
-    case TunedGain::kKi:
-    case TunedGain::kCount:
-      break;
-  }
-  return &g->k_i;
-}
-
-double GainValue(LinearizingGains g, TunedGain which) {
-  return *GainField(&g, which);
-}
 
 class Search {
  public:
@@ -221,17 +201,20 @@ class Search {
         evaluator_(model, requirements, options),
         summary_(summary),
         start_(Clock::now()) {
-    base_ = LinearizingGains::FromParameters(model);
-    for (int i = 0; i < kNumTunedGains; ++i) {
-      const auto g = static_cast<TunedGain>(i);
-      const GainRange& b = requirements.bounds[i];
-      double* value = GainField(&base_, g);
-      if (g == TunedGain::kKi && !requirements.tune_k_i) continue;
+    const ControllerFamily& family = FindControllerFamily(options.controller);
+    base_ = family.start(model);
+    for (std::size_t i = 0; i < family.gains.size(); ++i) {
+      const GainSpec& g = family.gains[i];
+      if (g.tuning == GainSpec::Tuning::kFixed) continue;
+      if (g.tuning == GainSpec::Tuning::kIntegral && !requirements.tune_k_i) {
+        continue;
+      }
+      const GainRange b = SearchBounds(requirements, g);
       // The start point lies in the bounds, and fixed gains at their bound.
-      *value = std::clamp(*value, b.lower, b.upper);
+      base_.Set(i, std::clamp(base_[i], b.lower, b.upper));
       if (b.lower == b.upper) continue;
-      const bool log = TunedOnLogScale(g);
-      variables_.push_back({g, log, log ? std::log(b.lower) : b.lower,
+      const bool log = g.log_scale;
+      variables_.push_back({i, log, log ? std::log(b.lower) : b.lower,
                             log ? std::log(b.upper) : b.upper});
     }
   }
@@ -241,18 +224,18 @@ class Search {
   std::vector<double> StartPoint() const {
     std::vector<double> x;
     for (const Variable& v : variables_) {
-      const double value = GainValue(base_, v.gain);
+      const double value = base_[v.row];
       x.push_back(v.log ? std::log(value) : value);
     }
     return x;
   }
 
-  LinearizingGains GainsAt(const double* x) const {
-    LinearizingGains g = base_;
+  GainSet GainsAt(const double* x) const {
+    GainSet g = base_;
     for (std::size_t i = 0; i < variables_.size(); ++i) {
       const Variable& v = variables_[i];
       const double xi = std::clamp(x[i], v.lower, v.upper);
-      *GainField(&g, v.gain) = v.log ? std::exp(xi) : xi;
+      g.Set(v.row, v.log ? std::exp(xi) : xi);
     }
     return g;
   }
@@ -261,7 +244,7 @@ class Search {
   void EvaluateStart() {
     stage_ = "start";
     const std::vector<double> x = StartPoint();
-    const LinearizingGains g = GainsAt(x.data());
+    const GainSet g = GainsAt(x.data());
     summary_->initial = evaluator_.Evaluate(g);
     ++summary_->evaluations;
     if (!summary_->initial.hurwitz) ++summary_->rejected_unstable;
@@ -386,7 +369,7 @@ class Search {
   Evaluator evaluator_;
   TuneSummary* summary_;
   Clock::time_point start_;
-  LinearizingGains base_;
+  GainSet base_;
   std::vector<Variable> variables_;
   std::vector<double> best_x_;
   nlopt_opt opt_ = nullptr;
@@ -485,6 +468,12 @@ bool TunerOptions::IsValid(std::string* error) const {
     return fail("local_initial_step must be positive");
   }
   if (num_threads < 0) return fail("num_threads must be >= 0");
+  try {
+    FindControllerFamily(controller);
+  } catch (const std::invalid_argument& e) {
+    if (error != nullptr) *error = e.what();
+    return false;
+  }
   if (!(progress_interval >= 0) || std::isnan(progress_interval)) {
     return fail("progress_interval must be >= 0 s");
   }
@@ -493,9 +482,11 @@ bool TunerOptions::IsValid(std::string* error) const {
 
 DesignEvaluation EvaluateDesign(const Parameters& model,
                                 const Requirements& requirements,
-                                const LinearizingGains& gains,
+                                const GainSet& gains,
                                 const TunerOptions& options) {
-  CheckInputs(model, requirements, options);
+  TunerOptions checked = options;
+  checked.controller = std::string(gains.family().name);
+  CheckInputs(model, requirements, checked);
   Evaluator evaluator(model, requirements, options);
   return evaluator.Evaluate(gains);
 }

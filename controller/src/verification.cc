@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <stdexcept>
 
 #include "hsd/model/param_file.h"
@@ -18,8 +19,7 @@ bool VerificationOptions::IsValid(std::string* error) const {
 }
 
 VerificationRun RunVerification(const Parameters& plant,
-                                const Parameters& model,
-                                const LinearizingGains& gains,
+                                const Parameters& model, const GainSet& gains,
                                 const Signal& x_ref,
                                 const VerificationOptions& options) {
   std::string error;
@@ -29,18 +29,26 @@ VerificationRun RunVerification(const Parameters& plant,
   if (!plant.IsValid(&error)) {
     throw std::invalid_argument("invalid plant: " + error);
   }
-  LinearizingController controller(model, gains);
+  const std::unique_ptr<Controller> controller = MakeController(model, gains);
   ClosedLoopOptions loop;
-  loop.sample_time = gains.sample_time;
+  loop.sample_time = controller->SampleTime();
   loop.duration = options.duration;
   loop.simulator = options.simulator;
   VerificationRun run;
   run.simulation =
-      RunClosedLoop(plant, controller, x_ref, nullptr, loop, &run.trajectory);
+      RunClosedLoop(plant, *controller, x_ref, nullptr, loop, &run.trajectory);
   if (run.trajectory.plant.t.size() >= 2) {
     run.figures = MeasureClosedLoop(run.trajectory, x_ref);
   }
   return run;
+}
+
+VerificationRun RunVerification(const Parameters& plant,
+                                const Parameters& model,
+                                const LinearizingGains& gains,
+                                const Signal& x_ref,
+                                const VerificationOptions& options) {
+  return RunVerification(plant, model, gains.ToGainSet(), x_ref, options);
 }
 
 DesignFigures SummarizeRuns(double mass,

@@ -37,6 +37,7 @@ const std::vector<std::string_view>& Sections() {
         s.push_back(section);
       }
     }
+    s.push_back(kControllerSection);
     return s;
   }();
   return sections;
@@ -79,15 +80,53 @@ std::string UnknownKeyText(std::string_view key) {
   return msg;
 }
 
-std::string OutOfRangeText(const ParamSpec& spec, double v) {
-  return Quoted(spec.key) + " = " + FormatNumber(v) +
-         " is outside its allowed range " + RangeText(spec) + " [" +
-         std::string(spec.unit) + "]";
+// A key a parameter file may give: a plant parameter, or a gain of the
+// [controller] table (which is not a plant parameter, see parameters.h).
+struct FileKey {
+  std::string key;  // "section.name"
+  const ParamSpec* param = nullptr;
+  const GainSpec* gain = nullptr;
+
+  bool InRange(double v) const {
+    return param != nullptr ? hsd::InRange(*param, v) : hsd::InRange(*gain, v);
+  }
+  std::string Range() const {
+    return param != nullptr ? RangeText(*param) : RangeText(*gain);
+  }
+  std::string_view Unit() const {
+    return param != nullptr ? param->unit : gain->unit;
+  }
+  void Apply(Parameters* p, double v) const {
+    if (param != nullptr) {
+      p->Set(param->id, v);
+    } else {
+      p->SetControllerGain(
+          static_cast<std::size_t>(gain - ControllerSectionTable().data()), v);
+    }
+  }
+};
+
+// The key's entry; false when the file format has no such key.
+bool FindFileKey(std::string_view key, FileKey* out) {
+  out->key = std::string(key);
+  out->param = FindSpec(key);
+  out->gain = nullptr;
+  if (out->param != nullptr) return true;
+  if (SectionOf(key) == kControllerSection &&
+      key.find('.') != std::string_view::npos) {
+    out->gain = FindControllerKey(NameOf(key));
+  }
+  return out->gain != nullptr;
 }
 
-std::string NonFiniteText(const ParamSpec& spec, std::string_view value) {
-  return Quoted(spec.key) + " = " + std::string(value) +
-         " is not a finite number";
+std::string OutOfRangeText(const FileKey& k, double v) {
+  return Quoted(k.key) + " = " + FormatNumber(v) +
+         " is outside its allowed range " + k.Range() + " [" +
+         std::string(k.Unit()) + "]";
+}
+
+std::string NonFiniteText(const FileKey& k, std::string_view value) {
+  return Quoted(k.key) + " = " + std::string(value) + " is not a finite number";
 }
 
 // One thing the file defines at a place: a parameter value, or a top-level
@@ -228,21 +267,21 @@ class Loader {
   }
 
   void CheckValue(const Entry& e) {
-    const ParamSpec* spec = FindSpec(e.key);
-    if (spec == nullptr) Fail(e, UnknownKeyText(e.key));
+    FileKey k;
+    if (!FindFileKey(e.key, &k)) Fail(e, UnknownKeyText(e.key));
     double v = 0;
     if (const auto* i = e.node->as_integer()) {
       v = static_cast<double>(i->get());
     } else if (const auto* f = e.node->as_floating_point()) {
       v = f->get();
     } else {
-      Fail(e, Quoted(spec->key) + " must be a number, not " +
+      Fail(e, Quoted(k.key) + " must be a number, not " +
                   internal::TypeName(e.node->type()));
     }
-    if (!std::isfinite(v)) Fail(e, NonFiniteText(*spec, FormatNumber(v)));
-    if (!InRange(*spec, v)) Fail(e, OutOfRangeText(*spec, v));
-    params_.Set(spec->id, v);
-    given_[Index(spec->id)] = true;
+    if (!std::isfinite(v)) Fail(e, NonFiniteText(k, FormatNumber(v)));
+    if (!k.InRange(v)) Fail(e, OutOfRangeText(k, v));
+    k.Apply(&params_, v);
+    if (k.param != nullptr) given_[Index(k.param->id)] = true;
   }
 
   const std::string& file_;
@@ -329,7 +368,8 @@ void CheckExtraToml(std::string_view extra, std::string_view combined) {
     if (t == nullptr) continue;
     for (auto&& [k, node] : *t) {
       const std::string key = std::string(section) + "." + std::string(k.str());
-      if (FindSpec(key) == nullptr) {
+      FileKey found;
+      if (!FindFileKey(key, &found)) {
         throw std::invalid_argument(
             name + ": its keys before the first table header would land in " +
             "[" + std::string(section) + "] (" + Quoted(key) +
@@ -423,6 +463,21 @@ std::string FormatParameterToml(const Parameters& p,
     }
     out += std::string(NameOf(spec.key)) + " = " + TomlNumber(v) + "\n";
   }
+  // The [controller] table: optional in a parameter file, every key.
+  out += "\n[" + std::string(kControllerSection) + "]\n";
+  for (std::size_t i = 0; i < ControllerSectionTable().size(); ++i) {
+    const GainSpec& gain = ControllerSectionTable()[i];
+    if (options.comments) {
+      if (i > 0) out += '\n';
+      out += "# " + std::string(gain.symbol) + ": " +
+             std::string(gain.description) + " [" + std::string(gain.unit) +
+             "]\n";
+      out += "# optional; range " + RangeText(gain) +
+             "; source: " + std::string(gain.source) + "\n";
+    }
+    out += std::string(gain.name) + " = " +
+           TomlNumber(p.controller_gains()[i]) + "\n";
+  }
   if (!options.extra_toml.empty()) {
     std::string extra = options.extra_toml;
     if (extra.back() != '\n') extra += '\n';
@@ -451,8 +506,10 @@ void ApplyOverride(Parameters* p, std::string_view assignment) {
   }
   const std::string_view key = trim(assignment.substr(0, eq));
   const std::string_view text = trim(assignment.substr(eq + 1));
-  const ParamSpec* spec = FindSpec(key);
-  if (spec == nullptr) throw std::invalid_argument(where + UnknownKeyText(key));
+  FileKey spec;
+  if (!FindFileKey(key, &spec)) {
+    throw std::invalid_argument(where + UnknownKeyText(key));
+  }
 
   // from_chars takes no leading '+'; "+5" is still a plain number.
   std::string_view digits = text;
@@ -464,18 +521,18 @@ void ApplyOverride(Parameters* p, std::string_view assignment) {
                                  v, std::chars_format::general);
   const bool whole = r.ptr == digits.data() + digits.size();
   if (r.ec == std::errc::result_out_of_range && whole) {
-    throw std::invalid_argument(where + NonFiniteText(*spec, text));
+    throw std::invalid_argument(where + NonFiniteText(spec, text));
   }
   if (r.ec != std::errc() || !whole || digits.empty()) {
     throw std::invalid_argument(where + Quoted(text) + " is not a number");
   }
   if (!std::isfinite(v)) {
-    throw std::invalid_argument(where + NonFiniteText(*spec, FormatNumber(v)));
+    throw std::invalid_argument(where + NonFiniteText(spec, FormatNumber(v)));
   }
-  if (!InRange(*spec, v)) {
-    throw std::invalid_argument(where + OutOfRangeText(*spec, v));
+  if (!spec.InRange(v)) {
+    throw std::invalid_argument(where + OutOfRangeText(spec, v));
   }
-  p->Set(spec->id, v);
+  spec.Apply(p, v);
 }
 
 std::string ParameterReferenceMarkdown() {

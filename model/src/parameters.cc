@@ -126,28 +126,39 @@ const std::array<ParamSpec, kNumParams> kParameterTable = {{
     {Param::kInitialSpoolVelocity, "initial.spool_velocity", "v_s(0)",
      "initial spool velocity", "m/s", 0, -kInf, kNo, kInf, kNo, false, false,
      "MODEL.md default"},
-    {Param::kGainA0, "controller.a0", "a0",
-     "position feedback gain of the linearised loop", "1/s^3", 0, -kInf, kNo,
-     kInf, kNo, false, false, "0 keeps unity steady-state gain"},
-    {Param::kGainA1, "controller.a1", "a1",
-     "velocity feedback gain of the linearised loop", "1/s^2", 1875, 0, kEx,
-     kInf, kNo, false, false, "triple pole at -25 rad/s"},
-    {Param::kGainA2, "controller.a2", "a2",
-     "acceleration feedback gain of the linearised loop", "1/s", 75, 0, kEx,
-     kInf, kNo, false, false, "triple pole at -25 rad/s"},
-    {Param::kGainKs, "controller.k_s", "k_s", "outer position-error gain",
-     "1/s^3", 15625, 0, kEx, kInf, kNo, false, false,
-     "triple pole at -25 rad/s"},
-    {Param::kGainKi, "controller.k_i", "k_i",
-     "integral gain on the position error (0 = the paper's law)", "1/s^4", 0, 0,
-     kIn, kInf, kNo, false, false, "extension, off by default"},
-    {Param::kSampleTime, "controller.sample_time", "T_s",
-     "controller sample time (zero-order hold)", "s", 1e-3, 0, kEx, 1, kIn,
-     false, false, "MODEL.md default"},
-    {Param::kGMin, "controller.g_min", "g_min",
-     "lower guard on the input gain g(x) of the linearisation", "1/s^3", 1e4, 0,
-     kEx, kInf, kNo, false, false, "this project"},
 }};
+
+using Tuning = GainSpec::Tuning;
+
+// Columns: name, symbol, description, unit, nominal, min, min kind, max, max
+// kind, required in a gains file, source, tuning, log scale, search bounds.
+// a0 is fixed at 0 by default: it multiplies the absolute position, so any
+// a0 != 0 only biases the steady state by a0 x_ref / (a0 + k_s), and
+// searching it costs the global stage most of its budget (measured: a
+// 4-gain DIRECT search needed 2000 evaluations for the cost a 3-gain one
+// reached in 150). It is signed, so it is searched on a linear scale.
+const GainSpec kControllerTable[] = {
+    {"a0", "a0", "position feedback gain of the linearised loop", "1/s^3", 0,
+     -kInf, kNo, kInf, kNo, true, "0 keeps unity steady-state gain",
+     Tuning::kTuned, false, 0.0, 0.0},
+    {"a1", "a1", "velocity feedback gain of the linearised loop", "1/s^2",
+     1875, 0, kEx, kInf, kNo, true, "triple pole at -25 rad/s", Tuning::kTuned,
+     true, 50.0, 1e5},
+    {"a2", "a2", "acceleration feedback gain of the linearised loop", "1/s",
+     75, 0, kEx, kInf, kNo, true, "triple pole at -25 rad/s", Tuning::kTuned,
+     true, 5.0, 500.0},
+    {"k_s", "k_s", "outer position-error gain", "1/s^3", 15625, 0, kEx, kInf,
+     kNo, true, "triple pole at -25 rad/s", Tuning::kTuned, true, 100.0, 1e6},
+    {"k_i", "k_i", "integral gain on the position error (0 = the paper's law)",
+     "1/s^4", 0, 0, kIn, kInf, kNo, false, "extension, off by default",
+     Tuning::kIntegral, true, 10.0, 1e7},
+    {"sample_time", "T_s", "controller sample time (zero-order hold)", "s",
+     1e-3, 0, kEx, 1, kIn, false, "MODEL.md default", Tuning::kFixed, false, 0,
+     0},
+    {"g_min", "g_min",
+     "lower guard on the input gain g(x) of the linearisation", "1/s^3", 1e4,
+     0, kEx, kInf, kNo, false, "this project", Tuning::kFixed, false, 0, 0},
+};
 
 std::string FormatBound(double v) {
   if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
@@ -174,7 +185,35 @@ std::size_t EditDistance(std::string_view a, std::string_view b) {
   return row[b.size()];
 }
 
+// The shared rule of the ParamSpec and GainSpec overloads below.
+static std::string RangeTextOf(double min, Bound min_kind, double max,
+                               Bound max_kind) {
+  const bool lo_open = min_kind != Bound::kInclusive;
+  const bool hi_open = max_kind != Bound::kInclusive;
+  return std::string(lo_open ? "(" : "[") + FormatBound(min) + ", " +
+         FormatBound(max) + (hi_open ? ")" : "]");
+}
+
+static bool InRangeOf(double v, double min, Bound min_kind, double max,
+                      Bound max_kind) {
+  if (!std::isfinite(v)) return false;
+  if (min_kind == Bound::kInclusive && v < min) return false;
+  if (min_kind == Bound::kExclusive && v <= min) return false;
+  if (max_kind == Bound::kInclusive && v > max) return false;
+  if (max_kind == Bound::kExclusive && v >= max) return false;
+  return true;
+}
+
 std::span<const ParamSpec> ParameterTable() { return kParameterTable; }
+
+std::span<const GainSpec> ControllerSectionTable() { return kControllerTable; }
+
+const GainSpec* FindControllerKey(std::string_view name) {
+  for (const GainSpec& s : kControllerTable) {
+    if (s.name == name) return &s;
+  }
+  return nullptr;
+}
 
 const ParamSpec& Spec(Param p) { return kParameterTable[Index(p)]; }
 
@@ -188,41 +227,59 @@ const ParamSpec* FindSpec(std::string_view key) {
 std::string SuggestKey(std::string_view key) {
   std::string best;
   std::size_t best_d = std::numeric_limits<std::size_t>::max();
-  for (const ParamSpec& s : kParameterTable) {
-    std::size_t d = EditDistance(key, s.key);
+  auto consider = [&](const std::string& full) {
+    std::size_t d = EditDistance(key, full);
     // A key given without its section ("bulk_modulus") is close too.
-    const std::string_view name = s.key.substr(s.key.find('.') + 1);
+    const std::string_view name =
+        std::string_view(full).substr(full.find('.') + 1);
     const std::string_view key_name = key.find('.') == std::string_view::npos
                                           ? key
                                           : key.substr(key.find('.') + 1);
     d = std::min(d, EditDistance(key_name, name) + (key_name == key ? 0 : 1));
     if (d < best_d) {
       best_d = d;
-      best = std::string(s.key);
+      best = full;
     }
+  };
+  for (const ParamSpec& s : kParameterTable) consider(std::string(s.key));
+  for (const GainSpec& s : kControllerTable) {
+    consider(std::string(kControllerSection) + "." + std::string(s.name));
   }
   const std::size_t limit = std::max<std::size_t>(2, key.size() / 3);
   return best_d <= limit ? best : std::string();
 }
 
 std::string RangeText(const ParamSpec& s) {
-  const bool lo_open = s.min_kind != Bound::kInclusive;
-  const bool hi_open = s.max_kind != Bound::kInclusive;
-  return std::string(lo_open ? "(" : "[") + FormatBound(s.min) + ", " +
-         FormatBound(s.max) + (hi_open ? ")" : "]");
+  return RangeTextOf(s.min, s.min_kind, s.max, s.max_kind);
+}
+
+std::string RangeText(const GainSpec& s) {
+  return RangeTextOf(s.min, s.min_kind, s.max, s.max_kind);
 }
 
 bool InRange(const ParamSpec& s, double v) {
-  if (!std::isfinite(v)) return false;
-  if (s.min_kind == Bound::kInclusive && v < s.min) return false;
-  if (s.min_kind == Bound::kExclusive && v <= s.min) return false;
-  if (s.max_kind == Bound::kInclusive && v > s.max) return false;
-  if (s.max_kind == Bound::kExclusive && v >= s.max) return false;
-  return true;
+  return InRangeOf(v, s.min, s.min_kind, s.max, s.max_kind);
+}
+
+bool InRange(const GainSpec& s, double v) {
+  return InRangeOf(v, s.min, s.min_kind, s.max, s.max_kind);
 }
 
 Parameters::Parameters() {
   for (const ParamSpec& s : kParameterTable) values_[Index(s.id)] = s.nominal;
+  for (const GainSpec& s : kControllerTable) controller_.push_back(s.nominal);
+}
+
+void Parameters::SetControllerGain(std::size_t index, double value) {
+  const GainSpec& s = kControllerTable[index];
+  if (!InRange(s, value)) {
+    std::ostringstream os;
+    os << "parameter '" << kControllerSection << "." << s.name << "' = "
+       << value << " is outside its allowed range " << RangeText(s) << " ["
+       << s.unit << "]";
+    throw std::invalid_argument(os.str());
+  }
+  controller_[index] = value;
 }
 
 void Parameters::Set(Param p, double value) {
@@ -237,6 +294,15 @@ void Parameters::Set(Param p, double value) {
 }
 
 void Parameters::Set(std::string_view key, double value) {
+  const std::string_view section = key.substr(0, key.find('.'));
+  if (section == kControllerSection && section.size() < key.size()) {
+    const GainSpec* g = FindControllerKey(key.substr(section.size() + 1));
+    if (g != nullptr) {
+      SetControllerGain(
+          static_cast<std::size_t>(g - ControllerSectionTable().data()), value);
+      return;
+    }
+  }
   const ParamSpec* s = FindSpec(key);
   if (s == nullptr) {
     std::string msg = "unknown parameter '" + std::string(key) + "'";

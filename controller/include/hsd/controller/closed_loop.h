@@ -7,25 +7,13 @@
 #include <string>
 #include <vector>
 
+#include "hsd/controller/controller.h"
 #include "hsd/model/drive_model.h"
 #include "hsd/model/parameters.h"
 #include "hsd/model/signal.h"
 #include "hsd/model/simulator.h"
 
 namespace hsd {
-
-// A sampled position controller.
-class Controller {
- public:
-  virtual ~Controller() = default;
-  // Called once before a run (clears integrators and filters).
-  virtual void Reset() = 0;
-  // The coil voltage [V] to hold from sample time t until the next sample,
-  // from the plant state x sampled at t and the reference x_ref(t) [m].
-  virtual double Update(double t, const State& x, double x_ref) = 0;
-  // True when the last Update had to clamp its output to [-u_max, u_max].
-  virtual bool Saturated() const { return false; }
-};
 
 struct ClosedLoopOptions {
   // Controller sample time [s]; the plant input is held in between.

@@ -1,8 +1,10 @@
-// gains.toml: the gains of the linearising controller, and how they were
-// tuned.
+// gains.toml: the gains of one controller family, and how they were tuned.
+// The [controller] keys are the family's GainSpec rows (controller.h), so
+// their units, ranges and defaults are the rows'. For the linearising
+// family (the default):
 //
 //   [controller]            # a0, a1, a2, k_s required; k_i, sample_time
-//   a0 = 0.0                # and g_min optional (their table defaults)
+//   a0 = 0.0                # and g_min optional (their row defaults)
 //   a1 = 26243.1
 //   a2 = 20.6
 //   k_s = 446190.0
@@ -13,8 +15,7 @@
 //   [tuning.requirements]   # the req.toml keys the gains were tuned for
 //   [[tuning.achieved]]     # the figures per mass
 //
-// The [controller] keys are the controller.* keys of the parameter table,
-// so their units and ranges are the table's.
+// A PID gains file holds kp (required), ki, kd, u_max and sample_time.
 #ifndef HSD_CONTROLLER_GAINS_FILE_H_
 #define HSD_CONTROLLER_GAINS_FILE_H_
 
@@ -22,6 +23,7 @@
 #include <string_view>
 #include <vector>
 
+#include "hsd/controller/controller.h"
 #include "hsd/controller/linearizing_controller.h"
 #include "hsd/controller/requirements.h"
 #include "hsd/controller/tuner.h"
@@ -35,12 +37,20 @@ struct GainsFileInfo {
   std::string model_file;    // its model_file, "" when absent
 };
 
-// Reads a gains file. Throws ParamFileError (std::invalid_argument) naming
-// the file, line and key: "FILE: missing required gain 'controller.a1'",
-// "FILE:LINE: unknown gain 'controller.ks' (did you mean
-// 'controller.k_s'?)", "FILE:LINE: 'controller.a1' must be a number, not a
-// string", "FILE:LINE: 'controller.a1' = -5 is outside its allowed range
-// (0, inf) [1/s^2]", an unknown table, a file that is not TOML.
+// Reads a gains file of family. Throws ParamFileError
+// (std::invalid_argument) naming the file, line and key: "FILE: missing
+// required gain 'controller.a1'", "FILE:LINE: unknown gain 'controller.ks'
+// (did you mean 'controller.k_s'?)", "FILE:LINE: 'controller.kp' is a gain
+// of the pid controller, not of the linearizing one", "FILE:LINE:
+// 'controller.a1' must be a number, not a string", "FILE:LINE:
+// 'controller.a1' = -5 is outside its allowed range (0, inf) [1/s^2]", an
+// unknown table, a file that is not TOML.
+GainSet LoadGainsFile(const std::string& path, const ControllerFamily& family,
+                      GainsFileInfo* info = nullptr);
+GainSet ParseGainsToml(std::string_view text, const std::string& source_name,
+                       const ControllerFamily& family,
+                       GainsFileInfo* info = nullptr);
+// The same for the linearising family.
 LinearizingGains LoadGainsFile(const std::string& path,
                                GainsFileInfo* info = nullptr);
 LinearizingGains ParseGainsToml(std::string_view text,
@@ -57,13 +67,16 @@ struct GainsRecord {
   TuneSummary summary;
 };
 
-// The file text: [controller] with numbers that read back bit for bit,
-// then [tuning] when record is not null.
+// The file text: the family's header, [controller] with numbers that read
+// back bit for bit, then [tuning] when record is not null.
+std::string FormatGainsToml(const GainSet& gains, const GainsRecord* record);
 std::string FormatGainsToml(const LinearizingGains& gains,
                             const GainsRecord* record);
 
 // Writes FormatGainsToml atomically; throws std::runtime_error naming the
 // path when it cannot be written.
+void SaveGainsFile(const std::string& path, const GainSet& gains,
+                   const GainsRecord* record);
 void SaveGainsFile(const std::string& path, const LinearizingGains& gains,
                    const GainsRecord* record);
 

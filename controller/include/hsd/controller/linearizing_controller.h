@@ -6,40 +6,59 @@
 #ifndef HSD_CONTROLLER_LINEARIZING_CONTROLLER_H_
 #define HSD_CONTROLLER_LINEARIZING_CONTROLLER_H_
 
+#include <cstddef>
 #include <string>
 
 #include "hsd/controller/closed_loop.h"
+#include "hsd/controller/controller.h"
 #include "hsd/model/drive_model.h"
 #include "hsd/model/parameters.h"
 
 namespace hsd {
 
-// The gains of the law, the controller.* keys of the parameter table. The
-// defaults are the table's nominal values (a triple pole at -25 rad/s).
+// The rows of the linearising family's gains (ControllerSectionTable) in
+// their order.
+enum LinearizingGainRow : std::size_t {
+  kRowA0,
+  kRowA1,
+  kRowA2,
+  kRowKs,
+  kRowKi,
+  kRowSampleTime,
+  kRowGMin,
+  kNumLinearizingGains
+};
+
+// The gains of the law, the [controller] table of parameter files and
+// gains files. The defaults are the table's (a triple pole at -25 rad/s).
 struct LinearizingGains {
   // Position feedback gain [1/s^3].
-  double a0 = Spec(Param::kGainA0).nominal;
+  double a0 = ControllerSectionTable()[kRowA0].nominal;
   // Velocity feedback gain [1/s^2].
-  double a1 = Spec(Param::kGainA1).nominal;
+  double a1 = ControllerSectionTable()[kRowA1].nominal;
   // Acceleration feedback gain [1/s].
-  double a2 = Spec(Param::kGainA2).nominal;
+  double a2 = ControllerSectionTable()[kRowA2].nominal;
   // Outer position-error gain [1/s^3].
-  double k_s = Spec(Param::kGainKs).nominal;
+  double k_s = ControllerSectionTable()[kRowKs].nominal;
   // Integral gain on the position error, 0 = the paper's law [1/s^4].
-  double k_i = Spec(Param::kGainKi).nominal;
+  double k_i = ControllerSectionTable()[kRowKi].nominal;
   // Sample time of the zero-order hold [s].
-  double sample_time = Spec(Param::kSampleTime).nominal;
+  double sample_time = ControllerSectionTable()[kRowSampleTime].nominal;
   // Lower guard on the input gain g(x) [1/s^3].
-  double g_min = Spec(Param::kGMin).nominal;
+  double g_min = ControllerSectionTable()[kRowGMin].nominal;
 
-  // The controller.* values of a parameter set.
+  // The [controller] values of a parameter set.
   static LinearizingGains FromParameters(const Parameters& p);
-  // Writes the gains into the controller.* keys of *p (throws
+  // Writes the gains into the [controller] values of *p (throws
   // std::invalid_argument for a value outside a key's range).
   void ToParameters(Parameters* p) const;
+  // The gains of a GainSet of LinearizingFamily(); throws
+  // std::invalid_argument for a set of another family.
+  static LinearizingGains FromGainSet(const GainSet& gains);
+  GainSet ToGainSet() const;
 
-  // Every field inside its parameter-table range; false names the first
-  // bad one as "'controller.a1' = -1 is outside its allowed range ...".
+  // Every field inside its range; false names the first bad one as
+  // "'controller.a1' = -1 is outside its allowed range ...".
   bool IsValid(std::string* error) const;
 };
 
@@ -70,8 +89,8 @@ struct Linearization {
 
 class LinearizingController final : public Controller {
  public:
-  // model: the controller's own parameter set (its controller.* keys are
-  // not read; the gains come from gains). Throws std::invalid_argument for
+  // model: the controller's own parameter set (its [controller] values
+  // are not read; the gains come from gains). Throws std::invalid_argument for
   // invalid gains or an invalid model. Gains that are not Hurwitz are
   // accepted: deciding about them is the caller's (verify, tune).
   LinearizingController(const Parameters& model, const LinearizingGains& gains);
@@ -83,6 +102,7 @@ class LinearizingController final : public Controller {
   // after each update whose output was not clamped (anti-windup).
   double Update(double t, const State& x, double x_ref) override;
   bool Saturated() const override { return saturated_; }
+  double SampleTime() const override { return gains_.sample_time; }
 
   // f, g+, g- and a at x with the model's dry friction (Coulomb, Stribeck,
   // seal) set to zero, the viscous term kept: the paper treats dry friction

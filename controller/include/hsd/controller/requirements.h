@@ -15,35 +15,23 @@
 //   tune_k_i = false               # also tune the integral gain
 //   penalty_weight = 100.0         # [-]  see Tune() in tuner.h
 //   [bounds]                       # [lower, upper] per gain
-//   a0 = [0.0, 0.0]                # [1/s^3] linear scale (fixed)
-//   a1 = [50.0, 1e5]               # [1/s^2] log scale
-//   a2 = [5.0, 500.0]              # [1/s]   log scale
-//   k_s = [100.0, 1e6]             # [1/s^3] log scale
-//   k_i = [10.0, 1e7]              # [1/s^4] log scale
+//   a1 = [50.0, 1e5]               # the names, scales and default
+//                                  # bounds are the controller family's
+//                                  # GainSpec rows (controller.h)
 #ifndef HSD_CONTROLLER_REQUIREMENTS_H_
 #define HSD_CONTROLLER_REQUIREMENTS_H_
 
-#include <array>
+#include <functional>
 #include <limits>
+#include <map>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "hsd/controller/controller.h"
 #include "hsd/model/parameters.h"
 
 namespace hsd {
-
-// The gains the tuner can move, in this order everywhere.
-enum class TunedGain : int { kA0, kA1, kA2, kKs, kKi, kCount };
-inline constexpr int kNumTunedGains = static_cast<int>(TunedGain::kCount);
-
-// "a0", "a1", "a2", "k_s", "k_i".
-std::string_view GainName(TunedGain g);
-// The parameter-table entry of a gain (controller.a0, ...).
-Param GainParam(TunedGain g);
-// a0 is signed (and 0 by default), so it is searched on a linear scale;
-// the others are positive and span decades, so on a log scale.
-bool TunedOnLogScale(TunedGain g);
 
 struct GainRange {
   double lower = 0;
@@ -66,28 +54,25 @@ struct Requirements {
   std::vector<std::string> references;
   // Length of each reference run [s].
   double duration = 1.0;
-  // Tune k_i as well (otherwise it stays at the model's controller.k_i).
+  // Tune the integral gain as well (the family's kIntegral row; otherwise
+  // it stays at its start value).
   bool tune_k_i = false;
   // Weight W of the requirement penalties in the tuning cost [-].
   double penalty_weight = 100.0;
-  // Search bounds per gain, in TunedGain order; lower == upper fixes it.
-  // a0 is fixed at 0 by default: it multiplies the absolute position, so
-  // any a0 != 0 only biases the steady state by a0 x_ref / (a0 + k_s), and
-  // searching it costs the global stage most of its budget (measured: a
-  // 4-gain DIRECT search needed 2000 evaluations for the cost a 3-gain one
-  // reached in 150).
-  std::array<GainRange, kNumTunedGains> bounds = {{
-      {0.0, 0.0},
-      {50.0, 1e5},
-      {5.0, 500.0},
-      {100.0, 1e6},
-      {10.0, 1e7},
-  }};
+  // Search bounds by gain name, in place of the family's default bounds
+  // (GainSpec::search_lower/upper); lower == upper fixes a gain.
+  std::map<std::string, GainRange, std::less<>> bounds;
 
   // False with the first problem in *error ("bounds.a1: lower bound 1e5 is
-  // above upper bound 50" and the like).
-  bool IsValid(std::string* error) const;
+  // above upper bound 50" and the like); bounds are checked against the
+  // gains of family.
+  bool IsValid(std::string* error,
+               const ControllerFamily& family = LinearizingFamily()) const;
 };
+
+// The bounds hsd tune searches a gain within: requirements.bounds, else
+// the row's defaults.
+GainRange SearchBounds(const Requirements& requirements, const GainSpec& gain);
 
 // The default reference set for a model: one run of a 50 mm step up from
 // initial.position at t = 0 and back down at half the run,
@@ -110,10 +95,13 @@ std::vector<double> DesignMasses(const Requirements& requirements,
 // file, line and key: "FILE:LINE: unknown requirement 'max_overshot' (did
 // you mean 'max_overshoot'?)", "FILE:LINE: 'bounds.a1': lower bound 1e5 is
 // above upper bound 50", a wrong type, a value out of range, a reference
-// spec that does not parse.
-Requirements LoadRequirementsFile(const std::string& path);
-Requirements ParseRequirementsToml(std::string_view text,
-                                   const std::string& source_name);
+// spec that does not parse. [bounds] names the gains of family.
+Requirements LoadRequirementsFile(
+    const std::string& path,
+    const ControllerFamily& family = LinearizingFamily());
+Requirements ParseRequirementsToml(
+    std::string_view text, const std::string& source_name,
+    const ControllerFamily& family = LinearizingFamily());
 
 }  // namespace hsd
 

@@ -1,13 +1,17 @@
-// Tuning of the linearising controller on the nonlinear closed loop with
-// NLopt: a global stage, then a local stage from its best point.
+// Tuning of a controller family (TunerOptions::controller) on the nonlinear
+// closed loop with NLopt: a global stage, then a local stage from its best
+// point.
 //
-// Decision variables: a0 on a linear scale (it is signed and 0 by default),
-// log a1, log a2, log k_s and, when Requirements::tune_k_i, log k_i, each
-// within Requirements::bounds; a gain whose bounds are equal is fixed. The
-// sample time and g_min are the model's and are not tuned.
+// Decision variables: the family's kTuned gains and, when
+// Requirements::tune_k_i, its kIntegral gain, each on its row's scale
+// within SearchBounds (for the linearising family a0 on a linear scale, it
+// is signed and fixed at 0 by default, and log a1, log a2, log k_s, log
+// k_i); a gain whose bounds are equal is fixed. kFixed gains (the sample
+// time, g_min, u_max) keep their start values.
 //
 // Cost of a candidate (smaller is better):
-//  - not Hurwitz (IsHurwitz): kUnstableCost, without simulating;
+//  - not stable by the family's check (IsHurwitz for the linearising
+//    one): kUnstableCost, without simulating;
 //  - otherwise every (mass, reference) pair is simulated on the nonlinear
 //    model (spool dynamics, saturation, friction) with load.mass set to the
 //    mass; the controller always uses the model file as it is (it does not
@@ -29,6 +33,7 @@
 #include <string_view>
 #include <vector>
 
+#include "hsd/controller/controller.h"
 #include "hsd/controller/linearizing_controller.h"
 #include "hsd/controller/requirements.h"
 #include "hsd/controller/verification.h"
@@ -97,6 +102,8 @@ struct TunerOptions {
   int num_threads = 0;
   // Options of the plant integration.
   SimulatorOptions simulator;
+  // The controller family tuned (ControllerFamilies()).
+  std::string controller = std::string(LinearizingFamily().name);
   // Least time between two progress calls [s].
   double progress_interval = 1.0;
   // Called from the tuning thread after an evaluation at most every
@@ -108,20 +115,21 @@ struct TunerOptions {
 
 // One candidate, scored.
 struct DesignEvaluation {
-  LinearizingGains gains;
-  bool hurwitz = true;
-  std::string unstable_reason;  // IsHurwitz's explanation when not
+  GainSet gains;
+  bool hurwitz = true;          // passed the family's stability check
+  std::string unstable_reason;  // its explanation when not
   double cost = 0;
   std::vector<DesignFigures> figures;  // one per design mass, when simulated
   bool meets_requirements = false;     // every mass meets every requirement
 };
 
 // The cost above for one gain set on model, over DesignMasses and
-// ReferenceSet of the requirements. Throws std::invalid_argument for
-// invalid options, requirements, model or gains (out of range).
+// ReferenceSet of the requirements, with the controller family of gains.
+// Throws std::invalid_argument for invalid options, requirements, model or
+// gains (out of range).
 DesignEvaluation EvaluateDesign(const Parameters& model,
                                 const Requirements& requirements,
-                                const LinearizingGains& gains,
+                                const GainSet& gains,
                                 const TunerOptions& options);
 
 enum class TuneTermination {
@@ -146,8 +154,9 @@ struct TuneStage {
 struct TuneSummary {
   TuneTermination termination = TuneTermination::kConverged;
   std::string message;
-  // The start point (the model's controller.* gains, clamped into the
-  // bounds) and the best candidate found, each with its figures.
+  // The start point (the family's start gains, for the linearising one
+  // the model's [controller] values, clamped into the bounds) and the
+  // best candidate found, each with its figures.
   DesignEvaluation initial;
   DesignEvaluation best;
   TuneStage global;
@@ -163,7 +172,7 @@ struct TuneSummary {
   std::string BriefReport() const;
 };
 
-// Tunes a0, a1, a2, k_s (and k_i) on model for the requirements: first
+// Tunes the family's gains on model for the requirements: first
 // the start point, then the global stage over the bounds, then the local
 // stage from the best point so far. Failures (NLopt errors, simulations
 // that fail) are statuses in the summary; throws std::invalid_argument

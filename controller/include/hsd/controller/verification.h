@@ -1,5 +1,6 @@
-// Re-verification in closed loop: the linearising controller, built on its
-// own parameter set (the model), drives a plant that may differ from it,
+// Re-verification in closed loop: a controller (any family of
+// controller.h), built on its own parameter set (the model), drives a
+// plant that may differ from it,
 // and the run is measured (step_metrics.h). The tuner scores candidates
 // with the same functions, so what verify reports is what tune optimised.
 #ifndef HSD_CONTROLLER_VERIFICATION_H_
@@ -10,6 +11,7 @@
 #include <vector>
 
 #include "hsd/controller/closed_loop.h"
+#include "hsd/controller/controller.h"
 #include "hsd/controller/linearizing_controller.h"
 #include "hsd/controller/requirements.h"
 #include "hsd/controller/step_metrics.h"
@@ -36,10 +38,15 @@ struct VerificationRun {
   ClosedLoopFigures figures;
 };
 
-// One closed-loop run of LinearizingController(model, gains) on plant
-// (sampled at gains.sample_time) from the plant's initial state, and its
-// figures. Throws std::invalid_argument for invalid options, gains or
-// parameter sets; gains that are not Hurwitz are simulated all the same.
+// One closed-loop run of MakeController(model, gains) on plant (sampled at
+// its SampleTime) from the plant's initial state, and its figures. Throws
+// std::invalid_argument for invalid options, gains or parameter sets;
+// gains that are not Hurwitz are simulated all the same.
+VerificationRun RunVerification(const Parameters& plant,
+                                const Parameters& model, const GainSet& gains,
+                                const Signal& x_ref,
+                                const VerificationOptions& options);
+// The same for the linearising controller.
 VerificationRun RunVerification(const Parameters& plant,
                                 const Parameters& model,
                                 const LinearizingGains& gains,

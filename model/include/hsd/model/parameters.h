@@ -2,6 +2,12 @@
 // default and allowed range. Loaders, validation, help text and the README's
 // parameter reference are generated from kParameterTable; no other file
 // spells a key, a unit or a default.
+//
+// A parameter file also carries the [controller] table: the gains of the
+// linearising controller the rig runs. They are not plant parameters; the
+// table of their descriptors (GainSpec) is the linearising family's of
+// hsd/controller/controller.h, kept here because parameter files load,
+// override and write it with the plant's keys.
 #ifndef HSD_MODEL_PARAMETERS_H_
 #define HSD_MODEL_PARAMETERS_H_
 
@@ -11,6 +17,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace hsd {
 
@@ -53,13 +60,6 @@ enum class Param : int {
   kInitialPressure2,
   kInitialSpoolPosition,
   kInitialSpoolVelocity,
-  kGainA0,
-  kGainA1,
-  kGainA2,
-  kGainKs,
-  kGainKi,
-  kSampleTime,
-  kGMin,
   kCount
 };
 
@@ -86,6 +86,36 @@ struct ParamSpec {
   std::string_view source;  // where the nominal value comes from
 };
 
+// One gain of a controller family: what gains files, requirements, the
+// tuner and every report read (hsd/controller/controller.h).
+struct GainSpec {
+  std::string_view name;         // key inside [controller] and [bounds]
+  std::string_view symbol;       // symbol of docs/model.md
+  std::string_view description;  // one line
+  std::string_view unit;         // SI unit, "-" for dimensionless
+  double nominal;                // default value
+  double min;                    // lower bound (see min_kind)
+  Bound min_kind;
+  double max;  // upper bound (see max_kind)
+  Bound max_kind;
+  bool required;            // must a gains file give it?
+  std::string_view source;  // where the nominal value comes from
+  // How hsd tune searches it: kFixed gains are never searched, kIntegral
+  // ones only when the requirements ask for the integral gain (tune_k_i).
+  enum class Tuning { kFixed, kTuned, kIntegral } tuning;
+  bool log_scale;       // searched on a log scale (bounds must be > 0)
+  double search_lower;  // default search bounds; equal bounds fix it
+  double search_upper;
+};
+
+// The [controller] table of parameter files: the linearising controller's
+// gains (docs/model.md section 4), in the order files list them.
+std::span<const GainSpec> ControllerSectionTable();
+// The table's entry named name, nullptr when there is none.
+const GainSpec* FindControllerKey(std::string_view name);
+// The section name of ControllerSectionTable ("controller").
+inline constexpr std::string_view kControllerSection = "controller";
+
 // The table itself, in Param order.
 std::span<const ParamSpec> ParameterTable();
 const ParamSpec& Spec(Param p);
@@ -98,8 +128,10 @@ std::size_t EditDistance(std::string_view a, std::string_view b);
 std::string SuggestKey(std::string_view key);
 // "[0, 1]", "(0, inf)" and the like.
 std::string RangeText(const ParamSpec& spec);
+std::string RangeText(const GainSpec& spec);
 // True when value lies in the spec's allowed range and is finite.
 bool InRange(const ParamSpec& spec, double value);
+bool InRange(const GainSpec& spec, double value);
 
 // A full parameter set, indexed by Param. Templated on the scalar so the
 // right-hand side can be evaluated with dual numbers for sensitivities.
@@ -122,6 +154,12 @@ class Parameters {
 
   const ParamVector<double>& values() const { return values_; }
 
+  // The [controller] values, in ControllerSectionTable order.
+  std::span<const double> controller_gains() const { return controller_; }
+  // Throws std::invalid_argument naming 'controller.NAME' and the range
+  // when value is outside it.
+  void SetControllerGain(std::size_t index, double value);
+
   // Cross-parameter checks (for example p2 of the initial state below the
   // supply pressure is not required, but the initial position must lie in
   // the stroke). Returns false and fills *error on the first violation.
@@ -140,6 +178,7 @@ class Parameters {
 
  private:
   ParamVector<double> values_;
+  std::vector<double> controller_;
 };
 
 }  // namespace hsd
