@@ -397,7 +397,7 @@ void Calibration::StageTune() {
           "tuning on the " + d.label + " model: " + d.tune.message,
           kExitRunFailed);
     }
-    d.gains = d.tune.best.gains;
+    d.gains = LinearizingGains::FromGainSet(d.tune.best.gains);
     GainsRecord record;
     record.model_file = k == 1 ? OutPath("calibrated.toml")
                                : (c_.params.empty() ? "" : c_.params);

@@ -9,6 +9,14 @@ nlohmann::json JsonFigure(double v) {
   return nullptr;
 }
 
+nlohmann::json GainsJson(const GainSet& gains) {
+  nlohmann::json j = nlohmann::json::object();
+  for (std::size_t i = 0; i < gains.specs().size(); ++i) {
+    j[std::string(gains.specs()[i].name)] = gains[i];
+  }
+  return j;
+}
+
 nlohmann::json ClosedLoopFiguresJson(const ClosedLoopFigures& f) {
   nlohmann::json j;
   j["itae"] = JsonFigure(f.run.itae);

@@ -1,16 +1,21 @@
-// JSON of closed-loop figures, shared by hsd verify and hsd calibrate.
+// JSON of closed-loop figures and gains, shared by hsd verify and hsd
+// calibrate.
 // JSON has no inf or NaN: they are written as null.
 #ifndef HSD_APP_FIGURES_JSON_H_
 #define HSD_APP_FIGURES_JSON_H_
 
 #include <nlohmann/json.hpp>
 
+#include "hsd/controller/controller.h"
 #include "hsd/controller/step_metrics.h"
 #include "hsd/controller/verification.h"
 
 namespace hsd::app {
 
 nlohmann::json JsonFigure(double v);
+
+// Every gain of the set by its row name.
+nlohmann::json GainsJson(const GainSet& gains);
 
 // ITAE, RMS error, peak |u|, saturated fraction and every step's figures.
 nlohmann::json ClosedLoopFiguresJson(const ClosedLoopFigures& f);

@@ -64,8 +64,10 @@ void AddTunerOptions(CLI::App* sub, TunerCliOptions* o,
 
 void MakeTunerSetup(const TunerCliOptions& c, Requirements* requirements,
                     TunerOptions* options) {
-  *requirements = c.requirements.empty() ? Requirements()
-                                         : LoadRequirementsFile(c.requirements);
+  const ControllerFamily& family = FindControllerFamily(c.controller);
+  *requirements = c.requirements.empty()
+                      ? Requirements()
+                      : LoadRequirementsFile(c.requirements, family);
   if (c.tune_k_i) requirements->tune_k_i = true;
   if (!c.masses.empty()) requirements->masses = c.masses;
   *options = TunerOptions();
@@ -83,21 +85,49 @@ void MakeTunerSetup(const TunerCliOptions& c, Requirements* requirements,
   options->local_max_time = c.local_time;
   options->num_threads = c.threads;
   options->simulator.rtol = c.rtol;
+  options->controller = std::string(family.name);
   std::string error;
   if (!options->IsValid(&error)) throw std::invalid_argument(error);
-  if (!requirements->IsValid(&error)) throw std::invalid_argument(error);
+  if (!requirements->IsValid(&error, family)) {
+    throw std::invalid_argument(error);
+  }
 }
 
-std::string RequirementsHelp() {
+std::string TunedGainsText(const ControllerFamily& family) {
+  std::string tuned, integral;
+  for (const GainSpec& g : family.gains) {
+    if (g.tuning == GainSpec::Tuning::kTuned) {
+      tuned += (tuned.empty() ? "" : ", ") + std::string(g.name);
+    } else if (g.tuning == GainSpec::Tuning::kIntegral) {
+      integral += (integral.empty() ? "" : ", ") + std::string(g.name);
+    }
+  }
+  return integral.empty() ? tuned : tuned + " (and " + integral + ")";
+}
+
+void AddControllerOption(CLI::App* sub, std::string* controller) {
+  std::string help = "Controller family: ";
+  for (const ControllerFamily* f : ControllerFamilies()) {
+    std::string gains;
+    for (const GainSpec& g : f->gains) {
+      gains += (gains.empty() ? "" : ", ") + std::string(g.name);
+    }
+    help += std::string(f->name) + " (" + std::string(f->title) + "; gains " +
+            gains + "), ";
+  }
+  help.resize(help.size() - 2);
+  sub->add_option("--controller", *controller, help)->capture_default_str();
+}
+
+std::string RequirementsHelp(const ControllerFamily& family) {
   const Requirements d;
   std::string bounds;
-  for (int i = 0; i < kNumTunedGains; ++i) {
-    const auto g = static_cast<TunedGain>(i);
-    bounds += "  " + std::string(GainName(g)) + " = [" +
-              FormatNumber(d.bounds[i].lower) + ", " +
-              FormatNumber(d.bounds[i].upper) + "]" +
-              (TunedOnLogScale(g) ? "  # log scale" : "  # linear scale") +
-              "\n";
+  for (const GainSpec& g : family.gains) {
+    if (g.tuning == GainSpec::Tuning::kFixed) continue;
+    const GainRange b = SearchBounds(d, g);
+    bounds += "  " + std::string(g.name) + " = [" + FormatNumber(b.lower) +
+              ", " + FormatNumber(b.upper) + "]" +
+              (g.log_scale ? "  # log scale" : "  # linear scale") + "\n";
   }
   std::string masses;
   for (const double m : d.masses) {

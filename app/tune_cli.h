@@ -25,6 +25,9 @@ struct TunerCliOptions {
   double local_time = TunerOptions().local_max_time;
   int threads = 0;
   double rtol = SimulatorOptions().rtol;
+  // The controller family (--controller of hsd tune; calibrate tunes the
+  // default).
+  std::string controller = std::string(LinearizingFamily().name);
 };
 
 // Adds --requirements, --tune-ki, --mass, --global..., --local...,
@@ -34,13 +37,23 @@ void AddTunerOptions(CLI::App* sub, TunerCliOptions* o,
                      const std::string& thread_flag = "--threads",
                      const std::string& rtol_flag = "--rtol");
 
-// The requirements (the file's, or the defaults) and tuner options of the
-// flags (progress unset). Throws std::invalid_argument for bad values.
+// The requirements (the file's, or the defaults; [bounds] names the gains
+// of c.controller) and tuner options of the flags (progress unset). Throws
+// std::invalid_argument for bad values.
 void MakeTunerSetup(const TunerCliOptions& c, Requirements* requirements,
                     TunerOptions* options);
 
-// The help footer: the requirements file's keys with their defaults.
-std::string RequirementsHelp();
+// "a0, a1, a2, k_s (and k_i)": the gains hsd tune searches, the integral
+// one in parentheses.
+std::string TunedGainsText(const ControllerFamily& family);
+
+// --controller NAME on sub, one of ControllerFamilies().
+void AddControllerOption(CLI::App* sub, std::string* controller);
+
+// The help footer: the requirements file's keys with their defaults, the
+// bounds those of family.
+std::string RequirementsHelp(
+    const ControllerFamily& family = LinearizingFamily());
 
 // "mass 100 kg: ITAE ..., overshoot ... %: meets the requirements" per
 // design mass of the best design; *missed tells whether one missed.

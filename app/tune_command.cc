@@ -1,6 +1,6 @@
-// hsd tune: NLopt tunes the linearising controller on the nonlinear closed
-// loop of a parameter file, worst case over a mass range, and writes
-// gains.toml.
+// hsd tune: NLopt tunes a controller (the linearising one by default, or
+// --controller pid) on the nonlinear closed loop of a parameter file, worst
+// case over a mass range, and writes gains.toml.
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -8,6 +8,7 @@
 #include "cli_common.h"
 #include "commands.h"
 #include "hsd/controller/gains_file.h"
+#include "hsd/controller/pid.h"
 #include "hsd/model/file_hash.h"
 #include "tune_cli.h"
 
@@ -68,10 +69,8 @@ int RunTune(const TuneOptions& o) {
     return kExitRunFailed;
   }
 
-  const LinearizingGains& g = summary.best.gains;
-  std::cout << "gains: a0 " << Figure(g.a0) << ", a1 " << Figure(g.a1)
-            << ", a2 " << Figure(g.a2) << ", k_s " << Figure(g.k_s) << ", k_i "
-            << Figure(g.k_i) << "\n";
+  std::cout << "gains: " << SearchableGainsText(summary.best.gains, &Figure)
+            << "\n";
   bool missed = false;
   std::cout << FormatDesignLines(summary, requirements, &missed);
   if (missed) {
@@ -90,13 +89,18 @@ void AddTuneCommand(CLI::App& app, Commands* commands) {
   auto o = std::make_shared<TuneOptions>();
   CLI::App* sub = app.add_subcommand(
       "tune",
-      "Tune a0, a1, a2, k_s (and k_i) of the linearising controller with "
-      "NLopt on the nonlinear closed loop of --params (spool dynamics, "
-      "friction, saturation): a global stage, then a local one from its "
-      "best point. The cost is the worst case over the masses of the ITAE "
-      "on the reference set, with penalties for missed requirements; gains "
-      "whose linear closed loop is not Hurwitz are rejected without "
-      "simulating. Progress goes to stderr.");
+      "Tune " + TunedGainsText(LinearizingFamily()) + " of " +
+          std::string(LinearizingFamily().title) + ", or " +
+          TunedGainsText(PidFamily()) + " of " +
+          std::string(PidFamily().title) + " with --controller " +
+          std::string(PidFamily().name) +
+          ", with NLopt on the nonlinear closed loop of --params (spool "
+          "dynamics, friction, saturation): a global stage, then a local one "
+          "from its best point. The cost is the worst case over the masses "
+          "of the ITAE on the reference set, with penalties for missed "
+          "requirements; linearising gains whose linear closed loop is not "
+          "Hurwitz are rejected without simulating. Progress goes to "
+          "stderr.");
   sub->add_option("--params", o->params,
                   "Model parameter file (TOML); default: the nominal set")
       ->check(CLI::ExistingFile);
@@ -104,6 +108,7 @@ void AddTuneCommand(CLI::App& app, Commands* commands) {
                   "Override one parameter, KEY=VALUE in SI units (repeatable)");
   sub->add_option("--out", o->out, "Gains file to write (gains.toml)")
       ->required();
+  AddControllerOption(sub, &o->tuner.controller);
   AddTunerOptions(sub, &o->tuner);
   sub->add_flag("--quiet", o->quiet, "No progress lines on stderr");
   sub->footer(RequirementsHelp() +

@@ -1,6 +1,7 @@
-// hsd verify: the linearising controller, built on a model parameter set,
-// in closed loop with a plant parameter set; step-response and whole-run
-// figures, one column per gains file (side by side).
+// hsd verify: a controller (the linearising one by default, or --controller
+// pid), built on a model parameter set, in closed loop with a plant
+// parameter set; step-response and whole-run figures, one column per gains
+// file (side by side).
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -12,6 +13,7 @@
 #include "cli_common.h"
 #include "commands.h"
 #include "figures_json.h"
+#include "hsd/controller/controller.h"
 #include "hsd/controller/gains_file.h"
 #include "hsd/controller/linearizing_controller.h"
 #include "hsd/controller/requirements.h"
@@ -20,6 +22,7 @@
 #include "hsd/model/file_hash.h"
 #include "hsd/model/param_file.h"
 #include "hsd/model/signal_spec.h"
+#include "tune_cli.h"
 
 namespace hsd::app {
 namespace {
@@ -27,6 +30,7 @@ namespace {
 constexpr const char* kCmd = "verify";
 
 struct VerifyOptions {
+  std::string controller = std::string(LinearizingFamily().name);
   std::string plant;
   std::vector<std::string> models;
   std::vector<std::string> gains;
@@ -41,14 +45,38 @@ struct VerifyOptions {
   bool quiet = false;
 };
 
-// One controller: a gains file (or the model's own controller.* keys) and
-// the model it linearises with.
+// One controller: a gains file (or the family's start gains, for the
+// linearising family the model's own [controller] values) and the model it
+// is built on.
 struct Column {
   std::string label;       // "[1]"
-  std::string gains_file;  // "" for the model's keys
+  std::string gains_file;  // "" for the start gains
   std::string model_file;  // "" for the plant file
   Parameters model;
-  LinearizingGains gains;
+  GainSet gains;
+};
+
+// Everything the runs need, checked.
+struct VerifySetup {
+  Parameters plant;
+  const ControllerFamily* family = nullptr;
+  std::vector<Column> columns;
+  Requirements requirements;
+  bool have_requirements = false;
+  std::vector<std::string> references;
+  std::vector<std::unique_ptr<SpecSignal>> signals;
+  std::vector<double> masses;
+  double duration = 1.0;
+  SimulatorOptions sim;
+};
+
+// Every (column, mass, reference) run, in that order.
+struct RunGrid {
+  std::size_t nc = 0, nm = 0, nr = 0;
+  std::vector<VerificationRun> runs;
+  VerificationRun& at(std::size_t c, std::size_t m, std::size_t r) {
+    return runs[(c * nm + m) * nr + r];
+  }
 };
 
 std::string Row(const std::string& label,
@@ -77,288 +105,322 @@ std::string TracePath(const std::string& out, std::size_t gi, std::size_t ng,
       .string();
 }
 
-int RunVerify(const VerifyOptions& o) {
-  Parameters plant;
-  std::vector<Column> columns;
-  Requirements requirements;
-  bool have_requirements = false;
-  std::vector<std::string> references;
-  std::vector<std::unique_ptr<SpecSignal>> signals;
-  std::vector<double> masses;
-  double duration = 1.0;
-  SimulatorOptions sim;
-  sim.rtol = o.rtol;
-  try {
-    plant = LoadParameters(o.plant, {});
-    if (!o.requirements.empty()) {
-      requirements = LoadRequirementsFile(o.requirements);
-      have_requirements = true;
-      duration = requirements.duration;
+// Column i: its model and gains; gains the family's stability check
+// rejects are an error unless --allow-unstable.
+Column LoadColumn(const VerifyOptions& o, const VerifySetup& s, std::size_t i) {
+  Column c;
+  c.label = "[" + std::to_string(i + 1) + "]";
+  c.model_file = o.models.empty()       ? ""
+                 : o.models.size() == 1 ? o.models[0]
+                                        : o.models[i];
+  c.model = c.model_file.empty() ? s.plant : LoadParameters(c.model_file, {});
+  if (o.gains.empty()) {
+    c.gains = s.family->start(c.model);
+  } else {
+    c.gains_file = o.gains[i];
+    GainsFileInfo info;
+    c.gains = LoadGainsFile(c.gains_file, *s.family, &info);
+    const std::string model_path =
+        c.model_file.empty() ? o.plant : c.model_file;
+    if (!info.model_sha256.empty() && !model_path.empty() &&
+        Sha256File(model_path) != info.model_sha256) {
+      PrintWarning(kCmd, c.gains_file +
+                             " was tuned on a model file with "
+                             "another SHA-256 than " +
+                             model_path);
     }
-    if (o.duration > 0) duration = o.duration;
-    if (!(duration > 0) || !std::isfinite(duration)) {
-      throw std::invalid_argument("--duration must be a positive number of s");
-    }
-    if (o.models.size() > 1 && o.models.size() != o.gains.size()) {
-      throw std::invalid_argument(
-          "give --model once or once per --gains (" +
-          std::to_string(o.gains.size()) + " --gains, " +
-          std::to_string(o.models.size()) + " --model)");
-    }
-    const std::size_t n = std::max<std::size_t>(1, o.gains.size());
-    for (std::size_t i = 0; i < n; ++i) {
-      Column c;
-      c.label = "[" + std::to_string(i + 1) + "]";
-      c.model_file = o.models.empty()       ? ""
-                     : o.models.size() == 1 ? o.models[0]
-                                            : o.models[i];
-      c.model = c.model_file.empty() ? plant : LoadParameters(c.model_file, {});
-      if (o.gains.empty()) {
-        c.gains = LinearizingGains::FromParameters(c.model);
-      } else {
-        c.gains_file = o.gains[i];
-        GainsFileInfo info;
-        c.gains = LoadGainsFile(c.gains_file, &info);
-        const std::string model_path =
-            c.model_file.empty() ? o.plant : c.model_file;
-        if (!info.model_sha256.empty() && !model_path.empty() &&
-            Sha256File(model_path) != info.model_sha256) {
-          PrintWarning(kCmd, c.gains_file +
-                                 " was tuned on a model file with "
-                                 "another SHA-256 than " +
-                                 model_path);
-        }
-      }
-      std::string why;
-      if (!IsHurwitz(c.gains, &why)) {
-        const std::string what =
-            (c.gains_file.empty() ? "the model's controller gains"
-                                  : "gains file '" + c.gains_file + "'") +
-            ": the linear closed loop is not Hurwitz (" + why + ")";
-        if (!o.allow_unstable) {
-          throw std::invalid_argument(
-              what + "; pass --allow-unstable to simulate it anyway");
-        }
-        PrintWarning(kCmd, what + "; simulating it anyway");
-      }
-      columns.push_back(std::move(c));
-    }
-    masses = o.masses;
-    if (masses.empty()) {
-      masses = have_requirements ? DesignMasses(requirements, plant)
-                                 : std::vector<double>{plant[Param::kLoadMass]};
-    }
-    for (const double m : masses) {
-      if (!(m > 0) || !std::isfinite(m)) {
-        throw std::invalid_argument("--mass must be a positive number of kg");
-      }
-    }
-    references = o.references;
-    if (references.empty()) {
-      references = have_requirements ? ReferenceSet(requirements, plant)
-                                     : DefaultReferences(plant, duration);
-    }
-    SignalContext context;
-    context.duration = duration;
-    for (const std::string& r : references) {
-      signals.push_back(ParseSignalSpec(r, context));
-      if (!signals.back()->holds().empty()) {
-        throw std::invalid_argument(
-            "--reference '" + r +
-            "' has a hold segment; holds close the valve for rig logs "
-            "(hsd generate), the controller under test tracks every "
-            "reference");
-      }
-      const double lo = signals.back()->Min(), hi = signals.back()->Max();
-      if (lo < 0 || hi > plant[Param::kStroke]) {
-        throw std::invalid_argument(
-            "--reference '" + r + "' leaves the stroke [0, " +
-            FormatNumber(plant[Param::kStroke]) + "] m of the plant");
-      }
-    }
-    std::string error;
-    if (!sim.IsValid(&error)) throw std::invalid_argument(error);
-  } catch (const std::exception& e) {
-    PrintError(kCmd, e.what());
-    return kExitBadInput;
   }
+  std::string why;
+  if (s.family->stable != nullptr && !s.family->stable(c.gains, &why)) {
+    const std::string what =
+        (c.gains_file.empty() ? "the model's controller gains"
+                              : "gains file '" + c.gains_file + "'") +
+        ": the linear closed loop is not Hurwitz (" + why + ")";
+    if (!o.allow_unstable) {
+      throw std::invalid_argument(
+          what + "; pass --allow-unstable to simulate it anyway");
+    }
+    PrintWarning(kCmd, what + "; simulating it anyway");
+  }
+  return c;
+}
 
-  // Every (column, mass, reference) run, in that order.
-  const std::size_t nc = columns.size(), nm = masses.size(),
-                    nr = references.size();
-  std::vector<VerificationRun> runs(nc * nm * nr);
-  auto at = [&](std::size_t c, std::size_t m, std::size_t r) -> auto& {
-    return runs[(c * nm + m) * nr + r];
-  };
-  bool failed = false;
+// The reference signals: parsed, without holds, inside the plant's stroke.
+void LoadReferences(const VerifyOptions& o, VerifySetup* s) {
+  s->references = o.references;
+  if (s->references.empty()) {
+    s->references = s->have_requirements
+                        ? ReferenceSet(s->requirements, s->plant)
+                        : DefaultReferences(s->plant, s->duration);
+  }
+  SignalContext context;
+  context.duration = s->duration;
+  for (const std::string& r : s->references) {
+    s->signals.push_back(ParseSignalSpec(r, context));
+    if (!s->signals.back()->holds().empty()) {
+      throw std::invalid_argument(
+          "--reference '" + r +
+          "' has a hold segment; holds close the valve for rig logs "
+          "(hsd generate), the controller under test tracks every "
+          "reference");
+    }
+    const double lo = s->signals.back()->Min(), hi = s->signals.back()->Max();
+    if (lo < 0 || hi > s->plant[Param::kStroke]) {
+      throw std::invalid_argument(
+          "--reference '" + r + "' leaves the stroke [0, " +
+          FormatNumber(s->plant[Param::kStroke]) + "] m of the plant");
+    }
+  }
+}
+
+// The setup of the flags; throws for bad input.
+VerifySetup LoadSetup(const VerifyOptions& o) {
+  VerifySetup s;
+  s.family = &FindControllerFamily(o.controller);
+  s.sim.rtol = o.rtol;
+  s.plant = LoadParameters(o.plant, {});
+  if (!o.requirements.empty()) {
+    s.requirements = LoadRequirementsFile(o.requirements, *s.family);
+    s.have_requirements = true;
+    s.duration = s.requirements.duration;
+  }
+  if (o.duration > 0) s.duration = o.duration;
+  if (!(s.duration > 0) || !std::isfinite(s.duration)) {
+    throw std::invalid_argument("--duration must be a positive number of s");
+  }
+  if (o.models.size() > 1 && o.models.size() != o.gains.size()) {
+    throw std::invalid_argument("give --model once or once per --gains (" +
+                                std::to_string(o.gains.size()) + " --gains, " +
+                                std::to_string(o.models.size()) + " --model)");
+  }
+  const std::size_t n = std::max<std::size_t>(1, o.gains.size());
+  for (std::size_t i = 0; i < n; ++i) s.columns.push_back(LoadColumn(o, s, i));
+  s.masses = o.masses;
+  if (s.masses.empty()) {
+    s.masses = s.have_requirements
+                   ? DesignMasses(s.requirements, s.plant)
+                   : std::vector<double>{s.plant[Param::kLoadMass]};
+  }
+  for (const double m : s.masses) {
+    if (!(m > 0) || !std::isfinite(m)) {
+      throw std::invalid_argument("--mass must be a positive number of kg");
+    }
+  }
+  LoadReferences(o, &s);
+  std::string error;
+  if (!s.sim.IsValid(&error)) throw std::invalid_argument(error);
+  return s;
+}
+
+// Runs every (column, mass, reference); a run that fails or touches an end
+// stop is reported on stderr. Returns kExitBadInput when a run could not
+// start, kExitRunFailed when one failed, else kExitOk.
+int RunAll(const VerifySetup& s, RunGrid* grid) {
+  grid->nc = s.columns.size();
+  grid->nm = s.masses.size();
+  grid->nr = s.references.size();
+  grid->runs.assign(grid->nc * grid->nm * grid->nr, {});
+  int code = kExitOk;
   VerificationOptions vo;
-  vo.duration = duration;
-  vo.simulator = sim;
-  for (std::size_t c = 0; c < nc; ++c) {
-    for (std::size_t m = 0; m < nm; ++m) {
-      Parameters p = plant;
-      p.Set(Param::kLoadMass, masses[m]);
-      for (std::size_t r = 0; r < nr; ++r) {
-        VerificationRun& run = at(c, m, r);
+  vo.duration = s.duration;
+  vo.simulator = s.sim;
+  for (std::size_t c = 0; c < grid->nc; ++c) {
+    const Column& col = s.columns[c];
+    for (std::size_t m = 0; m < grid->nm; ++m) {
+      Parameters p = s.plant;
+      p.Set(Param::kLoadMass, s.masses[m]);
+      const std::string where =
+          col.label + " mass " + FormatNumber(s.masses[m]) + " kg";
+      for (std::size_t r = 0; r < grid->nr; ++r) {
+        VerificationRun& run = grid->at(c, m, r);
         try {
-          run = RunVerification(p, columns[c].model, columns[c].gains,
-                                *signals[r], vo);
+          run = RunVerification(p, col.model, col.gains, *s.signals[r], vo);
         } catch (const std::exception& e) {
           PrintError(kCmd, e.what());
           return kExitBadInput;
         }
         if (!run.simulation.ok()) {
-          failed = true;
-          PrintError(kCmd, columns[c].label + " mass " +
-                               FormatNumber(masses[m]) + " kg, reference " +
-                               std::to_string(r + 1) + ": " +
-                               run.simulation.message);
+          code = kExitRunFailed;
+          PrintError(kCmd, where + ", reference " + std::to_string(r + 1) +
+                               ": " + run.simulation.message);
         } else if (run.simulation.end_stop_contact) {
           PrintWarning(kCmd,
-                       columns[c].label + " mass " + FormatNumber(masses[m]) +
-                           " kg: the piston reached an end stop at t = " +
+                       where + ": the piston reached an end stop at t = " +
                            Figure(run.simulation.first_contact_time) + " s");
         }
       }
     }
   }
+  return code;
+}
 
+// "[1] gains FILE, model FILE: a0 0, a1 ..., T_s 0.001 s".
+std::string GainsLine(const Column& c) {
+  const GainSet& g = c.gains;
+  const std::string start =
+      "(" + std::string(g.family().start_description) + ")";
+  return c.label + " gains " + (c.gains_file.empty() ? start : c.gains_file) +
+         ", model " +
+         (c.model_file.empty() ? "(the plant file)" : c.model_file) + ": " +
+         SearchableGainsText(g, &Figure) + ", " +
+         std::string(g.specs()[g.family().sample_time_gain].symbol) + " " +
+         Figure(g.sample_time()) + " s\n";
+}
+
+// The step and whole-run rows of one (mass, reference), one cell per
+// column.
+std::string FigureTable(const VerifySetup& s, RunGrid& grid, std::size_t m,
+                        std::size_t r) {
   std::ostringstream os;
-  os << "plant: " << (o.plant.empty() ? "nominal" : o.plant) << "\n";
-  for (const Column& c : columns) {
-    os << c.label << " gains "
-       << (c.gains_file.empty() ? "(the model's controller.* keys)"
-                                : c.gains_file)
-       << ", model "
-       << (c.model_file.empty() ? "(the plant file)" : c.model_file) << ": a0 "
-       << Figure(c.gains.a0) << ", a1 " << Figure(c.gains.a1) << ", a2 "
-       << Figure(c.gains.a2) << ", k_s " << Figure(c.gains.k_s) << ", k_i "
-       << Figure(c.gains.k_i) << ", T_s " << Figure(c.gains.sample_time)
-       << " s\n";
-  }
-  bool missed = false;
   std::vector<std::string> header;
-  for (const Column& c : columns) header.push_back(c.label);
-  for (std::size_t m = 0; m < nm; ++m) {
-    for (std::size_t r = 0; r < nr; ++r) {
-      os << "\nmass " << FormatNumber(masses[m]) << " kg, reference "
-         << references[r] << " over " << FormatNumber(duration) << " s\n";
-      os << Row("", header);
-      const auto& steps0 = at(0, m, r).figures.steps;
-      for (std::size_t s = 0; s < steps0.size(); ++s) {
-        const ReferenceStep& st = steps0[s].step;
-        os << "  step " << s + 1 << " at " << FormatNumber(st.time)
-           << " s: " << FormatNumber(st.from) << " -> " << FormatNumber(st.to)
-           << " m\n";
-        auto cells = [&](auto field) {
-          std::vector<std::string> v;
-          for (std::size_t c = 0; c < nc; ++c) {
-            const auto& steps = at(c, m, r).figures.steps;
-            v.push_back(s < steps.size() ? Figure(field(steps[s])) : "n/a");
-          }
-          return v;
-        };
-        os << Row("  rise time 10-90 % [s]",
-                  cells([](const StepMetrics& x) { return x.rise_time; }));
-        os << Row("  settling time 2 % [s]",
-                  cells([](const StepMetrics& x) { return x.settling_time; }));
-        os << Row("  overshoot [%]",
-                  cells([](const StepMetrics& x) { return x.overshoot; }));
-        os << Row("  steady-state error [m]", cells([](const StepMetrics& x) {
-                    return x.steady_state_error;
-                  }));
+  for (const Column& c : s.columns) header.push_back(c.label);
+  os << "\nmass " << FormatNumber(s.masses[m]) << " kg, reference "
+     << s.references[r] << " over " << FormatNumber(s.duration) << " s\n";
+  os << Row("", header);
+  const auto& steps0 = grid.at(0, m, r).figures.steps;
+  for (std::size_t k = 0; k < steps0.size(); ++k) {
+    const ReferenceStep& st = steps0[k].step;
+    os << "  step " << k + 1 << " at " << FormatNumber(st.time)
+       << " s: " << FormatNumber(st.from) << " -> " << FormatNumber(st.to)
+       << " m\n";
+    auto cells = [&](auto field) {
+      std::vector<std::string> v;
+      for (std::size_t c = 0; c < grid.nc; ++c) {
+        const auto& steps = grid.at(c, m, r).figures.steps;
+        v.push_back(k < steps.size() ? Figure(field(steps[k])) : "n/a");
       }
-      auto run_cells = [&](auto field) {
-        std::vector<std::string> v;
-        for (std::size_t c = 0; c < nc; ++c) {
-          v.push_back(Figure(field(at(c, m, r).figures.run)));
-        }
-        return v;
-      };
-      os << "  whole run\n";
-      os << Row("  ITAE [m s^2]",
-                run_cells([](const RunMetrics& x) { return x.itae; }));
-      os << Row("  RMS tracking error [m]",
-                run_cells([](const RunMetrics& x) { return x.rms_error; }));
-      os << Row("  peak |u| [V]",
-                run_cells([](const RunMetrics& x) { return x.peak_u; }));
-      os << Row("  saturated fraction [-]", run_cells([](const RunMetrics& x) {
-                  return x.saturated_fraction;
-                }));
+      return v;
+    };
+    os << Row("  rise time 10-90 % [s]",
+              cells([](const StepMetrics& x) { return x.rise_time; }));
+    os << Row("  settling time 2 % [s]",
+              cells([](const StepMetrics& x) { return x.settling_time; }));
+    os << Row("  overshoot [%]",
+              cells([](const StepMetrics& x) { return x.overshoot; }));
+    os << Row("  steady-state error [m]",
+              cells([](const StepMetrics& x) { return x.steady_state_error; }));
+  }
+  auto run_cells = [&](auto field) {
+    std::vector<std::string> v;
+    for (std::size_t c = 0; c < grid.nc; ++c) {
+      v.push_back(Figure(field(grid.at(c, m, r).figures.run)));
     }
-    if (have_requirements) {
-      os << "\nmass " << FormatNumber(masses[m]) << " kg: requirements of "
-         << o.requirements << "\n";
-      for (std::size_t c = 0; c < nc; ++c) {
-        const std::span<const VerificationRun> mine(&at(c, m, 0), nr);
-        const auto v = Violations(requirements, SummarizeRuns(masses[m], mine));
-        os << "  " << columns[c].label << " ";
-        if (v.empty()) {
-          os << "met\n";
-        } else {
-          missed = true;
-          os << "MISSED:";
-          for (std::size_t i = 0; i < v.size(); ++i) {
-            os << (i > 0 ? ";" : "") << " " << v[i];
-          }
-          os << "\n";
-        }
+    return v;
+  };
+  os << "  whole run\n";
+  os << Row("  ITAE [m s^2]",
+            run_cells([](const RunMetrics& x) { return x.itae; }));
+  os << Row("  RMS tracking error [m]",
+            run_cells([](const RunMetrics& x) { return x.rms_error; }));
+  os << Row("  peak |u| [V]",
+            run_cells([](const RunMetrics& x) { return x.peak_u; }));
+  os << Row("  saturated fraction [-]", run_cells([](const RunMetrics& x) {
+              return x.saturated_fraction;
+            }));
+  return os.str();
+}
+
+// "  [1] met" or "  [1] MISSED: ..." per column at mass m; *missed is set
+// when one is missed.
+std::string RequirementLines(const VerifyOptions& o, const VerifySetup& s,
+                             RunGrid& grid, std::size_t m, bool* missed) {
+  std::ostringstream os;
+  os << "\nmass " << FormatNumber(s.masses[m]) << " kg: requirements of "
+     << o.requirements << "\n";
+  for (std::size_t c = 0; c < grid.nc; ++c) {
+    const std::span<const VerificationRun> mine(&grid.at(c, m, 0), grid.nr);
+    const auto v = Violations(s.requirements, SummarizeRuns(s.masses[m], mine));
+    os << "  " << s.columns[c].label << " ";
+    if (v.empty()) {
+      os << "met\n";
+    } else {
+      *missed = true;
+      os << "MISSED:";
+      for (std::size_t i = 0; i < v.size(); ++i) {
+        os << (i > 0 ? ";" : "") << " " << v[i];
+      }
+      os << "\n";
+    }
+  }
+  return os.str();
+}
+
+// The whole printed report; *missed tells whether a requirement was missed.
+std::string FormatReport(const VerifyOptions& o, const VerifySetup& s,
+                         RunGrid& grid, bool* missed) {
+  std::string out = "plant: " + (o.plant.empty() ? "nominal" : o.plant) + "\n";
+  for (const Column& c : s.columns) out += GainsLine(c);
+  *missed = false;
+  for (std::size_t m = 0; m < grid.nm; ++m) {
+    for (std::size_t r = 0; r < grid.nr; ++r) out += FigureTable(s, grid, m, r);
+    if (s.have_requirements) out += RequirementLines(o, s, grid, m, missed);
+  }
+  return out;
+}
+
+void WriteTraces(const VerifyOptions& o, const VerifySetup& s, RunGrid& grid) {
+  for (std::size_t c = 0; c < grid.nc; ++c) {
+    for (std::size_t m = 0; m < grid.nm; ++m) {
+      for (std::size_t r = 0; r < grid.nr; ++r) {
+        const std::string path =
+            TracePath(o.out, c, grid.nc, s.masses[m], grid.nm, r, grid.nr);
+        WriteFileAtomically(path,
+                            FormatClosedLoopCsv(grid.at(c, m, r).trajectory));
+        if (!o.quiet) std::cerr << "hsd verify: wrote " << path << "\n";
       }
     }
   }
-  std::cout << os.str();
+}
 
+void WriteJsonReport(const VerifyOptions& o, const VerifySetup& s,
+                     RunGrid& grid) {
+  nlohmann::json j;
+  j["plant"] = o.plant;
+  j["duration"] = s.duration;
+  j["references"] = s.references;
+  j["masses"] = s.masses;
+  j["columns"] = nlohmann::json::array();
+  for (std::size_t c = 0; c < grid.nc; ++c) {
+    nlohmann::json col;
+    col["gains_file"] = s.columns[c].gains_file;
+    col["model_file"] = s.columns[c].model_file;
+    col["gains"] = GainsJson(s.columns[c].gains);
+    col["runs"] = nlohmann::json::array();
+    for (std::size_t m = 0; m < grid.nm; ++m) {
+      for (std::size_t r = 0; r < grid.nr; ++r) {
+        nlohmann::json run = ClosedLoopFiguresJson(grid.at(c, m, r).figures);
+        run["mass"] = s.masses[m];
+        run["reference"] = s.references[r];
+        run["simulated"] = grid.at(c, m, r).simulation.ok();
+        col["runs"].push_back(run);
+      }
+    }
+    j["columns"].push_back(col);
+  }
+  WriteFileAtomically(o.report, j.dump(2) + "\n");
+}
+
+int RunVerify(const VerifyOptions& o) {
+  VerifySetup setup;
   try {
-    if (!o.out.empty()) {
-      for (std::size_t c = 0; c < nc; ++c) {
-        for (std::size_t m = 0; m < nm; ++m) {
-          for (std::size_t r = 0; r < nr; ++r) {
-            const std::string path =
-                TracePath(o.out, c, nc, masses[m], nm, r, nr);
-            WriteFileAtomically(path,
-                                FormatClosedLoopCsv(at(c, m, r).trajectory));
-            if (!o.quiet) std::cerr << "hsd verify: wrote " << path << "\n";
-          }
-        }
-      }
-    }
-    if (!o.report.empty()) {
-      nlohmann::json j;
-      j["plant"] = o.plant;
-      j["duration"] = duration;
-      j["references"] = references;
-      j["masses"] = masses;
-      j["columns"] = nlohmann::json::array();
-      for (std::size_t c = 0; c < nc; ++c) {
-        nlohmann::json col;
-        col["gains_file"] = columns[c].gains_file;
-        col["model_file"] = columns[c].model_file;
-        col["gains"] = {{"a0", columns[c].gains.a0},
-                        {"a1", columns[c].gains.a1},
-                        {"a2", columns[c].gains.a2},
-                        {"k_s", columns[c].gains.k_s},
-                        {"k_i", columns[c].gains.k_i},
-                        {"sample_time", columns[c].gains.sample_time},
-                        {"g_min", columns[c].gains.g_min}};
-        col["runs"] = nlohmann::json::array();
-        for (std::size_t m = 0; m < nm; ++m) {
-          for (std::size_t r = 0; r < nr; ++r) {
-            nlohmann::json run = ClosedLoopFiguresJson(at(c, m, r).figures);
-            run["mass"] = masses[m];
-            run["reference"] = references[r];
-            run["simulated"] = at(c, m, r).simulation.ok();
-            col["runs"].push_back(run);
-          }
-        }
-        j["columns"].push_back(col);
-      }
-      WriteFileAtomically(o.report, j.dump(2) + "\n");
-    }
+    setup = LoadSetup(o);
+  } catch (const std::exception& e) {
+    PrintError(kCmd, e.what());
+    return kExitBadInput;
+  }
+  RunGrid grid;
+  const int run_code = RunAll(setup, &grid);
+  if (run_code == kExitBadInput) return run_code;
+  bool missed = false;
+  std::cout << FormatReport(o, setup, grid, &missed);
+  try {
+    if (!o.out.empty()) WriteTraces(o, setup, grid);
+    if (!o.report.empty()) WriteJsonReport(o, setup, grid);
   } catch (const std::exception& e) {
     PrintError(kCmd, e.what());
     return kExitRunFailed;
   }
-  if (failed) return kExitRunFailed;
+  if (run_code != kExitOk) return run_code;
   return missed ? kExitRunFailed : kExitOk;
 }
 
@@ -368,12 +430,14 @@ void AddVerifyCommand(CLI::App& app, Commands* commands) {
   auto o = std::make_shared<VerifyOptions>();
   CLI::App* sub = app.add_subcommand(
       "verify",
-      "Run the linearising controller (MODEL.md section 4), built on --model, "
-      "in closed loop with --plant, and report per reference step the rise "
+      "Run the linearising controller (MODEL.md section 4), or the one of "
+      "--controller, built on --model, in closed loop with --plant, and report "
+      "per reference step the rise "
       "time (10-90 %), settling time (2 % band), overshoot and steady-state "
       "error, and over the run ITAE, RMS tracking error, peak |u| and the "
       "saturated fraction. Repeat --gains (and --model) for side-by-side "
       "columns.");
+  AddControllerOption(sub, &o->controller);
   sub->add_option("--plant", o->plant, "Plant parameter file (TOML)")
       ->required()
       ->check(CLI::ExistingFile);
@@ -383,8 +447,10 @@ void AddVerifyCommand(CLI::App& app, Commands* commands) {
                   "default: the plant file")
       ->check(CLI::ExistingFile);
   sub->add_option("--gains", o->gains,
-                  "Gains file (hsd tune --out), repeatable: one column each; "
-                  "default: the controller.* keys of the model file")
+                  "Gains file (hsd tune --out) of the --controller family, "
+                  "repeatable: one column each; default: the controller.* "
+                  "keys of the model file (linearizing), the family's "
+                  "defaults (others)")
       ->check(CLI::ExistingFile);
   sub->add_option("--reference", o->references,
                   "Position reference x_ref [m], NAME[:key=value,...] "

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "hsd/controller/gains_file.h"
+#include "hsd/controller/pid.h"
 #include "hsd/model/file_hash.h"
 #include "test_util.h"
 
@@ -164,6 +165,100 @@ TEST(CliControl, BadGainsAreExitCode2WithTheirPlace) {
   EXPECT_EQ(r.err,
             "hsd verify: error: give --model once or once per --gains (2 "
             "--gains, 3 --model)\n");
+}
+
+TEST(CliControl, TuneThenVerifyThePidBaseline) {
+  TempDir dir;
+  const std::string nominal = SourcePath("datasets/nominal.toml");
+  const std::string req = dir.File("req.toml");
+  // Loose enough for a P(D) loop at the model's mass.
+  WriteFile(req,
+            "max_overshoot = 20.0\nsettling_time = 0.5\n"
+            "steady_state_error = 2e-3\nsaturation_fraction = 0.5\n"
+            "masses = []\nduration = 0.6\n[bounds]\nkd = [0.0, 10.0]\n");
+  const std::string gains = dir.File("pid.toml");
+  const auto tune =
+      RunHsd("tune --controller pid --params " + Quote(nominal) + " --out " +
+             Quote(gains) + " --requirements " + Quote(req) +
+             " --global-evals 40 --local-evals 20 --quiet");
+  ASSERT_EQ(tune.exit_code, 0) << tune.out << tune.err;
+  EXPECT_EQ(tune.out.rfind("gains: kp ", 0), 0u) << tune.out;
+  EXPECT_NE(tune.out.find(", ki 0, kd "), std::string::npos) << tune.out;
+  EXPECT_EQ(CountOf(tune.out, ": meets the requirements"), 1) << tune.out;
+  const std::string text = ReadFile(gains);
+  EXPECT_EQ(text.rfind("# Gains of the PID position controller", 0), 0u);
+  EXPECT_NE(text.find("\n[tuning.requirements.bounds]\nkp = [10.0, 1e4]\n"
+                      "ki = [1.0, 1e5]\nkd = [0.0, 10.0]\n"),
+            std::string::npos)
+      << text;
+  GainsFileInfo info;
+  const GainSet g = LoadGainsFile(gains, PidFamily(), &info);
+  EXPECT_TRUE(info.has_tuning);
+  EXPECT_LE(g[kRowKd], 10.0);
+
+  const auto verify =
+      RunHsd("verify --controller pid --plant " + Quote(nominal) + " --gains " +
+             Quote(gains) + " --requirements " + Quote(req));
+  ASSERT_EQ(verify.exit_code, 0) << verify.out << verify.err;
+  EXPECT_NE(
+      verify.out.find("[1] gains " + gains + ", model (the plant file): kp "),
+      std::string::npos)
+      << verify.out;
+  EXPECT_NE(verify.out.find(", T_s 0.001 s\n"), std::string::npos);
+  EXPECT_EQ(CountOf(verify.out, "  [1] met\n"), 1) << verify.out;
+}
+
+TEST(CliControl, VerifyThePidDefaultsAndAPidGainsFile) {
+  TempDir dir;
+  const std::string nominal = SourcePath("datasets/nominal.toml");
+  const std::string gains = dir.File("pid.toml");
+  WriteFile(gains, "[controller]\nkp = 300.0\nkd = 2.0\n");
+  const std::string report = dir.File("r.json");
+  const auto r =
+      RunHsd("verify --controller pid --plant " + Quote(nominal) + " --gains " +
+             Quote(gains) + " --duration 0.5 --report " + Quote(report));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("[1] gains " + gains +
+                       ", model (the plant file): kp 300, ki 0, kd 2, T_s "
+                       "0.001 s\n"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("  step 1 at 0 s: 0.05 -> 0.1 m\n"), std::string::npos)
+      << r.out;
+  EXPECT_NE(ReadFile(report).find("\"kp\": 300.0"), std::string::npos);
+
+  const auto d = RunHsd("verify --controller pid --plant " + Quote(nominal) +
+                        " --duration 0.5");
+  ASSERT_EQ(d.exit_code, 0) << d.err;
+  EXPECT_NE(d.out.find("[1] gains (the pid controller's defaults), model "
+                       "(the plant file): kp 200, ki 0, kd 0, T_s 0.001 s\n"),
+            std::string::npos)
+      << d.out;
+}
+
+TEST(CliControl, GainsOfTheWrongControllerNameTheFileAndKey) {
+  TempDir dir;
+  const std::string nominal = SourcePath("datasets/nominal.toml");
+  const std::string triple = dir.File("triple.toml");
+  WriteFile(triple, kTriplePole25);
+  auto r = RunHsd("verify --controller pid --plant " + Quote(nominal) +
+                  " --gains " + Quote(triple));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err, "hsd verify: error: " + triple +
+                       ":2: 'controller.a0' is a gain of the linearizing "
+                       "controller, not of the pid one\n");
+  const std::string pid = dir.File("pid.toml");
+  WriteFile(pid, "[controller]\nkp = 300.0\n");
+  r = RunHsd("verify --plant " + Quote(nominal) + " --gains " + Quote(pid));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err, "hsd verify: error: " + pid +
+                       ":2: 'controller.kp' is a gain of the pid controller, "
+                       "not of the linearizing one\n");
+  r = RunHsd("tune --controller pdi --out " + Quote(dir.File("g.toml")));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err,
+            "hsd tune: error: unknown controller 'pdi' (did you mean "
+            "'pid'?; known: linearizing, pid)\n");
 }
 
 }  // namespace

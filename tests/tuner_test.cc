@@ -9,9 +9,11 @@
 #include <limits>
 
 #include "hsd/controller/gains_file.h"
+#include "hsd/controller/pid.h"
 #include "hsd/controller/requirements.h"
 #include "hsd/controller/verification.h"
 #include "hsd/model/signal_spec.h"
+#include "test_util.h"
 
 namespace hsd {
 namespace {
@@ -36,8 +38,8 @@ TEST(Tuner, NonHurwitzCandidateIsRejectedWithoutSimulating) {
   g.a1 = 100;
   g.a2 = 20;
   g.k_s = 5000;  // a2 a1 = 2000 < k_s
-  const DesignEvaluation e =
-      EvaluateDesign(Parameters(), Requirements(), g, TunerOptions());
+  const DesignEvaluation e = EvaluateDesign(Parameters(), Requirements(),
+                                            g.ToGainSet(), TunerOptions());
   EXPECT_FALSE(e.hurwitz);
   EXPECT_EQ(e.unstable_reason, "a2 a1 = 2000 is not > a0 + k_s = 5000");
   EXPECT_EQ(e.cost, kUnstableCost);
@@ -55,7 +57,7 @@ TEST(Tuner, FailedSimulationScoresAsInfeasibleAndNeverAborts) {
   Requirements r;
   r.duration = 0.2;
   const DesignEvaluation e =
-      EvaluateDesign(Parameters(), r, LinearizingGains(), o);
+      EvaluateDesign(Parameters(), r, LinearizingGains().ToGainSet(), o);
   EXPECT_TRUE(e.hurwitz);
   EXPECT_EQ(e.cost, kFailedCost);
   ASSERT_EQ(e.figures.size(), 3u);
@@ -89,7 +91,7 @@ TEST(Tuner, TunedGainsMeetTheirRequirementsOnEveryMassAndBeatTriplePoles) {
   EXPECT_LE(s.global.evaluations, o.global_max_evaluations + 10);
   EXPECT_LT(s.best.cost, s.initial.cost);
   EXPECT_TRUE(s.best.meets_requirements) << s.BriefReport();
-  const LinearizingGains& g = s.best.gains;
+  const LinearizingGains g = LinearizingGains::FromGainSet(s.best.gains);
   EXPECT_EQ(g.a0, 0.0);  // fixed by the default bounds
   EXPECT_EQ(g.k_i, 0.0);
   EXPECT_TRUE(IsHurwitz(g, nullptr));
@@ -124,7 +126,7 @@ TEST(Tuner, TunedGainsMeetTheirRequirementsOnEveryMassAndBeatTriplePoles) {
   double best_triple = std::numeric_limits<double>::infinity();
   for (double lambda = 10; lambda <= 100; lambda += 5) {
     const DesignEvaluation e =
-        EvaluateDesign(model, r, TriplePoleGains(lambda), o);
+        EvaluateDesign(model, r, TriplePoleGains(lambda).ToGainSet(), o);
     ASSERT_TRUE(e.hurwitz);
     best_triple = std::min(best_triple, WorstItae(e));
   }
@@ -134,8 +136,8 @@ TEST(Tuner, TunedGainsMeetTheirRequirementsOnEveryMassAndBeatTriplePoles) {
 TEST(Tuner, TunesA0AndKiWithinTheirBounds) {
   Requirements r;
   r.tune_k_i = true;
-  r.bounds[static_cast<int>(TunedGain::kA0)] = {-10.0, 10.0};
-  r.bounds[static_cast<int>(TunedGain::kKi)] = {100.0, 1e5};
+  r.bounds["a0"] = {-10.0, 10.0};
+  r.bounds["k_i"] = {100.0, 1e5};
   r.masses = {};  // the model's mass only
   r.duration = 0.6;
   TunerOptions o;
@@ -143,7 +145,7 @@ TEST(Tuner, TunesA0AndKiWithinTheirBounds) {
   o.local_max_evaluations = 40;
   const TuneSummary s = Tune(Parameters(), r, o);
   ASSERT_TRUE(s.ok()) << s.BriefReport();
-  const LinearizingGains& g = s.best.gains;
+  const LinearizingGains g = LinearizingGains::FromGainSet(s.best.gains);
   EXPECT_GE(g.a0, -10.0);
   EXPECT_LE(g.a0, 10.0);
   EXPECT_GE(g.k_i, 100.0);
@@ -160,7 +162,7 @@ TEST(Tuner, RejectsInvalidOptions) {
             "invalid tuner options: global_max_time must be a positive "
             "number of s");
   Requirements r;
-  r.bounds[1] = {1e5, 50};
+  r.bounds["a1"] = {1e5, 50};
   EXPECT_EQ(ErrorOf([&] { Tune(Parameters(), r, TunerOptions()); }),
             "invalid requirements: 'bounds.a1': lower bound 1e5 is above "
             "upper bound 50");
@@ -190,9 +192,11 @@ TEST(Requirements, ReadsEveryKey) {
   EXPECT_EQ(r.duration, 1.2);
   EXPECT_TRUE(r.tune_k_i);
   EXPECT_EQ(r.penalty_weight, 10.0);
-  EXPECT_EQ(r.bounds[0].lower, -1.0);
-  EXPECT_EQ(r.bounds[3].upper, 1e5);
-  EXPECT_EQ(r.bounds[1].lower, Requirements().bounds[1].lower);  // default
+  const auto row = [](std::size_t i) { return ControllerSectionTable()[i]; };
+  EXPECT_EQ(SearchBounds(r, row(kRowA0)).lower, -1.0);
+  EXPECT_EQ(SearchBounds(r, row(kRowKs)).upper, 1e5);
+  EXPECT_EQ(r.bounds.count("a1"), 0u);
+  EXPECT_EQ(SearchBounds(r, row(kRowA1)).lower, 50.0);  // the row's default
   EXPECT_EQ(DesignMasses(r, Parameters()),
             (std::vector<double>{30.0, 90.5, 100.0}));
 }
@@ -237,7 +241,7 @@ TEST(GainsFile, RoundTripsExactlyAndRecordsTheTuning) {
   record.model_file = "datasets/nominal.toml";
   record.model_sha256 = std::string(64, 'a');
   record.references = DefaultReferences(Parameters(), 1.0);
-  record.summary.best.gains = g;
+  record.summary.best.gains = g.ToGainSet();
   DesignFigures f;
   f.mass = 20;
   f.settling_time = std::numeric_limits<double>::infinity();
@@ -282,12 +286,145 @@ TEST(GainsFile, ErrorsNameFileLineAndKey) {
             "'controller'?); a gains file holds [controller] and [tuning]");
   EXPECT_EQ(parse("[tuning]\ncost = 1.0\n"),
             "gains.toml: no [controller] table with the gains a0, a1, a2, k_s");
-  // Optional gains keep the parameter table's defaults.
+  // Optional gains keep their rows' defaults.
   const LinearizingGains g = ParseGainsToml(
       head + "a1 = 100.0\na2 = 20.0\nk_s = 1000.0\n", "gains.toml");
-  EXPECT_EQ(g.k_i, Spec(Param::kGainKi).nominal);
-  EXPECT_EQ(g.sample_time, Spec(Param::kSampleTime).nominal);
-  EXPECT_EQ(g.g_min, Spec(Param::kGMin).nominal);
+  EXPECT_EQ(g.k_i, 0.0);
+  EXPECT_EQ(g.sample_time, 1e-3);
+  EXPECT_EQ(g.g_min, 1e4);
+}
+
+TEST(GainsFile, AGainOfAnotherFamilyNamesIt) {
+  EXPECT_EQ(ErrorOf([] {
+              ParseGainsToml("[controller]\na1 = 1.0\nkp = 300.0\n",
+                             "gains.toml");
+            }),
+            "gains.toml:3: 'controller.kp' is a gain of the pid controller, "
+            "not of the linearizing one");
+  EXPECT_EQ(ErrorOf([] {
+              ParseGainsToml("[controller]\nkp = 300.0\na0 = 0.0\n",
+                             "gains.toml", PidFamily());
+            }),
+            "gains.toml:3: 'controller.a0' is a gain of the linearizing "
+            "controller, not of the pid one");
+  EXPECT_EQ(ErrorOf([] {
+              ParseGainsToml("[controller]\nkd = 1.0\n", "gains.toml",
+                             PidFamily());
+            }),
+            "gains.toml: missing required gain 'controller.kp'");
+  EXPECT_EQ(ErrorOf([] {
+              ParseGainsToml("[controller]\nkp = 1.0\nk_p = 1.0\n",
+                             "gains.toml", PidFamily());
+            }),
+            "gains.toml:3: unknown gain 'controller.k_p' (did you mean "
+            "'controller.kp'?)");
+}
+
+// The README's table of gains is generated from the families; paste
+// GainReferenceMarkdown() between the markers when a row changes.
+TEST(GainsFile, ReadmeReferenceMatchesTheFamilies) {
+  const std::string readme =
+      testing::ReadFile(testing::SourcePath("README.md"));
+  const std::string begin =
+      "<!-- BEGIN GAINS REFERENCE (generated: GainReferenceMarkdown) -->\n";
+  const auto b = readme.find(begin);
+  const auto e = readme.find("<!-- END GAINS REFERENCE -->");
+  ASSERT_NE(b, std::string::npos);
+  ASSERT_NE(e, std::string::npos);
+  EXPECT_EQ(readme.substr(b + begin.size(), e - b - begin.size()),
+            GainReferenceMarkdown());
+}
+
+TEST(GainsFile, PidGainsRoundTripExactly) {
+  PidGains g;
+  g.kp = 1.0 / 3.0;
+  g.ki = 0.1 + 0.2;
+  g.kd = 2.5;
+  g.u_max = 9.5;
+  g.sample_time = 5e-4;
+  const std::string text = FormatGainsToml(g.ToGainSet(), nullptr);
+  EXPECT_EQ(text.rfind("# Gains of the PID position controller", 0), 0u);
+  const PidGains back =
+      PidGains::FromGainSet(ParseGainsToml(text, "pid.toml", PidFamily()));
+  EXPECT_EQ(back.kp, g.kp);
+  EXPECT_EQ(back.ki, g.ki);
+  EXPECT_EQ(back.kd, g.kd);
+  EXPECT_EQ(back.u_max, g.u_max);
+  EXPECT_EQ(back.sample_time, g.sample_time);
+}
+
+TEST(Requirements, BoundsNameTheGainsOfTheFamily) {
+  auto parse = [](const std::string& text) {
+    return ErrorOf(
+        [&] { ParseRequirementsToml(text, "req.toml", PidFamily()); });
+  };
+  EXPECT_EQ(parse("[bounds]\nlambda = [1.0, 2.0]\n"),
+            "req.toml:2: unknown gain 'bounds.lambda' in [bounds]; tunable "
+            "gains: kp, ki, kd");
+  EXPECT_EQ(parse("[bounds]\nkp = [0.0, 10.0]\n"),
+            "req.toml:2: 'bounds.kp': bounds must be > 0 (kp is tuned on a "
+            "log scale)");
+  const Requirements r = ParseRequirementsToml("[bounds]\nkd = [0.0, 5.0]\n",
+                                               "req.toml", PidFamily());
+  EXPECT_EQ(SearchBounds(r, PidGainTable()[kRowKd]).upper, 5.0);
+  // The same requirements are not valid for the linearising family.
+  std::string why;
+  EXPECT_FALSE(r.IsValid(&why));
+  EXPECT_EQ(why,
+            "'bounds.kd': the linearising controller has no tunable gain "
+            "'kd' (tunable gains: a0, a1, a2, k_s, k_i)");
+}
+
+TEST(Tuner, TunesThePidBaselineOnTheNominalModel) {
+  // Loose requirements: a P(D) loop leaves a friction-sized error that the
+  // linearising controller's 5e-4 m would not forgive.
+  Requirements r;
+  r.max_overshoot = 20.0;
+  r.settling_time = 0.5;
+  r.steady_state_error = 2e-3;
+  r.saturation_fraction = 0.5;
+  r.masses = {};  // the model's mass only
+  r.duration = 0.6;
+  TunerOptions o;
+  o.controller = "pid";
+  o.global_max_evaluations = 60;
+  o.local_max_evaluations = 30;
+  const TuneSummary s = Tune(Parameters(), r, o);
+  ASSERT_TRUE(s.ok()) << s.BriefReport();
+  ASSERT_EQ(&s.best.gains.family(), &PidFamily());
+  const PidGains g = PidGains::FromGainSet(s.best.gains);
+  // The start point is the family's default kp, kd = 0 (its lower bound).
+  const PidGains start = PidGains::FromGainSet(s.initial.gains);
+  EXPECT_EQ(start.kp, PidGains().kp);
+  EXPECT_EQ(start.kd, 0.0);
+  EXPECT_LT(s.best.cost, s.initial.cost) << s.BriefReport();
+  EXPECT_GE(g.kp, 10.0);
+  EXPECT_LE(g.kp, 1e4);
+  EXPECT_GE(g.kd, 0.0);
+  EXPECT_LE(g.kd, 20.0);
+  EXPECT_EQ(g.ki, 0.0);  // not tuned without tune_k_i
+  EXPECT_EQ(g.u_max, PidGains().u_max);
+  EXPECT_EQ(g.sample_time, PidGains().sample_time);
+  ASSERT_EQ(s.best.figures.size(), 1u);
+  // The verdict is what the figures say, and the summary line says it.
+  const bool meets = Violations(r, s.best.figures[0]).empty();
+  EXPECT_EQ(s.best.meets_requirements, meets);
+  EXPECT_NE(s.BriefReport().find(meets ? "meets requirements"
+                                       : "MISSES requirements"),
+            std::string::npos);
+  EXPECT_TRUE(meets) << s.BriefReport();
+  EXPECT_FALSE(s.initial.meets_requirements) << s.BriefReport();
+
+  // Verified independently: the same closed loop from the gains alone.
+  SignalContext context;
+  context.duration = r.duration;
+  const auto ref = ParseSignalSpec(ReferenceSet(r, Parameters())[0], context);
+  VerificationOptions vo;
+  vo.duration = r.duration;
+  const VerificationRun run =
+      RunVerification(Parameters(), Parameters(), g.ToGainSet(), *ref, vo);
+  ASSERT_TRUE(run.simulation.ok());
+  EXPECT_EQ(run.figures.run.itae, s.best.figures[0].itae);
 }
 
 }  // namespace

@@ -30,10 +30,9 @@ GainSet::GainSet(const ControllerFamily& family) : family_(&family) {
 GainSet::GainSet(const ControllerFamily& family, std::vector<double> values)
     : family_(&family), values_(std::move(values)) {
   if (values_.size() != family.gains.size()) {
-    throw std::invalid_argument("a gain set of the " +
-                                std::string(family.name) + " controller needs " +
-                                std::to_string(family.gains.size()) +
-                                " values");
+    throw std::invalid_argument(
+        "a gain set of the " + std::string(family.name) + " controller needs " +
+        std::to_string(family.gains.size()) + " values");
   }
 }
 
@@ -106,6 +105,31 @@ std::string SearchableGainsText(const GainSet& gains,
     if (s.tuning == GainSpec::Tuning::kFixed) continue;
     out += (out.empty() ? "" : ", ") + std::string(s.name) + " " +
            format(gains[i]);
+  }
+  return out;
+}
+
+std::string GainReferenceMarkdown() {
+  std::string out =
+      "| family | key | symbol | description | unit | default | range | "
+      "required | tuned |\n|---|---|---|---|---|---|---|---|---|\n";
+  for (const ControllerFamily* f : ControllerFamilies()) {
+    for (const GainSpec& g : f->gains) {
+      std::string tuned = "no";
+      if (g.tuning != GainSpec::Tuning::kFixed) {
+        tuned = std::string(g.log_scale ? "log" : "linear") + " scale in [" +
+                FormatNumber(g.search_lower) + ", " +
+                FormatNumber(g.search_upper) + "]";
+        if (g.tuning == GainSpec::Tuning::kIntegral) {
+          tuned = "with `--tune-ki`, " + tuned;
+        }
+      }
+      out += "| `" + std::string(f->name) + "` | `" + std::string(g.name) +
+             "` | " + std::string(g.symbol) + " | " +
+             std::string(g.description) + " | " + std::string(g.unit) + " | " +
+             FormatNumber(g.nominal) + " | " + RangeText(g) + " | " +
+             (g.required ? "yes" : "no") + " | " + tuned + " |\n";
+    }
   }
   return out;
 }

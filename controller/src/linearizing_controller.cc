@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <sstream>
 #include <iterator>
 #include <memory>
+#include <sstream>
 #include <stdexcept>
 #include <utility>
 #include <vector>
@@ -21,10 +21,10 @@ namespace {
 constexpr double kProbeOpening = 1e-4;
 
 // The fields in the order of the family's rows.
-constexpr double LinearizingGains::* kFields[] = {
-    &LinearizingGains::a0,  &LinearizingGains::a1,
-    &LinearizingGains::a2,  &LinearizingGains::k_s,
-    &LinearizingGains::k_i, &LinearizingGains::sample_time,
+constexpr double LinearizingGains::*kFields[] = {
+    &LinearizingGains::a0,    &LinearizingGains::a1,
+    &LinearizingGains::a2,    &LinearizingGains::k_s,
+    &LinearizingGains::k_i,   &LinearizingGains::sample_time,
     &LinearizingGains::g_min,
 };
 static_assert(std::size(kFields) == kNumLinearizingGains);
@@ -189,7 +189,6 @@ double LinearizingController::Update(double /*t*/, const State& x,
   return u;
 }
 
-
 namespace {
 
 std::unique_ptr<Controller> MakeLinearizing(const Parameters& model,
@@ -218,6 +217,7 @@ const ControllerFamily& LinearizingFamily() {
       "# [controller] holds the controller.* keys of the parameter table.\n",
       &MakeLinearizing,
       &LinearizingStart,
+      "the model's controller.* keys",
       &LinearizingStable};
   return family;
 }

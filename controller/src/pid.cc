@@ -39,9 +39,9 @@ const GainSpec kPidTable[] = {
 };
 static_assert(std::size(kPidTable) == kNumPidGains);
 
-constexpr double PidGains::* kFields[] = {
-    &PidGains::kp, &PidGains::ki, &PidGains::kd, &PidGains::u_max,
-    &PidGains::sample_time};
+constexpr double PidGains::*kFields[] = {&PidGains::kp, &PidGains::ki,
+                                         &PidGains::kd, &PidGains::u_max,
+                                         &PidGains::sample_time};
 static_assert(std::size(kFields) == kNumPidGains);
 
 std::unique_ptr<Controller> MakePid(const Parameters& /*model*/,
@@ -66,6 +66,7 @@ const ControllerFamily& PidFamily() {
       "# Gains of the PID position controller (hsd tune --controller pid).\n",
       &MakePid,
       &PidStart,
+      "the pid controller's defaults",
       nullptr};
   return family;
 }

@@ -24,6 +24,14 @@ std::string_view Trim(std::string_view s) {
 
 Param LookUp(std::string_view key) {
   const ParamSpec* spec = FindSpec(key);
+  const std::string_view section = key.substr(0, key.find('.'));
+  if (spec == nullptr && section == kControllerSection &&
+      FindControllerKey(key.substr(key.find('.') + 1)) != nullptr) {
+    throw std::invalid_argument(
+        "parameter '" + std::string(key) +
+        "' cannot be fitted: controller gains are not part of the drive "
+        "dynamics");
+  }
   if (spec == nullptr) {
     std::string message = "unknown parameter '" + std::string(key) + "'";
     const std::string hint = SuggestKey(key);
@@ -74,9 +82,6 @@ bool IsFittable(Param p, std::string* why) {
     return fail(
         "the initial state of each shooting segment is estimated from the "
         "log, not taken from the parameter file");
-  }
-  if (key.rfind("controller.", 0) == 0) {
-    return fail("controller gains are not part of the drive dynamics");
   }
   return true;
 }

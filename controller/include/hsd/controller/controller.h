@@ -81,8 +81,10 @@ struct ControllerFamily {
   std::unique_ptr<Controller> (*make)(const Parameters& model,
                                       const GainSet& gains);
   // Where a design starts when no gains file is given: a parameter file's
-  // [controller] table, or the family's defaults.
+  // [controller] table, or the family's defaults; and how reports name
+  // that ("the model's controller.* keys").
   GainSet (*start)(const Parameters& model);
+  std::string_view start_description;
   // A check of the linear closed loop before simulating (Routh-Hurwitz);
   // nullptr when the family has none. false names the violated condition
   // in *why (may be nullptr).
@@ -108,6 +110,11 @@ std::unique_ptr<Controller> MakeController(const Parameters& model,
 // kFixed) by name, each value as format gives it.
 std::string SearchableGainsText(const GainSet& gains,
                                 std::string (*format)(double));
+
+// The gains of every family as a Markdown table (family, key, symbol,
+// description, unit, default, range, required in a gains file, how tune
+// searches it), for the README.
+std::string GainReferenceMarkdown();
 
 }  // namespace hsd
 
