@@ -1,8 +1,9 @@
 // Parameter files (TOML): loading with error messages that point at the file,
 // line and key; writing complete, commented files that read back bit for bit;
 // KEY=VALUE overrides from the command line; and the parameter reference
-// (Markdown, help text). Everything is generated from ParameterTable(), so no
-// key, unit or default is spelled here.
+// (Markdown, help text). Everything is generated from ParameterTable() and,
+// for the [controller] table, ControllerSectionTable(), so no key, unit or
+// default is spelled here.
 #ifndef HSD_MODEL_PARAM_FILE_H_
 #define HSD_MODEL_PARAM_FILE_H_
 
