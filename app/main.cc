@@ -6,8 +6,10 @@
 
 #include "cli_common.h"
 #include "commands.h"
+#include "interrupt.h"
 
 int main(int argc, char** argv) {
+  hsd::app::InstallInterruptHandling(argc, argv);
   CLI::App app{
       "hsd: identification and tuning toolkit for hydraulic servo drives.\n"
       "Simulate the valve-cylinder drive, emulate rig logs, identify its\n"

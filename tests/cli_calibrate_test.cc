@@ -1,10 +1,12 @@
 // hsd calibrate end to end on small logs made by hsd generate: every
 // listed output, a calibrated file that reloads, the stage-named failure
-// that keeps the earlier outputs, and pictures skipped (only they) without
-// Python or matplotlib.
+// that keeps the earlier outputs (the previous run's folder kept as
+// DIR.prev), the folders it refuses to replace, and pictures skipped (only
+// they) without Python or matplotlib.
 #include <gtest/gtest.h>
 #include <stdlib.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -206,9 +208,11 @@ TEST_F(CliCalibrate, WritesEveryOutputAndASummary) {
 
 TEST_F(CliCalibrate, AFailingStageIsNamedAndKeepsTheEarlierOutputs) {
   const std::string dir = out_.File("run");
-  // An old gains file of an earlier run stays as it was: the failing run
-  // never reaches the stage that writes it.
+  // An earlier run's folder (its report.json names the tool) becomes
+  // run.prev, its gains file as it was; the failing run's folder, with only
+  // what its stages before the failure wrote, replaces it.
   fs::create_directories(dir);
+  WriteFile(dir + "/report.json", "{\"tool\": \"hsd calibrate\"}\n");
   WriteFile(dir + "/gains.toml", "old");
   const auto r = RunHsd(Command(dir, "validate_no_p2.csv"));
   EXPECT_EQ(r.exit_code, 2) << r.err;
@@ -223,11 +227,15 @@ TEST_F(CliCalibrate, AFailingStageIsNamedAndKeepsTheEarlierOutputs) {
   EXPECT_EQ(r.err.find("hsd calibrate: error: ", at + 1), std::string::npos);
   EXPECT_EQ(r.err.compare(at, expected_start.size(), expected_start), 0)
       << r.err;
-  EXPECT_NE(r.err.find("(" + dir + " keeps the outputs of identify)"),
+  EXPECT_NE(r.err.find("(" + dir +
+                       " keeps the outputs of identify; the previous run's "
+                       "folder is " +
+                       dir + ".prev)\n"),
             std::string::npos)
       << r.err;
   EXPECT_NO_THROW(LoadParameterFile(dir + "/calibrated.toml"));
-  EXPECT_EQ(ReadFile(dir + "/gains.toml"), "old");
+  EXPECT_FALSE(fs::exists(dir + "/gains.toml"));
+  EXPECT_EQ(ReadFile(dir + ".prev/gains.toml"), "old");
   EXPECT_FALSE(fs::exists(dir + "/compare.csv"));
   EXPECT_FALSE(fs::exists(dir + "/summary.txt"));
   const nlohmann::json j =
@@ -238,6 +246,41 @@ TEST_F(CliCalibrate, AFailingStageIsNamedAndKeepsTheEarlierOutputs) {
   EXPECT_EQ(j["stages"][1]["status"], "failed");
   EXPECT_TRUE(j.contains("identification"));
   EXPECT_FALSE(j.contains("tune"));
+}
+
+// The run replaces --out as a whole, so it refuses a folder it did not
+// write and an input that the swap would move away; nothing is created.
+TEST_F(CliCalibrate, RefusesAFolderItDidNotWriteAndInputsInsideIt) {
+  const std::string dir = out_.File("mine");
+  fs::create_directories(dir);
+  WriteFile(dir + "/notes.txt", "my notes");
+  auto r = RunHsd(Command(dir));
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_EQ(r.err, "hsd calibrate: error: --out '" + dir + "': '" + dir +
+                       "' is not a folder hsd calibrate wrote (no "
+                       "report.json of hsd calibrate in it); calibrate "
+                       "replaces its --out folder as a whole and keeps the "
+                       "previous one as NAME.prev, so name a new or empty "
+                       "folder, or move that one away\n");
+  EXPECT_EQ(ReadFile(dir + "/notes.txt"), "my notes");
+
+  const std::string run = out_.File("run");
+  fs::create_directories(run);
+  WriteFile(run + "/report.json", "{\"tool\": \"hsd calibrate\"}\n");
+  const std::string params = run + "/calibrated.toml";
+  fs::copy_file(SourcePath("datasets/nominal.toml"), params);
+  r = RunHsd(Command(run) + " --params " + Quote(params));
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_EQ(r.err, "hsd calibrate: error: --params '" + params +
+                       "' is inside '" + run + "' or '" + run +
+                       ".prev', which this run replaces; copy it out of "
+                       "there first\n");
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(out_.path())) {
+    names.push_back(e.path().filename().string());
+  }
+  std::sort(names.begin(), names.end());
+  EXPECT_EQ(names, (std::vector<std::string>{"mine", "run"}));
 }
 
 TEST_F(CliCalibrate, WithoutPythonOnlyThePicturesAreSkipped) {

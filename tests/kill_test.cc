@@ -1,12 +1,17 @@
 // Outputs are never half-written: each command is killed with SIGKILL at
 // random moments, many times, and every output path must then be absent,
 // hold its previous content, or be complete and loadable
-// (testing::KillRepeatedly does the killing and the checks).
+// (testing::KillRepeatedly does the killing and the checks); hsd
+// calibrate's output folder as a whole is the previous run's or a complete
+// new one.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -21,6 +26,8 @@ namespace {
 using testing::KillOutput;
 using testing::KillRepeatedly;
 using testing::KillTally;
+using testing::ReadFile;
+namespace fs = std::filesystem;
 
 // A complete simulation CSV: it loads, and it has the last row.
 bool CompleteSimulation(const std::string& path, double t_end,
@@ -256,15 +263,28 @@ bool CompleteSummary(const std::string& path, std::string* why) {
   return true;
 }
 
+// Every file under dir (relative path -> bytes).
+std::map<std::string, std::string> Snapshot(const std::string& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    if (e.is_regular_file()) {
+      files[fs::relative(e.path(), dir).string()] = ReadFile(e.path().string());
+    }
+  }
+  return files;
+}
+
 // hsd calibrate on 1.5 s logs with small budgets (about a second per run):
-// every stage writes its files atomically before the next starts, so each
-// output is absent (killed before its stage), the previous run's, or
-// complete, whatever the moment. Each output is checked alone: a kill
-// between two stages leaves new early files next to old later ones, which
-// report.json's stages list tells apart. Without the pictures: drawing
-// them costs seconds per run, and tools/plot.py writes each PNG through a
-// temporary file and a rename of its own.
-TEST(Kill, CalibrateNeverLeavesAPartialOutput) {
+// the stages write into a staging folder that replaces --out only at the
+// end, so whatever the moment of the kill, --out is the previous run's
+// folder byte for byte, absent (when there was none, or between the two
+// renames of the swap, the previous run then in out.prev), or a complete
+// new one: every output complete and every stage done, never a mix. The
+// killed run's staging folder (named incomplete) is removed by the next
+// run. Without the pictures: drawing them costs seconds per run, and
+// tools/plot.py writes each PNG through a temporary file and a rename of
+// its own.
+TEST(Kill, CalibrateLeavesThePreviousFolderOrACompleteOne) {
   testing::TempDir dir;
   const std::string truth = testing::SourcePath("datasets/rig_a/truth.toml");
   const std::string train = dir.File("train.csv");
@@ -280,7 +300,9 @@ TEST(Kill, CalibrateNeverLeavesAPartialOutput) {
   }
   const std::size_t samples = 1501;           // 1.5 s at 1 kHz, both ends
   const std::size_t closed_loop_rows = 1001;  // 1 s at T_s = 1 ms
-  const std::string out = dir.File("out");
+  testing::TempDir runs_dir;
+  const std::string out = runs_dir.File("out");
+  const std::string prev = out + ".prev";
   auto at = [&](const char* name) { return out + "/" + name; };
   std::vector<KillOutput> outputs = {
       {at("calibrated.toml"), CompleteCalibrated},
@@ -297,13 +319,124 @@ TEST(Kill, CalibrateNeverLeavesAPartialOutput) {
        }},
       {at("summary.txt"), CompleteSummary},
   };
-  const KillTally t = KillRepeatedly(
-      {"calibrate", "--quiet", "--data", train, "--validate", validate,
-       "--truth", truth, "--free", "friction.viscous,friction.coulomb",
-       "--max-iterations", "8", "--global-evals", "40", "--local-evals", "10",
-       "--no-plots", "--out", out},
-      outputs, 30);
-  ExpectEveryOutcome(t);
+  const std::vector<std::string> args = {"calibrate",
+                                         "--quiet",
+                                         "--data",
+                                         train,
+                                         "--validate",
+                                         validate,
+                                         "--truth",
+                                         truth,
+                                         "--free",
+                                         "friction.viscous,friction.coulomb",
+                                         "--max-iterations",
+                                         "8",
+                                         "--global-evals",
+                                         "40",
+                                         "--local-evals",
+                                         "10",
+                                         "--no-plots",
+                                         "--out",
+                                         out};
+  // A complete folder: every stage done, every output complete.
+  auto complete = [&](std::string* why) {
+    for (const KillOutput& o : outputs) {
+      if (!o.complete(o.path, why)) return Fail(why, o.path + ": " + *why);
+    }
+    const auto j = nlohmann::json::parse(ReadFile(at("report.json")));
+    if (j["stages"].size() != 4) return Fail(why, "not four stages");
+    for (const auto& stage : j["stages"]) {
+      if (stage["status"] != "done") return Fail(why, stage.dump());
+    }
+    if (!j["files"].contains("summary")) return Fail(why, "no summary");
+    return true;
+  };
+
+  // One uninterrupted run: its wall time, the previous folder of the
+  // rounds that have one, and outputs the validators must accept whole
+  // and reject cut short (else the test could not fail).
+  int code = 0;
+  double run_time = 0;
+  ASSERT_FALSE(testing::RunAndKill(args, 600, &code, &run_time));
+  ASSERT_EQ(code, 0);
+  std::string why;
+  ASSERT_TRUE(complete(&why)) << why;
+  const auto previous = Snapshot(out);
+  for (const KillOutput& o : outputs) {
+    const std::string whole = ReadFile(o.path);
+    const std::string cut = runs_dir.File("cut");
+    const std::size_t last_line = whole.rfind('\n', whole.size() - 2);
+    for (const std::size_t size : {whole.size() / 2, last_line + 1}) {
+      testing::WriteFile(cut, whole.substr(0, size));
+      EXPECT_FALSE(o.complete(cut, &why)) << o.path << " cut to " << size;
+    }
+    fs::remove(cut);
+  }
+
+  double time_sum = run_time;
+  int timed_runs = 1;
+  std::mt19937_64 rng(12345);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int killed_runs = 0, absent = 0, kept = 0, replaced = 0;
+  constexpr int kRuns = 30;
+  for (int k = 0; k < kRuns; ++k) {
+    // The killed runs' staging folders and locks stay: the next run must
+    // take them over.
+    fs::remove_all(out);
+    fs::remove_all(prev);
+    const bool seeded = k % 2 == 1;
+    if (seeded) {
+      fs::create_directories(out);
+      for (const auto& [name, bytes] : previous) {
+        testing::WriteFile(out + "/" + name, bytes);
+      }
+    }
+    const double mean_time = time_sum / timed_runs;
+    const bool timed = k % 5 == 4;
+    const double delay = timed ? 60 + 100 * mean_time
+                               : mean_time * (k % 3 == 2 ? 0.9 + 0.2 * unit(rng)
+                                                         : 1.3 * unit(rng));
+    double duration = 0;
+    const bool killed = testing::RunAndKill(args, delay, &code, &duration);
+    EXPECT_FALSE(timed && killed) << "run " << k << " took over " << delay;
+    if (!killed) EXPECT_EQ(code, 0) << "run " << k << " finished but failed";
+    if (timed) {
+      time_sum += duration;
+      ++timed_runs;
+    }
+    killed_runs += killed;
+    int staging = 0;
+    for (const auto& e : fs::directory_iterator(runs_dir.path())) {
+      staging += e.path().filename().string().rfind(".out.incomplete.", 0) == 0;
+    }
+    EXPECT_LE(staging, killed ? 1 : 0) << "run " << k;
+    if (!fs::exists(out)) {
+      EXPECT_TRUE(killed) << "run " << k << " finished without " << out;
+      if (seeded) {
+        EXPECT_TRUE(Snapshot(prev) == previous)
+            << "run " << k << " lost the previous folder";
+      }
+      ++absent;
+      continue;
+    }
+    if (seeded && Snapshot(out) == previous) {
+      EXPECT_TRUE(killed) << "run " << k << " finished without replacing";
+      ++kept;
+      continue;
+    }
+    EXPECT_TRUE(complete(&why))
+        << "run " << k << " (killed at " << delay << " s of " << mean_time
+        << " s): a mixed or partial " << out << ": " << why;
+    if (seeded) EXPECT_TRUE(Snapshot(prev) == previous) << "run " << k;
+    ++replaced;
+  }
+  std::printf("%d runs, %d killed: %d absent, %d previous, %d complete\n",
+              kRuns, killed_runs, absent, kept, replaced);
+  EXPECT_GT(killed_runs, 0);
+  EXPECT_LT(killed_runs, kRuns);
+  EXPECT_GT(absent, 0);
+  EXPECT_GT(kept, 0);
+  EXPECT_GT(replaced, 0);
 }
 
 }  // namespace

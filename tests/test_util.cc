@@ -62,12 +62,6 @@ CommandResult RunHsd(const std::string& args) {
   return r;
 }
 
-namespace {
-
-// Starts hsd with args (its output streams to /dev/null), kills it with
-// SIGKILL after delay [s] unless it finishes first, and reaps it. Returns
-// true when the kill ended it; else *exit_code is its exit code and
-// *duration its wall time [s] (to 0.2 ms).
 bool RunAndKill(const std::vector<std::string>& args, double delay,
                 int* exit_code, double* duration) {
   // Everything the child needs is built before fork: only async-signal-safe
@@ -108,6 +102,8 @@ bool RunAndKill(const std::vector<std::string>& args, double delay,
   *exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL;
 }
+
+namespace {
 
 std::string Quoted(const std::vector<std::string>& args) {
   std::string cmd;
@@ -211,6 +207,66 @@ KillTally KillRepeatedly(const std::vector<std::string>& args,
     }
   }
   return tally;
+}
+
+HsdProcess::HsdProcess(const std::vector<std::string>& args) {
+  std::vector<std::string> copy = args;
+  std::string binary = HSD_BINARY;
+  const std::string err_path = dir_.File("stderr");
+  std::vector<char*> argv = {binary.data()};
+  for (std::string& a : copy) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    // A process group of its own, as a shell's job: the test can signal
+    // hsd and its children together, as Ctrl-C in a terminal does.
+    setpgid(0, 0);
+    const int null = open("/dev/null", O_WRONLY);
+    const int err = open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (null >= 0) dup2(null, STDOUT_FILENO);
+    if (err >= 0) dup2(err, STDERR_FILENO);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  if (pid < 0) throw std::runtime_error("fork failed");
+  pid_ = pid;
+}
+
+HsdProcess::~HsdProcess() {
+  kill(-pid_, SIGKILL);  // and whatever it started
+  if (!reaped_) waitpid(pid_, nullptr, 0);
+}
+
+std::string HsdProcess::err() const { return ReadFile(dir_.File("stderr")); }
+
+bool HsdProcess::WaitForStderr(const std::string& text, double timeout) {
+  const auto end = std::chrono::steady_clock::now() +
+                   std::chrono::microseconds(static_cast<long>(timeout * 1e6));
+  while (std::chrono::steady_clock::now() < end) {
+    if (err().find(text) != std::string::npos) return true;
+    if (reaped_ || waitpid(pid_, &status_, WNOHANG) != 0) {
+      reaped_ = true;
+      return err().find(text) != std::string::npos;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return false;
+}
+
+void HsdProcess::Signal(int sig) {
+  if (!reaped_) kill(pid_, sig);
+}
+
+int HsdProcess::Wait(double timeout) {
+  const auto end = std::chrono::steady_clock::now() +
+                   std::chrono::microseconds(static_cast<long>(timeout * 1e6));
+  while (!reaped_ && waitpid(pid_, &status_, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() >= end) return -1;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  reaped_ = true;
+  if (WIFSIGNALED(status_)) return 128 + WTERMSIG(status_);
+  return WIFEXITED(status_) ? WEXITSTATUS(status_) : -1;
 }
 
 }  // namespace hsd::testing

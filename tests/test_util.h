@@ -74,6 +74,40 @@ KillTally KillRepeatedly(const std::vector<std::string>& args,
                          const std::vector<KillOutput>& outputs, int runs,
                          std::uint64_t seed = 12345);
 
+// Starts hsd with args (output streams to /dev/null), kills it with
+// SIGKILL after delay [s] unless it finishes first, and reaps it. Returns
+// true when the kill ended it; else *exit_code is its exit code and
+// *duration its wall time [s].
+bool RunAndKill(const std::vector<std::string>& args, double delay,
+                int* exit_code, double* duration);
+
+// A running hsd (stdout to /dev/null, stderr kept, in a process group of
+// its own: kill(-pid(), sig) signals it and its children), for the tests
+// that signal it at a given moment; killed with SIGKILL and reaped at the end
+// of its scope if still running.
+class HsdProcess {
+ public:
+  explicit HsdProcess(const std::vector<std::string>& args);
+  ~HsdProcess();
+  HsdProcess(const HsdProcess&) = delete;
+  HsdProcess& operator=(const HsdProcess&) = delete;
+  int pid() const { return pid_; }
+  // Waits until its stderr holds text: false after timeout [s] or when it
+  // ended first.
+  bool WaitForStderr(const std::string& text, double timeout);
+  void Signal(int sig);
+  // Waits up to timeout [s] for its end: the exit code, 128 + the signal's
+  // number when a signal ended it, -1 when it still runs.
+  int Wait(double timeout);
+  std::string err() const;
+
+ private:
+  TempDir dir_;
+  int pid_ = -1;
+  int status_ = 0;  // the wait status once reaped
+  bool reaped_ = false;
+};
+
 // Path of a file in the source tree, e.g. SourcePath("datasets/nominal.toml").
 std::string SourcePath(const std::string& relative);
 

@@ -13,12 +13,37 @@ PNG. Usage:
                                          plots.json listing them)
 
 Exit codes: 0 drawn, 1 an input is unusable, 3 matplotlib or pandas is
-missing (hsd calibrate then skips the pictures and says so).
+missing (hsd calibrate then skips the pictures and says so), 130 and 143
+interrupted by SIGINT and SIGTERM (quietly: the temporary file of the
+picture being drawn is removed, the finished ones stay).
 """
-import argparse
-import os
+import signal
 import sys
-import tempfile
+
+
+class Interrupted(BaseException):
+    """SIGINT or SIGTERM: unwinds (removing temporary files) to main."""
+
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.exit_code = 128 + signum
+
+
+def _interrupted(signum, _frame):
+    # Once: a second signal (hsd forwards the terminal's Ctrl-C) must not
+    # interrupt the unwinding.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise Interrupted(signum)
+
+
+# First, before the slow imports: an interrupt during them is quiet too.
+signal.signal(signal.SIGINT, _interrupted)
+signal.signal(signal.SIGTERM, _interrupted)
+
+import argparse  # noqa: E402
+import os  # noqa: E402
+import tempfile  # noqa: E402
 
 
 LIBRARY_MISSING = 3
@@ -299,10 +324,14 @@ def calibrate(folder):
     drawn = [f for f in drawn if f]
     listing = os.path.join(folder, "plots.json")
     fd, tmp = tempfile.mkstemp(prefix=".plots.", suffix=".json", dir=folder)
-    with os.fdopen(fd, "w") as f:
-        json.dump(drawn, f)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, listing)
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(drawn, f)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, listing)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
 
 
 def main(argv):
@@ -324,4 +353,8 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    try:
+        sys.exit(main(sys.argv[1:]))
+    except Interrupted as e:
+        # The caller (hsd calibrate, a shell) says what was kept.
+        os._exit(e.exit_code)

@@ -1,11 +1,14 @@
 // Outputs are written to a temporary file in the target's folder and renamed
 // over the target only when complete, so a failed or killed run leaves either
-// the previous file or the complete new one, never a partial file.
+// the previous file or the complete new one, never a partial file. The
+// temporary files of writes in progress are known, so that an interrupted
+// process (SIGINT, SIGTERM) can remove them before it ends.
 #ifndef HSD_MODEL_ATOMIC_FILE_H_
 #define HSD_MODEL_ATOMIC_FILE_H_
 
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace hsd {
 
@@ -13,6 +16,13 @@ namespace hsd {
 // std::runtime_error naming the path and the system error on failure; the
 // target is untouched then.
 void WriteFileAtomically(const std::string& path, std::string_view content);
+
+// Removes the temporary files of every atomic write in progress and returns
+// their target paths. From then on WriteFileAtomically, in this and every
+// other thread, neither renames nor throws: it waits for the process to end.
+// Call it only when the process is about to end (the interrupt handling of
+// the hsd command line does).
+std::vector<std::string> AbandonAtomicWrites();
 
 }  // namespace hsd
 

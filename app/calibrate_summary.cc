@@ -1,0 +1,188 @@
+// hsd calibrate's summary: the table of estimates, the validation fit, the
+// closed-loop figures per plant and design, and the verdict, as printed on
+// stdout and written to summary.txt.
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <string>
+
+#include "calibrate.h"
+#include "cli_common.h"
+#include "hsd/identify/report.h"
+
+namespace hsd::app::calibrate {
+namespace {
+
+// Display units of the summary: mm and bar, what rig engineers read.
+struct Display {
+  double scale;
+  const char* unit;
+};
+Display DisplayOf(Channel c) {
+  switch (c) {
+    case Channel::kXp:
+    case Channel::kXs:
+      return {1e3, "mm"};
+    case Channel::kP1:
+    case Channel::kP2:
+      return {1e-5, "bar"};
+    default:
+      return {1.0, "SI"};
+  }
+}
+
+std::string Pad(const std::string& s, std::size_t width) {
+  return s.size() >= width ? s + " " : s + std::string(width - s.size(), ' ');
+}
+
+std::string Sig(double v, int digits = 4) {
+  if (!std::isfinite(v)) return Figure(v);
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+  return buf;
+}
+
+}  // namespace
+
+std::string Calibration::SummaryText() const {
+  std::ostringstream os;
+  os << "hsd calibrate: " << c_.data << " -> " << dir_.string() << "\n\n";
+  os << "identified on " << c_.data << ": " << identify_.num_samples
+     << " samples, " << identify_.num_segments << " segments, "
+     << ToString(identify_.termination) << " after " << identify_.iterations
+     << " iterations, " << Sig(identify_.wall_time, 3) << " s\n";
+  os << "  " << Pad("parameter", 28) << Pad("unit", 12) << Pad("nominal", 11)
+     << Pad("calibrated", 11) << Pad("95 % interval", 26);
+  if (truth_) os << Pad("truth", 11) << "in interval";
+  os << "\n";
+  for (const ParameterEstimate& e : identify_.estimates) {
+    const ParamSpec& spec = Spec(e.param);
+    os << "  " << Pad(std::string(spec.key), 28)
+       << Pad(std::string(spec.unit), 12) << Pad(Sig(nominal_[e.param]), 11)
+       << Pad(Sig(e.estimate), 11)
+       << Pad("[" + Sig(e.lower95) + ", " + Sig(e.upper95) + "]" +
+                  (e.identifiable ? "" : " *"),
+              26);
+    if (truth_) {
+      const double t = (*truth_)[e.param];
+      os << Pad(Sig(t), 11)
+         << (t >= e.lower95 && t <= e.upper95 ? "yes" : "NO");
+    }
+    os << "\n";
+  }
+  bool undetermined = false;
+  for (const ParameterEstimate& e : identify_.estimates) {
+    undetermined = undetermined || !e.identifiable;
+  }
+  if (undetermined) {
+    os << "  * not determined by this log (named in a warning on stderr, "
+          "with the excitation that would help)\n";
+  }
+
+  if (compare_.runs.size() == 2) {
+    os << "\nvalidation on " << c_.validate << " (" << compare_.t.size()
+       << " samples): fit % (RMS)\n";
+    os << "  " << Pad("", 20) << Pad("nominal", 22) << "calibrated\n";
+    for (int mode = 1; mode >= 0; --mode) {
+      for (std::size_t ch = 0; ch < compare_.channels.size(); ++ch) {
+        const Channel channel = compare_.channels[ch];
+        const Display disp = DisplayOf(channel);
+        os << "  "
+           << Pad(std::string(mode == 1 ? "segments " : "free run ") +
+                      std::string(Spec(channel).name),
+                  20);
+        for (std::size_t i = 0; i < 2; ++i) {
+          const CompareRun& run = compare_.runs[i][mode];
+          std::string cell = "failed";
+          if (run.ok && ch < run.channels.size()) {
+            const ChannelFit& f = run.channels[ch];
+            cell = Sig(f.fit_percent, 4) + " (" + Sig(f.rms * disp.scale, 3) +
+                   " " + disp.unit + ")";
+          }
+          os << (i == 0 ? Pad(cell, 22) : cell);
+        }
+        os << "\n";
+      }
+    }
+    os << "  segments: " << compare_.num_segments << " pieces of "
+       << FormatNumber(identify_options_.segment_length)
+       << " s re-started from the data (the meaningful x_p fit); free run: "
+          "one run from the first sample (x_p drifts on a closed-loop "
+          "log)\n";
+  }
+
+  if (!cells_.empty()) {
+    std::string masses;
+    for (const double m : masses_) {
+      masses += (masses.empty() ? "" : ", ") + FormatNumber(m);
+    }
+    os << "\nclosed loop, worst case over the masses " << masses
+       << " kg, reference " << references_.front()
+       << (references_.size() > 1 ? " and others" : "") << " over "
+       << FormatNumber(requirements_.duration) << " s:\n";
+    os << "  " << Pad("plant", 12) << Pad("design", 12) << Pad("ITAE", 11)
+       << Pad("overshoot", 11) << Pad("settling", 12) << Pad("ss error", 11)
+       << "requirements\n";
+    os << "  " << Pad("", 24) << Pad("[m s^2]", 11) << Pad("[%]", 11)
+       << Pad("[s]", 12) << Pad("[mm]", 11) << "\n";
+    for (const VerifyCell& cell : cells_) {
+      const DesignFigures& w = cell.worst;
+      os << "  " << Pad(cell.plant, 12) << Pad(cell.design, 12)
+         << Pad(Sig(w.itae, 3), 11) << Pad(Sig(w.overshoot, 3), 11)
+         << Pad(Sig(w.settling_time, 3), 12)
+         << Pad(Sig(w.steady_state_error * 1e3, 3), 11)
+         << (!w.simulated ? "a run failed"
+             : cell.violations.empty()
+                 ? "met"
+                 : "MISSED (" + std::to_string(cell.violations.size()) + ")")
+         << "\n";
+    }
+  }
+  const std::string verdict = Verdict();
+  if (!verdict.empty()) os << "\n" << verdict;
+  if (!plots_note_.empty()) os << "\n" << plots_note_ << "\n";
+  return os.str();
+}
+
+// Whether calibrating paid off, in two lines: on the validation log (the
+// segment fit of every channel) and in closed loop on the truth plant (or
+// the calibrated model without one), by worst-case ITAE.
+std::string Calibration::Verdict() const {
+  std::string out;
+  if (compare_.runs.size() == 2 && compare_.runs[0][1].ok &&
+      compare_.runs[1][1].ok) {
+    const auto& nom = compare_.runs[0][1].channels;
+    const auto& cal = compare_.runs[1][1].channels;
+    std::string better, worse;
+    for (std::size_t i = 0; i < nom.size() && i < cal.size(); ++i) {
+      std::string& list =
+          cal[i].fit_percent > nom[i].fit_percent ? better : worse;
+      list +=
+          (list.empty() ? "" : ", ") + std::string(Spec(nom[i].channel).name);
+    }
+    out += "validation: the calibrated model fits " +
+           (worse.empty() ? "every channel better than nominal (" + better + ")"
+                          : "worse than nominal on " + worse) +
+           "\n";
+  }
+  const std::string plant = truth_ ? "truth" : "calibrated";
+  const VerifyCell* nom = nullptr;
+  const VerifyCell* cal = nullptr;
+  for (const VerifyCell& c : cells_) {
+    if (c.plant != plant) continue;
+    (c.design == "nominal" ? nom : cal) = &c;
+  }
+  if (nom != nullptr && cal != nullptr) {
+    const double a = cal->worst.itae, b = nom->worst.itae;
+    out += "closed loop on the " + plant +
+           " plant: the calibrated design's ITAE " + Sig(a, 3) + " m s^2 is " +
+           (a < b ? Sig(100 * (b - a) / b, 2) + " % below"
+                  : Sig(100 * (a - b) / b, 2) + " % above") +
+           " the nominal design's " + Sig(b, 3) + " (steady-state error " +
+           Sig(cal->worst.steady_state_error * 1e3, 3) + " mm against " +
+           Sig(nom->worst.steady_state_error * 1e3, 3) + " mm)\n";
+  }
+  return out;
+}
+
+}  // namespace hsd::app::calibrate
