@@ -9,6 +9,7 @@
 #include "calibrate.h"
 #include "cli_common.h"
 #include "hsd/identify/report.h"
+#include "hsd/model/param_file.h"
 
 namespace hsd::app::calibrate {
 namespace {

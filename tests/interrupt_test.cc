@@ -28,17 +28,6 @@ using testing::SourcePath;
 using testing::TempDir;
 using testing::WriteFile;
 
-// Every file under dir (relative path -> bytes).
-std::map<std::string, std::string> Snapshot(const fs::path& dir) {
-  std::map<std::string, std::string> files;
-  for (const auto& e : fs::recursive_directory_iterator(dir)) {
-    if (e.is_regular_file()) {
-      files[fs::relative(e.path(), dir).string()] = ReadFile(e.path().string());
-    }
-  }
-  return files;
-}
-
 // The names in dir.
 std::vector<std::string> Names(const fs::path& dir) {
   std::vector<std::string> names;
@@ -149,7 +138,7 @@ TEST_F(Interrupt, SigintOrSigtermInTuneLeavesThePreviousFolder) {
     const std::string out = dir_.File("out");
     fs::remove_all(out);
     MakePrevious(out);
-    const auto before = Snapshot(out);
+    const auto before = testing::FolderSnapshot(out);
     ASSERT_FALSE(before.empty());
     HsdProcess run(Calibrate(out, true));
     ASSERT_TRUE(run.WaitForStderr("] tune\n", 60)) << run.err();
@@ -166,7 +155,7 @@ TEST_F(Interrupt, SigintOrSigtermInTuneLeavesThePreviousFolder) {
     ASSERT_GE(err.size(), line.size());
     EXPECT_EQ(err.substr(err.size() - line.size()), line) << err;
     EXPECT_EQ(err.find("error"), std::string::npos) << err;
-    EXPECT_EQ(Snapshot(out), before);
+    EXPECT_EQ(testing::FolderSnapshot(out), before);
     // Only the folder: no staging folder, lock, .prev or temporary file.
     EXPECT_EQ(Names(dir_.path()), std::vector<std::string>{"out"});
   }
@@ -177,7 +166,7 @@ TEST_F(Interrupt, SigintOrSigtermInTuneLeavesThePreviousFolder) {
 TEST_F(Interrupt, SigintInThePlotsStageStopsTheChild) {
   const std::string out = dir_.File("out");
   MakePrevious(out);
-  const auto before = Snapshot(out);
+  const auto before = testing::FolderSnapshot(out);
   TempDir tools;
   const std::string child_pid = tools.File("child.pid");
   const std::string fake = tools.File("python3");
@@ -196,7 +185,7 @@ TEST_F(Interrupt, SigintInThePlotsStageStopsTheChild) {
   EXPECT_EQ(run.Wait(kPromptExit), 130) << run.err();
   // The child got the signal (sleep ends on SIGINT) and was reaped.
   EXPECT_NE(kill(pid, 0), 0);
-  EXPECT_EQ(Snapshot(out), before);
+  EXPECT_EQ(testing::FolderSnapshot(out), before);
   EXPECT_EQ(Names(dir_.path()), std::vector<std::string>{"out"});
 }
 
@@ -247,7 +236,7 @@ TEST_F(Interrupt, ANoPlotsRerunHasNoPictures) {
   ASSERT_TRUE(fs::exists(out + "/steps.png"));
   const auto rerun = RunHsd(Shell(Calibrate(out, false)) + " --quiet");
   ASSERT_EQ(rerun.exit_code, 0) << rerun.err;
-  for (const auto& [name, bytes] : Snapshot(out)) {
+  for (const auto& [name, bytes] : testing::FolderSnapshot(out)) {
     EXPECT_NE(fs::path(name).extension(), ".png") << name;
     EXPECT_NE(name, "plots.json");
   }

@@ -263,17 +263,6 @@ bool CompleteSummary(const std::string& path, std::string* why) {
   return true;
 }
 
-// Every file under dir (relative path -> bytes).
-std::map<std::string, std::string> Snapshot(const std::string& dir) {
-  std::map<std::string, std::string> files;
-  for (const auto& e : fs::recursive_directory_iterator(dir)) {
-    if (e.is_regular_file()) {
-      files[fs::relative(e.path(), dir).string()] = ReadFile(e.path().string());
-    }
-  }
-  return files;
-}
-
 // hsd calibrate on 1.5 s logs with small budgets (about a second per run):
 // the stages write into a staging folder that replaces --out only at the
 // end, so whatever the moment of the kill, --out is the previous run's
@@ -361,7 +350,7 @@ TEST(Kill, CalibrateLeavesThePreviousFolderOrACompleteOne) {
   ASSERT_EQ(code, 0);
   std::string why;
   ASSERT_TRUE(complete(&why)) << why;
-  const auto previous = Snapshot(out);
+  const auto previous = testing::FolderSnapshot(out);
   for (const KillOutput& o : outputs) {
     const std::string whole = ReadFile(o.path);
     const std::string cut = runs_dir.File("cut");
@@ -413,13 +402,13 @@ TEST(Kill, CalibrateLeavesThePreviousFolderOrACompleteOne) {
     if (!fs::exists(out)) {
       EXPECT_TRUE(killed) << "run " << k << " finished without " << out;
       if (seeded) {
-        EXPECT_TRUE(Snapshot(prev) == previous)
+        EXPECT_TRUE(testing::FolderSnapshot(prev) == previous)
             << "run " << k << " lost the previous folder";
       }
       ++absent;
       continue;
     }
-    if (seeded && Snapshot(out) == previous) {
+    if (seeded && testing::FolderSnapshot(out) == previous) {
       EXPECT_TRUE(killed) << "run " << k << " finished without replacing";
       ++kept;
       continue;
@@ -427,7 +416,8 @@ TEST(Kill, CalibrateLeavesThePreviousFolderOrACompleteOne) {
     EXPECT_TRUE(complete(&why))
         << "run " << k << " (killed at " << delay << " s of " << mean_time
         << " s): a mixed or partial " << out << ": " << why;
-    if (seeded) EXPECT_TRUE(Snapshot(prev) == previous) << "run " << k;
+    if (seeded)
+      EXPECT_TRUE(testing::FolderSnapshot(prev) == previous) << "run " << k;
     ++replaced;
   }
   std::printf("%d runs, %d killed: %d absent, %d previous, %d complete\n",

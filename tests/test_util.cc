@@ -39,6 +39,17 @@ std::string ReadFile(const std::string& path) {
   return os.str();
 }
 
+std::map<std::string, std::string> FolderSnapshot(const std::string& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) {
+    if (e.is_regular_file()) {
+      files[std::filesystem::relative(e.path(), dir).string()] =
+          ReadFile(e.path().string());
+    }
+  }
+  return files;
+}
+
 void WriteFile(const std::string& path, const std::string& content) {
   std::ofstream out(path, std::ios::binary);
   out << content;

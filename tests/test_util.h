@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,8 @@ CommandResult RunHsd(const std::string& args);
 inline std::string Quote(const std::string& path) { return "'" + path + "'"; }
 
 std::string ReadFile(const std::string& path);
+// Every file under dir: its path relative to dir -> its bytes.
+std::map<std::string, std::string> FolderSnapshot(const std::string& dir);
 void WriteFile(const std::string& path, const std::string& content);
 
 // One output path of a command under a kill test, with the check of a
