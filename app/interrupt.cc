@@ -2,8 +2,8 @@
 // interrupt.h.
 #include "interrupt.h"
 
+#include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -44,11 +44,12 @@ std::atomic<bool> g_interrupted{false};
   for (;;) std::this_thread::sleep_for(std::chrono::hours(1));
 }
 
-// Sends the children sig, and SIGKILL to those still running after 1 s.
+// Sends the children SIGTERM (they ignore SIGINT), and SIGKILL to those
+// still running after 1 s.
 // The main thread may reap a child first (its WaitChild then waits for the
 // end): ECHILD counts as gone.
-void StopChildren(int sig, std::vector<pid_t> children) {
-  for (const pid_t pid : children) ::kill(pid, sig);
+void StopChildren(std::vector<pid_t> children) {
+  for (const pid_t pid : children) ::kill(pid, SIGTERM);
   for (bool last : {false, true}) {
     const auto deadline = steady_clock::now() + std::chrono::seconds(1);
     while (!children.empty() && steady_clock::now() < deadline) {
@@ -86,7 +87,7 @@ std::string KeptFiles(const std::vector<std::string>& targets) {
     std::lock_guard<std::mutex> lock(s.mutex);
     children = s.children;
   }
-  StopChildren(sig, children);
+  StopChildren(children);
   const std::vector<std::string> targets = AbandonAtomicWrites();
   std::string line;
   {
@@ -160,37 +161,62 @@ OnInterrupt::~OnInterrupt() {
 }
 
 pid_t SpawnChild(const std::vector<std::string>& args, std::string* error) {
+  // Everything the child needs is built before fork: only async-signal-safe
+  // calls between fork and exec.
   std::vector<std::string> copy = args;
   std::vector<char*> argv;
   for (std::string& a : copy) argv.push_back(a.data());
   argv.push_back(nullptr);
-  // The child must not inherit the blocked mask: it handles its own
-  // interrupts.
-  posix_spawnattr_t attr;
-  posix_spawnattr_init(&attr);
-  sigset_t none;
-  sigemptyset(&none);
-  const sigset_t defaults = InterruptSignals();
-  posix_spawnattr_setsigmask(&attr, &none);
-  posix_spawnattr_setsigdefault(&attr, &defaults);
-  posix_spawnattr_setflags(&attr,
-                           POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF);
+  int report[2];  // the child's exec errno; closed by a successful exec
+  if (::pipe2(report, O_CLOEXEC) != 0) {
+    *error = std::strerror(errno);
+    return -1;
+  }
   State& s = TheState();
   pid_t pid = -1;
-  int rc = 0;
+  int err = 0;
   {
     // Under the lock: an interrupt stops every child it can see, so the
     // child is listed before the handling thread can look.
     std::lock_guard<std::mutex> lock(s.mutex);
     if (!g_interrupted) {
-      rc = posix_spawn(&pid, argv[0], nullptr, &attr, argv.data(), environ);
-      if (rc == 0) s.children.push_back(pid);
+      pid = ::fork();
+      if (pid == 0) {
+        // SIGINT ignored: a terminal's Ctrl-C reaches the child through
+        // this process (as SIGTERM), also while its interpreter starts.
+        struct sigaction ignore {};
+        ignore.sa_handler = SIG_IGN;
+        ::sigaction(SIGINT, &ignore, nullptr);
+        sigset_t none;
+        sigemptyset(&none);
+        ::sigprocmask(SIG_SETMASK, &none, nullptr);
+        ::execve(argv[0], argv.data(), environ);
+        const int e = errno;
+        [[maybe_unused]] const ssize_t n = ::write(report[1], &e, sizeof e);
+        ::_exit(127);
+      }
+      if (pid < 0) err = errno;
+      if (pid > 0) s.children.push_back(pid);
     }
   }
-  posix_spawnattr_destroy(&attr);
+  ::close(report[1]);
+  if (pid > 0) {
+    int e = 0;
+    ssize_t n;
+    while ((n = ::read(report[0], &e, sizeof e)) < 0 && errno == EINTR) {
+    }
+    if (n == static_cast<ssize_t>(sizeof e)) {
+      ::waitpid(pid, nullptr, 0);
+      std::lock_guard<std::mutex> lock(s.mutex);
+      std::erase(s.children, pid);
+      pid = -1;
+      err = e;
+    }
+  }
+  ::close(report[0]);
   WaitIfInterrupted();
-  if (rc != 0) {
-    *error = std::strerror(rc);
+  if (pid < 0) {
+    *error = std::strerror(err);
     return -1;
   }
   return pid;

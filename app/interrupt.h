@@ -45,10 +45,10 @@ class OnInterrupt {
   OnInterrupt& operator=(const OnInterrupt&) = delete;
 };
 
-// Starts args[0] with args (PATH is not searched) with the default
-// handling of SIGINT and SIGTERM. An interrupt sends the child the same
-// signal and SIGKILL after 1 s. Returns the child's pid, or -1 with the
-// reason in *error.
+// Starts args[0] with args (PATH is not searched), its signal mask
+// cleared and SIGINT ignored: an interrupt sends it SIGTERM, and SIGKILL
+// after 1 s, so a terminal's Ctrl-C reaches it through hsd, also while it
+// starts up. Returns the child's pid, or -1 with the reason in *error.
 pid_t SpawnChild(const std::vector<std::string>& args, std::string* error);
 
 // Waits for a child of SpawnChild and returns its wait status; an

@@ -183,7 +183,7 @@ TEST_F(Interrupt, SigintInThePlotsStageStopsTheChild) {
   const int pid = std::stoi(ReadFile(child_pid));
   run.Signal(SIGINT);
   EXPECT_EQ(run.Wait(kPromptExit), 130) << run.err();
-  // The child got the signal (sleep ends on SIGINT) and was reaped.
+  // The child got SIGTERM (it ignores SIGINT) and was reaped.
   EXPECT_NE(kill(pid, 0), 0);
   EXPECT_EQ(testing::FolderSnapshot(out), before);
   EXPECT_EQ(Names(dir_.path()), std::vector<std::string>{"out"});
@@ -195,8 +195,9 @@ bool HavePlotting() {
              ">/dev/null 2>&1") == 0;
 }
 
-// Ctrl-C in a terminal signals the whole process group: hsd and the real
-// plot.py both get SIGINT, and plot.py ends quietly, without a traceback.
+// Ctrl-C in a terminal signals the whole process group: plot.py ignores
+// the SIGINT, hsd stops it with SIGTERM, and it ends quietly, without a
+// traceback, whether it was still starting or already drawing.
 TEST_F(Interrupt, CtrlCWhileDrawingIsQuiet) {
   if (!HavePlotting()) GTEST_SKIP() << "no matplotlib or pandas";
   const std::string out = dir_.File("out");

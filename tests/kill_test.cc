@@ -388,7 +388,9 @@ TEST(Kill, CalibrateLeavesThePreviousFolderOrACompleteOne) {
     double duration = 0;
     const bool killed = testing::RunAndKill(args, delay, &code, &duration);
     EXPECT_FALSE(timed && killed) << "run " << k << " took over " << delay;
-    if (!killed) EXPECT_EQ(code, 0) << "run " << k << " finished but failed";
+    if (!killed) {
+      EXPECT_EQ(code, 0) << "run " << k << " finished but failed";
+    }
     if (timed) {
       time_sum += duration;
       ++timed_runs;
@@ -416,8 +418,9 @@ TEST(Kill, CalibrateLeavesThePreviousFolderOrACompleteOne) {
     EXPECT_TRUE(complete(&why))
         << "run " << k << " (killed at " << delay << " s of " << mean_time
         << " s): a mixed or partial " << out << ": " << why;
-    if (seeded)
+    if (seeded) {
       EXPECT_TRUE(testing::FolderSnapshot(prev) == previous) << "run " << k;
+    }
     ++replaced;
   }
   std::printf("%d runs, %d killed: %d absent, %d previous, %d complete\n",

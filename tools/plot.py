@@ -30,15 +30,17 @@ class Interrupted(BaseException):
 
 
 def _interrupted(signum, _frame):
-    # Once: a second signal (hsd forwards the terminal's Ctrl-C) must not
-    # interrupt the unwinding.
+    # Once: a second signal must not interrupt the unwinding.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     raise Interrupted(signum)
 
 
 # First, before the slow imports: an interrupt during them is quiet too.
-signal.signal(signal.SIGINT, _interrupted)
+# hsd calibrate starts the script with SIGINT ignored (a Ctrl-C reaches it
+# as hsd's SIGTERM, also before this line), which stays so.
+if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
+    signal.signal(signal.SIGINT, _interrupted)
 signal.signal(signal.SIGTERM, _interrupted)
 
 import argparse  # noqa: E402
