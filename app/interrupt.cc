@@ -45,9 +45,8 @@ std::atomic<bool> g_interrupted{false};
 }
 
 // Sends the children SIGTERM (they ignore SIGINT), and SIGKILL to those
-// still running after 1 s.
-// The main thread may reap a child first (its WaitChild then waits for the
-// end): ECHILD counts as gone.
+// still running after 1 s. The main thread may reap a child first (its
+// WaitChild then waits for the end): ECHILD counts as gone.
 void StopChildren(std::vector<pid_t> children) {
   for (const pid_t pid : children) ::kill(pid, SIGTERM);
   for (bool last : {false, true}) {
