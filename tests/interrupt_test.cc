@@ -48,9 +48,9 @@ double Since(std::chrono::steady_clock::time_point t0) {
 constexpr double kPromptExit = 2.0;
 
 // hsd calibrate on 1.5 s logs of the worn rig with small budgets (about a
-// second per run, as in Kill.CalibrateNeverLeavesAPartialOutput); the
-// "slow" variant tunes with a budget that keeps the tune stage busy for
-// many seconds, so a signal lands in it.
+// second per run, the settings of the calibrate kill test); the "slow"
+// variant tunes with a budget that keeps the tune stage busy for many
+// seconds, so a signal lands in it.
 class Interrupt : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
