@@ -17,12 +17,6 @@
 
 namespace hsd::internal {
 
-// The segment integrator's names, in this one internal namespace.
-using internal_identify::HydraulicLog;
-using internal_identify::IntegratorTolerances;
-using internal_identify::kNumHydraulic;
-using internal_identify::SegmentIntegrator;
-
 // What the residuals of every segment share (owned by the ShootingProblem).
 struct ResidualLayout {
   // Measured channels in residual order: the ModelOutput entry that

@@ -27,7 +27,7 @@
 #include "hsd/model/drive_model.h"
 #include "hsd/model/internal/cvodes_driver.h"
 
-namespace hsd::internal_identify {
+namespace hsd::internal {
 namespace {
 
 // Free-parameter derivatives are carried in chunks of this many parameters:
@@ -304,4 +304,4 @@ bool SegmentIntegrator::Run(const double* theta, const double* x0, int k0,
   return true;
 }
 
-}  // namespace hsd::internal_identify
+}  // namespace hsd::internal

@@ -16,7 +16,7 @@
 #include "hsd/model/signal.h"
 #include "hsd/model/spool.h"
 
-namespace hsd::internal_identify {
+namespace hsd::internal {
 
 inline constexpr int kNumHydraulic = 4;  // x_p, v_p, p1, p2
 
@@ -80,6 +80,6 @@ class SegmentIntegrator {
   std::vector<double> sens_;
 };
 
-}  // namespace hsd::internal_identify
+}  // namespace hsd::internal
 
 #endif  // HSD_IDENTIFY_SRC_SEGMENT_INTEGRATOR_H_
