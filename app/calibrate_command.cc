@@ -205,15 +205,9 @@ bool Calibration::RunStage(const std::string& name, int index, int count,
   } catch (const StageFailure& e) {
     failure = e.what();
     code = e.exit_code;
-  } catch (const std::invalid_argument& e) {
+  } catch (const std::exception& e) {  // a bad --validate log is input
     failure = e.what();
-    code = kExitBadInput;
-  } catch (const LogError& e) {  // a bad --validate log
-    failure = e.what();
-    code = kExitBadInput;
-  } catch (const std::exception& e) {
-    failure = e.what();
-    code = kExitRunFailed;
+    code = ExitCodeFor(e);
   }
   json stage = {{"name", name}, {"wall_time_s", Seconds(t0)}};
   stage["status"] = code == kExitOk ? "done" : "failed";
@@ -244,6 +238,14 @@ bool Calibration::RunStage(const std::string& name, int index, int count,
 }
 
 void Calibration::Inputs() {
+  OutputPlan plan;
+  plan.Input("--params", c_.params);
+  plan.Input("--data", c_.data);
+  plan.Input("--validate", c_.validate);
+  plan.Input("--truth", c_.truth);
+  plan.Input("--requirements", c_.tuner.requirements);
+  plan.OutputFolder("--out", c_.out);
+  plan.Check();
   nominal_ = LoadParameters(c_.params, c_.overrides);
   if (!c_.truth.empty()) truth_ = LoadParameters(c_.truth, {});
   log_options_ = MakeLogReadOptions(c_.columns, c_.separator);
@@ -802,8 +804,6 @@ int Calibration::Run() {
 
 void AddCalibrateCommand(CLI::App& app, Commands* commands) {
   auto o = std::make_shared<CalibrateCliOptions>();
-  o->fit.threads =
-      std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   CLI::App* sub = app.add_subcommand(
       "calibrate",
       "The main job in one command: identify the drive on --data, compare "
@@ -815,14 +815,9 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands) {
       "gains_nominal.toml, report.json, compare.csv, closed_loop.*.csv, "
       "summary.txt and the PNGs; a failing stage is named and leaves the "
       "outputs of the earlier ones.");
-  sub->add_option("--params", o->params,
-                  "Nominal parameter file (TOML): the start of the fit and "
-                  "the model it is compared with; default: the built-in "
-                  "nominal set")
-      ->check(CLI::ExistingFile);
-  sub->add_option("--set", o->overrides,
-                  "Override one nominal parameter, KEY=VALUE in SI units "
-                  "(repeatable)");
+  AddParamsOptions(sub, &o->params, &o->overrides,
+                   "Nominal parameter file: the start of the fit and the "
+                   "model it is compared with");
   sub->add_option("--data", o->data,
                   "Training log (CSV) with t, u, x_p, p1, p2 (x_s, v_p, force "
                   "used when present)")
@@ -839,16 +834,11 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands) {
       ->check(CLI::ExistingFile);
   sub->add_option("--out", o->out, "Output folder (created when missing)")
       ->required();
-  sub->add_option("--column", o->columns,
-                  "Map a channel to a column of both logs and its unit: "
-                  "CHANNEL=COLUMN[:UNIT], e.g. x_p=pos:mm (repeatable)");
-  sub->add_option("--separator", o->separator,
-                  "Field separator of both logs ('tab' for a tab); default: "
-                  "detected");
+  AddLogFormatOptions(sub, &o->columns, &o->separator, "both logs");
   AddFitOptions(sub, &o->fit);
   AddTunerOptions(sub, &o->tuner, /*thread_flag=*/"", /*rtol_flag=*/"");
   sub->add_flag("--no-plots", o->no_plots, "Skip the pictures");
-  sub->add_flag("--quiet", o->quiet, "No progress on stderr");
+  AddQuietOption(sub, &o->quiet, "No progress on stderr");
   sub->footer(
       "\nStages, in order: identify, compare, tune, verify, plots. --threads "
       "is used by identify and by tune. The pictures come from " +
@@ -857,10 +847,10 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands) {
       "HSD_PYTHON); without Python or matplotlib they are skipped with a "
       "message.\n" +
       RequirementsHelp() +
-      "\nExit codes: 0 ok (also when a design misses the requirements: "
-      "that is a finding, shown as MISSED in the summary, not a failure), 1 "
-      "a stage's solver did not succeed, 2 bad input (including a bad "
-      "--validate log, found in the compare stage).\n");
+      ExitCodesHelp("a stage's solver did not succeed; a design that misses "
+                    "the requirements is a finding (MISSED in the summary, "
+                    "exit 0), a bad --validate log is bad input (2, found "
+                    "in the compare stage)"));
   commands->entries.emplace_back(sub, [o] { return Calibration(*o).Run(); });
 }
 

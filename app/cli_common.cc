@@ -1,13 +1,36 @@
 #include "cli_common.h"
 
+#include <unistd.h>
+
+#include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <stdexcept>
+#include <system_error>
+#include <thread>
 
+#include "hsd/model/internal/text.h"
 #include "hsd/model/param_file.h"
 
 namespace hsd::app {
+namespace fs = std::filesystem;
+
+int ExitCodeFor(const std::exception& e) {
+  if (dynamic_cast<const std::invalid_argument*>(&e) != nullptr ||
+      dynamic_cast<const CLI::ParseError*>(&e) != nullptr) {
+    return kExitBadInput;  // InputError is an std::invalid_argument
+  }
+  return kExitRunFailed;
+}
+
+std::string ExitCodesHelp(std::string_view failed) {
+  return "\nExit codes: 0 ok, 1 " + std::string(failed) +
+         ", 2 bad input (arguments, input files, an output that is an "
+         "input or lies in a missing or read-only folder; nothing is "
+         "written).\n";
+}
 
 void PrintError(std::string_view command, std::string_view message) {
   std::cerr << "hsd " << command << ": error: " << message << "\n";
@@ -42,13 +65,245 @@ LogReadOptions MakeLogReadOptions(const std::vector<std::string>& columns,
   const std::string sep =
       separator == "tab" || separator == "\\t" ? "\t" : separator;
   if (sep.size() > 1) {
-    throw std::invalid_argument(
-        "--separator takes one character (or 'tab'), got '" + separator + "'");
+    throw InputError("--separator takes one character (or 'tab'), got '" +
+                     separator + "'");
   }
   lo.separator = sep.empty() ? 0 : sep[0];
   std::string error;
-  if (!lo.IsValid(&error)) throw std::invalid_argument(error);
+  if (!lo.IsValid(&error)) throw InputError(error);
   return lo;
+}
+
+void AddParamsOptions(CLI::App* sub, std::string* params,
+                      std::vector<std::string>* overrides,
+                      const std::string& what) {
+  sub->add_option("--params", *params,
+                  what + " (TOML); default: the built-in nominal set");
+  if (overrides != nullptr) {
+    sub->add_option("--set", *overrides,
+                    "Override one parameter of --params, KEY=VALUE in SI "
+                    "units (repeatable)");
+  }
+}
+
+void AddLogFormatOptions(CLI::App* sub, std::vector<std::string>* columns,
+                         std::string* separator, const std::string& log_flag) {
+  sub->add_option("--column", *columns,
+                  "Map a channel to a column of " + log_flag +
+                      " and its unit: CHANNEL=COLUMN[:UNIT], e.g. "
+                      "x_p=pos:mm (repeatable)");
+  sub->add_option("--separator", *separator,
+                  "Field separator of " + log_flag +
+                      " (',', ';', or 'tab'); default: detected from the "
+                      "header");
+}
+
+int DefaultThreads() {
+  return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+}
+
+void AddThreadsOption(CLI::App* sub, int* threads, const std::string& what) {
+  *threads = DefaultThreads();
+  sub->add_option("--threads", *threads,
+                  "Threads: " + what +
+                      "; default (and 0): the available cores, here " +
+                      std::to_string(DefaultThreads()))
+      ->check(WholeNumberIn(0, 4096))
+      ->transform(CLI::Validator(
+          [](std::string& s) {
+            if (s == "0") s = std::to_string(DefaultThreads());
+            return std::string();
+          },
+          ""));
+}
+
+void AddRtolOption(CLI::App* sub, double* rtol, const std::string& what,
+                   const std::string& why) {
+  sub->add_option("--rtol", *rtol,
+                  "Relative tolerance of CVODES for " + what + "; default " +
+                      internal::Sig6(*rtol) + ": " + why)
+      ->check(CLI::Validator(
+          [](std::string& s) {
+            double v = 0;
+            const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
+            if (r.ec != std::errc() || r.ptr != s.data() + s.size() ||
+                !(v > 0 && v < 1)) {
+              return "must be a number in (0, 1), got '" + s + "'";
+            }
+            return std::string();
+          },
+          "IN (0, 1)"));
+}
+
+void AddQuietOption(CLI::App* sub, bool* quiet, const std::string& what) {
+  sub->add_flag("--quiet", *quiet, what);
+}
+
+namespace {
+
+// The number of s, or false when s is not one.
+bool ParseNumber(const std::string& s, double* v) {
+  const char* end = s.data() + s.size();
+  const auto r = std::from_chars(s.data(), end, *v);
+  return r.ec == std::errc() && r.ptr == end;
+}
+
+}  // namespace
+
+const CLI::Validator& PositiveNumber() {
+  static const CLI::Validator v(
+      [](std::string& s) {
+        double x = 0;
+        if (!ParseNumber(s, &x) || !(x > 0) || !std::isfinite(x)) {
+          return "must be a positive number, got '" + s + "'";
+        }
+        return std::string();
+      },
+      "POSITIVE");
+  return v;
+}
+
+const CLI::Validator& NonNegativeNumber() {
+  static const CLI::Validator v(
+      [](std::string& s) {
+        double x = 0;
+        if (!ParseNumber(s, &x) || !(x >= 0) || !std::isfinite(x)) {
+          return "must be a number >= 0, got '" + s + "'";
+        }
+        return std::string();
+      },
+      "NONNEGATIVE");
+  return v;
+}
+
+CLI::Validator WholeNumberIn(long long lo, long long hi) {
+  const std::string range =
+      "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+  return CLI::Validator(
+      [lo, hi, range](std::string& s) {
+        long long x = 0;
+        const char* end = s.data() + s.size();
+        const auto r = std::from_chars(s.data(), end, x);
+        if (r.ec != std::errc() || r.ptr != end || x < lo || x > hi) {
+          return "must be a whole number in " + range + ", got '" + s + "'";
+        }
+        return std::string();
+      },
+      "INT in " + range);
+}
+
+// --- OutputPlan ------------------------------------------------------------
+
+namespace {
+
+// The path with symlinks and ".." resolved as far as it exists.
+fs::path Resolved(const std::string& path) {
+  std::error_code ec;
+  fs::path p = fs::weakly_canonical(fs::absolute(path, ec), ec);
+  if (ec) p = fs::absolute(path, ec).lexically_normal();
+  return p;
+}
+
+bool SameFile(const std::string& a, const std::string& b) {
+  if (Resolved(a) == Resolved(b)) return true;
+  std::error_code ec;  // hard links
+  return fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec);
+}
+
+// Whether inner lies in (or is) the folder outer.
+bool Within(const fs::path& inner, const fs::path& outer) {
+  auto i = inner.begin();
+  for (auto o = outer.begin(); o != outer.end(); ++o, ++i) {
+    if (o->empty()) continue;  // a trailing separator
+    if (i == inner.end() || *i != *o) return false;
+  }
+  return true;
+}
+
+std::string Named(const std::string& flag, const std::string& path) {
+  return flag + " '" + path + "'";
+}
+
+constexpr const char* kNothing = "; nothing was written";
+
+// The folder must exist and be writable.
+void CheckWritableFolder(const std::string& flag, const std::string& path,
+                         const fs::path& folder) {
+  std::error_code ec;
+  const fs::path dir = folder.empty() ? fs::path(".") : folder;
+  const std::string shown = dir.string();
+  if (!fs::exists(dir, ec)) {
+    throw InputError(Named(flag, path) + ": the folder '" + shown +
+                     "' does not exist" + kNothing);
+  }
+  if (!fs::is_directory(dir, ec)) {
+    throw InputError(Named(flag, path) + ": '" + shown + "' is not a folder" +
+                     kNothing);
+  }
+  if (::access(dir.c_str(), W_OK | X_OK) != 0) {
+    throw InputError(Named(flag, path) + ": the folder '" + shown +
+                     "' is not writable" + kNothing);
+  }
+}
+
+}  // namespace
+
+void OutputPlan::Input(std::string flag, std::string path) {
+  if (!path.empty()) inputs_.push_back({std::move(flag), std::move(path)});
+}
+
+void OutputPlan::Output(std::string flag, std::string path) {
+  if (!path.empty()) outputs_.push_back({std::move(flag), std::move(path)});
+}
+
+void OutputPlan::OutputFolder(std::string flag, std::string path) {
+  if (!path.empty()) folders_.push_back({std::move(flag), std::move(path)});
+}
+
+void OutputPlan::Check() const {
+  for (std::size_t i = 0; i < outputs_.size(); ++i) {
+    const Entry& o = outputs_[i];
+    for (const Entry& in : inputs_) {
+      if (SameFile(o.path, in.path)) {
+        throw InputError(Named(o.flag, o.path) + " is the same file as " +
+                         Named(in.flag, in.path) + kNothing);
+      }
+    }
+    for (std::size_t j = 0; j < i; ++j) {
+      if (SameFile(o.path, outputs_[j].path)) {
+        throw InputError(Named(o.flag, o.path) + " is the same file as " +
+                         Named(outputs_[j].flag, outputs_[j].path) + kNothing);
+      }
+    }
+    std::error_code ec;
+    if (fs::is_directory(o.path, ec)) {
+      throw InputError(Named(o.flag, o.path) + " is a folder" + kNothing);
+    }
+    CheckWritableFolder(o.flag, o.path, fs::path(o.path).parent_path());
+  }
+  for (const Entry& f : folders_) {
+    const fs::path folder = Resolved(f.path);
+    for (const Entry& in : inputs_) {
+      if (Within(Resolved(in.path), folder)) {
+        throw InputError(Named(in.flag, in.path) + " lies in the " + f.flag +
+                         " folder '" + f.path + "'" + kNothing);
+      }
+    }
+    // Created when missing: the nearest existing ancestor takes it.
+    fs::path existing = fs::path(f.path);
+    std::error_code ec;
+    while (!existing.empty() && !fs::exists(existing, ec)) {
+      existing = existing.parent_path();
+    }
+    if (existing == fs::path(f.path)) {
+      if (!fs::is_directory(existing, ec)) continue;  // the command says so
+      if (::access(existing.c_str(), W_OK | X_OK) != 0) {
+        throw InputError(Named(f.flag, f.path) + " is not writable" + kNothing);
+      }
+      continue;
+    }
+    CheckWritableFolder(f.flag, f.path, existing);
+  }
 }
 
 }  // namespace hsd::app

@@ -1,12 +1,18 @@
-// Small pieces shared by the hsd subcommands: the exit codes, error
-// reporting and output writing. No physics or numerics live here.
+// Small pieces shared by the hsd subcommands: the exit codes and the one
+// mapping of exceptions onto them, error reporting, the options every
+// command spells alike (--params/--set, --column/--separator, --threads,
+// --rtol, --quiet), and the up-front check of the output paths. No physics
+// or numerics live here.
 #ifndef HSD_APP_CLI_COMMON_H_
 #define HSD_APP_CLI_COMMON_H_
 
+#include <CLI/CLI.hpp>
+#include <exception>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "hsd/model/input_error.h"
 #include "hsd/model/log.h"
 #include "hsd/model/parameters.h"
 
@@ -16,8 +22,20 @@ namespace hsd::app {
 enum ExitCode : int {
   kExitOk = 0,
   kExitRunFailed = 1,  // a solver or fit did not succeed
-  kExitBadInput = 2,   // bad arguments or input files
+  kExitBadInput = 2,   // bad arguments or input files; nothing written
+  // Reserved for the real-rig verdict "not to be used" (a calibration that
+  // ran but whose result must not be trusted); no command returns it yet.
+  kExitNotToBeUsed = 3,
 };
+
+// The one mapping of a failure onto an exit code: InputError and
+// std::invalid_argument (the libraries' option checks), and CLI11's parse
+// errors, are bad input (2); anything else is a run that failed (1).
+int ExitCodeFor(const std::exception& e);
+
+// "\nExit codes: 0 ok, 1 <failed>, 2 bad input (...).\n" for a help footer;
+// failed says what exit code 1 means for the command.
+std::string ExitCodesHelp(std::string_view failed);
 
 // Prints "hsd <command>: error: <message>" on stderr.
 void PrintError(std::string_view command, std::string_view message);
@@ -35,6 +53,66 @@ std::string Figure(double v);
 // --separator ("" = detect). Throws std::invalid_argument for a bad value.
 LogReadOptions MakeLogReadOptions(const std::vector<std::string>& columns,
                                   const std::string& separator);
+
+// --- Options every command spells alike ---------------------------------
+
+// --params FILE (what: "Start parameter file", ...) and, when
+// overrides is not null, --set KEY=VALUE (repeatable).
+void AddParamsOptions(CLI::App* sub, std::string* params,
+                      std::vector<std::string>* overrides,
+                      const std::string& what);
+
+// --column CHANNEL=COLUMN[:UNIT] and --separator for the log given by
+// log_flag ("--data", "--input", "both logs").
+void AddLogFormatOptions(CLI::App* sub, std::vector<std::string>* columns,
+                         std::string* separator, const std::string& log_flag);
+
+// The default of every --threads: the available cores
+// (std::thread::hardware_concurrency, at least 1).
+int DefaultThreads();
+// --threads N (what: what runs in parallel); 0 also means DefaultThreads().
+void AddThreadsOption(CLI::App* sub, int* threads, const std::string& what);
+
+// --rtol R: the relative tolerance of CVODES for what, its default the
+// current *rtol and why that default.
+void AddRtolOption(CLI::App* sub, double* rtol, const std::string& what,
+                   const std::string& why);
+
+// --quiet (what: what it silences).
+void AddQuietOption(CLI::App* sub, bool* quiet, const std::string& what);
+
+// Validators whose messages stay readable ("must be a positive number, got
+// 0") where CLI11's print the double range in 300 digits.
+const CLI::Validator& PositiveNumber();
+const CLI::Validator& NonNegativeNumber();
+// A whole number in [lo, hi].
+CLI::Validator WholeNumberIn(long long lo, long long hi);
+
+// --- Output paths --------------------------------------------------------
+
+// The inputs and outputs of one command, checked once before any work: no
+// output may resolve (after symlinks and "..", or as a hard link) to an
+// input or to another output, and every output's folder must exist and be
+// writable. Empty paths are skipped.
+class OutputPlan {
+ public:
+  void Input(std::string flag, std::string path);
+  void Output(std::string flag, std::string path);
+  // A folder the command fills (created when missing): no input may lie in
+  // it, and its nearest existing ancestor must be a writable folder.
+  void OutputFolder(std::string flag, std::string path);
+
+  // Throws InputError naming both paths, e.g. "--out 'run.csv' is the same
+  // file as --data 'run.csv'; nothing was written".
+  void Check() const;
+
+ private:
+  struct Entry {
+    std::string flag;
+    std::string path;
+  };
+  std::vector<Entry> inputs_, outputs_, folders_;
+};
 
 }  // namespace hsd::app
 

@@ -1,6 +1,14 @@
 #include "commands.h"
 
+#include <exception>
+#include <iostream>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
 #include "cli_common.h"
+#include "hsd/model/internal/text.h"
 
 namespace hsd::app {
 
@@ -15,9 +23,107 @@ void RegisterCommands(CLI::App& app, Commands* commands) {
   AddCalibrateCommand(app, commands);
 }
 
-int RunSelected(const CLI::App& /*app*/, const Commands& commands) {
+namespace {
+
+// The long option names of sub ("--threads"), for "did you mean".
+std::vector<std::string> LongNames(const CLI::App& sub) {
+  std::vector<std::string> names;
+  for (const CLI::Option* o : sub.get_options()) {
+    for (const std::string& n : o->get_lnames()) names.push_back("--" + n);
+  }
+  return names;
+}
+
+// The first error CLI11 would find later and word less helpfully: an
+// unknown subcommand, or an unknown long option of the subcommand.
+std::optional<std::string> UnknownName(const CLI::App& app,
+                                       const std::vector<std::string>& args,
+                                       std::string* command) {
+  if (args.empty() || args[0].starts_with("-")) return std::nullopt;
+  std::vector<std::string> subs;
+  for (const CLI::App* s : app.get_subcommands({})) {
+    subs.push_back(s->get_name());
+  }
+  std::vector<std::string_view> views(subs.begin(), subs.end());
+  const CLI::App* sub = nullptr;
+  for (const CLI::App* s : app.get_subcommands({})) {
+    if (s->get_name() == args[0]) sub = s;
+  }
+  if (sub == nullptr) {
+    *command = "";
+    std::string known;
+    for (const std::string& s : subs) known += (known.empty() ? "" : ", ") + s;
+    return "unknown command '" + args[0] + "'" +
+           internal::DidYouMean(internal::ClosestName(args[0], views)) +
+           "; the commands: " + known;
+  }
+  *command = sub->get_name();
+  const std::vector<std::string> names = LongNames(*sub);
+  std::vector<std::string_view> name_views(names.begin(), names.end());
+  for (std::size_t i = 1; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "--") break;
+    if (!a.starts_with("--")) continue;
+    const std::string name = a.substr(0, a.find('='));
+    if (name == "--help") continue;
+    bool known = false;
+    for (const std::string& n : names) known = known || n == name;
+    if (known) continue;
+    return "unknown option '" + name + "'" +
+           internal::DidYouMean(internal::ClosestName(name, name_views)) +
+           "; see hsd " + *command + " --help";
+  }
+  return std::nullopt;
+}
+
+// The subcommand CLI11 was parsing, "" for the top level.
+std::string ParsedCommand(const CLI::App& app) {
+  for (const CLI::App* s : app.get_subcommands()) return s->get_name();
+  return "";
+}
+
+void PrintTopError(std::string_view command, std::string_view message) {
+  if (command.empty()) {
+    std::cerr << "hsd: error: " << message << "\n";
+  } else {
+    PrintError(command, message);
+  }
+}
+
+}  // namespace
+
+int ParseAndRun(CLI::App& app, const Commands& commands, int argc,
+                char** argv) {
+  const std::vector<std::string> args(argv + 1, argv + argc);
+  std::string command;
+  if (const auto unknown = UnknownName(app, args, &command)) {
+    PrintTopError(command, *unknown);
+    return kExitBadInput;
+  }
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::Success& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    const std::string cmd = ParsedCommand(app);
+    PrintTopError(cmd, std::string(e.what()) + "; see hsd " +
+                           (cmd.empty() ? "" : cmd + " ") + "--help");
+    return kExitBadInput;
+  }
   for (const auto& [sub, run] : commands.entries) {
-    if (sub->parsed()) return run();
+    if (!sub->parsed()) continue;
+    try {
+      return run();
+    } catch (const std::exception& e) {
+      PrintError(sub->get_name(), e.what());
+      return ExitCodeFor(e);
+    }
   }
   return kExitBadInput;
 }

@@ -16,7 +16,13 @@ struct Commands {
 };
 
 void RegisterCommands(CLI::App& app, Commands* commands);
-int RunSelected(const CLI::App& app, const Commands& commands);
+
+// Parses argv into app and runs the selected subcommand; returns the exit
+// code. Parse errors are printed in the tool's style, "hsd <command>:
+// error: ...", with a "did you mean" for an unknown subcommand or option
+// (exit code 2); an exception a command lets through is printed the same
+// way and mapped by ExitCodeFor.
+int ParseAndRun(CLI::App& app, const Commands& commands, int argc, char** argv);
 
 // Each subcommand file defines one of these.
 void AddSimulateCommand(CLI::App& app, Commands* commands);

@@ -29,6 +29,11 @@ int RunCompare(const CompareCliOptions& c) {
   std::vector<Parameters> sets;
   CompareOptions o;
   try {
+    OutputPlan plan;
+    plan.Input("--data", c.data);
+    for (const std::string& p : c.params) plan.Input("--params", p);
+    plan.Output("--out", c.out);
+    plan.Check();
     for (const std::string& p : c.params) sets.push_back(LoadParameters(p, {}));
     log = ReadLog(c.data, MakeLogReadOptions(c.columns, c.separator));
     o.segment_length = c.segment_length;
@@ -42,9 +47,9 @@ int RunCompare(const CompareCliOptions& c) {
   CompareResult result;
   try {
     result = Compare(log, sets, o);
-  } catch (const std::invalid_argument& e) {
+  } catch (const std::exception& e) {
     PrintError(kCmd, e.what());
-    return kExitBadInput;
+    return ExitCodeFor(e);
   }
   std::cout << "data: " << c.data << " (" << result.t.size() << " samples)\n"
             << "free-run: one simulation over the whole log on its u, from "
@@ -88,20 +93,18 @@ void AddCompareCommand(CLI::App& app, Commands* commands) {
                   "Parameter file (TOML) to compare; repeat for each set")
       ->required()
       ->check(CLI::ExistingFile);
-  sub->add_option("--column", o->columns,
-                  "Map a channel to a column of --data and its unit: "
-                  "CHANNEL=COLUMN[:UNIT] (repeatable)");
-  sub->add_option("--separator", o->separator,
-                  "Field separator of --data; default: detected");
+  AddLogFormatOptions(sub, &o->columns, &o->separator, "--data");
   sub->add_option("--out", o->out,
                   "Traces (CSV): t, the measured channels, then per set i "
                   "and mode x_p_free_i, ..., x_p_segments_i, ... (SI)");
   sub->add_option("--segment-length", o->segment_length,
                   "Length of a segment of the segment fit [s]")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
-  sub->add_option("--rtol", o->rtol, "Relative tolerance of CVODES")
-      ->capture_default_str();
+      ->check(PositiveNumber());
+  AddRtolOption(sub, &o->rtol, "the free runs and segments",
+                "tighter than identify's, since the free run integrates "
+                "over the whole log and its error accumulates");
+  sub->footer(ExitCodesHelp("a simulation failed (the table says which)"));
   commands->entries.emplace_back(sub, [o] { return RunCompare(*o); });
 }
 

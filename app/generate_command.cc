@@ -18,6 +18,7 @@
 #include "hsd/controller/rig_emulator.h"
 #include "hsd/model/atomic_file.h"
 #include "hsd/model/file_hash.h"
+#include "hsd/model/internal/text.h"
 #include "hsd/model/param_file.h"
 #include "hsd/model/signal_spec.h"
 
@@ -58,11 +59,7 @@ struct GenerateOptions {
 };
 
 // Numbers in messages: six significant digits, "1000" rather than "1e3".
-std::string Num(double v) {
-  std::ostringstream os;
-  os << std::setprecision(6) << v;
-  return os.str();
-}
+constexpr auto Num = internal::Sig6;  // hsd/model/internal/text.h
 
 bool ParseDouble(std::string_view text, double* value) {
   if (text.size() > 1 && text[0] == '+') text.remove_prefix(1);
@@ -139,9 +136,8 @@ void ApplySensorOptions(const GenerateOptions& o, SensorOptions* s) {
 // the program shown as "hsd" (the build folder is not part of how a log was
 // made), each argument quoted for a POSIX shell when it needs to be.
 std::string CommandLine() {
-  std::ifstream in("/proc/self/cmdline", std::ios::binary);
-  const std::string raw((std::istreambuf_iterator<char>(in)),
-                        std::istreambuf_iterator<char>());
+  const std::string raw =
+      internal::ReadFileText("/proc/self/cmdline", "command line");
   std::vector<std::string> args;
   std::string current;
   for (char c : raw) {
@@ -196,6 +192,11 @@ int RunGenerate(GenerateOptions o) {
   std::unique_ptr<SpecSignal> force;
   RigLogFormat format;
   try {
+    OutputPlan plan;
+    plan.Input("--params", o.params);
+    plan.Output("--out", o.out);
+    plan.Output("--out's sidecar", o.out + ".meta.json");
+    plan.Check();
     truth = LoadParameters(o.params, o.overrides);
     if (!(o.duration >= 0) || !std::isfinite(o.duration)) {
       throw std::invalid_argument("--duration must be a positive number of s");
@@ -429,12 +430,7 @@ void AddGenerateCommand(CLI::App& app, Commands* commands) {
       "quantisation, ADC range, dropped rows), and write the log CSV plus "
       "OUT.meta.json (command, truth file SHA-256, seed, sensor settings). "
       "The same command and seed give the same bytes.");
-  sub->add_option("--params", o->params,
-                  "Truth parameter file (TOML); default: the nominal set")
-      ->check(CLI::ExistingFile);
-  sub->add_option("--set", o->overrides,
-                  "Override one truth parameter, KEY=VALUE in SI units "
-                  "(repeatable)");
+  AddParamsOptions(sub, &o->params, &o->overrides, "Truth parameter file");
   sub->add_option("--excitation", o->excitation,
                   "Position reference x_ref [m], a signal spec or a sequence "
                   "(see below); it must stay within [margin, stroke - "
@@ -477,12 +473,10 @@ void AddGenerateCommand(CLI::App& app, Commands* commands) {
   sub->add_flag("--allow-end-stops", o->rig.allow_end_stops,
                 "Let the piston touch an end stop (the model's stiff "
                 "contact) instead of failing the run");
-  sub->add_option("--rtol", o->rig.simulator.rtol,
-                  "Relative tolerance of CVODES for the emulated plant (far "
-                  "below the simulator's 1e-6: the log stands for a real "
-                  "rig, so its integration error must be far below the "
-                  "sensor noise)")
-      ->capture_default_str();
+  AddRtolOption(sub, &o->rig.simulator.rtol, "the emulated plant",
+                "far below the simulator's 1e-6: the log stands for a real "
+                "rig, so its integration error must be far below the "
+                "sensor noise");
   std::string atol;
   for (const double a : o->rig.simulator.atol) {
     atol += (atol.empty() ? "" : ", ") + Num(a);
@@ -491,7 +485,7 @@ void AddGenerateCommand(CLI::App& app, Commands* commands) {
                   "Factor on the plant's absolute tolerances (" + atol +
                       " for x_p, v_p, p1, p2, x_s, v_s in SI units)")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(PositiveNumber());
   sub->add_option("--rate", o->rig.sensor.sample_rate,
                   "Logger sample rate [Hz]")
       ->capture_default_str();
@@ -532,8 +526,10 @@ void AddGenerateCommand(CLI::App& app, Commands* commands) {
                 "Write 1,5 for 1.5 (with --separator ';' or 'tab')");
   sub->add_option("--comment", o->comments,
                   "A '#' comment line at the top of the log (repeatable)");
-  sub->add_flag("--quiet", o->quiet, "No summary line on stderr");
+  AddQuietOption(sub, &o->quiet, "No summary line on stderr");
   sub->footer(
+      ExitCodesHelp("the emulated run failed (an end stop, a solver "
+                    "failure); no log written") +
       "\nThe log has the columns t,u,x_p,p1,p2 (then the --extra ones) in SI "
       "units\n(s, V, m, Pa, Pa; x_s m, v_p m/s, x_ref m, force N) unless "
       "--column says\notherwise, one row per logger sample; numbers carry as "

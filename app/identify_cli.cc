@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "cli_common.h"
 #include "hsd/identify/parameter_space.h"
 #include "hsd/identify/report.h"
 #include "hsd/model/file_hash.h"
@@ -12,12 +13,16 @@
 namespace hsd::app {
 namespace {
 
+// Latin hypercube starts beyond this are a typo, not a plan: each start is
+// a full fit.
+constexpr long long kMaxStarts = 10000;
+
 // --noise CHANNEL=SIGMA for the fitted channels.
 void ApplyNoise(const std::string& text, IdentifyOptions* o) {
   const std::size_t eq = text.find('=');
   if (eq == std::string::npos) {
-    throw std::invalid_argument("--noise '" + text +
-                                "' is not CHANNEL=SIGMA (e.g. p1=2e4)");
+    throw InputError("--noise '" + text +
+                     "' is not CHANNEL=SIGMA (e.g. p1=2e4)");
   }
   const std::string name = text.substr(0, eq);
   for (std::size_t i = 0; i < kFitChannels.size(); ++i) {
@@ -31,15 +36,15 @@ void ApplyNoise(const std::string& text, IdentifyOptions* o) {
     }
     if (used == 0 || used != text.size() - eq - 1 || !(v > 0) ||
         !std::isfinite(v)) {
-      throw std::invalid_argument("--noise '" + text +
-                                  "': the sigma must be a positive number in "
-                                  "SI units");
+      throw InputError("--noise '" + text +
+                       "': the sigma must be a positive number in "
+                       "SI units");
     }
     o->noise_sigma[i] = v;
     return;
   }
-  throw std::invalid_argument("--noise '" + text +
-                              "': the channel must be x_p, p1, p2 or x_s");
+  throw InputError("--noise '" + text +
+                   "': the channel must be x_p, p1, p2 or x_s");
 }
 
 }  // namespace
@@ -66,11 +71,11 @@ void AddFitOptions(CLI::App* sub, FitCliOptions* o) {
   sub->add_option("--segment-length", o->segment_length,
                   "Length of a shooting segment [s]")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(PositiveNumber());
   sub->add_option("--continuity-weight", o->continuity_weight,
                   "Weight of the continuity residuals at the segment joints")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(PositiveNumber());
   sub->add_option("--jacobian", o->jacobian,
                   "'sensitivity' (CVODES forward sensitivities) or 'numeric' "
                   "(Ceres central differences, the reference)")
@@ -84,26 +89,23 @@ void AddFitOptions(CLI::App* sub, FitCliOptions* o) {
   sub->add_option("--loss-scale", o->loss_scale,
                   "Scale of the robust loss, in noise standard deviations")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(PositiveNumber());
   sub->add_option("--starts", o->starts,
                   "Starts: the start file, then Latin hypercube points in "
                   "the bounds; the best fit is kept")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(WholeNumberIn(1, kMaxStarts));
   sub->add_option("--seed", o->seed, "Seed of the Latin hypercube")
       ->capture_default_str();
-  sub->add_option("--threads", o->threads,
-                  "Threads: parallel starts, or parallel segments for one "
-                  "start")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+  AddThreadsOption(sub, &o->threads,
+                   "parallel starts, or parallel segments for one start");
   sub->add_option("--max-iterations", o->max_iterations,
                   "Levenberg-Marquardt iteration limit")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
-  sub->add_option("--rtol", o->rtol,
-                  "Relative tolerance of the CVODES segment integrations")
-      ->capture_default_str();
+      ->check(WholeNumberIn(0, 1000000));
+  AddRtolOption(sub, &o->rtol, "the segment integrations",
+                "their error stays below the measurement noise and the "
+                "sensitivities are accurate enough for Levenberg-Marquardt");
 }
 
 IdentifyOptions MakeIdentifyOptions(const FitCliOptions& c) {
@@ -124,7 +126,7 @@ IdentifyOptions MakeIdentifyOptions(const FitCliOptions& c) {
   }
   o.free = free;
   if (o.free.empty()) {
-    throw std::invalid_argument("--fix leaves no parameter to fit");
+    throw InputError("--fix leaves no parameter to fit");
   }
   for (const std::string& b : c.bounds) o.bounds.push_back(ParseBound(b));
   for (const std::string& n : c.noise) ApplyNoise(n, &o);
@@ -142,7 +144,7 @@ IdentifyOptions MakeIdentifyOptions(const FitCliOptions& c) {
   o.max_iterations = c.max_iterations;
   o.rtol = c.rtol;
   std::string error;
-  if (!o.IsValid(&error)) throw std::invalid_argument(error);
+  if (!o.IsValid(&error)) throw InputError(error);
   return o;
 }
 

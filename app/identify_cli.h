@@ -26,7 +26,7 @@ struct FitCliOptions {
   double loss_scale = IdentifyOptions().loss_scale;
   int starts = 1;
   std::uint64_t seed = 1;
-  int threads = 1;
+  int threads = 1;  // AddFitOptions makes it DefaultThreads()
   int max_iterations = IdentifyOptions().max_iterations;
   double rtol = IdentifyOptions().rtol;
 };

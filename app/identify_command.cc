@@ -32,6 +32,12 @@ int RunIdentify(const IdentifyCliOptions& c) {
   Log log;
   IdentifyOptions o;
   try {
+    OutputPlan plan;
+    plan.Input("--params", c.params);
+    plan.Input("--data", c.data);
+    plan.Output("--out", c.out);
+    plan.Output("--report", c.report);
+    plan.Check();
     start = LoadParameters(c.params, c.overrides);
     log = ReadLog(c.data, MakeLogReadOptions(c.columns, c.separator));
     o = MakeIdentifyOptions(c.fit);
@@ -48,12 +54,9 @@ int RunIdentify(const IdentifyCliOptions& c) {
   IdentifySummary summary;
   try {
     summary = Identify(start, log, o);
-  } catch (const std::invalid_argument& e) {
-    PrintError(kCmd, e.what());
-    return kExitBadInput;
   } catch (const std::exception& e) {
     PrintError(kCmd, e.what());
-    return kExitRunFailed;
+    return ExitCodeFor(e);
   }
   if (!c.quiet) std::cerr << summary.BriefReport();
   if (!summary.ok()) {
@@ -88,29 +91,23 @@ void AddIdentifyCommand(CLI::App& app, Commands* commands) {
       "x_s when logged), each segment's start state estimated, the Jacobian "
       "from CVODES forward sensitivities. Writes a complete parameter file "
       "with an [identification] table.");
-  sub->add_option("--params", o->params,
-                  "Start parameter file (TOML); default: the nominal set")
-      ->check(CLI::ExistingFile);
-  sub->add_option("--set", o->overrides,
-                  "Override one start parameter, KEY=VALUE in SI units "
-                  "(repeatable)");
+  AddParamsOptions(sub, &o->params, &o->overrides, "Start parameter file");
   sub->add_option("--data", o->data,
                   "Rig log (CSV) with t, u, x_p, p1, p2 (x_s, v_p, force used "
                   "when present)")
       ->required();
-  sub->add_option("--column", o->columns,
-                  "Map a channel to a column of --data and its unit: "
-                  "CHANNEL=COLUMN[:UNIT], e.g. x_p=pos:mm (repeatable)");
-  sub->add_option("--separator", o->separator,
-                  "Field separator of --data; default: detected");
+  AddLogFormatOptions(sub, &o->columns, &o->separator, "--data");
   sub->add_option("--out", o->out, "Calibrated parameter file (TOML)")
       ->required();
   sub->add_option("--report", o->report,
                   "Report (JSON): estimates, correlation matrix, residual "
                   "statistics, fit %, multistart spread");
   AddFitOptions(sub, &o->fit);
-  sub->add_flag("--quiet", o->quiet,
-                "No per-iteration progress and no summary on stderr");
+  AddQuietOption(sub, &o->quiet,
+                 "No per-iteration progress and no summary on stderr");
+  sub->footer(ExitCodesHelp(
+      "the fit or a simulation failed (also when the iteration limit is "
+      "reached: exit 0 with a warning); nothing is written"));
   commands->entries.emplace_back(sub, [o] { return RunIdentify(*o); });
 }
 

@@ -17,6 +17,10 @@ struct ParamsOptions {
 
 int RunParams(const ParamsOptions& o) {
   try {
+    OutputPlan plan;
+    plan.Input("--check", o.check);
+    plan.Output("--write", o.write);
+    plan.Check();
     if (!o.check.empty()) {
       LoadParameters(o.check, {});
       std::cout << o.check << ": ok\n";
@@ -33,7 +37,7 @@ int RunParams(const ParamsOptions& o) {
     return kExitOk;
   } catch (const std::exception& e) {
     PrintError("params", e.what());
-    return kExitBadInput;
+    return ExitCodeFor(e);
   }
 }
 
@@ -51,7 +55,8 @@ void AddParamsCommand(CLI::App& app, Commands* commands) {
                   "Write the nominal parameter set to this TOML file");
   sub->add_flag("--markdown", opts->markdown,
                 "Print the reference as a Markdown table");
-  sub->footer("\nParameters (TOML key, unit, default, range):\n" +
+  sub->footer(ExitCodesHelp("the file could not be written") +
+              "\nParameters (TOML key, unit, default, range):\n" +
               ParameterHelpText());
   commands->entries.emplace_back(sub, [opts] { return RunParams(*opts); });
 }

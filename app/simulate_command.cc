@@ -44,16 +44,20 @@ int RunSimulate(const SimulateOptions& o) {
   std::vector<double> times;
   Parameters params;
   try {
+    OutputPlan plan;
+    plan.Input("--params", o.params);
+    plan.Input("--input", o.input);
+    plan.Output("--out", o.out);
+    plan.Check();
     params = LoadParameters(o.params, o.overrides);
     if (!(o.rate > 0) || !std::isfinite(o.rate)) {
-      throw std::invalid_argument("--rate must be a positive number of Hz");
+      throw InputError("--rate must be a positive number of Hz");
     }
     if (!(o.duration >= 0) || !std::isfinite(o.duration)) {
-      throw std::invalid_argument("--duration must be a positive number of s");
+      throw InputError("--duration must be a positive number of s");
     }
     if (o.input.empty() == o.signal.empty()) {
-      throw std::invalid_argument(
-          "give exactly one of --input FILE or --signal SPEC");
+      throw InputError("give exactly one of --input FILE or --signal SPEC");
     }
     if (!o.input.empty()) {
       LogReadOptions log_options = MakeLogReadOptions(o.columns, o.separator);
@@ -75,7 +79,7 @@ int RunSimulate(const SimulateOptions& o) {
       }
     } else {
       if (!o.columns.empty()) {
-        throw std::invalid_argument("--column applies to --input only");
+        throw InputError("--column applies to --input only");
       }
       SignalContext context;
       context.duration = o.duration > 0 ? o.duration : 1.0;
@@ -86,7 +90,7 @@ int RunSimulate(const SimulateOptions& o) {
     if (!sim_options.IsValid(&error)) throw std::invalid_argument(error);
   } catch (const std::exception& e) {
     PrintError(cmd, e.what());
-    return kExitBadInput;
+    return ExitCodeFor(e);
   }
 
   if (times.empty()) times = UniformTimes(t0, t_end, 1.0 / o.rate);
@@ -125,36 +129,29 @@ void AddSimulateCommand(CLI::App& app, Commands* commands) {
       "Simulate the drive open loop under a coil voltage from a log "
       "(--input, held constant between samples) or a built-in signal "
       "(--signal), and write the states as CSV.");
-  sub->add_option("--params", o->params,
-                  "Parameter file (TOML); default: the nominal set");
-  sub->add_option("--set", o->overrides,
-                  "Override one parameter, KEY=VALUE in SI units (repeatable)");
+  AddParamsOptions(sub, &o->params, &o->overrides, "Parameter file");
   sub->add_option("--input", o->input,
                   "Input log (CSV) with columns t [s] and u [V] (optional "
                   "force [N]); u is held constant between samples");
-  sub->add_option("--column", o->columns,
-                  "Map a channel to a column of --input and its unit: "
-                  "CHANNEL=COLUMN[:UNIT], e.g. t=time:ms (repeatable)");
-  sub->add_option("--separator", o->separator,
-                  "Field separator of --input; default: detected from the "
-                  "header (',', ';' or tab)");
+  AddLogFormatOptions(sub, &o->columns, &o->separator, "--input");
   sub->add_option("--signal", o->signal,
                   "Built-in coil voltage [V] instead of --input, "
                   "NAME[:key=value,...]; see the signal list below");
   sub->add_option("--duration", o->duration,
                   "Run length [s]; default: the span of --input, or 1 s")
-      ->check(CLI::NonNegativeNumber);
+      ->check(NonNegativeNumber());
   sub->add_option("--rate", o->rate,
                   "Output sample rate [Hz]; default 1000 with --signal, one "
                   "row per input sample with --input")
-      ->check(CLI::PositiveNumber);
-  sub->add_option("--rtol", o->rtol, "Relative tolerance of CVODES")
-      ->capture_default_str();
+      ->check(PositiveNumber());
+  AddRtolOption(sub, &o->rtol, "the open-loop run",
+                "one trajectory to read or plot, its integration error far "
+                "below what a sensor resolves");
   sub->add_option("--atol-scale", o->atol_scale,
                   "Factor on the default absolute tolerances (1e-8 m, "
                   "1e-5 m/s, 100 Pa, 100 Pa, 1e-9 m, 1e-6 m/s)")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(PositiveNumber());
   sub->add_option("--end-stops", o->end_stops,
                   "End stops: 'contact' (stiff spring-damper, default) or "
                   "'error' (stop the run when x_p reaches 0 or L)")
@@ -163,8 +160,10 @@ void AddSimulateCommand(CLI::App& app, Commands* commands) {
                   "Output CSV: t,u,x_p,v_p,a_p,p1,p2,x_s,v_s in SI units "
                   "(s, V, m, m/s, m/s^2, Pa, Pa, m, m/s)")
       ->required();
-  sub->add_flag("--quiet", o->quiet, "No summary line on stderr");
-  sub->footer("\nBuilt-in signals (--signal):\n" + SignalSpecHelp());
+  AddQuietOption(sub, &o->quiet, "No summary line on stderr");
+  sub->footer(ExitCodesHelp("the solver failed, or the piston reached an "
+                            "end stop under --end-stops error") +
+              "\nBuilt-in signals (--signal):\n" + SignalSpecHelp());
   commands->entries.emplace_back(sub, [o, sub] {
     o->rate_given = sub->count("--rate") > 0;
     return RunSimulate(*o);

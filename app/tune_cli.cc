@@ -50,15 +50,13 @@ void AddTunerOptions(CLI::App* sub, TunerCliOptions* o,
                   "Time limit of the local stage [s]")
       ->capture_default_str();
   if (!thread_flag.empty()) {
-    sub->add_option(thread_flag, o->threads,
-                    "Threads simulating the masses of a candidate in "
-                    "parallel; 0: one per hardware thread")
-        ->capture_default_str();
+    AddThreadsOption(sub, &o->threads,
+                     "simulating the masses of a candidate in parallel");
   }
   if (!rtol_flag.empty()) {
-    sub->add_option(rtol_flag, o->rtol,
-                    "Relative tolerance of CVODES in the closed loops")
-        ->capture_default_str();
+    AddRtolOption(sub, &o->rtol, "the closed loops",
+                  "the tuner simulates thousands of candidates, and the "
+                  "figures it ranks them by do not move at this tolerance");
   }
 }
 

@@ -30,6 +30,11 @@ int RunTune(const TuneOptions& o) {
   TunerOptions options;
   GainsRecord record;
   try {
+    OutputPlan plan;
+    plan.Input("--params", o.params);
+    plan.Input("--requirements", o.tuner.requirements);
+    plan.Output("--out", o.out);
+    plan.Check();
     model = LoadParameters(o.params, o.overrides);
     MakeTunerSetup(o.tuner, &requirements, &options);
     record.model_file = o.params;
@@ -50,7 +55,7 @@ int RunTune(const TuneOptions& o) {
     summary = Tune(model, requirements, options);
   } catch (const std::exception& e) {
     PrintError(kCmd, e.what());
-    return kExitBadInput;
+    return ExitCodeFor(e);
   }
   std::cerr << summary.BriefReport() << "\n";
   if (!summary.ok()) {
@@ -97,18 +102,14 @@ void AddTuneCommand(CLI::App& app, Commands* commands) {
       "on the reference set, with penalties for missed requirements; gains "
       "whose linear closed loop is not Hurwitz are rejected without "
       "simulating. Progress goes to stderr.");
-  sub->add_option("--params", o->params,
-                  "Model parameter file (TOML); default: the nominal set")
-      ->check(CLI::ExistingFile);
-  sub->add_option("--set", o->overrides,
-                  "Override one parameter, KEY=VALUE in SI units (repeatable)");
+  AddParamsOptions(sub, &o->params, &o->overrides, "Model parameter file");
   sub->add_option("--out", o->out, "Gains file to write (gains.toml)")
       ->required();
   AddTunerOptions(sub, &o->tuner);
-  sub->add_flag("--quiet", o->quiet, "No progress lines on stderr");
+  AddQuietOption(sub, &o->quiet, "No progress lines on stderr");
   sub->footer(RequirementsHelp() +
-              "\nExit codes: 0 ok, 1 no usable design or the best misses the "
-              "requirements (the file is written then), 2 bad input.\n");
+              ExitCodesHelp("no usable design, or the best misses the "
+                            "requirements (the file is written then)"));
   commands->entries.emplace_back(sub, [o] { return RunTune(*o); });
 }
 

@@ -89,6 +89,14 @@ int RunVerify(const VerifyOptions& o) {
   SimulatorOptions sim;
   sim.rtol = o.rtol;
   try {
+    OutputPlan plan;
+    plan.Input("--plant", o.plant);
+    for (const std::string& m : o.models) plan.Input("--model", m);
+    for (const std::string& g : o.gains) plan.Input("--gains", g);
+    plan.Input("--requirements", o.requirements);
+    plan.Output("--out", o.out);
+    plan.Output("--report", o.report);
+    plan.Check();
     plant = LoadParameters(o.plant, {});
     if (!o.requirements.empty()) {
       requirements = LoadRequirementsFile(o.requirements);
@@ -205,7 +213,7 @@ int RunVerify(const VerifyOptions& o) {
                                 *signals[r], vo);
         } catch (const std::exception& e) {
           PrintError(kCmd, e.what());
-          return kExitBadInput;
+          return ExitCodeFor(e);
         }
         if (!run.simulation.ok()) {
           failed = true;
@@ -402,9 +410,10 @@ void AddVerifyCommand(CLI::App& app, Commands* commands) {
   sub->add_option("--duration", o->duration,
                   "Run length [s]; default: the requirements' duration, or "
                   "1 s")
-      ->check(CLI::NonNegativeNumber);
-  sub->add_option("--rtol", o->rtol, "Relative tolerance of CVODES")
-      ->capture_default_str();
+      ->check(NonNegativeNumber());
+  AddRtolOption(sub, &o->rtol, "the closed loops",
+                "the tolerance hsd tune scores designs at, so the figures "
+                "verify what was tuned");
   sub->add_option("--out", o->out,
                   "Closed-loop traces (CSV: t,x_ref,u,x_p,v_p,a_p,p1,p2,x_s,"
                   "v_s,force, SI); with several runs one file each, named "
@@ -414,11 +423,12 @@ void AddVerifyCommand(CLI::App& app, Commands* commands) {
   sub->add_flag("--allow-unstable", o->allow_unstable,
                 "Simulate gains whose linear closed loop is not Hurwitz "
                 "(otherwise an error, exit code 2) with a warning");
-  sub->add_flag("--quiet", o->quiet, "No file list on stderr");
+  AddQuietOption(sub, &o->quiet, "No file list on stderr");
   sub->footer(
-      "\nExit codes: 0 ok, 1 a run failed or a requirement was missed, 2 bad "
-      "input (including gains that are not Hurwitz without "
-      "--allow-unstable).\n\n"
+      ExitCodesHelp("a run failed or a requirement was missed; gains that "
+                    "are not Hurwitz without --allow-unstable are bad input "
+                    "(2)") +
+      "\n"
       "Identified against nominal gains on the true plant (one column each):\n"
       "  hsd tune --params datasets/nominal.toml --out nominal_gains.toml\n"
       "  hsd tune --params identified.toml --out identified_gains.toml\n"

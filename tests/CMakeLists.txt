@@ -1,8 +1,12 @@
 include(GoogleTest)
 file(GLOB HSD_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
-add_executable(hsd_tests ${HSD_TEST_SOURCES} test_util.cc)
-target_include_directories(hsd_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(hsd_tests PRIVATE hsd_model GTest::gtest GTest::gtest_main)
+# cli_common.cc: the exit-code mapping and option helpers are unit-tested.
+add_executable(hsd_tests ${HSD_TEST_SOURCES} test_util.cc
+                         ${PROJECT_SOURCE_DIR}/app/cli_common.cc)
+target_include_directories(hsd_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+                                             ${PROJECT_SOURCE_DIR}/app)
+target_link_libraries(hsd_tests PRIVATE hsd_model CLI11::CLI11 GTest::gtest
+                                        GTest::gtest_main)
 foreach(lib hsd_controller hsd_identify)
   if(TARGET ${lib})
     target_link_libraries(hsd_tests PRIVATE ${lib})

@@ -218,20 +218,7 @@ void AppendStage(std::string* out, const std::string& prefix,
 }  // namespace
 
 LinearizingGains LoadGainsFile(const std::string& path, GainsFileInfo* info) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) {
-    throw ParamFileError(path, 0, 0, "",
-                         "cannot read gains file: it is a folder");
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    throw ParamFileError(
-        path, 0, 0, "",
-        std::string("cannot open gains file: ") + std::strerror(errno));
-  }
-  std::ostringstream os;
-  os << in.rdbuf();
-  return ParseGainsToml(os.str(), path, info);
+  return ParseGainsToml(internal::ReadFileText(path, "gains"), path, info);
 }
 
 LinearizingGains ParseGainsToml(std::string_view text,

@@ -350,23 +350,8 @@ std::vector<double> DesignMasses(const Requirements& requirements,
 }
 
 Requirements LoadRequirementsFile(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) {
-    throw ParamFileError(path, 0, 0, "",
-                         "cannot read requirements file: it is a folder");
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    throw ParamFileError(
-        path, 0, 0, "",
-        std::string("cannot open requirements file: ") + std::strerror(errno));
-  }
-  std::ostringstream os;
-  os << in.rdbuf();
-  if (in.bad()) {
-    throw ParamFileError(path, 0, 0, "", "cannot read requirements file");
-  }
-  return ParseRequirementsToml(os.str(), path);
+  return ParseRequirementsToml(internal::ReadFileText(path, "requirements"),
+                               path);
 }
 
 Requirements ParseRequirementsToml(std::string_view text,

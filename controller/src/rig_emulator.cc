@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "hsd/controller/pid.h"
+#include "hsd/model/internal/text.h"
 
 namespace hsd {
 namespace {
@@ -18,11 +19,7 @@ constexpr std::uint64_t kDropStream = 100;
 
 // Numbers in messages: six significant digits, "0.005" rather than
 // "5e-3".
-std::string Num(double v) {
-  std::ostringstream os;
-  os << std::setprecision(6) << v;
-  return os.str();
-}
+constexpr auto Num = internal::Sig6;  // hsd/model/internal/text.h
 
 std::string Percent(double fraction) {
   std::ostringstream os;

@@ -7,16 +7,14 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "hsd/model/internal/text.h"
+
 namespace hsd {
 namespace {
 
 // Numbers in messages: six significant digits, "0.005" rather than
 // "5e-3".
-std::string Num(double v) {
-  std::ostringstream os;
-  os << std::setprecision(6) << v;
-  return os.str();
-}
+constexpr auto Num = internal::Sig6;  // hsd/model/internal/text.h
 
 }  // namespace
 

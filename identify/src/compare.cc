@@ -8,15 +8,12 @@
 #include <stdexcept>
 
 #include "hsd/identify/identify.h"
+#include "hsd/model/internal/text.h"
 
 namespace hsd {
 namespace {
 
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
+constexpr auto Num = internal::Sig6;  // hsd/model/internal/text.h
 
 // Index into the trace row of a measured channel.
 int TraceIndex(Channel c) {

@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "analysis.h"
+#include "hsd/model/internal/text.h"
 #include "hsd/model/param_file.h"
 
 namespace hsd {
@@ -33,11 +34,7 @@ double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
 }
 
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
+constexpr auto Num = internal::Sig6;  // hsd/model/internal/text.h
 
 // One line per iteration to options.progress, serialised across the
 // threads of a multistart.

@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "hsd/model/drive_model.h"
+#include "hsd/model/internal/text.h"
 #include "hsd/model/sundials_raii.h"
 
 namespace hsd::internal_identify {
@@ -18,11 +19,7 @@ namespace {
 constexpr int kChunk = 8;
 using Jet = ceres::Jet<double, kChunk>;
 
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
+constexpr auto Num = internal::Sig9;  // hsd/model/internal/text.h
 
 // In-place LU with partial pivoting of the column-major 4 x 4 matrix d;
 // false when it is singular.

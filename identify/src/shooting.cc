@@ -13,6 +13,7 @@
 
 #include "hsd/identify/identify.h"
 #include "hsd/model/drive_model.h"
+#include "hsd/model/internal/text.h"
 #include "segment_cost.h"
 #include "segment_integrator.h"
 
@@ -22,11 +23,7 @@ using internal_identify::kNumHydraulic;
 
 namespace {
 
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
+constexpr auto Num = internal::Sig6;  // hsd/model/internal/text.h
 
 double Median(std::vector<double> v) {
   if (v.empty()) return 0;

@@ -21,6 +21,8 @@
 #pragma GCC diagnostic ignored "-Wstringop-truncation"
 #endif
 #include <libfccp/csv.h>
+
+#include "hsd/model/internal/text.h"
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
 #endif
@@ -73,27 +75,6 @@ std::string_view Trim(std::string_view s) {
   return s;
 }
 
-char Lower(char c) {
-  return static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-}
-
-// Levenshtein distance, ignoring case: "P1" is as close to "p1" as it gets.
-std::size_t EditDistance(std::string_view a, std::string_view b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diagonal = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      const std::size_t cost = Lower(a[i - 1]) == Lower(b[j - 1]) ? 0 : 1;
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + cost});
-      diagonal = up;
-    }
-  }
-  return row[b.size()];
-}
-
 // The candidate closest to name, or "" when none is close enough to be a
 // plausible typo. A candidate that starts with the name followed by a
 // non-name character ("x_p [mm]" for "x_p") counts as close too.
@@ -102,27 +83,20 @@ std::string Closest(std::string_view name,
   // One-letter names ("t", "u") are a typo away from any one-letter column.
   const std::size_t limit =
       name.size() < 2 ? 0 : std::max<std::size_t>(1, name.size() / 3);
-  std::string_view best;
-  std::size_t best_d = std::numeric_limits<std::size_t>::max();
-  for (std::string_view c : candidates) {
-    std::size_t d;
-    if (c.size() > name.size() &&
-        EditDistance(c.substr(0, name.size()), name) == 0 &&
-        !std::isalnum(static_cast<unsigned char>(c[name.size()])) &&
-        c[name.size()] != '_') {
-      d = 0;
-    } else if (c.size() > name.size() + limit ||
-               name.size() > c.size() + limit) {
-      continue;  // also keeps the distance cheap for huge header fields
-    } else {
-      d = EditDistance(name, c);
+  const auto distance = [limit](std::string_view n, std::string_view c) {
+    if (c.size() > n.size() &&
+        internal::EditDistance(c.substr(0, n.size()), n) == 0 &&
+        !std::isalnum(static_cast<unsigned char>(c[n.size()])) &&
+        c[n.size()] != '_') {
+      return std::size_t{0};
     }
-    if (d <= limit && d < best_d) {
-      best_d = d;
-      best = c;
+    if (c.size() > n.size() + limit || n.size() > c.size() + limit) {
+      // Out of reach; also keeps the distance cheap for huge header fields.
+      return std::numeric_limits<std::size_t>::max();
     }
-  }
-  return std::string(best);
+    return internal::EditDistance(n, c);
+  };
+  return internal::ClosestName(name, candidates, limit, distance);
 }
 
 // What a field holds.
@@ -599,10 +573,9 @@ void ColumnMap::Add(std::string_view mapping) {
     std::vector<std::string_view> known;
     for (const ChannelSpec& s : kChannels) known.push_back(s.name);
     const std::string hint = Closest(name, known);
-    throw std::invalid_argument(
-        where + "unknown channel " + Quoted(name) +
-        (hint.empty() ? "" : " (did you mean '" + hint + "'?)") +
-        "; known channels: " + KnownChannels());
+    throw std::invalid_argument(where + "unknown channel " + Quoted(name) +
+                                internal::DidYouMean(hint) +
+                                "; known channels: " + KnownChannels());
   }
   const ChannelSpec& spec = Spec(*channel);
   Entry& entry = entries_[Index(*channel)];
@@ -713,7 +686,7 @@ const std::vector<double>& Log::get(Channel c) const {
 
 LogError::LogError(std::string path, int line, std::string column,
                    std::string reason)
-    : std::runtime_error(
+    : InputError(
           path + (line > 0 ? ":" + std::to_string(line) : std::string()) +
           ": " +
           (column.empty() ? std::string() : "column " + Quoted(column) + ": ") +

@@ -250,27 +250,6 @@ class Loader {
   std::array<bool, kNumParams> given_{};
 };
 
-std::string ReadWholeFile(const std::string& path) {
-  std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(
-      std::fopen(path.c_str(), "rb"), &std::fclose);
-  if (!f) {
-    throw ParamFileError(
-        path, 0, 0, "",
-        std::string("cannot open parameter file: ") + std::strerror(errno));
-  }
-  std::string text;
-  char buf[1 << 14];
-  std::size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, f.get())) > 0) text.append(buf, n);
-  if (std::ferror(f.get())) {
-    // fopen succeeds on a folder; the read fails with EISDIR.
-    throw ParamFileError(
-        path, 0, 0, "",
-        std::string("cannot read parameter file: ") + std::strerror(errno));
-  }
-  return text;
-}
-
 // Number text for TOML: FormatNumber, made a float literal where it would
 // read as an integer ("100" -> "100.0"), so -0 keeps its sign and large
 // integral values are not held to the 64-bit integer range.
@@ -348,10 +327,9 @@ bool IsReservedTable(std::string_view name) {
 
 ParamFileError::ParamFileError(std::string file, int line, int column,
                                std::string key, std::string detail)
-    : std::invalid_argument(
-          file + (line > 0 ? ":" + std::to_string(line) : "") +
-          (line > 0 && column > 0 ? ":" + std::to_string(column) : "") + ": " +
-          detail),
+    : InputError(file + (line > 0 ? ":" + std::to_string(line) : "") +
+                 (line > 0 && column > 0 ? ":" + std::to_string(column) : "") +
+                 ": " + detail),
       file_(std::move(file)),
       line_(line),
       column_(column),
@@ -383,7 +361,7 @@ std::string FormatNumber(double v) {
 }
 
 Parameters LoadParameterFile(const std::string& path) {
-  return ParseParameterToml(ReadWholeFile(path), path);
+  return ParseParameterToml(internal::ReadFileText(path, "parameter"), path);
 }
 
 Parameters ParseParameterToml(std::string_view text,

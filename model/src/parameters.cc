@@ -8,6 +8,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "hsd/model/internal/text.h"
+
 namespace hsd {
 namespace {
 
@@ -158,22 +160,6 @@ std::string FormatBound(double v) {
 
 }  // namespace
 
-std::size_t EditDistance(std::string_view a, std::string_view b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diag = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min(
-          {row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diag = up;
-    }
-  }
-  return row[b.size()];
-}
-
 std::span<const ParamSpec> ParameterTable() { return kParameterTable; }
 
 const ParamSpec& Spec(Param p) { return kParameterTable[Index(p)]; }
@@ -186,23 +172,20 @@ const ParamSpec* FindSpec(std::string_view key) {
 }
 
 std::string SuggestKey(std::string_view key) {
-  std::string best;
-  std::size_t best_d = std::numeric_limits<std::size_t>::max();
-  for (const ParamSpec& s : kParameterTable) {
-    std::size_t d = EditDistance(key, s.key);
-    // A key given without its section ("bulk_modulus") is close too.
-    const std::string_view name = s.key.substr(s.key.find('.') + 1);
-    const std::string_view key_name = key.find('.') == std::string_view::npos
-                                          ? key
-                                          : key.substr(key.find('.') + 1);
-    d = std::min(d, EditDistance(key_name, name) + (key_name == key ? 0 : 1));
-    if (d < best_d) {
-      best_d = d;
-      best = std::string(s.key);
-    }
-  }
-  const std::size_t limit = std::max<std::size_t>(2, key.size() / 3);
-  return best_d <= limit ? best : std::string();
+  std::vector<std::string_view> keys;
+  for (const ParamSpec& s : kParameterTable) keys.push_back(s.key);
+  // A key given without its section ("bulk_modulus") is close too.
+  const auto distance = [](std::string_view given, std::string_view k) {
+    const std::string_view name = k.substr(k.find('.') + 1);
+    const std::string_view given_name =
+        given.find('.') == std::string_view::npos
+            ? given
+            : given.substr(given.find('.') + 1);
+    return std::min(internal::EditDistance(given, k),
+                    internal::EditDistance(given_name, name) +
+                        (given_name == given ? 0 : 1));
+  };
+  return internal::ClosestName(key, keys, internal::TypoLimit(key), distance);
 }
 
 std::string RangeText(const ParamSpec& s) {

@@ -15,6 +15,8 @@
 #include <system_error>
 #include <vector>
 
+#include "hsd/model/input_error.h"
+#include "hsd/model/internal/text.h"
 #include "hsd/model/parameters.h"  // Bound
 
 namespace hsd {
@@ -143,7 +145,7 @@ class BuildInput {
   }
 
   [[noreturn]] void Fail(const std::string& what) const {
-    throw std::invalid_argument(Prefix(spec_) + what);
+    throw InputError(Prefix(spec_) + what);
   }
 
  private:
@@ -929,26 +931,6 @@ bool ParseNumber(std::string_view text, double* value) {
   return result.ec == std::errc() && result.ptr == end && std::isfinite(*value);
 }
 
-// Optimal string alignment distance (Levenshtein plus adjacent
-// transpositions), so "stpe" is one edit from "step".
-std::size_t EditDistance(std::string_view a, std::string_view b) {
-  std::vector<std::vector<std::size_t>> d(
-      a.size() + 1, std::vector<std::size_t>(b.size() + 1));
-  for (std::size_t i = 0; i <= a.size(); ++i) d[i][0] = i;
-  for (std::size_t j = 0; j <= b.size(); ++j) d[0][j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t cost = a[i - 1] == b[j - 1] ? 0 : 1;
-      d[i][j] =
-          std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + cost});
-      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) {
-        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
-      }
-    }
-  }
-  return d[a.size()][b.size()];
-}
-
 // The known name the user probably meant, or "" when none is close: the
 // only name that starts with what was given (an abbreviation), else the
 // nearest name within max(2, length / 3) edits. Case is ignored.
@@ -963,17 +945,7 @@ std::string Suggest(std::string_view given,
     if (!lower.empty() && name.starts_with(lower)) prefixed.push_back(name);
   }
   if (prefixed.size() == 1) return std::string(prefixed.front());
-  std::string best;
-  std::size_t best_distance = std::numeric_limits<std::size_t>::max();
-  for (std::string_view name : known) {
-    const std::size_t d = EditDistance(lower, name);
-    if (d < best_distance) {
-      best_distance = d;
-      best = std::string(name);
-    }
-  }
-  const std::size_t limit = std::max<std::size_t>(2, given.size() / 3);
-  return best_distance <= limit ? best : std::string();
+  return internal::ClosestName(lower, known);
 }
 
 std::string Join(const std::vector<std::string_view>& names) {
@@ -1092,8 +1064,8 @@ std::unique_ptr<SpecSignal> ParseOne(std::string_view spec,
   const std::size_t colon = spec.find(':');
   const std::string_view name = Trim(spec.substr(0, colon));
   if (name.empty()) {
-    throw std::invalid_argument(
-        Prefix(spec) + "no signal name; known signals: " + Join(SignalNames()));
+    throw InputError(Prefix(spec) +
+                     "no signal name; known signals: " + Join(SignalNames()));
   }
   const SignalDoc* doc = nullptr;
   for (const SignalDoc& d : kSignalTable) {
@@ -1104,8 +1076,7 @@ std::unique_ptr<SpecSignal> ParseOne(std::string_view spec,
         Prefix(spec) + "unknown signal '" + std::string(name) + "'";
     const std::string hint = Suggest(name, SignalNames());
     if (!hint.empty()) msg += " (did you mean '" + hint + "'?)";
-    throw std::invalid_argument(msg +
-                                "; known signals: " + Join(SignalNames()));
+    throw InputError(msg + "; known signals: " + Join(SignalNames()));
   }
   const std::string signal = "signal '" + std::string(doc->name) + "'";
 
@@ -1200,7 +1171,7 @@ struct Segment {
 // the last must have a length.
 std::vector<Segment> SplitSequence(std::string_view spec) {
   const auto fail = [spec](const std::string& what) {
-    throw std::invalid_argument(Prefix(spec) + what);
+    throw InputError(Prefix(spec) + what);
   };
   std::vector<std::string_view> parts;
   std::size_t from = 0;
@@ -1245,7 +1216,7 @@ std::vector<Segment> SplitSequence(std::string_view spec) {
 std::unique_ptr<SpecSignal> ParseSequence(std::string_view spec,
                                           const SignalContext& context) {
   const auto fail = [spec](const std::string& what) {
-    throw std::invalid_argument(Prefix(spec) + what);
+    throw InputError(Prefix(spec) + what);
   };
   const double duration = context.duration;
   if (!(duration > 0) || !std::isfinite(duration)) {

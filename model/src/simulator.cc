@@ -8,6 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "hsd/model/internal/text.h"
 #include "hsd/model/spool.h"
 #include "hsd/model/sundials_raii.h"
 
@@ -16,11 +17,7 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
+constexpr auto Num = internal::Sig9;  // hsd/model/internal/text.h
 
 // The piston positions at which a chamber volume, V1 = V01 + A1 x_p or
 // V2 = V02 + A2 (L - x_p), reaches zero. Beyond them the model means

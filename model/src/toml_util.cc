@@ -8,21 +8,6 @@
 
 namespace hsd::internal {
 
-std::string ClosestName(std::string_view name,
-                        const std::vector<std::string_view>& candidates) {
-  std::string_view best;
-  std::size_t best_d = std::numeric_limits<std::size_t>::max();
-  for (std::string_view c : candidates) {
-    const std::size_t d = EditDistance(name, c);
-    if (d < best_d) {
-      best_d = d;
-      best = c;
-    }
-  }
-  const std::size_t limit = std::max<std::size_t>(2, name.size() / 3);
-  return best_d <= limit ? std::string(best) : std::string();
-}
-
 std::string TypeName(toml::node_type t) {
   switch (t) {
     case toml::node_type::table:

@@ -16,6 +16,7 @@
 #include <string_view>
 #include <vector>
 
+#include "hsd/model/input_error.h"
 #include "hsd/model/units.h"
 
 namespace hsd {
@@ -153,7 +154,7 @@ struct Log {
 // A problem with a log file. what() is "FILE:LINE: column 'NAME': REASON",
 // without the line when the problem has none (the file cannot be opened) and
 // without the column when it concerns no single column.
-class LogError : public std::runtime_error {
+class LogError : public InputError {
  public:
   LogError(std::string path, int line, std::string column, std::string reason);
 

@@ -11,6 +11,7 @@
 #include <string>
 #include <string_view>
 
+#include "hsd/model/input_error.h"
 #include "hsd/model/parameters.h"
 
 namespace hsd {
@@ -27,7 +28,7 @@ bool IsReservedTable(std::string_view name);
 // full message, "file:line:column: detail", "file:line: detail" or
 // "file: detail" depending on what is known; the parts are kept so callers
 // (the CLI, tests) need not parse the message.
-class ParamFileError : public std::invalid_argument {
+class ParamFileError : public InputError {
  public:
   ParamFileError(std::string file, int line, int column, std::string key,
                  std::string detail);

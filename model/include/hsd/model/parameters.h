@@ -91,8 +91,6 @@ std::span<const ParamSpec> ParameterTable();
 const ParamSpec& Spec(Param p);
 // nullptr when no parameter has this key.
 const ParamSpec* FindSpec(std::string_view key);
-// Levenshtein distance between two strings, for "did you mean" hints.
-std::size_t EditDistance(std::string_view a, std::string_view b);
 // The closest known key by edit distance (for "did you mean"), or "" when
 // nothing is close.
 std::string SuggestKey(std::string_view key);

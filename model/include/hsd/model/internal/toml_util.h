@@ -11,12 +11,9 @@
 #include <string_view>
 #include <vector>
 
-namespace hsd::internal {
+#include "hsd/model/internal/text.h"
 
-// The closest of candidates by edit distance, or "" when none is close
-// (the same rule as SuggestKey: at most max(2, |name| / 3) edits).
-std::string ClosestName(std::string_view name,
-                        const std::vector<std::string_view>& candidates);
+namespace hsd::internal {
 
 // "a string", "an array", ... for "must be a number, not a string".
 std::string TypeName(toml::node_type type);
