@@ -132,7 +132,7 @@ void AddRtolOption(CLI::App* sub, double* rtol, const std::string& what,
             }
             return std::string();
           },
-          "IN (0, 1)"));
+          "(0, 1)"));
 }
 
 void AddQuietOption(CLI::App* sub, bool* quiet, const std::string& what) {
@@ -189,7 +189,7 @@ CLI::Validator WholeNumberIn(long long lo, long long hi) {
         }
         return std::string();
       },
-      "INT in " + range);
+      range);
 }
 
 // --- OutputPlan ------------------------------------------------------------

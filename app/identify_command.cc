@@ -105,9 +105,9 @@ void AddIdentifyCommand(CLI::App& app, Commands* commands) {
   AddFitOptions(sub, &o->fit);
   AddQuietOption(sub, &o->quiet,
                  "No per-iteration progress and no summary on stderr");
-  sub->footer(ExitCodesHelp(
-      "the fit or a simulation failed (also when the iteration limit is "
-      "reached: exit 0 with a warning); nothing is written"));
+  sub->footer(
+      ExitCodesHelp("the fit or a simulation failed, nothing written (an "
+                    "iteration limit reached is 0, with a warning)"));
   commands->entries.emplace_back(sub, [o] { return RunIdentify(*o); });
 }
 

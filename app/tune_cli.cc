@@ -55,8 +55,8 @@ void AddTunerOptions(CLI::App* sub, TunerCliOptions* o,
   }
   if (!rtol_flag.empty()) {
     AddRtolOption(sub, &o->rtol, "the closed loops",
-                  "the tuner simulates thousands of candidates, and the "
-                  "figures it ranks them by do not move at this tolerance");
+                  "the tuner simulates thousands of candidates, so each "
+                  "closed loop must stay cheap");
   }
 }
 
