@@ -175,6 +175,14 @@ void LoadReferences(const VerifyOptions& o, VerifySetup* s) {
 
 // The setup of the flags; throws for bad input.
 VerifySetup LoadSetup(const VerifyOptions& o) {
+  OutputPlan plan;
+  plan.Input("--plant", o.plant);
+  for (const std::string& m : o.models) plan.Input("--model", m);
+  for (const std::string& g : o.gains) plan.Input("--gains", g);
+  plan.Input("--requirements", o.requirements);
+  plan.Output("--out", o.out);
+  plan.Output("--report", o.report);
+  plan.Check();
   VerifySetup s;
   s.family = &FindControllerFamily(o.controller);
   s.sim.rtol = o.rtol;
@@ -213,8 +221,8 @@ VerifySetup LoadSetup(const VerifyOptions& o) {
 }
 
 // Runs every (column, mass, reference); a run that fails or touches an end
-// stop is reported on stderr. Returns kExitBadInput when a run could not
-// start, kExitRunFailed when one failed, else kExitOk.
+// stop is reported on stderr. Returns kExitRunFailed when one failed, else
+// kExitOk; throws when a run could not start.
 int RunAll(const VerifySetup& s, RunGrid* grid) {
   grid->nc = s.columns.size();
   grid->nm = s.masses.size();
@@ -233,12 +241,7 @@ int RunAll(const VerifySetup& s, RunGrid* grid) {
           col.label + " mass " + FormatNumber(s.masses[m]) + " kg";
       for (std::size_t r = 0; r < grid->nr; ++r) {
         VerificationRun& run = grid->at(c, m, r);
-        try {
-          run = RunVerification(p, col.model, col.gains, *s.signals[r], vo);
-        } catch (const std::exception& e) {
-          PrintError(kCmd, e.what());
-          return kExitBadInput;
-        }
+        run = RunVerification(p, col.model, col.gains, *s.signals[r], vo);
         if (!run.simulation.ok()) {
           code = kExitRunFailed;
           PrintError(kCmd, where + ", reference " + std::to_string(r + 1) +
@@ -402,15 +405,15 @@ void WriteJsonReport(const VerifyOptions& o, const VerifySetup& s,
 
 int RunVerify(const VerifyOptions& o) {
   VerifySetup setup;
+  RunGrid grid;
+  int run_code = kExitOk;
   try {
     setup = LoadSetup(o);
+    run_code = RunAll(setup, &grid);
   } catch (const std::exception& e) {
     PrintError(kCmd, e.what());
-    return kExitBadInput;
+    return ExitCodeFor(e);
   }
-  RunGrid grid;
-  const int run_code = RunAll(setup, &grid);
-  if (run_code == kExitBadInput) return run_code;
   bool missed = false;
   std::cout << FormatReport(o, setup, grid, &missed);
   try {
@@ -468,9 +471,10 @@ void AddVerifyCommand(CLI::App& app, Commands* commands) {
   sub->add_option("--duration", o->duration,
                   "Run length [s]; default: the requirements' duration, or "
                   "1 s")
-      ->check(CLI::NonNegativeNumber);
-  sub->add_option("--rtol", o->rtol, "Relative tolerance of CVODES")
-      ->capture_default_str();
+      ->check(NonNegativeNumber());
+  AddRtolOption(sub, &o->rtol, "the closed loops",
+                "the tolerance hsd tune scores designs at, so the figures "
+                "verify what was tuned");
   sub->add_option("--out", o->out,
                   "Closed-loop traces (CSV: t,x_ref,u,x_p,v_p,a_p,p1,p2,x_s,"
                   "v_s,force, SI); with several runs one file each, named "
@@ -480,11 +484,12 @@ void AddVerifyCommand(CLI::App& app, Commands* commands) {
   sub->add_flag("--allow-unstable", o->allow_unstable,
                 "Simulate gains whose linear closed loop is not Hurwitz "
                 "(otherwise an error, exit code 2) with a warning");
-  sub->add_flag("--quiet", o->quiet, "No file list on stderr");
+  AddQuietOption(sub, &o->quiet, "No file list on stderr");
   sub->footer(
-      "\nExit codes: 0 ok, 1 a run failed or a requirement was missed, 2 bad "
-      "input (including gains that are not Hurwitz without "
-      "--allow-unstable).\n\n"
+      ExitCodesHelp("a run failed or a requirement was missed; gains that "
+                    "are not Hurwitz without --allow-unstable are bad input "
+                    "(2)") +
+      "\n"
       "Identified against nominal gains on the true plant (one column each):\n"
       "  hsd tune --params datasets/nominal.toml --out nominal_gains.toml\n"
       "  hsd tune --params identified.toml --out identified_gains.toml\n"

@@ -116,9 +116,9 @@ class Reader {
       if (g.required) required.push_back(g.name);
     }
     if (controller == nullptr) {
-      throw ParamFileError(file_, 0, 0, "",
-                           "no [controller] table with the gains " +
-                               Join(required, ", ", ""));
+      throw ParamFileError(
+          file_, 0, 0, "",
+          "no [controller] table with the gains " + Join(required, ", ", ""));
     }
     GainSet gains(family_);
     std::vector<bool> given(specs.size(), false);
@@ -156,7 +156,8 @@ class Reader {
     if (!missing.empty()) {
       const std::string prefix = std::string(kControllerSection) + ".";
       throw ParamFileError(
-          file_, 0, 0, missing.size() == 1 ? prefix + std::string(missing[0]) : "",
+          file_, 0, 0,
+          missing.size() == 1 ? prefix + std::string(missing[0]) : "",
           std::string("missing required gain") +
               (missing.size() == 1 ? " " : "s ") +
               Join(missing, ", ", prefix, true));
@@ -179,9 +180,9 @@ class Reader {
       if (other == &family_) continue;
       for (const GainSpec& g : other->gains) {
         if (g.name == name) {
-          return Quoted(key) + " is a gain of the " +
-                 std::string(other->name) + " controller, not of the " +
-                 std::string(family_.name) + " one";
+          return Quoted(key) + " is a gain of the " + std::string(other->name) +
+                 " controller, not of the " + std::string(family_.name) +
+                 " one";
         }
       }
     }
@@ -235,22 +236,9 @@ void AppendStage(std::string* out, const std::string& prefix,
 
 GainSet LoadGainsFile(const std::string& path, const ControllerFamily& family,
                       GainsFileInfo* info) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) {
-    throw ParamFileError(path, 0, 0, "",
-                         "cannot read gains file: it is a folder");
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    throw ParamFileError(
-        path, 0, 0, "",
-        std::string("cannot open gains file: ") + std::strerror(errno));
-  }
-  std::ostringstream os;
-  os << in.rdbuf();
-  return ParseGainsToml(os.str(), path, family, info);
+  return ParseGainsToml(internal::ReadFileText(path, "gains"), path, family,
+                        info);
 }
-
 GainSet ParseGainsToml(std::string_view text, const std::string& source_name,
                        const ControllerFamily& family, GainsFileInfo* info) {
   return Reader(source_name, family).Run(text, info);

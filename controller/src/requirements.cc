@@ -317,8 +317,7 @@ class Reader {
 
 }  // namespace
 
-GainRange SearchBounds(const Requirements& requirements,
-                       const GainSpec& gain) {
+GainRange SearchBounds(const Requirements& requirements, const GainSpec& gain) {
   const auto it = requirements.bounds.find(gain.name);
   if (it != requirements.bounds.end()) return it->second;
   return {gain.search_lower, gain.search_upper};
@@ -375,23 +374,8 @@ std::vector<double> DesignMasses(const Requirements& requirements,
 
 Requirements LoadRequirementsFile(const std::string& path,
                                   const ControllerFamily& family) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) {
-    throw ParamFileError(path, 0, 0, "",
-                         "cannot read requirements file: it is a folder");
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    throw ParamFileError(
-        path, 0, 0, "",
-        std::string("cannot open requirements file: ") + std::strerror(errno));
-  }
-  std::ostringstream os;
-  os << in.rdbuf();
-  if (in.bad()) {
-    throw ParamFileError(path, 0, 0, "", "cannot read requirements file");
-  }
-  return ParseRequirementsToml(os.str(), path, family);
+  return ParseRequirementsToml(internal::ReadFileText(path, "requirements"),
+                               path, family);
 }
 
 Requirements ParseRequirementsToml(std::string_view text,

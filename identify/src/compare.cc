@@ -9,16 +9,13 @@
 
 #include "channel_eval.h"
 #include "hsd/identify/identify.h"
+#include "hsd/model/internal/text.h"
 #include "shooting_problem.h"
 
 namespace hsd {
 namespace {
 
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
+constexpr auto Num = internal::Sig6;  // hsd/model/internal/text.h
 
 using internal::Predict;
 using internal::ShootingProblem;

@@ -14,6 +14,7 @@
 #include "channel_eval.h"
 #include "hsd/identify/identify.h"
 #include "hsd/model/drive_model.h"
+#include "hsd/model/internal/text.h"
 #include "segment_cost.h"
 #include "segment_integrator.h"
 #include "shooting_problem.h"
@@ -21,11 +22,7 @@
 namespace hsd {
 namespace {
 
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
+constexpr auto Num = internal::Sig6;  // hsd/model/internal/text.h
 
 double Median(std::vector<double> v) {
   if (v.empty()) return 0;

@@ -6,16 +6,13 @@
 #include <stdexcept>
 #include <utility>
 
+#include "hsd/model/internal/text.h"
 #include "sundials_raii.h"
 
 namespace hsd::internal {
 namespace {
 
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
+constexpr auto Num = Sig9;  // hsd/model/internal/text.h
 
 // Adds CVODES' counts since its last (re-)initialisation to *c.
 void AddCounts(void* mem, CvodesCounters* c) {

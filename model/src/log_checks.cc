@@ -222,7 +222,7 @@ const std::vector<double>& Log::get(Channel c) const {
 
 LogError::LogError(std::string path, int line, std::string column,
                    std::string reason)
-    : std::runtime_error(
+    : InputError(
           path + (line > 0 ? ":" + std::to_string(line) : std::string()) +
           ": " +
           (column.empty() ? std::string()

@@ -8,6 +8,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "hsd/model/internal/text.h"
+
 namespace hsd {
 namespace {
 
@@ -141,12 +143,12 @@ const GainSpec kControllerTable[] = {
     {"a0", "a0", "position feedback gain of the linearised loop", "1/s^3", 0,
      -kInf, kNo, kInf, kNo, true, "0 keeps unity steady-state gain",
      Tuning::kTuned, false, 0.0, 0.0},
-    {"a1", "a1", "velocity feedback gain of the linearised loop", "1/s^2",
-     1875, 0, kEx, kInf, kNo, true, "triple pole at -25 rad/s", Tuning::kTuned,
-     true, 50.0, 1e5},
-    {"a2", "a2", "acceleration feedback gain of the linearised loop", "1/s",
-     75, 0, kEx, kInf, kNo, true, "triple pole at -25 rad/s", Tuning::kTuned,
-     true, 5.0, 500.0},
+    {"a1", "a1", "velocity feedback gain of the linearised loop", "1/s^2", 1875,
+     0, kEx, kInf, kNo, true, "triple pole at -25 rad/s", Tuning::kTuned, true,
+     50.0, 1e5},
+    {"a2", "a2", "acceleration feedback gain of the linearised loop", "1/s", 75,
+     0, kEx, kInf, kNo, true, "triple pole at -25 rad/s", Tuning::kTuned, true,
+     5.0, 500.0},
     {"k_s", "k_s", "outer position-error gain", "1/s^3", 15625, 0, kEx, kInf,
      kNo, true, "triple pole at -25 rad/s", Tuning::kTuned, true, 100.0, 1e6},
     {"k_i", "k_i", "integral gain on the position error (0 = the paper's law)",
@@ -156,8 +158,8 @@ const GainSpec kControllerTable[] = {
      1e-3, 0, kEx, 1, kIn, false, "MODEL.md default", Tuning::kFixed, false, 0,
      0},
     {"g_min", "g_min",
-     "lower guard on the input gain g(x) of the linearisation", "1/s^3", 1e4,
-     0, kEx, kInf, kNo, false, "this project", Tuning::kFixed, false, 0, 0},
+     "lower guard on the input gain g(x) of the linearisation", "1/s^3", 1e4, 0,
+     kEx, kInf, kNo, false, "this project", Tuning::kFixed, false, 0, 0},
 };
 
 std::string FormatBound(double v) {
@@ -168,22 +170,6 @@ std::string FormatBound(double v) {
 }
 
 }  // namespace
-
-std::size_t EditDistance(std::string_view a, std::string_view b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diag = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min(
-          {row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diag = up;
-    }
-  }
-  return row[b.size()];
-}
 
 // The shared rule of the ParamSpec and GainSpec overloads below.
 static std::string RangeTextOf(double min, Bound min_kind, double max,
@@ -225,28 +211,26 @@ const ParamSpec* FindSpec(std::string_view key) {
 }
 
 std::string SuggestKey(std::string_view key) {
-  std::string best;
-  std::size_t best_d = std::numeric_limits<std::size_t>::max();
-  auto consider = [&](const std::string& full) {
-    std::size_t d = EditDistance(key, full);
-    // A key given without its section ("bulk_modulus") is close too.
-    const std::string_view name =
-        std::string_view(full).substr(full.find('.') + 1);
-    const std::string_view key_name = key.find('.') == std::string_view::npos
-                                          ? key
-                                          : key.substr(key.find('.') + 1);
-    d = std::min(d, EditDistance(key_name, name) + (key_name == key ? 0 : 1));
-    if (d < best_d) {
-      best_d = d;
-      best = full;
-    }
-  };
-  for (const ParamSpec& s : kParameterTable) consider(std::string(s.key));
+  std::vector<std::string> controller_keys;
   for (const GainSpec& s : kControllerTable) {
-    consider(std::string(kControllerSection) + "." + std::string(s.name));
+    controller_keys.push_back(std::string(kControllerSection) + "." +
+                              std::string(s.name));
   }
-  const std::size_t limit = std::max<std::size_t>(2, key.size() / 3);
-  return best_d <= limit ? best : std::string();
+  std::vector<std::string_view> keys;
+  for (const ParamSpec& s : kParameterTable) keys.push_back(s.key);
+  for (const std::string& k : controller_keys) keys.push_back(k);
+  // A key given without its section ("bulk_modulus") is close too.
+  const auto distance = [](std::string_view given, std::string_view k) {
+    const std::string_view name = k.substr(k.find('.') + 1);
+    const std::string_view given_name =
+        given.find('.') == std::string_view::npos
+            ? given
+            : given.substr(given.find('.') + 1);
+    return std::min(internal::EditDistance(given, k),
+                    internal::EditDistance(given_name, name) +
+                        (given_name == given ? 0 : 1));
+  };
+  return internal::ClosestName(key, keys, internal::TypoLimit(key), distance);
 }
 
 std::string RangeText(const ParamSpec& s) {
@@ -274,9 +258,9 @@ void Parameters::SetControllerGain(std::size_t index, double value) {
   const GainSpec& s = kControllerTable[index];
   if (!InRange(s, value)) {
     std::ostringstream os;
-    os << "parameter '" << kControllerSection << "." << s.name << "' = "
-       << value << " is outside its allowed range " << RangeText(s) << " ["
-       << s.unit << "]";
+    os << "parameter '" << kControllerSection << "." << s.name
+       << "' = " << value << " is outside its allowed range " << RangeText(s)
+       << " [" << s.unit << "]";
     throw std::invalid_argument(os.str());
   }
   controller_[index] = value;

@@ -21,6 +21,7 @@
 #include <utility>
 #include <vector>
 
+#include "hsd/model/input_error.h"
 #include "hsd/model/parameters.h"  // Bound
 #include "hsd/model/signal_spec.h"
 
@@ -128,7 +129,7 @@ class BuildInput {
   }
 
   [[noreturn]] void Fail(const std::string& what) const {
-    throw std::invalid_argument(Prefix(spec_) + what);
+    throw InputError(Prefix(spec_) + what);
   }
 
  private:

@@ -6,14 +6,11 @@
 #include <cstdio>
 
 #include "hsd/model/drive_model.h"
+#include "hsd/model/internal/text.h"
 
 namespace hsd::internal {
 
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
+std::string Num(double v) { return Sig9(v); }
 
 ChamberLimits::ChamberLimits(const Parameters& p)
     : params_(&p),
