@@ -28,7 +28,8 @@ int RunParams(const ParamsOptions& o) {
     }
     if (!o.write.empty()) {
       FormatOptions f;
-      f.header = "hsd parameter file: the nominal set of MODEL.md section 3.";
+      f.header =
+          "hsd parameter file: the nominal set of docs/model.md section 3.";
       SaveParameterFile(o.write, Parameters(), f);
       return kExitOk;
     }

@@ -433,7 +433,7 @@ void AddVerifyCommand(CLI::App& app, Commands* commands) {
   auto o = std::make_shared<VerifyOptions>();
   CLI::App* sub = app.add_subcommand(
       "verify",
-      "Run the linearising controller (MODEL.md section 4), or the one of "
+      "Run the linearising controller (docs/model.md section 4), or the one of "
       "--controller, built on --model, in closed loop with --plant, and report "
       "per reference step the rise "
       "time (10-90 %), settling time (2 % band), overshoot and steady-state "

@@ -33,7 +33,7 @@ def hsd(*args):
 FIGURE2 = [
     new_markdown_cell(
         "# Fig. 2 of Woś & Dindorf: dynamic characteristics at 100 kg\n\n"
-        "The nominal drive (`datasets/nominal.toml`, MODEL.md section 3) under a "
+        "The nominal drive (`datasets/nominal.toml`, docs/model.md section 3) under a "
         "±1.5 V square coil voltage starting at 0.05 s (the paper does not give its "
         "input; this one shows both valve directions). `hsd simulate` integrates the "
         "6-state model with CVODES; this notebook draws the seven characteristics of "
@@ -73,7 +73,7 @@ IDENTIFICATION = [
         "`datasets/rig_a/train.csv` is a 39 s log of a worn rig, emulated by "
         "`hsd generate` from `datasets/rig_a/truth.toml` (sensor noise, "
         "quantisation, a 1 kHz sampler). We pretend not to know the truth, fit "
-        "the default free set of MODEL.md section 5 with `hsd identify` from the "
+        "the default free set of docs/model.md section 5 with `hsd identify` from the "
         "nominal parameters, look at what the fit says about itself (residuals, "
         "intervals, correlations), and then check it against the truth and on the "
         "held-out `validate.csv` with `hsd compare`."),
@@ -215,7 +215,7 @@ IDENTIFICATION = [
 TUNING = [
     new_markdown_cell(
         "# Tuning and re-verification: identified against nominal on the true plant\n\n"
-        "The linearising controller of MODEL.md section 4 cancels the drive's "
+        "The linearising controller of docs/model.md section 4 cancels the drive's "
         "nonlinearities with its *model* of the drive. Tuned on the nominal "
         "parameters it meets its requirements on the nominal model; the question "
         "is what it does on the real (here: emulated) rig, and whether tuning on "

@@ -43,7 +43,7 @@ add_test(NAME datasets_regenerate
           --hsd $<TARGET_FILE:hsd>)
 set_tests_properties(datasets_regenerate PROPERTIES TIMEOUT 120)
 
-# An independent Python implementation of MODEL.md (written from the text,
+# An independent Python implementation of docs/model.md (written from the text,
 # integrated with RK4) against hsd simulate on a non-nominal rig.
 add_test(NAME reference_model
   COMMAND ${HSD_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/reference/reference_model.py

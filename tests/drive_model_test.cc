@@ -1,7 +1,7 @@
 // Physics checks of DriveModel: the state Jacobian composed from the parts'
 // hand-derived partials against central differences and against ceres::Jet
 // derivatives of the right-hand side, and the derived quantities of
-// MODEL.md section 3.
+// docs/model.md section 3.
 #include "hsd/model/drive_model.h"
 
 #include <ceres/jet.h>
@@ -360,14 +360,14 @@ TEST(DriveModelJacobian, CentralDifferencesSeeSmallTerms) {
 
 TEST(DriveModelDerived, MatchModelMdValues) {
   const Parameters p;
-  // MODEL.md prints five significant digits for K_q, A2 and A_u and four for
-  // omega_h: the tolerance is half a unit of the last printed digit.
+  // docs/model.md prints five significant digits for K_q, A2 and A_u and four
+  // for omega_h: the tolerance is half a unit of the last printed digit.
   EXPECT_NEAR(p.FlowGain(), 5.3315e-4, 0.5e-8);
   EXPECT_NEAR(p.RodArea(), 8.6664e-4, 0.5e-8);
   EXPECT_NEAR(p.SealArea(), 1.2566e-3, 0.5e-7);
   EXPECT_NEAR(p.HydraulicNaturalFrequency(0.1), 157.8, 0.05);
 
-  // The same numbers from the formulas of MODEL.md written out here, so a
+  // The same numbers from the formulas of docs/model.md written out here, so a
   // wrong nominal value and a wrong formula are told apart (1e-12 relative:
   // the same arithmetic in a different order).
   const double a1 = 1.256e-3, a2 = 0.69 * a1;

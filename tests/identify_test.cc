@@ -406,7 +406,7 @@ TEST(Identify, BadInputIsRejectedWithAClearMessage) {
   spool.free = {Param::kSpoolMass};
   EXPECT_EQ(message(log, spool),
             "parameter 'spool.mass' cannot be fitted: the spool trajectory is "
-            "computed from u with the spool parameters fixed (MODEL.md "
+            "computed from u with the spool parameters fixed (docs/model.md "
             "section 5)");
   IdentifyOptions bad;
   bad.segment_length = -1;

@@ -23,7 +23,7 @@
 
 namespace hsd::testing {
 
-// Noise of a rig's sensors (MODEL.md, simulator.h): position 2 um,
+// Noise of a rig's sensors (docs/model.md, simulator.h): position 2 um,
 // pressures 2e4 Pa.
 inline constexpr double kSigmaX = 2e-6;
 inline constexpr double kSigmaP = 2e4;

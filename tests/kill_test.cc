@@ -77,7 +77,7 @@ TEST(Kill, SimulateNeverLeavesAPartialOutput) {
   ExpectEveryOutcome(t);
 }
 
-// The default free set of hsd identify (MODEL.md section 5).
+// The default free set of hsd identify (docs/model.md section 5).
 constexpr int kFreeParameters = 8;
 
 // The calibrated file loads as a parameter file, has one

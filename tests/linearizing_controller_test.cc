@@ -1,4 +1,4 @@
-// The linearising controller of MODEL.md section 4: f, g and a against the
+// The linearising controller of docs/model.md section 4: f, g and a against the
 // closed-form formulas, the law's composition (guard, saturation,
 // anti-windup), the Routh-Hurwitz test, the ideal-spool closed loop against
 // the third-order linear response, and the friction and load offsets.
@@ -15,7 +15,7 @@
 namespace hsd {
 namespace {
 
-// MODEL.md section 4 written out by hand, independent of DriveModel, so
+// docs/model.md section 4 written out by hand, independent of DriveModel, so
 // that the controller (which differentiates DriveModel::Derivatives) and
 // the document cannot drift apart.
 struct ClosedForm {
@@ -245,10 +245,10 @@ TEST(LinearizingController, FrictionLeavesTheOffsetOfModelMdWithoutIntegral) {
   const double e = 0.1 - x[kXp];
   const double m = p[Param::kLoadMass];
   const double held = p[Param::kPistonArea] * x[kP1] - p.RodArea() * x[kP2];
-  // MODEL.md: a2 (A1 p1 - A2 p2) / (m_p k_s). The smoothed friction sign
+  // docs/model.md: a2 (A1 p1 - A2 p2) / (m_p k_s). The smoothed friction sign
   // lets the piston creep (here about 1 mm/s), so the balance of the law
   // at y''' = y'' = 0 is k_s e = (a2 - f_l / m_p) a + a1 v_p, of which
-  // MODEL.md's formula is the leading term.
+  // docs/model.md's formula is the leading term.
   const double model_md = g.a2 * held / (m * g.k_s);
   const double balance =
       ((g.a2 - p[Param::kViscousFriction] / m) * held / m + g.a1 * x[kVp]) /
@@ -261,7 +261,7 @@ TEST(LinearizingController, FrictionLeavesTheOffsetOfModelMdWithoutIntegral) {
 
 TEST(LinearizingController, IntegralTermRemovesTheHeldForceOffset) {
   // A load force the controller's model does not know is held at rest by
-  // A1 p1 - A2 p2 = F, the same way static friction is held in MODEL.md's
+  // A1 p1 - A2 p2 = F, the same way static friction is held in docs/model.md's
   // offset formula; unlike the smoothed friction it does not creep away,
   // so the offset is a true steady state. Ideal spool and no dry friction
   // keep the loop linear: poles at -20 rad/s (fourfold with k_i).

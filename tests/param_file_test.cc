@@ -513,7 +513,7 @@ TEST(ParamFileTest, ReferenceMarkdownHasOneRowPerKey) {
             "(0, inf) | yes | Table 2 |");
   EXPECT_NE(md.find("| `initial.pressure_2` | p2(0) | initial rod-side "
                     "pressure (default A1 p1(0) / A2) | Pa | derived | "
-                    "[0, inf) | no | MODEL.md default |\n"),
+                    "[0, inf) | no | docs/model.md default |\n"),
             std::string::npos);
 }
 

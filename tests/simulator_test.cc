@@ -153,7 +153,7 @@ TEST(SimulatorOscillation, FreeOscillationAtHydraulicNaturalFrequency) {
       SCOPED_TRACE("m_p = " + Num(mass) + " kg, x_p = " + Num(xp0) + " m");
       Parameters p = Lossless();
       p.Set("load.mass", mass);
-      // omega_h from MODEL.md, written out here: linearising
+      // omega_h from docs/model.md, written out here: linearising
       // m dv/dt = A1 p1 - A2 p2, dp1/dt = -E A1 v / V1,
       // dp2/dt = E A2 v / V2 gives m v'' = -E (A1^2/V1 + A2^2/V2) v.
       const double a1 = p[Param::kPistonArea];
@@ -211,7 +211,7 @@ TEST(SimulatorOscillation, FreeOscillationAtHydraulicNaturalFrequency) {
 // ---------------------------------------------------------------------------
 // 6. Steady flow through a constant spool opening.
 
-// The signed, regularised orifice root of MODEL.md, written out here.
+// The signed, regularised orifice root of docs/model.md, written out here.
 double RootS(double dp, double eps) {
   return dp / std::pow(dp * dp + eps * eps, 0.25);
 }
@@ -221,7 +221,7 @@ struct SteadyFlow {
 };
 
 // Solves the steady state of pressures and velocity at a fixed spool
-// opening, from MODEL.md section 2 with dp1/dt = dp2/dt = dv/dt = 0:
+// opening, from docs/model.md section 2 with dp1/dt = dp2/dt = dv/dt = 0:
 //   Q1 = A1 v + Qw1,  Q2 = A2 v + Qw1 - Qw2,  A1 p1 - A2 p2 = F_tc(v) + F.
 // Newton's method with a difference-quotient Jacobian from the lossless
 // closed form.

@@ -124,7 +124,7 @@ LinearizingController::LinearizingController(const Parameters& model,
   }
   // The paper's f and g leave dry friction out (it is a disturbance to the
   // linearisation); with these three terms at zero, y''' from the model's
-  // own derivatives is exactly MODEL.md's f + g x_s.
+  // own derivatives is exactly docs/model.md's f + g x_s.
   Parameters p = model;
   p.Set(Param::kCoulombFriction, 0.0);
   p.Set(Param::kStictionFriction, 0.0);
@@ -214,7 +214,7 @@ const ControllerFamily& LinearizingFamily() {
       "the linearising controller",
       ControllerSectionTable(),
       kRowSampleTime,
-      "# Gains of the linearising controller (MODEL.md section 4).\n"
+      "# Gains of the linearising controller (docs/model.md section 4).\n"
       "# [controller] holds the controller.* keys of the parameter table.\n",
       &MakeLinearizing,
       &LinearizingStart,

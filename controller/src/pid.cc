@@ -34,8 +34,8 @@ const GainSpec kPidTable[] = {
      kInf, Bound::kNone, false, "spool.max_voltage's default", Tuning::kFixed,
      false, 0, 0},
     {"sample_time", "T_s", "controller sample time (zero-order hold)", "s",
-     1e-3, 0, Bound::kExclusive, kInf, Bound::kNone, false, "MODEL.md default",
-     Tuning::kFixed, false, 0, 0},
+     1e-3, 0, Bound::kExclusive, kInf, Bound::kNone, false,
+     "docs/model.md default", Tuning::kFixed, false, 0, 0},
 };
 static_assert(std::size(kPidTable) == kNumPidGains);
 

@@ -70,7 +70,7 @@ bool IsFittable(Param p, std::string* why) {
     case Param::kMaxVoltage:
       return fail(
           "the spool trajectory is computed from u with the spool parameters "
-          "fixed (MODEL.md section 5)");
+          "fixed (docs/model.md section 5)");
     case Param::kLoadForce:
       return fail(
           "the load force is an input (the log's force column or the "

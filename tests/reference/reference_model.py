@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""An independent implementation of MODEL.md section 2, written from the
+"""An independent implementation of docs/model.md section 2, written from the
 text and not from hsd's C++, integrated with fixed-step classical RK4 at a
 tiny step. The ctest test `reference_model` runs `hsd simulate` on a
 non-nominal parameter set and input and checks that both agree, so a

@@ -1,4 +1,4 @@
-// The input-output feedback-linearising position controller of MODEL.md
+// The input-output feedback-linearising position controller of docs/model.md
 // section 4 (eq. 17-19). It evaluates f(x), g(x) and the modelled
 // acceleration a with its own parameter set, which may differ from the
 // plant's, by calling DriveModel::Derivatives and DriveModel::StateJacobian:
@@ -79,7 +79,7 @@ LinearizingGains TriplePoleGains(double lambda,
 // violated condition in *why (may be nullptr).
 bool IsHurwitz(const LinearizingGains& gains, std::string* why);
 
-// f, g and a of MODEL.md section 4 at one state.
+// f, g and a of docs/model.md section 4 at one state.
 struct Linearization {
   double f = 0;      // y''' at x_s = 0 [m/s^3]
   double g_pos = 0;  // dy'''/dx_s for an opening x_s >= 0 [1/s^3]

@@ -12,12 +12,12 @@
 
 namespace hsd {
 
-// The default free set of MODEL.md section 5: bulk modulus, both leakages
+// The default free set of docs/model.md section 5: bulk modulus, both leakages
 // and the five friction parameters.
 std::vector<Param> DefaultFreeParameters();
 
 // True when identification can fit p. The spool parameters are fixed (the
-// spool trajectory is computed from u alone, MODEL.md section 5), and the
+// spool trajectory is computed from u alone, docs/model.md section 5), and the
 // initial.*, controller.* keys, the load force and the voltage limit are not
 // parameters of the hydraulic dynamics. false fills *why.
 bool IsFittable(Param p, std::string* why);

@@ -1,4 +1,4 @@
-// The valve-cylinder drive of MODEL.md section 2: one class that declares
+// The valve-cylinder drive of docs/model.md section 2: one class that declares
 // its state, inputs, parameters and outputs, and composes the physics parts
 // of hsd/model/physics/ (valve, leakage, chambers, friction, end stops,
 // spool). Each part holds its formula and its partial derivatives once;
@@ -59,7 +59,7 @@ class DriveModel {
 
   const Parameters& params() const { return params_; }
 
-  // The right-hand side dx/dt = f(x, input; p) of MODEL.md section 2. T is
+  // The right-hand side dx/dt = f(x, input; p) of docs/model.md section 2. T is
   // double or a dual number (for example ceres::Jet) for derivatives with
   // respect to states and parameters.
   template <typename T>

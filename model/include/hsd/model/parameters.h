@@ -73,7 +73,7 @@ enum class Bound { kNone, kInclusive, kExclusive };
 struct ParamSpec {
   Param id;
   std::string_view key;          // TOML key, "section.name"
-  std::string_view symbol;       // symbol of MODEL.md
+  std::string_view symbol;       // symbol of docs/model.md
   std::string_view description;  // one line
   std::string_view unit;         // SI unit, "-" for dimensionless
   double nominal;                // default value
@@ -139,7 +139,7 @@ using ParamVector = std::array<T, kNumParams>;
 // A validated set of drive parameters (SI units).
 class Parameters {
  public:
-  // The nominal set of MODEL.md section 3.
+  // The nominal set of docs/model.md section 3.
   Parameters();
 
   double operator[](Param p) const { return values_[Index(p)]; }
@@ -163,7 +163,7 @@ class Parameters {
   // the stroke). Returns false and fills *error on the first violation.
   bool IsValid(std::string* error) const;
 
-  // Derived quantities of MODEL.md section 2/3.
+  // Derived quantities of docs/model.md section 2/3.
   double RodArea() const;          // A2 = kappa A1 [m^2]
   double FlowGain() const;         // K_q [m^2/(s Pa^0.5)]
   double SealArea() const;         // A_u [m^2]

@@ -1,10 +1,10 @@
-// The exact solution of the spool equation of MODEL.md section 2,
+// The exact solution of the spool equation of docs/model.md section 2,
 //   m_s x_s'' + f_s x_s' + c_s x_s = c_u K_e u  (c_u = kCoilForceFactor),
 // for a voltage held constant over an interval (zero-order hold). The spool
 // is linear and driven by u alone, so its state at any time follows from the
 // sampled u without integrating the hydraulics: the closed loop uses this to
 // avoid restarting the integrator at every sample, and identification to
-// take the spool out of the shooting unknowns (MODEL.md section 5). Tests
+// take the spool out of the shooting unknowns (docs/model.md section 5). Tests
 // check it against the spool rows of DriveModel::Derivatives, whose spool part
 // is physics::SpoolDynamics.
 #ifndef HSD_MODEL_SPOOL_H_
