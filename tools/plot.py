@@ -17,8 +17,13 @@ missing (hsd calibrate then skips the pictures and says so), 130 and 143
 interrupted by SIGINT and SIGTERM (quietly: the temporary file of the
 picture being drawn is removed, the finished ones stay).
 """
+import os
 import signal
 import sys
+
+# Set once main's try block is entered: before that nothing is written, and
+# an exception raised from the handler would escape as a traceback.
+_unwinding = False
 
 
 class Interrupted(BaseException):
@@ -33,18 +38,21 @@ def _interrupted(signum, _frame):
     # Once: a second signal must not interrupt the unwinding.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    if not _unwinding:
+        os._exit(128 + signum)
     raise Interrupted(signum)
 
 
-# First, before the slow imports: an interrupt during them is quiet too.
-# hsd calibrate starts the script with SIGINT ignored (a Ctrl-C reaches it
-# as hsd's SIGTERM, also before this line), which stays so.
-if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
-    signal.signal(signal.SIGINT, _interrupted)
-signal.signal(signal.SIGTERM, _interrupted)
+# First, before the imports: an interrupt during them is quiet too. Only
+# when run as a script: a notebook that imports this module keeps its own
+# handlers. hsd calibrate starts the script with SIGINT ignored (a Ctrl-C
+# reaches it as hsd's SIGTERM, also before this line), which stays so.
+if __name__ == "__main__":
+    if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
+        signal.signal(signal.SIGINT, _interrupted)
+    signal.signal(signal.SIGTERM, _interrupted)
 
 import argparse  # noqa: E402
-import os  # noqa: E402
 import tempfile  # noqa: E402
 
 
@@ -356,6 +364,7 @@ def main(argv):
 
 if __name__ == "__main__":
     try:
+        _unwinding = True
         sys.exit(main(sys.argv[1:]))
     except Interrupted as e:
         # The caller (hsd calibrate, a shell) says what was kept.
