@@ -23,16 +23,7 @@ namespace {
 using internal::ShootingProblem;
 using testing::kSigmaP;
 using testing::kSigmaX;
-using testing::MakeClosedLoopLog;
 using testing::WornRigTruth;
-
-IdentifyOptions GivenNoise() {
-  IdentifyOptions o;
-  FindOutputChannel(o.channels, "x_p")->noise_sigma = kSigmaX;
-  FindOutputChannel(o.channels, "p1")->noise_sigma = kSigmaP;
-  FindOutputChannel(o.channels, "p2")->noise_sigma = kSigmaP;
-  return o;
-}
 
 double RelativeError(const ParameterEstimate& e, const Parameters& truth) {
   return (e.estimate - truth[e.param]) / truth[e.param];
@@ -41,10 +32,8 @@ double RelativeError(const ParameterEstimate& e, const Parameters& truth) {
 TEST(Identify, NoiseFreeLogRecoversEveryFreeParameter) {
   // Truth: the worn rig, 17 % to 300 % away from the nominal start.
   const Parameters truth = WornRigTruth();
-  testing::TestLogOptions lo;
-  lo.duration = 2.0;
-  const Log log = MakeClosedLoopLog(truth, lo);
-  IdentifyOptions o = GivenNoise();
+  const Log log = testing::WornRigLog(2.0);
+  IdentifyOptions o = testing::GivenNoiseOptions();
   // The log is accurate to rtol 1e-10; so must the model be, or its
   // integration error biases the weakly seen parameters (measured: 1e-4 of
   // leakage.external at rtol 1e-7).
@@ -65,10 +54,7 @@ TEST(Identify, NoiseFreeLogRecoversEveryFreeParameter) {
 
 TEST(Identify, NoisyWornRigLogGivesEstimatesWithinTheirUncertainty) {
   const Parameters truth = WornRigTruth();
-  testing::TestLogOptions lo;
-  lo.duration = 4.0;
-  Log log = MakeClosedLoopLog(truth, lo);
-  testing::AddNoise(&log, kSigmaX, kSigmaP, 7);
+  Log log = testing::WornRigLog(4.0, 7);
   // Noise estimated from the data, as on a rig.
   const IdentifySummary s = Identify(Parameters(), log, IdentifyOptions());
   ASSERT_TRUE(s.ok()) << s.message;
@@ -106,10 +92,7 @@ TEST(Identify, NoisyWornRigLogGivesEstimatesWithinTheirUncertainty) {
 // that one sample stands alone between two gaps.
 TEST(Identify, LogWithLostRowsGivesEstimatesWithinTheirUncertainty) {
   const Parameters truth = WornRigTruth();
-  testing::TestLogOptions lo;
-  lo.duration = 4.0;
-  Log full = MakeClosedLoopLog(truth, lo);
-  testing::AddNoise(&full, kSigmaX, kSigmaP, 7);
+  Log full = testing::WornRigLog(4.0, 7);
   std::vector<bool> keep(static_cast<std::size_t>(full.num_rows), true);
   for (int k = 37; k < full.num_rows - 3; k += 97) {
     keep[static_cast<std::size_t>(k)] = false;
@@ -146,10 +129,8 @@ TEST(Identify, LogWithLostRowsGivesEstimatesWithinTheirUncertainty) {
 TEST(Identify, NinetyFivePercentIntervalsCoverTheTruth) {
   // One noise-free run, 20 noise draws, each fit warm-started at the truth.
   const Parameters truth = WornRigTruth();
-  testing::TestLogOptions lo;
-  lo.duration = 1.0;
-  const Log clean = MakeClosedLoopLog(truth, lo);
-  IdentifyOptions o = GivenNoise();
+  const Log clean = testing::WornRigLog(1.0);
+  IdentifyOptions o = testing::GivenNoiseOptions();
   o.staged_start = false;  // the start is the truth: no far-start warm-up
   int inside = 0, total = 0;
   for (int seed = 1; seed <= 20; ++seed) {
@@ -172,11 +153,7 @@ TEST(Identify, LogWithoutExcitationNamesTheUndeterminedParameters) {
   // The reference holds the piston where it starts: the friction never
   // acts, so no friction parameter can be determined.
   const Parameters truth = WornRigTruth();
-  testing::TestLogOptions lo;
-  lo.duration = 1.0;
-  lo.reference = "constant:value=0.05";
-  Log log = MakeClosedLoopLog(truth, lo);
-  testing::AddNoise(&log, kSigmaX, kSigmaP, 3);
+  Log log = testing::WornRigLog(1.0, 3, "constant:value=0.05");
   const IdentifySummary s = Identify(Parameters(), log, IdentifyOptions());
   ASSERT_TRUE(s.ok()) << s.message;
   ASSERT_FALSE(s.warnings.empty());
@@ -190,6 +167,14 @@ TEST(Identify, LogWithoutExcitationNamesTheUndeterminedParameters) {
   }
   // The warnings say what would help.
   EXPECT_NE(all.find("needs"), std::string::npos) << all;
+}
+
+// The shooting problem of log from start with the default free parameters.
+ShootingProblem DefaultProblem(const Parameters& start, const Log& log,
+                               const IdentifyOptions& o) {
+  return ShootingProblem(
+      start, log,
+      MakeFreeParameters(start, DefaultFreeParameters(), {}, nullptr), o);
 }
 
 // The Jacobian of the whole problem as a dense matrix, at (theta, states).
@@ -217,10 +202,8 @@ Eigen::MatrixXd ProblemJacobian(const ShootingProblem& sp, JacobianMode mode,
 
 TEST(Identify, SensitivityJacobianMatchesCeresNumericJacobian) {
   const Parameters truth = WornRigTruth();
-  testing::TestLogOptions lo;
-  lo.duration = 0.3;
-  const Log log = MakeClosedLoopLog(truth, lo);
-  IdentifyOptions o = GivenNoise();
+  const Log log = testing::WornRigLog(0.3);
+  IdentifyOptions o = testing::GivenNoiseOptions();
   // Both at tight tolerances, so that the difference is the
   // differentiation; Ridders' extrapolation from 1e-3 steps, because
   // central differences of an adaptive integration are limited by its
@@ -230,9 +213,7 @@ TEST(Identify, SensitivityJacobianMatchesCeresNumericJacobian) {
   o.numeric_method = NumericMethod::kRidders;
   o.numeric_relative_step = 1e-3;
   const Parameters start;  // nominal: far from the optimum for this log
-  const ShootingProblem sp(
-      start, log,
-      MakeFreeParameters(start, DefaultFreeParameters(), {}, nullptr), o);
+  const ShootingProblem sp = DefaultProblem(start, log, o);
   ASSERT_EQ(sp.num_segments(), 3);
   const Eigen::MatrixXd js = ProblemJacobian(sp, JacobianMode::kSensitivity,
                                              sp.StartTheta(), sp.StartStates());
@@ -254,15 +235,11 @@ TEST(Identify, SensitivityJacobianMatchesCeresNumericJacobian) {
 
 TEST(Identify, CvodesFailureRejectsTheEvaluationAndFailsTheRunCleanly) {
   const Parameters truth = WornRigTruth();
-  testing::TestLogOptions lo;
-  lo.duration = 0.3;
-  const Log log = MakeClosedLoopLog(truth, lo);
-  IdentifyOptions o = GivenNoise();
+  const Log log = testing::WornRigLog(0.3);
+  IdentifyOptions o = testing::GivenNoiseOptions();
   o.max_steps = 1;  // no sample interval can be integrated in one step
   const Parameters start;
-  const ShootingProblem sp(
-      start, log,
-      MakeFreeParameters(start, DefaultFreeParameters(), {}, nullptr), o);
+  const ShootingProblem sp = DefaultProblem(start, log, o);
   std::vector<double> theta = sp.StartTheta();
   std::vector<double> states = sp.StartStates();
   ceres::Problem cp;
@@ -279,14 +256,11 @@ TEST(Identify, CvodesFailureRejectsTheEvaluationAndFailsTheRunCleanly) {
 
 TEST(Identify, RobustLossResistsOutliers) {
   const Parameters truth = WornRigTruth();
-  testing::TestLogOptions lo;
-  lo.duration = 2.0;
-  Log log = MakeClosedLoopLog(truth, lo);
-  testing::AddNoise(&log, kSigmaX, kSigmaP, 11);
+  Log log = testing::WornRigLog(2.0, 11);
   // 1 % of the p1 samples are spikes of 50 noise levels.
   std::vector<double>& p1 = log.channels[Index(Channel::kP1)].values;
   for (std::size_t k = 50; k < p1.size(); k += 100) p1[k] += 50 * kSigmaP;
-  IdentifyOptions o = GivenNoise();
+  IdentifyOptions o = testing::GivenNoiseOptions();
   const IdentifySummary plain = Identify(Parameters(), log, o);
   o.loss = RobustLoss::kHuber;
   o.loss_scale = 3;
@@ -310,11 +284,8 @@ TEST(Identify, RobustLossResistsOutliers) {
 
 TEST(Identify, MultistartKeepsTheBestAndReportsTheSpread) {
   const Parameters truth = WornRigTruth();
-  testing::TestLogOptions lo;
-  lo.duration = 1.0;
-  Log log = MakeClosedLoopLog(truth, lo);
-  testing::AddNoise(&log, kSigmaX, kSigmaP, 5);
-  IdentifyOptions o = GivenNoise();
+  Log log = testing::WornRigLog(1.0, 5);
+  IdentifyOptions o = testing::GivenNoiseOptions();
   o.free = {Param::kBulkModulus, Param::kViscousFriction,
             Param::kCoulombFriction};
   // Bounds near the truth keep the Latin hypercube starts integrable fast.
@@ -342,10 +313,7 @@ TEST(Identify, MultistartKeepsTheBestAndReportsTheSpread) {
 
 TEST(Identify, IdentificationTableLoadsAsAParameterFile) {
   const Parameters truth = WornRigTruth();
-  testing::TestLogOptions lo;
-  lo.duration = 0.5;
-  Log log = MakeClosedLoopLog(truth, lo);
-  testing::AddNoise(&log, kSigmaX, kSigmaP, 2);
+  Log log = testing::WornRigLog(0.5, 2);
   IdentifyOptions o;
   o.free = {Param::kBulkModulus, Param::kViscousFriction};
   const IdentifySummary s = Identify(Parameters(), log, o);
@@ -376,9 +344,7 @@ TEST(Identify, IdentificationTableLoadsAsAParameterFile) {
 
 TEST(Identify, BadInputIsRejectedWithAClearMessage) {
   const Parameters truth = WornRigTruth();
-  testing::TestLogOptions lo;
-  lo.duration = 0.3;
-  const Log log = MakeClosedLoopLog(truth, lo);
+  const Log log = testing::WornRigLog(0.3);
   auto message = [&](const Log& l, const IdentifyOptions& o) {
     try {
       Identify(Parameters(), l, o);

@@ -10,13 +10,17 @@
 #include <cstdint>
 #include <cstdio>
 #include <numbers>
+#include <optional>
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "hsd/controller/closed_loop.h"
 #include "hsd/controller/pid.h"
+#include "hsd/identify/identify.h"
+#include "hsd/identify/output_channel.h"
 #include "hsd/model/log.h"
 #include "hsd/model/parameters.h"
 #include "hsd/model/signal_spec.h"
@@ -139,6 +143,29 @@ inline void AddNoise(Log* log, double sigma_x, double sigma_p,
     const double sigma = c == Channel::kXp ? sigma_x : sigma_p;
     for (double& v : log->channels[Index(c)].values) v += sigma * normal.Next();
   }
+}
+
+// A closed-loop log of the worn rig (WornRigTruth) over duration [s] on
+// reference; with noise_seed, noisy at the rig's sensor levels.
+inline Log WornRigLog(double duration,
+                      std::optional<std::uint64_t> noise_seed = std::nullopt,
+                      std::string reference = kRichReference) {
+  TestLogOptions lo;
+  lo.duration = duration;
+  lo.reference = std::move(reference);
+  Log log = MakeClosedLoopLog(WornRigTruth(), lo);
+  if (noise_seed) AddNoise(&log, kSigmaX, kSigmaP, *noise_seed);
+  return log;
+}
+
+// Identification options with the noise levels of x_p, p1 and p2 given as
+// the rig's (kSigmaX, kSigmaP) instead of estimated from the data.
+inline IdentifyOptions GivenNoiseOptions() {
+  IdentifyOptions o;
+  FindOutputChannel(o.channels, "x_p")->noise_sigma = kSigmaX;
+  FindOutputChannel(o.channels, "p1")->noise_sigma = kSigmaP;
+  FindOutputChannel(o.channels, "p2")->noise_sigma = kSigmaP;
+  return o;
 }
 
 // The log as CSV in SI units, with the channel names as column names.

@@ -24,8 +24,6 @@ namespace {
 
 using internal::ShootingProblem;
 using testing::kSigmaP;
-using testing::kSigmaX;
-using testing::MakeClosedLoopLog;
 using testing::WornRigTruth;
 
 // p1 - kappa p2 [Pa]: the pressure that pushes the piston, per unit of A1.
@@ -61,10 +59,7 @@ OutputChannel DifferentialPressure(double kappa) {
 // Noise levels of x_p, p1, p2 given; dp's: the independent sum of p1's and
 // kappa times p2's.
 IdentifyOptions WithDifferentialPressure(double kappa) {
-  IdentifyOptions o;
-  FindOutputChannel(o.channels, "x_p")->noise_sigma = kSigmaX;
-  FindOutputChannel(o.channels, "p1")->noise_sigma = kSigmaP;
-  FindOutputChannel(o.channels, "p2")->noise_sigma = kSigmaP;
+  IdentifyOptions o = testing::GivenNoiseOptions();
   o.channels.push_back(DifferentialPressure(kappa));
   o.channels.back().noise_sigma = kSigmaP * std::sqrt(1 + kappa * kappa);
   return o;
@@ -117,9 +112,7 @@ TEST(OutputChannels, TheDefaultTableIsXpP1P2AndAnOptionalXs) {
 
 TEST(OutputChannels, AnAddedChannelAddsOneResidualPerSample) {
   const Parameters truth = WornRigTruth();
-  testing::TestLogOptions lo;
-  lo.duration = 0.3;
-  const Log log = MakeClosedLoopLog(truth, lo);
+  const Log log = testing::WornRigLog(0.3);
   const double kappa = truth[Param::kAreaRatio];
   IdentifyOptions three = WithDifferentialPressure(kappa);
   three.channels.pop_back();
@@ -175,10 +168,7 @@ TEST(OutputChannels, AnAddedChannelAddsOneResidualPerSample) {
 
 TEST(OutputChannels, AnAddedChannelIsFittedReportedAndCompared) {
   const Parameters truth = WornRigTruth();
-  testing::TestLogOptions lo;
-  lo.duration = 1.0;
-  Log log = MakeClosedLoopLog(truth, lo);
-  testing::AddNoise(&log, kSigmaX, kSigmaP, 5);
+  Log log = testing::WornRigLog(1.0, 5);
   const double kappa = truth[Param::kAreaRatio];
   IdentifyOptions o = WithDifferentialPressure(kappa);
   o.free = {Param::kBulkModulus, Param::kViscousFriction,
@@ -242,36 +232,35 @@ TEST(OutputChannels, AnAddedChannelIsFittedReportedAndCompared) {
             std::string::npos);
 }
 
+// The message of the std::invalid_argument Identify throws, or "no throw".
+std::string IdentifyError(const Parameters& start, const Log& log,
+                          const IdentifyOptions& o) {
+  try {
+    Identify(start, log, o);
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "no throw";
+}
+
 TEST(OutputChannels, InvalidListsAndLogsAreInputErrors) {
   const Parameters truth = WornRigTruth();
-  testing::TestLogOptions lo;
-  lo.duration = 0.3;
-  const Log log = MakeClosedLoopLog(truth, lo);
+  const Log log = testing::WornRigLog(0.3);
   const double kappa = truth[Param::kAreaRatio];
 
   // A channel whose prediction reads a fitted parameter.
   IdentifyOptions o = WithDifferentialPressure(kappa);
   o.free = {Param::kAreaRatio};
-  try {
-    Identify(truth, log, o);
-    ADD_FAILURE() << "no throw";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(),
-                 "the output channel 'dp' depends on cylinder.area_ratio, "
-                 "which must not be fitted");
-  }
+  EXPECT_EQ(IdentifyError(truth, log, o),
+            "the output channel 'dp' depends on cylinder.area_ratio, which "
+            "must not be fitted");
 
   // A channel that is not optional, on a log without its column.
   IdentifyOptions xs = WithDifferentialPressure(kappa);
   FindOutputChannel(xs.channels, "x_s")->optional = false;
-  try {
-    Identify(truth, log, xs);
-    ADD_FAILURE() << "no throw";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(),
-                 "the log has no channel 'x_s', which the output channel "
-                 "'x_s' reads");
-  }
+  EXPECT_EQ(IdentifyError(truth, log, xs),
+            "the log has no channel 'x_s', which the output channel 'x_s' "
+            "reads");
 
   std::string error;
   IdentifyOptions twice = WithDifferentialPressure(kappa);
