@@ -22,6 +22,7 @@ namespace hsd {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::ExpectHsdError;
 using testing::Quote;
 using testing::ReadFile;
 using testing::RunHsd;
@@ -185,29 +186,23 @@ TEST_F(CliErrors, AMissingOutputFolderIsBadInputBeforeAnyWork) {
 }
 
 TEST(CliParseErrors, UnknownOptionsAndCommandsSuggestTheNearest) {
-  auto r = RunHsd("identify --data x.csv --out y.toml --treads 2");
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.err,
-            "hsd identify: error: unknown option '--treads' (did you mean "
-            "'--threads'?); see hsd identify --help\n");
-  r = RunHsd("simulate --signal step --out y.csv --rtol=1e-7 --qiet");
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.err,
-            "hsd simulate: error: unknown option '--qiet' (did you mean "
-            "'--quiet'?); see hsd simulate --help\n");
-  r = RunHsd("idenitfy --help");
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.out, "");
-  EXPECT_EQ(r.err,
-            "hsd: error: unknown command 'idenitfy' (did you mean "
-            "'identify'?); the commands: simulate, params, verify, tune, "
-            "generate, identify, compare, calibrate\n");
-  r = RunHsd("frobnicate");
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.err,
-            "hsd: error: unknown command 'frobnicate'; the commands: "
-            "simulate, params, verify, tune, generate, identify, compare, "
-            "calibrate\n");
+  ExpectHsdError("identify --data x.csv --out y.toml --treads 2",
+                 "hsd identify: error: unknown option '--treads' (did you "
+                 "mean '--threads'?); see hsd identify --help\n");
+  ExpectHsdError("simulate --signal step --out y.csv --rtol=1e-7 --qiet",
+                 "hsd simulate: error: unknown option '--qiet' (did you mean "
+                 "'--quiet'?); see hsd simulate --help\n");
+  EXPECT_EQ(ExpectHsdError("idenitfy --help",
+                           "hsd: error: unknown command 'idenitfy' (did you "
+                           "mean 'identify'?); the commands: simulate, "
+                           "params, verify, tune, generate, identify, "
+                           "compare, calibrate\n")
+                .out,
+            "");
+  ExpectHsdError("frobnicate",
+                 "hsd: error: unknown command 'frobnicate'; the commands: "
+                 "simulate, params, verify, tune, generate, identify, "
+                 "compare, calibrate\n");
 }
 
 TEST(CliParseErrors, CliElevenErrorsReadLikeTheTools) {

@@ -86,25 +86,20 @@ TEST_F(CliIdentify, BadInputExitsWithTwoAndWritesNothing) {
   const std::string data = dir_.File("log.csv");
   WriteFile(data, *log_);
   const std::string out = dir_.File("calibrated.toml");
-  auto run = [&](const std::string& args) {
-    return RunHsd("identify --data '" + data + "' --out '" + out + "' " + args);
+  auto expect_error = [&](const std::string& args, const std::string& err) {
+    testing::ExpectHsdError(
+        "identify --data '" + data + "' --out '" + out + "' " + args, err);
   };
-  auto r = run("--free fluid.bulk_modulus,friction.coulom");
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.err,
-            "hsd identify: error: unknown parameter 'friction.coulom' (did "
-            "you mean 'friction.coulomb'?)\n");
-  r = run("--bound friction.coulomb=500:100");
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.err,
-            "hsd identify: error: bounds of friction.coulomb: lower bound "
-            "500 N is not below upper bound 100 N\n");
-  r = run("--segment-length 2");
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.err,
-            "hsd identify: error: the log spans 1 s (1001 samples), shorter "
-            "than one shooting segment of 2 s; give a longer log or a "
-            "shorter segment length\n");
+  expect_error("--free fluid.bulk_modulus,friction.coulom",
+               "hsd identify: error: unknown parameter 'friction.coulom' "
+               "(did you mean 'friction.coulomb'?)\n");
+  expect_error("--bound friction.coulomb=500:100",
+               "hsd identify: error: bounds of friction.coulomb: lower bound "
+               "500 N is not below upper bound 100 N\n");
+  expect_error("--segment-length 2",
+               "hsd identify: error: the log spans 1 s (1001 samples), "
+               "shorter than one shooting segment of 2 s; give a longer log "
+               "or a shorter segment length\n");
   EXPECT_FALSE(Exists(out));
 
   // A log without p2.
@@ -116,7 +111,7 @@ TEST_F(CliIdentify, BadInputExitsWithTwoAndWritesNothing) {
   }
   const std::string bad = dir_.File("no_p2.csv");
   WriteFile(bad, no_p2);
-  r = RunHsd("identify --data '" + bad + "' --out '" + out + "'");
+  const auto r = RunHsd("identify --data '" + bad + "' --out '" + out + "'");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_EQ(r.err.rfind("hsd identify: error: " + bad +
                             ":1: column 'p2': "

@@ -73,6 +73,15 @@ CommandResult RunHsd(const std::string& args) {
   return r;
 }
 
+CommandResult ExpectHsdError(const std::string& args, const std::string& err,
+                             int exit_code) {
+  SCOPED_TRACE("hsd " + args);
+  CommandResult r = RunHsd(args);
+  EXPECT_EQ(r.exit_code, exit_code);
+  EXPECT_EQ(r.err, err);
+  return r;
+}
+
 bool RunAndKill(const std::vector<std::string>& args, double delay,
                 int* exit_code, double* duration) {
   // Everything the child needs is built before fork: only async-signal-safe

@@ -38,6 +38,12 @@ struct CommandResult {
 // captures its exit code and both output streams.
 CommandResult RunHsd(const std::string& args);
 
+// Runs hsd with args and checks (with gtest assertions, traced with args)
+// that it exits with the given code and exactly err on stderr; returns the
+// result for further checks.
+CommandResult ExpectHsdError(const std::string& args, const std::string& err,
+                             int exit_code = 2);
+
 // path in single quotes, for the shell-syntax argument string of RunHsd.
 inline std::string Quote(const std::string& path) { return "'" + path + "'"; }
 
