@@ -638,6 +638,16 @@ SimulatorOptions FiveSteps() {
   return o;
 }
 
+// Runs sim over [0, 1] s from p's initial state, which FiveSteps cannot
+// reach, and checks the run ends with too much work; the trajectory in *tr.
+void RunIntoTooMuchWork(Simulator* sim, const Signal& u, const Parameters& p,
+                        Trajectory* tr) {
+  const std::vector<double> times = {0.0, 1.0};
+  SimulationSummary s;
+  ASSERT_NO_THROW(s = sim->Run(u, nullptr, 0.0, p.InitialState(), times, tr));
+  ExpectTooMuchWork(s);
+}
+
 // Run reaches each output through CV_ONE_STEP calls, which never trip
 // CVODES' own per-call mxstep check; the simulator has to count the steps
 // itself. (This test found the limit ignored: ~900 steps and success.)
@@ -645,11 +655,8 @@ TEST(SimulatorFailure, MaxStepsBetweenOutputsIsASolverFailure) {
   const Parameters p;
   Simulator sim(p, FiveSteps());
   const ConstantSignal u(5.0);
-  const std::vector<double> times = {0.0, 1.0};
   Trajectory tr;
-  SimulationSummary s;
-  ASSERT_NO_THROW(s = sim.Run(u, nullptr, 0.0, p.InitialState(), times, &tr));
-  ExpectTooMuchWork(s);
+  ASSERT_NO_FATAL_FAILURE(RunIntoTooMuchWork(&sim, u, p, &tr));
   // Only the state at t = 0 was recorded.
   EXPECT_EQ(tr.t.size(), 1u);
 
@@ -666,11 +673,8 @@ TEST(SimulatorFailure, MaxStepsBeforeABreakpointIsASolverFailure) {
   const Parameters p;
   Simulator sim(p, FiveSteps());
   const FunctionSignal u([](double t) { return t < 0.5 ? 5.0 : 0.0; }, {0.5});
-  const std::vector<double> times = {0.0, 1.0};
   Trajectory tr;
-  SimulationSummary s;
-  ASSERT_NO_THROW(s = sim.Run(u, nullptr, 0.0, p.InitialState(), times, &tr));
-  ExpectTooMuchWork(s);
+  ASSERT_NO_FATAL_FAILURE(RunIntoTooMuchWork(&sim, u, p, &tr));
   EXPECT_EQ(tr.t.size(), 1u);
 }
 
