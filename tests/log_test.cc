@@ -19,6 +19,9 @@ using testing::TempDir;
 using testing::WriteFile;
 
 constexpr const char* kSiHeader = "t,u,x_p,p1,p2\n";
+// How a column mapping error ends.
+const std::string kMapForm =
+    "(expected CHANNEL=COLUMN[:UNIT] or CHANNEL=:UNIT, e.g. x_p=pos:mm)";
 constexpr const char* kKnownLength = "m, cm, mm, um, \u00b5m";
 
 // The message of the std::invalid_argument f throws.
@@ -42,6 +45,11 @@ void ExpectRelNear(const std::vector<double>& actual,
 
 ColumnMap Map(const std::vector<std::string>& mappings) {
   return ColumnMap::Parse(mappings);
+}
+
+// The message of the std::invalid_argument a single column mapping throws.
+std::string MapError(const std::string& mapping) {
+  return ArgumentError([&] { Map({mapping}); });
 }
 
 // ---------------------------------------------------------------- channels
@@ -102,63 +110,57 @@ TEST(LogColumnMapTest, LastColonSplitsOffTheUnit) {
 }
 
 TEST(LogColumnMapTest, MissingEquals) {
-  EXPECT_EQ(ArgumentError([] { Map({"x_p"}); }),
-            "column mapping 'x_p': no '=' (expected CHANNEL=COLUMN[:UNIT] or "
-            "CHANNEL=:UNIT, e.g. x_p=pos:mm)");
+  EXPECT_EQ(MapError("x_p"), "column mapping 'x_p': no '=' " + kMapForm);
 }
 
 TEST(LogColumnMapTest, NoChannel) {
-  EXPECT_EQ(ArgumentError([] { Map({"=pos:mm"}); }),
-            "column mapping '=pos:mm': no channel before '=' (expected "
-            "CHANNEL=COLUMN[:UNIT] or CHANNEL=:UNIT, e.g. x_p=pos:mm)");
+  EXPECT_EQ(MapError("=pos:mm"),
+            "column mapping '=pos:mm': no channel before '=' " + kMapForm);
 }
 
 TEST(LogColumnMapTest, UnknownChannelSuggestsTheClosest) {
-  EXPECT_EQ(ArgumentError([] { Map({"xp=pos:mm"}); }),
+  EXPECT_EQ(MapError("xp=pos:mm"),
             "column mapping 'xp=pos:mm': unknown channel 'xp' (did you mean "
             "'x_p'?); known channels: t, u, x_p, p1, p2, x_s, v_p, x_ref, "
             "force");
-  EXPECT_EQ(ArgumentError([] { Map({"P1=pA"}); }),
+  EXPECT_EQ(MapError("P1=pA"),
             "column mapping 'P1=pA': unknown channel 'P1' (did you mean "
             "'p1'?); known channels: t, u, x_p, p1, p2, x_s, v_p, x_ref, "
             "force");
-  EXPECT_EQ(ArgumentError([] { Map({"pressure=pA"}); }),
+  EXPECT_EQ(MapError("pressure=pA"),
             "column mapping 'pressure=pA': unknown channel 'pressure'; known "
             "channels: t, u, x_p, p1, p2, x_s, v_p, x_ref, force");
 }
 
 TEST(LogColumnMapTest, EmptyColumn) {
-  EXPECT_EQ(ArgumentError([] { Map({"x_p="}); }),
-            "column mapping 'x_p=': empty column name (expected "
-            "CHANNEL=COLUMN[:UNIT] or CHANNEL=:UNIT, e.g. x_p=pos:mm)");
-  EXPECT_EQ(ArgumentError([] { Map({"x_p=  "}); }),
-            "column mapping 'x_p=  ': empty column name (expected "
-            "CHANNEL=COLUMN[:UNIT] or CHANNEL=:UNIT, e.g. x_p=pos:mm)");
+  EXPECT_EQ(MapError("x_p="),
+            "column mapping 'x_p=': empty column name " + kMapForm);
+  EXPECT_EQ(MapError("x_p=  "),
+            "column mapping 'x_p=  ': empty column name " + kMapForm);
 }
 
 TEST(LogColumnMapTest, EmptyUnit) {
-  EXPECT_EQ(ArgumentError([] { Map({"x_p=pos:"}); }),
-            "column mapping 'x_p=pos:': empty unit after ':' (expected "
-            "CHANNEL=COLUMN[:UNIT] or CHANNEL=:UNIT, e.g. x_p=pos:mm)");
+  EXPECT_EQ(MapError("x_p=pos:"),
+            "column mapping 'x_p=pos:': empty unit after ':' " + kMapForm);
 }
 
 TEST(LogColumnMapTest, UnitOfTheWrongKind) {
-  EXPECT_EQ(ArgumentError([] { Map({"x_p=pos:bar"}); }),
+  EXPECT_EQ(MapError("x_p=pos:bar"),
             std::string("column mapping 'x_p=pos:bar': unit 'bar' is a "
                         "pressure unit, but channel 'x_p' is a length (known "
                         "length units: ") +
                 kKnownLength + ")");
-  EXPECT_EQ(ArgumentError([] { Map({"t=:mm"}); }),
+  EXPECT_EQ(MapError("t=:mm"),
             "column mapping 't=:mm': unit 'mm' is a length unit, but channel "
             "'t' is a time (known time units: s, ms, us, \u00b5s)");
 }
 
 TEST(LogColumnMapTest, UnknownUnitListsTheChannelsUnits) {
-  EXPECT_EQ(ArgumentError([] { Map({"x_p=pos:inch"}); }),
+  EXPECT_EQ(MapError("x_p=pos:inch"),
             std::string("column mapping 'x_p=pos:inch': unknown length unit "
                         "'inch' (known: ") +
                 kKnownLength + ")");
-  EXPECT_EQ(ArgumentError([] { Map({"p1=pA:mpa"}); }),
+  EXPECT_EQ(MapError("p1=pA:mpa"),
             "column mapping 'p1=pA:mpa': unknown pressure unit 'mpa' (known: "
             "Pa, kPa, bar, MPa, psi)");
 }
@@ -234,6 +236,12 @@ class LogReadTest : public ::testing::Test {
                         const LogReadOptions& options = {}) {
     Write(content);
     return ErrorOfPath(path_, options);
+  }
+
+  // The same for rows under the SI header kSiHeader.
+  std::string SiReadError(const std::string& rows,
+                          const LogReadOptions& options = {}) {
+    return ReadError(kSiHeader + rows, options);
   }
 
   static std::string ErrorOfPath(const std::string& path,
@@ -414,14 +422,14 @@ TEST_F(LogReadTest, ToleratesMegabyteLines) {
       Write(std::string("t,u,x_p,p1,p2,") + big + "\n0,1,2,3,4," + big + "\n"));
   EXPECT_EQ(log.num_rows, 1);
   // A 1 MB value in a channel is reported, shortened.
-  EXPECT_EQ(ReadError(std::string(kSiHeader) + "0," + big + ",2,3,4\n"),
+  EXPECT_EQ(SiReadError("0," + big + ",2,3,4\n"),
             path_ +
                 ":2: column 'u': value 'xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx...' "
                 "(1048576 characters) is not a number");
   // A 1 MB line of fields.
   std::string many = "0";
   while (many.size() < (1u << 20)) many += ",1";
-  EXPECT_EQ(ReadError(std::string(kSiHeader) + many + "\n"),
+  EXPECT_EQ(SiReadError(many + "\n"),
             path_ + ":2: too many fields: the header on line 1 has 5 columns");
 }
 
@@ -497,7 +505,7 @@ TEST_F(LogReadTest, MissingColumnsAreAllNamed) {
 TEST_F(LogReadTest, MissingColumnOfAShadowedChannel) {
   LogReadOptions options;
   options.columns = Map({"x_ref=x_p"});
-  EXPECT_EQ(ReadError(std::string(kSiHeader) + "0,1,2,3,4\n", options),
+  EXPECT_EQ(SiReadError("0,1,2,3,4\n", options),
             path_ +
                 ":1: column 'x_p': required for channel 'x_p' (piston "
                 "position) but not in the header (column 'x_p' is mapped to "
@@ -541,36 +549,36 @@ TEST_F(LogReadTest, ValueNotANumber) {
                       "1,1,2,abc,4\n",
                       options),
             path_ + ":5: column 'pA': value 'abc' is not a number");
-  EXPECT_EQ(ReadError(std::string(kSiHeader) + "0,1,2,3,4x\n"),
+  EXPECT_EQ(SiReadError("0,1,2,3,4x\n"),
             path_ + ":2: column 'p2': value '4x' is not a number");
-  EXPECT_EQ(ReadError(std::string(kSiHeader) + "0,1,2,0x10,4\n"),
+  EXPECT_EQ(SiReadError("0,1,2,0x10,4\n"),
             path_ + ":2: column 'p1': value '0x10' is not a number");
-  EXPECT_EQ(ReadError(std::string(kSiHeader) + "0,1,2,1,5,4\n"),
+  EXPECT_EQ(SiReadError("0,1,2,1,5,4\n"),
             path_ + ":2: too many fields: the header on line 1 has 5 columns");
 }
 
 TEST_F(LogReadTest, DecimalCommaIsNotANumberWithCommaSeparator) {
-  EXPECT_EQ(ReadError(std::string(kSiHeader) + "0,1,2,\"1,5\",4\n"),
+  EXPECT_EQ(SiReadError("0,1,2,\"1,5\",4\n"),
             path_ + ":2: column 'p1': value '1,5' is not a number");
 }
 
 TEST_F(LogReadTest, NonFiniteValue) {
-  EXPECT_EQ(ReadError(std::string(kSiHeader) + "0,1,2,3,4\n1,1,nan,3,4\n"),
+  EXPECT_EQ(SiReadError("0,1,2,3,4\n1,1,nan,3,4\n"),
             path_ +
                 ":3: column 'x_p': value 'nan' is not a finite number "
                 "(drop_missing would skip the row)");
-  EXPECT_EQ(ReadError(std::string(kSiHeader) + "0,-inf,2,3,4\n"),
+  EXPECT_EQ(SiReadError("0,-inf,2,3,4\n"),
             path_ +
                 ":2: column 'u': value '-inf' is not a finite number "
                 "(drop_missing would skip the row)");
-  EXPECT_EQ(ReadError(std::string(kSiHeader) + "0,1,2,3,1e999\n"),
+  EXPECT_EQ(SiReadError("0,1,2,3,1e999\n"),
             path_ +
                 ":2: column 'p2': value '1e999' is out of the range of a "
                 "double");
 }
 
 TEST_F(LogReadTest, EmptyValue) {
-  EXPECT_EQ(ReadError(std::string(kSiHeader) + "0,1,2,3,4\n1, ,2,3,4\n"),
+  EXPECT_EQ(SiReadError("0,1,2,3,4\n1, ,2,3,4\n"),
             path_ +
                 ":3: column 'u': empty value (drop_missing would skip the "
                 "row)");
@@ -593,39 +601,37 @@ TEST_F(LogReadTest, TimeNotStrictlyIncreasing) {
       path_ +
           ":5: column 'time': time '1.5' is not after time '1.5' on line 4; "
           "the time must increase strictly");
-  EXPECT_EQ(ReadError(std::string(kSiHeader) + "1,1,2,3,4\n0.5,1,2,3,4\n"),
+  EXPECT_EQ(SiReadError("1,1,2,3,4\n0.5,1,2,3,4\n"),
             path_ +
                 ":3: column 't': time '0.5' is not after time '1' on line 2; "
                 "the time must increase strictly");
 }
 
 TEST_F(LogReadTest, TooFewFields) {
-  EXPECT_EQ(ReadError(std::string(kSiHeader) + "0,1,2,3,4\n# x\n1,1,2\n"),
+  EXPECT_EQ(SiReadError("0,1,2,3,4\n# x\n1,1,2\n"),
             path_ + ":4: too few fields: the header on line 1 has 5 columns");
 }
 
 TEST_F(LogReadTest, TooManyFields) {
-  EXPECT_EQ(ReadError(std::string(kSiHeader) + "0,1,2,3,4,\n"),
+  EXPECT_EQ(SiReadError("0,1,2,3,4,\n"),
             path_ + ":2: too many fields: the header on line 1 has 5 columns");
 }
 
 TEST_F(LogReadTest, UnclosedQuote) {
-  EXPECT_EQ(ReadError(std::string(kSiHeader) + "0,\"1,2,3,4\n"),
+  EXPECT_EQ(SiReadError("0,\"1,2,3,4\n"),
             path_ + ":2: a quoted field is not closed (missing '\"')");
   EXPECT_EQ(ReadError("# rig\nt,\"u,x_p,p1,p2\n0,1,2,3,4\n"),
             path_ + ":2: a quoted column name is not closed (missing '\"')");
 }
 
 TEST_F(LogReadTest, BinaryFile) {
-  EXPECT_EQ(ReadError(std::string(kSiHeader) + "0,1,2,3,4\n" +
-                      std::string("\x7f"
-                                  "ELF\0\1\2",
-                                  7)),
+  EXPECT_EQ(SiReadError("0,1,2,3,4\n" + std::string("\x7f"
+                                                    "ELF\0\1\2",
+                                                    7)),
             path_ +
                 ":3: not a text file (byte 0x7f at offset 24); a log must be "
                 "CSV text");
-  EXPECT_EQ(ReadError(std::string(kSiHeader) + "0,1," + std::string("2\0", 2) +
-                      ",3,4\n"),
+  EXPECT_EQ(SiReadError("0,1," + std::string("2\0", 2) + ",3,4\n"),
             path_ +
                 ":2: not a text file (byte 0x00 at offset 19); a log must be "
                 "CSV text");
@@ -633,7 +639,7 @@ TEST_F(LogReadTest, BinaryFile) {
 
 TEST_F(LogReadTest, LineBeyondTheParsersLimit) {
   const std::string huge(1 << 24, '1');
-  EXPECT_EQ(ReadError(std::string(kSiHeader) + "0,1,2,3,4\n0," + huge + "\n"),
+  EXPECT_EQ(SiReadError("0,1,2,3,4\n0," + huge + "\n"),
             path_ + ":3: line longer than 16777215 bytes");
 }
 
@@ -679,19 +685,17 @@ TEST_F(LogReadTest, DropMissingKeepsRowsWithGapsInOptionalChannels) {
 TEST_F(LogReadTest, DropMissingStillRejectsGarbage) {
   LogReadOptions options;
   options.drop_missing = true;
-  EXPECT_EQ(
-      ReadError(std::string(kSiHeader) + "0,,2,3,4\n1,1,2,n/a,4\n", options),
-      path_ + ":3: column 'p1': value 'n/a' is not a number");
+  EXPECT_EQ(SiReadError("0,,2,3,4\n1,1,2,n/a,4\n", options),
+            path_ + ":3: column 'p1': value 'n/a' is not a number");
 }
 
 TEST_F(LogReadTest, DropMissingOfEveryRow) {
   LogReadOptions options;
   options.drop_missing = true;
-  EXPECT_EQ(
-      ReadError(std::string(kSiHeader) + "0,,2,3,4\n1,1,2,nan,4\n", options),
-      path_ +
-          ": all 2 data rows lack a value in a required channel and were "
-          "dropped (drop_missing)");
+  EXPECT_EQ(SiReadError("0,,2,3,4\n1,1,2,nan,4\n", options),
+            path_ +
+                ": all 2 data rows lack a value in a required channel and were "
+                "dropped (drop_missing)");
 }
 
 TEST_F(LogReadTest, ErrorCarriesFileLineAndColumn) {

@@ -14,6 +14,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "test_util.h"
@@ -45,6 +46,18 @@ std::optional<ParamFileError> Failure(const std::function<void()>& f) {
     return e;
   }
   return std::nullopt;
+}
+
+// The error of parsing text as t.toml, checked to be at line:column.
+std::optional<ParamFileError> FailureAt(const std::string& text, int line,
+                                        int column) {
+  auto e = Failure([&] { ParseParameterToml(text, "t.toml"); });
+  EXPECT_TRUE(e.has_value()) << "no error";
+  if (e.has_value()) {
+    EXPECT_EQ(e->line(), line);
+    EXPECT_EQ(e->column(), column);
+  }
+  return e;
 }
 
 std::string ParseError(const std::string& text,
@@ -315,11 +328,8 @@ TEST(ParamFileTest, SyntaxErrorsGiveLineAndColumn) {
   EXPECT_EQ(ParseError("[load]\nmass = 1\nmass = 2\n"),
             "t.toml:3:8: Error while parsing key-value pair: cannot redefine "
             "existing integer 'mass'");
-  const auto e =
-      Failure([] { ParseParameterToml("[load]\nmass = \n", "t.toml"); });
-  ASSERT_TRUE(e.has_value()) << "no error";
-  EXPECT_EQ(e->line(), 2);
-  EXPECT_EQ(e->column(), 8);
+  const auto e = FailureAt("[load]\nmass = \n", 2, 8);
+  ASSERT_TRUE(e.has_value());
   EXPECT_EQ(e->detail(),
             "Error while parsing key-value pair: expected value, saw '\\n'");
 }
@@ -342,11 +352,8 @@ TEST(ParamFileTest, UnknownKeys) {
   EXPECT_EQ(ParseError("\"load.mass\" = 1\n"),
             "t.toml:1: quoted key \"load.mass\" is not section 'load' and "
             "name 'mass'; remove the quotes");
-  const auto e =
-      Failure([] { ParseParameterToml("\n[load]\nmas = 1\n", "t.toml"); });
-  ASSERT_TRUE(e.has_value()) << "no error";
-  EXPECT_EQ(e->line(), 3);
-  EXPECT_EQ(e->column(), 0);
+  const auto e = FailureAt("\n[load]\nmas = 1\n", 3, 0);
+  ASSERT_TRUE(e.has_value());
   EXPECT_EQ(e->key(), "load.mas");
   EXPECT_EQ(e->file(), "t.toml");
 }
@@ -468,33 +475,25 @@ TEST(ParamFileTest, OverridesApply) {
 
 TEST(ParamFileTest, OverrideErrors) {
   Parameters p;
-  EXPECT_EQ(OverrideError(&p, "load.mass"),
-            "override 'load.mass': expected KEY=VALUE");
-  EXPECT_EQ(OverrideError(&p, "load.mas=5"),
-            "override 'load.mas=5': unknown parameter 'load.mas' (did you "
-            "mean 'load.mass'?)");
-  EXPECT_EQ(OverrideError(&p, "flux_capacitor=5"),
-            "override 'flux_capacitor=5': unknown parameter 'flux_capacitor'");
-  EXPECT_EQ(OverrideError(&p, "load.mass=heavy"),
-            "override 'load.mass=heavy': 'heavy' is not a number");
-  EXPECT_EQ(OverrideError(&p, "load.mass=5kg"),
-            "override 'load.mass=5kg': '5kg' is not a number");
-  EXPECT_EQ(OverrideError(&p, "load.mass="),
-            "override 'load.mass=': '' is not a number");
-  EXPECT_EQ(OverrideError(&p, "load.mass=0x10"),
-            "override 'load.mass=0x10': '0x10' is not a number");
-  EXPECT_EQ(OverrideError(&p, "load.mass=-5"),
-            "override 'load.mass=-5': 'load.mass' = -5 is outside its "
-            "allowed range (0, inf) [kg]");
-  EXPECT_EQ(OverrideError(&p, "load.mass=inf"),
-            "override 'load.mass=inf': 'load.mass' = inf is not a finite "
-            "number");
-  EXPECT_EQ(OverrideError(&p, "load.mass=nan"),
-            "override 'load.mass=nan': 'load.mass' = nan is not a finite "
-            "number");
-  EXPECT_EQ(OverrideError(&p, "load.mass=1e999"),
-            "override 'load.mass=1e999': 'load.mass' = 1e999 is not a finite "
-            "number");
+  // Each message is "override 'ARG': " and the reason.
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"load.mass", "expected KEY=VALUE"},
+      {"load.mas=5",
+       "unknown parameter 'load.mas' (did you mean 'load.mass'?)"},
+      {"flux_capacitor=5", "unknown parameter 'flux_capacitor'"},
+      {"load.mass=heavy", "'heavy' is not a number"},
+      {"load.mass=5kg", "'5kg' is not a number"},
+      {"load.mass=", "'' is not a number"},
+      {"load.mass=0x10", "'0x10' is not a number"},
+      {"load.mass=-5",
+       "'load.mass' = -5 is outside its allowed range (0, inf) [kg]"},
+      {"load.mass=inf", "'load.mass' = inf is not a finite number"},
+      {"load.mass=nan", "'load.mass' = nan is not a finite number"},
+      {"load.mass=1e999", "'load.mass' = 1e999 is not a finite number"},
+  };
+  for (const auto& [arg, reason] : cases) {
+    EXPECT_EQ(OverrideError(&p, arg), "override '" + arg + "': " + reason);
+  }
   ExpectSameBits(p, Parameters());
 }
 
