@@ -52,6 +52,13 @@ std::string MapError(const std::string& mapping) {
   return ArgumentError([&] { Map({mapping}); });
 }
 
+// Read options with the given column mappings.
+LogReadOptions Mapped(const std::vector<std::string>& mappings) {
+  LogReadOptions options;
+  options.columns = Map(mappings);
+  return options;
+}
+
 // ---------------------------------------------------------------- channels
 
 TEST(LogChannelTest, TableHasNamesKindsAndDefaults) {
@@ -479,10 +486,8 @@ TEST_F(LogReadTest, HeaderOnly) {
 }
 
 TEST_F(LogReadTest, MissingRequiredColumnSuggestsAndExplainsMapping) {
-  LogReadOptions options;
-  options.columns = Map({"t=time:ms"});
   EXPECT_EQ(
-      ReadError("# rig 3\ntime,u,xp,p1,p2\n0,1,2,3,4\n", options),
+      ReadError("# rig 3\ntime,u,xp,p1,p2\n0,1,2,3,4\n", Mapped({"t=time:ms"})),
       path_ +
           ":2: column 'x_p': required for channel 'x_p' (piston position) "
           "but not in the header. Did you mean 'xp'? Found columns: 'time', "
@@ -491,21 +496,18 @@ TEST_F(LogReadTest, MissingRequiredColumnSuggestsAndExplainsMapping) {
 }
 
 TEST_F(LogReadTest, MissingColumnsAreAllNamed) {
-  LogReadOptions options;
-  options.columns = Map({"p1=pA:bar"});
-  EXPECT_EQ(ReadError("t,u,\"x_p [mm]\",p_A,p2x\n0,1,2,3,4\n", options),
-            path_ +
-                ":1: column 'x_p': required for channel 'x_p' (piston "
-                "position) but not in the header. Did you mean 'x_p [mm]'? "
-                "Found columns: 't', 'u', 'x_p [mm]', 'p_A', 'p2x'. Map "
-                "another column with --column x_p=NAME[:UNIT]. Also missing: "
-                "'pA' (channel p1), 'p2' (channel p2).");
+  EXPECT_EQ(
+      ReadError("t,u,\"x_p [mm]\",p_A,p2x\n0,1,2,3,4\n", Mapped({"p1=pA:bar"})),
+      path_ +
+          ":1: column 'x_p': required for channel 'x_p' (piston "
+          "position) but not in the header. Did you mean 'x_p [mm]'? "
+          "Found columns: 't', 'u', 'x_p [mm]', 'p_A', 'p2x'. Map "
+          "another column with --column x_p=NAME[:UNIT]. Also missing: "
+          "'pA' (channel p1), 'p2' (channel p2).");
 }
 
 TEST_F(LogReadTest, MissingColumnOfAShadowedChannel) {
-  LogReadOptions options;
-  options.columns = Map({"x_ref=x_p"});
-  EXPECT_EQ(SiReadError("0,1,2,3,4\n", options),
+  EXPECT_EQ(SiReadError("0,1,2,3,4\n", Mapped({"x_ref=x_p"})),
             path_ +
                 ":1: column 'x_p': required for channel 'x_p' (piston "
                 "position) but not in the header (column 'x_p' is mapped to "
@@ -543,11 +545,9 @@ TEST_F(LogReadTest, DuplicatedColumn) {
 }
 
 TEST_F(LogReadTest, ValueNotANumber) {
-  LogReadOptions options;
-  options.columns = Map({"p1=pA:bar"});
   EXPECT_EQ(ReadError("# rig\nt,u,x_p,pA,p2\n0,1,2,3,4\n# ok\n"
                       "1,1,2,abc,4\n",
-                      options),
+                      Mapped({"p1=pA:bar"})),
             path_ + ":5: column 'pA': value 'abc' is not a number");
   EXPECT_EQ(SiReadError("0,1,2,3,4x\n"),
             path_ + ":2: column 'p2': value '4x' is not a number");
@@ -592,12 +592,10 @@ TEST_F(LogReadTest, EmptyValueOfAnOptionalChannel) {
 }
 
 TEST_F(LogReadTest, TimeNotStrictlyIncreasing) {
-  LogReadOptions options;
-  options.columns = Map({"t=time:ms"});
   EXPECT_EQ(
       ReadError(
           "time,u,x_p,p1,p2\n0,1,2,3,4\n# gap\n1.5,1,2,3,4\n1.5,1,2,3,4\n",
-          options),
+          Mapped({"t=time:ms"})),
       path_ +
           ":5: column 'time': time '1.5' is not after time '1.5' on line 4; "
           "the time must increase strictly");
