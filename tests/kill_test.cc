@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -180,22 +181,40 @@ bool Fail(std::string* why, const std::string& what) {
 constexpr int kCalibrateFree = 2;
 constexpr int kDesignMasses = 3;
 
-bool CompleteCalibrated(const std::string& path, std::string* why) {
+// A TOML output that load accepts, with count copies of block, the last
+// one through its line starting with last_key (the last line written).
+struct TomlBlocks {
+  std::function<void(const std::string&)> load;
+  std::string block;
+  std::size_t count = 0;
+  std::string count_error;
+  std::string last_key;
+  std::string cut_error;
+};
+
+bool CompleteToml(const std::string& path, const TomlBlocks& b,
+                  std::string* why) {
   try {
-    LoadParameterFile(path);
+    b.load(path);
   } catch (const std::exception& e) {
     return Fail(why, e.what());
   }
   const std::string toml = testing::ReadFile(path);
-  const std::string table = "\n[identification.parameters.\"";
-  if (Count(toml, table) != kCalibrateFree) {
-    return Fail(why, "not " + std::to_string(kCalibrateFree) + " tables");
-  }
-  if (toml.substr(toml.rfind(table)).find("\nidentifiable = ") ==
-      std::string::npos) {
-    return Fail(why, "the last parameter table has no 'identifiable' line");
+  if (Count(toml, b.block) != b.count) return Fail(why, b.count_error);
+  if (toml.substr(toml.rfind(b.block)).find(b.last_key) == std::string::npos) {
+    return Fail(why, b.cut_error);
   }
   return true;
+}
+
+bool CompleteCalibrated(const std::string& path, std::string* why) {
+  return CompleteToml(
+      path,
+      {[](const std::string& p) { LoadParameterFile(p); },
+       "\n[identification.parameters.\"", kCalibrateFree,
+       "not " + std::to_string(kCalibrateFree) + " tables", "\nidentifiable = ",
+       "the last parameter table has no 'identifiable' line"},
+      why);
 }
 
 // Stage by stage report.json grows; any version that parses and lists its
@@ -213,21 +232,13 @@ bool CompleteCalibrateReport(const std::string& path, std::string* why) {
 }
 
 bool CompleteGains(const std::string& path, std::string* why) {
-  try {
-    LoadGainsFile(path);
-  } catch (const std::exception& e) {
-    return Fail(why, e.what());
-  }
-  const std::string toml = testing::ReadFile(path);
-  const std::string block = "\n[[tuning.achieved]]\n";
-  if (Count(toml, block) != kDesignMasses) {
-    return Fail(why, "not one [[tuning.achieved]] per design mass");
-  }
-  if (toml.substr(toml.rfind(block)).find("\nmeets_requirements = ") ==
-      std::string::npos) {
-    return Fail(why, "the last [[tuning.achieved]] is cut short");
-  }
-  return true;
+  return CompleteToml(
+      path,
+      {[](const std::string& p) { LoadGainsFile(p); },
+       "\n[[tuning.achieved]]\n", kDesignMasses,
+       "not one [[tuning.achieved]] per design mass",
+       "\nmeets_requirements = ", "the last [[tuning.achieved]] is cut short"},
+      why);
 }
 
 // A CSV with a header and exactly rows data rows, each with the header's
