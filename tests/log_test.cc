@@ -26,12 +26,7 @@ constexpr const char* kKnownLength = "m, cm, mm, um, \u00b5m";
 
 // The message of the std::invalid_argument f throws.
 std::string ArgumentError(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "(no exception)";
+  return testing::ThrownMessage(f);
 }
 
 void ExpectRelNear(const std::vector<double>& actual,

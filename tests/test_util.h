@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,19 @@ struct CommandResult {
 
 // Runs the hsd executable with the given argument string (shell syntax) and
 // captures its exit code and both output streams.
+// The message of the exception of type E that f throws, or no_throw when
+// it throws none.
+template <typename E = std::invalid_argument>
+std::string ThrownMessage(const std::function<void()>& f,
+                          const std::string& no_throw = "(no exception)") {
+  try {
+    f();
+  } catch (const E& e) {
+    return e.what();
+  }
+  return no_throw;
+}
+
 CommandResult RunHsd(const std::string& args);
 
 // Runs hsd with args and checks (with gtest assertions, traced with args)

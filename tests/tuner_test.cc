@@ -19,12 +19,7 @@ namespace hsd {
 namespace {
 
 std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "no exception";
+  return testing::ThrownMessage<std::exception>(f, "no exception");
 }
 
 double WorstItae(const DesignEvaluation& e) {

@@ -7,16 +7,13 @@
 #include <stdexcept>
 #include <string>
 
+#include "test_util.h"
+
 namespace hsd {
 namespace {
 
 std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "(no exception)";
+  return testing::ThrownMessage(f);
 }
 
 struct Case {
