@@ -242,20 +242,18 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands) {
   AddParamsOptions(sub, &o->params, &o->overrides,
                    "Nominal parameter file: the start of the fit and the "
                    "model it is compared with");
-  sub->add_option("--data", o->data,
-                  "Training log (CSV) with t, u, x_p, p1, p2 (x_s, v_p, force "
-                  "used when present)")
-      ->required()
-      ->check(CLI::ExistingFile);
-  sub->add_option("--validate", o->validate,
-                  "Held-out validation log (CSV), same columns as --data")
-      ->required()
-      ->check(CLI::ExistingFile);
-  sub->add_option("--truth", o->truth,
-                  "The true plant's parameter file when it is known (an "
-                  "emulated rig): the estimates are checked against it and "
-                  "both designs are verified on it")
-      ->check(CLI::ExistingFile);
+  AddInputFileOption(
+      sub, "--data", &o->data,
+      "Training log (CSV) with t, u, x_p, p1, p2 (x_s, v_p, force "
+      "used when present)")
+      ->required();
+  AddInputFileOption(sub, "--validate", &o->validate,
+                     "Held-out validation log (CSV), same columns as --data")
+      ->required();
+  AddInputFileOption(sub, "--truth", &o->truth,
+                     "The true plant's parameter file when it is known (an "
+                     "emulated rig): the estimates are checked against it and "
+                     "both designs are verified on it");
   sub->add_option("--out", o->out,
                   "Output folder (created when missing), replaced as a whole "
                   "at the end of the run; the previous one is kept as "

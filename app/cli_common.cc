@@ -41,6 +41,17 @@ void PrintWarning(std::string_view command, std::string_view message) {
   std::cerr << "hsd " << command << ": warning: " << message << "\n";
 }
 
+int RunStage(std::string_view command, int on_failure,
+             const std::function<void()>& stage) {
+  try {
+    stage();
+  } catch (const std::exception& e) {
+    PrintError(command, e.what());
+    return on_failure == kExitForException ? ExitCodeFor(e) : on_failure;
+  }
+  return kExitOk;
+}
+
 Parameters LoadParameters(const std::string& path,
                           const std::vector<std::string>& overrides) {
   Parameters p = path.empty() ? Parameters() : LoadParameterFile(path);

@@ -8,6 +8,7 @@
 
 #include <CLI/CLI.hpp>
 #include <exception>
+#include <functional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -41,6 +42,16 @@ std::string ExitCodesHelp(std::string_view failed);
 void PrintError(std::string_view command, std::string_view message);
 void PrintWarning(std::string_view command, std::string_view message);
 
+// What RunStage returns for a failure: ExitCodeFor the exception.
+inline constexpr int kExitForException = -1;
+
+// Runs one stage of a command (reading its inputs, the run, writing its
+// outputs). A stage that throws is reported by PrintError and ends the
+// command with on_failure (kExitForException: ExitCodeFor the exception);
+// a stage that returns gives kExitOk.
+int RunStage(std::string_view command, int on_failure,
+             const std::function<void()>& stage);
+
 // Loads a parameter file (or the built-in nominal set when path is empty)
 // and applies --set KEY=VALUE overrides. Throws on bad input.
 Parameters LoadParameters(const std::string& path,
@@ -55,6 +66,20 @@ LogReadOptions MakeLogReadOptions(const std::vector<std::string>& columns,
                                   const std::string& separator);
 
 // --- Options every command spells alike ---------------------------------
+
+// An option naming an input file, which must exist.
+template <typename T>
+CLI::Option* AddInputFileOption(CLI::App* sub, const std::string& name,
+                                T* value, const std::string& help) {
+  return sub->add_option(name, *value, help)->check(CLI::ExistingFile);
+}
+
+// An option whose --help shows its default, the current *value.
+template <typename T>
+CLI::Option* AddDefaultedOption(CLI::App* sub, const std::string& name,
+                                T* value, const std::string& help) {
+  return sub->add_option(name, *value, help)->capture_default_str();
+}
 
 // --params FILE (what: "Start parameter file", ...) and, when
 // overrides is not null, --set KEY=VALUE (repeatable).

@@ -28,7 +28,7 @@ int RunCompare(const CompareCliOptions& c) {
   Log log;
   std::vector<Parameters> sets;
   CompareOptions o;
-  try {
+  int code = RunStage(kCmd, kExitBadInput, [&] {
     OutputPlan plan;
     plan.Input("--data", c.data);
     for (const std::string& p : c.params) plan.Input("--params", p);
@@ -40,17 +40,12 @@ int RunCompare(const CompareCliOptions& c) {
     o.rtol = c.rtol;
     std::string error;
     if (!o.IsValid(&error)) throw std::invalid_argument(error);
-  } catch (const std::exception& e) {
-    PrintError(kCmd, e.what());
-    return kExitBadInput;
-  }
+  });
+  if (code != kExitOk) return code;
   CompareResult result;
-  try {
-    result = Compare(log, sets, o);
-  } catch (const std::exception& e) {
-    PrintError(kCmd, e.what());
-    return ExitCodeFor(e);
-  }
+  code = RunStage(kCmd, kExitForException,
+                  [&] { result = Compare(log, sets, o); });
+  if (code != kExitOk) return code;
   std::cout << "data: " << c.data << " (" << result.t.size() << " samples)\n"
             << "free-run: one simulation over the whole log on its u, from "
                "its first sample (x_p, p1, p2 measured, v_p logged or from a "
@@ -64,12 +59,10 @@ int RunCompare(const CompareCliOptions& c) {
             << "fit = 100 (1 - ||y - y_hat|| / ||y - mean(y)||)\n\n"
             << FormatCompareTable(result, c.params);
   if (!c.out.empty()) {
-    try {
+    code = RunStage(kCmd, kExitRunFailed, [&] {
       WriteFileAtomically(c.out, FormatCompareCsv(log, result));
-    } catch (const std::exception& e) {
-      PrintError(kCmd, e.what());
-      return kExitRunFailed;
-    }
+    });
+    if (code != kExitOk) return code;
   }
   if (!result.ok()) {
     PrintError(kCmd, "a simulation failed (see the table)");
@@ -89,17 +82,15 @@ void AddCompareCommand(CLI::App& app, Commands* commands) {
       "and for shooting segments re-initialised from the data.");
   sub->add_option("--data", o->data, "Log (CSV) with t, u, x_p, p1, p2")
       ->required();
-  sub->add_option("--params", o->params,
-                  "Parameter file (TOML) to compare; repeat for each set")
-      ->required()
-      ->check(CLI::ExistingFile);
+  AddInputFileOption(sub, "--params", &o->params,
+                     "Parameter file (TOML) to compare; repeat for each set")
+      ->required();
   AddLogFormatOptions(sub, &o->columns, &o->separator, "--data");
   sub->add_option("--out", o->out,
                   "Traces (CSV): t, the measured channels, then per set i "
                   "and mode x_p_free_i, ..., x_p_segments_i, ... (SI)");
-  sub->add_option("--segment-length", o->segment_length,
-                  "Length of a segment of the segment fit [s]")
-      ->capture_default_str()
+  AddDefaultedOption(sub, "--segment-length", &o->segment_length,
+                     "Length of a segment of the segment fit [s]")
       ->check(PositiveNumber());
   AddRtolOption(sub, &o->rtol, "the free runs and segments",
                 "tighter than identify's, since the free run integrates "

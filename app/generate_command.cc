@@ -437,12 +437,8 @@ nlohmann::ordered_json Sidecar(const GenerateOptions& o,
 int RunGenerate(GenerateOptions o) {
   for (double& a : o.rig.simulator.atol) a *= o.atol_scale;
   GeneratePlan plan;
-  try {
-    plan = Plan(&o);
-  } catch (const std::exception& e) {
-    PrintError(kCmd, e.what());
-    return kExitBadInput;
-  }
+  int code = RunStage(kCmd, kExitBadInput, [&] { plan = Plan(&o); });
+  if (code != kExitOk) return code;
 
   const double x0 = plan.truth[Param::kInitialPosition];
   if (std::abs(plan.x_ref->Value(0.0) - x0) > kWarnStartOffset) {
@@ -461,20 +457,15 @@ int RunGenerate(GenerateOptions o) {
   WarnAboutRun(summary);
 
   std::string csv;
-  try {
-    csv = FormatRigLog(log, plan.format);
-  } catch (const std::exception& e) {
-    PrintError(kCmd, e.what());
-    return kExitBadInput;
-  }
-  try {
+  code = RunStage(kCmd, kExitBadInput,
+                  [&] { csv = FormatRigLog(log, plan.format); });
+  if (code != kExitOk) return code;
+  code = RunStage(kCmd, kExitRunFailed, [&] {
     const nlohmann::ordered_json meta = Sidecar(o, plan, summary, csv);
     WriteFileAtomically(o.out, csv);
     WriteFileAtomically(o.out + ".meta.json", meta.dump(2) + "\n");
-  } catch (const std::exception& e) {
-    PrintError(kCmd, e.what());
-    return kExitRunFailed;
-  }
+  });
+  if (code != kExitOk) return code;
   if (!o.quiet) std::cerr << summary.BriefReport() << "\n";
   return kExitOk;
 }
@@ -508,31 +499,25 @@ void AddGenerateCommand(CLI::App& app, Commands* commands) {
   sub->add_option("--out", o->out,
                   "Output log (CSV); the sidecar is OUT.meta.json")
       ->required();
-  sub->add_option("--kp", o->rig.kp,
-                  "Proportional gain [V/m]; the default is well damped from "
-                  "20 to 125 kg (see README)")
-      ->capture_default_str();
-  sub->add_option("--ki", o->rig.ki, "Integral gain [V/(m s)]")
-      ->capture_default_str();
-  sub->add_option("--kd", o->rig.kd,
-                  "Derivative gain on the piston velocity [V s/m]")
-      ->capture_default_str();
-  sub->add_option("--controller-rate", o->rig.controller_rate,
-                  "Controller sample rate [Hz], a whole multiple of --rate")
-      ->capture_default_str();
-  sub->add_option("--u-resolution", o->rig.u_resolution,
-                  "Resolution of the rig's analog output [V]; the controller "
-                  "output is rounded to it; 0: none")
-      ->capture_default_str();
-  sub->add_option("--feedback", o->feedback,
-                  "Position the controller sees: 'true' (the true state) or "
-                  "'measured' (the logged x_p reading, noise included)")
-      ->check(CLI::IsMember({"true", "measured"}))
-      ->capture_default_str();
-  sub->add_option("--margin", o->rig.margin,
-                  "Distance the reference keeps from both ends of the "
-                  "stroke [m]")
-      ->capture_default_str();
+  AddDefaultedOption(sub, "--kp", &o->rig.kp,
+                     "Proportional gain [V/m]; the default is well damped from "
+                     "20 to 125 kg (see README)");
+  AddDefaultedOption(sub, "--ki", &o->rig.ki, "Integral gain [V/(m s)]");
+  AddDefaultedOption(sub, "--kd", &o->rig.kd,
+                     "Derivative gain on the piston velocity [V s/m]");
+  AddDefaultedOption(sub, "--controller-rate", &o->rig.controller_rate,
+                     "Controller sample rate [Hz], a whole multiple of --rate");
+  AddDefaultedOption(
+      sub, "--u-resolution", &o->rig.u_resolution,
+      "Resolution of the rig's analog output [V]; the controller "
+      "output is rounded to it; 0: none");
+  AddDefaultedOption(sub, "--feedback", &o->feedback,
+                     "Position the controller sees: 'true' (the true state) or "
+                     "'measured' (the logged x_p reading, noise included)")
+      ->check(CLI::IsMember({"true", "measured"}));
+  AddDefaultedOption(sub, "--margin", &o->rig.margin,
+                     "Distance the reference keeps from both ends of the "
+                     "stroke [m]");
   sub->add_flag("--allow-end-stops", o->rig.allow_end_stops,
                 "Let the piston touch an end stop (the model's stiff "
                 "contact) instead of failing the run");
@@ -544,17 +529,14 @@ void AddGenerateCommand(CLI::App& app, Commands* commands) {
   for (const double a : o->rig.simulator.atol) {
     atol += (atol.empty() ? "" : ", ") + Num(a);
   }
-  sub->add_option("--atol-scale", o->atol_scale,
-                  "Factor on the plant's absolute tolerances (" + atol +
-                      " for x_p, v_p, p1, p2, x_s, v_s in SI units)")
-      ->capture_default_str()
+  AddDefaultedOption(sub, "--atol-scale", &o->atol_scale,
+                     "Factor on the plant's absolute tolerances (" + atol +
+                         " for x_p, v_p, p1, p2, x_s, v_s in SI units)")
       ->check(PositiveNumber());
-  sub->add_option("--rate", o->rig.sensor.sample_rate,
-                  "Logger sample rate [Hz]")
-      ->capture_default_str();
-  sub->add_option("--seed", o->seed,
-                  "Seed of the sensor noise and the dropped rows")
-      ->capture_default_str();
+  AddDefaultedOption(sub, "--rate", &o->rig.sensor.sample_rate,
+                     "Logger sample rate [Hz]");
+  AddDefaultedOption(sub, "--seed", &o->seed,
+                     "Seed of the sensor noise and the dropped rows");
   sub->add_option(
       "--noise", o->noise,
       "Noise standard deviation of a sensor channel, CHANNEL=STD in its SI "
@@ -571,9 +553,8 @@ void AddGenerateCommand(CLI::App& app, Commands* commands) {
                   "Converter range of a sensor channel, CHANNEL=MIN:MAX; "
                   "readings are clipped to it (repeatable); defaults: "
                   "p1=p2=0:25e6 Pa, the others unbounded");
-  sub->add_option("--drop", o->rig.sensor.drop_probability,
-                  "Probability that a row is missing from the log [-]")
-      ->capture_default_str();
+  AddDefaultedOption(sub, "--drop", &o->rig.sensor.drop_probability,
+                     "Probability that a row is missing from the log [-]");
   sub->add_option("--extra", o->extra,
                   "Also log these channels: x_s, v_p, x_ref, force "
                   "(comma-separated or repeated)")
@@ -582,9 +563,8 @@ void AddGenerateCommand(CLI::App& app, Commands* commands) {
                   "Name and unit of a written channel, CHANNEL=COLUMN[:UNIT] "
                   "as the log reader's --column takes it (repeatable), e.g. "
                   "x_p=pos_mm:mm; default: the channel name in SI");
-  sub->add_option("--separator", o->separator,
-                  "Field separator: ',', ';' or 'tab'")
-      ->capture_default_str();
+  AddDefaultedOption(sub, "--separator", &o->separator,
+                     "Field separator: ',', ';' or 'tab'");
   sub->add_flag("--decimal-comma", o->decimal_comma,
                 "Write 1,5 for 1.5 (with --separator ';' or 'tab')");
   sub->add_option("--comment", o->comments,

@@ -78,40 +78,33 @@ void AddFitOptions(CLI::App* sub, FitCliOptions* o) {
                   "CHANNEL=SIGMA (" +
                       channels +
                       "); default: estimated from the data (repeatable)");
-  sub->add_option("--segment-length", o->segment_length,
-                  "Length of a shooting segment [s]")
-      ->capture_default_str()
+  AddDefaultedOption(sub, "--segment-length", &o->segment_length,
+                     "Length of a shooting segment [s]")
       ->check(PositiveNumber());
-  sub->add_option("--continuity-weight", o->continuity_weight,
-                  "Weight of the continuity residuals at the segment joints")
-      ->capture_default_str()
+  AddDefaultedOption(sub, "--continuity-weight", &o->continuity_weight,
+                     "Weight of the continuity residuals at the segment joints")
       ->check(PositiveNumber());
-  sub->add_option("--jacobian", o->jacobian,
-                  "'sensitivity' (CVODES forward sensitivities) or 'numeric' "
-                  "(Ceres central differences, the reference)")
-      ->capture_default_str()
+  AddDefaultedOption(
+      sub, "--jacobian", &o->jacobian,
+      "'sensitivity' (CVODES forward sensitivities) or 'numeric' "
+      "(Ceres central differences, the reference)")
       ->check(CLI::IsMember({"sensitivity", "numeric"}));
-  sub->add_option("--loss", o->loss,
-                  "Robust loss on each measurement residual: none, huber or "
-                  "cauchy")
-      ->capture_default_str()
+  AddDefaultedOption(sub, "--loss", &o->loss,
+                     "Robust loss on each measurement residual: none, huber or "
+                     "cauchy")
       ->check(CLI::IsMember({"none", "huber", "cauchy"}));
-  sub->add_option("--loss-scale", o->loss_scale,
-                  "Scale of the robust loss, in noise standard deviations")
-      ->capture_default_str()
+  AddDefaultedOption(sub, "--loss-scale", &o->loss_scale,
+                     "Scale of the robust loss, in noise standard deviations")
       ->check(PositiveNumber());
-  sub->add_option("--starts", o->starts,
-                  "Starts: the start file, then Latin hypercube points in "
-                  "the bounds; the best fit is kept")
-      ->capture_default_str()
+  AddDefaultedOption(sub, "--starts", &o->starts,
+                     "Starts: the start file, then Latin hypercube points in "
+                     "the bounds; the best fit is kept")
       ->check(WholeNumberIn(1, kMaxStarts));
-  sub->add_option("--seed", o->seed, "Seed of the Latin hypercube")
-      ->capture_default_str();
+  AddDefaultedOption(sub, "--seed", &o->seed, "Seed of the Latin hypercube");
   AddThreadsOption(sub, &o->threads,
                    "parallel starts, or parallel segments for one start");
-  sub->add_option("--max-iterations", o->max_iterations,
-                  "Levenberg-Marquardt iteration limit")
-      ->capture_default_str()
+  AddDefaultedOption(sub, "--max-iterations", &o->max_iterations,
+                     "Levenberg-Marquardt iteration limit")
       ->check(WholeNumberIn(0, 1000000));
   AddRtolOption(sub, &o->rtol, "the segment integrations",
                 "their error stays below the measurement noise and the "

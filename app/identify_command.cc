@@ -31,7 +31,7 @@ int RunIdentify(const IdentifyCliOptions& c) {
   Parameters start;
   Log log;
   IdentifyOptions o;
-  try {
+  int code = RunStage(kCmd, kExitBadInput, [&] {
     OutputPlan plan;
     plan.Input("--params", c.params);
     plan.Input("--data", c.data);
@@ -46,18 +46,13 @@ int RunIdentify(const IdentifyCliOptions& c) {
         std::cerr << "hsd identify: " << line << "\n";
       };
     }
-  } catch (const std::exception& e) {
-    PrintError(kCmd, e.what());
-    return kExitBadInput;
-  }
+  });
+  if (code != kExitOk) return code;
 
   IdentifySummary summary;
-  try {
-    summary = Identify(start, log, o);
-  } catch (const std::exception& e) {
-    PrintError(kCmd, e.what());
-    return ExitCodeFor(e);
-  }
+  code = RunStage(kCmd, kExitForException,
+                  [&] { summary = Identify(start, log, o); });
+  if (code != kExitOk) return code;
   if (!c.quiet) std::cerr << summary.BriefReport();
   if (!summary.ok()) {
     PrintError(kCmd, "the fit failed: " + summary.message);
@@ -66,17 +61,15 @@ int RunIdentify(const IdentifyCliOptions& c) {
   for (const std::string& n : summary.notes) PrintWarning(kCmd, n);
   for (const std::string& w : summary.warnings) PrintWarning(kCmd, w);
 
-  try {
+  code = RunStage(kCmd, kExitRunFailed, [&] {
     const IdentifyOutputs out =
         FormatIdentifyOutputs(summary, o, c.data, c.params, "hsd identify");
     WriteFileAtomically(c.out, out.toml);
     if (!c.report.empty()) {
       WriteFileAtomically(c.report, out.report.dump(2) + "\n");
     }
-  } catch (const std::exception& e) {
-    PrintError(kCmd, e.what());
-    return kExitRunFailed;
-  }
+  });
+  if (code != kExitOk) return code;
   return kExitOk;
 }
 

@@ -43,7 +43,7 @@ int RunSimulate(const SimulateOptions& o) {
   double t_end = 0;
   std::vector<double> times;
   Parameters params;
-  try {
+  int code = RunStage(cmd, kExitForException, [&] {
     OutputPlan plan;
     plan.Input("--params", o.params);
     plan.Input("--input", o.input);
@@ -88,10 +88,8 @@ int RunSimulate(const SimulateOptions& o) {
     }
     std::string error;
     if (!sim_options.IsValid(&error)) throw std::invalid_argument(error);
-  } catch (const std::exception& e) {
-    PrintError(cmd, e.what());
-    return ExitCodeFor(e);
-  }
+  });
+  if (code != kExitOk) return code;
 
   if (times.empty()) times = UniformTimes(t0, t_end, 1.0 / o.rate);
   Simulator sim(params, sim_options);
@@ -110,12 +108,10 @@ int RunSimulate(const SimulateOptions& o) {
                           std::to_string(summary.first_contact_time) +
                           " s; the stops are modelled as a stiff contact");
   }
-  try {
+  code = RunStage(cmd, kExitRunFailed, [&] {
     WriteFileAtomically(o.out, FormatTrajectoryCsv(trajectory));
-  } catch (const std::exception& e) {
-    PrintError(cmd, e.what());
-    return kExitRunFailed;
-  }
+  });
+  if (code != kExitOk) return code;
   if (!o.quiet) std::cerr << summary.BriefReport() << "\n";
   return kExitOk;
 }
@@ -147,10 +143,9 @@ void AddSimulateCommand(CLI::App& app, Commands* commands) {
   AddRtolOption(sub, &o->rtol, "the open-loop run",
                 "one trajectory to read or plot, its integration error far "
                 "below what a sensor resolves");
-  sub->add_option("--atol-scale", o->atol_scale,
-                  "Factor on the default absolute tolerances (1e-8 m, "
-                  "1e-5 m/s, 100 Pa, 100 Pa, 1e-9 m, 1e-6 m/s)")
-      ->capture_default_str()
+  AddDefaultedOption(sub, "--atol-scale", &o->atol_scale,
+                     "Factor on the default absolute tolerances (1e-8 m, "
+                     "1e-5 m/s, 100 Pa, 100 Pa, 1e-9 m, 1e-6 m/s)")
       ->check(PositiveNumber());
   sub->add_option("--end-stops", o->end_stops,
                   "End stops: 'contact' (stiff spring-damper, default) or "

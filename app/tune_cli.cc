@@ -13,42 +13,34 @@ void AddTunerOptions(CLI::App* sub, TunerCliOptions* o,
                      const std::string& thread_flag,
                      const std::string& rtol_flag) {
   const Requirements d;
-  sub->add_option(
-         "--requirements", o->requirements,
-         "Requirements file (req.toml, keys below); default: "
-         "overshoot <= " +
-             FormatNumber(d.max_overshoot) +
-             " %, settling time <= " + FormatNumber(d.settling_time) +
-             " s, steady-state error <= " + FormatNumber(d.steady_state_error) +
-             " m, saturated fraction <= " +
-             FormatNumber(d.saturation_fraction) +
-             ", the file's mass and the masses below, the default "
-             "reference over " +
-             FormatNumber(d.duration) + " s")
-      ->check(CLI::ExistingFile);
+  AddInputFileOption(
+      sub, "--requirements", &o->requirements,
+      "Requirements file (req.toml, keys below); default: "
+      "overshoot <= " +
+          FormatNumber(d.max_overshoot) +
+          " %, settling time <= " + FormatNumber(d.settling_time) +
+          " s, steady-state error <= " + FormatNumber(d.steady_state_error) +
+          " m, saturated fraction <= " + FormatNumber(d.saturation_fraction) +
+          ", the file's mass and the masses below, the default "
+          "reference over " +
+          FormatNumber(d.duration) + " s");
   sub->add_flag("--tune-ki", o->tune_k_i,
                 "Tune k_i too (as tune_k_i = true in req.toml)");
   sub->add_option("--mass", o->masses,
                   "Design mass [kg] besides the file's load.mass "
                   "(repeatable; replaces the requirements' masses)");
-  sub->add_option("--global", o->global,
-                  "Global algorithm: GN_DIRECT_L, GN_CRS2_LM or none")
-      ->capture_default_str();
-  sub->add_option("--global-evals", o->global_evals,
-                  "Evaluation limit of the global stage")
-      ->capture_default_str();
-  sub->add_option("--global-time", o->global_time,
-                  "Time limit of the global stage [s]")
-      ->capture_default_str();
-  sub->add_option("--local", o->local,
-                  "Local algorithm: LN_BOBYQA, LN_COBYLA or none")
-      ->capture_default_str();
-  sub->add_option("--local-evals", o->local_evals,
-                  "Evaluation limit of the local stage")
-      ->capture_default_str();
-  sub->add_option("--local-time", o->local_time,
-                  "Time limit of the local stage [s]")
-      ->capture_default_str();
+  AddDefaultedOption(sub, "--global", &o->global,
+                     "Global algorithm: GN_DIRECT_L, GN_CRS2_LM or none");
+  AddDefaultedOption(sub, "--global-evals", &o->global_evals,
+                     "Evaluation limit of the global stage");
+  AddDefaultedOption(sub, "--global-time", &o->global_time,
+                     "Time limit of the global stage [s]");
+  AddDefaultedOption(sub, "--local", &o->local,
+                     "Local algorithm: LN_BOBYQA, LN_COBYLA or none");
+  AddDefaultedOption(sub, "--local-evals", &o->local_evals,
+                     "Evaluation limit of the local stage");
+  AddDefaultedOption(sub, "--local-time", &o->local_time,
+                     "Time limit of the local stage [s]");
   if (!thread_flag.empty()) {
     AddThreadsOption(sub, &o->threads,
                      "simulating the masses of a candidate in parallel");
@@ -114,7 +106,7 @@ void AddControllerOption(CLI::App* sub, std::string* controller) {
             gains + "), ";
   }
   help.resize(help.size() - 2);
-  sub->add_option("--controller", *controller, help)->capture_default_str();
+  AddDefaultedOption(sub, "--controller", &*controller, help);
 }
 
 std::string RequirementsHelp(const ControllerFamily& family) {

@@ -30,7 +30,7 @@ int RunTune(const TuneOptions& o) {
   Requirements requirements;
   TunerOptions options;
   GainsRecord record;
-  try {
+  int code = RunStage(kCmd, kExitBadInput, [&] {
     OutputPlan plan;
     plan.Input("--params", o.params);
     plan.Input("--requirements", o.tuner.requirements);
@@ -40,10 +40,8 @@ int RunTune(const TuneOptions& o) {
     MakeTunerSetup(o.tuner, &requirements, &options);
     record.model_file = o.params;
     record.model_sha256 = o.params.empty() ? "" : Sha256File(o.params);
-  } catch (const std::exception& e) {
-    PrintError(kCmd, e.what());
-    return kExitBadInput;
-  }
+  });
+  if (code != kExitOk) return code;
   if (!o.quiet) {
     options.progress = [](const TuneProgress& p) {
       std::fprintf(stderr,
@@ -52,12 +50,9 @@ int RunTune(const TuneOptions& o) {
     };
   }
   TuneSummary summary;
-  try {
-    summary = Tune(model, requirements, options);
-  } catch (const std::exception& e) {
-    PrintError(kCmd, e.what());
-    return ExitCodeFor(e);
-  }
+  code = RunStage(kCmd, kExitForException,
+                  [&] { summary = Tune(model, requirements, options); });
+  if (code != kExitOk) return code;
   std::cerr << summary.BriefReport() << "\n";
   if (!summary.ok()) {
     PrintError(kCmd, summary.message);
@@ -67,12 +62,9 @@ int RunTune(const TuneOptions& o) {
   record.references = ReferenceSet(requirements, model);
   record.options = options;
   record.summary = summary;
-  try {
-    SaveGainsFile(o.out, summary.best.gains, &record);
-  } catch (const std::exception& e) {
-    PrintError(kCmd, e.what());
-    return kExitRunFailed;
-  }
+  code = RunStage(kCmd, kExitRunFailed,
+                  [&] { SaveGainsFile(o.out, summary.best.gains, &record); });
+  if (code != kExitOk) return code;
 
   std::cout << "gains: " << SearchableGainsText(summary.best.gains, &Figure)
             << "\n";

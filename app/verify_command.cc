@@ -407,22 +407,18 @@ int RunVerify(const VerifyOptions& o) {
   VerifySetup setup;
   RunGrid grid;
   int run_code = kExitOk;
-  try {
+  int code = RunStage(kCmd, kExitForException, [&] {
     setup = LoadSetup(o);
     run_code = RunAll(setup, &grid);
-  } catch (const std::exception& e) {
-    PrintError(kCmd, e.what());
-    return ExitCodeFor(e);
-  }
+  });
+  if (code != kExitOk) return code;
   bool missed = false;
   std::cout << FormatReport(o, setup, grid, &missed);
-  try {
+  code = RunStage(kCmd, kExitRunFailed, [&] {
     if (!o.out.empty()) WriteTraces(o, setup, grid);
     if (!o.report.empty()) WriteJsonReport(o, setup, grid);
-  } catch (const std::exception& e) {
-    PrintError(kCmd, e.what());
-    return kExitRunFailed;
-  }
+  });
+  if (code != kExitOk) return code;
   if (run_code != kExitOk) return run_code;
   return missed ? kExitRunFailed : kExitOk;
 }
@@ -441,20 +437,17 @@ void AddVerifyCommand(CLI::App& app, Commands* commands) {
       "saturated fraction. Repeat --gains (and --model) for side-by-side "
       "columns.");
   AddControllerOption(sub, &o->controller);
-  sub->add_option("--plant", o->plant, "Plant parameter file (TOML)")
-      ->required()
-      ->check(CLI::ExistingFile);
-  sub->add_option("--model", o->models,
-                  "Parameter file the controller linearises with: once for "
-                  "every --gains, or once per --gains in the same order; "
-                  "default: the plant file")
-      ->check(CLI::ExistingFile);
-  sub->add_option("--gains", o->gains,
-                  "Gains file (hsd tune --out) of the --controller family, "
-                  "repeatable: one column each; default: the controller.* "
-                  "keys of the model file (linearizing), the family's "
-                  "defaults (others)")
-      ->check(CLI::ExistingFile);
+  AddInputFileOption(sub, "--plant", &o->plant, "Plant parameter file (TOML)")
+      ->required();
+  AddInputFileOption(sub, "--model", &o->models,
+                     "Parameter file the controller linearises with: once for "
+                     "every --gains, or once per --gains in the same order; "
+                     "default: the plant file");
+  AddInputFileOption(sub, "--gains", &o->gains,
+                     "Gains file (hsd tune --out) of the --controller family, "
+                     "repeatable: one column each; default: the controller.* "
+                     "keys of the model file (linearizing), the family's "
+                     "defaults (others)");
   sub->add_option("--reference", o->references,
                   "Position reference x_ref [m], NAME[:key=value,...] "
                   "(repeatable); default: the --requirements reference set, "
@@ -464,10 +457,9 @@ void AddVerifyCommand(CLI::App& app, Commands* commands) {
                   "Plant load.mass [kg] (repeatable); the controller keeps "
                   "its model's mass; default: the --requirements masses plus "
                   "the plant's, else the plant's");
-  sub->add_option("--requirements", o->requirements,
-                  "Requirements file (req.toml, see hsd tune): check every "
-                  "column against it; exit code 1 when one is missed")
-      ->check(CLI::ExistingFile);
+  AddInputFileOption(sub, "--requirements", &o->requirements,
+                     "Requirements file (req.toml, see hsd tune): check every "
+                     "column against it; exit code 1 when one is missed");
   sub->add_option("--duration", o->duration,
                   "Run length [s]; default: the requirements' duration, or "
                   "1 s")
