@@ -168,6 +168,11 @@ IdentifyOutputs FormatIdentifyOutputs(const IdentifySummary& summary,
               src.data_sha256 +
               ").\nThe [identification] table at the end holds the "
               "estimates, their uncertainty and the run.";
+  // A fitted value is no longer the table's assumption or the paper's.
+  for (const ParameterEstimate& e : summary.estimates) {
+    fo.sources[e.param] = "fitted by " + std::string(tool) + " to " +
+                          data_path + " (see [identification])";
+  }
   fo.extra_toml = FormatIdentificationToml(summary, options, src);
   IdentifyOutputs out;
   out.toml = FormatParameterToml(summary.calibrated, fo);

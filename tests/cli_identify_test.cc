@@ -65,6 +65,15 @@ TEST_F(CliIdentify, WritesACalibratedFileAndAReport) {
             std::string::npos);
   EXPECT_NE(toml.find("[identification.parameters.\"friction.coulomb\"]"),
             std::string::npos);
+  // Fitted values say so; a value that was not fitted keeps the table's
+  // source.
+  const std::string fitted =
+      "; source: fitted by hsd identify to " + data + " (see [identification])";
+  EXPECT_NE(toml.find(fitted + "\nbulk_modulus = "), std::string::npos) << toml;
+  EXPECT_NE(toml.find(fitted + "\ncoulomb = "), std::string::npos) << toml;
+  EXPECT_NE(toml.find("source: assumed (breakaway excess)\nstiction = "),
+            std::string::npos)
+      << toml;
   const nlohmann::json j = nlohmann::json::parse(ReadFile(report));
   EXPECT_EQ(j["parameters"].size(), 3u);
   EXPECT_EQ(j["correlation"]["keys"][0], "fluid.bulk_modulus");

@@ -409,6 +409,15 @@ Parameters ParseParameterToml(std::string_view text,
   return Loader(source_name).Run(text);
 }
 
+namespace {
+
+std::string SourceOf(const ParamSpec& spec, const FormatOptions& options) {
+  const auto it = options.sources.find(spec.id);
+  return it == options.sources.end() ? std::string(spec.source) : it->second;
+}
+
+}  // namespace
+
 std::string FormatParameterToml(const Parameters& p,
                                 const FormatOptions& options) {
   std::string out;
@@ -430,7 +439,7 @@ std::string FormatParameterToml(const Parameters& p,
              "]\n";
       out += std::string("# ") + (spec.required ? "required" : "optional") +
              "; range " + RangeText(spec) +
-             "; source: " + std::string(spec.source) + "\n";
+             "; source: " + SourceOf(spec, options) + "\n";
     }
     const double v = p[spec.id];
     if (std::isnan(v) && std::isnan(spec.nominal)) {

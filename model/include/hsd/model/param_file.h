@@ -8,6 +8,7 @@
 #define HSD_MODEL_PARAM_FILE_H_
 
 #include <array>
+#include <map>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -64,6 +65,9 @@ struct FormatOptions {
   // Per-key comments (symbol, description, unit, range, source). Without
   // them the file is just the values.
   bool comments = true;
+  // Per-key replacements of the table's "source" comment, e.g. "fitted by
+  // hsd identify to run.csv" for the estimates of a calibrated file.
+  std::map<Param, std::string> sources;
   // Raw TOML appended verbatim after the parameters, e.g. an
   // [identification] table. It may only hold the reserved tables, so the
   // result always loads again; FormatParameterToml throws
