@@ -33,7 +33,14 @@ nlohmann::json ClosedLoopFiguresJson(const ClosedLoopFigures& f) {
          {"settling_time", JsonFigure(s.settling_time)},
          {"settled", s.settled()},
          {"overshoot", JsonFigure(s.overshoot)},
-         {"steady_state_error", JsonFigure(s.steady_state_error)}});
+         {"steady_state_error", JsonFigure(s.steady_state_error)},
+         {"hold",
+          {{"start", s.hold.start},
+           {"end", s.hold.end},
+           {"peak_to_peak", JsonFigure(s.hold.peak_to_peak)},
+           {"sign_changes", s.hold.sign_changes},
+           {"limit_cycle", s.hold.limit_cycle},
+           {"frequency", JsonFigure(s.hold.frequency)}}}});
   }
   return j;
 }
@@ -50,6 +57,10 @@ nlohmann::json DesignFiguresJson(const DesignFigures& f) {
           {"steady_state_error", JsonFigure(f.steady_state_error)},
           {"saturated_fraction", JsonFigure(f.saturated_fraction)},
           {"peak_u", JsonFigure(f.peak_u)},
+          {"hold_peak_to_peak", JsonFigure(f.hold_peak_to_peak)},
+          {"hold_sign_changes", f.hold_sign_changes},
+          {"limit_cycle", f.limit_cycle},
+          {"cycle_frequency", JsonFigure(f.cycle_frequency)},
           {"steps", f.steps}};
 }
 

@@ -1,5 +1,6 @@
 #include "tune_cli.h"
 
+#include <cmath>
 #include <stdexcept>
 
 #include "cli_common.h"
@@ -21,7 +22,8 @@ void AddTunerOptions(CLI::App* sub, TunerCliOptions* o,
           " %, settling time <= " + FormatNumber(d.settling_time) +
           " s, steady-state error <= " + FormatNumber(d.steady_state_error) +
           " m, saturated fraction <= " + FormatNumber(d.saturation_fraction) +
-          ", the file's mass and the masses below, the default "
+          ", hold peak-to-peak <= " + FormatNumber(d.max_hold_peak_to_peak) +
+          " m, the file's mass and the masses below, the default "
           "reference over " +
           FormatNumber(d.duration) + " s");
   sub->add_flag("--tune-ki", o->tune_k_i,
@@ -137,6 +139,13 @@ std::string RequirementsHelp(const ControllerFamily& family) {
          "  saturation_fraction = " +
          FormatNumber(d.saturation_fraction) +
          "  # [-]\n"
+         "  max_hold_peak_to_peak = " +
+         FormatNumber(d.max_hold_peak_to_peak) + "  # [m], x_p over the last " +
+         FormatNumber(100 * HoldOptions().tail_fraction) +
+         " % of each hold\n"
+         "  max_hold_sign_changes = " +
+         FormatNumber(d.max_hold_sign_changes) +
+         "  # [-], reversals of u there\n"
          "  masses = [" +
          masses +
          "]  # [kg], the file's load.mass is added\n"
@@ -161,12 +170,17 @@ std::string FormatDesignLines(const TuneSummary& summary,
   *missed = false;
   for (const DesignFigures& f : summary.best.figures) {
     const auto v = Violations(requirements, f);
+    const std::string settling = std::isinf(f.settling_time)
+                                     ? "not settled"
+                                     : Figure(f.settling_time) + " s";
     out += "mass " + FormatNumber(f.mass) + " kg: ITAE " + Figure(f.itae) +
            " m s^2, overshoot " + Figure(f.overshoot) + " %, settling " +
-           Figure(f.settling_time) + " s, steady-state error " +
-           Figure(f.steady_state_error) + " m, saturated " +
-           Figure(f.saturated_fraction) + ": " +
-           (v.empty() ? "meets the requirements" : "MISSES");
+           settling + ", steady-state error " + Figure(f.steady_state_error) +
+           " m, saturated " + Figure(f.saturated_fraction) +
+           (f.limit_cycle ? ", limit cycle " + Figure(f.hold_peak_to_peak) +
+                                " m at " + Figure(f.cycle_frequency) + " Hz"
+                          : "") +
+           ": " + (v.empty() ? "meets the requirements" : "MISSES");
     for (std::size_t i = 0; i < v.size(); ++i) {
       out += (i > 0 ? ";" : "") + std::string(" ") + v[i];
     }

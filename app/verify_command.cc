@@ -270,10 +270,55 @@ std::string GainsLine(const Column& c) {
          Figure(g.sample_time()) + " s\n";
 }
 
+// One table row: a figure of each column's run, "n/a" where it has none.
+template <typename Cell>
+std::string FigureRow(const std::string& label, std::size_t nc, Cell cell) {
+  std::vector<std::string> cells;
+  for (std::size_t c = 0; c < nc; ++c) cells.push_back(cell(c));
+  return Row(label, cells);
+}
+
+// The rows of one reference step: label and cell.
+struct StepRow {
+  const char* label;
+  std::string (*cell)(const StepMetrics&);
+};
+
+std::string LimitCycleCell(const StepMetrics& x) {
+  return x.hold.limit_cycle ? Figure(x.hold.frequency) : "none";
+}
+
 // The step and whole-run rows of one (mass, reference), one cell per
 // column.
 std::string FigureTable(const VerifySetup& s, RunGrid& grid, std::size_t m,
                         std::size_t r) {
+  static const StepRow kStepRows[] = {
+      {"  rise time 10-90 % [s]",
+       [](const StepMetrics& x) { return Figure(x.rise_time); }},
+      {"  settling time 2 % [s]",
+       [](const StepMetrics& x) { return Figure(x.settling_time); }},
+      {"  overshoot [%]",
+       [](const StepMetrics& x) { return Figure(x.overshoot); }},
+      {"  steady-state error [m]",
+       [](const StepMetrics& x) { return Figure(x.steady_state_error); }},
+      {"  hold peak-to-peak [m]",
+       [](const StepMetrics& x) { return Figure(x.hold.peak_to_peak); }},
+      {"  hold sign changes of u",
+       [](const StepMetrics& x) {
+         return std::to_string(x.hold.sign_changes);
+       }},
+      {"  hold limit cycle [Hz]", &LimitCycleCell},
+  };
+  struct RunRow {
+    const char* label;
+    double RunMetrics::*field;
+  };
+  static const RunRow kRunRows[] = {
+      {"  ITAE [m s^2]", &RunMetrics::itae},
+      {"  RMS tracking error [m]", &RunMetrics::rms_error},
+      {"  peak |u| [V]", &RunMetrics::peak_u},
+      {"  saturated fraction [-]", &RunMetrics::saturated_fraction},
+  };
   std::ostringstream os;
   std::vector<std::string> header;
   for (const Column& c : s.columns) header.push_back(c.label);
@@ -283,43 +328,23 @@ std::string FigureTable(const VerifySetup& s, RunGrid& grid, std::size_t m,
   const auto& steps0 = grid.at(0, m, r).figures.steps;
   for (std::size_t k = 0; k < steps0.size(); ++k) {
     const ReferenceStep& st = steps0[k].step;
+    const HoldMetrics& h = steps0[k].hold;
     os << "  step " << k + 1 << " at " << FormatNumber(st.time)
        << " s: " << FormatNumber(st.from) << " -> " << FormatNumber(st.to)
-       << " m\n";
-    auto cells = [&](auto field) {
-      std::vector<std::string> v;
-      for (std::size_t c = 0; c < grid.nc; ++c) {
+       << " m, hold " << Figure(h.start) << "-" << Figure(h.end) << " s\n";
+    for (const StepRow& row : kStepRows) {
+      os << FigureRow(row.label, grid.nc, [&](std::size_t c) -> std::string {
         const auto& steps = grid.at(c, m, r).figures.steps;
-        v.push_back(k < steps.size() ? Figure(field(steps[k])) : "n/a");
-      }
-      return v;
-    };
-    os << Row("  rise time 10-90 % [s]",
-              cells([](const StepMetrics& x) { return x.rise_time; }));
-    os << Row("  settling time 2 % [s]",
-              cells([](const StepMetrics& x) { return x.settling_time; }));
-    os << Row("  overshoot [%]",
-              cells([](const StepMetrics& x) { return x.overshoot; }));
-    os << Row("  steady-state error [m]",
-              cells([](const StepMetrics& x) { return x.steady_state_error; }));
-  }
-  auto run_cells = [&](auto field) {
-    std::vector<std::string> v;
-    for (std::size_t c = 0; c < grid.nc; ++c) {
-      v.push_back(Figure(field(grid.at(c, m, r).figures.run)));
+        return k < steps.size() ? row.cell(steps[k]) : "n/a";
+      });
     }
-    return v;
-  };
+  }
   os << "  whole run\n";
-  os << Row("  ITAE [m s^2]",
-            run_cells([](const RunMetrics& x) { return x.itae; }));
-  os << Row("  RMS tracking error [m]",
-            run_cells([](const RunMetrics& x) { return x.rms_error; }));
-  os << Row("  peak |u| [V]",
-            run_cells([](const RunMetrics& x) { return x.peak_u; }));
-  os << Row("  saturated fraction [-]", run_cells([](const RunMetrics& x) {
-              return x.saturated_fraction;
-            }));
+  for (const RunRow& row : kRunRows) {
+    os << FigureRow(row.label, grid.nc, [&](std::size_t c) {
+      return Figure(grid.at(c, m, r).figures.run.*row.field);
+    });
+  }
   return os.str();
 }
 

@@ -9,6 +9,7 @@
 #include <numbers>
 
 #include "hsd/model/signal_spec.h"
+#include "test_util.h"
 
 namespace hsd {
 namespace {
@@ -208,6 +209,160 @@ TEST(StepMetrics, RejectsAStepWithoutAmplitude) {
   }
   const std::vector<double> y3 = {0, 0, 0};
   EXPECT_THROW(ComputeStepMetrics(t, y3, {0, 0, 1, 1}), std::invalid_argument);
+}
+
+// The hold of a step {0, 0.05 -> 0.1, end 2 s}: its tail is [1, 2) s, the
+// 1000 samples k = 1000 ... 1999.
+constexpr ReferenceStep kHoldStep{0.0, 0.05, 0.1, 2.0};
+
+struct HoldSamples {
+  std::vector<double> t, y, u;
+};
+
+HoldSamples SampleHold(const std::function<double(double)>& y,
+                       const std::function<double(double)>& u) {
+  HoldSamples s;
+  for (int k = 0; k <= 2000; ++k) {
+    const double t = k * kDt;
+    s.t.push_back(t);
+    s.y.push_back(y(t));
+    s.u.push_back(u(t));
+  }
+  return s;
+}
+
+TEST(HoldMetrics, SustainedSineIsALimitCycleWithItsAmplitudeAndFrequency) {
+  // x = 0.1 + A sin(2 pi f t) and u = U sin(2 pi f (t - 0.01)): u crosses
+  // zero at t = 0.01 + k / (2 f), ten times in [1, 2) (k = 10 ... 19).
+  const double a = 2e-4, f = 4.8, u0 = 0.5;
+  const double w = 2 * std::numbers::pi * f;
+  const HoldSamples s =
+      SampleHold([&](double t) { return 0.1 + a * std::sin(w * t); },
+                 [&](double t) { return u0 * std::sin(w * (t - 0.01)); });
+  const HoldMetrics h = ComputeHoldMetrics(s.t, s.y, s.u, kHoldStep);
+  EXPECT_DOUBLE_EQ(h.start, 1.0);
+  EXPECT_DOUBLE_EQ(h.end, 2.0);
+  // The samples nearest each crest lie within dt / 2 of it, so each
+  // extreme falls short by at most A (1 - cos(pi f dt)) = 1.14e-4 A.
+  EXPECT_LE(h.peak_to_peak, 2 * a);
+  EXPECT_NEAR(h.peak_to_peak, 2 * a, 2 * 1.2e-4 * a);
+  EXPECT_EQ(h.sign_changes, 10);
+  EXPECT_TRUE(h.limit_cycle);
+  // Each reversal is timed at the first sample past its crossing (the
+  // dead band delays all alike), so the 9 half periods between the first
+  // and the last, 0.9375 s, are known to one sample: 1.1e-3 relative.
+  EXPECT_NEAR(h.frequency, f, 1.1e-3 * f);
+}
+
+TEST(HoldMetrics, TheDeadBandIgnoresNoiseAndNyquistChatterIsACycle) {
+  // u alternating +-0.5 mV around zero, inside the 1 mV dead band: no
+  // reversal at all.
+  int k = 0;
+  const HoldSamples quiet =
+      SampleHold([](double) { return 0.1; },
+                 [&](double) { return (k++ % 2 == 0 ? 1 : -1) * 0.5e-3; });
+  HoldMetrics h = ComputeHoldMetrics(quiet.t, quiet.y, quiet.u, kHoldStep);
+  EXPECT_EQ(h.sign_changes, 0);
+  EXPECT_FALSE(h.limit_cycle);
+  EXPECT_TRUE(std::isnan(h.frequency));
+  EXPECT_EQ(h.peak_to_peak, 0.0);
+  // +-2 mV, outside it: each of the 999 sample-to-sample steps in the
+  // tail reverses, a perfectly regular cycle at half the sample rate.
+  k = 0;
+  const HoldSamples chatter =
+      SampleHold([](double) { return 0.1; },
+                 [&](double) { return (k++ % 2 == 0 ? 1 : -1) * 2e-3; });
+  h = ComputeHoldMetrics(chatter.t, chatter.y, chatter.u, kHoldStep);
+  EXPECT_EQ(h.sign_changes, 999);
+  EXPECT_TRUE(h.limit_cycle);
+  EXPECT_NEAR(h.frequency, 500.0, 1e-9);
+  // A wider dead band silences it again.
+  HoldOptions wide;
+  wide.u_dead_band = 5e-3;
+  EXPECT_EQ(ComputeHoldMetrics(chatter.t, chatter.y, chatter.u, kHoldStep, wide)
+                .sign_changes,
+            0);
+}
+
+TEST(HoldMetrics, IrregularReversalsAndACreepAreNoLimitCycle) {
+  // A chirp from 2 to 12 Hz over the tail: its full periods shrink from
+  // 0.5 s to 0.08 s, far from regular.
+  const auto chirp = [](double t) {
+    const double tau = t - 1.0;
+    return std::sin(2 * std::numbers::pi * (2 * tau + 5 * tau * tau));
+  };
+  const HoldSamples c = SampleHold([](double) { return 0.1; }, chirp);
+  HoldMetrics h = ComputeHoldMetrics(c.t, c.y, c.u, kHoldStep);
+  EXPECT_GE(h.sign_changes, 12);
+  EXPECT_FALSE(h.limit_cycle);
+  EXPECT_TRUE(std::isnan(h.frequency));
+  // A creep towards the target with a positive, decaying output: the
+  // whole motion is peak-to-peak, no reversal.
+  const auto creep = [](double t) {
+    return 0.1 - 1e-4 * std::exp(-(t - 1.0) / 0.3);
+  };
+  const HoldSamples m =
+      SampleHold(creep, [](double t) { return 0.5 * std::exp(-t / 0.3); });
+  h = ComputeHoldMetrics(m.t, m.y, m.u, kHoldStep);
+  EXPECT_DOUBLE_EQ(h.peak_to_peak, creep(1.999) - creep(1.0));
+  EXPECT_EQ(h.sign_changes, 0);
+  EXPECT_FALSE(h.limit_cycle);
+}
+
+TEST(HoldMetrics, TheTailStartsAtItsFractionAndStopsBeforeTheNextStep) {
+  HoldSamples s =
+      SampleHold([](double) { return 0.1; }, [](double) { return 0.0; });
+  s.y[999] = 1.0;   // t = 0.999 s, before the tail
+  s.y[2000] = 1.0;  // t = 2 s, the next step's first sample
+  EXPECT_EQ(ComputeHoldMetrics(s.t, s.y, s.u, kHoldStep).peak_to_peak, 0.0);
+  s.y[1000] = 1.0;  // t = 1 s, the tail's first sample
+  EXPECT_EQ(ComputeHoldMetrics(s.t, s.y, s.u, kHoldStep).peak_to_peak, 0.9);
+  HoldOptions last_tenth;
+  last_tenth.tail_fraction = 0.1;
+  const HoldMetrics h =
+      ComputeHoldMetrics(s.t, s.y, s.u, kHoldStep, last_tenth);
+  EXPECT_DOUBLE_EQ(h.start, 1.8);
+  EXPECT_EQ(h.peak_to_peak, 0.0);
+}
+
+TEST(HoldMetrics, MeasureClosedLoopFillsEveryStep) {
+  SignalContext ctx;
+  ctx.duration = 2.0;
+  const auto ref =
+      ParseSignalSpec("steps:times=0,levels=0.1,initial=0.05", ctx);
+  const double a = 1e-4, w = 2 * std::numbers::pi * 4.8;
+  ClosedLoopTrajectory tr = MakeTrajectory(
+      [&](double t) { return t < 0.5 ? 0.05 : 0.1 + a * std::sin(w * t); },
+      2.0);
+  for (std::size_t k = 0; k < tr.plant.t.size(); ++k) {
+    tr.plant.u[k] = std::sin(w * (tr.plant.t[k] - 0.01));
+  }
+  const ClosedLoopFigures f = MeasureClosedLoop(tr, *ref);
+  ASSERT_EQ(f.steps.size(), 1u);
+  EXPECT_TRUE(f.steps[0].hold.limit_cycle);
+  EXPECT_EQ(f.steps[0].hold.sign_changes, 10);
+  EXPECT_NEAR(f.steps[0].hold.peak_to_peak, 2 * a, 2 * 1.2e-4 * a);
+}
+
+TEST(HoldMetrics, RejectsMismatchedSamplesAndBadOptions) {
+  const std::vector<double> t = {0, 1}, y = {0, 0}, u = {0};
+  EXPECT_EQ(testing::ThrownMessage<std::invalid_argument>(
+                [&] { ComputeHoldMetrics(t, y, u, kHoldStep); }, "none"),
+            "hold metrics: t, y and u differ in length");
+  HoldOptions o;
+  o.tail_fraction = 0;
+  std::string error;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_EQ(error, "hold tail_fraction must be in (0, 1]");
+  o = HoldOptions();
+  o.u_dead_band = -1;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_EQ(error, "hold u_dead_band must be a non-negative number of V");
+  o = HoldOptions();
+  o.min_cycle_sign_changes = 2;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_EQ(error, "hold min_cycle_sign_changes must be >= 3");
+  EXPECT_TRUE(HoldOptions().IsValid(&error));
 }
 
 }  // namespace

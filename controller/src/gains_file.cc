@@ -215,6 +215,10 @@ void AppendFigures(std::string* out, const DesignFigures& f,
   *out += "steady_state_error = " + TomlNumber(f.steady_state_error) + "\n";
   *out += "saturated_fraction = " + TomlNumber(f.saturated_fraction) + "\n";
   *out += "peak_u = " + TomlNumber(f.peak_u) + "\n";
+  *out += "hold_peak_to_peak = " + TomlNumber(f.hold_peak_to_peak) + "\n";
+  *out += "hold_sign_changes = " + std::to_string(f.hold_sign_changes) + "\n";
+  *out +=
+      "limit_cycle = " + std::string(f.limit_cycle ? "true" : "false") + "\n";
   *out += "meets_requirements = " +
           std::string(Violations(r, f).empty() ? "true" : "false") + "\n";
 }
@@ -306,6 +310,10 @@ std::string FormatGainsToml(const GainSet& g, const GainsRecord* record) {
   out += "settling_time = " + TomlNumber(r.settling_time) + "\n";
   out += "steady_state_error = " + TomlNumber(r.steady_state_error) + "\n";
   out += "saturation_fraction = " + TomlNumber(r.saturation_fraction) + "\n";
+  out +=
+      "max_hold_peak_to_peak = " + TomlNumber(r.max_hold_peak_to_peak) + "\n";
+  out +=
+      "max_hold_sign_changes = " + TomlNumber(r.max_hold_sign_changes) + "\n";
   out += "masses = " + TomlNumberArray(r.masses) + "\n";
   // The set actually used, so that this table works as a req.toml again.
   out += "references = " +

@@ -22,6 +22,8 @@ const std::vector<std::string_view>& TopKeys() {
                                                      "settling_time",
                                                      "steady_state_error",
                                                      "saturation_fraction",
+                                                     "max_hold_peak_to_peak",
+                                                     "max_hold_sign_changes",
                                                      "masses",
                                                      "references",
                                                      "duration",
@@ -98,6 +100,14 @@ std::string ValueProblem(const Requirements& r,
     return e;
   }
   if (!(e = CheckLimit("saturation_fraction", r.saturation_fraction, true))
+           .empty()) {
+    return e;
+  }
+  if (!(e = CheckLimit("max_hold_peak_to_peak", r.max_hold_peak_to_peak, true))
+           .empty()) {
+    return e;
+  }
+  if (!(e = CheckLimit("max_hold_sign_changes", r.max_hold_sign_changes, true))
            .empty()) {
     return e;
   }
@@ -195,6 +205,12 @@ class Reader {
     if (key == "saturation_fraction") {
       Limit(key, node, &r_.saturation_fraction, true);
       return;
+    }
+    if (key == "max_hold_peak_to_peak") {
+      return Limit(key, node, &r_.max_hold_peak_to_peak, true);
+    }
+    if (key == "max_hold_sign_changes") {
+      return Limit(key, node, &r_.max_hold_sign_changes, true);
     }
     if (key == "duration") {
       r_.duration = Number(key, node);

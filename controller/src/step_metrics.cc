@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 namespace hsd {
 namespace {
@@ -26,6 +28,82 @@ double Crossing(std::span<const double> t, std::span<const double> v,
 }  // namespace
 
 bool StepMetrics::settled() const { return std::isfinite(settling_time); }
+
+bool HoldOptions::IsValid(std::string* error) const {
+  auto fail = [&](const char* msg) {
+    if (error != nullptr) *error = msg;
+    return false;
+  };
+  if (!(tail_fraction > 0 && tail_fraction <= 1)) {
+    return fail("hold tail_fraction must be in (0, 1]");
+  }
+  if (!(u_dead_band >= 0) || !std::isfinite(u_dead_band)) {
+    return fail("hold u_dead_band must be a non-negative number of V");
+  }
+  if (min_cycle_sign_changes < 3) {
+    return fail("hold min_cycle_sign_changes must be >= 3");
+  }
+  if (!(max_period_spread >= 0) || !std::isfinite(max_period_spread)) {
+    return fail("hold max_period_spread must be >= 0");
+  }
+  return true;
+}
+
+HoldMetrics ComputeHoldMetrics(std::span<const double> t,
+                               std::span<const double> y,
+                               std::span<const double> u,
+                               const ReferenceStep& step,
+                               const HoldOptions& options) {
+  if (t.size() != y.size() || t.size() != u.size()) {
+    throw std::invalid_argument("hold metrics: t, y and u differ in length");
+  }
+  std::string error;
+  if (!options.IsValid(&error)) throw std::invalid_argument(error);
+  HoldMetrics h;
+  h.end = step.end;
+  h.start = step.end - options.tail_fraction * (step.end - step.time);
+  // The same slack as the step window's: samples at k * T_s land a
+  // rounding error off the window's ends.
+  const double slack = 1e-9 * std::max(1.0, std::abs(step.end));
+  const auto first = static_cast<std::size_t>(
+      std::lower_bound(t.begin(), t.end(), h.start - slack) - t.begin());
+  const auto end = static_cast<std::size_t>(
+      std::lower_bound(t.begin(), t.end(), h.end - slack) - t.begin());
+  if (first >= end) {
+    h.peak_to_peak = kNaN;
+    return h;
+  }
+  const auto [lo, hi] = std::minmax_element(y.begin() + first, y.begin() + end);
+  h.peak_to_peak = *hi - *lo;
+
+  int sign = 0;
+  std::vector<double> reversals;
+  for (std::size_t k = first; k < end; ++k) {
+    int s = sign;
+    if (u[k] > options.u_dead_band) s = 1;
+    if (u[k] < -options.u_dead_band) s = -1;
+    if (sign != 0 && s != sign) reversals.push_back(t[k]);
+    sign = s;
+  }
+  h.sign_changes = static_cast<int>(reversals.size());
+  if (h.sign_changes < options.min_cycle_sign_changes) return h;
+  // Full periods: every other reversal is in the same direction, so an
+  // asymmetric cycle (longer up than down) is as regular as a symmetric
+  // one.
+  double shortest = kInf, longest = 0;
+  for (std::size_t k = 0; k + 2 < reversals.size(); ++k) {
+    const double period = reversals[k + 2] - reversals[k];
+    shortest = std::min(shortest, period);
+    longest = std::max(longest, period);
+  }
+  const double mean = 2.0 * (reversals.back() - reversals.front()) /
+                      static_cast<double>(reversals.size() - 1);
+  if (mean > 0 && longest - shortest <= options.max_period_spread * mean) {
+    h.limit_cycle = true;
+    h.frequency = 1.0 / mean;
+  }
+  return h;
+}
 
 std::vector<ReferenceStep> FindReferenceSteps(const Signal& x_ref, double y0,
                                               double duration,
@@ -176,7 +254,8 @@ RunMetrics ComputeRunMetrics(const ClosedLoopTrajectory& tr,
 }
 
 ClosedLoopFigures MeasureClosedLoop(const ClosedLoopTrajectory& tr,
-                                    const Signal& x_ref) {
+                                    const Signal& x_ref,
+                                    const HoldOptions& hold) {
   ClosedLoopFigures f;
   f.run = ComputeRunMetrics(tr, x_ref);
   const std::vector<double>& t = tr.plant.t;
@@ -185,6 +264,7 @@ ClosedLoopFigures MeasureClosedLoop(const ClosedLoopTrajectory& tr,
   for (const ReferenceStep& s :
        FindReferenceSteps(x_ref, y.front(), t.back())) {
     f.steps.push_back(ComputeStepMetrics(t, y, s));
+    f.steps.back().hold = ComputeHoldMetrics(t, y, tr.plant.u, s, hold);
   }
   return f;
 }

@@ -29,6 +29,8 @@ constexpr double kOvershootFloor = 1.0;    // %
 constexpr double kSettlingFloor = 0.01;    // s
 constexpr double kErrorFloor = 1e-5;       // m
 constexpr double kSaturationFloor = 0.01;  // -
+constexpr double kHoldFloor = 1e-5;        // m
+constexpr double kReversalFloor = 1.0;     // -
 
 double Violation(double value, double limit, double floor) {
   if (std::isinf(limit)) return 0.0;
@@ -43,7 +45,11 @@ double MassCost(const Requirements& r, const DesignFigures& f) {
       Violation(f.overshoot, r.max_overshoot, kOvershootFloor) +
       Violation(f.settling_time, r.settling_time, kSettlingFloor) +
       Violation(f.steady_state_error, r.steady_state_error, kErrorFloor) +
-      Violation(f.saturated_fraction, r.saturation_fraction, kSaturationFloor);
+      Violation(f.saturated_fraction, r.saturation_fraction, kSaturationFloor) +
+      // A design that settles stands still at the end of its holds, so
+      // these are zero for it and positive for one that limit-cycles.
+      Violation(f.hold_peak_to_peak, r.max_hold_peak_to_peak, kHoldFloor) +
+      Violation(f.hold_sign_changes, r.max_hold_sign_changes, kReversalFloor);
   // A step that never reaches 90 % is as bad as one that never settles.
   if (std::isnan(f.rise_time) && !std::isinf(r.settling_time)) {
     sum += kMaxViolation;

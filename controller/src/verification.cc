@@ -2,20 +2,37 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <memory>
 #include <stdexcept>
+#include <string>
 
 #include "hsd/model/param_file.h"
 
 namespace hsd {
+namespace {
+
+// value, known to be above limit, to 4 significant digits, or to as many
+// more as it takes not to print it at or below the limit.
+std::string ValueAbove(double value, double limit) {
+  for (const int digits : {4, 6, 9}) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.*g", digits, value);
+    if (std::strtod(buf, nullptr) > limit) return buf;
+  }
+  return FormatNumber(value);
+}
+
+}  // namespace
 
 bool VerificationOptions::IsValid(std::string* error) const {
   if (!(duration > 0) || !std::isfinite(duration)) {
     if (error != nullptr) *error = "duration must be a positive number of s";
     return false;
   }
-  return simulator.IsValid(error);
+  return simulator.IsValid(error) && hold.IsValid(error);
 }
 
 VerificationRun RunVerification(const Parameters& plant,
@@ -38,7 +55,7 @@ VerificationRun RunVerification(const Parameters& plant,
   run.simulation =
       RunClosedLoop(plant, *controller, x_ref, nullptr, loop, &run.trajectory);
   if (run.trajectory.plant.t.size() >= 2) {
-    run.figures = MeasureClosedLoop(run.trajectory, x_ref);
+    run.figures = MeasureClosedLoop(run.trajectory, x_ref, options.hold);
   }
   return run;
 }
@@ -55,6 +72,7 @@ DesignFigures SummarizeRuns(double mass,
                             std::span<const VerificationRun> runs) {
   DesignFigures d;
   d.mass = mass;
+  double cycle_p2p = 0;
   for (const VerificationRun& run : runs) {
     if (!run.simulation.ok() && d.simulated) {
       d.simulated = false;
@@ -77,6 +95,15 @@ DesignFigures SummarizeRuns(double mass,
       d.overshoot = std::max(d.overshoot, s.overshoot);
       d.steady_state_error =
           std::max(d.steady_state_error, std::abs(s.steady_state_error));
+      const HoldMetrics& h = s.hold;
+      if (std::isnan(h.peak_to_peak)) continue;
+      d.hold_sign_changes = std::max(d.hold_sign_changes, h.sign_changes);
+      if (h.limit_cycle && (!d.limit_cycle || h.peak_to_peak > cycle_p2p)) {
+        d.limit_cycle = true;
+        cycle_p2p = h.peak_to_peak;
+        d.cycle_frequency = h.frequency;
+      }
+      d.hold_peak_to_peak = std::max(d.hold_peak_to_peak, h.peak_to_peak);
     }
   }
   return d;
@@ -89,17 +116,28 @@ std::vector<std::string> Violations(const Requirements& r,
     out.push_back("the closed loop did not simulate: " + f.failure);
     return out;
   }
-  auto check = [&](double value, double limit, const char* what,
-                   const char* unit) {
-    if (value > limit || std::isnan(value)) {
-      out.push_back(std::string(what) + " " + FormatNumber(value) + " " + unit +
-                    " > " + FormatNumber(limit) + " " + unit);
+  auto check = [&](double value, double limit, const std::string& what,
+                   const std::string& unit) {
+    if (!(value > limit) && !std::isnan(value)) return;
+    const std::string with_unit = unit.empty() ? "" : " " + unit;
+    if (std::isnan(value)) {
+      out.push_back(what + " n/a (limit " + FormatNumber(limit) + with_unit +
+                    ")");
+    } else if (std::isinf(value) && what == "settling time") {
+      out.push_back(what + ": not settled (limit " + FormatNumber(limit) +
+                    with_unit + ")");
+    } else {
+      out.push_back(what + " " + ValueAbove(value, limit) + with_unit + " > " +
+                    FormatNumber(limit) + with_unit);
     }
   };
   check(f.overshoot, r.max_overshoot, "overshoot", "%");
   check(f.settling_time, r.settling_time, "settling time", "s");
   check(f.steady_state_error, r.steady_state_error, "steady-state error", "m");
-  check(f.saturated_fraction, r.saturation_fraction, "saturated fraction", "-");
+  check(f.saturated_fraction, r.saturation_fraction, "saturated fraction", "");
+  check(f.hold_peak_to_peak, r.max_hold_peak_to_peak, "hold peak-to-peak", "m");
+  check(f.hold_sign_changes, r.max_hold_sign_changes, "hold sign changes of u",
+        "");
   return out;
 }
 

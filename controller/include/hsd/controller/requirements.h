@@ -9,6 +9,9 @@
 //   settling_time = 0.25           # [s]  largest 2 % settling time
 //   steady_state_error = 5e-4      # [m]  largest |error| at a step's end
 //   saturation_fraction = 0.2      # [-]  largest saturated fraction
+//   max_hold_peak_to_peak = 5e-4   # [m]  largest peak-to-peak x_p at the
+//                                  #      end of a hold (HoldMetrics)
+//   max_hold_sign_changes = inf    # [-]  most reversals of u there
 //   masses = [20.0, 125.0]         # [kg] the model's load.mass is added
 //   references = ["steps:..."]     # signal specs (hsd simulate --help)
 //   duration = 1.0                 # [s]  length of each reference run
@@ -47,6 +50,16 @@ struct Requirements {
   double steady_state_error = 5e-4;
   // Largest fraction of a run spent saturated, any mass [-].
   double saturation_fraction = 0.2;
+  // Largest peak-to-peak piston position in the tail of any hold, any mass
+  // [m] (HoldMetrics, step_metrics.h): a loop that settles is still there
+  // or creeps the last micrometres, one that limit-cycles keeps moving.
+  // The default is the default steady-state error: a cycle within it
+  // spans no more than the tolerance on where a step ends.
+  double max_hold_peak_to_peak = 5e-4;
+  // Most reversals of the sign of u in the tail of any hold, any mass [-];
+  // inf by default, since a chattering valve that does not move the piston
+  // is a matter of taste.
+  double max_hold_sign_changes = std::numeric_limits<double>::infinity();
   // Load masses the design must hold for, besides the model's load.mass
   // [kg].
   std::vector<double> masses = {20.0, 125.0};

@@ -1,10 +1,12 @@
 // Figures of merit of a closed-loop run: per reference step the rise time
-// (10-90 %), the settling time (2 % band), the percent overshoot and the
-// steady-state error; over the whole run ITAE, RMS tracking error, peak |u|
-// and the fraction of time the controller output was saturated.
+// (10-90 %), the settling time (2 % band), the percent overshoot, the
+// steady-state error and, at the end of its hold, what is left moving (a
+// limit cycle); over the whole run ITAE, RMS tracking error, peak |u| and
+// the fraction of time the controller output was saturated.
 #ifndef HSD_CONTROLLER_STEP_METRICS_H_
 #define HSD_CONTROLLER_STEP_METRICS_H_
 
+#include <limits>
 #include <span>
 #include <string>
 #include <vector>
@@ -33,6 +35,44 @@ std::vector<ReferenceStep> FindReferenceSteps(const Signal& x_ref, double y0,
                                               double duration,
                                               double min_jump = 1e-9);
 
+// How the end of a hold is examined for a sustained oscillation: a loop
+// that settles is still there, one that limit-cycles keeps moving and
+// keeps reversing its output.
+struct HoldOptions {
+  // The examined tail: this fraction of each step's window, at its end
+  // [-], in (0, 1]. Half of the default 0.5 s holds starts at the default
+  // 0.25 s settling limit, so a design that meets it is judged settled.
+  double tail_fraction = 0.5;
+  // Dead band of the sign of u [V]: u is positive above +u_dead_band,
+  // negative below -u_dead_band and keeps its last sign in between
+  // (hysteresis), so that noise or rounding around a constant output does
+  // not count as reversals. 1 mV is 1e-4 of the default u_max.
+  double u_dead_band = 1e-3;
+  // Fewest sign changes that can make a limit cycle [-]; 4 span two full
+  // periods, the least that can show a regular period.
+  int min_cycle_sign_changes = 4;
+  // Largest (max - min) / mean of the full periods (the times between
+  // every other sign change) for the reversals to count as regular [-].
+  double max_period_spread = 0.25;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct HoldMetrics {
+  // The tail examined: [start, end) of the step's window [s].
+  double start = 0;
+  double end = 0;
+  // max - min of the sampled x_p in the tail [m]; NaN when it holds no
+  // sample.
+  double peak_to_peak = 0;
+  // Reversals of the sign of u in the tail, through the dead band [-].
+  int sign_changes = 0;
+  // At least min_cycle_sign_changes reversals with regular full periods.
+  bool limit_cycle = false;
+  // 1 / mean full period when limit_cycle [Hz]; NaN otherwise.
+  double frequency = std::numeric_limits<double>::quiet_NaN();
+};
+
 struct StepMetrics {
   ReferenceStep step;
   // From the first time the output has covered 10 % of the jump to the
@@ -49,6 +89,10 @@ struct StepMetrics {
   // to - y at the window's last sample [m] (signed).
   double steady_state_error = 0;
 
+  // The end of the step's hold (MeasureClosedLoop; ComputeStepMetrics
+  // leaves it at its defaults).
+  HoldMetrics hold;
+
   bool settled() const;
 };
 
@@ -58,6 +102,19 @@ struct StepMetrics {
 StepMetrics ComputeStepMetrics(std::span<const double> t,
                                std::span<const double> y,
                                const ReferenceStep& step);
+
+// The hold figures of one step from the sampled output y and the held
+// controller output u (u[k] applies from t[k] on): the samples with
+// start <= t < end, start = end - tail_fraction (end - time) of the step's
+// window (the sample at end already answers the next step). A reversal
+// is timed at the first sample with the new sign. Throws
+// std::invalid_argument when t, y and u differ in length or the options
+// are invalid.
+HoldMetrics ComputeHoldMetrics(std::span<const double> t,
+                               std::span<const double> y,
+                               std::span<const double> u,
+                               const ReferenceStep& step,
+                               const HoldOptions& options = {});
 
 struct RunMetrics {
   // Integral of t |x_ref - x_p| dt over the run, t from 0 [m s^2].
@@ -86,9 +143,11 @@ struct ClosedLoopFigures {
 };
 
 // FindReferenceSteps (from the run's first position, over its span), then
-// ComputeStepMetrics for each step and ComputeRunMetrics.
+// ComputeStepMetrics and ComputeHoldMetrics for each step and
+// ComputeRunMetrics.
 ClosedLoopFigures MeasureClosedLoop(const ClosedLoopTrajectory& trajectory,
-                                    const Signal& x_ref);
+                                    const Signal& x_ref,
+                                    const HoldOptions& hold = {});
 
 }  // namespace hsd
 

@@ -19,9 +19,11 @@
 //        J_m = ITAE_m * (1 + W * sum_i min(v_i, kMaxViolation))
 //    with ITAE_m summed over the references, W = penalty_weight, and for
 //    each requirement i (overshoot, settling time, steady-state error,
-//    saturated fraction) the relative violation
+//    saturated fraction, and the limit-cycle terms: peak-to-peak x_p and
+//    reversals of u at the end of the holds) the relative violation
 //        v_i = max(0, value_i - limit_i) / max(limit_i, floor_i)
-//    (floors 1 %, 0.01 s, 1e-5 m, 0.01 keep a zero limit usable); a step
+//    (floors 1 %, 0.01 s, 1e-5 m, 0.01, 1e-5 m, 1 keep a zero limit
+//    usable); a step
 //    that does not settle or never reaches 90 % counts kMaxViolation. A
 //    mass whose simulation fails scores kFailedCost. The cost is the worst
 //    J_m over the masses.

@@ -6,6 +6,7 @@
 #ifndef HSD_CONTROLLER_VERIFICATION_H_
 #define HSD_CONTROLLER_VERIFICATION_H_
 
+#include <limits>
 #include <span>
 #include <string>
 #include <vector>
@@ -26,6 +27,8 @@ struct VerificationOptions {
   double duration = 2.0;
   // Options of the plant integration.
   SimulatorOptions simulator;
+  // How the end of each hold is examined for a limit cycle.
+  HoldOptions hold;
 
   bool IsValid(std::string* error) const;
 };
@@ -69,12 +72,24 @@ struct DesignFigures {
   double saturated_fraction = 0;  // largest over the runs [-]
   double peak_u = 0;              // largest over the runs [V]
   int steps = 0;                  // reference steps measured
+  // The ends of the holds (HoldMetrics), over the steps whose tail holds
+  // samples: the largest peak-to-peak x_p [m] and count of reversals of u
+  // [-], whether any step limit-cycles, and the frequency of the flagged
+  // step with the largest peak-to-peak [Hz] (NaN when none is flagged).
+  double hold_peak_to_peak = 0;
+  int hold_sign_changes = 0;
+  bool limit_cycle = false;
+  double cycle_frequency = std::numeric_limits<double>::quiet_NaN();
 };
 
 DesignFigures SummarizeRuns(double mass, std::span<const VerificationRun> runs);
 
-// One line per requirement the figures miss ("overshoot 12.3 % > 5 %"),
-// empty when all are met. A run that did not simulate misses everything.
+// One line per requirement the figures miss, empty when all are met:
+// "overshoot 12.3 % > 5 %", "settling time: not settled (limit 0.25 s)",
+// "saturated fraction 0.969 > 0.2", "hold peak-to-peak 0.001021 m >
+// 5e-4 m", "hold sign changes of u 6 > 2". Values are printed to 4
+// significant digits (more when that would not show them above the limit),
+// limits as given. A run that did not simulate misses everything.
 std::vector<std::string> Violations(const Requirements& requirements,
                                     const DesignFigures& figures);
 
