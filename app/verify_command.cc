@@ -301,13 +301,15 @@ std::string FigureTable(const VerifySetup& s, RunGrid& grid, std::size_t m,
        [](const StepMetrics& x) { return Figure(x.overshoot); }},
       {"  steady-state error [m]",
        [](const StepMetrics& x) { return Figure(x.steady_state_error); }},
-      {"  hold peak-to-peak [m]",
+  };
+  static const StepRow kHoldRows[] = {
+      {"  peak-to-peak x_p [m]",
        [](const StepMetrics& x) { return Figure(x.hold.peak_to_peak); }},
-      {"  hold sign changes of u",
+      {"  sign changes of u",
        [](const StepMetrics& x) {
          return std::to_string(x.hold.sign_changes);
        }},
-      {"  hold limit cycle [Hz]", &LimitCycleCell},
+      {"  limit cycle [Hz]", &LimitCycleCell},
   };
   struct RunRow {
     const char* label;
@@ -331,13 +333,19 @@ std::string FigureTable(const VerifySetup& s, RunGrid& grid, std::size_t m,
     const HoldMetrics& h = steps0[k].hold;
     os << "  step " << k + 1 << " at " << FormatNumber(st.time)
        << " s: " << FormatNumber(st.from) << " -> " << FormatNumber(st.to)
-       << " m, hold " << Figure(h.start) << "-" << Figure(h.end) << " s\n";
-    for (const StepRow& row : kStepRows) {
-      os << FigureRow(row.label, grid.nc, [&](std::size_t c) -> std::string {
-        const auto& steps = grid.at(c, m, r).figures.steps;
-        return k < steps.size() ? row.cell(steps[k]) : "n/a";
-      });
-    }
+       << " m\n";
+    auto rows = [&](const auto& table) {
+      for (const StepRow& row : table) {
+        os << FigureRow(row.label, grid.nc, [&](std::size_t c) -> std::string {
+          const auto& steps = grid.at(c, m, r).figures.steps;
+          return k < steps.size() ? row.cell(steps[k]) : "n/a";
+        });
+      }
+    };
+    rows(kStepRows);
+    os << "    end of the hold, " << Figure(h.start) << "-" << Figure(h.end)
+       << " s\n";
+    rows(kHoldRows);
   }
   os << "  whole run\n";
   for (const RunRow& row : kRunRows) {
@@ -458,8 +466,11 @@ void AddVerifyCommand(CLI::App& app, Commands* commands) {
       "--controller, built on --model, in closed loop with --plant, and report "
       "per reference step the rise "
       "time (10-90 %), settling time (2 % band), overshoot and steady-state "
-      "error, and over the run ITAE, RMS tracking error, peak |u| and the "
-      "saturated fraction. Repeat --gains (and --model) for side-by-side "
+      "error, at the end of its hold (the last half of the step's window) the "
+      "peak-to-peak position, the sign changes of u (1 mV dead band) and, "
+      "when they are regular, the limit cycle's frequency, and over the run "
+      "ITAE, RMS tracking error, peak |u| and the saturated fraction. Repeat "
+      "--gains (and --model) for side-by-side "
       "columns.");
   AddControllerOption(sub, &o->controller);
   AddInputFileOption(sub, "--plant", &o->plant, "Plant parameter file (TOML)")

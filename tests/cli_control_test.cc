@@ -261,5 +261,93 @@ TEST(CliControl, GainsOfTheWrongControllerNameTheFileAndKey) {
             "'pid'?; known: linearizing, pid)\n");
 }
 
+// The nominal drive with 500 N of Coulomb and 500 N of breakaway friction.
+std::string StickyPlant(const TempDir& dir) {
+  std::string text = ReadFile(SourcePath("datasets/nominal.toml"));
+  for (const auto& [from, to] : {std::pair<std::string, std::string>{
+                                     "coulomb = 100.0", "coulomb = 500.0"},
+                                 {"stiction = 50.0", "stiction = 500.0"}}) {
+    const std::size_t at = text.find("\n" + from + "\n");
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) text.replace(at + 1, from.size(), to);
+  }
+  const std::string path = dir.File("sticky.toml");
+  WriteFile(path, text);
+  return path;
+}
+
+TEST(CliControl, VerifyReportsTheLimitCycleOfAHuntingPiLoop) {
+  TempDir dir;
+  const std::string plant = StickyPlant(dir);
+  const std::string gains = dir.File("pi.toml");
+  WriteFile(gains, "[controller]\nkp = 200.0\nki = 2000.0\n");
+  const std::string req = dir.File("req.toml");
+  WriteFile(req,
+            "saturation_fraction = 0.001\nmasses = []\nduration = 3.0\n"
+            "references = [\"steps:times=0,levels=0.1,initial=0.05\"]\n");
+  const auto r = RunHsd("verify --controller pid --plant " + Quote(plant) +
+                        " --gains " + Quote(gains) + " --requirements " +
+                        Quote(req) + " --report " + Quote(dir.File("r.json")));
+  EXPECT_EQ(r.exit_code, 1) << r.err;  // requirements missed
+  EXPECT_NE(r.out.find("  step 1 at 0 s: 0.05 -> 0.1 m\n"
+                       "    rise time 10-90 % [s]                 0.04461\n"
+                       "    settling time 2 % [s]                  0.4684\n"
+                       "    overshoot [%]                           31.03\n"
+                       "    steady-state error [m]             -0.0003215\n"
+                       "    end of the hold, 1.5-3 s\n"
+                       "    peak-to-peak x_p [m]                0.0006566\n"
+                       "    sign changes of u                           9\n"
+                       "    limit cycle [Hz]                        3.021\n"),
+            std::string::npos)
+      << r.out;
+  // Values to 4 digits, dimensionless ones without a unit.
+  EXPECT_NE(r.out.find("  [1] MISSED: overshoot 31.03 % > 5 %; settling time "
+                       "0.4684 s > 0.25 s; saturated fraction 0.006 > 1e-3; "
+                       "hold peak-to-peak 0.0006566 m > 5e-4 m\n"),
+            std::string::npos)
+      << r.out;
+  const std::string json = ReadFile(dir.File("r.json"));
+  EXPECT_NE(json.find("\"limit_cycle\": true"), std::string::npos);
+  EXPECT_NE(json.find("\"sign_changes\": 9"), std::string::npos);
+
+  // The same loop without dry friction settles: no cycle, nothing moving.
+  const std::string smooth = dir.File("smooth.toml");
+  std::string text = ReadFile(plant);
+  text.replace(text.find("coulomb = 500.0"), 15, "coulomb = 0.0");
+  text.replace(text.find("stiction = 500.0"), 16, "stiction = 0.0");
+  WriteFile(smooth, text);
+  const auto s =
+      RunHsd("verify --controller pid --plant " + Quote(smooth) + " --gains " +
+             Quote(gains) + " --requirements " + Quote(req));
+  EXPECT_NE(s.out.find("    sign changes of u                           0\n"
+                       "    limit cycle [Hz]                         none\n"),
+            std::string::npos)
+      << s.out;
+  EXPECT_EQ(s.out.find("hold peak-to-peak"), std::string::npos) << s.out;
+}
+
+TEST(CliControl, TuneSaysNotSettledWithoutAUnit) {
+  // The start point alone: the table's triple pole, which does not settle
+  // at 100 kg.
+  TempDir dir;
+  const auto r =
+      RunHsd("tune --params " + Quote(SourcePath("datasets/nominal.toml")) +
+             " --global none --local none --out " + Quote(dir.File("g.toml")));
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.out.find("mass 100 kg: ITAE 0.01313 m s^2, overshoot 5.142 %, "
+                       "settling not settled, steady-state error 0.002571 m, "
+                       "saturated 0: MISSES overshoot 5.142 % > 5 %; settling "
+                       "time: not settled (limit 0.25 s); steady-state error "
+                       "0.002571 m > 5e-4 m; hold peak-to-peak 0.03536 m > "
+                       "5e-4 m\n"),
+            std::string::npos)
+      << r.out;
+  const std::string text = ReadFile(dir.File("g.toml"));
+  EXPECT_NE(text.find("max_hold_peak_to_peak = 5e-4\n"), std::string::npos)
+      << text;
+  EXPECT_NE(text.find("max_hold_sign_changes = inf\n"), std::string::npos);
+  EXPECT_NE(text.find("limit_cycle = false\n"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace hsd

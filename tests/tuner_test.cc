@@ -169,6 +169,8 @@ TEST(Requirements, ReadsEveryKey) {
       "settling_time = 0.4\n"
       "steady_state_error = 1e-4\n"
       "saturation_fraction = inf\n"
+      "max_hold_peak_to_peak = 2e-4\n"
+      "max_hold_sign_changes = 6\n"
       "masses = [30, 90.5]\n"
       "references = ['steps:times=0;0.5,levels=0.08;0.06,initial=0.05']\n"
       "duration = 1.2\n"
@@ -182,6 +184,8 @@ TEST(Requirements, ReadsEveryKey) {
   EXPECT_EQ(r.settling_time, 0.4);
   EXPECT_EQ(r.steady_state_error, 1e-4);
   EXPECT_TRUE(std::isinf(r.saturation_fraction));
+  EXPECT_EQ(r.max_hold_peak_to_peak, 2e-4);
+  EXPECT_EQ(r.max_hold_sign_changes, 6.0);
   EXPECT_EQ(r.masses, (std::vector<double>{30.0, 90.5}));
   ASSERT_EQ(r.references.size(), 1u);
   EXPECT_EQ(r.duration, 1.2);
@@ -216,6 +220,12 @@ TEST(Requirements, ErrorsNameFileLineAndKey) {
             "log scale)");
   EXPECT_EQ(parse("settling_time = -1\n"),
             "req.toml:1: 'settling_time' = -1 must be > 0 (inf: no limit)");
+  EXPECT_EQ(parse("max_hold_peak_to_peak = -1e-4\n"),
+            "req.toml:1: 'max_hold_peak_to_peak' = -1e-4 must be >= 0 (inf: "
+            "no limit)");
+  EXPECT_EQ(parse("max_hold_sign_change = 3\n"),
+            "req.toml:1: unknown requirement 'max_hold_sign_change' (did you "
+            "mean 'max_hold_sign_changes'?)");
   EXPECT_EQ(parse("masses = [20, -3]\n"),
             "req.toml:1: 'masses' must hold positive numbers [kg]");
   EXPECT_EQ(parse("references = ['stepp']\n")
