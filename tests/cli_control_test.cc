@@ -68,6 +68,11 @@ TEST(CliControl, TuneThenVerifyOnTheNominalFile) {
   ASSERT_EQ(verify.exit_code, 0) << verify.out << verify.err;
   EXPECT_EQ(CountOf(verify.out, "  [1] met\n"), 3) << verify.out;
   EXPECT_EQ(CountOf(verify.out, "rise time 10-90 % [s]"), 6);  // 2 steps x 3
+  // The tuned design settles at every mass: no step ends in a cycle.
+  EXPECT_EQ(CountOf(verify.out,
+                    "    limit cycle [Hz]                         none\n"),
+            6)
+      << verify.out;
   // One trace per mass, 1 s at 1 kHz plus the header.
   for (const char* m : {"20", "100", "125"}) {
     const std::string csv =
