@@ -46,7 +46,7 @@ namespace hsd {
 
 // Cost of a candidate rejected by the Routh-Hurwitz test [-]: above any
 // simulated cost (ITAE is below stroke * duration^2 / 2 for a run that
-// stays in the stroke, times at most 1 + 4 W kMaxViolation).
+// stays in the stroke, times at most 1 + 7 W kMaxViolation).
 inline constexpr double kUnstableCost = 1e9;
 // Cost of a candidate whose closed loop failed to simulate [-].
 inline constexpr double kFailedCost = 1e8;
