@@ -2,8 +2,8 @@
 // settles on a plant without dry friction hunts in a stick-slip cycle when
 // the same plant has it. Verification must flag the cycle with its
 // amplitude and frequency, the requirement must catch it, and the tuner's
-// hold term must be zero for the settling loop and positive for the
-// cycling one.
+// hold term must be zero for the settling loop, positive for the cycling
+// one, and move the optimum to a design that comes to rest.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -187,6 +187,44 @@ TEST(LimitCycle, TheTunerPenalisesTheCycleAndNotTheSettlingLoop) {
       n.cost,
       f.itae * (1 + counted.penalty_weight * (f.hold_sign_changes - 4.0) / 4.0),
       1e-12 * n.cost);
+}
+
+TEST(LimitCycle, TheTunerSteersAwayFromAHuntingDesign) {
+  // ki alone, kp at 200 V/m, on the sticky drive: the lowest ITAE has an
+  // integral gain that keeps the piston hunting; a hold limit moves the
+  // optimum to a gentler one that comes to rest.
+  Requirements r = HoldOnly(kInf);
+  r.tune_k_i = true;
+  r.bounds["kp"] = {200, 200};
+  r.bounds["kd"] = {0, 0};
+  r.bounds["ki"] = {100, 5000};
+  TunerOptions o;
+  o.controller = "pid";
+  o.global_max_evaluations = 30;
+  o.local_max_evaluations = 15;
+  o.num_threads = 1;
+  const Parameters sticky = WithDryFriction(500);
+  const TuneSummary free = Tune(sticky, r, o);
+  ASSERT_TRUE(free.ok()) << free.BriefReport();
+  ASSERT_EQ(free.best.figures.size(), 1u);
+  const DesignFigures& hunting = free.best.figures[0];
+  // Measured: ki 927, 0.20 mm and 2 reversals over [1.5, 3) s.
+  EXPECT_GT(hunting.hold_peak_to_peak, 1.5e-4);
+  EXPECT_GE(hunting.hold_sign_changes, 2);
+
+  r.max_hold_peak_to_peak = 1e-4;
+  const TuneSummary held = Tune(sticky, r, o);
+  ASSERT_TRUE(held.ok()) << held.BriefReport();
+  ASSERT_EQ(held.best.figures.size(), 1u);
+  const DesignFigures& still = held.best.figures[0];
+  EXPECT_TRUE(held.best.meets_requirements) << held.BriefReport();
+  EXPECT_LE(still.hold_peak_to_peak, 1e-4);
+  EXPECT_EQ(still.hold_sign_changes, 0);
+  EXPECT_FALSE(still.limit_cycle);
+  // Rest costs tracking: a lower integral gain, a higher ITAE.
+  EXPECT_LT(PidGains::FromGainSet(held.best.gains).ki,
+            PidGains::FromGainSet(free.best.gains).ki);
+  EXPECT_GT(still.itae, hunting.itae);
 }
 
 }  // namespace
