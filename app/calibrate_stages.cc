@@ -273,6 +273,13 @@ void Calibration::StageVerify() {
         w.saturated_fraction =
             std::max(w.saturated_fraction, f.saturated_fraction);
         w.peak_u = std::max(w.peak_u, f.peak_u);
+        w.hold_peak_to_peak =
+            std::max(w.hold_peak_to_peak, f.hold_peak_to_peak);
+        w.hold_sign_changes =
+            std::max(w.hold_sign_changes, f.hold_sign_changes);
+        if (f.limit_cycle && !w.limit_cycle)
+          w.cycle_frequency = f.cycle_frequency;
+        w.limit_cycle = w.limit_cycle || f.limit_cycle;
       }
       cells_.push_back(std::move(cell));
     }
