@@ -19,6 +19,7 @@
 #include "hsd/controller/verification.h"
 #include "hsd/identify/compare.h"
 #include "hsd/identify/identify.h"
+#include "hsd/identify/verdict.h"
 #include "hsd/model/log.h"
 #include "hsd/model/parameters.h"
 #include "identify_cli.h"
@@ -90,8 +91,13 @@ class Calibration {
   void StageTune();
   void StageVerify();
   void StagePlots();
+  // The verdict on the calibration from the fit, the validation and
+  // structure_; into report.json.
+  void Judge();
   std::string SummaryText() const;
-  std::string Verdict() const;
+  // The validation and closed-loop comparison lines of the summary; the
+  // closed loop claims no improvement unless the verdict is usable.
+  std::string Comparison() const;
 
   // Where a file of this run is written (the staging folder) and where it
   // is once the run ends (what the progress lines and records name).
@@ -129,6 +135,10 @@ class Calibration {
   IdentifySummary identify_;
   Parameters calibrated_;
   CompareResult compare_;
+  // The mismatch diagnostics' findings, each a reservation of the verdict.
+  std::vector<StructureFinding> structure_;
+  VerdictOptions verdict_options_;
+  CalibrationVerdict verdict_;
   std::vector<Design> designs_;  // nominal, calibrated
   std::vector<VerifyCell> cells_;
   std::vector<double> masses_;

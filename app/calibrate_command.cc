@@ -220,7 +220,9 @@ int Calibration::Run() {
                 ? " (the previous run's are in " + PreviousOf(c_.out) + ")"
                 : std::string()));
   std::cout << summary;
-  return kExitOk;
+  // Every file is written all the same: they show why.
+  return verdict_.level == VerdictLevel::kNotToBeUsed ? kExitNotToBeUsed
+                                                      : kExitOk;
 }
 
 }  // namespace calibrate
@@ -238,7 +240,9 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands) {
       "receives calibrated.toml, gains.toml (tuned on the calibrated model), "
       "gains_nominal.toml, report.json, compare.csv, closed_loop.*.csv, "
       "summary.txt and the PNGs; a failing stage is named and leaves the "
-      "outputs of the earlier ones.");
+      "outputs of the earlier ones. The summary ends with the verdict: "
+      "usable, usable with reservations or not to be used, each reason "
+      "named.");
   AddParamsOptions(sub, &o->params, &o->overrides,
                    "Nominal parameter file: the start of the fit and the "
                    "model it is compared with");
@@ -285,7 +289,13 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands) {
                     "the requirements is a finding (MISSED in the summary, "
                     "exit 0), a bad --validate log and a DIR in use by "
                     "another run are bad input (2, the log found in the "
-                    "compare stage)"));
+                    "compare stage)",
+                    "the verdict is \"not to be used\" (a reduced "
+                    "chi-square far above its spread, a channel fitted "
+                    "worse than nominal on --validate, a parameter on a "
+                    "bound, a fit that did not converge; every file is "
+                    "written for inspection; \"usable with reservations\" "
+                    "exits 0)"));
   commands->entries.emplace_back(
       sub, [o] { return calibrate::Calibration(*o).Run(); });
 }

@@ -137,31 +137,48 @@ std::string Calibration::SummaryText() const {
          << "\n";
     }
   }
-  const std::string verdict = Verdict();
-  if (!verdict.empty()) os << "\n" << verdict;
+  const std::string comparison = Comparison();
+  if (!comparison.empty()) os << "\n" << comparison;
   if (!plots_note_.empty()) os << "\n" << plots_note_ << "\n";
+  // The last line, what a user or a script reads first.
+  os << "\n" << verdict_.Line() << "\n";
   return os.str();
 }
 
 // Whether calibrating paid off, in two lines: on the validation log (the
 // segment fit of every channel) and in closed loop on the truth plant (or
-// the calibrated model without one), by worst-case ITAE.
-std::string Calibration::Verdict() const {
+// the calibrated model without one), by worst-case ITAE. The closed loop
+// headlines an improvement only for a usable calibration: otherwise the
+// calibrated model, and a design tuned on it, do not hold for the rig.
+std::string Calibration::Comparison() const {
   std::string out;
   if (compare_.runs.size() == 2 && compare_.runs[0][1].ok &&
       compare_.runs[1][1].ok) {
     const auto& nom = compare_.runs[0][1].channels;
     const auto& cal = compare_.runs[1][1].channels;
-    std::string better, worse;
+    // A channel not better is worse, or as good when its RMS is within
+    // the verdict's tolerance of the nominal's.
+    std::string better, worse, same;
     for (std::size_t i = 0; i < nom.size() && i < cal.size(); ++i) {
-      std::string& list =
-          cal[i].fit_percent > nom[i].fit_percent ? better : worse;
+      const bool as_good =
+          i < verdict_.validation.size() && !verdict_.validation[i].worse;
+      std::string& list = cal[i].fit_percent > nom[i].fit_percent ? better
+                          : as_good                               ? same
+                                                                  : worse;
       list += (list.empty() ? "" : ", ") + nom[i].name;
     }
-    out += "validation: the calibrated model fits " +
-           (worse.empty() ? "every channel better than nominal (" + better + ")"
-                          : "worse than nominal on " + worse) +
-           "\n";
+    std::string fits;
+    if (worse.empty() && same.empty()) {
+      fits = "every channel better than nominal (" + better + ")";
+    } else {
+      if (!worse.empty()) fits = "worse than nominal on " + worse;
+      if (!same.empty()) {
+        fits += (fits.empty() ? "" : ", ") + std::string("as well as ") +
+                "nominal on " + same + " (RMS within " +
+                Sig(100 * verdict_options_.validation_rms_tolerance, 3) + " %)";
+      }
+    }
+    out += "validation: the calibrated model fits " + fits + "\n";
   }
   const std::string plant = truth_ ? "truth" : "calibrated";
   const VerifyCell* nom = nullptr;
@@ -172,13 +189,23 @@ std::string Calibration::Verdict() const {
   }
   if (nom != nullptr && cal != nullptr) {
     const double a = cal->worst.itae, b = nom->worst.itae;
-    out += "closed loop on the " + plant +
-           " plant: the calibrated design's ITAE " + Sig(a, 3) + " m s^2 is " +
-           (a < b ? Sig(100 * (b - a) / b, 2) + " % below"
-                  : Sig(100 * (a - b) / b, 2) + " % above") +
-           " the nominal design's " + Sig(b, 3) + " (steady-state error " +
-           Sig(cal->worst.steady_state_error * 1e3, 3) + " mm against " +
-           Sig(nom->worst.steady_state_error * 1e3, 3) + " mm)\n";
+    const std::string errors =
+        " (steady-state error " + Sig(cal->worst.steady_state_error * 1e3, 3) +
+        " mm against " + Sig(nom->worst.steady_state_error * 1e3, 3) + " mm)";
+    if (verdict_.level == VerdictLevel::kUsable) {
+      out += "closed loop on the " + plant +
+             " plant: the calibrated design's ITAE " + Sig(a, 3) +
+             " m s^2 is " +
+             (a < b ? Sig(100 * (b - a) / b, 2) + " % below"
+                    : Sig(100 * (a - b) / b, 2) + " % above") +
+             " the nominal design's " + Sig(b, 3) + errors + "\n";
+    } else {
+      out += "closed loop on the " + plant +
+             " plant: the calibrated design's ITAE " + Sig(a, 3) +
+             " m s^2, the nominal design's " + Sig(b, 3) + errors +
+             "; no improvement is claimed: the calibration is " +
+             ToString(verdict_.level) + "\n";
+    }
   }
   return out;
 }

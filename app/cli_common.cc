@@ -25,12 +25,16 @@ int ExitCodeFor(const std::exception& e) {
   return kExitRunFailed;
 }
 
-std::string ExitCodesHelp(std::string_view failed) {
+std::string ExitCodesHelp(std::string_view failed,
+                          std::string_view not_to_be_used) {
   return "\nExit codes: 0 ok, 1 " + std::string(failed) +
          ", 2 bad input (arguments, input files, an output that is an "
          "input or lies in a missing or read-only folder; nothing is "
-         "written), 130 interrupted by SIGINT and 143 by SIGTERM (temporary "
-         "files removed, children stopped).\n";
+         "written), " +
+         (not_to_be_used.empty() ? std::string()
+                                 : "3 " + std::string(not_to_be_used) + ", ") +
+         "130 interrupted by SIGINT and 143 by SIGTERM (temporary files "
+         "removed, children stopped).\n";
 }
 
 void PrintError(std::string_view command, std::string_view message) {

@@ -24,8 +24,8 @@ enum ExitCode : int {
   kExitOk = 0,
   kExitRunFailed = 1,  // a solver or fit did not succeed
   kExitBadInput = 2,   // bad arguments or input files; nothing written
-  // Reserved for the real-rig verdict "not to be used" (a calibration that
-  // ran but whose result must not be trusted); no command returns it yet.
+  // hsd calibrate's verdict "not to be used": a calibration that ran but
+  // whose result must not be trusted (its files are written).
   kExitNotToBeUsed = 3,
 };
 
@@ -35,8 +35,10 @@ enum ExitCode : int {
 int ExitCodeFor(const std::exception& e);
 
 // "\nExit codes: 0 ok, 1 <failed>, 2 bad input (...).\n" for a help footer;
-// failed says what exit code 1 means for the command.
-std::string ExitCodesHelp(std::string_view failed);
+// failed says what exit code 1 means for the command, not_to_be_used (when
+// not empty) what 3 means.
+std::string ExitCodesHelp(std::string_view failed,
+                          std::string_view not_to_be_used = {});
 
 // Prints "hsd <command>: error: <message>" on stderr.
 void PrintError(std::string_view command, std::string_view message);

@@ -7,6 +7,8 @@
 #include <stdlib.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -55,29 +57,58 @@ bool HavePlotting() {
              ">/dev/null 2>&1") == 0;
 }
 
-// The worn rig of datasets/rig_a: a short training log with moves, a
-// multisine and load steps, and a shorter validation log on other seeds.
+// The fixture's truth: the worn rig of datasets/rig_a in the three
+// parameters the fit frees (its other wear the fit would hold at nominal,
+// which no fit of three can explain).
+Parameters WornTruth() {
+  const Parameters rig_a =
+      LoadParameterFile(SourcePath("datasets/rig_a/truth.toml"));
+  Parameters p = LoadParameterFile(SourcePath("datasets/nominal.toml"));
+  for (const Param k : {Param::kBulkModulus, Param::kViscousFriction,
+                        Param::kCoulombFriction}) {
+    p.Set(k, rig_a[k]);
+  }
+  return p;
+}
+
+// A short training log with moves, a multisine and load steps (the force
+// logged, as the model needs it), a shorter validation log on other seeds,
+// and for the verdict "not to be used": the training log without its force
+// column, and the validation log of the nominal rig (another plant than
+// the one trained on).
 class CliCalibrate : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new TempDir();
-    const std::string truth = SourcePath("datasets/rig_a/truth.toml");
-    const auto train = RunHsd(
-        "generate --quiet --params " + Quote(truth) +
+    SaveParameterFile(dir_->File("truth.toml"), WornTruth());
+    const std::string truth = dir_->File("truth.toml");
+    const std::string train_args =
         " --excitation 'p2p:from=0.05,to=0.1,move_time=0.5 for 0.8 then "
         "multisine:amplitude=0.02,offset=0.1,f_min=0.5,f_max=6,count=8,"
         "seed=3 for 1.5 then aprbs:low=0.06,high=0.14,hold_min=0.2,hold_max="
         "0.5,rise=0.15,seed=4 for 1.2' --force 'steps:times=0.5;1.2;2.5,"
-        "levels=1000;0;-600' --seed 7 --out " +
-        Quote(dir_->File("train.csv")));
+        "levels=1000;0;-600' --seed 7";
+    const auto train =
+        RunHsd("generate --quiet --params " + Quote(truth) + train_args +
+               " --extra force --out " + Quote(dir_->File("train.csv")));
     ASSERT_EQ(train.exit_code, 0) << train.err;
-    const auto validate = RunHsd(
-        "generate --quiet --params " + Quote(truth) +
+    const auto no_force =
+        RunHsd("generate --quiet --params " + Quote(truth) + train_args +
+               " --out " + Quote(dir_->File("train_no_force.csv")));
+    ASSERT_EQ(no_force.exit_code, 0) << no_force.err;
+    const std::string validate_args =
         " --excitation 'p2p:from=0.05,to=0.11,move_time=0.5 for 0.7 then "
         "multisine:amplitude=0.02,offset=0.11,f_min=0.4,f_max=5,count=6,"
-        "seed=9 for 1.3' --seed 8 --out " +
-        Quote(dir_->File("validate.csv")));
+        "seed=9 for 1.3' --seed 8";
+    const auto validate =
+        RunHsd("generate --quiet --params " + Quote(truth) + validate_args +
+               " --out " + Quote(dir_->File("validate.csv")));
     ASSERT_EQ(validate.exit_code, 0) << validate.err;
+    const auto nominal =
+        RunHsd("generate --quiet --params " +
+               Quote(SourcePath("datasets/nominal.toml")) + validate_args +
+               " --out " + Quote(dir_->File("validate_nominal.csv")));
+    ASSERT_EQ(nominal.exit_code, 0) << nominal.err;
     // The validation log without its p2 column, for the failing stage.
     std::string text = ReadFile(dir_->File("validate.csv"));
     std::string cut;
@@ -120,10 +151,11 @@ class CliCalibrate : public ::testing::Test {
   // The command on the small logs with budgets that keep it to seconds:
   // three free parameters, short tuning stages.
   static std::string Command(const std::string& out,
-                             const std::string& validate = "validate.csv") {
-    return "calibrate --quiet --data " + Quote(dir_->File("train.csv")) +
+                             const std::string& validate = "validate.csv",
+                             const std::string& train = "train.csv") {
+    return "calibrate --quiet --data " + Quote(dir_->File(train)) +
            " --validate " + Quote(dir_->File(validate)) + " --truth " +
-           Quote(SourcePath("datasets/rig_a/truth.toml")) +
+           Quote(dir_->File("truth.toml")) +
            " --free fluid.bulk_modulus,friction.viscous,friction.coulomb"
            " --global-evals 150 --local-evals 30 --out " +
            Quote(out);
@@ -138,6 +170,49 @@ bool IsPng(const std::string& path) {
   return ReadFile(path).rfind("\x89PNG\r\n\x1a\n", 0) == 0;
 }
 
+// The last line of a text that ends in a newline, without it.
+std::string LastLine(const std::string& text) {
+  if (text.empty() || text.back() != '\n') return "(no final newline)";
+  const std::size_t start = text.rfind('\n', text.size() - 2);
+  return text.substr(
+      start == std::string::npos ? 0 : start + 1,
+      text.size() - 1 - (start == std::string::npos ? 0 : start + 1));
+}
+
+// "%.3g", as the verdict prints a figure below 1000.
+std::string Sig3(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
+// Every file of a complete run is in dir, as report.json lists them.
+void ExpectEveryFile(const std::string& dir, const nlohmann::json& j) {
+  for (const char* f : {"calibrated.toml", "compare.csv", "gains.toml",
+                        "gains_nominal.toml", "report.json", "summary.txt"}) {
+    EXPECT_TRUE(fs::exists(dir + "/" + f)) << f;
+  }
+  EXPECT_EQ(j["files"]["summary"], "summary.txt");
+  EXPECT_EQ(j["files"]["gains"], "gains.toml");
+  ASSERT_EQ(j["files"]["closed_loop"].size(), 6u);
+  for (const auto& t : j["files"]["closed_loop"]) {
+    EXPECT_TRUE(fs::exists(dir + "/" + t["file"].get<std::string>()))
+        << t.dump();
+  }
+  std::vector<std::string> stages;
+  for (const auto& s : j["stages"]) {
+    EXPECT_EQ(s["status"], "done") << s.dump();
+    stages.push_back(s["name"]);
+  }
+  EXPECT_EQ(stages, (std::vector<std::string>{"identify", "compare", "tune",
+                                              "verify", "plots"}));
+  if (HavePlotting()) {
+    for (const auto& f : j["files"]["plots"]) {
+      EXPECT_TRUE(IsPng(dir + "/" + f.get<std::string>())) << f;
+    }
+  }
+}
+
 TEST_F(CliCalibrate, WritesEveryOutputAndASummary) {
   const std::string dir = out_.File("run");
   const auto r = RunHsd(Command(dir));
@@ -146,8 +221,7 @@ TEST_F(CliCalibrate, WritesEveryOutputAndASummary) {
   // The calibrated file reloads and carries the estimates; both gains
   // files load.
   const Parameters cal = LoadParameterFile(dir + "/calibrated.toml");
-  const Parameters truth =
-      LoadParameterFile(SourcePath("datasets/rig_a/truth.toml"));
+  const Parameters truth = WornTruth();
   // The bulk modulus is the best determined of the three (the nominal
   // start is 43 % off): within 5 % of the truth on 3.5 s of log.
   EXPECT_NEAR(cal[Param::kBulkModulus], truth[Param::kBulkModulus],
@@ -204,6 +278,97 @@ TEST_F(CliCalibrate, WritesEveryOutputAndASummary) {
         "closed loop on the truth plant: "}) {
     EXPECT_NE(r.out.find(s), std::string::npos) << s << "\n" << r.out;
   }
+
+  // The model is the rig's and the force is logged: the fit is at its
+  // noise and validates on every channel, so the calibration is usable,
+  // the summary's last line says so and report.json holds the same.
+  EXPECT_EQ(LastLine(r.out), "verdict: usable") << r.out;
+  const nlohmann::json& v = j["verdict"];
+  EXPECT_EQ(v["level"], "usable");
+  EXPECT_EQ(v["line"], "verdict: usable");
+  EXPECT_TRUE(v["reasons"].empty()) << v.dump();
+  EXPECT_TRUE(v["reservations"].empty()) << v.dump();
+  EXPECT_EQ(v["reduced_chi2"], j["identification"]["reduced_chi2"]);
+  EXPECT_LT(std::abs(v["reduced_chi2"].get<double>() - 1),
+            v["reduced_chi2_band"].get<double>());
+  EXPECT_EQ(v["validation"].size(), 3u);
+  // A usable calibration headlines the closed-loop comparison.
+  EXPECT_NE(r.out.find("closed loop on the truth plant: the calibrated "
+                       "design's ITAE "),
+            std::string::npos)
+      << r.out;
+  EXPECT_EQ(r.out.find("no improvement is claimed"), std::string::npos);
+  ExpectEveryFile(dir, j);
+}
+
+// A load force that acts but is not logged: no parameter can explain it,
+// the reduced chi-square is hundreds of times its noise although the
+// validation log (without a force) is fitted better than by nominal. Not
+// to be used: exit 3, every file written, the closed loop not headlined.
+TEST_F(CliCalibrate, AnUnloggedLoadForceIsNotToBeUsed) {
+  const std::string dir = out_.File("run");
+  const auto r = RunHsd(Command(dir, "validate.csv", "train_no_force.csv"));
+  ASSERT_EQ(r.exit_code, 3) << r.err;
+  const nlohmann::json j =
+      nlohmann::json::parse(ReadFile(dir + "/report.json"));
+  const nlohmann::json& v = j["verdict"];
+  const double chi2 = v["reduced_chi2"].get<double>();
+  EXPECT_GT(chi2, 100);
+  // 10639 residuals, 143 unknowns, three estimated noise levels of 3501
+  // samples: sqrt(2 / 10496 + 3 (2 / 3 1.54 / sqrt(3501))^2) = 0.03307.
+  EXPECT_NEAR(v["reduced_chi2_spread"].get<double>(), 0.03307, 0.00001);
+  const std::string reason =
+      "reduced chi-square " + Sig3(chi2) + " (expected 1 +- 0.099)";
+  EXPECT_EQ(v["level"], "not to be used");
+  EXPECT_EQ(v["reasons"], nlohmann::json::array({reason}));
+  EXPECT_EQ(LastLine(r.out), "verdict: not to be used: " + reason) << r.out;
+  EXPECT_EQ(v["line"], LastLine(r.out));
+  EXPECT_NE(r.out.find("validation: the calibrated model fits every channel "
+                       "better than nominal"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("; no improvement is claimed: the calibration is not "
+                       "to be used\n"),
+            std::string::npos)
+      << r.out;
+  EXPECT_EQ(r.out.find("% below the nominal design's"), std::string::npos);
+  EXPECT_EQ(ReadFile(dir + "/summary.txt"), r.out);
+  ExpectEveryFile(dir, j);
+}
+
+// Trained on the worn rig, validated on a log of the nominal one: the
+// calibrated model fits the pressures worse than nominal there, and the
+// verdict names each such channel with both figures.
+TEST_F(CliCalibrate, ValidationWorseThanNominalIsNotToBeUsed) {
+  const std::string dir = out_.File("run");
+  const auto r = RunHsd(Command(dir, "validate_nominal.csv") + " --no-plots");
+  ASSERT_EQ(r.exit_code, 3) << r.err;
+  const nlohmann::json j =
+      nlohmann::json::parse(ReadFile(dir + "/report.json"));
+  const nlohmann::json& v = j["verdict"];
+  EXPECT_EQ(v["level"], "not to be used");
+  std::string expected;
+  std::vector<std::string> worse;
+  ASSERT_EQ(v["validation"].size(), 3u);
+  for (const auto& c : v["validation"]) {
+    const double cal = c["calibrated_fit_percent"].get<double>();
+    const double nom = c["nominal_fit_percent"].get<double>();
+    EXPECT_EQ(c["worse"].get<bool>(), c["calibrated_rms"].get<double>() >
+                                          1.01 * c["nominal_rms"].get<double>())
+        << c.dump();
+    if (!c["worse"].get<bool>()) continue;
+    EXPECT_LT(cal, nom) << c.dump();
+    worse.push_back(c["channel"]);
+    expected += std::string(expected.empty() ? "" : "; ") + "validation " +
+                c["channel"].get<std::string>() + " fit " + Sig3(cal) +
+                " % vs nominal " + Sig3(nom) + " %";
+  }
+  EXPECT_NE(std::find(worse.begin(), worse.end(), "p1"), worse.end());
+  EXPECT_NE(std::find(worse.begin(), worse.end(), "p2"), worse.end());
+  EXPECT_EQ(LastLine(r.out), "verdict: not to be used: " + expected) << r.out;
+  EXPECT_NE(r.out.find("no improvement is claimed"), std::string::npos);
+  EXPECT_TRUE(fs::exists(dir + "/gains.toml"));
+  EXPECT_TRUE(fs::exists(dir + "/summary.txt"));
 }
 
 TEST_F(CliCalibrate, AFailingStageIsNamedAndKeepsTheEarlierOutputs) {
