@@ -9,10 +9,13 @@
 #include <stdexcept>
 #include <utility>
 
-#include "hsd/model/param_file.h"
+#include "hsd/model/internal/text.h"
+#include "hsd/model/parameters.h"
 
 namespace hsd {
 namespace {
+
+constexpr auto Num = internal::Sig6;  // hsd/model/internal/text.h
 
 std::string Printf(const char* format, double v) {
   char buf[64];
@@ -47,7 +50,7 @@ std::string Key(Param p) { return std::string(Spec(p).key); }
 
 std::string WithUnit(double v, Param p) {
   const std::string unit(Spec(p).unit);
-  return FormatNumber(v) + (unit == "-" ? "" : " " + unit);
+  return Num(v) + (unit == "-" ? "" : " " + unit);
 }
 
 std::string Join(const std::vector<std::string>& parts) {
@@ -137,8 +140,8 @@ void JudgeFit(const IdentifySummary& fit, const VerdictOptions& o,
       if (fit.spread_min[i] < e.lower95 || fit.spread_max[i] > e.upper95) {
         v->reservations.push_back(
             Key(e.param) + ": starts within 1 % of the best cost reach " +
-            FormatNumber(fit.spread_min[i]) + " .. " +
-            FormatNumber(fit.spread_max[i]) + ", outside its 95 % interval");
+            Num(fit.spread_min[i]) + " .. " + Num(fit.spread_max[i]) +
+            ", outside its 95 % interval");
       }
     }
   }
