@@ -47,6 +47,11 @@ double Since(std::chrono::steady_clock::time_point t0) {
 // exits without waiting for the solvers (a loaded test machine gets slack).
 constexpr double kPromptExit = 2.0;
 
+// A finished calibrate run of these tests exits 3: its budget (8
+// iterations, an unlogged load step) makes a calibration whose verdict is
+// "not to be used", which still writes every output.
+constexpr int kCalibrateFinished = 3;
+
 // hsd calibrate on 1.5 s logs of the worn rig with small budgets (about a
 // second per run, the settings of the calibrate kill test); the "slow"
 // variant tunes with a budget that keeps the tune stage busy for many
@@ -100,7 +105,7 @@ class Interrupt : public ::testing::Test {
   // A finished run into out, as the previous run's folder.
   static void MakePrevious(const std::string& out) {
     const auto r = RunHsd(Shell(Calibrate(out, false)) + " --quiet");
-    ASSERT_EQ(r.exit_code, 0) << r.err;
+    ASSERT_EQ(r.exit_code, kCalibrateFinished) << r.err;
   }
 
   static TempDir* logs_;
@@ -233,10 +238,10 @@ TEST_F(Interrupt, ANoPlotsRerunHasNoPictures) {
   const auto first =
       RunHsd(Shell(Calibrate(out, false, /*plots=*/true)) + " --quiet");
   unsetenv("HSD_PYTHON");
-  ASSERT_EQ(first.exit_code, 0) << first.err;
+  ASSERT_EQ(first.exit_code, kCalibrateFinished) << first.err;
   ASSERT_TRUE(fs::exists(out + "/steps.png"));
   const auto rerun = RunHsd(Shell(Calibrate(out, false)) + " --quiet");
-  ASSERT_EQ(rerun.exit_code, 0) << rerun.err;
+  ASSERT_EQ(rerun.exit_code, kCalibrateFinished) << rerun.err;
   for (const auto& [name, bytes] : testing::FolderSnapshot(out)) {
     EXPECT_NE(fs::path(name).extension(), ".png") << name;
     EXPECT_NE(name, "plots.json");
@@ -254,7 +259,7 @@ TEST_F(Interrupt, ADeadRunsLockAndStagingFolderAreTakenOver) {
   fs::create_directories(stale);
   WriteFile(stale + "/calibrated.toml", "half");
   const auto r = RunHsd(Shell(Calibrate(out, false)) + " --quiet");
-  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_EQ(r.exit_code, kCalibrateFinished) << r.err;
   EXPECT_NE(
       r.err.find("hsd calibrate: warning: took over the lock file '" + out +
                  ".lock' of a run that ended without finishing (PID "

@@ -180,6 +180,10 @@ bool Fail(std::string* why, const std::string& what) {
 // Two free parameters, three design masses (20, 125 kg and the file's).
 constexpr int kCalibrateFree = 2;
 constexpr int kDesignMasses = 3;
+// A finished calibrate run of this test exits 3: its budget (8 iterations,
+// an unlogged load step) makes a calibration whose verdict is "not to be
+// used", which still writes every output.
+constexpr int kCalibrateFinished = 3;
 
 // A TOML output that load accepts, with count copies of block, the last
 // one through its line starting with last_key (the last line written).
@@ -358,7 +362,7 @@ TEST(Kill, CalibrateLeavesThePreviousFolderOrACompleteOne) {
   int code = 0;
   double run_time = 0;
   ASSERT_FALSE(testing::RunAndKill(args, 600, &code, &run_time));
-  ASSERT_EQ(code, 0);
+  ASSERT_EQ(code, kCalibrateFinished);
   std::string why;
   ASSERT_TRUE(complete(&why)) << why;
   const auto previous = testing::FolderSnapshot(out);
@@ -400,7 +404,8 @@ TEST(Kill, CalibrateLeavesThePreviousFolderOrACompleteOne) {
     const bool killed = testing::RunAndKill(args, delay, &code, &duration);
     EXPECT_FALSE(timed && killed) << "run " << k << " took over " << delay;
     if (!killed) {
-      EXPECT_EQ(code, 0) << "run " << k << " finished but failed";
+      EXPECT_EQ(code, kCalibrateFinished)
+          << "run " << k << " finished but failed";
     }
     if (timed) {
       time_sum += duration;

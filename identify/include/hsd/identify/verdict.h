@@ -5,7 +5,7 @@
 // the log does not determine), the validation on held-out data against the
 // nominal model, and the residual structure the mismatch diagnostics found.
 // Three levels: usable, usable with reservations (each named), not to be
-// used (each reason named with its figures).
+// used (each reason named with its figures). docs/model.md section 5.8.
 #ifndef HSD_IDENTIFY_VERDICT_H_
 #define HSD_IDENTIFY_VERDICT_H_
 
