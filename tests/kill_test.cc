@@ -272,7 +272,10 @@ bool CompleteSummary(const std::string& path, std::string* why) {
   const std::string last = "closed loop on the truth plant: ";
   const std::size_t at = text.rfind(last);
   if (at == std::string::npos) return Fail(why, "no closed-loop verdict");
-  if (text.find(" mm)\n", at) == std::string::npos) {
+  // It ends with the calibration's verdict, one whole line.
+  const std::size_t verdict = text.rfind("\nverdict: ");
+  if (verdict == std::string::npos || verdict < at || text.back() != '\n' ||
+      text.find('\n', verdict + 1) != text.size() - 1) {
     return Fail(why, "the verdict is cut short");
   }
   return true;
