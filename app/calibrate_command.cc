@@ -220,7 +220,9 @@ int Calibration::Run() {
                 ? " (the previous run's are in " + PreviousOf(c_.out) + ")"
                 : std::string()));
   std::cout << summary;
-  return kExitOk;
+  // Every file is written all the same: they show why.
+  return verdict_.level == VerdictLevel::kNotToBeUsed ? kExitNotToBeUsed
+                                                      : kExitOk;
 }
 
 }  // namespace calibrate
@@ -238,7 +240,9 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands) {
       "receives calibrated.toml, gains.toml (tuned on the calibrated model), "
       "gains_nominal.toml, report.json, compare.csv, closed_loop.*.csv, "
       "summary.txt and the PNGs; a failing stage is named and leaves the "
-      "outputs of the earlier ones.");
+      "outputs of the earlier ones. The summary ends with the verdict: "
+      "usable, usable with reservations or not to be used, each reason "
+      "named.");
   AddParamsOptions(sub, &o->params, &o->overrides,
                    "Nominal parameter file: the start of the fit and the "
                    "model it is compared with");
@@ -280,12 +284,30 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands) {
       "second run on DIR fail at once naming the first's PID. Ctrl-C "
       "(SIGINT) or SIGTERM stops the run, removes the staging folder and "
       "leaves DIR as it was; a run killed otherwise leaves its staging "
-      "folder, removed by the next run.\n" +
+      "folder, removed by the next run.\n"
+      "\nThe verdict, the summary's last line and report.json's 'verdict': "
+      "usable when the fit's reduced chi-square is within 3 standard "
+      "deviations of 1 (its spread from the sampling and the estimated "
+      "noise levels), the calibrated model fits every channel of --validate "
+      "(segments) at least as well as nominal (RMS within 1 %) and the "
+      "residuals show no structure; usable with reservations names what "
+      "limits it (a chi-square moderately outside its band, parameters the "
+      "log does not determine, residual structure); not to be used names "
+      "each reason with its figures (a reduced chi-square above 1.5 and its "
+      "band, a channel fitted worse than nominal, a parameter on a bound, a "
+      "fit that did not converge). Only a usable calibration headlines the "
+      "closed-loop comparison as an improvement.\n" +
       ExitCodesHelp("a stage's solver did not succeed; a design that misses "
                     "the requirements is a finding (MISSED in the summary, "
                     "exit 0), a bad --validate log and a DIR in use by "
                     "another run are bad input (2, the log found in the "
-                    "compare stage)"));
+                    "compare stage)",
+                    "the verdict is \"not to be used\" (a reduced "
+                    "chi-square far above its spread, a channel fitted "
+                    "worse than nominal on --validate, a parameter on a "
+                    "bound, a fit that did not converge; every file is "
+                    "written for inspection; \"usable with reservations\" "
+                    "exits 0)"));
   commands->entries.emplace_back(
       sub, [o] { return calibrate::Calibration(*o).Run(); });
 }
