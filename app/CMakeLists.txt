@@ -6,7 +6,16 @@ foreach(lib hsd_controller hsd_identify)
     target_link_libraries(hsd PRIVATE ${lib})
   endif()
 endforeach()
-# hsd calibrate draws its pictures with the source tree's plotting script
+# hsd calibrate draws its pictures with tools/plot.py, installed beside the
+# binary as <prefix>/share/hsd/plot.py; the app finds it relative to its own
+# executable, then in this source tree (a binary run from the build tree),
 # unless HSD_PLOT_SCRIPT says otherwise at run time.
+include(GNUInstallDirs)
+file(RELATIVE_PATH HSD_PLOT_SCRIPT_FROM_BINDIR "${CMAKE_INSTALL_FULL_BINDIR}"
+     "${CMAKE_INSTALL_FULL_DATADIR}/hsd/plot.py")
 target_compile_definitions(hsd PRIVATE
-  HSD_PLOT_SCRIPT_DEFAULT="${PROJECT_SOURCE_DIR}/tools/plot.py")
+  HSD_PLOT_SCRIPT_FROM_BINDIR="${HSD_PLOT_SCRIPT_FROM_BINDIR}"
+  HSD_PLOT_SCRIPT_SOURCE="${PROJECT_SOURCE_DIR}/tools/plot.py")
+install(TARGETS hsd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(PROGRAMS ${PROJECT_SOURCE_DIR}/tools/plot.py
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/hsd)

@@ -45,6 +45,20 @@ struct CalibrateCliOptions {
   bool quiet = false;
 };
 
+// The pictures' interpreter: HSD_PYTHON, else /usr/bin/python3.
+std::string PlotPython();
+
+// The places the plotting script is looked for, in order: only
+// HSD_PLOT_SCRIPT when it is set; else the installed copy beside the
+// executable (<prefix>/share/hsd/plot.py for <prefix>/bin/hsd, found
+// through /proc/self/exe), then the source tree's tools/plot.py of this
+// build.
+std::vector<std::string> PlotScriptCandidates();
+
+// The first of PlotScriptCandidates that exists, else the first: the
+// script the plots stage runs (and --help shows).
+std::string PlotScript();
+
 // A stage that did not succeed; the exit code says whether its input was
 // bad (2) or a solver did not succeed (1).
 struct StageFailure : std::runtime_error {

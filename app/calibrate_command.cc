@@ -267,8 +267,8 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands) {
   sub->footer(
       "\nStages, in order: identify, compare, tune, verify, plots. --threads "
       "is used by identify and by tune. The pictures come from " +
-      std::string(HSD_PLOT_SCRIPT_DEFAULT) +
-      " run by /usr/bin/python3 (override with HSD_PLOT_SCRIPT and "
+      calibrate::PlotScript() + " run by " + calibrate::PlotPython() +
+      " (override with HSD_PLOT_SCRIPT and "
       "HSD_PYTHON); without Python or matplotlib they are skipped with a "
       "message.\n" +
       RequirementsHelp() +

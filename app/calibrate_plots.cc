@@ -1,5 +1,6 @@
-// hsd calibrate's plots stage: tools/plot.py run as a child process on the
-// staging folder (stopped on an interrupt), and the pictures it lists.
+// hsd calibrate's plots stage: the plotting script (tools/plot.py, installed
+// as <prefix>/share/hsd/plot.py) run as a child process on the staging
+// folder (stopped on an interrupt), and the pictures it lists.
 #include <sys/wait.h>
 
 #include <cstdlib>
@@ -23,19 +24,50 @@ using nlohmann::json;
 // pictures are skipped, the run is not failed.
 constexpr int kPlotLibraryMissing = 3;
 
-// The interpreter and script of the pictures: HSD_PYTHON and
-// HSD_PLOT_SCRIPT override the defaults (Debian's python3 and the source
-// tree's tools/plot.py).
 std::string EnvOr(const char* name, const std::string& fallback) {
   const char* v = std::getenv(name);
   return v != nullptr && *v != '\0' ? std::string(v) : fallback;
 }
 
+// "A", "A nor B", "A, B nor C": the places looked in.
+std::string Neither(const std::vector<std::string>& paths) {
+  std::string s;
+  for (std::size_t i = 0; i < paths.size(); ++i) {
+    s += (i == 0 ? "" : i + 1 == paths.size() ? " nor " : ", ") + paths[i];
+  }
+  return s;
+}
+
 }  // namespace
 
+std::string PlotPython() { return EnvOr("HSD_PYTHON", "/usr/bin/python3"); }
+
+std::vector<std::string> PlotScriptCandidates() {
+  const std::string set = EnvOr("HSD_PLOT_SCRIPT", "");
+  if (!set.empty()) return {set};
+  std::vector<std::string> candidates;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    candidates.push_back(
+        (exe.parent_path() / HSD_PLOT_SCRIPT_FROM_BINDIR).lexically_normal());
+  }
+  candidates.push_back(HSD_PLOT_SCRIPT_SOURCE);
+  return candidates;
+}
+
+std::string PlotScript() {
+  const std::vector<std::string> candidates = PlotScriptCandidates();
+  for (const std::string& c : candidates) {
+    std::error_code ec;
+    if (fs::is_regular_file(c, ec)) return c;
+  }
+  return candidates.front();
+}
+
 void Calibration::StagePlots() {
-  const std::string python = EnvOr("HSD_PYTHON", "/usr/bin/python3");
-  const std::string script = EnvOr("HSD_PLOT_SCRIPT", HSD_PLOT_SCRIPT_DEFAULT);
+  const std::string python = PlotPython();
+  const std::string script = PlotScript();
   if (!fs::exists(python)) {
     plots_note_ = "no pictures: " + python +
                   " is missing (install python3 and python3-matplotlib)";
@@ -43,8 +75,15 @@ void Calibration::StagePlots() {
     return;
   }
   if (!fs::exists(script)) {
-    plots_note_ = "no pictures: the plotting script " + script +
-                  " is missing (set HSD_PLOT_SCRIPT to tools/plot.py)";
+    const std::vector<std::string> looked = PlotScriptCandidates();
+    plots_note_ =
+        !EnvOr("HSD_PLOT_SCRIPT", "").empty()
+            ? "no pictures: the plotting script " + script +
+                  " (HSD_PLOT_SCRIPT) is missing"
+            : "no pictures: the plotting script is missing: neither " +
+                  Neither(looked) +
+                  " exists (install hsd with cmake --install, or set "
+                  "HSD_PLOT_SCRIPT to a copy of tools/plot.py)";
     PrintWarning(kCmd, plots_note_);
     return;
   }

@@ -18,7 +18,10 @@ endforeach()
 add_dependencies(hsd_tests hsd)
 target_compile_definitions(hsd_tests PRIVATE
   HSD_BINARY="$<TARGET_FILE:hsd>"
-  HSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  HSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  # install_test.cc runs cmake --install on this build.
+  HSD_CMAKE_COMMAND="${CMAKE_COMMAND}"
+  HSD_BUILD_DIR="${CMAKE_BINARY_DIR}")
 gtest_discover_tests(hsd_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
 # The notebooks run headless against the freshly built hsd; a failing cell

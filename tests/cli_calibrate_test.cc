@@ -4,7 +4,6 @@
 // DIR.prev), the folders it refuses to replace, and pictures skipped (only
 // they) without Python or matplotlib.
 #include <gtest/gtest.h>
-#include <stdlib.h>
 
 #include <algorithm>
 #include <filesystem>
@@ -19,41 +18,14 @@ namespace hsd {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::HavePlotting;
 using testing::Quote;
 using testing::ReadFile;
 using testing::RunHsd;
+using testing::ScopedEnv;
 using testing::SourcePath;
 using testing::TempDir;
 using testing::WriteFile;
-
-// Sets an environment variable for the scope (hsd inherits it).
-class ScopedEnv {
- public:
-  ScopedEnv(const char* name, const std::string& value) : name_(name) {
-    const char* old = getenv(name);
-    if (old != nullptr) old_ = old;
-    had_ = old != nullptr;
-    setenv(name, value.c_str(), 1);
-  }
-  ~ScopedEnv() {
-    if (had_) {
-      setenv(name_, old_.c_str(), 1);
-    } else {
-      unsetenv(name_);
-    }
-  }
-
- private:
-  const char* name_;
-  std::string old_;
-  bool had_ = false;
-};
-
-bool HavePlotting() {
-  return std::system(
-             "/usr/bin/python3 -c 'import matplotlib, pandas' "
-             ">/dev/null 2>&1") == 0;
-}
 
 // The worn rig of datasets/rig_a: a short training log with moves, a
 // multisine and load steps, and a shorter validation log on other seeds.
@@ -127,6 +99,23 @@ class CliCalibrate : public ::testing::Test {
            " --free fluid.bulk_modulus,friction.viscous,friction.coulomb"
            " --global-evals 150 --local-evals 30 --out " +
            Quote(out);
+  }
+
+  // A run without pictures: exit 0, the note as a warning and in the
+  // summary, every other output written.
+  void ExpectOnlyThePicturesSkipped(const std::string& note) {
+    const std::string dir = out_.File("run");
+    const auto r = RunHsd(Command(dir));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.err.find("hsd calibrate: warning: " + note + "\n"),
+              std::string::npos)
+        << r.err;
+    EXPECT_NE(r.out.find(note), std::string::npos) << r.out;
+    EXPECT_FALSE(fs::exists(dir + "/plots.json"));
+    EXPECT_FALSE(fs::exists(dir + "/steps.png"));
+    EXPECT_TRUE(fs::exists(dir + "/summary.txt"));
+    EXPECT_NO_THROW(LoadParameterFile(dir + "/calibrated.toml"));
+    EXPECT_NO_THROW(LoadGainsFile(dir + "/gains.toml"));
   }
 
   static TempDir* dir_;
@@ -284,21 +273,24 @@ TEST_F(CliCalibrate, RefusesAFolderItDidNotWriteAndInputsInsideIt) {
 }
 
 TEST_F(CliCalibrate, WithoutPythonOnlyThePicturesAreSkipped) {
-  const std::string dir = out_.File("run");
   const std::string missing = out_.File("no/python3");
   ScopedEnv env("HSD_PYTHON", missing);
-  const auto r = RunHsd(Command(dir));
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  const std::string note = "no pictures: " + missing +
-                           " is missing (install python3 and "
-                           "python3-matplotlib)";
-  EXPECT_NE(r.err.find("hsd calibrate: warning: " + note + "\n"),
+  ExpectOnlyThePicturesSkipped("no pictures: " + missing +
+                               " is missing (install python3 and "
+                               "python3-matplotlib)");
+}
+
+// HSD_PLOT_SCRIPT naming a script that is not there: --help shows it, the
+// run warns naming it.
+TEST_F(CliCalibrate, WithoutThePlottingScriptOnlyThePicturesAreSkipped) {
+  const std::string missing = out_.File("no/plot.py");
+  ScopedEnv env("HSD_PLOT_SCRIPT", missing);
+  const auto help = RunHsd("calibrate --help");
+  EXPECT_NE(help.out.find("The pictures come from " + missing + " run by "),
             std::string::npos)
-      << r.err;
-  EXPECT_NE(r.out.find(note), std::string::npos) << r.out;
-  EXPECT_FALSE(fs::exists(dir + "/steps.png"));
-  EXPECT_NO_THROW(LoadParameterFile(dir + "/calibrated.toml"));
-  EXPECT_NO_THROW(LoadGainsFile(dir + "/gains.toml"));
+      << help.out;
+  ExpectOnlyThePicturesSkipped("no pictures: the plotting script " + missing +
+                               " (HSD_PLOT_SCRIPT) is missing");
 }
 
 TEST_F(CliCalibrate, WithoutMatplotlibOnlyThePicturesAreSkipped) {
@@ -307,15 +299,9 @@ TEST_F(CliCalibrate, WithoutMatplotlibOnlyThePicturesAreSkipped) {
   WriteFile(fake, "#!/bin/sh\nexit 3\n");
   fs::permissions(fake, fs::perms::owner_all);
   ScopedEnv env("HSD_PYTHON", fake);
-  const std::string dir = out_.File("run");
-  const auto r = RunHsd(Command(dir));
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_NE(r.err.find("hsd calibrate: warning: no pictures: matplotlib or "
-                       "pandas is missing (install python3-matplotlib and "
-                       "python3-pandas)\n"),
-            std::string::npos)
-      << r.err;
-  EXPECT_TRUE(fs::exists(dir + "/summary.txt"));
+  ExpectOnlyThePicturesSkipped(
+      "no pictures: matplotlib or pandas is missing (install "
+      "python3-matplotlib and python3-pandas)");
 }
 
 TEST_F(CliCalibrate, BadInputStopsBeforeAnyStage) {

@@ -32,6 +32,13 @@ TempDir::~TempDir() {
   std::filesystem::remove_all(path_, ec);
 }
 
+std::string TempDir::Write(const std::string& name,
+                           const std::string& content) const {
+  const std::string path = File(name);
+  WriteFile(path, content);
+  return path;
+}
+
 std::string ReadFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::ostringstream os;
@@ -55,16 +62,44 @@ void WriteFile(const std::string& path, const std::string& content) {
   out << content;
 }
 
+ScopedEnv::ScopedEnv(const char* name, const char* value) : name_(name) {
+  const char* old = getenv(name);
+  had_ = old != nullptr;
+  if (had_) old_ = old;
+  if (value != nullptr) {
+    setenv(name, value, 1);
+  } else {
+    unsetenv(name);
+  }
+}
+
+ScopedEnv::~ScopedEnv() {
+  if (had_) {
+    setenv(name_, old_.c_str(), 1);
+  } else {
+    unsetenv(name_);
+  }
+}
+
+bool HavePlotting() {
+  return std::system(
+             "/usr/bin/python3 -c 'import matplotlib, pandas' "
+             ">/dev/null 2>&1") == 0;
+}
+
 std::string SourcePath(const std::string& relative) {
   return std::string(HSD_SOURCE_DIR) + "/" + relative;
 }
 
 CommandResult RunHsd(const std::string& args) {
+  return RunShell(std::string("'") + HSD_BINARY + "' " + args);
+}
+
+CommandResult RunShell(const std::string& command) {
   TempDir dir;
   const std::string out_path = dir.File("stdout");
   const std::string err_path = dir.File("stderr");
-  const std::string cmd = std::string("'") + HSD_BINARY + "' " + args + " >'" +
-                          out_path + "' 2>'" + err_path + "'";
+  const std::string cmd = command + " >'" + out_path + "' 2>'" + err_path + "'";
   const int status = std::system(cmd.c_str());
   CommandResult r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;

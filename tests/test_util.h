@@ -24,6 +24,8 @@ class TempDir {
   std::string File(const std::string& name) const {
     return (path_ / name).string();
   }
+  // Writes content to the file name in the folder; returns its path.
+  std::string Write(const std::string& name, const std::string& content) const;
 
  private:
   std::filesystem::path path_;
@@ -51,6 +53,9 @@ std::string ThrownMessage(const std::function<void()>& f,
 }
 
 CommandResult RunHsd(const std::string& args);
+
+// Runs a shell command line (an installed hsd, cmake) the same way.
+CommandResult RunShell(const std::string& command);
 
 // Runs hsd with args and checks (with gtest assertions, traced with args)
 // that it exits with the given code and exactly err on stderr; returns the
@@ -130,6 +135,27 @@ class HsdProcess {
   int status_ = 0;  // the wait status once reaped
   bool reaped_ = false;
 };
+
+// Sets (or, with no value, unsets) an environment variable for its scope;
+// the hsd processes started meanwhile inherit it.
+class ScopedEnv {
+ public:
+  explicit ScopedEnv(const char* name, const char* value = nullptr);
+  ScopedEnv(const char* name, const std::string& value)
+      : ScopedEnv(name, value.c_str()) {}
+  ~ScopedEnv();
+  ScopedEnv(const ScopedEnv&) = delete;
+  ScopedEnv& operator=(const ScopedEnv&) = delete;
+
+ private:
+  const char* name_;
+  std::string old_;
+  bool had_ = false;
+};
+
+// Whether /usr/bin/python3 has matplotlib and pandas, which hsd
+// calibrate's pictures need.
+bool HavePlotting();
 
 // Path of a file in the source tree, e.g. SourcePath("datasets/nominal.toml").
 std::string SourcePath(const std::string& relative);

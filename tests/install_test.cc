@@ -1,0 +1,87 @@
+// cmake --install into a fresh prefix: PREFIX/bin/hsd and
+// PREFIX/share/hsd/plot.py; the installed hsd finds its plotting script
+// relative to its own executable (calibrate --help names it) and draws
+// calibrate's pictures with it; without the installed copy it falls back
+// to the source tree's tools/plot.py.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "test_util.h"
+
+namespace hsd::testing {
+namespace {
+
+namespace fs = std::filesystem;
+
+bool IsPng(const std::string& path) {
+  return ReadFile(path).rfind("\x89PNG\r\n\x1a\n", 0) == 0;
+}
+
+TEST(Install, TheInstalledHsdDrawsWithTheInstalledPlotScript) {
+  TempDir prefix;
+  const auto install =
+      RunShell(std::string("'") + HSD_CMAKE_COMMAND + "' --install '" +
+               HSD_BUILD_DIR + "' --prefix " + Quote(prefix.path()));
+  ASSERT_EQ(install.exit_code, 0) << install.out << install.err;
+  const std::string hsd = prefix.File("bin/hsd");
+  const std::string script = prefix.File("share/hsd/plot.py");
+  ASSERT_EQ(::access(hsd.c_str(), X_OK), 0) << install.out;
+  ASSERT_EQ(ReadFile(script), ReadFile(SourcePath("tools/plot.py")));
+
+  ScopedEnv no_script("HSD_PLOT_SCRIPT");
+  ScopedEnv no_python("HSD_PYTHON");
+  const auto help = RunShell(Quote(hsd) + " calibrate --help");
+  ASSERT_EQ(help.exit_code, 0) << help.err;
+  EXPECT_NE(help.out.find("The pictures come from " + script +
+                          " run by /usr/bin/python3 "),
+            std::string::npos)
+      << help.out;
+
+  if (HavePlotting()) {
+    // The installed hsd end to end on 1.5 s logs with small budgets (the
+    // settings of the interrupt tests), pictures included.
+    TempDir work;
+    const std::string truth = SourcePath("datasets/rig_a/truth.toml");
+    for (const auto& [name, seed] :
+         {std::pair{"train.csv", 3}, {"validate.csv", 4}}) {
+      const auto g = RunShell(
+          Quote(hsd) + " generate --quiet --params " + Quote(truth) +
+          " --excitation 'p2p:from=0.05,to=0.1,move_time=0.6 for 0.8 then "
+          "hold for 0.7' --force 'steps:times=0.9,levels=1500' --duration "
+          "1.5 --seed " +
+          std::to_string(seed) + " --out " + Quote(work.File(name)));
+      ASSERT_EQ(g.exit_code, 0) << g.err;
+    }
+    const std::string out = work.File("out");
+    const auto run =
+        RunShell(Quote(hsd) + " calibrate --quiet --data " +
+                 Quote(work.File("train.csv")) + " --validate " +
+                 Quote(work.File("validate.csv")) + " --truth " + Quote(truth) +
+                 " --free friction.viscous,friction.coulomb --max-iterations 8 "
+                 "--global-evals 40 --local-evals 10 --out " +
+                 Quote(out));
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    EXPECT_EQ(run.err.find("warning: no pictures"), std::string::npos)
+        << run.err;
+    const auto listed = nlohmann::json::parse(ReadFile(out + "/plots.json"));
+    ASSERT_EQ(listed.size(), 4u) << listed.dump();
+    for (const auto& f : listed) {
+      EXPECT_TRUE(IsPng(out + "/" + f.get<std::string>())) << f;
+    }
+  }
+
+  // Without the installed copy, the source tree's script of the build.
+  fs::remove(script);
+  const auto fallback = RunShell(Quote(hsd) + " calibrate --help");
+  EXPECT_NE(fallback.out.find("The pictures come from " +
+                              SourcePath("tools/plot.py") + " run by "),
+            std::string::npos)
+      << fallback.out;
+}
+
+}  // namespace
+}  // namespace hsd::testing
