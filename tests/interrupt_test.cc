@@ -3,7 +3,8 @@
 // leaves the previous folder byte for byte, no staging folder and no
 // temporary file; a --no-plots rerun has no pictures; a dead run's lock
 // and staging folder are taken over), and an interrupted write of
-// hsd simulate leaves no temporary file. Every run is bounded: the
+// hsd simulate leaves no temporary file, and a signal during identify's fit
+// or tune's search keeps the previous output. Every run is bounded: the
 // processes are waited for with timeouts.
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -21,6 +22,7 @@ namespace hsd {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::HavePlotting;
 using testing::HsdProcess;
 using testing::ReadFile;
 using testing::RunHsd;
@@ -189,12 +191,6 @@ TEST_F(Interrupt, SigintInThePlotsStageStopsTheChild) {
   EXPECT_EQ(Names(dir_.path()), std::vector<std::string>{"out"});
 }
 
-bool HavePlotting() {
-  return std::system(
-             "/usr/bin/python3 -c 'import matplotlib, pandas' "
-             ">/dev/null 2>&1") == 0;
-}
-
 // Ctrl-C in a terminal signals the whole process group: plot.py ignores
 // the SIGINT, hsd stops it with SIGTERM, and it ends quietly, without a
 // traceback, whether it was still starting or already drawing.
@@ -297,6 +293,43 @@ TEST_F(Interrupt, SigintWhileSimulateWritesLeavesNoTemporaryFile) {
                            "removed)\n");
   EXPECT_FALSE(temporary());
   EXPECT_EQ(ReadFile(out), "previous\n");
+}
+
+// A signal while identify fits or tune searches, nothing being written:
+// exit 130 or 143 at once, the previous --out byte for byte, no temporary
+// file, one line saying so.
+TEST_F(Interrupt, ASignalDuringAFitOrASearchKeepsThePreviousOutput) {
+  struct Case {
+    std::vector<std::string> args;
+    int sig;
+  };
+  const std::string out = dir_.File("out.toml");
+  const std::vector<Case> cases = {
+      {{"identify", "--data", logs_->File("train.csv"), "--starts", "8",
+        "--out", out},
+       SIGTERM},
+      {{"tune", "--global-evals", "100000", "--out", out}, SIGINT},
+  };
+  for (const Case& c : cases) {
+    const std::string cmd = c.args[0];
+    SCOPED_TRACE(cmd);
+    WriteFile(out, "previous\n");
+    HsdProcess run(c.args);
+    // The first progress line: the fit or the search is under way.
+    ASSERT_TRUE(run.WaitForStderr("hsd " + cmd + ": ", 60)) << run.err();
+    const auto t0 = std::chrono::steady_clock::now();
+    run.Signal(c.sig);
+    EXPECT_EQ(run.Wait(kPromptExit), c.sig == SIGINT ? 130 : 143) << run.err();
+    EXPECT_LT(Since(t0), kPromptExit);
+    const std::string line = "hsd " + cmd +
+                             ": interrupted; no file was being written (the "
+                             "files written before are complete)\n";
+    const std::string err = run.err();
+    ASSERT_GE(err.size(), line.size()) << err;
+    EXPECT_EQ(err.substr(err.size() - line.size()), line) << err;
+    EXPECT_EQ(ReadFile(out), "previous\n");
+    EXPECT_EQ(Names(dir_.path()), std::vector<std::string>{"out.toml"});
+  }
 }
 
 }  // namespace
