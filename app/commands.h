@@ -4,7 +4,9 @@
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace hsd::app {
@@ -16,6 +18,20 @@ struct Commands {
 };
 
 void RegisterCommands(CLI::App& app, Commands* commands);
+
+// Adds the subcommand name with its description and a fresh Options, which
+// run gets after parsing; returns the subcommand and the Options for the
+// command's option flags.
+template <typename Options>
+std::pair<CLI::App*, Options*> AddCommand(
+    CLI::App& app, Commands* commands, const std::string& name,
+    std::function<int(const Options&)> run, const std::string& description) {
+  auto options = std::make_shared<Options>();
+  CLI::App* sub = app.add_subcommand(name, description);
+  commands->entries.emplace_back(
+      sub, [options, run = std::move(run)] { return run(*options); });
+  return {sub, options.get()};
+}
 
 // Parses argv into app and runs the selected subcommand; returns the exit
 // code. Parse errors are printed in the tool's style, "hsd <command>:

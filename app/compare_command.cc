@@ -74,9 +74,8 @@ int RunCompare(const CompareCliOptions& c) {
 }  // namespace
 
 void AddCompareCommand(CLI::App& app, Commands* commands) {
-  auto o = std::make_shared<CompareCliOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "compare",
+  const auto [sub, o] = AddCommand<CompareCliOptions>(
+      app, commands, kCmd, RunCompare,
       "Simulate parameter sets on a log's u and print the per-channel fit "
       "% (MATLAB compare) and RMS error, for a free run over the whole log "
       "and for shooting segments re-initialised from the data.");
@@ -96,7 +95,6 @@ void AddCompareCommand(CLI::App& app, Commands* commands) {
                 "tighter than identify's, since the free run integrates "
                 "over the whole log and its error accumulates");
   sub->footer(ExitCodesHelp("a simulation failed (the table says which)"));
-  commands->entries.emplace_back(sub, [o] { return RunCompare(*o); });
 }
 
 }  // namespace hsd::app

@@ -473,9 +473,8 @@ int RunGenerate(GenerateOptions o) {
 }  // namespace
 
 void AddGenerateCommand(CLI::App& app, Commands* commands) {
-  auto o = std::make_shared<GenerateOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "generate",
+  const auto [sub, o] = AddCommand<GenerateOptions>(
+      app, commands, kCmd, RunGenerate,
       "Emulate a test rig: run the drive with the --params (truth) "
       "parameters in a proportional position loop u = kp (x_ref - x_p), "
       "sampled with zero-order hold and clamped to spool.max_voltage, "
@@ -582,7 +581,6 @@ void AddGenerateCommand(CLI::App& app, Commands* commands) {
       "channel has its own random stream derived from --seed.\n\nReference "
       "signals (--excitation, in m; --force, in N):\n" +
       SignalSpecHelp());
-  commands->entries.emplace_back(sub, [o] { return RunGenerate(*o); });
 }
 
 }  // namespace hsd::app

@@ -76,9 +76,8 @@ int RunIdentify(const IdentifyCliOptions& c) {
 }  // namespace
 
 void AddIdentifyCommand(CLI::App& app, Commands* commands) {
-  auto o = std::make_shared<IdentifyCliOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "identify",
+  const auto [sub, o] = AddCommand<IdentifyCliOptions>(
+      app, commands, kCmd, RunIdentify,
       "Fit drive parameters (by default bulk modulus, leakages and friction) "
       "to a rig log by multiple shooting: output error on x_p, p1, p2 (and "
       "x_s when logged), each segment's start state estimated, the Jacobian "
@@ -101,7 +100,6 @@ void AddIdentifyCommand(CLI::App& app, Commands* commands) {
   sub->footer(
       ExitCodesHelp("the fit or a simulation failed, nothing written (an "
                     "iteration limit reached is 0, with a warning)"));
-  commands->entries.emplace_back(sub, [o] { return RunIdentify(*o); });
 }
 
 }  // namespace hsd::app

@@ -45,21 +45,19 @@ int RunParams(const ParamsOptions& o) {
 }  // namespace
 
 void AddParamsCommand(CLI::App& app, Commands* commands) {
-  auto opts = std::make_shared<ParamsOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "params",
+  const auto [sub, o] = AddCommand<ParamsOptions>(
+      app, commands, "params", RunParams,
       "List every parameter (key, unit, default, range), check a parameter "
       "file, or write the nominal set as a commented template.");
-  sub->add_option("--check", opts->check,
+  sub->add_option("--check", o->check,
                   "Validate a parameter file and exit (0 when it is valid)");
-  sub->add_option("--write", opts->write,
+  sub->add_option("--write", o->write,
                   "Write the nominal parameter set to this TOML file");
-  sub->add_flag("--markdown", opts->markdown,
+  sub->add_flag("--markdown", o->markdown,
                 "Print the reference as a Markdown table");
   sub->footer(ExitCodesHelp("the file could not be written") +
               "\nParameters (TOML key, unit, default, range):\n" +
               ParameterHelpText());
-  commands->entries.emplace_back(sub, [opts] { return RunParams(*opts); });
 }
 
 }  // namespace hsd::app

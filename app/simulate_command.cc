@@ -119,9 +119,8 @@ int RunSimulate(const SimulateOptions& o) {
 }  // namespace
 
 void AddSimulateCommand(CLI::App& app, Commands* commands) {
-  auto o = std::make_shared<SimulateOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "simulate",
+  const auto [sub, o] = AddCommand<SimulateOptions>(
+      app, commands, "simulate", RunSimulate,
       "Simulate the drive open loop under a coil voltage from a log "
       "(--input, held constant between samples) or a built-in signal "
       "(--signal), and write the states as CSV.");
@@ -139,7 +138,8 @@ void AddSimulateCommand(CLI::App& app, Commands* commands) {
   sub->add_option("--rate", o->rate,
                   "Output sample rate [Hz]; default 1000 with --signal, one "
                   "row per input sample with --input")
-      ->check(PositiveNumber());
+      ->check(PositiveNumber())
+      ->each([given = &o->rate_given](const std::string&) { *given = true; });
   AddRtolOption(sub, &o->rtol, "the open-loop run",
                 "one trajectory to read or plot, its integration error far "
                 "below what a sensor resolves");
@@ -159,10 +159,6 @@ void AddSimulateCommand(CLI::App& app, Commands* commands) {
   sub->footer(ExitCodesHelp("the solver failed, or the piston reached an "
                             "end stop under --end-stops error") +
               "\nBuilt-in signals (--signal):\n" + SignalSpecHelp());
-  commands->entries.emplace_back(sub, [o, sub] {
-    o->rate_given = sub->count("--rate") > 0;
-    return RunSimulate(*o);
-  });
 }
 
 }  // namespace hsd::app

@@ -83,9 +83,8 @@ int RunTune(const TuneOptions& o) {
 }  // namespace
 
 void AddTuneCommand(CLI::App& app, Commands* commands) {
-  auto o = std::make_shared<TuneOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "tune",
+  const auto [sub, o] = AddCommand<TuneOptions>(
+      app, commands, kCmd, RunTune,
       "Tune " + TunedGainsText(LinearizingFamily()) + " of " +
           std::string(LinearizingFamily().title) + ", or " +
           TunedGainsText(PidFamily()) + " of " +
@@ -107,7 +106,6 @@ void AddTuneCommand(CLI::App& app, Commands* commands) {
   sub->footer(RequirementsHelp() +
               ExitCodesHelp("no usable design, or the best misses the "
                             "requirements (the file is written then)"));
-  commands->entries.emplace_back(sub, [o] { return RunTune(*o); });
 }
 
 }  // namespace hsd::app
