@@ -1,5 +1,6 @@
 #include "tune_cli.h"
 
+#include <cctype>
 #include <stdexcept>
 
 #include "cli_common.h"
@@ -8,6 +9,37 @@
 #include "hsd/model/parameters.h"
 
 namespace hsd::app {
+namespace {
+
+constexpr const char* kGlobalAlgorithms = "GN_DIRECT_L, GN_CRS2_LM or none";
+constexpr const char* kLocalAlgorithms = "LN_BOBYQA, LN_COBYLA or none";
+
+// --STAGE, --STAGE-evals and --STAGE-time of one stage of the search.
+void AddStageOptions(CLI::App* sub, const std::string& stage,
+                     const std::string& algorithms, TunerStageCli* o) {
+  const std::string title =
+      static_cast<char>(std::toupper(stage[0])) + stage.substr(1);
+  AddDefaultedOption(sub, "--" + stage, &o->algorithm,
+                     title + " algorithm: " + algorithms);
+  AddDefaultedOption(sub, "--" + stage + "-evals", &o->evals,
+                     "Evaluation limit of the " + stage + " stage");
+  AddDefaultedOption(sub, "--" + stage + "-time", &o->time,
+                     "Time limit of the " + stage + " stage [s]");
+}
+
+// The algorithm of a stage's --STAGE flag, as parse reads it.
+template <typename Algorithm>
+void ParseStageAlgorithm(const std::string& stage,
+                         const std::string& algorithms, const std::string& name,
+                         bool (*parse)(std::string_view, Algorithm*),
+                         Algorithm* algorithm) {
+  if (!parse(name, algorithm)) {
+    throw std::invalid_argument("--" + stage + " '" + name + "' is not " +
+                                algorithms);
+  }
+}
+
+}  // namespace
 
 void AddTunerOptions(CLI::App* sub, TunerCliOptions* o,
                      const std::string& thread_flag,
@@ -29,18 +61,8 @@ void AddTunerOptions(CLI::App* sub, TunerCliOptions* o,
   sub->add_option("--mass", o->masses,
                   "Design mass [kg] besides the file's load.mass "
                   "(repeatable; replaces the requirements' masses)");
-  AddDefaultedOption(sub, "--global", &o->global,
-                     "Global algorithm: GN_DIRECT_L, GN_CRS2_LM or none");
-  AddDefaultedOption(sub, "--global-evals", &o->global_evals,
-                     "Evaluation limit of the global stage");
-  AddDefaultedOption(sub, "--global-time", &o->global_time,
-                     "Time limit of the global stage [s]");
-  AddDefaultedOption(sub, "--local", &o->local,
-                     "Local algorithm: LN_BOBYQA, LN_COBYLA or none");
-  AddDefaultedOption(sub, "--local-evals", &o->local_evals,
-                     "Evaluation limit of the local stage");
-  AddDefaultedOption(sub, "--local-time", &o->local_time,
-                     "Time limit of the local stage [s]");
+  AddStageOptions(sub, "global", kGlobalAlgorithms, &o->global);
+  AddStageOptions(sub, "local", kLocalAlgorithms, &o->local);
   if (!thread_flag.empty()) {
     AddThreadsOption(sub, &o->threads,
                      "simulating the masses of a candidate in parallel");
@@ -61,18 +83,14 @@ void MakeTunerSetup(const TunerCliOptions& c, Requirements* requirements,
   if (c.tune_k_i) requirements->tune_k_i = true;
   if (!c.masses.empty()) requirements->masses = c.masses;
   *options = TunerOptions();
-  if (!ParseGlobalAlgorithm(c.global, &options->global_algorithm)) {
-    throw std::invalid_argument("--global '" + c.global +
-                                "' is not GN_DIRECT_L, GN_CRS2_LM or none");
-  }
-  if (!ParseLocalAlgorithm(c.local, &options->local_algorithm)) {
-    throw std::invalid_argument("--local '" + c.local +
-                                "' is not LN_BOBYQA, LN_COBYLA or none");
-  }
-  options->global_max_evaluations = c.global_evals;
-  options->global_max_time = c.global_time;
-  options->local_max_evaluations = c.local_evals;
-  options->local_max_time = c.local_time;
+  ParseStageAlgorithm("global", kGlobalAlgorithms, c.global.algorithm,
+                      &ParseGlobalAlgorithm, &options->global_algorithm);
+  ParseStageAlgorithm("local", kLocalAlgorithms, c.local.algorithm,
+                      &ParseLocalAlgorithm, &options->local_algorithm);
+  options->global_max_evaluations = c.global.evals;
+  options->global_max_time = c.global.time;
+  options->local_max_evaluations = c.local.evals;
+  options->local_max_time = c.local.time;
   options->num_threads = c.threads;
   options->simulator.rtol = c.rtol;
   options->controller = std::string(family.name);

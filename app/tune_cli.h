@@ -13,16 +13,23 @@
 
 namespace hsd::app {
 
+// One stage of the search: --STAGE ALGORITHM, --STAGE-evals, --STAGE-time.
+struct TunerStageCli {
+  std::string algorithm;
+  int evals = 0;
+  double time = 0;  // [s]
+};
+
 struct TunerCliOptions {
   std::string requirements;
   bool tune_k_i = false;
   std::vector<double> masses;
-  std::string global = ToString(TunerOptions().global_algorithm);
-  int global_evals = TunerOptions().global_max_evaluations;
-  double global_time = TunerOptions().global_max_time;
-  std::string local = ToString(TunerOptions().local_algorithm);
-  int local_evals = TunerOptions().local_max_evaluations;
-  double local_time = TunerOptions().local_max_time;
+  TunerStageCli global{ToString(TunerOptions().global_algorithm),
+                       TunerOptions().global_max_evaluations,
+                       TunerOptions().global_max_time};
+  TunerStageCli local{ToString(TunerOptions().local_algorithm),
+                      TunerOptions().local_max_evaluations,
+                      TunerOptions().local_max_time};
   int threads = 0;
   double rtol = SimulatorOptions().rtol;
   // The controller family (--controller of hsd tune; calibrate tunes the
