@@ -207,28 +207,10 @@ std::string RigSummary::BriefReport() const {
 }
 
 const std::vector<double>& RigLog::get(Channel c) const {
-  switch (c) {
-    case Channel::kT:
-      return t;
-    case Channel::kU:
-      return u;
-    case Channel::kXp:
-      return x_p;
-    case Channel::kP1:
-      return p1;
-    case Channel::kP2:
-      return p2;
-    case Channel::kXs:
-      return x_s;
-    case Channel::kVp:
-      return v_p;
-    case Channel::kXref:
-      return x_ref;
-    case Channel::kForce:
-      return force;
-    case Channel::kCount:
-      break;
-  }
+  if (const std::vector<double>* v = SensorMember(*this, c)) return *v;
+  if (c == Channel::kT) return t;
+  if (c == Channel::kU) return u;
+  if (c == Channel::kXref) return x_ref;
   throw std::invalid_argument("no such channel");
 }
 

@@ -77,37 +77,14 @@ double SensorChannel::Read(double value, double z) const {
 }
 
 bool SensorOptions::HasSensor(Channel c) {
-  switch (c) {
-    case Channel::kXp:
-    case Channel::kP1:
-    case Channel::kP2:
-    case Channel::kXs:
-    case Channel::kVp:
-    case Channel::kForce:
-      return true;
-    default:
-      return false;
-  }
+  const SensorOptions none;
+  return SensorMember(none, c) != nullptr;
 }
 
 const SensorChannel& SensorOptions::channel(Channel c) const {
-  switch (c) {
-    case Channel::kXp:
-      return x_p;
-    case Channel::kP1:
-      return p1;
-    case Channel::kP2:
-      return p2;
-    case Channel::kXs:
-      return x_s;
-    case Channel::kVp:
-      return v_p;
-    case Channel::kForce:
-      return force;
-    default:
-      throw std::invalid_argument("channel '" + std::string(Spec(c).name) +
-                                  "' has no sensor");
-  }
+  if (const SensorChannel* s = SensorMember(*this, c)) return *s;
+  throw std::invalid_argument("channel '" + std::string(Spec(c).name) +
+                              "' has no sensor");
 }
 
 SensorChannel& SensorOptions::channel(Channel c) {

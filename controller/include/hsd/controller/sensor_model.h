@@ -60,6 +60,29 @@ struct SensorChannel {
   double Read(double value, double z) const;
 };
 
+// The member of record named after the channel c if c has a sensor (x_p,
+// p1, p2, x_s, v_p, force), else nullptr: the one mapping of those
+// channels onto the members of the sensors and of the rig's log.
+template <typename Record>
+auto* SensorMember(Record& record, Channel c) {
+  switch (c) {
+    case Channel::kXp:
+      return &record.x_p;
+    case Channel::kP1:
+      return &record.p1;
+    case Channel::kP2:
+      return &record.p2;
+    case Channel::kXs:
+      return &record.x_s;
+    case Channel::kVp:
+      return &record.v_p;
+    case Channel::kForce:
+      return &record.force;
+    default:
+      return static_cast<decltype(&record.x_p)>(nullptr);
+  }
+}
+
 // The sensors of the rig and its logger.
 struct SensorOptions {
   // Logger sample rate [Hz]; the controller rate must be a whole multiple.
