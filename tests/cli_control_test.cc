@@ -13,6 +13,7 @@
 namespace hsd {
 namespace {
 
+using testing::ExpectHsdError;
 using testing::Quote;
 using testing::ReadFile;
 using testing::RunHsd;
@@ -34,14 +35,19 @@ int LineCount(const std::string& text) { return CountOf(text, "\n"); }
 constexpr const char* kTriplePole25 =
     "[controller]\na0 = 0.0\na1 = 1875.0\na2 = 75.0\nk_s = 15625.0\n";
 
-TEST(CliControl, TuneThenVerifyOnTheNominalFile) {
-  TempDir dir;
-  const std::string nominal = SourcePath("datasets/nominal.toml");
-  const std::string req = dir.File("req.toml");
-  WriteFile(req, "max_overshoot = 5.0\nsettling_time = 0.25\n");
-  const std::string gains = dir.File("gains.toml");
+// A folder for each test's files, and the nominal parameter file.
+class CliControl : public ::testing::Test {
+ protected:
+  TempDir dir_;
+  const std::string nominal_ = SourcePath("datasets/nominal.toml");
+};
+
+TEST_F(CliControl, TuneThenVerifyOnTheNominalFile) {
+  const std::string req =
+      dir_.Write("req.toml", "max_overshoot = 5.0\nsettling_time = 0.25\n");
+  const std::string gains = dir_.File("gains.toml");
   // A small budget (about 2 s); the default is 1000 + 300 evaluations.
-  const auto tune = RunHsd("tune --params " + Quote(nominal) + " --out " +
+  const auto tune = RunHsd("tune --params " + Quote(nominal_) + " --out " +
                            Quote(gains) + " --requirements " + Quote(req) +
                            " --global-evals 150 --local-evals 60");
   ASSERT_EQ(tune.exit_code, 0) << tune.err;
@@ -52,7 +58,7 @@ TEST(CliControl, TuneThenVerifyOnTheNominalFile) {
   GainsFileInfo info;
   const LinearizingGains g = LoadGainsFile(gains, &info);
   EXPECT_TRUE(info.has_tuning);
-  EXPECT_EQ(info.model_sha256, Sha256File(nominal));
+  EXPECT_EQ(info.model_sha256, Sha256File(nominal_));
   EXPECT_TRUE(IsHurwitz(g, nullptr));
   const std::string text = ReadFile(gains);
   EXPECT_NE(text.find("global_algorithm = 'GN_DIRECT_L'"), std::string::npos);
@@ -60,29 +66,28 @@ TEST(CliControl, TuneThenVerifyOnTheNominalFile) {
   EXPECT_EQ(CountOf(text, "[[tuning.achieved]]"), 3);
 
   // verify with the same requirements: every mass meets them.
-  const std::string traces = dir.File("traces.csv");
+  const std::string traces = dir_.File("traces.csv");
   const auto verify = RunHsd(
-      "verify --plant " + Quote(nominal) + " --model " + Quote(nominal) +
+      "verify --plant " + Quote(nominal_) + " --model " + Quote(nominal_) +
       " --gains " + Quote(gains) + " --requirements " + Quote(req) + " --out " +
-      Quote(traces) + " --report " + Quote(dir.File("r.json")));
+      Quote(traces) + " --report " + Quote(dir_.File("r.json")));
   ASSERT_EQ(verify.exit_code, 0) << verify.out << verify.err;
   EXPECT_EQ(CountOf(verify.out, "  [1] met\n"), 3) << verify.out;
   EXPECT_EQ(CountOf(verify.out, "rise time 10-90 % [s]"), 6);  // 2 steps x 3
   // One trace per mass, 1 s at 1 kHz plus the header.
   for (const char* m : {"20", "100", "125"}) {
     const std::string csv =
-        ReadFile(dir.File(std::string("traces.m") + m + ".csv"));
+        ReadFile(dir_.File(std::string("traces.m") + m + ".csv"));
     EXPECT_EQ(csv.rfind("t,x_ref,u,x_p,v_p,a_p,p1,p2,x_s,v_s,force\n", 0), 0u);
     EXPECT_EQ(LineCount(csv), 1002) << m;
   }
-  EXPECT_NE(ReadFile(dir.File("r.json")).find("\"settling_time\""),
+  EXPECT_NE(ReadFile(dir_.File("r.json")).find("\"settling_time\""),
             std::string::npos);
 
   // Side by side with the table's triple pole at -25 rad/s, which stops
   // millimetres short (friction) and misses the settling time.
-  const std::string triple = dir.File("triple.toml");
-  WriteFile(triple, kTriplePole25);
-  const auto both = RunHsd("verify --plant " + Quote(nominal) + " --gains " +
+  const std::string triple = dir_.Write("triple.toml", kTriplePole25);
+  const auto both = RunHsd("verify --plant " + Quote(nominal_) + " --gains " +
                            Quote(gains) + " --gains " + Quote(triple) +
                            " --requirements " + Quote(req) + " --mass 100");
   EXPECT_EQ(both.exit_code, 1) << both.err;  // a requirement is missed
@@ -91,9 +96,8 @@ TEST(CliControl, TuneThenVerifyOnTheNominalFile) {
   EXPECT_NE(both.out.find("[2] gains " + triple), std::string::npos);
 }
 
-TEST(CliControl, VerifyWithoutGainsUsesTheModelKeys) {
-  const std::string nominal = SourcePath("datasets/nominal.toml");
-  const auto r = RunHsd("verify --plant " + Quote(nominal) +
+TEST_F(CliControl, VerifyWithoutGainsUsesTheModelKeys) {
+  const auto r = RunHsd("verify --plant " + Quote(nominal_) +
                         " --reference 'sine:amplitude=0.01,frequency=2,"
                         "offset=0.05' --duration 0.5");
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -103,52 +107,44 @@ TEST(CliControl, VerifyWithoutGainsUsesTheModelKeys) {
   EXPECT_NE(r.out.find("ITAE [m s^2]"), std::string::npos);
 }
 
-TEST(CliControl, BadRequirementsAreExitCode2WithTheirPlace) {
-  TempDir dir;
-  const std::string req = dir.File("req.toml");
-  const std::string out = dir.File("gains.toml");
+TEST_F(CliControl, BadRequirementsAreExitCode2WithTheirPlace) {
+  const std::string req = dir_.File("req.toml");
+  const std::string out = dir_.File("gains.toml");
   WriteFile(req, "max_overshot = 5.0\n");
-  auto r = RunHsd("tune --out " + Quote(out) + " --requirements " + Quote(req));
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.err, "hsd tune: error: " + req +
-                       ":1: unknown requirement 'max_overshot' (did you mean "
-                       "'max_overshoot'?)\n");
+  ExpectHsdError("tune --out " + Quote(out) + " --requirements " + Quote(req),
+                 "hsd tune: error: " + req +
+                     ":1: unknown requirement 'max_overshot' (did you mean "
+                     "'max_overshoot'?)\n");
   WriteFile(req, "settling_time = 0.3\n\n[bounds]\nk_s = [1e6, 1e3]\n");
-  r = RunHsd("tune --out " + Quote(out) + " --requirements " + Quote(req));
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.err, "hsd tune: error: " + req +
-                       ":4: 'bounds.k_s': lower bound 1e6 is above upper "
-                       "bound 1e3\n");
-  r = RunHsd("tune --out " + Quote(out) + " --global GN_ISRES");
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.err,
-            "hsd tune: error: --global 'GN_ISRES' is not GN_DIRECT_L, "
-            "GN_CRS2_LM or none\n");
+  ExpectHsdError("tune --out " + Quote(out) + " --requirements " + Quote(req),
+                 "hsd tune: error: " + req +
+                     ":4: 'bounds.k_s': lower bound 1e6 is above upper "
+                     "bound 1e3\n");
+  ExpectHsdError("tune --out " + Quote(out) + " --global GN_ISRES",
+                 "hsd tune: error: --global 'GN_ISRES' is not GN_DIRECT_L, "
+                 "GN_CRS2_LM or none\n");
   EXPECT_TRUE(ReadFile(out).empty());  // nothing written
 }
 
-TEST(CliControl, BadGainsAreExitCode2WithTheirPlace) {
-  TempDir dir;
-  const std::string nominal = SourcePath("datasets/nominal.toml");
-  const std::string gains = dir.File("gains.toml");
-  WriteFile(gains, "[controller]\na0 = 0.0\na1 = 100.0\na2 = 20.0\n");
-  auto r =
-      RunHsd("verify --plant " + Quote(nominal) + " --gains " + Quote(gains));
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.err, "hsd verify: error: " + gains +
-                       ": missing required gain 'controller.k_s'\n");
+TEST_F(CliControl, BadGainsAreExitCode2WithTheirPlace) {
+  const std::string gains = dir_.Write(
+      "gains.toml", "[controller]\na0 = 0.0\na1 = 100.0\na2 = 20.0\n");
+  ExpectHsdError(
+      "verify --plant " + Quote(nominal_) + " --gains " + Quote(gains),
+      "hsd verify: error: " + gains +
+          ": missing required gain 'controller.k_s'\n");
 
   // Not Hurwitz: an error unless --allow-unstable, then a warning.
   WriteFile(gains,
             "[controller]\na0 = 0.0\na1 = 100.0\na2 = 20.0\nk_s = 5000.0\n");
-  r = RunHsd("verify --plant " + Quote(nominal) + " --gains " + Quote(gains));
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.err, "hsd verify: error: gains file '" + gains +
-                       "': the linear closed loop is not Hurwitz (a2 a1 = "
-                       "2000 is not > a0 + k_s = 5000); pass "
-                       "--allow-unstable to simulate it anyway\n");
-  r = RunHsd("verify --plant " + Quote(nominal) + " --gains " + Quote(gains) +
-             " --allow-unstable --duration 0.3");
+  ExpectHsdError(
+      "verify --plant " + Quote(nominal_) + " --gains " + Quote(gains),
+      "hsd verify: error: gains file '" + gains +
+          "': the linear closed loop is not Hurwitz (a2 a1 = "
+          "2000 is not > a0 + k_s = 5000); pass "
+          "--allow-unstable to simulate it anyway\n");
+  const auto r = RunHsd("verify --plant " + Quote(nominal_) + " --gains " +
+                        Quote(gains) + " --allow-unstable --duration 0.3");
   EXPECT_NE(r.exit_code, 2) << r.err;
   EXPECT_EQ(r.err.rfind("hsd verify: warning: gains file '" + gains +
                             "': the linear closed loop is not Hurwitz",
@@ -156,29 +152,25 @@ TEST(CliControl, BadGainsAreExitCode2WithTheirPlace) {
             0u)
       << r.err;
 
-  const std::string triple = dir.File("triple.toml");
-  WriteFile(triple, kTriplePole25);
-  r = RunHsd("verify --plant " + Quote(nominal) + " --gains " + Quote(triple) +
-             " --gains " + Quote(triple) + " --model " + Quote(nominal) +
-             " --model " + Quote(nominal) + " --model " + Quote(nominal));
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.err,
-            "hsd verify: error: give --model once or once per --gains (2 "
-            "--gains, 3 --model)\n");
+  const std::string triple = dir_.Write("triple.toml", kTriplePole25);
+  ExpectHsdError("verify --plant " + Quote(nominal_) + " --gains " +
+                     Quote(triple) + " --gains " + Quote(triple) + " --model " +
+                     Quote(nominal_) + " --model " + Quote(nominal_) +
+                     " --model " + Quote(nominal_),
+                 "hsd verify: error: give --model once or once per --gains (2 "
+                 "--gains, 3 --model)\n");
 }
 
-TEST(CliControl, TuneThenVerifyThePidBaseline) {
-  TempDir dir;
-  const std::string nominal = SourcePath("datasets/nominal.toml");
-  const std::string req = dir.File("req.toml");
+TEST_F(CliControl, TuneThenVerifyThePidBaseline) {
+  const std::string req = dir_.File("req.toml");
   // Loose enough for a P(D) loop at the model's mass.
   WriteFile(req,
             "max_overshoot = 20.0\nsettling_time = 0.5\n"
             "steady_state_error = 2e-3\nsaturation_fraction = 0.5\n"
             "masses = []\nduration = 0.6\n[bounds]\nkd = [0.0, 10.0]\n");
-  const std::string gains = dir.File("pid.toml");
+  const std::string gains = dir_.File("pid.toml");
   const auto tune =
-      RunHsd("tune --controller pid --params " + Quote(nominal) + " --out " +
+      RunHsd("tune --controller pid --params " + Quote(nominal_) + " --out " +
              Quote(gains) + " --requirements " + Quote(req) +
              " --global-evals 40 --local-evals 20 --quiet");
   ASSERT_EQ(tune.exit_code, 0) << tune.out << tune.err;
@@ -197,8 +189,8 @@ TEST(CliControl, TuneThenVerifyThePidBaseline) {
   EXPECT_LE(g[kRowKd], 10.0);
 
   const auto verify =
-      RunHsd("verify --controller pid --plant " + Quote(nominal) + " --gains " +
-             Quote(gains) + " --requirements " + Quote(req));
+      RunHsd("verify --controller pid --plant " + Quote(nominal_) +
+             " --gains " + Quote(gains) + " --requirements " + Quote(req));
   ASSERT_EQ(verify.exit_code, 0) << verify.out << verify.err;
   EXPECT_NE(
       verify.out.find("[1] gains " + gains + ", model (the plant file): kp "),
@@ -208,15 +200,13 @@ TEST(CliControl, TuneThenVerifyThePidBaseline) {
   EXPECT_EQ(CountOf(verify.out, "  [1] met\n"), 1) << verify.out;
 }
 
-TEST(CliControl, VerifyThePidDefaultsAndAPidGainsFile) {
-  TempDir dir;
-  const std::string nominal = SourcePath("datasets/nominal.toml");
-  const std::string gains = dir.File("pid.toml");
-  WriteFile(gains, "[controller]\nkp = 300.0\nkd = 2.0\n");
-  const std::string report = dir.File("r.json");
-  const auto r =
-      RunHsd("verify --controller pid --plant " + Quote(nominal) + " --gains " +
-             Quote(gains) + " --duration 0.5 --report " + Quote(report));
+TEST_F(CliControl, VerifyThePidDefaultsAndAPidGainsFile) {
+  const std::string gains =
+      dir_.Write("pid.toml", "[controller]\nkp = 300.0\nkd = 2.0\n");
+  const std::string report = dir_.File("r.json");
+  const auto r = RunHsd("verify --controller pid --plant " + Quote(nominal_) +
+                        " --gains " + Quote(gains) +
+                        " --duration 0.5 --report " + Quote(report));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("[1] gains " + gains +
                        ", model (the plant file): kp 300, ki 0, kd 2, T_s "
@@ -227,7 +217,7 @@ TEST(CliControl, VerifyThePidDefaultsAndAPidGainsFile) {
       << r.out;
   EXPECT_NE(ReadFile(report).find("\"kp\": 300.0"), std::string::npos);
 
-  const auto d = RunHsd("verify --controller pid --plant " + Quote(nominal) +
+  const auto d = RunHsd("verify --controller pid --plant " + Quote(nominal_) +
                         " --duration 0.5");
   ASSERT_EQ(d.exit_code, 0) << d.err;
   EXPECT_NE(d.out.find("[1] gains (the pid controller's defaults), model "
@@ -236,29 +226,21 @@ TEST(CliControl, VerifyThePidDefaultsAndAPidGainsFile) {
       << d.out;
 }
 
-TEST(CliControl, GainsOfTheWrongControllerNameTheFileAndKey) {
-  TempDir dir;
-  const std::string nominal = SourcePath("datasets/nominal.toml");
-  const std::string triple = dir.File("triple.toml");
-  WriteFile(triple, kTriplePole25);
-  auto r = RunHsd("verify --controller pid --plant " + Quote(nominal) +
-                  " --gains " + Quote(triple));
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.err, "hsd verify: error: " + triple +
-                       ":2: 'controller.a0' is a gain of the linearizing "
-                       "controller, not of the pid one\n");
-  const std::string pid = dir.File("pid.toml");
-  WriteFile(pid, "[controller]\nkp = 300.0\n");
-  r = RunHsd("verify --plant " + Quote(nominal) + " --gains " + Quote(pid));
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.err, "hsd verify: error: " + pid +
-                       ":2: 'controller.kp' is a gain of the pid controller, "
-                       "not of the linearizing one\n");
-  r = RunHsd("tune --controller pdi --out " + Quote(dir.File("g.toml")));
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.err,
-            "hsd tune: error: unknown controller 'pdi' (did you mean "
-            "'pid'?; known: linearizing, pid)\n");
+TEST_F(CliControl, GainsOfTheWrongControllerNameTheFileAndKey) {
+  const std::string triple = dir_.Write("triple.toml", kTriplePole25);
+  ExpectHsdError("verify --controller pid --plant " + Quote(nominal_) +
+                     " --gains " + Quote(triple),
+                 "hsd verify: error: " + triple +
+                     ":2: 'controller.a0' is a gain of the linearizing "
+                     "controller, not of the pid one\n");
+  const std::string pid = dir_.Write("pid.toml", "[controller]\nkp = 300.0\n");
+  ExpectHsdError("verify --plant " + Quote(nominal_) + " --gains " + Quote(pid),
+                 "hsd verify: error: " + pid +
+                     ":2: 'controller.kp' is a gain of the pid controller, "
+                     "not of the linearizing one\n");
+  ExpectHsdError("tune --controller pdi --out " + Quote(dir_.File("g.toml")),
+                 "hsd tune: error: unknown controller 'pdi' (did you mean "
+                 "'pid'?; known: linearizing, pid)\n");
 }
 
 }  // namespace

@@ -16,6 +16,7 @@
 #include "hsd/model/param_file.h"
 #include "identify_test_util.h"
 #include "shooting_problem.h"
+#include "test_util.h"
 
 namespace hsd {
 namespace {
@@ -33,12 +34,10 @@ TEST(Identify, NoiseFreeLogRecoversEveryFreeParameter) {
   // Truth: the worn rig, 17 % to 300 % away from the nominal start.
   const Parameters truth = WornRigTruth();
   const Log log = testing::WornRigLog(2.0);
-  IdentifyOptions o = testing::GivenNoiseOptions();
   // The log is accurate to rtol 1e-10; so must the model be, or its
   // integration error biases the weakly seen parameters (measured: 1e-4 of
   // leakage.external at rtol 1e-7).
-  o.rtol = 1e-10;
-  o.atol_fraction = 1e-6;
+  const IdentifyOptions o = testing::GivenNoiseOptions(1e-10, 1e-6);
   const IdentifySummary s = Identify(Parameters(), log, o);
   ASSERT_TRUE(s.ok()) << s.message;
   EXPECT_EQ(s.termination, IdentifyTermination::kConverged);
@@ -203,13 +202,11 @@ Eigen::MatrixXd ProblemJacobian(const ShootingProblem& sp, JacobianMode mode,
 TEST(Identify, SensitivityJacobianMatchesCeresNumericJacobian) {
   const Parameters truth = WornRigTruth();
   const Log log = testing::WornRigLog(0.3);
-  IdentifyOptions o = testing::GivenNoiseOptions();
   // Both at tight tolerances, so that the difference is the
   // differentiation; Ridders' extrapolation from 1e-3 steps, because
   // central differences of an adaptive integration are limited by its
   // noise (measured: 1e-4 at best).
-  o.rtol = 1e-12;
-  o.atol_fraction = 1e-8;
+  IdentifyOptions o = testing::GivenNoiseOptions(1e-12, 1e-8);
   o.numeric_method = NumericMethod::kRidders;
   o.numeric_relative_step = 1e-3;
   const Parameters start;  // nominal: far from the optimum for this log
@@ -379,20 +376,13 @@ TEST(Identify, BadInputIsRejectedWithAClearMessage) {
   EXPECT_EQ(message(log, bad),
             "invalid identify options: segment_length = -1 s must be "
             "positive");
-  try {
-    ParseParameterList("fluid.bulk_modulus, friction.coulom");
-    ADD_FAILURE() << "no exception";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(),
-                 "unknown parameter 'friction.coulom' (did you mean "
-                 "'friction.coulomb'?)");
-  }
-  try {
-    ParseBound("friction.coulomb=5");
-    ADD_FAILURE() << "no exception";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "bound 'friction.coulomb=5' is not KEY=LOWER:UPPER");
-  }
+  EXPECT_EQ(testing::ThrownMessage([] {
+              ParseParameterList("fluid.bulk_modulus, friction.coulom");
+            }),
+            "unknown parameter 'friction.coulom' (did you mean "
+            "'friction.coulomb'?)");
+  EXPECT_EQ(testing::ThrownMessage([] { ParseBound("friction.coulomb=5"); }),
+            "bound 'friction.coulomb=5' is not KEY=LOWER:UPPER");
 }
 
 TEST(ParameterSpace, ThetaIsTheLogarithmOrTheScaledValue) {

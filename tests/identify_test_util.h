@@ -159,9 +159,14 @@ inline Log WornRigLog(double duration,
 }
 
 // Identification options with the noise levels of x_p, p1 and p2 given as
-// the rig's (kSigmaX, kSigmaP) instead of estimated from the data.
-inline IdentifyOptions GivenNoiseOptions() {
+// the rig's (kSigmaX, kSigmaP) instead of estimated from the data, and the
+// integration tolerances rtol and atol_fraction.
+inline IdentifyOptions GivenNoiseOptions(
+    double rtol = IdentifyOptions().rtol,
+    double atol_fraction = IdentifyOptions().atol_fraction) {
   IdentifyOptions o;
+  o.rtol = rtol;
+  o.atol_fraction = atol_fraction;
   FindOutputChannel(o.channels, "x_p")->noise_sigma = kSigmaX;
   FindOutputChannel(o.channels, "p1")->noise_sigma = kSigmaP;
   FindOutputChannel(o.channels, "p2")->noise_sigma = kSigmaP;

@@ -192,29 +192,23 @@ struct TomlBlocks {
   std::string cut_error;
 };
 
-bool CompleteToml(const std::string& path, const TomlBlocks& b,
-                  std::string* why) {
-  try {
-    b.load(path);
-  } catch (const std::exception& e) {
-    return Fail(why, e.what());
-  }
-  const std::string toml = testing::ReadFile(path);
-  if (Count(toml, b.block) != b.count) return Fail(why, b.count_error);
-  if (toml.substr(toml.rfind(b.block)).find(b.last_key) == std::string::npos) {
-    return Fail(why, b.cut_error);
-  }
-  return true;
-}
-
-bool CompleteCalibrated(const std::string& path, std::string* why) {
-  return CompleteToml(
-      path,
-      {[](const std::string& p) { LoadParameterFile(p); },
-       "\n[identification.parameters.\"", kCalibrateFree,
-       "not " + std::to_string(kCalibrateFree) + " tables", "\nidentifiable = ",
-       "the last parameter table has no 'identifiable' line"},
-      why);
+// The check of a TOML output of blocks b, for KillOutput::complete.
+std::function<bool(const std::string&, std::string*)> CompleteToml(
+    TomlBlocks b) {
+  return [b = std::move(b)](const std::string& path, std::string* why) {
+    try {
+      b.load(path);
+    } catch (const std::exception& e) {
+      return Fail(why, e.what());
+    }
+    const std::string toml = testing::ReadFile(path);
+    if (Count(toml, b.block) != b.count) return Fail(why, b.count_error);
+    if (toml.substr(toml.rfind(b.block)).find(b.last_key) ==
+        std::string::npos) {
+      return Fail(why, b.cut_error);
+    }
+    return true;
+  };
 }
 
 // Stage by stage report.json grows; any version that parses and lists its
@@ -229,16 +223,6 @@ bool CompleteCalibrateReport(const std::string& path, std::string* why) {
     return Fail(why, e.what());
   }
   return true;
-}
-
-bool CompleteGains(const std::string& path, std::string* why) {
-  return CompleteToml(
-      path,
-      {[](const std::string& p) { LoadGainsFile(p); },
-       "\n[[tuning.achieved]]\n", kDesignMasses,
-       "not one [[tuning.achieved]] per design mass",
-       "\nmeets_requirements = ", "the last [[tuning.achieved]] is cut short"},
-      why);
 }
 
 // A CSV with a header and exactly rows data rows, each with the header's
@@ -304,15 +288,25 @@ TEST(Kill, CalibrateLeavesThePreviousFolderOrACompleteOne) {
   const std::string out = runs_dir.File("out");
   const std::string prev = out + ".prev";
   auto at = [&](const char* name) { return out + "/" + name; };
+  const auto complete_gains = CompleteToml(
+      {[](const std::string& p) { LoadGainsFile(p); },
+       "\n[[tuning.achieved]]\n", kDesignMasses,
+       "not one [[tuning.achieved]] per design mass",
+       "\nmeets_requirements = ", "the last [[tuning.achieved]] is cut short"});
   std::vector<KillOutput> outputs = {
-      {at("calibrated.toml"), CompleteCalibrated},
+      {at("calibrated.toml"),
+       CompleteToml({[](const std::string& p) { LoadParameterFile(p); },
+                     "\n[identification.parameters.\"", kCalibrateFree,
+                     "not " + std::to_string(kCalibrateFree) + " tables",
+                     "\nidentifiable = ",
+                     "the last parameter table has no 'identifiable' line"})},
       {at("report.json"), CompleteCalibrateReport},
       {at("compare.csv"),
        [&](const std::string& p, std::string* why) {
          return CompleteCsv(p, samples, why);
        }},
-      {at("gains.toml"), CompleteGains},
-      {at("gains_nominal.toml"), CompleteGains},
+      {at("gains.toml"), complete_gains},
+      {at("gains_nominal.toml"), complete_gains},
       {at("closed_loop.truth.calibrated.csv"),
        [&](const std::string& p, std::string* why) {
          return CompleteCsv(p, closed_loop_rows, why);

@@ -72,6 +72,14 @@ std::string ParseError(const std::string& text,
   return "no error";
 }
 
+// Each text's ParseError is its message.
+void ExpectParseErrors(
+    const std::vector<std::pair<std::string, std::string>>& cases) {
+  for (const auto& [text, message] : cases) {
+    EXPECT_EQ(ParseError(text), message) << text;
+  }
+}
+
 std::string OverrideError(Parameters* p, std::string_view assignment) {
   try {
     ApplyOverride(p, assignment);
@@ -319,43 +327,51 @@ TEST(ParamFileTest, MissingFile) {
 }
 
 TEST(ParamFileTest, SyntaxErrorsGiveLineAndColumn) {
-  EXPECT_EQ(ParseError("[load]\nmass = \n"),
-            "t.toml:2:8: Error while parsing key-value pair: expected value, "
-            "saw '\\n'");
-  EXPECT_EQ(ParseError("[load\nmass = 1\n"),
-            "t.toml:1:6: Error while parsing table header: expected ']', saw "
-            "'\\n'");
-  EXPECT_EQ(ParseError("[load]\nmass = 1\nmass = 2\n"),
-            "t.toml:3:8: Error while parsing key-value pair: cannot redefine "
-            "existing integer 'mass'");
-  const auto e = FailureAt("[load]\nmass = \n", 2, 8);
-  ASSERT_TRUE(e.has_value());
-  EXPECT_EQ(e->detail(),
-            "Error while parsing key-value pair: expected value, saw '\\n'");
+  ExpectParseErrors({
+      {"[load]\nmass = \n",
+       "t.toml:2:8: Error while parsing key-value pair: expected value, "
+       "saw '\\n'"},
+      {"[load\nmass = 1\n",
+       "t.toml:1:6: Error while parsing table header: expected ']', saw "
+       "'\\n'"},
+      {"[load]\nmass = 1\nmass = 2\n",
+       "t.toml:3:8: Error while parsing key-value pair: cannot redefine "
+       "existing integer 'mass'"},
+  });
 }
 
 TEST(ParamFileTest, UnknownKeys) {
-  EXPECT_EQ(ParseError("[load]\nmas = 1\n"),
-            "t.toml:2: unknown parameter 'load.mas' (did you mean "
-            "'load.mass'?)");
-  EXPECT_EQ(ParseError("fluid.bulk_modulos = 1\n"),
-            "t.toml:1: unknown parameter 'fluid.bulk_modulos' (did you mean "
-            "'fluid.bulk_modulus'?)");
-  EXPECT_EQ(ParseError("[load]\nflux_capacitor = 1\n"),
-            "t.toml:2: unknown parameter 'load.flux_capacitor'");
-  // A key outside every table is matched by its name.
-  EXPECT_EQ(ParseError("bulk_modulus = 1\n"),
-            "t.toml:1: unknown parameter 'bulk_modulus' (did you mean "
-            "'fluid.bulk_modulus'?)");
-  EXPECT_EQ(ParseError("[load]\nmass = 1\n[load.extra]\nx = 1\n"),
-            "t.toml:3: unknown parameter 'load.extra'");
-  EXPECT_EQ(ParseError("\"load.mass\" = 1\n"),
-            "t.toml:1: quoted key \"load.mass\" is not section 'load' and "
-            "name 'mass'; remove the quotes");
-  const auto e = FailureAt("\n[load]\nmas = 1\n", 3, 0);
-  ASSERT_TRUE(e.has_value());
-  EXPECT_EQ(e->key(), "load.mas");
-  EXPECT_EQ(e->file(), "t.toml");
+  ExpectParseErrors({
+      {"[load]\nmas = 1\n",
+       "t.toml:2: unknown parameter 'load.mas' (did you mean "
+       "'load.mass'?)"},
+      {"fluid.bulk_modulos = 1\n",
+       "t.toml:1: unknown parameter 'fluid.bulk_modulos' (did you mean "
+       "'fluid.bulk_modulus'?)"},
+      {"[load]\nflux_capacitor = 1\n",
+       "t.toml:2: unknown parameter 'load.flux_capacitor'"},
+      // A key outside every table is matched by its name.
+      {"bulk_modulus = 1\n",
+       "t.toml:1: unknown parameter 'bulk_modulus' (did you mean "
+       "'fluid.bulk_modulus'?)"},
+      {"[load]\nmass = 1\n[load.extra]\nx = 1\n",
+       "t.toml:3: unknown parameter 'load.extra'"},
+      {"\"load.mass\" = 1\n",
+       "t.toml:1: quoted key \"load.mass\" is not section 'load' and "
+       "name 'mass'; remove the quotes"},
+  });
+}
+
+// The error object of a syntax error and of an unknown key: the place, the
+// parser's detail, the key and the file.
+TEST(ParamFileTest, ErrorsCarryTheirPlaceKeyAndDetail) {
+  const auto syntax = FailureAt("[load]\nmass = \n", 2, 8);
+  const auto unknown = FailureAt("\n[load]\nmas = 1\n", 3, 0);
+  ASSERT_TRUE(syntax.has_value() && unknown.has_value());
+  EXPECT_EQ(syntax->detail(),
+            "Error while parsing key-value pair: expected value, saw '\\n'");
+  EXPECT_EQ(unknown->key(), "load.mas");
+  EXPECT_EQ(unknown->file(), "t.toml");
 }
 
 TEST(ParamFileTest, UnknownSections) {
