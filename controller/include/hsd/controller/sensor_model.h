@@ -12,6 +12,8 @@
 #include <limits>
 #include <random>
 #include <string>
+#include <type_traits>
+#include <utility>
 
 #include "hsd/model/log.h"
 
@@ -65,22 +67,16 @@ struct SensorChannel {
 // channels onto the members of the sensors and of the rig's log.
 template <typename Record>
 auto* SensorMember(Record& record, Channel c) {
-  switch (c) {
-    case Channel::kXp:
-      return &record.x_p;
-    case Channel::kP1:
-      return &record.p1;
-    case Channel::kP2:
-      return &record.p2;
-    case Channel::kXs:
-      return &record.x_s;
-    case Channel::kVp:
-      return &record.v_p;
-    case Channel::kForce:
-      return &record.force;
-    default:
-      return static_cast<decltype(&record.x_p)>(nullptr);
+  using R = std::remove_const_t<Record>;
+  static constexpr std::pair<Channel, decltype(&R::x_p)> kMembers[] = {
+      {Channel::kXp, &R::x_p}, {Channel::kP1, &R::p1},
+      {Channel::kP2, &R::p2},  {Channel::kXs, &R::x_s},
+      {Channel::kVp, &R::v_p}, {Channel::kForce, &R::force}};
+  decltype(&(record.*kMembers[0].second)) found = nullptr;
+  for (const auto& [channel, member] : kMembers) {
+    if (channel == c) found = &(record.*member);
   }
+  return found;
 }
 
 // The sensors of the rig and its logger.
