@@ -12,6 +12,8 @@
 #include <limits>
 #include <random>
 #include <string>
+#include <type_traits>
+#include <utility>
 
 #include "hsd/model/log.h"
 
@@ -59,6 +61,23 @@ struct SensorChannel {
   // clip(quantise(value + bias + noise_std z)).
   double Read(double value, double z) const;
 };
+
+// The member of record named after the channel c if c has a sensor (x_p,
+// p1, p2, x_s, v_p, force), else nullptr: the one mapping of those
+// channels onto the members of the sensors and of the rig's log.
+template <typename Record>
+auto* SensorMember(Record& record, Channel c) {
+  using R = std::remove_const_t<Record>;
+  static constexpr std::pair<Channel, decltype(&R::x_p)> kMembers[] = {
+      {Channel::kXp, &R::x_p}, {Channel::kP1, &R::p1},
+      {Channel::kP2, &R::p2},  {Channel::kXs, &R::x_s},
+      {Channel::kVp, &R::v_p}, {Channel::kForce, &R::force}};
+  decltype(&(record.*kMembers[0].second)) found = nullptr;
+  for (const auto& [channel, member] : kMembers) {
+    if (channel == c) found = &(record.*member);
+  }
+  return found;
+}
 
 // The sensors of the rig and its logger.
 struct SensorOptions {
