@@ -25,6 +25,8 @@ namespace hsd {
 enum class Param : int {
   kSupplyPressure,
   kTankPressure,
+  kSagResistance,
+  kSagTimeConstant,
   kPistonArea,
   kAreaRatio,
   kStroke,
@@ -35,10 +37,16 @@ enum class Param : int {
   kStopStiffness,
   kStopDamping,
   kBulkModulus,
+  kAirFraction,
+  kPolytropicIndex,
   kDensity,
   kDischargeCoefficient,
   kSpoolDiameter,
   kTransitionPressure,
+  kValveOverlap,
+  kOverlapSmoothing,
+  kGainExtend,
+  kGainRetract,
   kSpoolMass,
   kSpringStiffness,
   kSpoolDamping,
@@ -66,6 +74,14 @@ enum class Param : int {
 inline constexpr int kNumParams = static_cast<int>(Param::kCount);
 
 constexpr int Index(Param p) { return static_cast<int>(p); }
+
+// The plant parameters of the real-rig extensions (docs/model.md section 8):
+// each one's default switches its effect off and gives sections 1-4
+// exactly.
+inline constexpr std::array<Param, 8> kExtensionParams = {
+    Param::kValveOverlap,  Param::kOverlapSmoothing, Param::kGainExtend,
+    Param::kGainRetract,   Param::kAirFraction,      Param::kPolytropicIndex,
+    Param::kSagResistance, Param::kSagTimeConstant};
 
 // How a bound is applied.
 enum class Bound { kNone, kInclusive, kExclusive };

@@ -50,9 +50,11 @@ class TurbulentOrifice {
   // K_q [m^2/(s Pa^0.5)].
   const T& flow_gain() const { return flow_gain_; }
 
-  // The flow [m^3/s] through an opening x [m] under the drop dp [Pa].
-  T Flow(const T& x, const T& dp) const {
-    return flow_gain_ * x * SignedRoot(dp, eps_);
+  // The flow [m^3/s] through an opening x [m] under the drop dp [Pa], with
+  // the edge's gain K_q scaled by factor [-] (the direction gains of
+  // docs/model.md section 8; a factor of 1 gives K_q x s(dp) exactly).
+  T Flow(const T& x, const T& dp, const T& factor = T(1.0)) const {
+    return flow_gain_ * factor * x * SignedRoot(dp, eps_);
   }
 
   // The flow and its partials with respect to the opening and the drop.
@@ -61,10 +63,11 @@ class TurbulentOrifice {
     T d_opening;  // dQ/dx [m^2/s]
     T d_drop;     // dQ/d(dp) [m^3/(s Pa)]
   };
-  Linearization Linearize(const T& x, const T& dp) const {
+  Linearization Linearize(const T& x, const T& dp,
+                          const T& factor = T(1.0)) const {
+    const T gain = flow_gain_ * factor;
     const T s = SignedRoot(dp, eps_);
-    return {flow_gain_ * x * s, flow_gain_ * s,
-            flow_gain_ * x * SignedRootSlope(dp, eps_)};
+    return {gain * x * s, gain * s, gain * x * SignedRootSlope(dp, eps_)};
   }
 
  private:
