@@ -5,32 +5,29 @@
 
 namespace hsd {
 
-void DriveModel::StateJacobian(const ParamVector<double>& p, const double* x,
-                               double u_raw, double /*force*/, Jacobian* jac) {
-  const physics::Chamber<double> cap(p, physics::ChamberSide::kCap);
-  const physics::Chamber<double> rod(p, physics::ChamberSide::kRod);
-  const physics::ServoValve<double> valve(p);
-  const physics::Leakage<double> leakage(p);
-  const physics::Friction<double> friction(p);
-  const physics::EndStops<double> stops(p);
-  const physics::SpoolDynamics<double> spool(p);
-  const double a1 = cap.area();
-  const double a2 = rod.area();
-  const double kw1 = leakage.internal_conductance();
-  const double kw2 = leakage.external_conductance();
-  const double m = p[Index(Param::kLoadMass)];
+void DriveModel::StateJacobian(const DriveParts<double>& parts, const double* x,
+                               double u_raw, double /*force*/,
+                               double supply_pressure, Jacobian* jac,
+                               SupplyCoupling* supply) {
+  const double a1 = parts.cap.area();
+  const double a2 = parts.rod.area();
+  const double kw1 = parts.leakage.internal_conductance();
+  const double kw2 = parts.leakage.external_conductance();
+  const double m = parts.load_mass;
 
   const double xp = x[kXp], vp = x[kVp], p1 = x[kP1], p2 = x[kP2];
   const double xs = x[kXs], vs = x[kVs];
 
-  const physics::ValveLinearization<double> q = valve.Linearize(p1, p2, xs);
-  const std::array<double, 2> inflow = NetInflows(
-      q.q1, q.q2, leakage.Internal(p1, p2), leakage.External(p2), a1, a2, vp);
-  const auto c1 = cap.Linearize(cap.Volume(xp), p1, inflow[0]);
-  const auto c2 = rod.Linearize(rod.Volume(xp), p2, inflow[1]);
-  const auto fr = friction.Linearize(vp, p1, p2);
-  const auto st = stops.Linearize(xp, vp);
-  const auto sp = spool.Linearize(xs, vs, u_raw);
+  const physics::ValveLinearization<double> q =
+      parts.valve.Linearize(p1, p2, xs, supply_pressure);
+  const std::array<double, 2> inflow =
+      NetInflows(q.q1, q.q2, parts.leakage.Internal(p1, p2),
+                 parts.leakage.External(p2), a1, a2, vp);
+  const auto c1 = parts.cap.Linearize(parts.cap.Volume(xp), p1, inflow[0]);
+  const auto c2 = parts.rod.Linearize(parts.rod.Volume(xp), p2, inflow[1]);
+  const auto fr = parts.friction.Linearize(vp, p1, p2);
+  const auto st = parts.stops.Linearize(xp, vp);
+  const auto sp = parts.spool.Linearize(xs, vs, u_raw);
 
   for (auto& row : *jac) row.fill(0.0);
   auto& j = *jac;
@@ -59,6 +56,19 @@ void DriveModel::StateJacobian(const ParamVector<double>& p, const double* x,
   j[kXs][kVs] = 1.0;
   j[kVs][kXs] = sp.d_position;
   j[kVs][kVs] = sp.d_velocity;
+
+  if (supply == nullptr) return;
+  // The supply pressure feeds edge P -> A (x_s >= 0) or P -> B.
+  *supply = SupplyCoupling{};
+  supply->column[kP1] = c1.d_inflow * q.dq1_dps;
+  supply->column[kP2] = c2.d_inflow * -q.dq2_dps;
+  // Q_P = Q1 (x_s >= 0) or -Q2: its partials, then the sag's chain rule.
+  const auto sg = parts.supply.Linearize(supply_pressure, q.supply_flow);
+  const bool extend = xs >= 0.0;
+  supply->row[kP1] = extend ? sg.d_flow * q.dq1_dp1 : 0.0;
+  supply->row[kP2] = extend ? 0.0 : sg.d_flow * -q.dq2_dp2;
+  supply->row[kXs] = sg.d_flow * (extend ? q.dq1_dxs : -q.dq2_dxs);
+  supply->diagonal = sg.d_pressure;
 }
 
 }  // namespace hsd

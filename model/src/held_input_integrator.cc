@@ -10,14 +10,24 @@ HeldInputIntegrator::HeldInputIntegrator(const Parameters& params,
                                          const SimulatorOptions& o)
     : params_(params),
       options_(o),
+      parts_(params.values()),
+      sags_(parts_.supply.sags()),
+      n_(kN + (sags_ ? 1 : 0)),
+      supply_(parts_.valve.supply_pressure()),
       limits_(params),
       spool_(params),
       driver_(this, DriveSettings(params, o, kN)) {}
+
+double HeldInputIntegrator::SupplyAt(const double* y) const {
+  if (input_.has_supply_pressure()) return input_.supply_pressure;
+  return sags_ ? y[kN] : parts_.valve.supply_pressure();
+}
 
 bool HeldInputIntegrator::Advance(double t, double t1, const DriveInput& in,
                                   State* x, SimulationSummary* s) {
   if (!fresh_ || in.force != input_.force || t != t_now_) {
     for (int i = 0; i < kN; ++i) driver_.y()[i] = (*x)[i];
+    if (sags_) driver_.y()[kN] = supply_;
     driver_.Restart(t);
     fresh_ = true;
     ++s->restarts;
@@ -40,6 +50,7 @@ bool HeldInputIntegrator::Advance(double t, double t1, const DriveInput& in,
     t_now = t_ret;
   }
   t_now_ = t1;
+  if (sags_) supply_ = driver_.y()[kN];
   FullState(t1, driver_.y(), x->data());
   s->t_end = t1;
   return Finish(before, s);
@@ -76,11 +87,20 @@ int HeldInputIntegrator::Rhs(double t, const double* y, double* ydot) {
     driver_.Refuse(limits_.Why(x[kXp]));
     return 1;  // recoverable: a smaller step may stay inside
   }
-  DriveModel::Derivatives<double>(params_.values(), x, input_.u, input_.force,
-                                  dx, nullptr);
+  const double ps = SupplyAt(y);
+  DriveTerms<double> terms;
+  DriveModel::Derivatives<double>(parts_, x, input_.u, input_.force, ps, dx,
+                                  sags_ ? &terms : nullptr);
   for (int i = 0; i < kN; ++i) {
     if (!std::isfinite(dx[i])) return 1;
     ydot[i] = dx[i];
+  }
+  if (sags_) {
+    // A logged supply pressure replaces the model: the state rests.
+    ydot[kN] = input_.has_supply_pressure()
+                   ? 0.0
+                   : parts_.supply.PressureRate(ps, terms.supply_flow);
+    if (!std::isfinite(ydot[kN])) return 1;
   }
   return 0;
 }
@@ -89,12 +109,23 @@ int HeldInputIntegrator::Jacobian(double t, const double* y, double* jac) {
   double x[kNumStates];
   FullState(t, y, x);
   hsd::Jacobian j;
-  DriveModel::StateJacobian(params_.values(), x, input_.u, input_.force, &j);
+  SupplyCoupling sc;
+  DriveModel::StateJacobian(parts_, x, input_.u, input_.force, SupplyAt(y), &j,
+                            sags_ ? &sc : nullptr);
   for (int r = 0; r < kN; ++r) {
     for (int c = 0; c < kN; ++c) {
       if (!std::isfinite(j[r][c])) return 1;
-      jac[c * kN + r] = j[r][c];
+      jac[c * n_ + r] = j[r][c];
     }
+  }
+  if (sags_) {
+    if (input_.has_supply_pressure()) sc = SupplyCoupling{};
+    // The spool is not among the unknowns here: its row entry drops out.
+    for (int i = 0; i < kN; ++i) {
+      jac[kN * n_ + i] = sc.column[i];
+      jac[i * n_ + kN] = sc.row[i];
+    }
+    jac[kN * n_ + kN] = sc.diagonal;
   }
   return 0;
 }

@@ -5,7 +5,9 @@
 // driven by u alone, so its state has a closed form (ExactSpool, spool.h),
 // and CVODES integrates only the four hydraulic states
 //   y = [x_p, v_p, p1, p2],  y' = f(y, x_s(t), v_s(t), F)
-// (docs/model.md section 2), with the tolerances of SimulatorOptions. The
+// (docs/model.md section 2), with the tolerances of SimulatorOptions, and
+// the supply pressure y[4] after them when the supply sags (docs/model.md
+// section 8); that state lives here across calls. The
 // integrator is not restarted when u changes: the spool position it sees
 // is continuously differentiable across samples, unlike the spool
 // acceleration the six-state system would see. It restarts only when the
@@ -31,8 +33,14 @@ class HeldInputIntegrator final : public CvodesSystem {
   // params must outlive this object.
   HeldInputIntegrator(const Parameters& params, const SimulatorOptions& o);
 
-  // The next Advance restarts from its state argument.
-  void Invalidate() { fresh_ = false; }
+  // The next Advance restarts from its state argument; restart_supply also
+  // starts a sagging supply again at p_s0.
+  void Invalidate(bool restart_supply) {
+    fresh_ = false;
+    if (restart_supply) supply_ = parts_.valve.supply_pressure();
+  }
+  // The supply pressure at the valve after the last Advance [Pa].
+  double supply_pressure() const { return supply_; }
 
   // Advances the state x from t to t1 with the input held; adds the
   // counters of this interval to *s. Returns false on failure, or at an end
@@ -52,8 +60,15 @@ class HeldInputIntegrator final : public CvodesSystem {
   void FullState(double t, const double* y, double* x) const;
   bool Finish(const CvodesCounters& before, SimulationSummary* s) const;
 
+  // The supply pressure the valve sees with the vector y.
+  double SupplyAt(const double* y) const;
+
   const Parameters& params_;
   SimulatorOptions options_;
+  DriveParts<double> parts_;
+  bool sags_;      // does y carry the supply pressure?
+  int n_;          // kN, or kN + 1 with the supply state
+  double supply_;  // the supply pressure between Advance calls [Pa]
   ChamberLimits limits_;
   ExactSpool spool_;
   CvodesDriver driver_;

@@ -3,6 +3,8 @@
 // Run (open loop) and AdvanceTo without exact_spool_hold integrate the
 // six states x = [x_p, v_p, p1, p2, x_s, v_s] of DriveModel,
 //   x' = f(x, u(t), F(t))  (docs/model.md section 2),
+// and, only when the supply sags, its pressure p_s as a seventh equation
+// (docs/model.md section 8),
 // on one CvodesDriver (BDF, Newton with the analytic Jacobian, rtol and
 // one atol per state from SimulatorOptions, end-stop roots at x_p = 0 and
 // x_p = L). u and F are piecewise smooth with declared breakpoints; the
@@ -34,6 +36,10 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 struct Simulator::Impl final : internal::CvodesSystem {
   Parameters params;
   SimulatorOptions options;
+  DriveParts<double> parts;
+  // Does the supply pressure carry a state (y[kPs])?
+  bool sags;
+  int n;  // the number of equations: six, or seven with the sag state
   internal::ChamberLimits limits;
   internal::CvodesDriver driver;
   // Made on the first AdvanceTo with exact_spool_hold.
@@ -54,8 +60,17 @@ struct Simulator::Impl final : internal::CvodesSystem {
   Impl(const Parameters& p, const SimulatorOptions& o)
       : params(p),
         options(o),
+        parts(params.values()),
+        sags(parts.supply.sags()),
+        n(kNumStates + (sags ? 1 : 0)),
         limits(params),
         driver(this, internal::DriveSettings(params, options, kNumStates)) {}
+
+  // The supply pressure the valve sees with the vector y and the input in.
+  double SupplyAt(const double* y, const DriveInput& in) const {
+    if (in.has_supply_pressure()) return in.supply_pressure;
+    return sags ? y[kPs] : parts.valve.supply_pressure();
+  }
 
   DriveInput InputAt(double t) const {
     if (u_signal == nullptr) return constant_input;
@@ -100,10 +115,18 @@ struct Simulator::Impl final : internal::CvodesSystem {
     }
     const DriveInput in = InputAt(t);
     if (options.ideal_spool) ApplyIdealSpool(in, x);
-    DriveModel::Derivatives<double>(params.values(), x, in.u, in.force, dx,
-                                    nullptr);
+    const double ps = SupplyAt(y, in);
+    DriveTerms<double> terms;
+    DriveModel::Derivatives<double>(parts, x, in.u, in.force, ps, dx,
+                                    sags ? &terms : nullptr);
     if (options.ideal_spool) dx[kXs] = dx[kVs] = 0.0;
-    for (int i = 0; i < kNumStates; ++i) {
+    if (sags) {
+      // A logged supply pressure replaces the model: the state rests.
+      dx[kPs] = in.has_supply_pressure()
+                    ? 0.0
+                    : parts.supply.PressureRate(ps, terms.supply_flow);
+    }
+    for (int i = 0; i < n; ++i) {
       // A recoverable error: CVODES retries with a smaller step.
       if (!std::isfinite(dx[i])) return 1;
     }
@@ -116,18 +139,29 @@ struct Simulator::Impl final : internal::CvodesSystem {
     for (int i = 0; i < kNumStates; ++i) x[i] = y[i];
     if (options.ideal_spool) ApplyIdealSpool(in, x);
     hsd::Jacobian j;
-    DriveModel::StateJacobian(params.values(), x, in.u, in.force, &j);
+    SupplyCoupling sc;
+    DriveModel::StateJacobian(parts, x, in.u, in.force, SupplyAt(y, in), &j,
+                              sags ? &sc : nullptr);
     if (options.ideal_spool) {
       // The spool states are inputs now, not unknowns.
       for (int r = 0; r < kNumStates; ++r) j[r][kXs] = j[r][kVs] = 0.0;
       j[kXs].fill(0.0);
       j[kVs].fill(0.0);
+      sc.row[kXs] = 0.0;
     }
+    if (sags && in.has_supply_pressure()) sc = SupplyCoupling{};
     for (int r = 0; r < kNumStates; ++r) {
       for (int c = 0; c < kNumStates; ++c) {
         if (!std::isfinite(j[r][c])) return 1;
-        jac[c * kNumStates + r] = j[r][c];
+        jac[c * n + r] = j[r][c];
       }
+    }
+    if (sags) {
+      for (int i = 0; i < kNumStates; ++i) {
+        jac[kPs * n + i] = sc.column[i];
+        jac[i * n + kPs] = sc.row[i];
+      }
+      jac[kPs * n + kPs] = sc.diagonal;
     }
     return 0;
   }
@@ -136,7 +170,15 @@ struct Simulator::Impl final : internal::CvodesSystem {
     return limits.Diagnose(y);
   }
 
-  // Restarts the BDF history at t from x.
+  // Starts a sagging supply at p_s0: at rest nothing is drawn from P.
+  void StartSupply() {
+    if (sags) driver.y()[kPs] = parts.valve.supply_pressure();
+  }
+  double Supply() const {
+    return sags ? driver.y()[kPs] : parts.valve.supply_pressure();
+  }
+
+  // Restarts the BDF history at t from x (the supply state stays).
   void ReInit(double t, const double* x) {
     for (int i = 0; i < kNumStates; ++i) driver.y()[i] = x[i];
     driver.Restart(t);
@@ -213,10 +255,18 @@ Simulator::~Simulator() = default;
 const Parameters& Simulator::params() const { return impl_->params; }
 
 void Simulator::Reset(double t0, const State& x0) {
+  impl_->StartSupply();
   impl_->ReInit(t0, x0.data());
   impl_->driver.ResetCounters();
   impl_->held_state = x0;
-  if (impl_->held) impl_->held->Invalidate();
+  if (impl_->held) impl_->held->Invalidate(/*restart_supply=*/true);
+}
+
+double Simulator::supply_pressure() const {
+  if (impl_->options.exact_spool_hold && impl_->held) {
+    return impl_->held->supply_pressure();
+  }
+  return impl_->Supply();
 }
 
 SimulationSummary Simulator::AdvanceTo(double t1, const DriveInput& input,
@@ -305,6 +355,7 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
   im.u_signal = &u;
   im.force_signal = force;
   im.ClearInputCache();
+  im.StartSupply();
   im.ReInit(t0, x0.data());
   im.driver.ResetCounters();
 
@@ -323,19 +374,20 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
       im.driver.SetStopTime(stop);
     }
   };
-  auto record = [&](double t, State x) {
+  auto record = [&](double t, State x, double ps) {
     DriveInput in;
     in.u = u.Value(t);
     in.force =
         force != nullptr ? force->Value(t) : im.params[Param::kLoadForce];
     if (im.options.ideal_spool) im.ApplyIdealSpool(in, x.data());
     State dx;
-    DriveModel::Derivatives<double>(im.params.values(), x.data(), in.u,
-                                    in.force, dx.data(), nullptr);
+    DriveModel::Derivatives<double>(im.parts, x.data(), in.u, in.force, ps,
+                                    dx.data(), nullptr);
     out->t.push_back(t);
     out->x.push_back(x);
     out->u.push_back(DriveModel::SaturatedVoltage(im.params.values(), in.u));
     out->accel.push_back(dx[kVp]);
+    out->supply.push_back(ps);
   };
 
   set_segment(t0);
@@ -343,23 +395,27 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
   out->x.reserve(times.size());
   out->u.reserve(times.size());
   out->accel.reserve(times.size());
+  out->supply.reserve(times.size());
   for (const double t_out : times) {
     // Cross every breakpoint before t_out, restarting the BDF history there.
     while (im.segment_end <= t_out) {
       if (!im.IntegrateTo(im.segment_end, &s)) return finish();
       double xb[kNumStates];
       for (int i = 0; i < kNumStates; ++i) xb[i] = im.driver.y()[i];
+      // ReInit keeps y[kPs]: the supply state crosses the break as it is.
       const double t_break = im.segment_end;
       im.ReInit(t_break, xb);
       set_segment(t_break);
     }
-    State x;
+    double y[kNumStates + 1];
     if (t_out == im.t_current) {
-      for (int i = 0; i < kNumStates; ++i) x[i] = im.driver.y()[i];
-    } else if (!im.InterpolateAt(t_out, x.data(), &s)) {
+      for (int i = 0; i < im.n; ++i) y[i] = im.driver.y()[i];
+    } else if (!im.InterpolateAt(t_out, y, &s)) {
       return finish();
     }
-    record(t_out, x);
+    State x;
+    for (int i = 0; i < kNumStates; ++i) x[i] = y[i];
+    record(t_out, x, im.sags ? y[kPs] : im.parts.valve.supply_pressure());
   }
   s.t_end = times.empty() ? t0 : times.back();
   return finish();

@@ -61,6 +61,9 @@ CvodesSettings DriveSettings(const Parameters& params,
   CvodesSettings s;
   s.rtol = options.rtol;
   s.atol.assign(options.atol.begin(), options.atol.begin() + n);
+  if (DriveModel::NumSupplyStates(params.values()) > 0) {
+    s.atol.push_back(options.atol_supply);
+  }
   s.max_steps = options.max_steps;
   s.max_step = options.max_step;
   s.end_stop_stroke = params[Param::kStroke];

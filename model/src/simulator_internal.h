@@ -42,8 +42,9 @@ class ChamberLimits {
   double lo_, hi_;  // [m]
 };
 
-// The CVODES settings of SimulatorOptions for the first n states, with the
-// end-stop roots at x_p = 0 and x_p = L.
+// The CVODES settings of SimulatorOptions for the first n states, and the
+// supply pressure after them when the supply sags (docs/model.md section
+// 8), with the end-stop roots at x_p = 0 and x_p = L.
 CvodesSettings DriveSettings(const Parameters& params,
                              const SimulatorOptions& options, int n);
 

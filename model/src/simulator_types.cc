@@ -28,6 +28,10 @@ bool SimulatorOptions::IsValid(std::string* error) const {
                   " must be positive and finite");
     }
   }
+  if (!(atol_supply > 0 && std::isfinite(atol_supply))) {
+    return fail("atol_supply = " + Num(atol_supply) +
+                " must be positive and finite");
+  }
   if (!(max_step >= 0 && std::isfinite(max_step))) {
     return fail("max_step = " + Num(max_step) + " must be >= 0 and finite");
   }
@@ -71,6 +75,7 @@ void Trajectory::Clear() {
   x.clear();
   u.clear();
   accel.clear();
+  supply.clear();
 }
 
 std::string FormatTrajectoryCsv(const Trajectory& tr) {

@@ -33,6 +33,9 @@ struct SimulatorOptions {
   // 1 mm/s velocity that 1 um over a 1 ms sample gives; 2e4 Pa pressure
   // noise; 1 nm of a 1 mm spool stroke).
   std::array<double, kNumStates> atol = {1e-8, 1e-5, 100.0, 100.0, 1e-9, 1e-6};
+  // Absolute tolerance of the supply pressure [Pa], integrated only when the
+  // supply sags (supply.sag_resistance > 0, docs/model.md section 8).
+  double atol_supply = 100.0;
   // Largest internal step [s]; 0 leaves it to CVODES.
   double max_step = 0.0;
   // Most internal steps between two outputs or breakpoints [-].
@@ -88,6 +91,9 @@ struct Trajectory {
   std::vector<State> x;       // [m, m/s, Pa, Pa, m, m/s]
   std::vector<double> u;      // applied coil voltage [V]
   std::vector<double> accel;  // piston acceleration [m/s^2]
+  // Supply pressure at the valve [Pa]: p_s0 for a stiff supply, the sag
+  // state of docs/model.md section 8 otherwise.
+  std::vector<double> supply;
   void Clear();
 };
 
@@ -114,8 +120,13 @@ class Simulator {
 
   // Stepping interface for closed loops: Reset, then AdvanceTo with the
   // input held constant over each interval. x receives the state at t1.
+  // Reset starts a sagging supply at p_s0 (at rest nothing is drawn); an
+  // input with a supply pressure replaces the supply model over its
+  // interval and leaves the sag state where it is.
   void Reset(double t0, const State& x0);
   SimulationSummary AdvanceTo(double t1, const DriveInput& input, State* x);
+  // The supply pressure at the valve now [Pa]: p_s0, or the sag state.
+  double supply_pressure() const;
 
  private:
   struct Impl;
