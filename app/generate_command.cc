@@ -355,7 +355,7 @@ nlohmann::ordered_json LogJson(const std::string& csv,
 // hashed.
 nlohmann::ordered_json TruthJson(const GenerateOptions& o,
                                  const Parameters& truth) {
-  return {
+  nlohmann::ordered_json j = {
       {"file", o.params.empty() ? nlohmann::ordered_json(nullptr)
                                 : nlohmann::ordered_json(o.params)},
       {"sha256", o.params.empty()
@@ -366,6 +366,14 @@ nlohmann::ordered_json TruthJson(const GenerateOptions& o,
       // text FormatParameterToml writes.
       {"effective_sha256", Sha256Hex(FormatParameterToml(truth))},
   };
+  // The real-rig extensions the plant has (docs/model.md section 8), only
+  // when it has any, so a plain plant's sidecar stays as it was.
+  nlohmann::ordered_json extensions = nlohmann::ordered_json::object();
+  for (const Param p : kExtensionParams) {
+    if (truth[p] != Spec(p).nominal) extensions[Spec(p).key] = truth[p];
+  }
+  if (!extensions.empty()) j["extensions"] = extensions;
+  return j;
 }
 
 nlohmann::ordered_json ControllerJson(const GenerateOptions& o,

@@ -76,6 +76,7 @@ SimulationSummary RunClosedLoop(const Parameters& plant, Controller& controller,
     out->plant.x.push_back(x);
     out->plant.u.push_back(DriveModel::SaturatedVoltage(plant.values(), in.u));
     out->plant.accel.push_back(dx[kVp]);
+    out->plant.supply.push_back(sim.supply_pressure());
     out->x_ref.push_back(r);
     out->force.push_back(in.force);
     out->saturated.push_back(controller.Saturated());

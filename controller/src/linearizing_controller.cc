@@ -129,6 +129,11 @@ LinearizingController::LinearizingController(const Parameters& model,
   p.Set(Param::kCoulombFriction, 0.0);
   p.Set(Param::kStictionFriction, 0.0);
   p.Set(Param::kSealCoefficient, 0.0);
+  // f and g are taken in the effective opening x_e (docs/model.md section
+  // 8): the model's valve without its dead zone, which Update inverts. The
+  // direction gains and the air's E_eff stay in the model's derivatives.
+  overlap_ = p[Param::kValveOverlap];
+  p.Set(Param::kValveOverlap, 0.0);
   model_ = p.values();
   u_per_xs_ = p[Param::kSpringStiffness] /
               (physics::kCoilForceFactor * p[Param::kForceGain]);
@@ -181,7 +186,10 @@ double LinearizingController::Update(double /*t*/, const State& x,
   // Both g's are positive away from p_s and p_t, so the sign of the
   // numerator decides which metering edges open.
   const double g = num >= 0 ? lin.g_pos : lin.g_neg;
-  const double xs = num / std::max(g, gains_.g_min);
+  const double xe = num / std::max(g, gains_.g_min);
+  // The dead-zone inverse x_s* = x_e* + sign(x_e*) overlap.
+  double xs = xe;
+  if (overlap_ > 0.0 && xe != 0.0) xs += xe > 0.0 ? overlap_ : -overlap_;
   const double raw = xs * u_per_xs_;
   // A state the model cannot evaluate (NaN) must not reach the valve.
   const double u = std::isnan(raw) ? 0.0 : std::clamp(raw, -u_max_, u_max_);

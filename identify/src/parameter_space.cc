@@ -75,6 +75,12 @@ bool IsFittable(Param p, std::string* why) {
       return fail(
           "the load force is an input (the log's force column or the "
           "parameter file's constant), not a parameter of the dynamics");
+    case Param::kSagResistance:
+    case Param::kSagTimeConstant:
+      return fail(
+          "the shooting segments integrate the four hydraulic states with "
+          "the supply at supply.pressure, not the sag state of "
+          "docs/model.md section 8");
     default:
       break;
   }

@@ -97,16 +97,20 @@ class LinearizingController final : public Controller {
 
   void Reset() override;
   // u = clamp(x_s* c_s / (0.3 K_e), -u_max, u_max) with
-  // x_s* = (w - f) / max(g, g_min) and the branch of g picked by the sign
-  // of w - f. The integral of x_ref - x_p advances by (x_ref - x_p) T_s
-  // after each update whose output was not clamped (anti-windup).
+  // x_e* = (w - f) / max(g, g_min), the branch of g picked by the sign of
+  // w - f, and x_s* = x_e* + sign(x_e*) overlap, the inverse of the valve's
+  // dead zone (docs/model.md section 8; x_s* = x_e* without overlap). The
+  // integral of x_ref - x_p advances by (x_ref - x_p) T_s after each update
+  // whose output was not clamped (anti-windup).
   double Update(double t, const State& x, double x_ref) override;
   bool Saturated() const override { return saturated_; }
   double SampleTime() const override { return gains_.sample_time; }
 
   // f, g+, g- and a at x with the model's dry friction (Coulomb, Stribeck,
   // seal) set to zero, the viscous term kept: the paper treats dry friction
-  // as a disturbance. x_s and v_s of x are not used.
+  // as a disturbance. g is per unit of the effective opening x_e (with the
+  // direction gains and E_eff of docs/model.md section 8); the supply is
+  // at p_s0. x_s and v_s of x are not used.
   Linearization Linearize(const State& x) const;
 
   const LinearizingGains& gains() const { return gains_; }
@@ -121,6 +125,7 @@ class LinearizingController final : public Controller {
   LinearizingGains gains_;
   double u_per_xs_;  // inverse static spool gain c_s / (0.3 K_e) [V/m]
   double u_max_;     // [V]
+  double overlap_;   // the model's valve overlap, inverted in Update [m]
   double integral_ = 0;
   bool saturated_ = false;
 };
