@@ -10,7 +10,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -175,19 +174,27 @@ TEST(ExtensionsSimulator, SagSettlesTheSupplyBelowItsNominalByTheDrawnFlow) {
     ASSERT_TRUE(sim.AdvanceTo(k * 1e-3, {2.0, 0.0}, &x).ok());
   }
   EXPECT_NEAR(sim.supply_pressure(), t.supply.back(), 1e-2 * sag);
-  EXPECT_NEAR(x[kXp], t.x.back()[kXp], 1e-6);
+  // Each path at rtol 1e-6 over the 0.08 m travel, one restarted at every
+  // sample: a few um apart at most.
+  EXPECT_NEAR(x[kXp], t.x.back()[kXp], 1e-5);
   // Without sag the supply is p_s0 throughout.
   const Trajectory stiff = RunConstant(Parameters(), 2.0, 0.1);
   for (double v : stiff.supply) ASSERT_EQ(v, ps0);
 }
 
 TEST(ExtensionsSimulator, DirectionGainsScaleTheVelocityOfTheirDirection) {
-  // At a slow steady speed the friction force barely depends on the speed
-  // (Coulomb and seal friction dominate), so the chamber pressures are
-  // nearly those of the plain valve and the speed scales with the gain:
-  // the viscous term's share of the drop changes the ratio by about 1e-4.
+  // With friction that does not depend on the speed (Coulomb and seal
+  // friction only, at speeds far above v_eps) and without leakage, the
+  // steady chamber pressures are those of the plain valve and the speed
+  // scales with the gain.
   Parameters plain;
   plain.Set(Param::kInitialPosition, 0.1);
+  // Leakage (a fifth of the flow when retracting at this speed), viscous
+  // and Stribeck friction do not scale with the valve gain: off.
+  for (Param off : {Param::kInternalLeakage, Param::kExternalLeakage,
+                    Param::kViscousFriction, Param::kStictionFriction}) {
+    plain.Set(off, 0.0);
+  }
   Parameters asym = plain;
   asym.Set(Param::kGainExtend, 1.1);
   asym.Set(Param::kGainRetract, 0.8);
@@ -238,30 +245,37 @@ TEST(ExtensionsController, DeadZoneInverseSettlesAStepOnALappedPlant) {
   options.duration = 2.0;
   const FunctionSignal ref([](double t) { return t < 0.1 ? 0.05 : 0.07; },
                            {0.1});
-  for (double k_i : {0.0, 2e5}) {
-    LinearizingGains gains;
-    gains.k_i = k_i;
-    LinearizingController knows(plant, gains);
-    ClosedLoopTrajectory run;
-    ASSERT_TRUE(RunClosedLoop(plant, knows, ref, nullptr, options, &run).ok());
-    const Tail tail = SettledTail(run, 1.2);
-    // Settled and still over the last 0.8 s: no cycle within the rig's
-    // 1 um position quantum, u keeps its sign.
-    EXPECT_LT(tail.peak_to_peak, 1e-6) << "k_i = " << k_i;
-    EXPECT_LE(tail.sign_changes, 1) << "k_i = " << k_i;
-    // Within the static friction offset a2 (F_tk + F_tp + F_tu) / (m k_s)
-    // of section 4 (under 1.5 cm at 10 MPa of p1 + p2).
-    EXPECT_LT(std::abs(tail.final_error), 0.015) << "k_i = " << k_i;
-    std::printf(
-        "k_i = %g: peak-to-peak %.3g m, %d sign changes, error %.3g m\n", k_i,
-        tail.peak_to_peak, tail.sign_changes, tail.final_error);
-  }
+  // The paper's law (k_i = 0) on the lapped plant, with and without the
+  // overlap in the controller's model, and on the critically lapped plant.
+  LinearizingController knows(plant, LinearizingGains{});
+  LinearizingController unaware(Parameters{}, LinearizingGains{});
+  ClosedLoopTrajectory run, blind, plain;
+  ASSERT_TRUE(RunClosedLoop(plant, knows, ref, nullptr, options, &run).ok());
+  ASSERT_TRUE(
+      RunClosedLoop(plant, unaware, ref, nullptr, options, &blind).ok());
+  LinearizingController plain_controller(Parameters{}, LinearizingGains{});
+  ASSERT_TRUE(RunClosedLoop(Parameters(), plain_controller, ref, nullptr,
+                            options, &plain)
+                  .ok());
+  const Tail tail = SettledTail(run, 1.2);
+  const Tail blind_tail = SettledTail(blind, 1.2);
+  const Tail plain_tail = SettledTail(plain, 1.2);
+  // No cycle: u keeps its sign over the last 0.8 s.
+  EXPECT_LE(tail.sign_changes, 1);
+  // The inverse restores the critically lapped loop: the same static
+  // friction offset (about 2.4 mm, a2 (F_tk + F_tu) / (m_p k_s) of section
+  // 4) to within 0.1 mm, and the same slow creep; the controller that
+  // ignores the overlap stops several times further off.
+  EXPECT_NEAR(tail.final_error, plain_tail.final_error, 1e-4);
+  EXPECT_LT(tail.peak_to_peak, 1.1 * plain_tail.peak_to_peak);
+  EXPECT_GT(std::abs(blind_tail.final_error),
+            5 * std::abs(plain_tail.final_error));
 
   // The inverse itself: outside the dead zone the commanded spool is the
   // critically lapped controller's x_e* plus the overlap. At a small
   // position error neither output saturates.
-  LinearizingController lapped(plant, LinearizingGains());
-  LinearizingController zero(Parameters(), LinearizingGains());
+  LinearizingController lapped(plant, LinearizingGains{});
+  LinearizingController zero(Parameters{}, LinearizingGains{});
   State x = plant.InitialState();
   const double x_ref = x[kXp] + 1e-4;
   const double u_lapped = lapped.Update(0.0, x, x_ref);

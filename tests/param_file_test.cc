@@ -109,6 +109,8 @@ Parameters RandomParameters(std::mt19937_64& rng, bool derived_pressure_2) {
     double v;
     if (spec.max_kind == Bound::kInclusive && spec.max == 1) {
       v = rng() % 8 == 0 ? 1.0 : 1.0 - unit(rng);  // (0, 1]
+    } else if (std::isfinite(spec.min) && std::isfinite(spec.max)) {
+      v = spec.min + (spec.max - spec.min) * unit(rng);  // [min, max)
     } else if (spec.min_kind == Bound::kNone) {
       v = rng() % 8 == 0 ? -0.0 : RandomNormal(rng);
     } else {
@@ -180,7 +182,8 @@ TEST(ParamFileTest, FormatWritesEveryKeyWithItsComments) {
   const std::string short_text = FormatParameterToml(Parameters(), bare);
   EXPECT_TRUE(short_text.starts_with(
       "# first\n#\n# second\n\n[supply]\npressure = 8e6\n"
-      "tank_pressure = 0.0\n\n[cylinder]\npiston_area = 0.001256\n"))
+      "tank_pressure = 0.0\nsag_resistance = 0.0\nsag_time_constant = 0.05\n"
+      "\n[cylinder]\npiston_area = 0.001256\n"))
       << short_text;
 }
 

@@ -68,7 +68,9 @@ void DriveModel::StateJacobian(const DriveParts<double>& parts, const double* x,
   supply->row[kP1] = extend ? sg.d_flow * q.dq1_dp1 : 0.0;
   supply->row[kP2] = extend ? 0.0 : sg.d_flow * -q.dq2_dp2;
   supply->row[kXs] = sg.d_flow * (extend ? q.dq1_dxs : -q.dq2_dxs);
-  supply->diagonal = sg.d_pressure;
+  // p_s also drives Q_P through the drop across the P edge.
+  supply->diagonal =
+      sg.d_pressure + sg.d_flow * (extend ? q.dq1_dps : -q.dq2_dps);
 }
 
 }  // namespace hsd
