@@ -21,6 +21,7 @@
 #include "hsd/identify/identify.h"
 #include "hsd/model/log.h"
 #include "hsd/model/parameters.h"
+#include "cli_common.h"
 #include "identify_cli.h"
 #include "interrupt.h"
 #include "output_folder.h"
@@ -37,8 +38,7 @@ struct CalibrateCliOptions {
   std::string validate;
   std::string truth;
   std::string out;
-  std::vector<std::string> columns;
-  std::string separator;
+  LogFormatCli format;
   FitCliOptions fit;
   TunerCliOptions tuner;
   bool no_plots = false;

@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "calibrate.h"
+#include "check_cli.h"
 #include "cli_common.h"
 #include "commands.h"
 #include "hsd/identify/report.h"
@@ -137,7 +138,7 @@ void Calibration::Inputs() {
   plan.Check();
   nominal_ = LoadParameters(c_.params, c_.overrides);
   if (!c_.truth.empty()) truth_ = LoadParameters(c_.truth, {});
-  log_options_ = MakeLogReadOptions(c_.columns, c_.separator);
+  log_options_ = MakeLogReadOptions(c_.format);
   identify_options_ = MakeIdentifyOptions(c_.fit);
   MakeTunerSetup(c_.tuner, &requirements_, &tuner_options_);
   tuner_options_.num_threads = c_.fit.threads;
@@ -163,6 +164,7 @@ void Calibration::Inputs() {
     }
   }
   train_ = ReadLog(c_.data, log_options_);
+  RequireLogPassesChecks(train_, nominal_, identify_options_.free);
 
   report_ = json::object();
   report_["tool"] = "hsd calibrate";
@@ -259,7 +261,7 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands) {
                   "at the end of the run; the previous one is kept as "
                   "DIR.prev")
       ->required();
-  AddLogFormatOptions(sub, &o->columns, &o->separator, "both logs");
+  AddLogFormatOptions(sub, &o->format, "both logs");
   AddFitOptions(sub, &o->fit);
   AddTunerOptions(sub, &o->tuner, /*thread_flag=*/"", /*rtol_flag=*/"");
   sub->add_flag("--no-plots", o->no_plots, "Skip the pictures");

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <charconv>
+#include <tuple>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -69,18 +70,65 @@ std::string Figure(double v) {
   return buf;
 }
 
-LogReadOptions MakeLogReadOptions(const std::vector<std::string>& columns,
-                                  const std::string& separator) {
+namespace {
+
+// "T0:T1" in seconds of the re-based time; either side may be empty.
+std::pair<double, double> ParseTimeRange(const std::string& flag,
+                                         const std::string& text) {
+  const std::size_t colon = text.find(':');
+  const auto side = [&](std::string_view s, double empty) {
+    if (s.empty()) return empty;
+    double v = 0;
+    const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (r.ec != std::errc() || r.ptr != s.data() + s.size() ||
+        !std::isfinite(v)) {
+      throw InputError(flag + " '" + text +
+                       "' is not T0:T1 in seconds (either side may be "
+                       "empty), e.g. 2.5:10");
+    }
+    return v;
+  };
+  if (colon == std::string::npos) {
+    side("x", 0);  // throws the message above
+  }
+  const std::string_view view(text);
+  const double t0 = side(view.substr(0, colon), -INFINITY);
+  const double t1 = side(view.substr(colon + 1), INFINITY);
+  if (!(t0 < t1)) {
+    throw InputError(flag + " '" + text + "': T0 must be before T1");
+  }
+  return {t0, t1};
+}
+
+}  // namespace
+
+LogReadOptions MakeLogReadOptions(const LogFormatCli& format) {
   LogReadOptions lo;
-  lo.columns = ColumnMap::Parse(columns);
+  lo.columns = ColumnMap::Parse(format.columns);
   // "tab" because a tab is awkward to type in a shell, as hsd generate.
-  const std::string sep =
-      separator == "tab" || separator == "\\t" ? "\t" : separator;
+  const std::string& separator = format.separator;
+  const std::string sep = separator == "tab" || separator == "\\t" ? "\t"
+                          : separator == "space"                   ? " "
+                                                                   : separator;
   if (sep.size() > 1) {
-    throw InputError("--separator takes one character (or 'tab'), got '" +
-                     separator + "'");
+    throw InputError("--separator takes one character (or 'tab', 'space'), "
+                     "got '" + separator + "'");
   }
   lo.separator = sep.empty() ? 0 : sep[0];
+  lo.skip_lines = format.skip_lines;
+  lo.drop_missing = format.drop_missing;
+  if (format.windows.size() > 1) {
+    throw InputError("--window is given " +
+                     std::to_string(format.windows.size()) +
+                     " times; give one window, and --exclude for the parts "
+                     "to leave out");
+  }
+  for (const std::string& w : format.windows) {
+    std::tie(lo.window_start, lo.window_end) = ParseTimeRange("--window", w);
+  }
+  for (const std::string& e : format.excludes) {
+    lo.exclude.push_back(ParseTimeRange("--exclude", e));
+  }
   std::string error;
   if (!lo.IsValid(&error)) throw InputError(error);
   return lo;
@@ -98,16 +146,41 @@ void AddParamsOptions(CLI::App* sub, std::string* params,
   }
 }
 
-void AddLogFormatOptions(CLI::App* sub, std::vector<std::string>* columns,
-                         std::string* separator, const std::string& log_flag) {
-  sub->add_option("--column", *columns,
-                  "Map a channel to a column of " + log_flag +
-                      " and its unit: CHANNEL=COLUMN[:UNIT], e.g. "
-                      "x_p=pos:mm (repeatable)");
-  sub->add_option("--separator", *separator,
+void AddLogFormatOptions(CLI::App* sub, LogFormatCli* format,
+                         const std::string& log_flag) {
+  sub->add_option(
+      "--column", format->columns,
+      "Map a channel to a column of " + log_flag +
+          " and its unit: CHANNEL=COLUMN[:UNIT[:MODIFIERS]], e.g. "
+          "x_p=pos:mm, x_p=pos:mm:offset=-2.5,scale=1 (v * scale + offset, "
+          "in UNIT), x_p=pos:%:full_scale=0.2, "
+          "u=I:mA:min=4,max=20,full_scale=10 (repeatable); units: s, ms, "
+          "us; m, cm, mm, um, in; m/s, mm/s, in/s; Pa, kPa, bar, MPa, psi, "
+          "bar(g), bar(a), psi(g), psi(a) (absolute read as gauge); V, mV; "
+          "N, kN, lbf, kgf");
+  sub->add_option("--separator", format->separator,
                   "Field separator of " + log_flag +
-                      " (',', ';', or 'tab'); default: detected from the "
-                      "header");
+                      " (',', ';', 'tab' or 'space' for runs of spaces); "
+                      "default: detected from the header");
+  sub->add_option("--skip-lines", format->skip_lines,
+                  "Lines before the header of " + log_flag +
+                      " to skip (a preamble); default: detected (the lines "
+                      "before the first one whose field count the next "
+                      "lines repeat)")
+      ->check(WholeNumberIn(0, 1000000));
+  sub->add_option("--window", format->windows,
+                  "Read only the rows of " + log_flag +
+                      " with T0 <= t <= T1, T0:T1 in seconds of the "
+                      "re-based time (either side may be empty)");
+  sub->add_option("--exclude", format->excludes,
+                  "Leave out the rows of " + log_flag +
+                      " with T0 <= t <= T1 (repeatable); the rows around "
+                      "an exclusion are a gap, which no segment spans");
+  sub->add_flag("--drop-missing", format->drop_missing,
+                "Skip the rows of " + log_flag +
+                    " with an empty or non-finite required value (counted "
+                    "and reported; each leaves a gap) instead of refusing "
+                    "the file");
 }
 
 int DefaultThreads() {

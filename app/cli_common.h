@@ -60,10 +60,19 @@ Parameters LoadParameters(const std::string& path,
 // A figure in a table: "%.4g", "n/a" for NaN, "not settled" for +inf.
 std::string Figure(double v);
 
-// The log reading options of --column CHANNEL=COLUMN[:UNIT] and
-// --separator ("" = detect). Throws std::invalid_argument for a bad value.
-LogReadOptions MakeLogReadOptions(const std::vector<std::string>& columns,
-                                  const std::string& separator);
+// The options of AddLogFormatOptions: how a log file is laid out.
+struct LogFormatCli {
+  std::vector<std::string> columns;  // --column CHANNEL=COLUMN[:UNIT[:MODS]]
+  std::string separator;             // --separator; "" = detect
+  int skip_lines = -1;               // --skip-lines; -1 = detect a preamble
+  std::vector<std::string> windows;  // --window T0:T1
+  std::vector<std::string> excludes; // --exclude T0:T1 (repeatable)
+  bool drop_missing = false;         // --drop-missing
+};
+
+// The log reading options of a LogFormatCli. Throws std::invalid_argument
+// for a bad value.
+LogReadOptions MakeLogReadOptions(const LogFormatCli& format);
 
 // --- Options every command spells alike ---------------------------------
 
@@ -87,10 +96,11 @@ void AddParamsOptions(CLI::App* sub, std::string* params,
                       std::vector<std::string>* overrides,
                       const std::string& what);
 
-// --column CHANNEL=COLUMN[:UNIT] and --separator for the log given by
-// log_flag ("--data", "--input", "both logs").
-void AddLogFormatOptions(CLI::App* sub, std::vector<std::string>* columns,
-                         std::string* separator, const std::string& log_flag);
+// --column, --separator, --skip-lines, --window, --exclude and
+// --drop-missing for the log given by log_flag ("--data", "--input", "both
+// logs").
+void AddLogFormatOptions(CLI::App* sub, LogFormatCli* format,
+                         const std::string& log_flag);
 
 // The default of every --threads: the available cores
 // (std::thread::hardware_concurrency, at least 1).

@@ -21,6 +21,7 @@ void RegisterCommands(CLI::App& app, Commands* commands) {
   AddIdentifyCommand(app, commands);
   AddCompareCommand(app, commands);
   AddCalibrateCommand(app, commands);
+  AddCheckCommand(app, commands);
 }
 
 namespace {

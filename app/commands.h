@@ -33,6 +33,7 @@ void AddGenerateCommand(CLI::App& app, Commands* commands);
 void AddIdentifyCommand(CLI::App& app, Commands* commands);
 void AddCompareCommand(CLI::App& app, Commands* commands);
 void AddCalibrateCommand(CLI::App& app, Commands* commands);
+void AddCheckCommand(CLI::App& app, Commands* commands);
 
 }  // namespace hsd::app
 

@@ -3,6 +3,7 @@
 #include <iostream>
 #include <memory>
 
+#include "check_cli.h"
 #include "cli_common.h"
 #include "commands.h"
 #include "hsd/identify/compare.h"
@@ -17,8 +18,7 @@ constexpr const char* kCmd = "compare";
 struct CompareCliOptions {
   std::string data;
   std::vector<std::string> params;
-  std::vector<std::string> columns;
-  std::string separator;
+  LogFormatCli format;
   std::string out;
   double segment_length = CompareOptions().segment_length;
   double rtol = CompareOptions().rtol;
@@ -35,7 +35,8 @@ int RunCompare(const CompareCliOptions& c) {
     plan.Output("--out", c.out);
     plan.Check();
     for (const std::string& p : c.params) sets.push_back(LoadParameters(p, {}));
-    log = ReadLog(c.data, MakeLogReadOptions(c.columns, c.separator));
+    log = ReadLog(c.data, MakeLogReadOptions(c.format));
+    RequireLogPassesChecks(log, sets.front());
     o.segment_length = c.segment_length;
     o.rtol = c.rtol;
     std::string error;
@@ -85,7 +86,7 @@ void AddCompareCommand(CLI::App& app, Commands* commands) {
   AddInputFileOption(sub, "--params", &o->params,
                      "Parameter file (TOML) to compare; repeat for each set")
       ->required();
-  AddLogFormatOptions(sub, &o->columns, &o->separator, "--data");
+  AddLogFormatOptions(sub, &o->format, "--data");
   sub->add_option("--out", o->out,
                   "Traces (CSV): t, the measured channels, then per set i "
                   "and mode x_p_free_i, ..., x_p_segments_i, ... (SI)");

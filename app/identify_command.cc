@@ -3,6 +3,7 @@
 #include <iostream>
 #include <memory>
 
+#include "check_cli.h"
 #include "cli_common.h"
 #include "commands.h"
 #include "hsd/identify/identify.h"
@@ -19,8 +20,7 @@ struct IdentifyCliOptions {
   std::string params;
   std::vector<std::string> overrides;
   std::string data;
-  std::vector<std::string> columns;
-  std::string separator;
+  LogFormatCli format;
   std::string out;
   std::string report;
   FitCliOptions fit;
@@ -39,8 +39,9 @@ int RunIdentify(const IdentifyCliOptions& c) {
     plan.Output("--report", c.report);
     plan.Check();
     start = LoadParameters(c.params, c.overrides);
-    log = ReadLog(c.data, MakeLogReadOptions(c.columns, c.separator));
+    log = ReadLog(c.data, MakeLogReadOptions(c.format));
     o = MakeIdentifyOptions(c.fit);
+    RequireLogPassesChecks(log, start, o.free);
     if (!c.quiet) {
       o.progress = [](std::string_view line) {
         std::cerr << "hsd identify: " << line << "\n";
@@ -89,7 +90,7 @@ void AddIdentifyCommand(CLI::App& app, Commands* commands) {
                   "Rig log (CSV) with t, u, x_p, p1, p2 (x_s, v_p, force used "
                   "when present)")
       ->required();
-  AddLogFormatOptions(sub, &o->columns, &o->separator, "--data");
+  AddLogFormatOptions(sub, &o->format, "--data");
   sub->add_option("--out", o->out, "Calibrated parameter file (TOML)")
       ->required();
   sub->add_option("--report", o->report,

@@ -17,8 +17,7 @@ struct SimulateOptions {
   std::string params;
   std::vector<std::string> overrides;
   std::string input;
-  std::vector<std::string> columns;
-  std::string separator;
+  LogFormatCli format;
   std::string signal;
   double duration = 0;      // 0: the input's span, or 1 s for --signal
   double rate = 1000;       // output rate [Hz]
@@ -60,7 +59,7 @@ int RunSimulate(const SimulateOptions& o) {
       throw InputError("give exactly one of --input FILE or --signal SPEC");
     }
     if (!o.input.empty()) {
-      LogReadOptions log_options = MakeLogReadOptions(o.columns, o.separator);
+      LogReadOptions log_options = MakeLogReadOptions(o.format);
       log_options.required_channels = {Channel::kT, Channel::kU};
       std::string error;
       if (!log_options.IsValid(&error)) throw std::invalid_argument(error);
@@ -78,7 +77,7 @@ int RunSimulate(const SimulateOptions& o) {
         force = std::make_unique<SampledSignal>(t, log.get(Channel::kForce));
       }
     } else {
-      if (!o.columns.empty()) {
+      if (!o.format.columns.empty()) {
         throw InputError("--column applies to --input only");
       }
       SignalContext context;
@@ -129,7 +128,7 @@ void AddSimulateCommand(CLI::App& app, Commands* commands) {
   sub->add_option("--input", o->input,
                   "Input log (CSV) with columns t [s] and u [V] (optional "
                   "force [N]); u is held constant between samples");
-  AddLogFormatOptions(sub, &o->columns, &o->separator, "--input");
+  AddLogFormatOptions(sub, &o->format, "--input");
   sub->add_option("--signal", o->signal,
                   "Built-in coil voltage [V] instead of --input, "
                   "NAME[:key=value,...]; see the signal list below");

@@ -57,6 +57,26 @@ namespace {
 // lost by the logger).
 constexpr double kGapFactor = 1.5;
 
+// A gap longer than this many median intervals leaves the spool in an
+// unknown state: the run after it starts once the spool has settled. Over
+// shorter gaps (a row or two lost) the interpolated u is close to the
+// true one.
+constexpr double kSettleGapFactor = 4.0;
+
+// The time in which a spool state error decays by 1e-4: 9.2 time constants
+// of the slowest mode of m_s x'' + f_s x' + c_s x = F (docs/model.md
+// section 2); infinite for an undamped spool, which never forgets.
+double SpoolSettlingTime(const Parameters& p) {
+  const double m = p[Param::kSpoolMass];
+  const double sigma = p[Param::kSpoolDamping] / (2 * m);
+  const double omega2 = p[Param::kSpringStiffness] / m;
+  const double rate = sigma * sigma > omega2
+                          ? sigma - std::sqrt(sigma * sigma - omega2)
+                          : sigma;
+  return rate > 0 ? std::log(1e4) / rate
+                  : std::numeric_limits<double>::infinity();
+}
+
 // The logged input with the rows lost in each gap put back by linear
 // interpolation at the regular sample times: the true input there is
 // unknown, and holding the last value over the whole gap is a worse guess
@@ -200,12 +220,22 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
   // five parameters 4 to 17 std off the truth when segments spanned the
   // gaps). The free run of Compare (single_segment) must cross them.
   const double gap = kGapFactor * dt;
+  const double settle = SpoolSettlingTime(start);
   std::vector<std::pair<int, int>> runs;
   int r0 = 0;
   for (int k = 1; k < n; ++k) {
     if (!single_segment && t[k] - t[k - 1] > gap) {
       runs.emplace_back(r0, k - 1);
       r0 = k;
+      // The spool crosses a long gap on the interpolated u and leaves it in
+      // a wrong state, unlike the hydraulic states, which each segment
+      // estimates: the run starts once that error has decayed.
+      if (t[k] - t[k - 1] > kSettleGapFactor * dt) {
+        while (r0 + 1 < n && t[r0] - t[k] < settle &&
+               t[r0 + 1] - t[r0] <= gap) {
+          ++r0;
+        }
+      }
     }
   }
   runs.emplace_back(r0, n - 1);

@@ -62,7 +62,12 @@ Field ParseNumber(std::string_view text, bool decimal_comma, double* value) {
 
 namespace {
 
+using internal::logs::ApplyUnitsRow;
 using internal::logs::ChannelLabel;
+using internal::logs::CollapseWhitespace;
+using internal::logs::CountFields;
+using internal::logs::DetectSeparator;
+using internal::logs::IsUnitsRow;
 using internal::logs::Field;
 using internal::logs::ParseNumber;
 using internal::logs::Quoted;
@@ -108,42 +113,149 @@ constexpr int kMaxLineLength = (1 << 24) - 1;  // LineReader's limit
 struct Header {
   int line = 0;
   std::string text;
+  int preamble = 0;     // lines before it
+  int units_line = 0;   // the units row after it, 0 when none
+  std::string units_text;
 };
 
-// The first line that is neither a comment nor blank, found with the same
-// comment policy the CSV reader applies.
-Header FindHeader(const std::string& path) {
+// A line of the file's head that is neither a comment nor blank.
+struct HeadLine {
+  int line;
+  std::string text;
+};
+
+// Lines of the head looked at for a preamble and a units row.
+constexpr int kHeadLines = 64;
+
+// The first kHeadLines lines that are neither comments nor blank, found
+// with the same comment policy the CSV reader applies, from physical line
+// first_line on.
+std::vector<HeadLine> ReadHead(const std::string& path, int first_line) {
+  std::vector<HeadLine> head;
   try {
     io::LineReader reader(path);
     while (const char* line = reader.next_line()) {
+      if (static_cast<int>(reader.get_file_line()) < first_line) continue;
       if (!CommentPolicy::is_comment(line)) {
-        return {static_cast<int>(reader.get_file_line()), line};
+        head.push_back({static_cast<int>(reader.get_file_line()), line});
+        if (head.size() >= kHeadLines) break;
       }
     }
   } catch (const io::error::base&) {
     RethrowParserError(path, 0, 0);
   }
-  throw LogError(path, 0, "",
-                 "no header line: the file holds only comments and blank "
-                 "lines");
+  return head;
 }
 
-// The most frequent of ',', ';' and tab outside quotes; ',' on a tie or
-// when there is none (a single column).
-char DetectSeparator(std::string_view header) {
-  int comma = 0, semicolon = 0, tab = 0;
-  bool quoted = false;
-  for (char c : header) {
-    if (c == '"') quoted = !quoted;
-    if (quoted) continue;
-    comma += c == ',';
-    semicolon += c == ';';
-    tab += c == '\t';
+// The header: the first line after skip_lines lines, or, when skip_lines is
+// -1, the first line whose field count the next (up to 3) lines repeat and
+// every line before it falls short of (a preamble of a title, a date and
+// settings); the first line when no line qualifies.
+Header FindHeader(const std::string& path, const LogReadOptions& options) {
+  const std::vector<HeadLine> head =
+      ReadHead(path, std::max(options.skip_lines, 0) + 1);
+  if (head.empty()) {
+    throw LogError(path, 0, "",
+                   options.skip_lines > 0
+                       ? "no header line after the " +
+                             std::to_string(options.skip_lines) +
+                             " lines --skip-lines skips"
+                       : std::string("no header line: the file holds only "
+                                     "comments and blank lines"));
   }
-  if (semicolon > comma && semicolon >= tab) return ';';
-  if (tab > comma && tab > semicolon) return '\t';
-  return ',';
+  std::size_t pick = 0;
+  if (options.skip_lines < 0) {
+    for (std::size_t i = 0; i + 1 < head.size(); ++i) {
+      const char sep = options.separator != 0 ? options.separator
+                                              : DetectSeparator(head[i].text);
+      const int n = CountFields(head[i].text, sep);
+      if (n < 2) continue;
+      bool repeated = true;
+      for (std::size_t j = i + 1; j < head.size() && j <= i + 3; ++j) {
+        repeated = repeated && CountFields(head[j].text, sep) == n;
+      }
+      bool preamble = true;
+      for (std::size_t j = 0; j < i; ++j) {
+        preamble = preamble && CountFields(head[j].text, sep) < n;
+      }
+      if (repeated && preamble) {
+        pick = i;
+        break;
+      }
+    }
+  }
+  Header h;
+  h.line = head[pick].line;
+  h.text = head[pick].text;
+  h.preamble = h.line - 1;
+  if (pick + 1 < head.size()) {
+    h.units_line = head[pick + 1].line;
+    h.units_text = head[pick + 1].text;
+  }
+  return h;
 }
+
+// Reads the file from its header line on, so that the CSV reader never
+// sees a preamble, and collapses runs of whitespace into tabs for a
+// whitespace-separated file.
+class HeadlessSource : public io::ByteSourceBase {
+ public:
+  HeadlessSource(const std::string& path, int skip, bool collapse)
+      : file_(std::fopen(path.c_str(), "rb"), &std::fclose),
+        skip_(skip),
+        collapse_(collapse) {
+    if (file_ == nullptr) {
+      io::error::can_not_open_file err;
+      err.set_errno(errno);
+      err.set_file_name(path.c_str());
+      throw err;
+    }
+  }
+
+  int read(char* buffer, int size) override {
+    if (skip_ == 0 && !collapse_) {
+      return static_cast<int>(
+          std::fread(buffer, 1, static_cast<std::size_t>(size), file_.get()));
+    }
+    int n = 0;
+    while (n < size) {
+      const int c = getc_unlocked(file_.get());
+      if (c == EOF) break;
+      if (skip_ > 0) {
+        skip_ -= c == '\n';
+        continue;
+      }
+      if (!collapse_) {
+        buffer[n++] = static_cast<char>(c);
+        continue;
+      }
+      if (c == ' ' || c == '\t') {
+        pending_ = !line_start_;
+        continue;
+      }
+      if (c == '\r' || c == '\n') {
+        pending_ = false;
+      } else if (pending_) {
+        buffer[n++] = '\t';
+        pending_ = false;
+        if (n == size) {
+          std::ungetc(c, file_.get());
+          break;
+        }
+      }
+      buffer[n++] = static_cast<char>(c);
+      line_start_ = c == '\n';
+    }
+    return n;
+  }
+
+ private:
+  std::unique_ptr<FILE, int (*)(FILE*)> file_;
+  int skip_;
+  bool collapse_;
+  bool pending_ = false;
+  bool line_start_ = true;
+};
 
 // The header's column names, split by the CSV library's own column chopping,
 // trimming and unquoting, so they are the names the reader matches.
@@ -170,10 +282,16 @@ std::vector<std::string> SplitHeader(const std::string& path,
   return names;
 }
 
+// How the time column is written, decided on the first row.
+enum class TimeForm { kNumber, kEpoch, kStamp };
+
+// Epoch values (seconds since 1970, or ms) are this large in their unit.
+constexpr double kEpochThreshold = 1e8;
+
 template <char kSep>
 Log ReadWithSeparator(const std::string& path, const Header& header,
-                      const LogReadOptions& options) {
-  const ColumnMap& columns = options.columns;
+                      const LogReadOptions& options, bool whitespace) {
+  ColumnMap columns = options.columns;
   const std::vector<std::string> found = SplitHeader<kSep>(path, header);
   const int num_columns = static_cast<int>(found.size());
 
@@ -192,10 +310,18 @@ Log ReadWithSeparator(const std::string& path, const Header& header,
   }
 
   // Not movable, hence on the heap: its constructor opens the file and may
-  // throw like read_header.
+  // throw like read_header. A preamble or whitespace separators need the
+  // file read through HeadlessSource, which starts at the header.
   std::unique_ptr<Reader<kSep>> owned_reader;
   try {
-    owned_reader = std::make_unique<Reader<kSep>>(path);
+    if (header.preamble > 0 || whitespace) {
+      owned_reader = std::make_unique<Reader<kSep>>(
+          path, std::make_unique<HeadlessSource>(path, header.preamble,
+                                                 whitespace));
+      owned_reader->set_file_line(static_cast<unsigned>(header.preamble));
+    } else {
+      owned_reader = std::make_unique<Reader<kSep>>(path);
+    }
     std::apply(
         [&owned_reader](const auto&... n) {
           owned_reader->read_header(
@@ -211,23 +337,41 @@ Log ReadWithSeparator(const std::string& path, const Header& header,
     present[i] = reader.has_column(names[i]);
   }
 
+  // A channel mapped explicitly must be found, required or not: a typo in
+  // an optional mapping must not silently drop the channel.
   std::array<bool, kNumChannels> required{};
   required[Index(Channel::kT)] = true;
   for (Channel c : options.required_channels) required[Index(c)] = true;
   std::vector<Channel> missing;
   for (int i = 0; i < kNumChannels; ++i) {
-    if (required[i] && !present[i]) missing.push_back(Channel(i));
+    if ((required[i] || columns.column_given(Channel(i))) && !present[i]) {
+      missing.push_back(Channel(i));
+    }
   }
   if (!missing.empty()) {
     internal::logs::ThrowMissingColumn(path, header.line, kSep,
                                        options.separator == 0, columns, found,
-                                       present, missing);
+                                       present, missing, required);
   }
 
   Log log;
   log.path = path;
-  log.separator = kSep;
+  log.separator = whitespace ? ' ' : kSep;
   log.header_line = header.line;
+  log.preamble_lines = header.preamble;
+  if (header.units_line > 0) {
+    Header units_header;
+    units_header.line = header.units_line;
+    units_header.text = whitespace ? CollapseWhitespace(header.units_text)
+                                   : header.units_text;
+    const std::vector<std::string> units =
+        SplitHeader<kSep>(path, units_header);
+    if (IsUnitsRow(units, kSep)) {
+      ApplyUnitsRow(path, header.units_line, found, units, names, present,
+                    &columns);
+      log.units_line = header.units_line;
+    }
+  }
   for (int i = 0; i < kNumChannels; ++i) {
     LogChannel& channel = log.channels[i];
     channel.present = present[i];
@@ -240,8 +384,23 @@ Log ReadWithSeparator(const std::string& path, const Header& header,
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   std::array<char*, kNumChannels> fields{};
   std::array<double, kNumChannels> row{};
+  std::array<double, kNumChannels> scale{}, offset{};
+  for (int i = 0; i < kNumChannels; ++i) {
+    scale[i] = columns.scale(Channel(i));
+    offset[i] = columns.offset(Channel(i));
+  }
+  const auto to_si = [&](int i, double v) {
+    const Unit& unit = log.channels[i].unit;
+    if (scale[i] != 1 || offset[i] != 0) v = v * scale[i] + offset[i];
+    v *= unit.to_si;
+    if (unit.si_offset != 0) v += unit.si_offset;
+    return v;
+  };
+  TimeForm time_form = TimeForm::kNumber;
+  internal::logs::TimeParts origin;
   double last_time = 0;
   int last_line = 0;
+  bool first = true;
   std::string last_time_text;
   for (;;) {
     bool more;
@@ -253,14 +412,53 @@ Log ReadWithSeparator(const std::string& path, const Header& header,
     }
     if (!more) break;
     const int line = static_cast<int>(reader.get_file_line());
+    if (line == log.units_line) continue;
     bool drop = false;
     for (int i = 0; i < kNumChannels; ++i) {
       if (!present[i]) continue;
       const std::string_view text = fields[i];
-      const Field kind = ParseNumber(text, kSep != ',', &row[i]);
+      Field kind = ParseNumber(text, kSep != ',', &row[i]);
+      if (i == kT && first && time_form == TimeForm::kNumber) {
+        internal::logs::TimeParts parts;
+        if (kind == Field::kNotNumber &&
+            internal::logs::ParseTimestamp(text, kSep != ',', &parts)) {
+          time_form = TimeForm::kStamp;
+        } else if (kind == Field::kNumber &&
+                   std::abs(row[i]) >= kEpochThreshold &&
+                   internal::logs::SplitDecimal(text, kSep != ',', &parts)) {
+          time_form = TimeForm::kEpoch;
+        }
+        if (time_form != TimeForm::kNumber) {
+          origin = parts;
+          log.time_rebased = true;
+          log.time_origin = std::string(text);
+        }
+      }
+      if (i == kT && time_form != TimeForm::kNumber && !text.empty()) {
+        internal::logs::TimeParts parts;
+        const bool ok =
+            time_form == TimeForm::kStamp
+                ? internal::logs::ParseTimestamp(text, kSep != ',', &parts)
+                : internal::logs::SplitDecimal(text, kSep != ',', &parts);
+        if (!ok) {
+          throw LogError(path, line, names[i],
+                         "time " + Quoted(text) + " is not " +
+                             (time_form == TimeForm::kStamp
+                                  ? "a timestamp like the first row's "
+                                  : "a decimal number like the first row's ") +
+                             Quoted(log.time_origin));
+        }
+        // Exact whole units, then the fractions: nothing of the epoch's
+        // magnitude is left to round the intervals. A timestamp is in s.
+        double t = static_cast<double>(parts.whole - origin.whole) +
+                   (parts.fraction - origin.fraction);
+        if (scale[i] != 1 || offset[i] != 0) t = t * scale[i] + offset[i];
+        row[i] = time_form == TimeForm::kStamp ? t : t * log.channels[i].unit.to_si;
+        continue;
+      }
       switch (kind) {
         case Field::kNumber:
-          row[i] *= log.channels[i].unit.to_si;
+          row[i] = to_si(i, row[i]);
           break;
         case Field::kEmpty:
         case Field::kNonFinite:
@@ -270,7 +468,7 @@ Log ReadWithSeparator(const std::string& path, const Header& header,
                 (kind == Field::kEmpty
                      ? std::string("empty value")
                      : "value " + Quoted(text) + " is not a finite number") +
-                    " (drop_missing would skip the row)");
+                    " (--drop-missing would skip the row)");
           }
           drop = drop || required[i];
           row[i] = kNaN;
@@ -284,16 +482,28 @@ Log ReadWithSeparator(const std::string& path, const Header& header,
               "value " + Quoted(text) + " is out of the range of a double");
       }
     }
+    first = false;
     if (drop) {
       ++log.num_dropped;
       continue;
     }
-    if (log.num_rows > 0 && !(row[kT] > last_time)) {
+    if (!last_time_text.empty() && !(row[kT] > last_time)) {
       throw LogError(path, line, names[kT],
                      "time " + Quoted(fields[kT]) + " is not after time " +
                          Quoted(last_time_text) + " on line " +
                          std::to_string(last_line) +
                          "; the time must increase strictly");
+    }
+    last_time = row[kT];
+    last_line = line;
+    last_time_text = fields[kT];
+    if (!(row[kT] >= options.window_start && row[kT] <= options.window_end) ||
+        std::any_of(options.exclude.begin(), options.exclude.end(),
+                    [t = row[kT]](const std::pair<double, double>& e) {
+                      return t >= e.first && t <= e.second;
+                    })) {
+      ++log.num_outside;
+      continue;
     }
     if (log.num_rows >= options.max_rows) {
       throw LogError(path, line, "",
@@ -301,9 +511,6 @@ Log ReadWithSeparator(const std::string& path, const Header& header,
                          std::to_string(options.max_rows) +
                          " data rows (max_rows); split it into shorter logs");
     }
-    last_time = row[kT];
-    last_line = line;
-    last_time_text = fields[kT];
     for (int i = 0; i < kNumChannels; ++i) {
       if (present[i]) log.channels[i].values.push_back(row[i]);
     }
@@ -312,6 +519,12 @@ Log ReadWithSeparator(const std::string& path, const Header& header,
   }
 
   if (log.num_rows == 0) {
+    if (log.num_outside > 0) {
+      throw LogError(path, 0, "",
+                     "all " + std::to_string(log.num_outside) +
+                         " data rows lie outside --window or in an "
+                         "--exclude interval");
+    }
     if (log.num_dropped == 0) {
       throw LogError(path, header.line, "",
                      "the header is not followed by any data rows");
@@ -319,7 +532,7 @@ Log ReadWithSeparator(const std::string& path, const Header& header,
     throw LogError(path, 0, "",
                    "all " + std::to_string(log.num_dropped) +
                        " data rows lack a value in a required channel and "
-                       "were dropped (drop_missing)");
+                       "were dropped (--drop-missing)");
   }
   return log;
 }
@@ -332,16 +545,19 @@ Log ReadLog(const std::string& path, const LogReadOptions& options) {
     throw std::invalid_argument("log reader options: " + error);
   }
   internal::logs::CheckTextFile(path);
-  const Header header = FindHeader(path);
+  Header header = FindHeader(path, options);
   const char sep =
       options.separator != 0 ? options.separator : DetectSeparator(header.text);
   switch (sep) {
     case ';':
-      return ReadWithSeparator<';'>(path, header, options);
+      return ReadWithSeparator<';'>(path, header, options, false);
     case '\t':
-      return ReadWithSeparator<'\t'>(path, header, options);
+      return ReadWithSeparator<'\t'>(path, header, options, false);
+    case ' ':
+      header.text = CollapseWhitespace(header.text);
+      return ReadWithSeparator<'\t'>(path, header, options, true);
     default:
-      return ReadWithSeparator<','>(path, header, options);
+      return ReadWithSeparator<','>(path, header, options, false);
   }
 }
 

@@ -130,12 +130,17 @@ std::string ChannelLabel(Channel c) {
     const std::string& path, int header_line, char sep, bool sep_detected,
     const ColumnMap& columns, const std::vector<std::string>& found,
     const std::array<bool, kNumChannels>& present,
-    const std::vector<Channel>& missing) {
+    const std::vector<Channel>& missing,
+    const std::array<bool, kNumChannels>& required) {
   const Channel c = missing.front();
   const std::string& column = columns.column(c);
-  std::string reason = "required for channel " + ChannelLabel(c) + " (" +
-                       std::string(Spec(c).description) +
-                       ") but not in the header";
+  std::string reason =
+      required[Index(c)]
+          ? "required for channel " + ChannelLabel(c) + " (" +
+                std::string(Spec(c).description) + ") but not in the header"
+          : "mapped to channel " + ChannelLabel(c) + " (" +
+                std::string(Spec(c).description) + ") by --column " +
+                Quoted(columns.mapping(c)) + " but not in the header";
   if (const std::optional<Channel> by = columns.ShadowedBy(c)) {
     reason += " (column " + Quoted(column) + " is mapped to channel " +
               ChannelLabel(*by) + ")";
@@ -187,15 +192,25 @@ std::string ChannelLabel(Channel c) {
 
 bool LogReadOptions::IsValid(std::string* error) const {
   if (separator != 0 && separator != ',' && separator != ';' &&
-      separator != '\t') {
-    *error = "separator must be ',', ';', tab or 0 (detect), not " +
+      separator != '\t' && separator != ' ') {
+    *error = "separator must be ',', ';', tab, space or 0 (detect), not " +
              internal::logs::SeparatorName(separator);
-    if (separator == ' ') {
-      *error +=
-          "; columns separated by spaces are not supported, as runs of "
-          "spaces would read as empty fields";
-    }
     return false;
+  }
+  if (skip_lines < -1) {
+    *error = "skip_lines must be -1 (detect) or at least 0, not " +
+             std::to_string(skip_lines);
+    return false;
+  }
+  if (!(window_start < window_end)) {
+    *error = "the window must have its start before its end";
+    return false;
+  }
+  for (const auto& [t0, t1] : exclude) {
+    if (!(t0 <= t1)) {
+      *error = "an excluded interval must have its start before its end";
+      return false;
+    }
   }
   for (Channel c : required_channels) {
     if (Index(c) < 0 || Index(c) >= kNumChannels) {

@@ -2,6 +2,7 @@
 // them (--column CHANNEL=COLUMN[:UNIT]).
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <limits>
 #include <optional>
 #include <span>
@@ -35,6 +36,11 @@ constexpr std::array<ChannelSpec, kNumChannels> kChannels = {{
 
 constexpr std::string_view kMappingSyntax =
     "expected CHANNEL=COLUMN[:UNIT] or CHANNEL=:UNIT, e.g. x_p=pos:mm";
+
+// The units a mapping states with modifiers; their factors come from them.
+// Static, as Unit names are views.
+constexpr std::string_view kPercent = "%";
+constexpr std::string_view kMilliampere = "mA";
 
 std::string KnownChannels() {
   std::string out;
@@ -93,11 +99,56 @@ std::optional<Channel> FindChannel(std::string_view name) {
   return std::nullopt;
 }
 
+namespace {
+
+// The modifiers of a mapping, "offset=X,scale=Y,...".
+struct Modifiers {
+  double offset = 0, scale = 1;
+  double full_scale = NAN, min = NAN, max = NAN;
+};
+
+Modifiers ParseModifiers(std::string_view text, const std::string& where) {
+  Modifiers m;
+  while (!text.empty()) {
+    const std::size_t comma = text.find(',');
+    const std::string_view item = Trim(text.substr(0, comma));
+    text = comma == std::string_view::npos ? std::string_view()
+                                           : text.substr(comma + 1);
+    const std::size_t eq = item.find('=');
+    const std::string_view key = Trim(item.substr(0, eq));
+    double value = 0;
+    const std::string_view number =
+        eq == std::string_view::npos ? std::string_view() : Trim(item.substr(eq + 1));
+    if (eq == std::string_view::npos ||
+        internal::logs::ParseNumber(number, false, &value) !=
+            internal::logs::Field::kNumber) {
+      throw std::invalid_argument(
+          where + "modifier " + Quoted(item) +
+          " is not NAME=NUMBER (offset, scale, full_scale, min, max)");
+    }
+    double* slot = key == "offset"       ? &m.offset
+                   : key == "scale"      ? &m.scale
+                   : key == "full_scale" ? &m.full_scale
+                   : key == "min"        ? &m.min
+                   : key == "max"        ? &m.max
+                                         : nullptr;
+    if (slot == nullptr) {
+      throw std::invalid_argument(where + "unknown modifier " + Quoted(key) +
+                                  " (known: offset, scale, full_scale, min, "
+                                  "max)");
+    }
+    *slot = value;
+  }
+  return m;
+}
+
+}  // namespace
+
 ColumnMap::ColumnMap() {
   for (const ChannelSpec& s : kChannels) {
     Entry& e = entries_[Index(s.id)];
     e.column = std::string(s.name);
-    e.unit = &SiUnit(s.kind);
+    e.unit = SiUnit(s.kind);
   }
 }
 
@@ -130,7 +181,17 @@ void ColumnMap::Add(std::string_view mapping) {
                                 Quoted(entry.mapping));
   }
 
-  const std::string_view rest = mapping.substr(eq + 1);
+  std::string_view rest = mapping.substr(eq + 1);
+  std::string_view modifiers;
+  bool has_modifiers = false;
+  if (const std::size_t last = rest.rfind(':');
+      last != std::string_view::npos &&
+      rest.substr(last + 1).find('=') != std::string_view::npos &&
+      rest.substr(0, last).find(':') != std::string_view::npos) {
+    modifiers = rest.substr(last + 1);
+    rest = rest.substr(0, last);
+    has_modifiers = true;
+  }
   const std::size_t colon = rest.rfind(':');
   const std::string_view column = Trim(rest.substr(0, colon));
   const bool has_unit = colon != std::string_view::npos;
@@ -138,9 +199,47 @@ void ColumnMap::Add(std::string_view mapping) {
     throw std::invalid_argument(where + "empty column name (" +
                                 std::string(kMappingSyntax) + ")");
   }
-  const Unit* unit = entry.unit;
-  if (has_unit) {
-    const std::string_view unit_name = Trim(rest.substr(colon + 1));
+  Unit unit_value = entry.unit;
+  const Unit* unit = &unit_value;
+  const Modifiers mods = ParseModifiers(modifiers, where);
+  std::string_view unit_name;
+  if (has_unit) unit_name = Trim(rest.substr(colon + 1));
+  const bool percent = unit_name == kPercent;
+  const bool current = unit_name == kMilliampere;
+  if (percent || current) {
+    if (current && spec.kind != K::kVoltage) {
+      throw std::invalid_argument(where + "unit 'mA' (a valve current) is "
+                                  "for channel 'u' only");
+    }
+    if (!(std::isfinite(mods.full_scale) && mods.full_scale != 0)) {
+      throw std::invalid_argument(
+          where + "unit " + Quoted(unit_name) +
+          " needs full_scale=Z, " +
+          (percent ? "the channel's value at 100 % in SI units, e.g. "
+                     "x_p=pos:%:full_scale=0.2"
+                   : "the voltage at the ends of the current range, e.g. "
+                     "u=I:mA:min=4,max=20,full_scale=10"));
+    }
+    if (percent) {
+      unit_value = {kPercent, spec.kind, mods.full_scale / 100};
+    } else {
+      if (!(std::isfinite(mods.min) && std::isfinite(mods.max) &&
+            mods.max > mods.min)) {
+        throw std::invalid_argument(
+            where + "unit 'mA' needs min=A,max=B with A < B, the current "
+            "range in mA, e.g. u=I:mA:min=4,max=20,full_scale=10");
+      }
+      // The range's middle is 0 V, its ends -Z and +Z.
+      const double to_si = 2 * mods.full_scale / (mods.max - mods.min);
+      unit_value = {kMilliampere, K::kVoltage, to_si,
+                    -0.5 * (mods.min + mods.max) * to_si};
+    }
+  } else if (has_modifiers && (std::isfinite(mods.full_scale) ||
+                               std::isfinite(mods.min) ||
+                               std::isfinite(mods.max))) {
+    throw std::invalid_argument(where + "full_scale, min and max apply to the "
+                                "units '%' and 'mA' only");
+  } else if (has_unit) {
     if (unit_name.empty()) {
       throw std::invalid_argument(where + "empty unit after ':' (" +
                                   std::string(kMappingSyntax) + ")");
@@ -173,7 +272,15 @@ void ColumnMap::Add(std::string_view mapping) {
     entry.column = std::string(column);
     entry.column_given = true;
   }
-  entry.unit = unit;
+  if (!(std::isfinite(mods.scale) && mods.scale != 0) ||
+      !std::isfinite(mods.offset)) {
+    throw std::invalid_argument(where + "scale must be a nonzero number and "
+                                "offset a number");
+  }
+  entry.unit = *unit;
+  entry.unit_given = has_unit;
+  entry.scale = mods.scale;
+  entry.offset = mods.offset;
   entry.mapping = std::string(mapping);
 }
 

@@ -11,21 +11,46 @@ using K = QuantityKind;
 // One pound-force per square inch in Pa: 0.45359237 kg * 9.80665 m/s^2 /
 // (0.0254 m)^2, both factors exact by definition.
 constexpr double kPsi = 0.45359237 * 9.80665 / (0.0254 * 0.0254);
+// One pound-force in N and one inch in m, exact by definition.
+constexpr double kLbf = 0.45359237 * 9.80665;
+constexpr double kInch = 0.0254;
+// The standard atmosphere [Pa]: an absolute pressure minus it is gauge.
+constexpr double kAtm = 101325.0;
 
 // Grouped by kind, SI unit first: SiUnit() and the "known" lists rely on it.
 // "u" and the micro sign (U+00B5) both stand for micro, because rig software
 // writes either; the Greek mu (U+03BC) is mapped to the micro sign on lookup.
-constexpr std::array<Unit, 20> kUnits = {{
-    {"s", K::kTime, 1.0},          {"ms", K::kTime, 1e-3},
-    {"us", K::kTime, 1e-6},        {"\u00b5s", K::kTime, 1e-6},
-    {"m", K::kLength, 1.0},        {"cm", K::kLength, 1e-2},
-    {"mm", K::kLength, 1e-3},      {"um", K::kLength, 1e-6},
-    {"\u00b5m", K::kLength, 1e-6}, {"m/s", K::kVelocity, 1.0},
-    {"mm/s", K::kVelocity, 1e-3},  {"Pa", K::kPressure, 1.0},
-    {"kPa", K::kPressure, 1e3},    {"bar", K::kPressure, 1e5},
-    {"MPa", K::kPressure, 1e6},    {"psi", K::kPressure, kPsi},
-    {"V", K::kVoltage, 1.0},       {"mV", K::kVoltage, 1e-3},
-    {"N", K::kForce, 1.0},         {"kN", K::kForce, 1e3},
+// "bar" and "psi" are gauge, as "bar(g)" and "psi(g)"; "bar(a)" and
+// "psi(a)" are absolute and read as gauge.
+constexpr std::array<Unit, 28> kUnits = {{
+    {"s", K::kTime, 1.0},
+    {"ms", K::kTime, 1e-3},
+    {"us", K::kTime, 1e-6},
+    {"\u00b5s", K::kTime, 1e-6},
+    {"m", K::kLength, 1.0},
+    {"cm", K::kLength, 1e-2},
+    {"mm", K::kLength, 1e-3},
+    {"um", K::kLength, 1e-6},
+    {"\u00b5m", K::kLength, 1e-6},
+    {"in", K::kLength, kInch},
+    {"m/s", K::kVelocity, 1.0},
+    {"mm/s", K::kVelocity, 1e-3},
+    {"in/s", K::kVelocity, kInch},
+    {"Pa", K::kPressure, 1.0},
+    {"kPa", K::kPressure, 1e3},
+    {"bar", K::kPressure, 1e5},
+    {"MPa", K::kPressure, 1e6},
+    {"psi", K::kPressure, kPsi},
+    {"bar(g)", K::kPressure, 1e5},
+    {"bar(a)", K::kPressure, 1e5, -kAtm},
+    {"psi(g)", K::kPressure, kPsi},
+    {"psi(a)", K::kPressure, kPsi, -kAtm},
+    {"V", K::kVoltage, 1.0},
+    {"mV", K::kVoltage, 1e-3},
+    {"N", K::kForce, 1.0},
+    {"kN", K::kForce, 1e3},
+    {"lbf", K::kForce, kLbf},
+    {"kgf", K::kForce, 9.80665},
 }};
 
 // Dimensionless has a single unit; kept apart so that kUnits stays sorted by

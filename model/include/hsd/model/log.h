@@ -9,11 +9,13 @@
 #define HSD_MODEL_LOG_H_
 
 #include <array>
+#include <limits>
 #include <optional>
 #include <span>
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "hsd/model/input_error.h"
@@ -58,13 +60,21 @@ class ColumnMap {
  public:
   ColumnMap();
 
-  // Adds one mapping "CHANNEL=COLUMN[:UNIT]" (for example "x_p=pos:mm") or
-  // "CHANNEL=:UNIT" (keep the column name, change the unit). The unit is
-  // split off at the last ':', so a column whose name holds a ':' must be
-  // given with a unit. Throws std::invalid_argument, naming the mapping, for
-  // a missing '=', an unknown channel (with a suggestion), an empty column or
-  // unit, an unknown unit or one of the wrong kind, a channel mapped twice
-  // and a column given to two channels.
+  // Adds one mapping "CHANNEL=COLUMN[:UNIT[:MODIFIERS]]" (for example
+  // "x_p=pos:mm") or "CHANNEL=:UNIT" (keep the column name, change the
+  // unit). The unit is split off at the last ':' (the one before the
+  // modifiers when the last part holds an '='), so a column whose name holds
+  // a ':' must be given with a unit. MODIFIERS is a ','-separated list of
+  //   offset=X, scale=Y   the file value v reads as v * Y + X, in UNIT (a
+  //                       sensor zero or gain corrected);
+  //   full_scale=Z        for the unit "%": 100 % is Z in the channel's SI
+  //                       unit; for "mA" (channel u only): the current
+  //                       range's ends are -Z and +Z volts;
+  //   min=A, max=B        for "mA": the current range [mA], e.g. 4 and 20.
+  // Throws std::invalid_argument, naming the mapping, for a missing '=', an
+  // unknown channel (with a suggestion), an empty column or unit, an unknown
+  // unit or one of the wrong kind, a bad or missing modifier, a channel
+  // mapped twice and a column given to two channels.
   void Add(std::string_view mapping);
   // Add() for each mapping, in order.
   static ColumnMap Parse(std::span<const std::string> mappings);
@@ -72,9 +82,20 @@ class ColumnMap {
   const std::string& column(Channel c) const {
     return entries_[Index(c)].column;
   }
-  const Unit& unit(Channel c) const { return *entries_[Index(c)].unit; }
+  const Unit& unit(Channel c) const { return entries_[Index(c)].unit; }
   // Has Add() named a column for this channel?
   bool column_given(Channel c) const { return entries_[Index(c)].column_given; }
+  // Has Add() given a unit for this channel?
+  bool unit_given(Channel c) const { return entries_[Index(c)].unit_given; }
+  // The file value v of c reads as v * scale + offset in unit(c).
+  double scale(Channel c) const { return entries_[Index(c)].scale; }
+  double offset(Channel c) const { return entries_[Index(c)].offset; }
+  // Sets the unit of a channel whose mapping gives none (a units row).
+  void SetUnit(Channel c, const Unit& unit) { entries_[Index(c)].unit = unit; }
+  // The Add() text of c, "" for the default.
+  const std::string& mapping(Channel c) const {
+    return entries_[Index(c)].mapping;
+  }
 
   // A channel left on its default column loses that column to a channel
   // mapped to it explicitly ("x_p=x_s" reads the file's x_s as the piston
@@ -85,8 +106,11 @@ class ColumnMap {
  private:
   struct Entry {
     std::string column;
-    const Unit* unit = nullptr;
+    Unit unit;
     bool column_given = false;
+    bool unit_given = false;
+    double scale = 1.0;
+    double offset = 0.0;
     std::string mapping;  // the Add() text, "" for the default
   };
   std::array<Entry, kNumChannels> entries_;
@@ -97,11 +121,19 @@ struct LogReadOptions {
   // File column and unit of every channel.
   ColumnMap columns;
 
-  // Field separator: ',', ';' or '\t'; 0 picks the most frequent of the three
-  // in the header line. Columns separated by runs of spaces cannot be read:
-  // the CSV parser splits on one character, so the runs would give empty
-  // fields. With ';' and '\t' a decimal comma ("1,5") is accepted.
+  // Field separator: ',', ';', '\t' or ' ' (runs of spaces and tabs, as
+  // whitespace-separated text files are written); 0 picks the most frequent
+  // of ',', ';' and tab in the header line, or ' ' when it has none of them
+  // but spaces. With ';', '\t' and ' ' a decimal comma ("1,5") is accepted.
+  // Quoted fields of a whitespace-separated file must not hold spaces.
   char separator = 0;
+
+  // Lines (comments and blank lines included) before the header that are
+  // not part of the table, as acquisition software writes a title, a date
+  // and settings first; -1 detects them: the header is the first line whose
+  // number of fields the next lines repeat, when every line before it has
+  // fewer fields.
+  int skip_lines = -1;
 
   // Channels whose column must be in the file; the other channels are read
   // when their column is there. The time is required whether listed or not.
@@ -115,6 +147,15 @@ struct LogReadOptions {
   // NaN; when false, either is an error naming the line.
   bool drop_missing = false;
 
+  // Rows whose time lies outside [window_start, window_end] are not read
+  // [s], after the time is re-based (see ReadLog); they are counted in
+  // Log::num_outside.
+  double window_start = -std::numeric_limits<double>::infinity();
+  double window_end = std::numeric_limits<double>::infinity();
+  // Intervals [t0, t1] of rows not read [s], e.g. a bad stretch; the rows
+  // around one are a gap, so no shooting segment spans it.
+  std::vector<std::pair<double, double>> exclude;
+
   // Most data rows read [-]. A longer log is an error, not an unbounded
   // allocation: the values take 8 bytes per present channel and row plus 4
   // bytes for the row's line number, about 220 MB for 5 million rows of the
@@ -122,7 +163,8 @@ struct LogReadOptions {
   long max_rows = 5'000'000;
 
   // False, with the reason in *error, for a separator other than the ones
-  // above, an out-of-range channel or max_rows < 1.
+  // above, an out-of-range channel, skip_lines < -1, an empty window or
+  // exclusion, or max_rows < 1.
   bool IsValid(std::string* error) const;
 };
 
@@ -141,6 +183,14 @@ struct Log {
   int header_line = 0;   // 1-based line of the column names
   int num_rows = 0;      // rows read (dropped rows not counted)
   int num_dropped = 0;   // rows skipped by drop_missing
+  int num_outside = 0;   // rows outside the window or in an exclusion
+  int preamble_lines = 0;  // lines before the header, skipped
+  int units_line = 0;      // 1-based line of the units row, 0 when none
+  // The time column held timestamps ("2026-12-01 10:00:00.001", ISO 8601)
+  // or epoch values (1e8 or more in its unit), re-based so that the first
+  // row is at t = 0; time_origin is the first row's text.
+  bool time_rebased = false;
+  std::string time_origin;
   // 1-based file line of each row, for messages about a row found later.
   std::vector<int> lines;
   std::array<LogChannel, kNumChannels> channels;

@@ -29,7 +29,10 @@ std::string_view QuantityName(QuantityKind kind);
 struct Unit {
   std::string_view name = "-";  // as written in files and options, e.g. "mm"
   QuantityKind kind = QuantityKind::kDimensionless;
-  double to_si = 1.0;  // SI value = file value * to_si
+  double to_si = 1.0;  // SI value = file value * to_si + si_offset
+  // Nonzero for an absolute pressure ("bar(a)"): the toolkit's pressures are
+  // gauge, so one standard atmosphere is taken off [SI unit].
+  double si_offset = 0.0;
 };
 
 // Every known unit, grouped by kind, the SI unit first in each group.

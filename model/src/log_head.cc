@@ -1,0 +1,143 @@
+// The text rules of a log's head: which separator a header line uses, how
+// a whitespace-separated line reads, how many fields a line has, and the
+// units row under the header.
+#include <algorithm>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "log_internal.h"
+
+namespace hsd::internal::logs {
+
+// The most frequent of ',', ';' and tab outside quotes; ',' on a tie or
+// when there is none (a single column), unless the line holds spaces and
+// none of the three: then runs of spaces separate the columns (' ').
+char DetectSeparator(std::string_view header) {
+  int comma = 0, semicolon = 0, tab = 0, space = 0;
+  bool quoted = false;
+  bool text = false;
+  for (char c : header) {
+    if (c == '"') quoted = !quoted;
+    if (quoted) continue;
+    comma += c == ',';
+    semicolon += c == ';';
+    tab += c == '\t';
+    // A space between two fields, not a trailing one.
+    space += c == ' ' && text;
+    text = c != ' ';
+  }
+  if (semicolon > comma && semicolon >= tab) return ';';
+  if (tab > comma && tab > semicolon) return '\t';
+  if (comma == 0 && semicolon == 0 && tab == 0 && space > 0) {
+    const std::size_t end = header.find_last_not_of(" \r");
+    if (end != std::string_view::npos &&
+        header.substr(0, end).find(' ') != std::string_view::npos) {
+      return ' ';
+    }
+  }
+  return ',';
+}
+
+// A line of a whitespace-separated file as the tab-separated reader sees
+// it: runs of spaces and tabs between fields become one tab, leading and
+// trailing ones go.
+std::string CollapseWhitespace(std::string_view line) {
+  std::string out;
+  bool pending = false;
+  for (const char c : line) {
+    if (c == ' ' || c == '\t') {
+      pending = !out.empty();
+      continue;
+    }
+    if (c == '\r') {
+      pending = false;
+    } else if (pending) {
+      out += '\t';
+      pending = false;
+    }
+    out += c;
+  }
+  return out;
+}
+
+// The number of fields of a line with separator sep, quotes respected.
+int CountFields(std::string_view line, char sep) {
+  if (sep == ' ') {
+    const std::string collapsed = CollapseWhitespace(line);
+    return collapsed.empty() ? 0 : CountFields(collapsed, '\t');
+  }
+  int n = 1;
+  bool quoted = false;
+  for (const char c : line) {
+    if (c == '"') quoted = !quoted;
+    n += !quoted && c == sep;
+  }
+  return n;
+}
+
+// A units row: no field is a number and at least one names a known unit,
+// alone or in brackets ("mm", "[bar]", "(s)").
+std::string_view UnitText(std::string_view field) {
+  if (field.size() >= 2 && ((field.front() == '[' && field.back() == ']') ||
+                            (field.front() == '(' && field.back() == ')'))) {
+    field = field.substr(1, field.size() - 2);
+  }
+  return field;
+}
+
+bool IsUnitsRow(const std::vector<std::string>& fields, char sep) {
+  bool any_unit = false;
+  for (const std::string& f : fields) {
+    double v;
+    if (ParseNumber(f, sep != ',', &v) == Field::kNumber) return false;
+    any_unit = any_unit || FindUnit(UnitText(f)) != nullptr;
+  }
+  return any_unit;
+}
+
+// Takes each channel's unit from the units row: a channel whose mapping
+// gives no unit reads the row's; one that does must agree with it.
+void ApplyUnitsRow(const std::string& path, int units_line,
+                   const std::vector<std::string>& found,
+                   const std::vector<std::string>& units,
+                   const std::array<std::string, kNumChannels>& names,
+                   const std::array<bool, kNumChannels>& present,
+                   ColumnMap* columns) {
+  for (int i = 0; i < kNumChannels; ++i) {
+    if (!present[i]) continue;
+    const Channel c = Channel(i);
+    const auto at = std::find(found.begin(), found.end(), names[i]);
+    const std::size_t col = static_cast<std::size_t>(at - found.begin());
+    if (col >= units.size()) continue;
+    const std::string_view text = UnitText(units[col]);
+    if (text.empty()) continue;
+    const Unit* unit = FindUnit(text);
+    // A timestamp column's unit ("date", "UTC") is no unit of time.
+    if (unit == nullptr && c == Channel::kT) continue;
+    const std::string quantity(QuantityName(Spec(c).kind));
+    if (unit == nullptr || unit->kind != Spec(c).kind) {
+      if (columns->unit_given(c)) continue;  // the mapping decides
+      throw LogError(path, units_line, names[i],
+                     "the units row gives " + Quoted(text) + ", which is " +
+                         (unit == nullptr ? "no known unit"
+                                          : "not a " + quantity + " unit") +
+                         " (known " + quantity +
+                         " units: " + KnownUnits(Spec(c).kind) +
+                         "); give one with --column " +
+                         std::string(Spec(c).name) + "=" + names[i] +
+                         ":UNIT");
+    }
+    if (!columns->unit_given(c)) {
+      columns->SetUnit(c, *unit);
+    } else if (unit->name != columns->unit(c).name) {
+      throw LogError(path, units_line, names[i],
+                     "the units row gives " + Quoted(text) + " but " +
+                         Quoted(columns->mapping(c)) + " says " +
+                         Quoted(columns->unit(c).name) +
+                         "; correct the mapping or drop its unit");
+    }
+  }
+}
+
+}  // namespace hsd::internal::logs
