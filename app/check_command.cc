@@ -44,8 +44,7 @@ int RunCheck(const CheckCliOptions& c) {
   });
   if (code != kExitOk) return code;
   const LogCheckSummary s = CheckLog(log, params, o);
-  std::cout << "data: " << c.data << "\n"
-            << s.Report();
+  std::cout << "data: " << c.data << "\n" << s.Report();
   const std::size_t errors = s.Errors().size();
   std::cout << errors << (errors == 1 ? " error, " : " errors, ")
             << s.num_warnings()

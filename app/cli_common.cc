@@ -3,7 +3,6 @@
 #include <unistd.h>
 
 #include <charconv>
-#include <tuple>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -11,6 +10,7 @@
 #include <stdexcept>
 #include <system_error>
 #include <thread>
+#include <tuple>
 
 #include "hsd/model/internal/text.h"
 #include "hsd/model/param_file.h"
@@ -111,8 +111,10 @@ LogReadOptions MakeLogReadOptions(const LogFormatCli& format) {
                           : separator == "space"                   ? " "
                                                                    : separator;
   if (sep.size() > 1) {
-    throw InputError("--separator takes one character (or 'tab', 'space'), "
-                     "got '" + separator + "'");
+    throw InputError(
+        "--separator takes one character (or 'tab', 'space'), "
+        "got '" +
+        separator + "'");
   }
   lo.separator = sep.empty() ? 0 : sep[0];
   lo.skip_lines = format.skip_lines;

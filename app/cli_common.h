@@ -62,12 +62,12 @@ std::string Figure(double v);
 
 // The options of AddLogFormatOptions: how a log file is laid out.
 struct LogFormatCli {
-  std::vector<std::string> columns;  // --column CHANNEL=COLUMN[:UNIT[:MODS]]
-  std::string separator;             // --separator; "" = detect
-  int skip_lines = -1;               // --skip-lines; -1 = detect a preamble
-  std::vector<std::string> windows;  // --window T0:T1
-  std::vector<std::string> excludes; // --exclude T0:T1 (repeatable)
-  bool drop_missing = false;         // --drop-missing
+  std::vector<std::string> columns;   // --column CHANNEL=COLUMN[:UNIT[:MODS]]
+  std::string separator;              // --separator; "" = detect
+  int skip_lines = -1;                // --skip-lines; -1 = detect a preamble
+  std::vector<std::string> windows;   // --window T0:T1
+  std::vector<std::string> excludes;  // --exclude T0:T1 (repeatable)
+  bool drop_missing = false;          // --drop-missing
 };
 
 // The log reading options of a LogFormatCli. Throws std::invalid_argument

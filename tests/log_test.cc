@@ -22,7 +22,7 @@ constexpr const char* kSiHeader = "t,u,x_p,p1,p2\n";
 // How a column mapping error ends.
 const std::string kMapForm =
     "(expected CHANNEL=COLUMN[:UNIT] or CHANNEL=:UNIT, e.g. x_p=pos:mm)";
-constexpr const char* kKnownLength = "m, cm, mm, um, \u00b5m";
+constexpr const char* kKnownLength = "m, cm, mm, um, \u00b5m, in";
 
 // The message of the std::invalid_argument f throws.
 std::string ArgumentError(const std::function<void()>& f) {
@@ -71,7 +71,9 @@ TEST(LogChannelTest, TableHasNamesKindsAndDefaults) {
   const ColumnMap map;
   for (const ChannelSpec& s : ChannelTable()) {
     EXPECT_EQ(map.column(s.id), s.name);
-    EXPECT_EQ(&map.unit(s.id), &SiUnit(s.kind));
+    EXPECT_EQ(map.unit(s.id).name, SiUnit(s.kind).name);
+    EXPECT_EQ(map.unit(s.id).to_si, 1.0);
+    EXPECT_FALSE(map.unit_given(s.id));
     EXPECT_FALSE(map.column_given(s.id));
   }
 }
@@ -164,7 +166,7 @@ TEST(LogColumnMapTest, UnknownUnitListsTheChannelsUnits) {
                 kKnownLength + ")");
   EXPECT_EQ(MapError("p1=pA:mpa"),
             "column mapping 'p1=pA:mpa': unknown pressure unit 'mpa' (known: "
-            "Pa, kPa, bar, MPa, psi)");
+            "Pa, kPa, bar, MPa, psi, bar(g), bar(a), psi(g), psi(a))");
 }
 
 TEST(LogColumnMapTest, ChannelMappedTwice) {
@@ -211,17 +213,14 @@ TEST(LogReadOptionsTest, RejectsOtherSeparators) {
   LogReadOptions options;
   std::string error;
   options.separator = ' ';
-  EXPECT_FALSE(options.IsValid(&error));
-  EXPECT_EQ(error,
-            "separator must be ',', ';', tab or 0 (detect), not space; "
-            "columns separated by spaces are not supported, as runs of spaces "
-            "would read as empty fields");
+  EXPECT_TRUE(options.IsValid(&error));
   options.separator = '|';
   EXPECT_FALSE(options.IsValid(&error));
-  EXPECT_EQ(error, "separator must be ',', ';', tab or 0 (detect), not '|'");
+  EXPECT_EQ(error,
+            "separator must be ',', ';', tab, space or 0 (detect), not '|'");
   EXPECT_EQ(ArgumentError([&] { ReadLog("unused.csv", options); }),
-            "log reader options: separator must be ',', ';', tab or 0 "
-            "(detect), not '|'");
+            "log reader options: separator must be ',', ';', tab, space or "
+            "0 (detect), not '|'");
 }
 
 // ----------------------------------------------------------------- reading
@@ -521,15 +520,13 @@ TEST_F(LogReadTest, HeaderThatLooksLikeData) {
                 "(channel x_p), 'p1' (channel p1), 'p2' (channel p2).");
 }
 
-TEST_F(LogReadTest, SpaceSeparatedHeaderIsOneColumn) {
+TEST_F(LogReadTest, SpaceSeparatedFileReadsItsColumns) {
   LogReadOptions options;
   options.required_channels = {Channel::kT};
-  EXPECT_EQ(ReadError("t u\n0 1\n", options),
-            path_ +
-                ":1: column 't': required for channel 't' (time) but not in "
-                "the header. Found columns: 't u'. The header has a single "
-                "column: columns must be separated by ',', ';' or tab. Map "
-                "another column with --column t=NAME[:UNIT].");
+  const Log log = ReadLog(Write("  t   u\n0 1\n 0.5\t\t2  \n"), options);
+  EXPECT_EQ(log.separator, ' ');
+  EXPECT_EQ(log.get(Channel::kU), (std::vector<double>{1, 2}));
+  EXPECT_EQ(log.get(Channel::kT), (std::vector<double>{0, 0.5}));
 }
 
 TEST_F(LogReadTest, DuplicatedColumn) {
@@ -561,11 +558,11 @@ TEST_F(LogReadTest, NonFiniteValue) {
   EXPECT_EQ(SiReadError("0,1,2,3,4\n1,1,nan,3,4\n"),
             path_ +
                 ":3: column 'x_p': value 'nan' is not a finite number "
-                "(drop_missing would skip the row)");
+                "(--drop-missing would skip the row)");
   EXPECT_EQ(SiReadError("0,-inf,2,3,4\n"),
             path_ +
                 ":2: column 'u': value '-inf' is not a finite number "
-                "(drop_missing would skip the row)");
+                "(--drop-missing would skip the row)");
   EXPECT_EQ(SiReadError("0,1,2,3,1e999\n"),
             path_ +
                 ":2: column 'p2': value '1e999' is out of the range of a "
@@ -575,14 +572,14 @@ TEST_F(LogReadTest, NonFiniteValue) {
 TEST_F(LogReadTest, EmptyValue) {
   EXPECT_EQ(SiReadError("0,1,2,3,4\n1, ,2,3,4\n"),
             path_ +
-                ":3: column 'u': empty value (drop_missing would skip the "
-                "row)");
+                ":3: column 'u': empty value (--drop-missing would skip "
+                "the row)");
 }
 
 TEST_F(LogReadTest, EmptyValueOfAnOptionalChannel) {
   EXPECT_EQ(ReadError("t,u,x_p,p1,p2,force\n0,1,2,3,4,\n"),
             path_ +
-                ":2: column 'force': empty value (drop_missing would skip "
+                ":2: column 'force': empty value (--drop-missing would skip "
                 "the row)");
 }
 
@@ -688,7 +685,7 @@ TEST_F(LogReadTest, DropMissingOfEveryRow) {
   EXPECT_EQ(SiReadError("0,,2,3,4\n1,1,2,nan,4\n", options),
             path_ +
                 ": all 2 data rows lack a value in a required channel and were "
-                "dropped (drop_missing)");
+                "dropped (--drop-missing)");
 }
 
 TEST_F(LogReadTest, ErrorCarriesFileLineAndColumn) {

@@ -72,20 +72,22 @@ TEST(UnitsTest, IsCaseSensitiveAsSi) {
 TEST(UnitsTest, UnknownUnitListsAllKnownUnits) {
   EXPECT_EQ(ErrorOf([] { ParseUnit("xx"); }),
             "unknown unit 'xx' (known: s, ms, us, \u00b5s, m, cm, mm, um, "
-            "\u00b5m, m/s, mm/s, Pa, kPa, bar, MPa, psi, V, mV, N, kN, -)");
+            "\u00b5m, in, m/s, mm/s, in/s, Pa, kPa, bar, MPa, psi, bar(g), "
+            "bar(a), psi(g), psi(a), V, mV, N, kN, lbf, kgf, -)");
 }
 
 TEST(UnitsTest, UnknownUnitOfAKindListsThatKind) {
   EXPECT_EQ(ErrorOf([] { ParseUnit("inch", QuantityKind::kLength); }),
-            "unknown length unit 'inch' (known: m, cm, mm, um, \u00b5m)");
+            "unknown length unit 'inch' (known: m, cm, mm, um, \u00b5m, in)");
   EXPECT_EQ(ErrorOf([] { ParseUnit("mpa", QuantityKind::kPressure); }),
-            "unknown pressure unit 'mpa' (known: Pa, kPa, bar, MPa, psi)");
+            "unknown pressure unit 'mpa' (known: Pa, kPa, bar, MPa, psi, "
+            "bar(g), bar(a), psi(g), psi(a))");
 }
 
 TEST(UnitsTest, UnitOfAnotherKindIsRejected) {
   EXPECT_EQ(ErrorOf([] { ParseUnit("bar", QuantityKind::kLength); }),
             "unit 'bar' is a pressure unit, not a length unit (known length "
-            "units: m, cm, mm, um, \u00b5m)");
+            "units: m, cm, mm, um, \u00b5m, in)");
 }
 
 TEST(UnitsTest, SiUnitOfEveryKind) {

@@ -205,9 +205,9 @@ class Checker {
 
   void Gaps() {
     if (gaps_.empty()) {
-      Add("gaps", Verdict::kOk, "none (no interval over " +
-                                    Num(o_.gap_factor) +
-                                    " median intervals)");
+      Add("gaps", Verdict::kOk,
+          "none (no interval over " + Num(o_.gap_factor) +
+              " median intervals)");
       return;
     }
     double lost = 0;
@@ -266,8 +266,9 @@ class Checker {
     contact_.assign(x.size(), false);
     std::vector<Interval> intervals;
     for (std::size_t k = 0; k < x.size(); ++k) {
-      const bool c = std::isfinite(x[k]) && (x[k] < o_.contact_distance ||
-                                             x[k] > stroke - o_.contact_distance);
+      const bool c =
+          std::isfinite(x[k]) &&
+          (x[k] < o_.contact_distance || x[k] > stroke - o_.contact_distance);
       contact_[k] = c;
       if (!c) continue;
       if (k > 0 && contact_[k - 1]) {
@@ -330,8 +331,9 @@ class Checker {
       beyond += std::abs(u) > umax * (1 + 1e-3);
     }
     const double frac = static_cast<double>(at) / std::max(n, 1);
-    std::string m = Num(100 * frac) + " % of the samples at |u| >= " +
-                    "spool.max_voltage " + Num(umax) + " V";
+    std::string m = Num(100 * frac) +
+                    " % of the samples at |u| >= " + "spool.max_voltage " +
+                    Num(umax) + " V";
     Verdict v = Verdict::kOk;
     if (frac > o_.saturation_fraction) {
       v = Verdict::kWarning;
@@ -369,8 +371,8 @@ class Checker {
     const double m = p_[Param::kLoadMass];
     const double seal = p_[Param::kSealCoefficient] * std::numbers::pi *
                         p_[Param::kBore] * p_[Param::kSealLength] / 2;
-    const double sigma_f = a1 * EstimateNoiseSigma(p1) +
-                           a2 * EstimateNoiseSigma(p2);
+    const double sigma_f =
+        a1 * EstimateNoiseSigma(p1) + a2 * EstimateNoiseSigma(p2);
     const bool logged = log_.has(Channel::kForce);
     const std::size_t n = t_.size();
     std::vector<Interval> flagged;
@@ -380,15 +382,15 @@ class Checker {
       if (contact_[k] || !std::isfinite(p1[k]) || !std::isfinite(p2[k])) {
         continue;
       }
-      const double load = logged ? log_.get(Channel::kForce)[k]
-                                 : p_[Param::kLoadForce];
+      const double load =
+          logged ? log_.get(Channel::kForce)[k] : p_[Param::kLoadForce];
       if (!std::isfinite(load)) continue;
       const double v = samples_.v[k];
       const double r = a1 * p1[k] - a2 * p2[k] - load - m * samples_.a[k];
-      const double bound =
-          p_[Param::kViscousFriction] * std::abs(v) +
-          p_[Param::kCoulombFriction] + p_[Param::kStictionFriction] +
-          seal * std::abs(p1[k] + p2[k]);
+      const double bound = p_[Param::kViscousFriction] * std::abs(v) +
+                           p_[Param::kCoulombFriction] +
+                           p_[Param::kStictionFriction] +
+                           seal * std::abs(p1[k] + p2[k]);
       const double excess = std::abs(r) - o_.friction_slack * bound;
       if (!(excess > 5 * sigma_f)) continue;
       ++count;
@@ -417,8 +419,10 @@ class Checker {
             ") A1 p1 - A2 p2 - m a differs from the " +
             std::string(logged ? "logged" : "constant") +
             " load force by up to " + Num(worst) + " N, more than " +
-            Num(o_.friction_slack) + " times the friction the parameter "
-            "file allows there (" + Num(worst_bound) +
+            Num(o_.friction_slack) +
+            " times the friction the parameter "
+            "file allows there (" +
+            Num(worst_bound) +
             " N); a force applied but not logged? log it and map it with "
             "--column force=COLUMN:UNIT");
   }
@@ -455,8 +459,10 @@ class Checker {
         continue;
       }
       const int sign = s > 0 ? 1 : -1;
-      if (sign > 0) t_up += dt;
-      else t_down += dt;
+      if (sign > 0)
+        t_up += dt;
+      else
+        t_down += dt;
       if (std::abs(s) < 3 * vst) t_slow += dt;
       if (last_sign != 0 && sign != last_sign) ++reversals;
       last_sign = sign;
@@ -474,8 +480,7 @@ class Checker {
       switch (p) {
         case Param::kBulkModulus:
           Add(key, p_hi - p_lo < 0.05 * ps ? Verdict::kWarning : Verdict::kOk,
-              "pressure levels from " + Num(p_lo) + " to " + Num(p_hi) +
-                  " Pa" +
+              "pressure levels from " + Num(p_lo) + " to " + Num(p_hi) + " Pa" +
                   (p_hi - p_lo < 0.05 * ps
                        ? "; below 5 % of the supply pressure: load steps or "
                          "fast motion would show the oil's stiffness"
@@ -503,10 +508,10 @@ class Checker {
         case Param::kCoulombFriction:
         case Param::kSealCoefficient: {
           const bool weak = t_up < 0.5 || t_down < 0.5;
-          const bool flat = p == Param::kSealCoefficient &&
-                            !(sum_hi - sum_lo >= 0.05 * ps);
-          std::string m = Num(t_up) + " s extending, " + Num(t_down) +
-                          " s retracting";
+          const bool flat =
+              p == Param::kSealCoefficient && !(sum_hi - sum_lo >= 0.05 * ps);
+          std::string m =
+              Num(t_up) + " s extending, " + Num(t_down) + " s retracting";
           if (p == Param::kSealCoefficient && std::isfinite(sum_lo)) {
             m += ", p1 + p2 in motion from " + Num(sum_lo) + " to " +
                  Num(sum_hi) + " Pa";
@@ -522,8 +527,7 @@ class Checker {
         case Param::kStictionFriction:
           Add(key, starts < 2 ? Verdict::kWarning : Verdict::kOk,
               std::to_string(starts) + " starts from rest" +
-                  (starts < 2 ? "; breakaways after holds would show it"
-                              : ""));
+                  (starts < 2 ? "; breakaways after holds would show it" : ""));
           break;
         case Param::kStribeckVelocity:
           Add(key, reversals < 2 ? Verdict::kWarning : Verdict::kOk,
@@ -590,10 +594,9 @@ bool LogCheckSummary::has_errors() const {
 }
 
 int LogCheckSummary::num_warnings() const {
-  return static_cast<int>(
-      std::count_if(items.begin(), items.end(), [](const LogCheckItem& i) {
-        return i.verdict == Verdict::kWarning;
-      }));
+  return static_cast<int>(std::count_if(
+      items.begin(), items.end(),
+      [](const LogCheckItem& i) { return i.verdict == Verdict::kWarning; }));
 }
 
 std::string LogCheckSummary::Report() const {

@@ -67,8 +67,8 @@ using internal::logs::ChannelLabel;
 using internal::logs::CollapseWhitespace;
 using internal::logs::CountFields;
 using internal::logs::DetectSeparator;
-using internal::logs::IsUnitsRow;
 using internal::logs::Field;
+using internal::logs::IsUnitsRow;
 using internal::logs::ParseNumber;
 using internal::logs::Quoted;
 
@@ -113,8 +113,8 @@ constexpr int kMaxLineLength = (1 << 24) - 1;  // LineReader's limit
 struct Header {
   int line = 0;
   std::string text;
-  int preamble = 0;     // lines before it
-  int units_line = 0;   // the units row after it, 0 when none
+  int preamble = 0;    // lines before it
+  int units_line = 0;  // the units row after it, 0 when none
   std::string units_text;
 };
 
@@ -316,8 +316,8 @@ Log ReadWithSeparator(const std::string& path, const Header& header,
   try {
     if (header.preamble > 0 || whitespace) {
       owned_reader = std::make_unique<Reader<kSep>>(
-          path, std::make_unique<HeadlessSource>(path, header.preamble,
-                                                 whitespace));
+          path,
+          std::make_unique<HeadlessSource>(path, header.preamble, whitespace));
       owned_reader->set_file_line(static_cast<unsigned>(header.preamble));
     } else {
       owned_reader = std::make_unique<Reader<kSep>>(path);
@@ -362,11 +362,15 @@ Log ReadWithSeparator(const std::string& path, const Header& header,
   if (header.units_line > 0) {
     Header units_header;
     units_header.line = header.units_line;
-    units_header.text = whitespace ? CollapseWhitespace(header.units_text)
-                                   : header.units_text;
-    const std::vector<std::string> units =
-        SplitHeader<kSep>(path, units_header);
-    if (IsUnitsRow(units, kSep)) {
+    units_header.text =
+        whitespace ? CollapseWhitespace(header.units_text) : header.units_text;
+    std::vector<std::string> units;
+    try {
+      units = SplitHeader<kSep>(path, units_header);
+    } catch (const LogError&) {
+      units.clear();  // a data row with an unclosed quote: the reader says so
+    }
+    if (!units.empty() && IsUnitsRow(units, kSep)) {
       ApplyUnitsRow(path, header.units_line, found, units, names, present,
                     &columns);
       log.units_line = header.units_line;
@@ -453,7 +457,8 @@ Log ReadWithSeparator(const std::string& path, const Header& header,
         double t = static_cast<double>(parts.whole - origin.whole) +
                    (parts.fraction - origin.fraction);
         if (scale[i] != 1 || offset[i] != 0) t = t * scale[i] + offset[i];
-        row[i] = time_form == TimeForm::kStamp ? t : t * log.channels[i].unit.to_si;
+        row[i] =
+            time_form == TimeForm::kStamp ? t : t * log.channels[i].unit.to_si;
         continue;
       }
       switch (kind) {

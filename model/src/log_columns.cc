@@ -117,8 +117,9 @@ Modifiers ParseModifiers(std::string_view text, const std::string& where) {
     const std::size_t eq = item.find('=');
     const std::string_view key = Trim(item.substr(0, eq));
     double value = 0;
-    const std::string_view number =
-        eq == std::string_view::npos ? std::string_view() : Trim(item.substr(eq + 1));
+    const std::string_view number = eq == std::string_view::npos
+                                        ? std::string_view()
+                                        : Trim(item.substr(eq + 1));
     if (eq == std::string_view::npos ||
         internal::logs::ParseNumber(number, false, &value) !=
             internal::logs::Field::kNumber) {
@@ -208,13 +209,13 @@ void ColumnMap::Add(std::string_view mapping) {
   const bool current = unit_name == kMilliampere;
   if (percent || current) {
     if (current && spec.kind != K::kVoltage) {
-      throw std::invalid_argument(where + "unit 'mA' (a valve current) is "
+      throw std::invalid_argument(where +
+                                  "unit 'mA' (a valve current) is "
                                   "for channel 'u' only");
     }
     if (!(std::isfinite(mods.full_scale) && mods.full_scale != 0)) {
       throw std::invalid_argument(
-          where + "unit " + Quoted(unit_name) +
-          " needs full_scale=Z, " +
+          where + "unit " + Quoted(unit_name) + " needs full_scale=Z, " +
           (percent ? "the channel's value at 100 % in SI units, e.g. "
                      "x_p=pos:%:full_scale=0.2"
                    : "the voltage at the ends of the current range, e.g. "
@@ -226,7 +227,8 @@ void ColumnMap::Add(std::string_view mapping) {
       if (!(std::isfinite(mods.min) && std::isfinite(mods.max) &&
             mods.max > mods.min)) {
         throw std::invalid_argument(
-            where + "unit 'mA' needs min=A,max=B with A < B, the current "
+            where +
+            "unit 'mA' needs min=A,max=B with A < B, the current "
             "range in mA, e.g. u=I:mA:min=4,max=20,full_scale=10");
       }
       // The range's middle is 0 V, its ends -Z and +Z.
@@ -234,10 +236,11 @@ void ColumnMap::Add(std::string_view mapping) {
       unit_value = {kMilliampere, K::kVoltage, to_si,
                     -0.5 * (mods.min + mods.max) * to_si};
     }
-  } else if (has_modifiers && (std::isfinite(mods.full_scale) ||
-                               std::isfinite(mods.min) ||
-                               std::isfinite(mods.max))) {
-    throw std::invalid_argument(where + "full_scale, min and max apply to the "
+  } else if (has_modifiers &&
+             (std::isfinite(mods.full_scale) || std::isfinite(mods.min) ||
+              std::isfinite(mods.max))) {
+    throw std::invalid_argument(where +
+                                "full_scale, min and max apply to the "
                                 "units '%' and 'mA' only");
   } else if (has_unit) {
     if (unit_name.empty()) {
@@ -274,7 +277,8 @@ void ColumnMap::Add(std::string_view mapping) {
   }
   if (!(std::isfinite(mods.scale) && mods.scale != 0) ||
       !std::isfinite(mods.offset)) {
-    throw std::invalid_argument(where + "scale must be a nonzero number and "
+    throw std::invalid_argument(where +
+                                "scale must be a nonzero number and "
                                 "offset a number");
   }
   entry.unit = *unit;

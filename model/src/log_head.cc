@@ -125,8 +125,7 @@ void ApplyUnitsRow(const std::string& path, int units_line,
                          " (known " + quantity +
                          " units: " + KnownUnits(Spec(c).kind) +
                          "); give one with --column " +
-                         std::string(Spec(c).name) + "=" + names[i] +
-                         ":UNIT");
+                         std::string(Spec(c).name) + "=" + names[i] + ":UNIT");
     }
     if (!columns->unit_given(c)) {
       columns->SetUnit(c, *unit);

@@ -47,14 +47,14 @@ bool Fraction(std::string_view digits, double* value) {
     if (c < '0' || c > '9') return false;
   }
   const std::string text = "0." + std::string(digits);
-  const auto r = std::from_chars(text.data(), text.data() + text.size(), *value);
+  const auto r =
+      std::from_chars(text.data(), text.data() + text.size(), *value);
   return r.ec == std::errc() && r.ptr == text.data() + text.size();
 }
 
 }  // namespace
 
-bool ParseTimestamp(std::string_view text, bool decimal_comma,
-                    TimeParts* out) {
+bool ParseTimestamp(std::string_view text, bool decimal_comma, TimeParts* out) {
   int y, mo, d, h, mi, sec;
   if (!Digits(text, 0, 4, &y) || text.size() < 19 || text[4] != '-' ||
       !Digits(text, 5, 2, &mo) || text[7] != '-' || !Digits(text, 8, 2, &d) ||
@@ -87,8 +87,8 @@ bool ParseTimestamp(std::string_view text, bool decimal_comma,
     rest = {};
   }
   if (!rest.empty()) return false;
-  out->whole = DaysFromCivil(y, mo, d) * 86400 + h * 3600LL + mi * 60LL +
-               sec - zone;
+  out->whole =
+      DaysFromCivil(y, mo, d) * 86400 + h * 3600LL + mi * 60LL + sec - zone;
   out->fraction = fraction;
   return true;
 }

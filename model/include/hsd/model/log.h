@@ -179,11 +179,11 @@ struct LogChannel {
 // The contents of a log file, in SI.
 struct Log {
   std::string path;
-  char separator = ',';  // as detected or given
-  int header_line = 0;   // 1-based line of the column names
-  int num_rows = 0;      // rows read (dropped rows not counted)
-  int num_dropped = 0;   // rows skipped by drop_missing
-  int num_outside = 0;   // rows outside the window or in an exclusion
+  char separator = ',';    // as detected or given
+  int header_line = 0;     // 1-based line of the column names
+  int num_rows = 0;        // rows read (dropped rows not counted)
+  int num_dropped = 0;     // rows skipped by drop_missing
+  int num_outside = 0;     // rows outside the window or in an exclusion
   int preamble_lines = 0;  // lines before the header, skipped
   int units_line = 0;      // 1-based line of the units row, 0 when none
   // The time column held timestamps ("2026-12-01 10:00:00.001", ISO 8601)
