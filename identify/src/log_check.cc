@@ -178,8 +178,11 @@ class Checker {
       ++regular;
     }
     const double mean = sum / regular;
+    // In steps of 0.01 %: times printed to a few digits vary by less.
     const double jitter =
-        std::sqrt(std::max(0.0, sq / regular - mean * mean)) / mean;
+        std::round(1e4 * std::sqrt(std::max(0.0, sq / regular - mean * mean)) /
+                   mean) /
+        1e4;
     const double ts = SampleTime(p_);
     std::string m = Num(1 / mean) + " Hz (mean interval " + Num(mean) +
                     " s, jitter " + Num(100 * jitter) + " %)";
