@@ -338,7 +338,7 @@ TEST_F(CliCalibrate, BadInputStopsBeforeAnyStage) {
        "'friction.coulomb'?)"},
       {"--data " + train + " --validate " + validate +
            " --separator '::' --out " + Quote(out_.File("x")),
-       "--separator takes one character (or 'tab'), got '::'"},
+       "--separator takes one character (or 'tab', 'space'), got '::'"},
   };
   for (const Case& c : cases) {
     const auto r = RunHsd("calibrate --quiet " + c.args);

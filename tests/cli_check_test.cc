@@ -135,10 +135,11 @@ TEST_F(CliCheck, AGapIsNamed) {
   }
   const auto r = Check(rows);
   EXPECT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(LineStarting(r.out, "warning  gaps:"),
-            "warning  gaps: 1 gap (1.002 s in all): 0.999 to 2.001 s; no shooting "
-            "segment spans a gap, and the samples while the spool settles "
-            "after one are not fitted");
+  EXPECT_EQ(
+      LineStarting(r.out, "warning  gaps:"),
+      "warning  gaps: 1 gap (1.002 s in all): 0.999 to 2.001 s; no shooting "
+      "segment spans a gap, and the samples while the spool settles "
+      "after one are not fitted");
 }
 
 TEST_F(CliCheck, ALogSlowerThanTheControllerIsNamedWithTheRatio) {
@@ -204,19 +205,18 @@ TEST_F(CliCheck, PositionOutsideTheStrokeIsAnErrorNamingTheSensorZero) {
       << past.out;
 
   // identify runs the same checks and stops before any fit.
-  const auto id = RunHsd("identify --data " + Quote(path_) + " --params " +
-                         Quote(SourcePath("datasets/rig_a/truth.toml")) +
-                         " --out " + Quote(dir_.File("c.toml")) +
-                         " --column x_p=x_p:m:offset=-0.06");
+  const auto id =
+      RunHsd("identify --data " + Quote(path_) + " --params " +
+             Quote(SourcePath("datasets/rig_a/truth.toml")) + " --out " +
+             Quote(dir_.File("c.toml")) + " --column x_p=x_p:m:offset=-0.06");
   EXPECT_EQ(id.exit_code, 2);
-  EXPECT_EQ(id.err.rfind("hsd identify: error: " + path_ +
-                             ": position: x_p from ",
-                         0),
+  EXPECT_EQ(id.err.rfind(
+                "hsd identify: error: " + path_ + ": position: x_p from ", 0),
             0u)
       << id.err;
-  EXPECT_NE(id.err.find("(hsd check --data '" + path_ +
-                        "' reports every check)\n"),
-            std::string::npos)
+  EXPECT_NE(
+      id.err.find("(hsd check --data '" + path_ + "' reports every check)\n"),
+      std::string::npos)
       << id.err;
   EXPECT_FALSE(std::filesystem::exists(dir_.File("c.toml")));
 }
