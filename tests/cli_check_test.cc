@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -264,6 +266,47 @@ TEST_F(CliCheck, AnOptionalMappingToAMissingColumnIsAnError) {
                 "header. Did you mean 'force'? Found columns: 't', 'u', "
                 "'x_p', 'p1', 'p2', 'force'. Map another column with --column "
                 "force=NAME[:UNIT].\n");
+}
+
+TEST_F(CliCheck, AnExportWithPreambleUnitsRowTimestampsAndSpacesReads) {
+  // The generated log as a bench's software might export it: a preamble,
+  // whitespace columns, a units row, ISO timestamps, a row with a NaN.
+  std::string text = "Bench 3 export\nRun: 7 (load steps)\n";
+  for (std::size_t k = 0; k < table_->size(); ++k) {
+    std::vector<std::string> row = (*table_)[k];
+    if (k > 0) {
+      char stamp[64];
+      std::snprintf(stamp, sizeof stamp, "2026-12-01T10:00:%06.3f",
+                    std::stod(row[0]));
+      row[0] = stamp;
+      if (std::stod((*table_)[k][0]) == 3.0) row[3] = "nan";
+    }
+    for (std::size_t i = 0; i < row.size(); ++i) {
+      text += (i ? "   " : "") + row[i];
+    }
+    text += "\n";
+    if (k == 0) text += "s  V  m  Pa  Pa  N\n";
+  }
+  WriteFile(path_, text);
+  const auto r = RunHsd("check --data " + Quote(path_) + " --params " +
+                        Quote(SourcePath("datasets/rig_a/truth.toml")) +
+                        " --window 1:4 --exclude 2:2.5 --drop-missing");
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_EQ(LineStarting(r.out, "ok       file:"),
+            "ok       file: separator spaces, header on line 3 after a "
+            "preamble of 2 lines, units row on line 4, time re-based to 0 "
+            "at '2026-12-01T10:00:00.000', 2501 rows outside --window or in "
+            "--exclude left out");
+  EXPECT_EQ(LineStarting(r.out, "warning  rows:"),
+            "warning  rows: 2499 rows from t = 1 to 4 s; 1 rows with a "
+            "missing value were skipped (--drop-missing), each leaving a gap");
+  // Without --drop-missing the NaN is refused, naming the option.
+  const auto refused = RunHsd("check --data " + Quote(path_));
+  EXPECT_EQ(refused.exit_code, 2);
+  EXPECT_NE(refused.err.find(": column 'p1': value 'nan' is not a finite "
+                             "number (--drop-missing would skip the row)\n"),
+            std::string::npos)
+      << refused.err;
 }
 
 }  // namespace

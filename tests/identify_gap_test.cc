@@ -52,7 +52,9 @@ TEST(IdentifyGap, NinetyFivePercentIntervalsCoverTheTruthAcrossAGap) {
   }
   ASSERT_EQ(total, 80);
   RecordProperty("inside", inside);
-  // Nominal 95 %, 76 of 80; at least 80 % as the gap-free test requires.
+  // Nominal 95 %, 76 of 80; measured 77, and 31 when the run after a gap
+  // started at once on the spool state the interpolated u left. At least
+  // 80 % as the gap-free test requires.
   EXPECT_GE(inside, 64) << inside << " of " << total;
 }
 

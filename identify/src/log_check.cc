@@ -138,6 +138,27 @@ class Checker {
     }
     Add("columns", Verdict::kOk,
         used + (absent.empty() ? "" : "; not in the log: " + absent));
+    const char sep = log_.separator;
+    std::string file = std::string("separator ") +
+                       (sep == '\t'  ? "tab"
+                        : sep == ' ' ? "spaces"
+                                     : "'" + std::string(1, sep) + "'") +
+                       ", header on line " + std::to_string(log_.header_line);
+    if (log_.preamble_lines > 0) {
+      file += " after a preamble of " + std::to_string(log_.preamble_lines) +
+              " lines";
+    }
+    if (log_.units_line > 0) {
+      file += ", units row on line " + std::to_string(log_.units_line);
+    }
+    if (log_.time_rebased) {
+      file += ", time re-based to 0 at '" + log_.time_origin + "'";
+    }
+    if (log_.num_outside > 0) {
+      file += ", " + std::to_string(log_.num_outside) +
+              " rows outside --window or in --exclude left out";
+    }
+    Add("file", Verdict::kOk, file);
   }
 
   void Rows() {
