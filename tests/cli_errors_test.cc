@@ -196,13 +196,13 @@ TEST(CliParseErrors, UnknownOptionsAndCommandsSuggestTheNearest) {
                            "hsd: error: unknown command 'idenitfy' (did you "
                            "mean 'identify'?); the commands: simulate, "
                            "params, verify, tune, generate, identify, "
-                           "compare, calibrate\n")
+                           "compare, calibrate, check\n")
                 .out,
             "");
   ExpectHsdError("frobnicate",
                  "hsd: error: unknown command 'frobnicate'; the commands: "
                  "simulate, params, verify, tune, generate, identify, "
-                 "compare, calibrate\n");
+                 "compare, calibrate, check\n");
 }
 
 TEST(CliParseErrors, CliElevenErrorsReadLikeTheTools) {

@@ -57,6 +57,16 @@ TEST_F(LogImportTest, PreambleIsDetected) {
   EXPECT_EQ(log.get(Channel::kP2)[1], 4e6);
 }
 
+TEST_F(LogImportTest, DataRowsAreNeverTakenForAHeaderAfterAPreamble) {
+  // Rows with one field more than the header: the header stays line 1 (a
+  // data row, or one with an empty field, is no header) and the reader
+  // names the row.
+  EXPECT_EQ(Error("t,u,x_p,p1,p2\n0,1,2,3,4,\n1,1,2,3,4,\n2,1,2,3,4,\n"),
+            path_ + ":2: too many fields: the header on line 1 has 5 columns");
+  EXPECT_EQ(Error("t,u,x_p,p1,p2\n0,1,2,3,4,5\n1,1,2,3,4,5\n2,1,2,3,4,5\n"),
+            path_ + ":2: too many fields: the header on line 1 has 5 columns");
+}
+
 TEST_F(LogImportTest, SkipLinesSkipsAPreambleThatLooksLikeATable) {
   // Two fields on each preamble line, as many as the table: not detected.
   const std::string text = "rig,3\nrun,7\nt,u\n0,1\n0.5,2\n";

@@ -69,6 +69,7 @@ using internal::logs::CountFields;
 using internal::logs::DetectSeparator;
 using internal::logs::Field;
 using internal::logs::IsUnitsRow;
+using internal::logs::LooksLikeHeader;
 using internal::logs::ParseNumber;
 using internal::logs::Quoted;
 
@@ -169,7 +170,7 @@ Header FindHeader(const std::string& path, const LogReadOptions& options) {
       const char sep = options.separator != 0 ? options.separator
                                               : DetectSeparator(head[i].text);
       const int n = CountFields(head[i].text, sep);
-      if (n < 2) continue;
+      if (n < 2 || !LooksLikeHeader(head[i].text, sep)) continue;
       bool repeated = true;
       for (std::size_t j = i + 1; j < head.size() && j <= i + 3; ++j) {
         repeated = repeated && CountFields(head[j].text, sep) == n;

@@ -76,6 +76,36 @@ int CountFields(std::string_view line, char sep) {
   return n;
 }
 
+bool LooksLikeHeader(std::string_view line, char sep) {
+  std::string collapsed;
+  if (sep == ' ') {
+    collapsed = CollapseWhitespace(line);
+    line = collapsed;
+    sep = '\t';
+  }
+  if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+  bool all_numbers = true;
+  bool quoted = false;
+  std::size_t begin = 0;
+  for (std::size_t i = 0; i <= line.size(); ++i) {
+    if (i < line.size() && line[i] == '"') quoted = !quoted;
+    if (i < line.size() && (quoted || line[i] != sep)) continue;
+    std::string_view field = line.substr(begin, i - begin);
+    while (!field.empty() && (field.front() == ' ' || field.front() == '\t')) {
+      field.remove_prefix(1);
+    }
+    while (!field.empty() && (field.back() == ' ' || field.back() == '\t')) {
+      field.remove_suffix(1);
+    }
+    if (field.empty()) return false;
+    double v;
+    all_numbers =
+        all_numbers && ParseNumber(field, sep != ',', &v) == Field::kNumber;
+    begin = i + 1;
+  }
+  return !all_numbers;
+}
+
 // A units row: no field is a number and at least one names a known unit,
 // alone or in brackets ("mm", "[bar]", "(s)").
 std::string_view UnitText(std::string_view field) {

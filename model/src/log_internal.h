@@ -39,8 +39,7 @@ struct TimeParts {
 
 // "YYYY-MM-DD hh:mm:ss[.fff]", also with 'T' for the space and a 'Z' or
 // "+hh:mm" zone: seconds since 1970-01-01 UTC. False for other text.
-bool ParseTimestamp(std::string_view text, bool decimal_comma,
-                    TimeParts* out);
+bool ParseTimestamp(std::string_view text, bool decimal_comma, TimeParts* out);
 // "[-]DIGITS[.DIGITS]" split at the point; false for an exponent or more
 // than 18 whole digits.
 bool SplitDecimal(std::string_view text, bool decimal_comma, TimeParts* out);
@@ -55,6 +54,9 @@ char DetectSeparator(std::string_view header);
 std::string CollapseWhitespace(std::string_view line);
 // The number of fields of a line with separator sep, quotes respected.
 int CountFields(std::string_view line, char sep);
+// Could the line be a header: no field empty, and not every field a
+// number (a data row)?
+bool LooksLikeHeader(std::string_view line, char sep);
 // A units row: no field is a number and at least one names a known unit,
 // alone or in brackets ("mm", "[bar]", "(s)").
 bool IsUnitsRow(const std::vector<std::string>& fields, char sep);
