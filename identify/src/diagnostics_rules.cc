@@ -1,0 +1,350 @@
+// The rules of the mismatch diagnostics: which significant pattern of the
+// statistics points to which effect of docs/model.md section 8, and what to
+// free or log for it. Each rule tests at the diagnosis' Bonferroni
+// threshold, so a residual without structure fires none of them with
+// probability at least 1 - family_level.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "diagnostics_internal.h"
+#include "hsd/identify/diagnostics.h"
+
+namespace hsd {
+namespace {
+
+std::string Fmt(const char* format, double a) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, a);
+  return buf;
+}
+
+// "|z| = 7.3 > 4.1"
+std::string ZStatistic(double z, double threshold) {
+  return "|z| = " + Fmt("%.3g", std::abs(z)) + " > " + Fmt("%.3g", threshold);
+}
+
+const ResidualMap* FindMap(const ChannelDiagnostics& c,
+                           const std::string& variable) {
+  for (const ResidualMap& m : c.maps) {
+    if (m.variable == variable) return &m;
+  }
+  return nullptr;
+}
+
+// The largest |mean / standard error| of the significant bins, 0 if none.
+double LargestSignificantZ(const ResidualMap& m) {
+  double z = 0;
+  for (const ResidualBin& b : m.bins) {
+    if (b.significant) z = std::max(z, std::abs(b.mean) / b.standard_error);
+  }
+  return z;
+}
+
+// A slope that is significant and spans at least min_effect residual
+// standard deviations over the tested bins.
+bool SlopeMatters(const ResidualMap& m, double threshold, double min_effect,
+                  double std) {
+  if (!(std::abs(m.slope_z) > threshold)) return false;
+  double lo = 0, hi = 0;
+  bool any = false;
+  for (const ResidualBin& b : m.bins) {
+    if (!b.tested) continue;
+    lo = any ? std::min(lo, b.center) : b.center;
+    hi = any ? std::max(hi, b.center) : b.center;
+    any = true;
+  }
+  return std::abs(m.slope) * (hi - lo) > min_effect * std;
+}
+
+// Inverse-variance pooled mean and standard error of the tested bins of
+// one side whose |centre| is at least from.
+struct Pooled {
+  double mean = 0, se = 0;
+  bool ok = false;
+};
+Pooled PoolSide(const ResidualMap& m, int sign, double from) {
+  double sw = 0, swm = 0;
+  for (const ResidualBin& b : m.bins) {
+    if (!b.tested || b.center * sign < from) continue;
+    const double w = 1.0 / (b.standard_error * b.standard_error);
+    sw += w;
+    swm += w * b.mean;
+  }
+  if (!(sw > 0)) return {};
+  return {swm / sw, 1.0 / std::sqrt(sw), true};
+}
+
+Finding Make(const std::string& id, const std::string& channel,
+             const std::string& pattern, const std::string& statistic,
+             double value, double threshold, const std::string& cause,
+             const std::string& action, std::vector<std::string> advice) {
+  Finding f;
+  f.id = id;
+  f.channel = channel;
+  f.pattern = pattern;
+  f.statistic = statistic;
+  f.value = value;
+  f.threshold = threshold;
+  f.cause = cause;
+  f.action = action;
+  f.advice = std::move(advice);
+  return f;
+}
+
+// The spool-map rules: a jump of opposite sign on the two sides of x_s = 0
+// is overlap; a direction-dependent mean at large openings without it is
+// a flow-gain asymmetry.
+void SpoolRules(const ChannelDiagnostics& c, const MismatchDiagnostics& d,
+                const DiagnosticsOptions& o, std::vector<Finding>* out) {
+  const ResidualMap* m = FindMap(c, "x_s");
+  if (m == nullptr || m->bins.size() < 2) return;
+  const double thr = d.threshold;
+  bool overlap = false;
+  for (std::size_t b = 0; b + 1 < m->bins.size(); ++b) {
+    const ResidualBin& left = m->bins[b];
+    const ResidualBin& right = m->bins[b + 1];
+    if (left.upper != 0.0 || right.lower != 0.0) continue;
+    if (!left.significant || !right.significant) break;
+    if ((left.mean < 0) == (right.mean < 0)) break;
+    const double z = (right.mean - left.mean) /
+                     std::hypot(left.standard_error, right.standard_error);
+    if (std::abs(z) > thr) {
+      overlap = true;
+      out->push_back(Make("valve_overlap", c.name,
+                          "residuals jump at x_s = 0 in both directions",
+                          ZStatistic(z, thr), std::abs(z), thr, "valve overlap",
+                          "free `valve.overlap`", {"valve.overlap"}));
+    }
+    break;
+  }
+  if (overlap) return;
+  const double reach =
+      std::max(std::abs(m->bins.front().lower), std::abs(m->bins.back().upper));
+  const double from = o.large_opening_fraction * reach;
+  const Pooled pos = PoolSide(*m, 1, from);
+  const Pooled neg = PoolSide(*m, -1, from);
+  if (!pos.ok || !neg.ok) return;
+  const double z = (pos.mean - neg.mean) / std::hypot(pos.se, neg.se);
+  if (std::abs(z) > thr &&
+      std::max(std::abs(pos.mean), std::abs(neg.mean)) > o.min_effect * c.std) {
+    out->push_back(
+        Make("flow_asymmetry", c.name,
+             "the residual mean at large openings depends on the direction",
+             ZStatistic(z, thr), std::abs(z), thr, "flow-gain asymmetry",
+             "free `valve.gain_extend` and `valve.gain_retract`",
+             {"valve.gain_extend", "valve.gain_retract"}));
+  }
+}
+
+void ChannelRules(const ChannelDiagnostics& c, const MismatchDiagnostics& d,
+                  const DiagnosticsOptions& o, std::vector<Finding>* out) {
+  const double thr = d.threshold;
+  double best_explained = 0;
+  for (const ResidualMap& m : c.maps) {
+    best_explained = std::max(best_explained, m.explained);
+  }
+  // A map whose variable carries the channel's strongest pattern, or
+  // nearly: a pattern seen through a correlated variable is left to the
+  // map of its own.
+  auto attributed = [&](const std::string& variable) -> const ResidualMap* {
+    const ResidualMap* m = FindMap(c, variable);
+    if (m == nullptr ||
+        m->explained < o.attribution_fraction * best_explained) {
+      return nullptr;
+    }
+    return m;
+  };
+  const double level = d.family_level / d.num_tests;
+
+  if (c.kind == QuantityKind::kPressure && c.mean_standard_error > 0) {
+    const double z = c.mean / c.mean_standard_error;
+    if (std::abs(z) > thr && std::abs(c.mean) > o.min_effect * c.std) {
+      const bool chamber = c.name == "p1" || c.name == "p2";
+      out->push_back(Make(
+          "sensor_offset", c.name, "residual means are not zero",
+          ZStatistic(z, thr), std::abs(z), thr, "pressure-sensor offsets", "",
+          chamber ? std::vector<std::string>{"sensor." + c.name + "_offset"}
+                  : std::vector<std::string>{}));
+    }
+  }
+
+  double largest = 0;
+  int at = 0;
+  for (int k = 1; k <= d.max_lag; ++k) {
+    const double r = std::abs(c.autocorrelation[static_cast<std::size_t>(k)]);
+    if (r > largest) largest = r, at = k;
+  }
+  if (c.ljung_box_p < level && largest > o.min_correlation) {
+    const double p = std::max(c.ljung_box_p, 1e-300);
+    out->push_back(Make("not_white", c.name, "residuals are not white",
+                        "Ljung-Box p = " + Fmt("%.2g", c.ljung_box_p) + " < " +
+                            Fmt("%.2g", level) +
+                            ", |r| = " + Fmt("%.2g", largest) + " at lag " +
+                            std::to_string(at),
+                        -std::log10(p), -std::log10(level),
+                        "dynamics the model lacks or coloured noise",
+                        "see the other findings and the residual maps", {}));
+  }
+
+  const double sigma = c.cross_correlation_band / d.band_z;
+  double best = 0, best_r = 0;
+  int best_lag = 0;
+  for (int k = std::max(o.min_cross_lag, -d.max_lag); k <= d.max_lag; ++k) {
+    const double r =
+        c.cross_correlation[static_cast<std::size_t>(k + d.max_lag)];
+    if (sigma > 0 && std::abs(r) / sigma > best &&
+        std::abs(r) > o.min_correlation) {
+      best = std::abs(r) / sigma;
+      best_r = r;
+      best_lag = k;
+    }
+  }
+  if (best > thr) {
+    out->push_back(Make(
+        "input_correlation", c.name, "residuals correlate with earlier u",
+        "r = " + Fmt("%.2g", best_r) + " at lag " + std::to_string(best_lag) +
+            " (" + Fmt("%.3g", best_lag * d.sample_time * 1e3) + " ms), " +
+            Fmt("%.3g", best) + " band sigmas > " + Fmt("%.3g", thr),
+        best, thr, "input dynamics the model lacks (spool, valve)",
+        "log `x_s` or free `spool.force_gain`", {"x_s", "spool.force_gain"}));
+  }
+
+  SpoolRules(c, d, o, out);
+
+  if (const ResidualMap* m = attributed("v_p")) {
+    const double z = LargestSignificantZ(*m);
+    if (z > thr) {
+      out->push_back(Make(
+          "velocity", c.name, "residuals depend on the piston velocity",
+          ZStatistic(z, thr), z, thr, "friction or line losses the model lacks",
+          "free `friction.viscous` and `friction.coulomb`",
+          {"friction.viscous", "friction.coulomb"}));
+    }
+  }
+  if (const ResidualMap* m = attributed("pressure")) {
+    double z = LargestSignificantZ(*m);
+    if (SlopeMatters(*m, thr, o.min_effect, c.std)) {
+      z = std::max(z, std::abs(m->slope_z));
+    }
+    if (z > thr) {
+      out->push_back(Make(
+          "air", c.name, "residuals change with the chamber pressure",
+          ZStatistic(z, thr), z, thr, "air in the oil (softer at low pressure)",
+          "free `fluid.air_fraction`", {"fluid.air_fraction"}));
+    }
+  }
+  if (const ResidualMap* m = attributed("supply_draw")) {
+    if (SlopeMatters(*m, thr, o.min_effect, c.std)) {
+      out->push_back(Make(
+          "supply_sag", c.name, "residuals grow with the flow drawn from P",
+          ZStatistic(m->slope_z, thr), std::abs(m->slope_z), thr, "supply sag",
+          "log `p_s` or free `supply.sag_resistance`",
+          {"p_s", "supply.sag_resistance"}));
+    }
+  }
+  if (const ResidualMap* m = attributed("t")) {
+    double z = LargestSignificantZ(*m);
+    if (SlopeMatters(*m, thr, o.min_effect, c.std)) {
+      z = std::max(z, std::abs(m->slope_z));
+    }
+    if (z > thr) {
+      out->push_back(Make("drift", c.name,
+                          "the residual mean changes over time",
+                          ZStatistic(z, thr), z, thr,
+                          "drift (temperature, sensors), not modelled",
+                          "fit shorter logs", {}));
+    }
+  }
+}
+
+}  // namespace
+
+std::string ToString(FindingSeverity) { return "warning"; }
+
+std::string Finding::Message() const {
+  std::string s = channel + ": " + pattern + " (" + statistic + "): " + cause;
+  if (!action.empty()) s += ", " + action;
+  return s;
+}
+
+std::string MismatchDiagnostics::BriefReport() const {
+  std::ostringstream os;
+  if (!ok) {
+    os << "mismatch diagnostics: none (" << message << ")\n";
+    return os.str();
+  }
+  os << "mismatch diagnostics: " << findings.size()
+     << (findings.size() == 1 ? " finding" : " findings") << " (level "
+     << Fmt("%g", 100 * family_level) << " % over " << num_tests
+     << " tests: |z| > " << Fmt("%.3g", threshold) << ")\n";
+  for (const ChannelDiagnostics& c : channels) {
+    int outside =
+        static_cast<int>(std::lround(c.fraction_outside_band * max_lag));
+    os << "  " << c.name << ": Ljung-Box p = " << Fmt("%.2g", c.ljung_box_p)
+       << ", " << outside << " of " << max_lag
+       << " lags outside the band, mean/se = "
+       << Fmt("%.3g",
+              c.mean_standard_error > 0 ? c.mean / c.mean_standard_error : 0.0)
+       << ", tau = " << Fmt("%.3g", c.autocorrelation_time) << " samples\n";
+  }
+  for (const Finding& f : findings) {
+    os << "  " << ToString(f.severity) << ": " << f.Message() << "\n";
+  }
+  return os.str();
+}
+
+namespace internal {
+
+std::vector<Finding> DiagnosticFindings(const MismatchDiagnostics& d,
+                                        const DiagnosticsOptions& o) {
+  std::vector<Finding> raw;
+  for (const ChannelDiagnostics& c : d.channels) ChannelRules(c, d, o, &raw);
+  // One finding per cause, naming every channel that shows it, with the
+  // strongest statistic.
+  std::vector<Finding> merged;
+  for (const Finding& f : raw) {
+    auto it = std::find_if(merged.begin(), merged.end(),
+                           [&](const Finding& m) { return m.id == f.id; });
+    if (it == merged.end()) {
+      merged.push_back(f);
+      continue;
+    }
+    it->channel += ", " + f.channel;
+    for (const std::string& a : f.advice) {
+      if (std::find(it->advice.begin(), it->advice.end(), a) ==
+          it->advice.end()) {
+        it->advice.push_back(a);
+      }
+    }
+    if (f.value / f.threshold > it->value / it->threshold) {
+      it->statistic = f.statistic;
+      it->value = f.value;
+      it->threshold = f.threshold;
+    }
+  }
+  for (Finding& f : merged) {
+    if (f.id != "sensor_offset" || f.advice.empty()) continue;
+    f.action = "free ";
+    for (std::size_t i = 0; i < f.advice.size(); ++i) {
+      f.action += (i == 0 ? "`" : " and `") + f.advice[i] + "`";
+    }
+  }
+  // Named causes first, then the generic patterns every misfit shows
+  // (correlation with u, coloured residuals); by strength within each.
+  auto generic = [](const Finding& f) {
+    return f.id == "not_white" ? 2 : f.id == "input_correlation" ? 1 : 0;
+  };
+  std::stable_sort(merged.begin(), merged.end(),
+                   [&](const Finding& a, const Finding& b) {
+                     if (generic(a) != generic(b)) {
+                       return generic(a) < generic(b);
+                     }
+                     return a.value / a.threshold > b.value / b.threshold;
+                   });
+  return merged;
+}
+
+}  // namespace internal
+}  // namespace hsd
