@@ -92,6 +92,9 @@ class Calibration {
   void StagePlots();
   std::string SummaryText() const;
   std::string Verdict() const;
+  // The findings of the mismatch diagnostics, on the training fit and the
+  // calibrated set's validation segments (calibrate_diagnostics.cc).
+  std::string DiagnosticsText() const;
 
   // Where a file of this run is written (the staging folder) and where it
   // is once the run ends (what the progress lines and records name).

@@ -97,6 +97,9 @@ void Calibration::StageCompare() {
       }
       set[ToString(run.mode)] = {
           {"ok", run.ok}, {"message", run.message}, {"channels", channels}};
+      if (run.mode == CompareMode::kSegments && run.ok) {
+        set["segments"]["diagnostics"] = DiagnosticsJson(run.diagnostics);
+      }
       if (!run.ok) {
         failed += std::string(failed.empty() ? "" : "; ") + labels[i] + " " +
                   ToString(run.mode) + ": " + run.message;

@@ -110,6 +110,8 @@ std::string Calibration::SummaryText() const {
           "log)\n";
   }
 
+  os << DiagnosticsText();
+
   if (!cells_.empty()) {
     std::string masses;
     for (const double m : masses_) {

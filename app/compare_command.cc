@@ -2,10 +2,13 @@
 // reproduces the measured channels.
 #include <iostream>
 #include <memory>
+#include <nlohmann/json.hpp>
 
 #include "cli_common.h"
 #include "commands.h"
+#include "diagnostics_cli.h"
 #include "hsd/identify/compare.h"
+#include "hsd/identify/diagnostics.h"
 #include "hsd/model/atomic_file.h"
 #include "hsd/model/log.h"
 
@@ -20,6 +23,7 @@ struct CompareCliOptions {
   std::vector<std::string> columns;
   std::string separator;
   std::string out;
+  std::string diagnostics;
   double segment_length = CompareOptions().segment_length;
   double rtol = CompareOptions().rtol;
 };
@@ -33,6 +37,7 @@ int RunCompare(const CompareCliOptions& c) {
     plan.Input("--data", c.data);
     for (const std::string& p : c.params) plan.Input("--params", p);
     plan.Output("--out", c.out);
+    plan.Output("--diagnostics", c.diagnostics);
     plan.Check();
     for (const std::string& p : c.params) sets.push_back(LoadParameters(p, {}));
     log = ReadLog(c.data, MakeLogReadOptions(c.columns, c.separator));
@@ -58,9 +63,31 @@ int RunCompare(const CompareCliOptions& c) {
                "meaningful fit for x_p)\n"
             << "fit = 100 (1 - ||y - y_hat|| / ||y - mean(y)||)\n\n"
             << FormatCompareTable(result, c.params);
+  for (std::size_t i = 0; i < result.runs.size(); ++i) {
+    const std::string set = "set " + std::to_string(i + 1) + ": ";
+    if (result.runs[i][1].ok) {
+      std::cerr << set;
+      PrintDiagnostics(kCmd, result.runs[i][1].diagnostics, false, set);
+    }
+  }
   if (!c.out.empty()) {
     code = RunStage(kCmd, kExitRunFailed, [&] {
       WriteFileAtomically(c.out, FormatCompareCsv(log, result));
+    });
+    if (code != kExitOk) return code;
+  }
+  if (!c.diagnostics.empty()) {
+    code = RunStage(kCmd, kExitRunFailed, [&] {
+      nlohmann::json sets = nlohmann::json::array();
+      for (std::size_t i = 0; i < result.runs.size(); ++i) {
+        sets.push_back(
+            {{"params", c.params[i]},
+             {"mode", "segments"},
+             {"diagnostics", DiagnosticsJson(result.runs[i][1].diagnostics)}});
+      }
+      WriteFileAtomically(
+          c.diagnostics,
+          nlohmann::json{{"data", c.data}, {"sets", sets}}.dump(1) + "\n");
     });
     if (code != kExitOk) return code;
   }
@@ -89,6 +116,10 @@ void AddCompareCommand(CLI::App& app, Commands* commands) {
   sub->add_option("--out", o->out,
                   "Traces (CSV): t, the measured channels, then per set i "
                   "and mode x_p_free_i, ..., x_p_segments_i, ... (SI)");
+  sub->add_option("--diagnostics", o->diagnostics,
+                  "Mismatch diagnostics of each set's segment run (JSON): "
+                  "residual correlations with their bands, binned residual "
+                  "maps, findings; tools/plot.py diagnostics draws it");
   AddDefaultedOption(sub, "--segment-length", &o->segment_length,
                      "Length of a segment of the segment fit [s]")
       ->check(PositiveNumber());

@@ -5,6 +5,7 @@
 
 #include "cli_common.h"
 #include "commands.h"
+#include "diagnostics_cli.h"
 #include "hsd/identify/identify.h"
 #include "hsd/model/atomic_file.h"
 #include "hsd/model/log.h"
@@ -60,6 +61,7 @@ int RunIdentify(const IdentifyCliOptions& c) {
   }
   for (const std::string& n : summary.notes) PrintWarning(kCmd, n);
   for (const std::string& w : summary.warnings) PrintWarning(kCmd, w);
+  PrintDiagnostics(kCmd, summary.diagnostics, c.quiet);
 
   code = RunStage(kCmd, kExitRunFailed, [&] {
     const IdentifyOutputs out =

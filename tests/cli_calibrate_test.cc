@@ -182,7 +182,8 @@ TEST_F(CliCalibrate, WritesEveryOutputAndASummary) {
 
   if (HavePlotting()) {
     const std::set<std::string> pictures = {"traces.png", "residuals.png",
-                                            "parameters.png", "steps.png"};
+                                            "diagnostics.png", "parameters.png",
+                                            "steps.png"};
     std::set<std::string> listed;
     for (const auto& f : j["files"]["plots"]) listed.insert(f);
     EXPECT_EQ(listed, pictures);

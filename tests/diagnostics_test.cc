@@ -13,7 +13,9 @@
 #include <set>
 #include <string>
 
+#include "hsd/identify/compare.h"
 #include "hsd/model/drive_model.h"
+#include "identify_test_util.h"
 
 namespace hsd {
 namespace {
@@ -168,13 +170,22 @@ TEST(Diagnostics, FalseFindingRateIsBoundedByTheFamilyLevel) {
   o.min_effect = 0;
   o.min_correlation = 0;
   int with_findings = 0;
+  double p_sum = 0;
+  int p_count = 0;
   for (std::uint64_t seed = 100; seed < 140; ++seed) {
     const MismatchDiagnostics d =
         DiagnoseResiduals(MakeTrace(seed), Parameters(), o);
     ASSERT_TRUE(d.ok);
     if (!d.findings.empty()) ++with_findings;
+    for (const ChannelDiagnostics& c : d.channels) {
+      p_sum += c.ljung_box_p;
+      ++p_count;
+    }
   }
   EXPECT_LE(with_findings, 16);
+  // Ljung-Box p-values of white residuals are uniform: the mean of 120 has
+  // standard deviation 0.026 about 0.5.
+  EXPECT_NEAR(p_sum / p_count, 0.5, 0.1);
 }
 
 TEST(Diagnostics, ColouredResidualsAreOnlyNotWhite) {
@@ -243,8 +254,12 @@ TEST(Diagnostics, AJumpAtZeroOpeningIsValveOverlap) {
   EXPECT_EQ(f->Message(),
             "p1, p2: residuals jump at x_s = 0 in both directions "
             "(|z| = 14 > 4.11): valve overlap, free `valve.overlap`");
-  EXPECT_EQ(Find(d, "flow_asymmetry"), nullptr);
-  EXPECT_EQ(Find(d, "sensor_offset"), nullptr);
+  // The jump follows u through the spool and colours the residuals; the
+  // velocity, which half follows the spool, sees it too but explains less
+  // and is not named.
+  EXPECT_EQ(Ids(d), (std::set<std::string>{"valve_overlap", "input_correlation",
+                                           "not_white"}))
+      << AllMessages(d);
   EXPECT_EQ(d.findings[0].id, "valve_overlap") << AllMessages(d);
 }
 
@@ -355,6 +370,40 @@ TEST(Diagnostics, ATooShortTraceIsNoDiagnosis) {
   EXPECT_EQ(d.BriefReport(),
             "mismatch diagnostics: none (channel 'x_p' has 50 finite "
             "residuals, fewer than the 110 the diagnosis needs)\n");
+}
+
+TEST(Diagnostics, JsonCarriesTheFindingsAndTheStatistics) {
+  ResidualTrace tr = MakeTrace(7);
+  for (double& r : tr.channels[1].residual) r += 0.3 * kSigmaP;
+  const MismatchDiagnostics d =
+      DiagnoseResiduals(tr, Parameters(), DiagnosticsOptions());
+  const nlohmann::json j = DiagnosticsJson(d);
+  ASSERT_EQ(j["findings"].size(), d.findings.size());
+  ASSERT_FALSE(d.findings.empty());
+  EXPECT_EQ(j["findings"][0]["message"], d.findings[0].Message());
+  EXPECT_EQ(j["findings"][0]["advice"],
+            nlohmann::json::array({"sensor.p1_offset"}));
+  ASSERT_EQ(j["channels"].size(), 3u);
+  EXPECT_EQ(j["channels"][1]["autocorrelation"].size(), 26u);
+  EXPECT_EQ(j["channels"][1]["cross_correlation"].size(), 51u);
+  EXPECT_EQ(j["channels"][1]["maps"].size(), 5u);
+  EXPECT_EQ(j["channels"][1]["maps"][0]["bins"].size(), 10u);
+}
+
+TEST(Diagnostics, CompareDiagnosesEachSetsSegments) {
+  // The truth on its own noisy log has no structure to find; the nominal
+  // set, whose friction and leakage are not the worn rig's, has.
+  const Log log = testing::WornRigLog(4.0, 3);
+  const CompareResult r =
+      Compare(log, {testing::WornRigTruth(), Parameters()}, CompareOptions());
+  ASSERT_TRUE(r.ok());
+  const MismatchDiagnostics& truth = r.runs[0][1].diagnostics;
+  const MismatchDiagnostics& nominal = r.runs[1][1].diagnostics;
+  ASSERT_TRUE(truth.ok) << truth.message;
+  ASSERT_TRUE(nominal.ok) << nominal.message;
+  EXPECT_TRUE(truth.findings.empty()) << AllMessages(truth);
+  EXPECT_FALSE(nominal.findings.empty());
+  EXPECT_FALSE(r.runs[0][0].diagnostics.ok);  // the free run is not diagnosed
 }
 
 }  // namespace

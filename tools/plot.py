@@ -9,8 +9,12 @@ PNG. Usage:
     plot.py calibrate DIR                the pictures of an hsd calibrate
                                          folder (reads report.json, writes
                                          traces.png, residuals.png,
-                                         parameters.png, steps.png and
-                                         plots.json listing them)
+                                         diagnostics.png, parameters.png,
+                                         steps.png and plots.json listing
+                                         them)
+    plot.py diagnostics JSON OUT.png     the mismatch diagnostics of hsd
+                                         compare --diagnostics (first set
+                                         unless --set N)
 
 Exit codes: 0 drawn, 1 an input is unusable, 3 matplotlib or pandas is
 missing (hsd calibrate then skips the pictures and says so), 130 and 143
@@ -234,6 +238,110 @@ def calibrate_residuals(plt, folder, report, d):
     return "residuals.png"
 
 
+# The residual maps of the diagnostics, as drawn: (variable, scale, label).
+DIAGNOSTIC_MAPS = [
+    ("x_s", 1e3, "spool opening x_s [mm]"),
+    ("v_p", 1e3, "piston velocity v_p [mm/s]"),
+    ("pressure", 1e-5, "chamber pressure [bar]"),
+    ("supply_draw", 6e4, "flow drawn from P [l/min]"),
+    ("t", 1.0, "time t [s]"),
+]
+
+
+def diagnostics_figure(plt, diag, out_png, title):
+    """Per channel: the residual autocorrelation and its cross-correlation
+    with u with their bands (MATLAB resid), then the mean residual binned by
+    each map's variable with its standard error; significant bins filled."""
+    channels = diag.get("channels", [])
+    if not diag.get("ok") or not channels:
+        return False
+    cols = 2 + len(DIAGNOSTIC_MAPS)
+    fig, axes = plt.subplots(len(channels), cols,
+                             figsize=(3.0 * cols, 2.5 * len(channels)),
+                             squeeze=False)
+    lags = list(range(diag["max_lag"] + 1))
+    xlags = list(range(-diag["max_lag"], diag["max_lag"] + 1))
+    for row, c in enumerate(channels):
+        scale, label = CHANNEL_UNITS.get(c["channel"], (1.0, c["unit"]))
+        ax = axes[row][0]
+        ax.bar(lags[1:], c["autocorrelation"][1:], color="C0", width=0.7)
+        band = c["autocorrelation_band"]
+        ax.axhspan(-band, band, color="0.85", zorder=0)
+        ax.set_title(f"{c['channel']}: autocorrelation "
+                     f"(Ljung-Box p {c['ljung_box_p']:.2g})", fontsize=8)
+        ax.set_xlabel("lag [samples]", fontsize=8)
+        ax = axes[row][1]
+        ax.bar(xlags, c["cross_correlation"], color="C1", width=0.7)
+        band = c["cross_correlation_band"]
+        ax.axhspan(-band, band, color="0.85", zorder=0)
+        ax.set_title(f"{c['channel']}: cross-correlation with u", fontsize=8)
+        ax.set_xlabel("lag of the residual after u [samples]", fontsize=8)
+        maps = {m["variable"]: m for m in c["maps"]}
+        for i, (var, xscale, xlabel) in enumerate(DIAGNOSTIC_MAPS):
+            ax = axes[row][2 + i]
+            m = maps.get(var)
+            if m is None:
+                ax.set_visible(False)
+                continue
+            bins = [b for b in m["bins"] if b["samples"] > 0]
+            x = [b["center"] * xscale for b in bins]
+            y = [b["mean"] * scale for b in bins]
+            e = [b["standard_error"] * scale * diag["threshold_z"]
+                 for b in bins]
+            ax.errorbar(x, y, yerr=e, fmt="none", ecolor="0.5", lw=0.8)
+            for xi, yi, b in zip(x, y, bins):
+                ax.plot(xi, yi, "o", ms=4, color="C3",
+                        mfc="C3" if b["significant"] else "white")
+            ax.axhline(0, color="0.2", lw=0.5)
+            ax.set_xlabel(xlabel, fontsize=8)
+            if i == 0:
+                ax.set_ylabel(f"mean residual, {label}", fontsize=8)
+        for ax in axes[row]:
+            ax.tick_params(labelsize=7)
+            ax.grid(True, alpha=0.3)
+    findings = diag.get("findings", [])
+    text = "\n".join(f["message"] for f in findings) or \
+        "no significant residual structure"
+    fig.suptitle(f"{title}; bars: threshold x standard error "
+                 f"(|z| > {diag['threshold_z']:.3g}, family-wise level "
+                 f"{100 * diag['family_level']:g} %), filled: significant",
+                 fontsize=9)
+    fig.text(0.01, 0.005, text, fontsize=7, va="bottom", family="monospace")
+    fig.tight_layout(rect=(0, 0.02 + 0.018 * len(findings), 1, 0.97))
+    _save(fig, out_png)
+    return True
+
+
+def calibrate_diagnostics(plt, folder, report):
+    diag = report.get("identification", {}).get("diagnostics")
+    if not diag or not diag.get("ok"):
+        return None
+    if diagnostics_figure(plt, diag, os.path.join(folder, "diagnostics.png"),
+                          "Mismatch diagnostics of the training fit"):
+        return "diagnostics.png"
+    return None
+
+
+def diagnostics(json_path, out_png, set_number):
+    import json
+    plt = _pyplot()
+    with open(json_path) as f:
+        data = json.load(f)
+    sets = data.get("sets", [])
+    if not 1 <= set_number <= len(sets):
+        print(f"plot.py: {json_path} has {len(sets)} sets, no set "
+              f"{set_number}", file=sys.stderr)
+        return 1
+    s = sets[set_number - 1]
+    if not diagnostics_figure(plt, s["diagnostics"], out_png,
+                              f"Mismatch diagnostics of {s['params']} on "
+                              f"{data.get('data', '')} ({s['mode']})"):
+        print(f"plot.py: set {set_number} has no diagnosis: "
+              f"{s['diagnostics'].get('message', '')}", file=sys.stderr)
+        return 1
+    return 0
+
+
 def calibrate_parameters(plt, folder, report):
     params = report.get("parameters", [])
     if not params:
@@ -329,6 +437,7 @@ def calibrate(folder):
         d = _read_csv(os.path.join(folder, report["files"]["compare"]))
         drawn.append(calibrate_traces(plt, folder, report, d))
         drawn.append(calibrate_residuals(plt, folder, report, d))
+    drawn.append(calibrate_diagnostics(plt, folder, report))
     drawn.append(calibrate_parameters(plt, folder, report))
     drawn.append(calibrate_steps(plt, folder, report))
     drawn = [f for f in drawn if f]
@@ -354,11 +463,18 @@ def main(argv):
     f2.add_argument("--title")
     cal = sub.add_parser("calibrate", help="the pictures of hsd calibrate")
     cal.add_argument("folder")
+    dg = sub.add_parser("diagnostics",
+                        help="the mismatch diagnostics of hsd compare")
+    dg.add_argument("json")
+    dg.add_argument("out_png")
+    dg.add_argument("--set", type=int, default=1)
     args = parser.parse_args(argv)
     if args.kind == "figure2":
         figure2(args.sim_csv, args.out_png, args.title)
     elif args.kind == "calibrate":
         calibrate(args.folder)
+    elif args.kind == "diagnostics":
+        return diagnostics(args.json, args.out_png, args.set)
     return 0
 
 

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "channel_eval.h"
+#include "diagnostics_internal.h"
 #include "hsd/identify/identify.h"
 #include "hsd/model/internal/text.h"
 #include "shooting_problem.h"
@@ -89,6 +90,10 @@ bool CompareOptions::IsValid(std::string* error) const {
     return fail("max_steps = " + std::to_string(max_steps) +
                 " must be at least 1");
   }
+  std::string diagnostics_error;
+  if (!diagnostics.IsValid(&diagnostics_error)) {
+    return fail("diagnostics: " + diagnostics_error);
+  }
   return internal::ValidChannels(channels, error);
 }
 
@@ -148,8 +153,14 @@ CompareResult Compare(const Log& log, const std::vector<Parameters>& sets,
       result.t = log.get(Channel::kT);
       result.num_segments = segments.num_segments();
     }
-    result.runs.push_back({Run(free_run, CompareMode::kFreeRun),
-                           Run(segments, CompareMode::kSegments)});
+    CompareRun segment_run = Run(segments, CompareMode::kSegments);
+    if (segment_run.ok) {
+      const std::vector<double> states = segments.StartStates();
+      segment_run.diagnostics = internal::DiagnoseShooting(
+          segments, nullptr, states.data(), log, options.diagnostics);
+    }
+    result.runs.push_back(
+        {Run(free_run, CompareMode::kFreeRun), std::move(segment_run)});
   }
   return result;
 }

@@ -240,14 +240,14 @@ std::vector<double> FiniteValues(const std::vector<double>& x,
 }
 
 // The tests one channel contributes to the Bonferroni split: one per bin
-// and slope of each map, the mean, Ljung-Box, each tested lag of u and the
-// two spool-map contrasts.
+// and slope of each map, the mean, Ljung-Box (when it can be a finding),
+// each tested lag of u and the two spool-map contrasts.
 int TestsPerChannel(const DiagnosticsOptions& o) {
   const int lags =
       std::max(0, o.max_lag - std::max(o.min_cross_lag, -o.max_lag) + 1);
   const int maps =
       2 * (2 * o.bins_per_side + 1) + 2 * (o.bins + 1) + (o.time_windows + 1);
-  return 1 + 1 + lags + maps + 2;
+  return 1 + (o.whiteness_finding ? 1 : 0) + lags + maps + 2;
 }
 
 double MedianSpacing(const std::vector<double>& t) {
@@ -444,10 +444,12 @@ MismatchDiagnostics DiagnoseResiduals(const ResidualTrace& trace,
     // u over the residual's samples, centred there.
     std::vector<double> u(n, 0.0);
     double usum = 0;
+    long ucount = 0;
     for (std::size_t k = 0; k < n; ++k) {
-      if (c.finite[k] && std::isfinite(trace.u[k])) usum += trace.u[k];
+      if (c.finite[k] && std::isfinite(trace.u[k]))
+        usum += trace.u[k], ++ucount;
     }
-    const double umean = usum / nn;
+    const double umean = ucount > 0 ? usum / static_cast<double>(ucount) : 0;
     for (std::size_t k = 0; k < n; ++k) {
       if (c.finite[k] && std::isfinite(trace.u[k])) u[k] = trace.u[k] - umean;
     }

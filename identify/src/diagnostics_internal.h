@@ -6,8 +6,19 @@
 #include <vector>
 
 #include "hsd/identify/diagnostics.h"
+#include "hsd/model/log.h"
 
 namespace hsd::internal {
+
+class ShootingProblem;
+
+// The diagnosis of the shooting trajectory at theta (nullptr: the
+// problem's start set) and the segment start states; a failed simulation
+// or invalid options give ok = false with the reason, never a throw.
+MismatchDiagnostics DiagnoseShooting(const ShootingProblem& problem,
+                                     const double* theta, const double* states,
+                                     const Log& log,
+                                     const DiagnosticsOptions& options);
 
 // 1 + 2 sum of the autocorrelations of e (mean removed, 0 where missing,
 // n finite samples) over Sokal's window, at least 1 [samples].

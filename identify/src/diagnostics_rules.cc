@@ -176,7 +176,8 @@ void ChannelRules(const ChannelDiagnostics& c, const MismatchDiagnostics& d,
     const double r = std::abs(c.autocorrelation[static_cast<std::size_t>(k)]);
     if (r > largest) largest = r, at = k;
   }
-  if (c.ljung_box_p < level && largest > o.min_correlation) {
+  if (o.whiteness_finding && c.ljung_box_p < level &&
+      largest > o.min_correlation) {
     const double p = std::max(c.ljung_box_p, 1e-300);
     out->push_back(Make("not_white", c.name, "residuals are not white",
                         "Ljung-Box p = " + Fmt("%.2g", c.ljung_box_p) + " < " +

@@ -18,6 +18,7 @@
 
 #include "analysis.h"
 #include "channel_eval.h"
+#include "diagnostics_internal.h"
 #include "hsd/model/internal/text.h"
 #include "hsd/model/param_file.h"
 #include "shooting_problem.h"
@@ -473,6 +474,8 @@ IdentifySummary Identify(const Parameters& start, const Log& log,
   }
 
   internal::Analyze(problem, b.theta, b.states, options, &summary);
+  summary.diagnostics = internal::DiagnoseShooting(
+      problem, b.theta.data(), b.states.data(), log, options.diagnostics);
   // With tens of thousands of residuals a reduced chi-square of 1.5 is far
   // outside its sampling spread (sqrt(2 / dof) ~ 0.005) and beyond what an
   // estimated noise level misses (a few %): measured, a fit from the

@@ -5,6 +5,7 @@
 #include <ctime>
 #include <sstream>
 
+#include "hsd/identify/diagnostics.h"
 #include "hsd/model/param_file.h"
 
 #ifndef HSD_VERSION
@@ -62,6 +63,32 @@ std::string UtcNow() {
 
 std::string ToolkitVersion() { return HSD_VERSION; }
 
+namespace {
+
+// The [identification.diagnostics] table: the level, and the findings as
+// their messages (report.json has the statistics).
+std::string DiagnosticsToml(const MismatchDiagnostics& d) {
+  std::ostringstream os;
+  os << "\n[identification.diagnostics]\n";
+  os << "# Mismatch diagnostics of the fitted trajectory (docs/model.md\n"
+        "# section 5); report.json has the correlations and maps.\n";
+  if (!d.ok) {
+    os << "message = " << Quote(d.message) << "\n";
+    return os.str();
+  }
+  os << "family_level = " << Float(d.family_level) << "\n";
+  os << "tests = " << d.num_tests << "\n";
+  os << "threshold_z = " << Float(d.threshold) << "\n";
+  os << "findings = [";
+  for (std::size_t i = 0; i < d.findings.size(); ++i) {
+    os << (i == 0 ? "\n  " : ",\n  ") << Quote(d.findings[i].Message());
+  }
+  os << (d.findings.empty() ? "]\n" : "\n]\n");
+  return os.str();
+}
+
+}  // namespace
+
 std::string FormatIdentificationToml(const IdentifySummary& s,
                                      const IdentifyOptions& o,
                                      const IdentificationProvenance& src) {
@@ -113,6 +140,7 @@ std::string FormatIdentificationToml(const IdentifySummary& s,
        << "]\n";
     os << "identifiable = " << (e.identifiable ? "true" : "false") << "\n";
   }
+  os << DiagnosticsToml(s.diagnostics);
   return os.str();
 }
 
@@ -188,6 +216,7 @@ nlohmann::json IdentificationReportJson(const IdentifySummary& s,
                         {"fit_percent", JsonNumber(c.fit_percent)}});
   }
   j["channels"] = channels;
+  j["diagnostics"] = DiagnosticsJson(s.diagnostics);
   j["warnings"] = s.warnings;
   j["notes"] = s.notes;
   json starts = json::array();

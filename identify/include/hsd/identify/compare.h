@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "hsd/identify/diagnostics.h"
 #include "hsd/identify/output_channel.h"
 #include "hsd/model/log.h"
 #include "hsd/model/parameters.h"
@@ -34,6 +35,14 @@ struct CompareOptions {
   long max_steps = 20000;
   // The channels compared (those the log has), as IdentifyOptions::channels.
   std::vector<OutputChannel> channels = DefaultOutputChannels();
+  // The mismatch diagnostics of each set's segment run; no whiteness
+  // finding, since a segment started from the measured state carries its
+  // noise (see DiagnosticsOptions::whiteness_finding).
+  DiagnosticsOptions diagnostics = [] {
+    DiagnosticsOptions o;
+    o.whiteness_finding = false;
+    return o;
+  }();
 
   bool IsValid(std::string* error) const;
 };
@@ -62,6 +71,9 @@ struct CompareRun {
   // The model's prediction of each channel of CompareResult at every
   // sample [SI].
   std::vector<std::vector<double>> predicted;
+  // Residual correlations, maps and findings; of the segment run only (the
+  // free run drifts whatever the parameters).
+  MismatchDiagnostics diagnostics;
 };
 
 struct CompareResult {

@@ -9,6 +9,7 @@
 #ifndef HSD_IDENTIFY_DIAGNOSTICS_H_
 #define HSD_IDENTIFY_DIAGNOSTICS_H_
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,10 @@ struct DiagnosticsOptions {
   // without structure give any finding, Bonferroni over every test of every
   // channel [-].
   double family_level = 0.01;
+  // Whether a Ljung-Box rejection is a finding. Off for segments started
+  // from the measured state (hsd compare): the start's noise runs through
+  // each segment, so a right model's residual is coloured there.
+  bool whiteness_finding = true;
   // Smallest lag of u tested for a finding [samples]: in closed loop u reacts
   // to the noise of its own and earlier samples, so lags below 1 correlate
   // with the residual even when the model is right.
@@ -185,6 +190,10 @@ struct MismatchDiagnostics {
 MismatchDiagnostics DiagnoseResiduals(const ResidualTrace& trace,
                                       const Parameters& params,
                                       const DiagnosticsOptions& options);
+
+// The diagnosis for report.json and tools/plot.py: findings with their
+// messages, and per channel the correlations, bands and maps.
+nlohmann::json DiagnosticsJson(const MismatchDiagnostics& diagnostics);
 
 // Upper tail of the chi-square distribution with dof degrees of freedom at
 // x, and the standard normal quantile at probability p in (0, 1).

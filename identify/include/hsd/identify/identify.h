@@ -13,6 +13,7 @@
 #include <string_view>
 #include <vector>
 
+#include "hsd/identify/diagnostics.h"
 #include "hsd/identify/output_channel.h"
 #include "hsd/identify/parameter_space.h"
 #include "hsd/model/log.h"
@@ -119,6 +120,8 @@ struct IdentifyOptions {
   // |correlation| [-] above which a parameter is reported as not determined.
   double max_relative_std = 0.5;
   double max_correlation = 0.95;
+  // The mismatch diagnostics of the fitted trajectory.
+  DiagnosticsOptions diagnostics;
   // Called with one line per Ceres iteration (iteration, cost, gradient
   // norm, step norm, elapsed time); nullptr: silent. Calls are serialised.
   std::function<void(std::string_view)> progress;
@@ -204,6 +207,9 @@ struct IdentifySummary {
   std::vector<double> spread_min, spread_max;
   int starts_near_best = 0;
   double wall_time = 0;  // [s]
+  // Residual correlations and maps of the fitted shooting trajectory, and
+  // the findings (diagnostics.findings) that name what the model lacks.
+  MismatchDiagnostics diagnostics;
 
   bool ok() const { return termination != IdentifyTermination::kFailure; }
   // A few lines for humans: termination, cost, iterations, estimates.

@@ -1,0 +1,149 @@
+// Where the mismatch diagnostics get their residuals: the shooting
+// trajectory of a fit or a comparison (the model over segments started from
+// the fitted or measured states), and the diagnosis as JSON for reports and
+// tools/plot.py.
+#include <cmath>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+
+#include "channel_eval.h"
+#include "diagnostics_internal.h"
+#include "hsd/identify/diagnostics.h"
+#include "hsd/model/log.h"
+#include "shooting_problem.h"
+
+namespace hsd {
+namespace {
+
+nlohmann::json Number(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
+
+}  // namespace
+
+namespace internal {
+
+MismatchDiagnostics DiagnoseShooting(const ShootingProblem& problem,
+                                     const double* theta, const double* states,
+                                     const Log& log,
+                                     const DiagnosticsOptions& options) {
+  MismatchDiagnostics d;
+  std::string error;
+  if (!options.IsValid(&error)) {
+    d.message = "invalid diagnostics options: " + error;
+    return d;
+  }
+  ResidualTrace trace;
+  if (!problem.Simulate(theta, states, &trace.model, &error)) {
+    d.message = "the model trajectory failed: " + error;
+    return d;
+  }
+  const Parameters params =
+      theta != nullptr ? problem.ParametersAt(theta) : problem.start();
+  trace.t = log.get(Channel::kT);
+  trace.u = log.get(Channel::kU);
+  if (trace.t.size() != trace.model.size()) {
+    d.message = "the model trajectory and the log differ in length";
+    return d;
+  }
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  for (std::size_t c = 0; c < problem.channels().size(); ++c) {
+    const OutputChannel& ch = problem.channels()[c];
+    const std::vector<double>& y = problem.measured(static_cast<int>(c));
+    ResidualTrace::Channel rc;
+    rc.name = ch.name;
+    rc.kind = ch.kind;
+    rc.state = ch.state;
+    rc.residual.assign(y.size(), kNaN);
+    for (std::size_t k = 0; k < y.size() && k < trace.model.size(); ++k) {
+      if (std::isfinite(y[k])) {
+        rc.residual[k] = Predict(ch, trace.model[k], params) - y[k];
+      }
+    }
+    trace.channels.push_back(std::move(rc));
+  }
+  try {
+    return DiagnoseResiduals(trace, params, options);
+  } catch (const std::exception& e) {
+    d.message = e.what();
+    return d;
+  }
+}
+
+}  // namespace internal
+
+nlohmann::json DiagnosticsJson(const MismatchDiagnostics& d) {
+  using nlohmann::json;
+  json j;
+  j["ok"] = d.ok;
+  if (!d.ok) {
+    j["message"] = d.message;
+    return j;
+  }
+  j["max_lag"] = d.max_lag;
+  j["sample_time_s"] = d.sample_time;
+  j["band_z"] = d.band_z;
+  j["family_level"] = d.family_level;
+  j["tests"] = d.num_tests;
+  j["threshold_z"] = d.threshold;
+  json findings = json::array();
+  for (const Finding& f : d.findings) {
+    findings.push_back({{"severity", ToString(f.severity)},
+                        {"id", f.id},
+                        {"channel", f.channel},
+                        {"pattern", f.pattern},
+                        {"statistic", f.statistic},
+                        {"value", Number(f.value)},
+                        {"threshold", Number(f.threshold)},
+                        {"cause", f.cause},
+                        {"action", f.action},
+                        {"advice", f.advice},
+                        {"message", f.Message()}});
+  }
+  j["findings"] = findings;
+  json channels = json::array();
+  for (const ChannelDiagnostics& c : d.channels) {
+    json maps = json::array();
+    for (const ResidualMap& m : c.maps) {
+      json bins = json::array();
+      for (const ResidualBin& b : m.bins) {
+        bins.push_back({{"lower", b.lower},
+                        {"upper", b.upper},
+                        {"center", b.center},
+                        {"samples", b.samples},
+                        {"effective_samples", b.effective_samples},
+                        {"mean", b.mean},
+                        {"standard_error", b.standard_error},
+                        {"tested", b.tested},
+                        {"significant", b.significant}});
+      }
+      maps.push_back({{"variable", m.variable},
+                      {"unit", m.unit},
+                      {"autocorrelation_time", m.autocorrelation_time},
+                      {"slope", m.slope},
+                      {"slope_z", m.slope_z},
+                      {"explained", m.explained},
+                      {"bins", bins}});
+    }
+    channels.push_back({{"channel", c.name},
+                        {"unit", SiUnit(c.kind).name},
+                        {"samples", c.samples},
+                        {"mean", c.mean},
+                        {"std", c.std},
+                        {"mean_standard_error", c.mean_standard_error},
+                        {"autocorrelation_time", c.autocorrelation_time},
+                        {"autocorrelation", c.autocorrelation},
+                        {"autocorrelation_band", c.autocorrelation_band},
+                        {"cross_correlation", c.cross_correlation},
+                        {"cross_correlation_band", c.cross_correlation_band},
+                        {"ljung_box", c.ljung_box},
+                        {"ljung_box_p", c.ljung_box_p},
+                        {"fraction_outside_band", c.fraction_outside_band},
+                        {"maps", maps}});
+  }
+  j["channels"] = channels;
+  return j;
+}
+
+}  // namespace hsd
