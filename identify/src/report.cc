@@ -126,6 +126,9 @@ std::string FormatIdentificationToml(const IdentifySummary& s,
     os << c.name << " = " << Float(c.sigma) << "  # "
        << (c.sigma_estimated ? "estimated" : "given") << "\n";
   }
+  // Before the parameter tables, which end the file (a reader checks the
+  // last one's last key to see the file is complete).
+  os << DiagnosticsToml(s.diagnostics);
   for (const ParameterEstimate& e : s.estimates) {
     const ParamSpec& spec = Spec(e.param);
     os << "\n[identification.parameters." << Quote(std::string(spec.key))
@@ -140,7 +143,6 @@ std::string FormatIdentificationToml(const IdentifySummary& s,
        << "]\n";
     os << "identifiable = " << (e.identifiable ? "true" : "false") << "\n";
   }
-  os << DiagnosticsToml(s.diagnostics);
   return os.str();
 }
 
