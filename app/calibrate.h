@@ -112,6 +112,9 @@ class Calibration {
   // The validation and closed-loop comparison lines of the summary; the
   // closed loop claims no improvement unless the verdict is usable.
   std::string Comparison() const;
+  // The findings of the mismatch diagnostics, on the training fit and the
+  // calibrated set's validation segments (calibrate_diagnostics.cc).
+  std::string DiagnosticsText() const;
 
   // Where a file of this run is written (the staging folder) and where it
   // is once the run ends (what the progress lines and records name).

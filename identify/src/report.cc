@@ -5,6 +5,7 @@
 #include <ctime>
 #include <sstream>
 
+#include "hsd/identify/diagnostics.h"
 #include "hsd/model/param_file.h"
 
 #ifndef HSD_VERSION
@@ -62,6 +63,32 @@ std::string UtcNow() {
 
 std::string ToolkitVersion() { return HSD_VERSION; }
 
+namespace {
+
+// The [identification.diagnostics] table: the level, and the findings as
+// their messages (report.json has the statistics).
+std::string DiagnosticsToml(const MismatchDiagnostics& d) {
+  std::ostringstream os;
+  os << "\n[identification.diagnostics]\n";
+  os << "# Mismatch diagnostics of the fitted trajectory (docs/model.md\n"
+        "# section 5); report.json has the correlations and maps.\n";
+  if (!d.ok) {
+    os << "message = " << Quote(d.message) << "\n";
+    return os.str();
+  }
+  os << "family_level = " << Float(d.family_level) << "\n";
+  os << "tests = " << d.num_tests << "\n";
+  os << "threshold_z = " << Float(d.threshold) << "\n";
+  os << "findings = [";
+  for (std::size_t i = 0; i < d.findings.size(); ++i) {
+    os << (i == 0 ? "\n  " : ",\n  ") << Quote(d.findings[i].Message());
+  }
+  os << (d.findings.empty() ? "]\n" : "\n]\n");
+  return os.str();
+}
+
+}  // namespace
+
 std::string FormatIdentificationToml(const IdentifySummary& s,
                                      const IdentifyOptions& o,
                                      const IdentificationProvenance& src) {
@@ -99,6 +126,9 @@ std::string FormatIdentificationToml(const IdentifySummary& s,
     os << c.name << " = " << Float(c.sigma) << "  # "
        << (c.sigma_estimated ? "estimated" : "given") << "\n";
   }
+  // Before the parameter tables, which end the file (a reader checks the
+  // last one's last key to see the file is complete).
+  os << DiagnosticsToml(s.diagnostics);
   for (const ParameterEstimate& e : s.estimates) {
     const ParamSpec& spec = Spec(e.param);
     os << "\n[identification.parameters." << Quote(std::string(spec.key))
@@ -188,6 +218,7 @@ nlohmann::json IdentificationReportJson(const IdentifySummary& s,
                         {"fit_percent", JsonNumber(c.fit_percent)}});
   }
   j["channels"] = channels;
+  j["diagnostics"] = DiagnosticsJson(s.diagnostics);
   j["warnings"] = s.warnings;
   j["notes"] = s.notes;
   json starts = json::array();
