@@ -121,6 +121,16 @@ void Calibration::StageCompare() {
 }
 
 void Calibration::Judge() {
+  structure_ = StructureFindingsOf(identify_.diagnostics, "training fit");
+  if (compare_.runs.size() == 2) {
+    for (const CompareRun& run : compare_.runs[1]) {
+      if (run.mode != CompareMode::kSegments || !run.ok) continue;
+      for (StructureFinding& f :
+           StructureFindingsOf(run.diagnostics, "validation")) {
+        structure_.push_back(std::move(f));
+      }
+    }
+  }
   verdict_ =
       JudgeCalibration(identify_, compare_, structure_, verdict_options_);
   json validation = json::array();

@@ -263,7 +263,7 @@ std::string StickyPlant(const TempDir& dir) {
   return path;
 }
 
-TEST(CliControl, VerifyReportsTheLimitCycleOfAHuntingPiLoop) {
+TEST_F(CliControl, VerifyReportsTheLimitCycleOfAHuntingPiLoop) {
   TempDir dir;
   const std::string plant = StickyPlant(dir);
   const std::string gains = dir.File("pi.toml");
@@ -313,7 +313,7 @@ TEST(CliControl, VerifyReportsTheLimitCycleOfAHuntingPiLoop) {
   EXPECT_EQ(s.out.find("hold peak-to-peak"), std::string::npos) << s.out;
 }
 
-TEST(CliControl, TuneSaysNotSettledWithoutAUnit) {
+TEST_F(CliControl, TuneSaysNotSettledWithoutAUnit) {
   // The start point alone: the table's triple pole, which does not settle
   // at 100 kg.
   TempDir dir;

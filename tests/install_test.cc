@@ -64,11 +64,14 @@ TEST(Install, TheInstalledHsdDrawsWithTheInstalledPlotScript) {
                  " --free friction.viscous,friction.coulomb --max-iterations 8 "
                  "--global-evals 40 --local-evals 10 --out " +
                  Quote(out));
-    ASSERT_EQ(run.exit_code, 0) << run.err;
+    // The load force is not logged and the fit stops after 8 iterations:
+    // the verdict is "not to be used" (exit 3), and every file, pictures
+    // included, is written all the same.
+    ASSERT_EQ(run.exit_code, 3) << run.err;
     EXPECT_EQ(run.err.find("warning: no pictures"), std::string::npos)
         << run.err;
     const auto listed = nlohmann::json::parse(ReadFile(out + "/plots.json"));
-    ASSERT_EQ(listed.size(), 4u) << listed.dump();
+    ASSERT_EQ(listed.size(), 5u) << listed.dump();
     for (const auto& f : listed) {
       EXPECT_TRUE(IsPng(out + "/" + f.get<std::string>())) << f;
     }

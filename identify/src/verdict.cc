@@ -280,4 +280,17 @@ CalibrationVerdict JudgeCalibration(
   return v;
 }
 
+std::vector<StructureFinding> StructureFindingsOf(const MismatchDiagnostics& d,
+                                                  std::string_view where) {
+  std::vector<StructureFinding> out;
+  if (!d.ok) return out;
+  for (const Finding& f : d.findings) {
+    out.push_back({f.channel,
+                   std::string(where) + ": " + f.pattern + " (" + f.statistic +
+                       "): " + f.cause,
+                   f.action});
+  }
+  return out;
+}
+
 }  // namespace hsd

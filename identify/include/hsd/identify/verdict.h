@@ -11,9 +11,11 @@
 
 #include <limits>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "hsd/identify/compare.h"
+#include "hsd/identify/diagnostics.h"
 #include "hsd/identify/identify.h"
 
 namespace hsd {
@@ -25,6 +27,11 @@ struct StructureFinding {
   std::string cause;    // e.g. "non-zero mean residual: a sensor offset"
   std::string advice;   // e.g. "free sensor.p1_offset"
 };
+
+// The findings of one mismatch diagnosis as verdict reservations; where
+// says which residuals they were seen in ("training fit", "validation").
+std::vector<StructureFinding> StructureFindingsOf(const MismatchDiagnostics& d,
+                                                  std::string_view where);
 
 enum class VerdictLevel {
   kUsable,                  // fits to its noise, validated, no structure
