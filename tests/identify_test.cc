@@ -42,8 +42,15 @@ TEST(Identify, NoiseFreeLogRecoversEveryFreeParameter) {
   const IdentifySummary s = Identify(Parameters(), log, o);
   ASSERT_TRUE(s.ok()) << s.message;
   EXPECT_EQ(s.termination, IdentifyTermination::kConverged);
-  ASSERT_EQ(s.estimates.size(), 8u);
+  ASSERT_EQ(s.estimates.size(), 10u);
   for (const ParameterEstimate& e : s.estimates) {
+    if (truth[e.param] == 0) {
+      // A sensor offset, off in the truth: within 10 Pa, 3e-6 of the
+      // 3 MPa pressures (the 1e-4 relative of the others would be 300 Pa).
+      EXPECT_NEAR(e.estimate, 0.0, 10.0) << Spec(e.param).key;
+      EXPECT_DOUBLE_EQ(s.calibrated[e.param], e.estimate);
+      continue;
+    }
     // Measured: at most 2.1e-5.
     EXPECT_NEAR(RelativeError(e, truth), 0.0, 1e-4) << Spec(e.param).key;
     EXPECT_DOUBLE_EQ(s.calibrated[e.param], e.estimate);
@@ -81,8 +88,8 @@ TEST(Identify, NoisyWornRigLogGivesEstimatesWithinTheirUncertainty) {
     }
   }
   // A correlation matrix with a unit diagonal.
-  ASSERT_EQ(s.correlation.size(), 8u);
-  for (int i = 0; i < 8; ++i) EXPECT_DOUBLE_EQ(s.correlation[i][i], 1.0);
+  ASSERT_EQ(s.correlation.size(), 10u);
+  for (int i = 0; i < 10; ++i) EXPECT_DOUBLE_EQ(s.correlation[i][i], 1.0);
 }
 
 // Rig loggers lose rows. The input over a gap is unknown, so segments must
@@ -126,6 +133,26 @@ TEST(Identify, LogWithLostRowsGivesEstimatesWithinTheirUncertainty) {
   }
 }
 
+// From the nominal start the default run must end at the chi-square its
+// noise gives, not at an early stop: with the noise levels given, a fit
+// that explains the data has a reduced chi-square of 1 +- sqrt(2 / dof).
+TEST(Identify, DefaultRunReachesTheChiSquareOfItsNoise) {
+  for (const std::uint64_t seed : {31u, 32u}) {
+    const Log log = testing::WornRigLog(2.0, seed);
+    const IdentifySummary s =
+        Identify(Parameters(), log, testing::GivenNoiseOptions());
+    ASSERT_TRUE(s.ok()) << s.message;
+    const double dof = s.num_residuals - s.num_unknowns;
+    EXPECT_NEAR(s.reduced_chi2, 1.0, 4 * std::sqrt(2 / dof)) << "seed " << seed;
+    // The estimate is within a fraction of one std (a cost change of 0.5)
+    // of the optimum.
+    EXPECT_LT(s.predicted_decrease, 0.5) << "seed " << seed;
+    for (const std::string& w : s.warnings) {
+      EXPECT_EQ(w.find("Gauss-Newton"), std::string::npos) << w;
+    }
+  }
+}
+
 TEST(Identify, NinetyFivePercentIntervalsCoverTheTruth) {
   // One noise-free run, 20 noise draws, each fit warm-started at the truth.
   const Parameters truth = WornRigTruth();
@@ -143,10 +170,10 @@ TEST(Identify, NinetyFivePercentIntervalsCoverTheTruth) {
       if (e.lower95 <= truth[e.param] && truth[e.param] <= e.upper95) ++inside;
     }
   }
-  ASSERT_EQ(total, 160);
+  ASSERT_EQ(total, 200);
   RecordProperty("inside", inside);
-  // Nominal 95 %; measured 153 of 160. At least 80 % as required.
-  EXPECT_GE(inside, 128) << inside << " of " << total;
+  // Nominal 95 %. At least 80 % as required.
+  EXPECT_GE(inside, 160) << inside << " of " << total;
 }
 
 TEST(Identify, LogWithoutExcitationNamesTheUndeterminedParameters) {

@@ -307,9 +307,14 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
       e.upper95 = e.estimate + kZ95 * e.std;
     }
     e.identifiable = true;
+    // An entry whose table default is 0 (a sensor offset) is often near 0
+    // when determined: its std counts against its scale ref instead.
+    const bool zero_default = !f.log_scale && Spec(f.param).nominal == 0;
     const double relative =
         f.log_scale ? s
-                    : (e.estimate != 0 ? e.std / std::abs(e.estimate) : kInf);
+        : zero_default
+            ? e.std / f.ref
+            : (e.estimate != 0 ? e.std / std::abs(e.estimate) : kInf);
     if (relative > options.max_relative_std) {
       e.identifiable = false;
       summary->warnings.push_back(

@@ -22,7 +22,7 @@ bool LogHas(const OutputChannel& channel, const Log& log);
 // The measurement at every sample [SI]; the log must have the channel.
 std::vector<double> Measure(const OutputChannel& channel, const Log& log);
 
-// The prediction at one sample [SI].
+// The prediction at one sample [SI], the sensor offset included.
 double Predict(const OutputChannel& channel, const ModelOutput& x,
                const Parameters& p);
 

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <mutex>
 #include <numeric>
 #include <random>
@@ -20,6 +21,7 @@
 #include "channel_eval.h"
 #include "hsd/model/internal/text.h"
 #include "hsd/model/param_file.h"
+#include "optimality.h"
 #include "shooting_problem.h"
 
 namespace hsd {
@@ -27,6 +29,12 @@ namespace {
 // Above this reduced chi-square the fit is reported as not explaining the
 // data (see Identify).
 constexpr double kMaxReducedChi2 = 1.5;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// A predicted decrease above this is a fit short of its optimum by more
+// than one standard deviation of its estimates (a cost change of 0.5).
+// Below it and above decrease_tolerance, the integration error of the
+// Jacobian, not the distance to the optimum, limits what a step can gain.
+constexpr double kMaxPredictedDecrease = 0.5;
 }  // namespace
 namespace {
 
@@ -174,15 +182,44 @@ StartRun SolveOne(const ShootingProblem& problem,
     run.residual_evaluations += cs.num_residual_evaluations;
     cp.SetManifold(run.theta.data(), nullptr);
   }
-  ceres::Solve(so, &cp, &cs);
+  // Ceres' parameter tolerance is relative to the norm of all unknowns,
+  // which the scaled segment states dominate (x_p / sigma_x ~ 5e4 each): on
+  // a long log a step of 1e-2 in theta counts as "converged" while the cost
+  // is still far above its optimum. So a run stops only when a full
+  // Gauss-Newton step predicts less than decrease_tolerance; otherwise it
+  // restarts from where it stopped with a fresh trust region.
+  run.result.predicted_decrease = kNaN;
+  const int budget = options.max_iterations;
+  for (int round = 0;; ++round) {
+    so.max_num_iterations = std::max(0, budget - iterations);
+    ceres::Solve(so, &cp, &cs);
+    if (initial_cost < 0) initial_cost = cs.initial_cost;
+    iterations += static_cast<int>(cs.iterations.size()) - 1;
+    run.jacobian_evaluations += cs.num_jacobian_evaluations;
+    run.residual_evaluations += cs.num_residual_evaluations;
+    const bool failed = !cs.IsSolutionUsable() ||
+                        cs.termination_type == ceres::FAILURE ||
+                        cs.termination_type == ceres::USER_FAILURE;
+    if (failed || !(options.decrease_tolerance > 0)) break;
+    const double decrease = internal::PredictedDecrease(
+        problem, &cp, run.theta.data(), run.states.data(), threads);
+    run.result.predicted_decrease = decrease;
+    if (!(decrease > options.decrease_tolerance)) break;
+    // A restart that gained less than the tolerance would gain nothing
+    // more: the step the model predicts is not there (a kink, a bound).
+    const bool stalled = round > 0 && cs.initial_cost - cs.final_cost <
+                                          options.decrease_tolerance;
+    if (stalled || round >= options.max_restarts || iterations >= budget ||
+        cs.termination_type != ceres::CONVERGENCE) {
+      break;
+    }
+    ++run.result.restarts;
+  }
   run.ceres_termination = ceres::TerminationTypeToString(cs.termination_type);
   run.result.message = cs.message;
-  run.result.initial_cost = initial_cost >= 0 ? initial_cost : cs.initial_cost;
+  run.result.initial_cost = initial_cost;
   run.result.final_cost = cs.final_cost;
-  run.result.iterations =
-      iterations + static_cast<int>(cs.iterations.size()) - 1;
-  run.jacobian_evaluations += cs.num_jacobian_evaluations;
-  run.residual_evaluations += cs.num_residual_evaluations;
+  run.result.iterations = iterations;
   if (!cs.IsSolutionUsable() || cs.termination_type == ceres::FAILURE ||
       cs.termination_type == ceres::USER_FAILURE) {
     run.result.termination = IdentifyTermination::kFailure;
@@ -217,6 +254,26 @@ std::vector<std::vector<double>> LatinHypercube(
     }
   }
   return points;
+}
+
+// A fitted extension that the data cannot tell from its off value is
+// named, so that a user does not read a small estimate as an effect of the
+// rig.
+void NoteNegligibleExtensions(IdentifySummary* summary) {
+  for (ParameterEstimate& e : summary->estimates) {
+    double off = 0;
+    if (!IsExtension(e.param, &off) || !std::isfinite(e.std)) continue;
+    if (!(e.lower95 <= off && off <= e.upper95)) continue;
+    e.negligible = true;
+    const ParamSpec& spec = Spec(e.param);
+    const std::string unit =
+        spec.unit == "-" ? std::string() : " " + std::string(spec.unit);
+    summary->notes.push_back(
+        std::string(spec.key) + " = " + Num(e.estimate) + unit + " +- " +
+        Num(0.5 * (e.upper95 - e.lower95)) + unit +
+        " (95 %): negligible, its interval contains its off value " +
+        FormatNumber(off));
+  }
 }
 
 }  // namespace
@@ -306,6 +363,14 @@ bool IdentifyOptions::IsValid(std::string* error) const {
     return fail("staged_iterations = " + std::to_string(staged_iterations) +
                 " must be >= 0");
   }
+  if (!(decrease_tolerance >= 0) || !std::isfinite(decrease_tolerance)) {
+    return fail("decrease_tolerance = " + Num(decrease_tolerance) +
+                " must be >= 0 and finite");
+  }
+  if (max_restarts < 0) {
+    return fail("max_restarts = " + std::to_string(max_restarts) +
+                " must be >= 0");
+  }
   if (max_iterations < 0) {
     return fail("max_iterations = " + std::to_string(max_iterations) +
                 " must be >= 0");
@@ -365,6 +430,7 @@ std::string IdentifySummary::BriefReport() const {
       os << "  (not determined)";
     }
     if (!e.identifiable) os << "  [see warnings]";
+    if (e.negligible) os << "  [negligible]";
     os << "\n";
   }
   return os.str();
@@ -452,6 +518,8 @@ IdentifySummary Identify(const Parameters& start, const Log& log,
   summary.initial_cost = b.result.initial_cost;
   summary.final_cost = b.result.final_cost;
   summary.iterations = b.result.iterations;
+  summary.predicted_decrease = b.result.predicted_decrease;
+  summary.restarts = b.result.restarts;
   summary.calibrated = problem.ParametersAt(b.theta.data());
 
   // The spread over the starts that reached (nearly) the best cost.
@@ -487,6 +555,17 @@ IdentifySummary Identify(const Parameters& start, const Log& log,
         "minimum, wrong noise levels or a model that does not fit this rig; "
         "try more starts (--starts) or check --noise; the intervals are "
         "widened by that factor's square root");
+  }
+  NoteNegligibleExtensions(&summary);
+  if (summary.termination == IdentifyTermination::kConverged &&
+      summary.predicted_decrease > kMaxPredictedDecrease) {
+    summary.warnings.push_back(
+        "the fit stopped where a further Gauss-Newton step still predicts a "
+        "cost decrease of " +
+        Num(summary.predicted_decrease) +
+        ", more than one standard deviation of the estimates gives (0.5): "
+        "it has not reached its optimum; try more starts "
+        "(--starts) or more iterations (--max-iterations)");
   }
   if (summary.termination == IdentifyTermination::kMaxIterations) {
     summary.warnings.push_back(

@@ -11,7 +11,8 @@ namespace hsd {
 namespace {
 
 // A channel that is one entry of the model output and one log channel.
-OutputChannel Direct(Channel c, int state, bool optional, double floor) {
+OutputChannel Direct(Channel c, int state, bool optional, double floor,
+                     std::optional<Param> offset = std::nullopt) {
   OutputChannel ch;
   ch.name = std::string(Spec(c).name);
   ch.kind = Spec(c).kind;
@@ -19,6 +20,7 @@ OutputChannel Direct(Channel c, int state, bool optional, double floor) {
   ch.optional = optional;
   ch.sigma_floor = floor;
   ch.state = state;
+  ch.offset = offset;
   return ch;
 }
 
@@ -48,8 +50,8 @@ bool OutputChannel::IsValid(std::string* error) const {
 std::vector<OutputChannel> DefaultOutputChannels() {
   // One pascal, one tenth of a micrometre: far below what a rig resolves.
   return {Direct(Channel::kXp, kXp, false, 1e-10),
-          Direct(Channel::kP1, kP1, false, 1.0),
-          Direct(Channel::kP2, kP2, false, 1.0),
+          Direct(Channel::kP1, kP1, false, 1.0, Param::kSensorP1Offset),
+          Direct(Channel::kP2, kP2, false, 1.0, Param::kSensorP2Offset),
           Direct(Channel::kXs, kXs, true, 1e-10)};
 }
 
@@ -108,8 +110,10 @@ std::vector<double> Measure(const OutputChannel& channel, const Log& log) {
 
 double Predict(const OutputChannel& channel, const ModelOutput& x,
                const Parameters& p) {
-  return channel.state >= 0 ? x[static_cast<std::size_t>(channel.state)]
-                            : channel.predict(x, p, nullptr);
+  const double model = channel.state >= 0
+                           ? x[static_cast<std::size_t>(channel.state)]
+                           : channel.predict(x, p, nullptr);
+  return channel.offset ? model + p[*channel.offset] : model;
 }
 
 }  // namespace internal

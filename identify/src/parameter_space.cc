@@ -52,7 +52,23 @@ std::vector<Param> DefaultFreeParameters() {
   return {Param::kBulkModulus,      Param::kInternalLeakage,
           Param::kExternalLeakage,  Param::kViscousFriction,
           Param::kCoulombFriction,  Param::kStictionFriction,
-          Param::kStribeckVelocity, Param::kSealCoefficient};
+          Param::kStribeckVelocity, Param::kSealCoefficient,
+          Param::kSensorP1Offset,   Param::kSensorP2Offset};
+}
+
+bool IsExtension(Param p, double* off) {
+  // By key: the extensions are table rows like any other parameter.
+  static constexpr std::string_view kKeys[] = {
+      "valve.overlap",      "valve.gain_extend",     "valve.gain_retract",
+      "fluid.air_fraction", "supply.sag_resistance", "sensor.p1_offset",
+      "sensor.p2_offset"};
+  const ParamSpec& spec = Spec(p);
+  if (std::find(std::begin(kKeys), std::end(kKeys), spec.key) ==
+      std::end(kKeys)) {
+    return false;
+  }
+  if (off != nullptr) *off = spec.nominal;
+  return true;
 }
 
 bool IsFittable(Param p, std::string* why) {
@@ -211,7 +227,12 @@ std::vector<FreeParameter> MakeFreeParameters(
           " is not below upper bound " + WithUnit(f.upper, spec));
     }
     f.ref = f.log_scale ? spec.nominal : std::abs(s != 0 ? s : spec.nominal);
-    if (!(f.ref > 0)) f.ref = 1.0;
+    // An entry that is off at 0 (a sensor offset) has no magnitude of its
+    // own: a tenth of its widest bound, as the default bounds of an entry
+    // with a nominal are 10 nominal.
+    if (!(f.ref > 0))
+      f.ref = std::max(std::abs(f.lower), std::abs(f.upper)) / 10;
+    if (!(f.ref > 0) || !std::isfinite(f.ref)) f.ref = 1.0;
     f.start = std::clamp(s, f.lower, f.upper);
     if (f.start != s && notes != nullptr) {
       notes->push_back(

@@ -96,6 +96,12 @@ bool SegmentCost::Evaluate(double const* const* parameters, double* residuals,
                                                 *layout_.parameters,
                                                 sens ? gradient : nullptr);
         }
+        // The offset is part of the measurement, never of the plant.
+        const int oc = layout_.offset_column[c];
+        model +=
+            oc >= 0
+                ? log_.free[static_cast<std::size_t>(oc)].FromTheta(theta[oc])
+                : layout_.offset_value[c];
         double r = 0, g = 0;
         if (std::isfinite(measured)) {
           Robustify(loss, (model - measured) / layout_.sigma[c], &r, &g);
@@ -114,6 +120,11 @@ bool SegmentCost::Evaluate(double const* const* parameters, double* residuals,
         if (j_theta != nullptr) {
           for (int col = 0; col < nt; ++col) {
             j_theta[row * nt + col] = derivative(col);
+          }
+          if (oc >= 0) {
+            j_theta[row * nt + oc] +=
+                g / layout_.sigma[c] *
+                log_.free[static_cast<std::size_t>(oc)].Derivative(theta[oc]);
           }
         }
         if (j_z != nullptr) {

@@ -25,8 +25,12 @@ struct ResidualLayout {
   std::vector<const OutputChannel*> predicted;  // per channel, or nullptr
   const Parameters* parameters = nullptr;       // what predict reads
   std::vector<double> sigma;                    // per channel [SI]
-  std::vector<const std::vector<double>*> y;    // per channel, per sample [SI]
-  std::vector<double> spool_x;                  // model x_s per sample [m]
+  // Per channel, its sensor offset (OutputChannel::offset): the theta index
+  // when it is fitted, else -1 and offset_value [SI] (0 without offset).
+  std::vector<int> offset_column;
+  std::vector<double> offset_value;
+  std::vector<const std::vector<double>*> y;  // per channel, per sample [SI]
+  std::vector<double> spool_x;                // model x_s per sample [m]
   std::array<double, kNumHydraulic> state_scale{};
   double continuity_weight = 1;
   // Robust loss of the measurement residuals; nullptr: plain squares.

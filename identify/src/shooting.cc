@@ -276,6 +276,12 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
   for (const auto& yc : im.y) im.layout.y.push_back(&yc);
   for (const OutputChannel& ch : im.channels) {
     im.layout.predicted.push_back(ch.state < 0 ? &ch : nullptr);
+    int column = -1;
+    for (std::size_t i = 0; i < im.free.size() && ch.offset; ++i) {
+      if (im.free[i].param == *ch.offset) column = static_cast<int>(i);
+    }
+    im.layout.offset_column.push_back(column);
+    im.layout.offset_value.push_back(ch.offset ? start[*ch.offset] : 0.0);
   }
   im.layout.parameters = &im.start;
   im.x_p = log.get(Channel::kXp);
@@ -400,11 +406,20 @@ std::vector<double> ShootingProblem::StartTheta() const {
 
 std::vector<double> ShootingProblem::StartStates() const {
   const Impl& im = *impl_;
+  // The logged pressures carry the start's sensor offsets; the states do
+  // not (docs/model.md section 8).
+  double offset[kNumHydraulic] = {0, 0, 0, 0};
+  for (const OutputChannel& ch : im.channels) {
+    if (ch.offset && (ch.state == kP1 || ch.state == kP2)) {
+      offset[ch.state] = im.start[*ch.offset];
+    }
+  }
   std::vector<double> z;
   for (const auto& [k0, k1] : im.segments) {
     const auto k = static_cast<std::size_t>(k0);
     const double x[kNumHydraulic] = {im.x_p[k], im.EstimateVelocity(k0),
-                                     im.p1[k], im.p2[k]};
+                                     im.p1[k] - offset[kP1],
+                                     im.p2[k] - offset[kP2]};
     for (int i = 0; i < kNumHydraulic; ++i) {
       z.push_back(x[i] / im.layout.state_scale[i]);
     }
@@ -506,6 +521,8 @@ bool ShootingProblem::ResidualStatistics(
   stats->clear();
   std::vector<ModelOutput> x;
   if (!Simulate(theta, states, &x, error)) return false;
+  // The fitted sensor offsets are part of the prediction.
+  const Parameters at = theta != nullptr ? ParametersAt(theta) : im.start;
   for (std::size_t c = 0; c < im.channels.size(); ++c) {
     const OutputChannel& ch = im.channels[c];
     ChannelResidualStats st;
@@ -517,7 +534,7 @@ bool ShootingProblem::ResidualStatistics(
     for (std::size_t k = 0; k < x.size(); ++k) {
       const double y = im.y[c][k];
       if (!std::isfinite(y) || !im.covered[k]) continue;
-      const double r = Predict(ch, x[k], im.start) - y;
+      const double r = Predict(ch, x[k], at) - y;
       ++st.samples;
       sum += r;
       sum2 += r * r;

@@ -110,6 +110,15 @@ const std::array<ParamSpec, kNumParams> kParameterTable = {{
     {Param::kExternalLeakage, "leakage.external", "k_w2",
      "external leakage coefficient from chamber 2", "m^3/(s Pa)", 1.0e-13, 0,
      kIn, kInf, kNo, false, true, "assumed"},
+    // A sensor offset enters only the measurement equation (docs/model.md
+    // section 8). +-20 bar is ten times the 0.5 % full-scale offset of a
+    // 400 bar transducer: a larger one is a broken sensor, not an offset.
+    {Param::kSensorP1Offset, "sensor.p1_offset", "p1_off",
+     "offset of the logged cap-side pressure (logged = true + offset)", "Pa", 0,
+     -2.0e6, kIn, 2.0e6, kIn, false, false, "docs/model.md section 8"},
+    {Param::kSensorP2Offset, "sensor.p2_offset", "p2_off",
+     "offset of the logged rod-side pressure (logged = true + offset)", "Pa", 0,
+     -2.0e6, kIn, 2.0e6, kIn, false, false, "docs/model.md section 8"},
     {Param::kInitialPosition, "initial.position", "x_p(0)",
      "initial piston position (0 = retracted)", "m", 0.05, 0, kIn, kInf, kNo,
      false, false, "docs/model.md default"},

@@ -93,6 +93,18 @@ struct IdentifyOptions {
   double function_tolerance = 1e-6;
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-8;
+  // The statistical stopping rule: a start ends only when a full
+  // Gauss-Newton step from its point predicts a cost decrease below this
+  // [-]. One standard deviation of the estimate is a cost change of 0.5,
+  // so 0.05 leaves the estimate within about a third of its uncertainty of
+  // the optimum. Ceres' tolerances, which are relative to the size of all
+  // unknowns (dominated by the segment states), stop a run far earlier on
+  // a long log. 0: Ceres' tolerances alone.
+  double decrease_tolerance = 0.05;
+  // Restarts (a fresh trust region from the point reached) of a start that
+  // Ceres stopped while the predicted decrease is above decrease_tolerance
+  // [-]. The iteration limit covers all of them.
+  int max_restarts = 8;
   // Fit first with friction.stiction and friction.stribeck_velocity held
   // at their start values (when they are free with others), then all.
   bool staged_start = true;
@@ -148,6 +160,10 @@ struct ParameterEstimate {
   double std = 0;
   double lower95 = 0, upper95 = 0;
   bool identifiable = true;  // false: named in a warning
+  // An extension of docs/model.md section 8 (IsExtension) whose 95 %
+  // interval contains its off value: this log shows no such effect (a note
+  // names it).
+  bool negligible = false;
 };
 
 // Residual statistics of one measured channel at the estimate.
@@ -174,6 +190,11 @@ struct StartResult {
   int iterations = 0;
   std::vector<double> start;      // per free parameter [unit]
   std::vector<double> estimates;  // per free parameter [unit]
+  // Cost decrease a full Gauss-Newton step predicts at the end [-] (NaN:
+  // not computed), and the restarts it took to bring it below
+  // IdentifyOptions::decrease_tolerance.
+  double predicted_decrease = 0;
+  int restarts = 0;
 };
 
 struct IdentifySummary {
@@ -192,6 +213,10 @@ struct IdentifySummary {
   double reduced_chi2 = 0;            // 2 cost / (residuals - unknowns)
   double initial_cost = 0, final_cost = 0;  // 0.5 sum r^2 [-]
   int iterations = 0;                       // of the best start
+  // Of the best start: the cost decrease a further Gauss-Newton step
+  // predicts [-] (below decrease_tolerance at the optimum) and its restarts.
+  double predicted_decrease = 0;
+  int restarts = 0;
   int num_samples = 0, num_segments = 0, num_residuals = 0;
   int num_unknowns = 0;           // free parameters + 4 per segment
   long jacobian_evaluations = 0;  // of the whole problem, all starts

@@ -9,6 +9,7 @@
 
 #include <array>
 #include <functional>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -56,6 +57,10 @@ struct OutputChannel {
   // Parameters that predict reads: they must not be fitted (the residual
   // Jacobian has no term for them).
   std::vector<Param> depends_on;
+  // The sensor's offset (docs/model.md section 8): the logged value is the
+  // prediction plus this parameter, which may be fitted; it never enters the
+  // plant. nullopt: no offset.
+  std::optional<Param> offset;
 
   // false with the reason in *error for an empty name or reads, a negative
   // or non-finite noise_sigma, a sigma_floor that is not positive, a state
@@ -63,8 +68,8 @@ struct OutputChannel {
   bool IsValid(std::string* error) const;
 };
 
-// The toolkit's channels, in residual order: x_p, p1, p2 and, when the log
-// has it, x_s.
+// The toolkit's channels, in residual order: x_p, p1, p2 (with the offsets
+// sensor.p1_offset, sensor.p2_offset) and, when the log has it, x_s.
 std::vector<OutputChannel> DefaultOutputChannels();
 
 // The channel named name, or nullptr.

@@ -12,9 +12,15 @@
 
 namespace hsd {
 
-// The default free set of docs/model.md section 5: bulk modulus, both leakages
-// and the five friction parameters.
+// The default free set of docs/model.md section 5: bulk modulus, both leakages,
+// the five friction parameters and the two pressure-sensor offsets.
 std::vector<Param> DefaultFreeParameters();
+
+// True when p is one of the real-rig extensions of docs/model.md section 8
+// (valve overlap and direction gains, air fraction, supply sag, sensor
+// offsets), whose table default switches the effect off; *off (may be
+// nullptr) receives that default.
+bool IsExtension(Param p, double* off);
 
 // True when identification can fit p. The spool parameters are fixed (the
 // spool trajectory is computed from u alone, docs/model.md section 5), and the
@@ -69,14 +75,14 @@ struct FreeParameter {
 void DefaultBounds(Param p, double start_value, double* lower, double* upper);
 
 // The free parameters with their references, bounds and start values.
-// ref is |start| (or the table nominal when start is 0; unused for
-// log-scale entries). A start value outside the bounds,
-// including a 0 leakage of a start file (no logarithm), is moved to the
-// nearest bound, and a note says so in *notes (may be nullptr). Throws
-// std::invalid_argument for an empty set, a parameter that cannot be fitted,
-// a bound for a parameter that is not free, a bound outside the table
-// range, a non-positive bound of a log-scale entry and a lower bound not
-// below the upper one.
+// ref is |start| (or the table nominal when start is 0, or a tenth of the
+// larger bound magnitude when both are 0; unused for log-scale entries). A
+// start value outside the bounds, including a 0 leakage of a start file (no
+// logarithm), is moved to the nearest bound, and a note says so in *notes (may
+// be nullptr). Throws std::invalid_argument for an empty set, a parameter that
+// cannot be fitted, a bound for a parameter that is not free, a bound outside
+// the table range, a non-positive bound of a log-scale entry and a lower bound
+// not below the upper one.
 std::vector<FreeParameter> MakeFreeParameters(
     const Parameters& start, const std::vector<Param>& free,
     const std::vector<ParameterBound>& bounds, std::vector<std::string>* notes);

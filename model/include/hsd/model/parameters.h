@@ -54,6 +54,8 @@ enum class Param : int {
   kSmoothingVelocity,
   kInternalLeakage,
   kExternalLeakage,
+  kSensorP1Offset,
+  kSensorP2Offset,
   kInitialPosition,
   kInitialVelocity,
   kInitialPressure1,
