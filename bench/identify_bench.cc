@@ -8,9 +8,12 @@
 // HSD_BENCH_SECONDS=T uses only the first T seconds of the log.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "hsd/identify/identify.h"
 #include "hsd/model/log.h"
@@ -82,6 +85,56 @@ void BM_IdentifyRigA(benchmark::State& state) {
   state.counters["numeric_over_sens"] = numeric.wall / sens.wall;
 }
 BENCHMARK(BM_IdentifyRigA)->Unit(benchmark::kSecond)->Iterations(1);
+
+// Whether the default run reaches the optimum on realistic P-loop logs
+// (issue 13): the reduced chi-square and wall time of the default run and
+// of Ceres' tolerances alone (decrease_tolerance 0), per log, against the
+// spread sqrt(2 / dof) of a fit that explains the data. HSD_BENCH_LOGS=
+// "a.csv:b.csv" replaces the logs (default: rig_a's train and validate
+// logs, the P loop of datasets/README.md with the rig's noise).
+void BM_IdentifyReachesItsNoise(benchmark::State& state) {
+  std::vector<std::string> paths;
+  if (const char* env = std::getenv("HSD_BENCH_LOGS")) {
+    std::string list = env;
+    for (std::size_t at = 0; at <= list.size();) {
+      const std::size_t colon = std::min(list.find(':', at), list.size());
+      if (colon > at) paths.push_back(list.substr(at, colon - at));
+      at = colon + 1;
+    }
+  } else {
+    for (const char* name : {"train", "validate"}) {
+      paths.push_back(std::string(HSD_SOURCE_DIR) + "/datasets/rig_a/" + name +
+                      ".csv");
+    }
+  }
+  const hsd::Parameters start = hsd::LoadParameterFile(
+      std::string(HSD_SOURCE_DIR) + "/datasets/nominal.toml");
+  for (auto _ : state) {
+    for (std::size_t i = 0; i < paths.size(); ++i) {
+      const hsd::Log log = hsd::ReadLog(paths[i]);
+      for (const bool statistical : {false, true}) {
+        hsd::IdentifyOptions o;
+        o.num_threads = 1;
+        if (!statistical) o.decrease_tolerance = 0;
+        const auto t0 = std::chrono::steady_clock::now();
+        const hsd::IdentifySummary s = hsd::Identify(start, log, o);
+        const double wall =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+                .count();
+        const std::string p = "log" + std::to_string(i) +
+                              (statistical ? "_default_" : "_ceres_only_");
+        state.counters[p + "chi2"] = s.reduced_chi2;
+        state.counters[p + "wall_s"] = wall;
+        state.counters[p + "iterations"] = s.iterations;
+        state.counters[p + "restarts"] = s.restarts;
+        const double dof = s.num_residuals - s.num_unknowns;
+        state.counters["log" + std::to_string(i) + "_spread"] =
+            std::sqrt(2.0 / dof);
+      }
+    }
+  }
+}
+BENCHMARK(BM_IdentifyReachesItsNoise)->Unit(benchmark::kSecond)->Iterations(1);
 
 }  // namespace
 
