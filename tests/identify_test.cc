@@ -247,7 +247,7 @@ TEST(Identify, SensitivityJacobianMatchesCeresNumericJacobian) {
   const Eigen::MatrixXd jn = ProblemJacobian(sp, JacobianMode::kNumeric,
                                              sp.StartTheta(), sp.StartStates());
   ASSERT_EQ(js.rows(), jn.rows());
-  ASSERT_EQ(js.cols(), 8 + 4 * 3);
+  ASSERT_EQ(js.cols(), 10 + 4 * 3);
   // Measured: 8e-7 for each block.
   const Eigen::MatrixXd dt = js.leftCols(8) - jn.leftCols(8);
   EXPECT_LT(dt.norm() / jn.leftCols(8).norm(), 1e-5);

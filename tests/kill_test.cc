@@ -79,7 +79,7 @@ TEST(Kill, SimulateNeverLeavesAPartialOutput) {
 }
 
 // The default free set of hsd identify (docs/model.md section 5).
-constexpr int kFreeParameters = 8;
+constexpr int kFreeParameters = 10;
 
 // The calibrated file loads as a parameter file, has one
 // [identification.parameters."KEY"] table per free parameter, and the last

@@ -117,8 +117,13 @@ TEST(OutputChannels, AnAddedChannelAddsOneResidualPerSample) {
   IdentifyOptions three = WithDifferentialPressure(kappa);
   three.channels.pop_back();
   const IdentifyOptions four = WithDifferentialPressure(kappa);
-  const auto free =
-      MakeFreeParameters(truth, DefaultFreeParameters(), {}, nullptr);
+  // Without the sensor offsets: dp is a channel without one, so its rows
+  // are not p1 - kappa p2 rows in the offsets' columns.
+  std::vector<Param> plant;
+  for (const Param p : DefaultFreeParameters()) {
+    if (!IsExtension(p, nullptr)) plant.push_back(p);
+  }
+  const auto free = MakeFreeParameters(truth, plant, {}, nullptr);
   const ShootingProblem sp3(truth, log, free, three);
   const ShootingProblem sp4(truth, log, free, four);
   const int n = log.num_rows;

@@ -107,7 +107,9 @@ Parameters RandomParameters(std::mt19937_64& rng, bool derived_pressure_2) {
   for (const ParamSpec& spec : ParameterTable()) {
     if (spec.id == Param::kInitialPressure2 && derived_pressure_2) continue;
     double v;
-    if (spec.max_kind == Bound::kInclusive && spec.max == 1) {
+    if (std::isfinite(spec.min) && std::isfinite(spec.max) && spec.max != 1) {
+      v = spec.min + (spec.max - spec.min) * unit(rng);  // a sensor offset
+    } else if (spec.max_kind == Bound::kInclusive && spec.max == 1) {
       v = rng() % 8 == 0 ? 1.0 : 1.0 - unit(rng);  // (0, 1]
     } else if (spec.min_kind == Bound::kNone) {
       v = rng() % 8 == 0 ? -0.0 : RandomNormal(rng);
@@ -368,7 +370,8 @@ TEST(ParamFileTest, UnknownSections) {
             "'identification'?)");
   EXPECT_EQ(ParseError("[pump]\nflow = 1\n"),
             "t.toml:1: unknown section 'pump' (parameter sections: supply, "
-            "cylinder, fluid, valve, spool, load, friction, leakage, initial, "
+            "cylinder, fluid, valve, spool, load, friction, leakage, sensor, "
+            "initial, "
             "controller; reserved: identification, tuning, generator, meta)");
   EXPECT_EQ(ParseError("fluid = 5\n"),
             "t.toml:1: 'fluid' is a section and must be a table, not an "
@@ -455,7 +458,8 @@ TEST(ParamFileTest, FirstErrorInFileOrderIsReported) {
             "[kg]");
   EXPECT_EQ(ParseError("[zz]\nx = 1\n[fluid]\ndensity = \"x\"\n"),
             "t.toml:1: unknown section 'zz' (parameter sections: supply, "
-            "cylinder, fluid, valve, spool, load, friction, leakage, initial, "
+            "cylinder, fluid, valve, spool, load, friction, leakage, sensor, "
+            "initial, "
             "controller; reserved: identification, tuning, generator, meta)");
 }
 

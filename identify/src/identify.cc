@@ -564,8 +564,7 @@ IdentifySummary Identify(const Parameters& start, const Log& log,
         "cost decrease of " +
         Num(summary.predicted_decrease) +
         ", more than one standard deviation of the estimates gives (0.5): "
-        "it has not reached its optimum; try more starts "
-        "(--starts) or more iterations (--max-iterations)");
+        "it has not reached its optimum; try more starts (--starts)");
   }
   if (summary.termination == IdentifyTermination::kMaxIterations) {
     summary.warnings.push_back(
