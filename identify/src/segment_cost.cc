@@ -45,7 +45,7 @@ SegmentCost::SegmentCost(const HydraulicLog& log, const ResidualLayout& layout,
       k1_(k1),
       last_(last),
       counters_(counters),
-      integrator_(log, layout.state_scale, layout.tolerances, k1 - k0) {
+      integrator_(log, layout.state_scale, layout.tolerances) {
   set_num_residuals(NumResiduals(layout, k0, k1, last));
   mutable_parameter_block_sizes()->push_back(static_cast<int>(log.free.size()));
   mutable_parameter_block_sizes()->push_back(kNumHydraulic);
@@ -68,7 +68,6 @@ bool SegmentCost::Evaluate(double const* const* parameters, double* residuals,
     double* j_next = jacobians != nullptr && !last_ ? jacobians[2] : nullptr;
     const bool sens = j_theta != nullptr || j_z != nullptr;
     if (counters_ != nullptr) ++counters_->integrations;
-    if (!integrator_.Run(theta, x0, k0_, k1_, sens, nullptr)) return false;
 
     const int nt = static_cast<int>(log_.free.size());
     const int nc = static_cast<int>(layout_.sigma.size());
@@ -78,69 +77,76 @@ bool SegmentCost::Evaluate(double const* const* parameters, double* residuals,
     }
     const ceres::LossFunction* loss = layout_.loss_function.get();
     const int k_end = last_ ? k1_ : k1_ - 1;
+    // The residual rows of a sample from its states and sensitivities as
+    // the integrator reaches it: the trajectory is never stored.
     int row = 0;
-    for (int k = k0_; k <= k_end; ++k) {
-      const int i = k - k0_;
-      for (int c = 0; c < nc; ++c, ++row) {
-        const int s = layout_.state_of_channel[c];
-        const double measured = (*layout_.y[c])[static_cast<std::size_t>(k)];
-        const double x_s = layout_.spool_x[static_cast<size_t>(k)];
-        // d model / d hydraulic state of a predicted channel.
-        double gradient[kNumHydraulic] = {0, 0, 0, 0};
-        double model = x_s;
-        if (s >= 0 && s != kXs) {
-          model = integrator_.State(i)[s];
-        } else if (s < 0) {
-          const double* x = integrator_.State(i);
-          model = layout_.predicted[c]->predict({x[0], x[1], x[2], x[3], x_s},
-                                                *layout_.parameters,
-                                                sens ? gradient : nullptr);
-        }
-        double r = 0, g = 0;
-        if (std::isfinite(measured)) {
-          Robustify(loss, (model - measured) / layout_.sigma[c], &r, &g);
-        }
-        residuals[row] = r;
-        // x_s and missing samples do not depend on the unknowns.
-        const double f = s != kXs ? g / layout_.sigma[c] : 0.0;
-        auto derivative = [&](int column) {
-          if (f == 0) return 0.0;
-          const double* ds = integrator_.Sens(i, column);
-          if (s >= 0) return f * ds[s];
-          double sum = 0;
-          for (int q = 0; q < kNumHydraulic; ++q) sum += gradient[q] * ds[q];
-          return f * sum;
-        };
-        if (j_theta != nullptr) {
-          for (int col = 0; col < nt; ++col) {
-            j_theta[row * nt + col] = derivative(col);
+    auto at_sample = [&](int i, const double* state, const double* sens_all) {
+      auto sens_of = [&](int column) { return sens_all + 4 * column; };
+      const int k = k0_ + i;
+      if (k <= k_end) {
+        for (int c = 0; c < nc; ++c, ++row) {
+          const int s = layout_.state_of_channel[c];
+          const double measured = (*layout_.y[c])[static_cast<std::size_t>(k)];
+          const double x_s = layout_.spool_x[static_cast<size_t>(k)];
+          // d model / d hydraulic state of a predicted channel.
+          double gradient[kNumHydraulic] = {0, 0, 0, 0};
+          double model = x_s;
+          if (s >= 0 && s != kXs) {
+            model = state[s];
+          } else if (s < 0) {
+            const double* x = state;
+            model = layout_.predicted[c]->predict({x[0], x[1], x[2], x[3], x_s},
+                                                  *layout_.parameters,
+                                                  sens ? gradient : nullptr);
           }
-        }
-        if (j_z != nullptr) {
-          for (int m = 0; m < kNumHydraulic; ++m) {
-            j_z[row * kNumHydraulic + m] = derivative(nt + m);
+          double r = 0, g = 0;
+          if (std::isfinite(measured)) {
+            Robustify(loss, (model - measured) / layout_.sigma[c], &r, &g);
+          }
+          residuals[row] = r;
+          // x_s and missing samples do not depend on the unknowns.
+          const double f = s != kXs ? g / layout_.sigma[c] : 0.0;
+          auto derivative = [&](int column) {
+            if (f == 0) return 0.0;
+            const double* ds = sens_of(column);
+            if (s >= 0) return f * ds[s];
+            double sum = 0;
+            for (int q = 0; q < kNumHydraulic; ++q) sum += gradient[q] * ds[q];
+            return f * sum;
+          };
+          if (j_theta != nullptr) {
+            for (int col = 0; col < nt; ++col) {
+              j_theta[row * nt + col] = derivative(col);
+            }
+          }
+          if (j_z != nullptr) {
+            for (int m = 0; m < kNumHydraulic; ++m) {
+              j_z[row * kNumHydraulic + m] = derivative(nt + m);
+            }
           }
         }
       }
-    }
-    if (!last_) {
-      const int i = k1_ - k0_;
-      const double w = layout_.continuity_weight;
-      for (int s = 0; s < kNumHydraulic; ++s, ++row) {
-        const double f = w / scale[s];
-        residuals[row] = f * integrator_.State(i)[s] - w * z_next[s];
-        if (j_theta != nullptr) {
-          for (int col = 0; col < nt; ++col) {
-            j_theta[row * nt + col] = f * integrator_.Sens(i, col)[s];
+      if (!last_ && k == k1_) {
+        const double w = layout_.continuity_weight;
+        for (int s = 0; s < kNumHydraulic; ++s, ++row) {
+          const double f = w / scale[s];
+          residuals[row] = f * state[s] - w * z_next[s];
+          if (j_theta != nullptr) {
+            for (int col = 0; col < nt; ++col) {
+              j_theta[row * nt + col] = f * sens_of(col)[s];
+            }
           }
-        }
-        if (j_z != nullptr) {
-          for (int m = 0; m < kNumHydraulic; ++m) {
-            j_z[row * kNumHydraulic + m] = f * integrator_.Sens(i, nt + m)[s];
+          if (j_z != nullptr) {
+            for (int m = 0; m < kNumHydraulic; ++m) {
+              j_z[row * kNumHydraulic + m] = f * sens_of(nt + m)[s];
+            }
           }
+          if (j_next != nullptr) j_next[row * kNumHydraulic + s] = -w;
         }
-        if (j_next != nullptr) j_next[row * kNumHydraulic + s] = -w;
       }
+    };
+    if (!integrator_.Run(theta, x0, k0_, k1_, sens, at_sample, nullptr)) {
+      return false;
     }
     for (int r = 0; r < rows; ++r) {
       if (!std::isfinite(residuals[r])) return false;

@@ -223,17 +223,15 @@ int SegmentIntegrator::System::Jacobian(double t, const double* y,
 SegmentIntegrator::SegmentIntegrator(
     const HydraulicLog& log,
     const std::array<double, kNumHydraulic>& state_scale,
-    const IntegratorTolerances& tolerances, int max_intervals)
+    const IntegratorTolerances& tolerances)
     : impl_(std::make_unique<Impl>(log, state_scale, tolerances)),
-      num_sens_(impl_->ns) {
-  states_.resize(static_cast<std::size_t>(4 * (max_intervals + 1)));
-  sens_.resize(static_cast<std::size_t>(4 * num_sens_ * (max_intervals + 1)));
-}
+      num_sens_(impl_->ns) {}
 
 SegmentIntegrator::~SegmentIntegrator() = default;
 
 bool SegmentIntegrator::Run(const double* theta, const double* x0, int k0,
-                            int k1, bool sensitivities, std::string* error) {
+                            int k1, bool sensitivities,
+                            const SampleVisitor& visit, std::string* error) {
   Impl& im = *impl_;
   const HydraulicLog& log = im.log;
   auto fail = [&](const std::string& message) {
@@ -241,9 +239,9 @@ bool SegmentIntegrator::Run(const double* theta, const double* x0, int k0,
     return false;
   };
   const int n = k1 - k0;
-  if (n < 1 || static_cast<std::size_t>(4 * (n + 1)) > states_.size()) {
+  if (n < 1) {
     return fail("segment " + std::to_string(k0) + ".." + std::to_string(k1) +
-                " does not fit the integrator");
+                " has no sample interval");
   }
   for (int i = 0; i < im.n_theta; ++i) {
     if (!std::isfinite(theta[i])) return fail("a parameter is not finite");
@@ -256,18 +254,16 @@ bool SegmentIntegrator::Run(const double* theta, const double* x0, int k0,
   im.active = &sys;
   double* y = sys.driver.y();
 
-  for (int i = 0; i < kNumHydraulic; ++i) {
-    y[i] = x0[i];
-    states_[static_cast<std::size_t>(i)] = x0[i];
-  }
+  for (int i = 0; i < kNumHydraulic; ++i) y[i] = x0[i];
   // ds/dtheta = 0 and ds/dz = diag(state_scale) at the segment start.
   for (int c = 0; c < sys.ns; ++c) {
     double* s = y + kNumHydraulic * (c + 1);
     for (int r = 0; r < kNumHydraulic; ++r) {
       s[r] = (c - im.n_theta == r) ? im.scale[r] : 0.0;
-      sens_[static_cast<std::size_t>(4 * c + r)] = s[r];
     }
   }
+  const double* sens = sensitivities ? y + kNumHydraulic : nullptr;
+  visit(0, y, sens);
 
   // The load force is held between samples like u; where it changes, the
   // right-hand side jumps, and the integration restarts there.
@@ -287,14 +283,7 @@ bool SegmentIntegrator::Run(const double* theta, const double* x0, int k0,
         internal::CvodesStatus::kFailure) {
       return fail(sys.driver.FailureMessage());
     }
-    const int i = k - k0;
-    for (int r = 0; r < kNumHydraulic; ++r) {
-      states_[static_cast<std::size_t>(4 * i + r)] = y[r];
-    }
-    if (sensitivities) {
-      std::copy(y + kNumHydraulic, y + sys.n,
-                sens_.begin() + static_cast<std::ptrdiff_t>(4 * i * sys.ns));
-    }
+    visit(k - k0, y, sens);
     if (k == stop && k < k1) {
       im.force_now = log.ForceAt(k);
       stop = next_change(k);

@@ -7,6 +7,7 @@
 #define HSD_IDENTIFY_SRC_SEGMENT_INTEGRATOR_H_
 
 #include <array>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -43,41 +44,40 @@ struct IntegratorTolerances {
   bool sensitivity_error_control = true;
 };
 
+// What a Run hands over at each sample k0 + i, i = 0 .. k1 - k0: the 4
+// states [SI] and, with sensitivities, the num_sens() columns of 4
+// derivatives each (column c at sens + 4 c), else nullptr. The pointers
+// are valid during the call only: nothing of a segment's trajectory is
+// kept, so that memory does not grow with the log's length.
+using SampleVisitor =
+    std::function<void(int i, const double* state, const double* sens)>;
+
 class SegmentIntegrator {
  public:
   // state_scale: the scales of the segment-state unknowns, which set the
-  // initial sensitivities ds/dz = diag(state_scale). max_intervals: the
-  // longest segment in sample intervals.
+  // initial sensitivities ds/dz = diag(state_scale).
   SegmentIntegrator(const HydraulicLog& log,
                     const std::array<double, kNumHydraulic>& state_scale,
-                    const IntegratorTolerances& tolerances, int max_intervals);
+                    const IntegratorTolerances& tolerances);
   ~SegmentIntegrator();
   SegmentIntegrator(const SegmentIntegrator&) = delete;
   SegmentIntegrator& operator=(const SegmentIntegrator&) = delete;
 
   // Integrates from sample k0 to sample k1 > k0 starting from x0 [SI] with
-  // the free parameters at theta, recording the states (and, when
-  // sensitivities, their derivatives) at every sample in between. false
-  // with *error on a CVODES failure or a non-finite input.
+  // the free parameters at theta, calling visit at every sample in between
+  // (k0 and k1 included), in order. false with *error on a CVODES failure
+  // or a non-finite input.
   bool Run(const double* theta, const double* x0, int k0, int k1,
-           bool sensitivities, std::string* error);
+           bool sensitivities, const SampleVisitor& visit, std::string* error);
 
   // Sensitivity columns: the free parameters, then the 4 scaled states.
   int num_sens() const { return num_sens_; }
-  // The 4 states at sample k0 + i of the last Run.
-  const double* State(int i) const { return &states_[4 * i]; }
-  // d state / d column at sample k0 + i of the last Run (4 values).
-  const double* Sens(int i, int column) const {
-    return &sens_[4 * (i * num_sens_ + column)];
-  }
 
  private:
   struct Impl;
   struct System;
   std::unique_ptr<Impl> impl_;
   int num_sens_;
-  std::vector<double> states_;
-  std::vector<double> sens_;
 };
 
 }  // namespace hsd::internal

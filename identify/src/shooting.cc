@@ -103,7 +103,6 @@ struct ShootingProblem::Impl {
   // Per sample: does a segment cover it? Samples of runs too short for a
   // segment (between two gaps) are not fitted.
   std::vector<bool> covered;
-  int max_intervals = 0;
   int num_residuals = 0;
   int num_finite_residuals = 0;
   int velocity_window = 11;
@@ -219,7 +218,6 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
       const int k1 = i == pieces - 1 ? b : k0 + per_segment;
       im.segments.emplace_back(k0, k1);
       im.joined.push_back(i < pieces - 1);
-      im.max_intervals = std::max(im.max_intervals, k1 - k0);
       for (int k = k0; k <= k1; ++k) {
         im.covered[static_cast<std::size_t>(k)] = true;
       }
@@ -478,7 +476,7 @@ bool ShootingProblem::Simulate(const double* theta, const double* states,
                                std::string* error) const {
   const Impl& im = *impl_;
   SegmentIntegrator integrator(im.hlog, im.layout.state_scale,
-                               im.layout.tolerances, im.max_intervals);
+                               im.layout.tolerances);
   // Samples no segment covers stay NaN.
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   x->assign(im.hlog.t.size(), {kNaN, kNaN, kNaN, kNaN, kNaN});
@@ -488,13 +486,11 @@ bool ShootingProblem::Simulate(const double* theta, const double* states,
     for (int i = 0; i < kNumHydraulic; ++i) {
       x0[i] = states[kNumHydraulic * j + i] * im.layout.state_scale[i];
     }
-    if (!integrator.Run(theta, x0, k0, k1, false, error)) return false;
-    for (int k = k0; k <= k1; ++k) {
-      const double* s = integrator.State(k - k0);
-      (*x)[static_cast<std::size_t>(k)] = {
-          s[0], s[1], s[2], s[3],
-          im.layout.spool_x[static_cast<std::size_t>(k)]};
-    }
+    auto record = [&, k0 = k0](int i, const double* s, const double*) {
+      const auto k = static_cast<std::size_t>(k0 + i);
+      (*x)[k] = {s[0], s[1], s[2], s[3], im.layout.spool_x[k]};
+    };
+    if (!integrator.Run(theta, x0, k0, k1, false, record, error)) return false;
   }
   return true;
 }
