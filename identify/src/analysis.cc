@@ -1,17 +1,17 @@
 #include "analysis.h"
 
-#include <ceres/covariance.h>
-#include <ceres/crs_matrix.h>
-#include <ceres/manifold.h>
+#include <ceres/cost_function.h>
 #include <ceres/problem.h>
 
 #include <Eigen/Dense>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <thread>
 
 #include "hsd/model/param_file.h"
 
@@ -50,17 +50,71 @@ std::string JoinKeys(const std::vector<Param>& ps) {
 
 using SparseMatrix = Eigen::SparseMatrix<double>;
 
-SparseMatrix ToEigen(const ceres::CRSMatrix& crs) {
-  std::vector<Eigen::Triplet<double>> triplets;
-  triplets.reserve(crs.values.size());
-  for (int r = 0; r < crs.num_rows; ++r) {
-    for (int i = crs.rows[r]; i < crs.rows[r + 1]; ++i) {
-      triplets.emplace_back(r, crs.cols[i], crs.values[i]);
+// What one segment's residual block adds to the Gauss-Newton information
+// J^T J, over its parameter blocks theta, z_j and (unless it is the last
+// of its run) z_{j+1}, and to the cost.
+struct SegmentInformation {
+  Eigen::MatrixXd h;  // (nt + 4 blocks) square, blocks in that order
+  double cost = 0;    // 1/2 |r|^2, as Ceres sums it
+  bool ok = false;
+};
+
+// Evaluates every residual block of *cp with its Jacobian, one segment at
+// a time on `threads` threads, keeping only each block's J^T J: the
+// Jacobian of the whole log (its rows grow with the samples) is never
+// held. Blocks are summed in segment order, so the result does not depend
+// on the thread count.
+std::vector<SegmentInformation> SegmentInformations(const ceres::Problem& cp,
+                                                    int threads) {
+  std::vector<ceres::ResidualBlockId> ids;
+  cp.GetResidualBlocks(&ids);
+  std::vector<SegmentInformation> out(ids.size());
+  std::atomic<std::size_t> next{0};
+  auto work = [&]() {
+    std::vector<double> residuals;
+    std::vector<std::vector<double>> jac;
+    for (std::size_t b = next++; b < ids.size(); b = next++) {
+      const ceres::CostFunction* cost =
+          cp.GetCostFunctionForResidualBlock(ids[b]);
+      std::vector<double*> blocks;
+      cp.GetParameterBlocksForResidualBlock(ids[b], &blocks);
+      const int rows = cost->num_residuals();
+      const std::vector<int32_t>& sizes = cost->parameter_block_sizes();
+      residuals.resize(static_cast<std::size_t>(rows));
+      jac.resize(sizes.size());
+      std::vector<double*> jp(sizes.size());
+      int cols = 0;
+      for (std::size_t i = 0; i < sizes.size(); ++i) {
+        jac[i].resize(static_cast<std::size_t>(rows) * sizes[i]);
+        jp[i] = jac[i].data();
+        cols += sizes[i];
+      }
+      SegmentInformation& info = out[b];
+      if (!cost->Evaluate(blocks.data(), residuals.data(), jp.data())) continue;
+      using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
+                                     Eigen::RowMajor>;
+      Eigen::MatrixXd j(rows, cols);
+      for (std::size_t i = 0, c0 = 0; i < sizes.size(); c0 += sizes[i], ++i) {
+        j.middleCols(static_cast<Eigen::Index>(c0), sizes[i]) =
+            Eigen::Map<const RowMajor>(jac[i].data(), rows, sizes[i]);
+      }
+      info.h = j.transpose() * j;
+      info.cost =
+          0.5 * Eigen::Map<const Eigen::VectorXd>(residuals.data(), rows)
+                    .squaredNorm();
+      info.ok = info.h.allFinite() && std::isfinite(info.cost);
     }
+  };
+  const int workers =
+      std::max(1, std::min<int>(threads, static_cast<int>(ids.size())));
+  if (workers == 1) {
+    work();
+  } else {
+    std::vector<std::thread> pool;
+    for (int w = 0; w < workers; ++w) pool.emplace_back(work);
+    for (std::thread& t : pool) t.join();
   }
-  SparseMatrix m(crs.num_rows, crs.num_cols);
-  m.setFromTriplets(triplets.begin(), triplets.end());
-  return m;
+  return out;
 }
 
 }  // namespace
@@ -111,14 +165,14 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
   ceres::Problem cp;
   problem.AddResidualBlocks(&cp, th.data(), z.data(), options.jacobian,
                             nullptr);
-  ceres::Problem::EvaluateOptions eo;
-  eo.parameter_blocks.push_back(th.data());
-  for (int j = 0; j < m; ++j) eo.parameter_blocks.push_back(z.data() + 4 * j);
-  eo.num_threads = options.num_threads;
+  const std::vector<SegmentInformation> blocks =
+      SegmentInformations(cp, options.num_threads);
   double cost = 0;
-  std::vector<double> residuals;
-  ceres::CRSMatrix crs;
-  const bool evaluated = cp.Evaluate(eo, &cost, &residuals, nullptr, &crs);
+  bool evaluated = !blocks.empty();
+  for (const SegmentInformation& b : blocks) {
+    evaluated = evaluated && b.ok;
+    cost += b.cost;
+  }
 
   // Residual statistics and the reduced chi-square.
   const int unknowns = nt + 4 * m;
@@ -161,19 +215,33 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
 
   // The information about theta left after the segment states are
   // eliminated (Schur complement of J^T J), normalised by the column norms
-  // of J_theta so that its eigenvalues compare across units.
-  const SparseMatrix j = ToEigen(crs);
-  const Eigen::MatrixXd j_theta = Eigen::MatrixXd(j.leftCols(nt));
-  const SparseMatrix j_z = j.rightCols(4 * m);
-  const SparseMatrix h_zz = SparseMatrix(j_z.transpose() * j_z);
-  const Eigen::MatrixXd h_zt = j_z.transpose() * j_theta;
-  Eigen::MatrixXd info = j_theta.transpose() * j_theta;
-  Eigen::SimplicialLDLT<SparseMatrix> ldlt(h_zz);
-  if (ldlt.info() == Eigen::Success) {
-    info -= h_zt.transpose() * ldlt.solve(h_zt);
+  // of J_theta so that its eigenvalues compare across units. Each block's
+  // state columns are z_j, then z_{j+1} unless it ends its run.
+  Eigen::MatrixXd info = Eigen::MatrixXd::Zero(nt, nt);
+  Eigen::MatrixXd h_zt = Eigen::MatrixXd::Zero(4 * m, nt);
+  std::vector<Eigen::Triplet<double>> h_zz_entries;
+  for (int j = 0; j < m; ++j) {
+    const Eigen::MatrixXd& h = blocks[static_cast<std::size_t>(j)].h;
+    const int state_blocks = (static_cast<int>(h.rows()) - nt) / 4;
+    info += h.topLeftCorner(nt, nt);
+    for (int a = 0; a < state_blocks; ++a) {
+      h_zt.middleRows(4 * (j + a), 4) += h.block(nt + 4 * a, 0, 4, nt);
+      for (int b = 0; b < state_blocks; ++b) {
+        for (int r = 0; r < 4; ++r) {
+          for (int c = 0; c < 4; ++c) {
+            h_zz_entries.emplace_back(4 * (j + a) + r, 4 * (j + b) + c,
+                                      h(nt + 4 * a + r, nt + 4 * b + c));
+          }
+        }
+      }
+    }
   }
-  Eigen::VectorXd norm(nt);
-  for (int i = 0; i < nt; ++i) norm[i] = j_theta.col(i).norm();
+  SparseMatrix h_zz(4 * m, 4 * m);
+  h_zz.setFromTriplets(h_zz_entries.begin(), h_zz_entries.end());
+  Eigen::VectorXd norm = info.diagonal().cwiseSqrt();
+  Eigen::SimplicialLDLT<SparseMatrix> ldlt(h_zz);
+  const bool eliminated = ldlt.info() == Eigen::Success;
+  if (eliminated) info -= h_zt.transpose() * ldlt.solve(h_zt);
 
   std::vector<bool> undetermined(static_cast<std::size_t>(nt), false);
   std::vector<Param> no_effect;
@@ -239,34 +307,44 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
     }
   }
 
-  // The covariance from Ceres, with the undetermined parameters held at
-  // their estimates so that the rest stays computable.
-  std::vector<int> constant;
+  // The covariance of the determined parameters, the others held at their
+  // estimates: the inverse of their block of the reduced information
+  // (equal to their block of (J^T J)^-1), inverted in the normalised form.
+  // It fails, as a rank test, when that block's smallest eigenvalue is at
+  // or below kRankTolerance of its largest.
+  std::vector<int> kept;
   for (int i = 0; i < nt; ++i) {
-    if (undetermined[i]) constant.push_back(i);
+    if (!undetermined[i]) kept.push_back(i);
   }
-  Eigen::MatrixXd cov = Eigen::MatrixXd::Constant(nt, nt, kNaN);
+  Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(nt, nt);
   summary->covariance_ok = false;
-  if (static_cast<int>(constant.size()) < nt) {
-    if (!constant.empty()) {
-      cp.SetManifold(th.data(), new ceres::SubsetManifold(nt, constant));
-    }
-    ceres::Covariance::Options co;
-    co.algorithm_type = ceres::SPARSE_QR;
-    co.num_threads = options.num_threads;
-    ceres::Covariance covariance(co);
-    std::vector<const double*> blocks = {th.data()};
-    if (covariance.Compute(blocks, &cp)) {
-      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> c(
-          nt, nt);
-      if (covariance.GetCovarianceMatrix(blocks, c.data())) {
-        cov = c;
-        summary->covariance_ok = true;
+  if (!kept.empty()) {
+    const int nk = static_cast<int>(kept.size());
+    Eigen::MatrixXd normalised(nk, nk);
+    for (int a = 0; a < nk; ++a) {
+      for (int b = 0; b < nk; ++b) {
+        normalised(a, b) =
+            info(kept[a], kept[b]) / (norm[kept[a]] * norm[kept[b]]);
       }
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(normalised);
+    const Eigen::VectorXd lambda = eig.eigenvalues();
+    if (eliminated && eig.info() == Eigen::Success && lambda.allFinite() &&
+        lambda.minCoeff() > kRankTolerance * lambda.maxCoeff()) {
+      const Eigen::MatrixXd inverse = eig.eigenvectors() *
+                                      lambda.cwiseInverse().asDiagonal() *
+                                      eig.eigenvectors().transpose();
+      for (int a = 0; a < nk; ++a) {
+        for (int b = 0; b < nk; ++b) {
+          cov(kept[a], kept[b]) =
+              inverse(a, b) / (norm[kept[a]] * norm[kept[b]]);
+        }
+      }
+      summary->covariance_ok = true;
     }
     if (!summary->covariance_ok) {
       summary->warnings.push_back(
-          "ceres::Covariance found the Jacobian rank deficient at the "
+          "the information about the parameters is rank deficient at the "
           "estimate: no parameter's uncertainty can be given; fix some "
           "parameters (--fix) or excite the drive more");
       for (int i = 0; i < nt; ++i) undetermined[i] = true;

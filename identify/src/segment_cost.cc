@@ -30,6 +30,26 @@ void Robustify(const ceres::LossFunction* loss, double e, double* r,
 
 }  // namespace
 
+IntegratorPool::Lease IntegratorPool::Acquire() {
+  std::unique_ptr<SegmentIntegrator> integrator;
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (!idle_.empty()) {
+      integrator = std::move(idle_.back());
+      idle_.pop_back();
+    }
+  }
+  if (!integrator) {
+    integrator = std::make_unique<SegmentIntegrator>(log_, scale_, tolerances_);
+  }
+  return Lease(this, std::move(integrator));
+}
+
+void IntegratorPool::Return(std::unique_ptr<SegmentIntegrator> integrator) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  idle_.push_back(std::move(integrator));
+}
+
 int SegmentCost::NumResiduals(const ResidualLayout& layout, int k0, int k1,
                               bool last) {
   const int samples = (last ? k1 + 1 : k1) - k0;
@@ -44,8 +64,7 @@ SegmentCost::SegmentCost(const HydraulicLog& log, const ResidualLayout& layout,
       k0_(k0),
       k1_(k1),
       last_(last),
-      counters_(counters),
-      integrator_(log, layout.state_scale, layout.tolerances) {
+      counters_(counters) {
   set_num_residuals(NumResiduals(layout, k0, k1, last));
   mutable_parameter_block_sizes()->push_back(static_cast<int>(log.free.size()));
   mutable_parameter_block_sizes()->push_back(kNumHydraulic);
@@ -145,7 +164,8 @@ bool SegmentCost::Evaluate(double const* const* parameters, double* residuals,
         }
       }
     };
-    if (!integrator_.Run(theta, x0, k0_, k1_, sens, at_sample, nullptr)) {
+    const IntegratorPool::Lease integrator = layout_.integrators->Acquire();
+    if (!integrator->Run(theta, x0, k0_, k1_, sens, at_sample, nullptr)) {
       return false;
     }
     for (int r = 0; r < rows; ++r) {

@@ -9,6 +9,7 @@
 
 #include <array>
 #include <memory>
+#include <mutex>
 #include <vector>
 
 #include "hsd/identify/output_channel.h"
@@ -16,6 +17,46 @@
 #include "shooting_problem.h"
 
 namespace hsd::internal {
+
+// Integrators lent to the cost functions for one evaluation each: as many
+// as evaluate at once (Ceres' threads and the parallel starts), not one per
+// segment, whose CVODES memory would grow with the log's length. Every Run
+// re-initialises CVODES, so which integrator a segment gets does not change
+// its result.
+class IntegratorPool {
+ public:
+  IntegratorPool(const HydraulicLog& log,
+                 const std::array<double, kNumHydraulic>& state_scale,
+                 const IntegratorTolerances& tolerances)
+      : log_(log), scale_(state_scale), tolerances_(tolerances) {}
+
+  // An integrator, returned to the pool when the lease ends.
+  class Lease {
+   public:
+    Lease(IntegratorPool* pool, std::unique_ptr<SegmentIntegrator> integrator)
+        : pool_(pool), integrator_(std::move(integrator)) {}
+    ~Lease() { pool_->Return(std::move(integrator_)); }
+    Lease(const Lease&) = delete;
+    Lease& operator=(const Lease&) = delete;
+    SegmentIntegrator& operator*() const { return *integrator_; }
+    SegmentIntegrator* operator->() const { return integrator_.get(); }
+
+   private:
+    IntegratorPool* pool_;
+    std::unique_ptr<SegmentIntegrator> integrator_;
+  };
+
+  Lease Acquire();
+
+ private:
+  void Return(std::unique_ptr<SegmentIntegrator> integrator);
+
+  const HydraulicLog& log_;
+  std::array<double, kNumHydraulic> scale_;
+  IntegratorTolerances tolerances_;
+  std::mutex mutex_;
+  std::vector<std::unique_ptr<SegmentIntegrator>> idle_;
+};
 
 // What the residuals of every segment share (owned by the ShootingProblem).
 struct ResidualLayout {
@@ -32,6 +73,8 @@ struct ResidualLayout {
   // Robust loss of the measurement residuals; nullptr: plain squares.
   std::unique_ptr<ceres::LossFunction> loss_function;
   IntegratorTolerances tolerances;
+  // Set once the fields above are; shared by every cost function.
+  std::unique_ptr<IntegratorPool> integrators;
 };
 
 // Residuals of the samples k0 .. k_last (k1 - 1, or k1 for the last
@@ -55,9 +98,6 @@ class SegmentCost final : public ceres::CostFunction {
   int k0_, k1_;
   bool last_;
   ShootingCounters* counters_;
-  // Each cost function owns its CVODES memory: Ceres evaluates different
-  // residual blocks from different threads.
-  mutable SegmentIntegrator integrator_;
 };
 
 // The residual functor of the numeric Jacobian: the same residuals without

@@ -94,8 +94,10 @@ struct ShootingProblem::Impl {
   ResidualLayout layout;
   std::vector<OutputChannel> channels;  // used, noise_sigma as used
   std::vector<bool> estimated;
-  std::vector<std::vector<double>> y;    // per channel of `channels`
+  std::vector<std::vector<double>> y;  // per channel of `channels`
+  // The measured states, for start_states only (then released).
   std::vector<double> x_p, p1, p2, v_p;  // v_p empty when not logged
+  std::vector<double> start_states;      // see StartStates
   std::vector<std::pair<int, int>> segments;
   // Per segment: does it end where the next one starts (a continuity
   // residual joins them)? Not at a gap in the log, nor for the last one.
@@ -108,6 +110,20 @@ struct ShootingProblem::Impl {
   int velocity_window = 11;
   double numeric_step = 1e-6;
   bool numeric_ridders = false;
+
+  // x_p, p1, p2 measured, v_p logged or from the local fit, scaled.
+  std::vector<double> StartStates() const {
+    std::vector<double> z;
+    for (const auto& [k0, k1] : segments) {
+      const auto k = static_cast<std::size_t>(k0);
+      const double x[kNumHydraulic] = {x_p[k], EstimateVelocity(k0), p1[k],
+                                       p2[k]};
+      for (int i = 0; i < kNumHydraulic; ++i) {
+        z.push_back(x[i] / layout.state_scale[i]);
+      }
+    }
+    return z;
+  }
 
   double EstimateVelocity(int k0) const {
     if (!v_p.empty() && std::isfinite(v_p[static_cast<std::size_t>(k0)])) {
@@ -334,6 +350,8 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
   h.constant_force = start[Param::kLoadForce];
   h.base = start.values();
   h.free = im.free;
+  im.layout.integrators = std::make_unique<IntegratorPool>(
+      im.hlog, im.layout.state_scale, im.layout.tolerances);
   im.layout.spool_x.resize(static_cast<std::size_t>(n));
   for (int k = 0; k < n; ++k) {
     im.layout.spool_x[static_cast<std::size_t>(k)] = h.spool->At(t[k]).x;
@@ -351,6 +369,10 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
       im.num_finite_residuals += im.covered[static_cast<std::size_t>(k)] &&
                                  std::isfinite(yc[static_cast<std::size_t>(k)]);
     }
+  }
+  im.start_states = im.StartStates();
+  for (std::vector<double>* v : {&im.x_p, &im.p1, &im.p2, &im.v_p}) {
+    std::vector<double>().swap(*v);
   }
 }
 
@@ -397,17 +419,7 @@ std::vector<double> ShootingProblem::StartTheta() const {
 }
 
 std::vector<double> ShootingProblem::StartStates() const {
-  const Impl& im = *impl_;
-  std::vector<double> z;
-  for (const auto& [k0, k1] : im.segments) {
-    const auto k = static_cast<std::size_t>(k0);
-    const double x[kNumHydraulic] = {im.x_p[k], im.EstimateVelocity(k0),
-                                     im.p1[k], im.p2[k]};
-    for (int i = 0; i < kNumHydraulic; ++i) {
-      z.push_back(x[i] / im.layout.state_scale[i]);
-    }
-  }
-  return z;
+  return impl_->start_states;
 }
 
 Parameters ShootingProblem::ParametersAt(const double* theta) const {
