@@ -21,6 +21,7 @@
 #include "hsd/model/internal/text.h"
 #include "hsd/model/param_file.h"
 #include "hsd/model/signal_spec.h"
+#include "run_bounds.h"
 
 namespace hsd::app {
 namespace {
@@ -239,6 +240,9 @@ void ParseSignals(GenerateOptions* o, GeneratePlan* plan) {
         "give --duration: the excitation does not say how long it lasts "
         "(a sequence whose segments all have 'for SECONDS' does)");
   }
+  CheckSampling("--rate", o->rig.sensor.sample_rate, o->rig.duration);
+  CheckControllerSteps("--controller-rate", o->rig.controller_rate,
+                       o->rig.duration);
   SignalContext context;
   context.duration = o->rig.duration;
   try {

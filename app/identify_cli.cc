@@ -1,6 +1,9 @@
 #include "identify_cli.h"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <stdexcept>
 
@@ -54,6 +57,54 @@ void ApplyNoise(const std::string& text, IdentifyOptions* o) {
 
 }  // namespace
 
+double DefaultMaxMemory() {
+  const long pages = sysconf(_SC_PHYS_PAGES);
+  const long page = sysconf(_SC_PAGE_SIZE);
+  if (pages <= 0 || page <= 0) return 0;
+  return 0.5 * static_cast<double>(pages) * static_cast<double>(page);
+}
+
+double ParseMemorySize(const std::string& text) {
+  std::size_t used = 0;
+  double v = -1;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  std::string unit = text.substr(used);
+  if (!unit.empty() && (unit.back() == 'B' || unit.back() == 'b')) {
+    unit.pop_back();
+  }
+  double factor = 0;
+  if (unit.empty()) {
+    factor = 1;
+  } else if (unit.size() == 1) {
+    switch (std::toupper(static_cast<unsigned char>(unit[0]))) {
+      case 'K':
+        factor = 1e3;
+        break;
+      case 'M':
+        factor = 1e6;
+        break;
+      case 'G':
+        factor = 1e9;
+        break;
+      case 'T':
+        factor = 1e12;
+        break;
+      default:
+        break;
+    }
+  }
+  if (used == 0 || factor == 0 || !(v >= 0) || !std::isfinite(v)) {
+    throw InputError("--max-memory '" + text +
+                     "' is not a size: give bytes or a number with K, M, G "
+                     "or T (e.g. 512M, 2G); 0: no limit");
+  }
+  return v * factor;
+}
+
 void AddFitOptions(CLI::App* sub, FitCliOptions* o) {
   sub->add_option("--free", o->free,
                   "Parameters to fit, KEY,KEY,... (repeatable); default: "
@@ -106,6 +157,10 @@ void AddFitOptions(CLI::App* sub, FitCliOptions* o) {
   AddDefaultedOption(sub, "--max-iterations", &o->max_iterations,
                      "Levenberg-Marquardt iteration limit")
       ->check(WholeNumberIn(0, 1000000));
+  sub->add_option("--max-memory", o->max_memory,
+                  "Memory the fit may take, SIZE in bytes or with K, M, G "
+                  "(e.g. 4G); the fit's estimate is checked before any "
+                  "work; 0: no limit; default: half the physical memory");
   AddRtolOption(sub, &o->rtol, "the segment integrations",
                 "their error stays below the measurement noise and the "
                 "sensitivities are accurate enough for Levenberg-Marquardt");
@@ -146,6 +201,8 @@ IdentifyOptions MakeIdentifyOptions(const FitCliOptions& c) {
   o.num_threads = c.threads;
   o.max_iterations = c.max_iterations;
   o.rtol = c.rtol;
+  o.max_memory =
+      c.max_memory.empty() ? DefaultMaxMemory() : ParseMemorySize(c.max_memory);
   std::string error;
   if (!o.IsValid(&error)) throw InputError(error);
   return o;

@@ -29,7 +29,15 @@ struct FitCliOptions {
   int threads = 1;  // AddFitOptions makes it DefaultThreads()
   int max_iterations = IdentifyOptions().max_iterations;
   double rtol = IdentifyOptions().rtol;
+  std::string max_memory;  // "": DefaultMaxMemory()
 };
+
+// Half the physical memory [bytes]: the default of --max-memory.
+double DefaultMaxMemory();
+// --max-memory's SIZE: bytes, or a number with K, M, G or T (powers of
+// 1000, an optional trailing B), e.g. 512M, 2.5G; 0: no limit. Throws
+// InputError.
+double ParseMemorySize(const std::string& text);
 
 // Adds --free, --fix, --bound, --noise, --segment-length, ... to sub.
 void AddFitOptions(CLI::App* sub, FitCliOptions* o);

@@ -6,9 +6,12 @@
 #include "cli_common.h"
 #include "commands.h"
 #include "hsd/model/atomic_file.h"
+#include "hsd/model/internal/text.h"
 #include "hsd/model/log.h"
 #include "hsd/model/signal_spec.h"
 #include "hsd/model/simulator.h"
+#include "hsd/model/state_checks.h"
+#include "run_bounds.h"
 
 namespace hsd::app {
 namespace {
@@ -86,6 +89,9 @@ int RunSimulate(const SimulateOptions& o) {
       u = ParseSignalSpec(o.signal, context);
       t_end = context.duration;
     }
+    if (o.rate_given || o.input.empty()) {
+      CheckSampling("--rate", o.rate, t_end - t0);
+    }
     std::string error;
     if (!sim_options.IsValid(&error)) throw std::invalid_argument(error);
   });
@@ -107,6 +113,16 @@ int RunSimulate(const SimulateOptions& o) {
     PrintWarning(cmd, "the piston reached an end stop at t = " +
                           std::to_string(summary.first_contact_time) +
                           " s; the stops are modelled as a stiff contact");
+  }
+  for (std::size_t k = 0; k < trajectory.t.size(); ++k) {
+    const std::string why = ImpossibleState(params, trajectory.x[k].data());
+    if (why.empty()) continue;
+    PrintWarning(cmd, "physically impossible state from t = " +
+                          internal::Sig6(trajectory.t[k]) + " s: " + why +
+                          "; the model does not describe it, so the run "
+                          "after that time is not a prediction (check the "
+                          "parameters)");
+    break;
   }
   code = RunStage(cmd, kExitRunFailed, [&] {
     WriteFileAtomically(o.out, FormatTrajectoryCsv(trajectory));

@@ -13,6 +13,7 @@
 #include "cli_common.h"
 #include "commands.h"
 #include "figures_json.h"
+#include "hsd/controller/closed_loop.h"
 #include "hsd/controller/controller.h"
 #include "hsd/controller/gains_file.h"
 #include "hsd/controller/linearizing_controller.h"
@@ -203,6 +204,18 @@ VerifySetup LoadSetup(const VerifyOptions& o) {
   }
   const std::size_t n = std::max<std::size_t>(1, o.gains.size());
   for (std::size_t i = 0; i < n; ++i) s.columns.push_back(LoadColumn(o, s, i));
+  for (const Column& c : s.columns) {
+    ClosedLoopOptions loop;
+    loop.sample_time = c.gains.sample_time();
+    loop.duration = s.duration;
+    std::string why;
+    if (!loop.IsValid(&why)) {
+      throw InputError((c.gains_file.empty()
+                            ? std::string("the start gains")
+                            : "--gains '" + c.gains_file + "'") +
+                       ": " + why);
+    }
+  }
   s.masses = o.masses;
   if (s.masses.empty()) {
     s.masses = s.have_requirements

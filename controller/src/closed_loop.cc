@@ -16,6 +16,25 @@ bool ClosedLoopOptions::IsValid(std::string* error) const {
     if (error != nullptr) *error = "duration must be a positive number of s";
     return false;
   }
+  char buf[256];
+  if (sample_time < kMinControllerSampleTime) {
+    std::snprintf(buf, sizeof buf,
+                  "sample_time = %g s is below the smallest controller "
+                  "sample time %g s",
+                  sample_time, kMinControllerSampleTime);
+    if (error != nullptr) *error = buf;
+    return false;
+  }
+  if (duration / sample_time > kMaxControllerSteps) {
+    std::snprintf(buf, sizeof buf,
+                  "duration %g s at sample_time %g s is %.3g controller "
+                  "steps, above the budget of %g; shorten the run or "
+                  "lengthen the sample time",
+                  duration, sample_time, duration / sample_time,
+                  kMaxControllerSteps);
+    if (error != nullptr) *error = buf;
+    return false;
+  }
   return simulator.IsValid(error);
 }
 

@@ -34,7 +34,7 @@ const GainSpec kPidTable[] = {
      kInf, Bound::kNone, false, "spool.max_voltage's default", Tuning::kFixed,
      false, 0, 0},
     {"sample_time", "T_s", "controller sample time (zero-order hold)", "s",
-     1e-3, 0, Bound::kExclusive, kInf, Bound::kNone, false,
+     1e-3, 1e-6, Bound::kInclusive, kInf, Bound::kNone, false,
      "docs/model.md default", Tuning::kFixed, false, 0, 0},
 };
 static_assert(std::size(kPidTable) == kNumPidGains);

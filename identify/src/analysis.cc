@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "hsd/model/param_file.h"
+#include "hsd/model/state_checks.h"
 
 namespace hsd::internal {
 namespace {
@@ -117,6 +118,43 @@ std::vector<SegmentInformation> SegmentInformations(const ceres::Problem& cp,
   return out;
 }
 
+// Counts the segments whose states at the estimate are physically
+// impossible and warns with the first finding.
+void CheckStates(const ShootingProblem& problem, const std::vector<double>& th,
+                 const std::vector<double>& z, IdentifySummary* summary) {
+  std::vector<ModelOutput> x;
+  std::string error;
+  summary->impossible_segments = 0;
+  summary->impossible_state.clear();
+  if (!problem.Simulate(th.data(), z.data(), &x, &error)) return;
+  const Parameters p = problem.ParametersAt(th.data());
+  for (int j = 0; j < problem.num_segments(); ++j) {
+    const auto [k0, k1] = problem.segment(j);
+    for (int k = k0; k <= k1; ++k) {
+      const ModelOutput& s = x[static_cast<std::size_t>(k)];
+      const double state[4] = {s[0], s[1], s[2], s[3]};
+      const std::string why = ImpossibleState(p, state);
+      if (why.empty()) continue;
+      if (summary->impossible_segments++ == 0) {
+        char t[32];
+        std::snprintf(t, sizeof t, "%.6g", problem.time(k));
+        summary->impossible_state = "at t = " + std::string(t) + " s: " + why;
+      }
+      break;
+    }
+  }
+  if (summary->impossible_segments > 0) {
+    summary->warnings.push_back(
+        std::to_string(summary->impossible_segments) + " of " +
+        std::to_string(problem.num_segments()) +
+        " segments reach a physically impossible state at the estimate "
+        "(first " +
+        summary->impossible_state +
+        "): the fit is not a description of the rig there; check the start "
+        "values and bounds");
+  }
+}
+
 }  // namespace
 
 std::string ExcitationHint(Param p) {
@@ -185,6 +223,8 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
                                   &error)) {
     summary->warnings.push_back("the residual statistics failed: " + error);
   }
+
+  CheckStates(problem, th, z, summary);
 
   summary->estimates.clear();
   for (int i = 0; i < nt; ++i) {

@@ -4,6 +4,7 @@
 #include <ceres/manifold.h>
 #include <ceres/problem.h>
 #include <ceres/solver.h>
+#include <glog/logging.h>
 
 #include <algorithm>
 #include <chrono>
@@ -15,6 +16,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <thread>
+#include <utility>
 
 #include "analysis.h"
 #include "channel_eval.h"
@@ -33,6 +35,52 @@ namespace {
 using internal::ShootingCounters;
 using internal::ShootingProblem;
 using Clock = std::chrono::steady_clock;
+
+// Ceres logs through glog, which would write its own lines ("E1216
+// 06:40:00.123 trust_region_minimizer.cc:118] ...") to stderr: they are
+// collected here instead and become warnings of the summary. Set up once
+// per process; a program that set up glog itself keeps its settings and
+// gets the lines too.
+class CeresLogSink final : public google::LogSink {
+ public:
+  static CeresLogSink& Get() {
+    static CeresLogSink* sink = [] {
+      auto* s = new CeresLogSink;
+      if (!google::IsGoogleLoggingInitialized()) {
+        google::InitGoogleLogging("hsd");
+        FLAGS_logtostderr = false;
+        FLAGS_alsologtostderr = false;
+        FLAGS_stderrthreshold = google::GLOG_FATAL;
+        for (int severity = 0; severity < google::NUM_SEVERITIES; ++severity) {
+          google::SetLogDestination(severity, "");
+        }
+      }
+      google::AddLogSink(s);
+      return s;
+    }();
+    return *sink;
+  }
+
+  void send(google::LogSeverity /*severity*/, const char* /*full_filename*/,
+            const char* base_filename, int line,
+            const google::LogMessageTime& /*time*/, const char* message,
+            size_t message_len) override {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    lines_.push_back("Ceres (" + std::string(base_filename) + ":" +
+                     std::to_string(line) +
+                     "): " + std::string(message, message_len));
+  }
+
+  // The lines since the last call.
+  std::vector<std::string> Take() {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    return std::exchange(lines_, {});
+  }
+
+ private:
+  std::mutex mutex_;
+  std::vector<std::string> lines_;
+};
 
 double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
@@ -334,6 +382,10 @@ bool IdentifyOptions::IsValid(std::string* error) const {
     return fail("max_relative_std = " + Num(max_relative_std) +
                 " must be positive");
   }
+  if (!(max_memory >= 0) || !std::isfinite(max_memory)) {
+    return fail("max_memory = " + Num(max_memory) +
+                " bytes must be >= 0 (0: no limit)");
+  }
   if (!(max_correlation > 0 && max_correlation <= 1)) {
     return fail("max_correlation = " + Num(max_correlation) +
                 " must lie in (0, 1]");
@@ -370,6 +422,30 @@ std::string IdentifySummary::BriefReport() const {
   return os.str();
 }
 
+double EstimateIdentifyMemory(long samples, long segments, int channels,
+                              int free, int parallel_starts) {
+  const double per_sample_and_start =
+      channels * (2.0 * 8 * (free + 8) + 4.0 * 8);
+  return static_cast<double>(samples) *
+             (parallel_starts * per_sample_and_start + 200.0) +
+         4096.0 * static_cast<double>(segments) + 16e6;
+}
+
+namespace {
+
+// "1.07 GB", "512 MB": memory figures for humans (decimal units).
+std::string Bytes(double b) {
+  char buf[32];
+  if (b >= 1e9) {
+    std::snprintf(buf, sizeof buf, "%.3g GB", b / 1e9);
+  } else {
+    std::snprintf(buf, sizeof buf, "%.3g MB", b / 1e6);
+  }
+  return buf;
+}
+
+}  // namespace
+
 IdentifySummary Identify(const Parameters& start, const Log& log,
                          const IdentifyOptions& options) {
   const Clock::time_point t0 = Clock::now();
@@ -384,11 +460,30 @@ IdentifySummary Identify(const Parameters& start, const Log& log,
       start, options.free.empty() ? DefaultFreeParameters() : options.free,
       options.bounds, &summary.notes);
   const ShootingProblem problem(start, log, free, options);
+  const int parallel = std::min(options.starts, options.num_threads);
+  const double need =
+      EstimateIdentifyMemory(problem.num_samples(), problem.num_segments(),
+                             static_cast<int>(problem.channels().size()),
+                             problem.num_theta(), parallel);
+  if (options.max_memory > 0 && need > options.max_memory) {
+    throw std::invalid_argument(
+        "the fit would need about " + Bytes(need) + " of memory (" +
+        std::to_string(problem.num_samples()) + " samples in " +
+        std::to_string(problem.num_segments()) + " segments, " +
+        std::to_string(problem.num_theta()) + " free parameters, " +
+        std::to_string(parallel) + " start(s) at once), above the limit of " +
+        Bytes(options.max_memory) +
+        " (--max-memory); fit a shorter log, decimate it (fewer samples per "
+        "second), fit fewer parameters or run fewer starts at once "
+        "(--threads)");
+  }
   summary.num_samples = problem.num_samples();
   summary.num_segments = problem.num_segments();
   summary.num_residuals = problem.num_residuals();
   summary.num_unknowns = problem.num_theta() + 4 * problem.num_segments();
 
+  CeresLogSink& ceres_log = CeresLogSink::Get();
+  ceres_log.Take();
   std::vector<std::vector<double>> thetas = {problem.StartTheta()};
   if (options.starts > 1) {
     for (auto& p : LatinHypercube(free, options.starts - 1, options.seed)) {
@@ -421,6 +516,9 @@ IdentifySummary Identify(const Parameters& start, const Log& log,
     summary.residual_evaluations += r.residual_evaluations;
   }
   summary.segment_integrations = counters.integrations;
+  for (std::string& line : ceres_log.Take()) {
+    summary.warnings.push_back(std::move(line));
+  }
 
   int best = -1;
   for (int i = 0; i < n; ++i) {

@@ -147,6 +147,8 @@ nlohmann::json IdentificationReportJson(const IdentifySummary& s,
                    {"residual_evaluations", s.residual_evaluations},
                    {"segment_integrations", s.segment_integrations}};
   j["covariance_ok"] = s.covariance_ok;
+  j["impossible_segments"] = s.impossible_segments;
+  j["impossible_state"] = s.impossible_state;
   j["jacobian_rank"] = s.jacobian_rank;
   json params = json::array();
   json keys = json::array();

@@ -407,6 +407,9 @@ const Parameters& ShootingProblem::start() const { return impl_->start; }
 const std::array<double, 4>& ShootingProblem::state_scale() const {
   return impl_->layout.state_scale;
 }
+double ShootingProblem::time(int k) const {
+  return impl_->hlog.t[static_cast<std::size_t>(k)];
+}
 std::pair<int, int> ShootingProblem::segment(int j) const {
   return impl_->segments[static_cast<std::size_t>(j)];
 }

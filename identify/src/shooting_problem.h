@@ -63,6 +63,8 @@ class ShootingProblem {
   // Scales of the segment states [m, m/s, Pa, Pa]: the Ceres unknowns are
   // the states divided by these.
   const std::array<double, 4>& state_scale() const;
+  // Time of sample k [s].
+  double time(int k) const;
   // First and last sample of segment j (the last is the next one's first).
   std::pair<int, int> segment(int j) const;
 

@@ -155,7 +155,7 @@ const GainSpec kControllerTable[] = {
      "1/s^4", 0, 0, kIn, kInf, kNo, false, "extension, off by default",
      Tuning::kIntegral, true, 10.0, 1e7},
     {"sample_time", "T_s", "controller sample time (zero-order hold)", "s",
-     1e-3, 0, kEx, 1, kIn, false, "docs/model.md default", Tuning::kFixed,
+     1e-3, 1e-6, kIn, 1, kIn, false, "docs/model.md default", Tuning::kFixed,
      false, 0, 0},
     {"g_min", "g_min",
      "lower guard on the input gain g(x) of the linearisation", "1/s^3", 1e4, 0,

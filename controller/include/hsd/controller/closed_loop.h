@@ -15,10 +15,18 @@
 
 namespace hsd {
 
+// The smallest controller sample time [s] and the most controller steps
+// (duration / sample_time) of one run [-]: the trajectory keeps about
+// 100 bytes per step, so the budget holds a run to about 1 GB
+// (docs/model.md section 7).
+inline constexpr double kMinControllerSampleTime = 1e-6;
+inline constexpr double kMaxControllerSteps = 1e7;
+
 struct ClosedLoopOptions {
-  // Controller sample time [s]; the plant input is held in between.
+  // Controller sample time [s], at least kMinControllerSampleTime; the
+  // plant input is held in between.
   double sample_time = 1e-3;
-  // Run length [s] from t0 = 0.
+  // Run length [s] from t0 = 0, at most kMaxControllerSteps samples.
   double duration = 1.0;
   // Options of the plant integration.
   SimulatorOptions simulator;

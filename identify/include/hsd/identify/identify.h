@@ -119,6 +119,9 @@ struct IdentifyOptions {
   // |correlation| [-] above which a parameter is reported as not determined.
   double max_relative_std = 0.5;
   double max_correlation = 0.95;
+  // Memory the fit may take [bytes], checked against
+  // EstimateIdentifyMemory before any work; 0: no limit.
+  double max_memory = 0;
   // Called with one line per Ceres iteration (iteration, cost, gradient
   // norm, step norm, elapsed time); nullptr: silent. Calls are serialised.
   std::function<void(std::string_view)> progress;
@@ -187,9 +190,13 @@ struct IdentifySummary {
   std::vector<ChannelResidualStats> channels;  // channels used, in order
   std::vector<std::string> warnings;  // identifiability, bounds, spread
   std::vector<std::string> notes;     // start values moved into bounds etc.
-  bool covariance_ok = false;         // ceres::Covariance succeeded
-  int jacobian_rank = 0;              // numerical rank of the theta information
-  double reduced_chi2 = 0;            // 2 cost / (residuals - unknowns)
+  // Segments whose integration at the estimate reaches a physically
+  // impossible state (hsd/model/state_checks.h), and the first finding.
+  int impossible_segments = 0;
+  std::string impossible_state;
+  bool covariance_ok = false;  // ceres::Covariance succeeded
+  int jacobian_rank = 0;       // numerical rank of the theta information
+  double reduced_chi2 = 0;     // 2 cost / (residuals - unknowns)
   double initial_cost = 0, final_cost = 0;  // 0.5 sum r^2 [-]
   int iterations = 0;                       // of the best start
   int num_samples = 0, num_segments = 0, num_residuals = 0;
@@ -209,6 +216,19 @@ struct IdentifySummary {
   // A few lines for humans: termination, cost, iterations, estimates.
   std::string BriefReport() const;
 };
+
+// What a fit of `samples` samples in `segments` shooting segments with
+// `channels` measured channels and `free` free parameters takes at most
+// [bytes], with `parallel_starts` starts solved at once. Per sample and
+// start: Ceres' Jacobian, channels x (free + 8) doubles, twice (its sparse
+// normal-equations solver copies it to append the Levenberg-Marquardt
+// diagonal), and 4 residual vectors; per sample once: the log and the
+// problem's copies (200 bytes); per segment the unknowns, the analysis'
+// J^T J and the integrator pool (4 KB); 16 MB of code and fixed buffers.
+// Measured: 940 bytes per sample for 3 channels and 8 free parameters,
+// where this says 1064.
+double EstimateIdentifyMemory(long samples, long segments, int channels,
+                              int free, int parallel_starts);
 
 // Fits options.free (default set) to the log, from start. The log needs
 // t, u, x_p, p1, p2 and what the channels that are not optional read (v_p
