@@ -10,6 +10,7 @@
 #include <string>
 
 #include "hsd/identify/identify.h"
+#include "hsd/model/state_checks.h"
 #include "test_util.h"
 
 namespace hsd {
@@ -64,23 +65,25 @@ TEST(Budget, ATinyMemoryLimitRefusesBeforeAnyWork) {
 TEST(Budget, RatesAndRunLengthsAreBounded) {
   TempDir dir;
   const std::string out = dir.File("x.csv");
-  ExpectHsdError("generate --excitation hold --duration 1 --rate 1e7 "
-                 "--controller-rate 1e7 --out " +
-                     Quote(out),
-                 "hsd generate: error: --rate = 1e+07 Hz is above the highest "
-                 "rate 1e+06 Hz\n");
-  ExpectHsdError("generate --excitation hold --duration 10000 --out " +
-                     Quote(out),
-                 "hsd generate: error: --duration 10000 s at --rate 1000 Hz "
-                 "gives 1e+07 samples, above the budget of 5e+06 (the log "
-                 "reader's max_rows); shorten --duration or lower --rate\n");
-  ExpectHsdError("generate --excitation hold --duration 4000 "
-                 "--controller-rate 10000 --out " +
-                     Quote(out),
-                 "hsd generate: error: --duration 4000 s at --controller-rate "
-                 "10000 Hz gives 4e+07 controller steps, above the budget of "
-                 "1e+07 (about 100 bytes each are kept); shorten --duration "
-                 "or lower --controller-rate\n");
+  ExpectHsdError(
+      "generate --excitation hold --duration 1 --rate 1e7 "
+      "--controller-rate 1e7 --out " +
+          Quote(out),
+      "hsd generate: error: --rate = 1e+07 Hz is above the highest "
+      "rate 1e+06 Hz\n");
+  ExpectHsdError(
+      "generate --excitation hold --duration 10000 --out " + Quote(out),
+      "hsd generate: error: --duration 10000 s at --rate 1000 Hz "
+      "gives 1e+07 samples, above the budget of 5e+06 (the log "
+      "reader's max_rows); shorten --duration or lower --rate\n");
+  ExpectHsdError(
+      "generate --excitation hold --duration 4000 "
+      "--controller-rate 10000 --out " +
+          Quote(out),
+      "hsd generate: error: --duration 4000 s at --controller-rate "
+      "10000 Hz gives 4e+07 controller steps, above the budget of "
+      "1e+07 (about 100 bytes each are kept); shorten --duration "
+      "or lower --controller-rate\n");
   ExpectHsdError("simulate --signal step --duration 1e5 --out " + Quote(out),
                  "hsd simulate: error: --duration 100000 s at --rate 1000 Hz "
                  "gives 1e+08 samples, above the budget of 5e+06 (the log "
@@ -92,14 +95,16 @@ TEST(Budget, ControllerSampleTimesAreBounded) {
   TempDir dir;
   const std::string gains = dir.File("g.toml");
   testing::WriteFile(gains, "[controller]\nkp = 150\nsample_time = 1e-9\n");
-  const auto r = RunHsd("verify --controller pid --gains " + Quote(gains));
-  EXPECT_EQ(r.exit_code, 2) << r.err;
-  EXPECT_EQ(r.err, "hsd verify: error: " + gains +
-                       ":3: 'sample_time' = 1e-09 is outside its allowed "
-                       "range [1e-06, inf) [s]\n");
+  const std::string plant =
+      " --plant " + Quote(testing::SourcePath("datasets/nominal.toml"));
+  ExpectHsdError("verify --controller pid" + plant + " --gains " + Quote(gains),
+                 "hsd verify: error: " + gains +
+                     ":3: 'controller.sample_time' = 1e-9 is outside its "
+                     "allowed range [1e-06, inf) [s]\n");
   testing::WriteFile(gains, "[controller]\nkp = 150\nsample_time = 1e-6\n");
   ExpectHsdError(
-      "verify --controller pid --duration 100 --gains " + Quote(gains),
+      "verify --controller pid --duration 100" + plant + " --gains " +
+          Quote(gains),
       "hsd verify: error: --gains '" + gains +
           "': duration 100 s at sample_time 1e-06 s is 1e+08 controller "
           "steps, above the budget of 1e+07; shorten the run or lengthen the "
@@ -118,13 +123,43 @@ TEST(Budget, NoGlogLinesOfCeresOnTheTerminal) {
   }
 }
 
+TEST(ImpossibleStates, EachCheckNamesItsQuantityAndFigure) {
+  const Parameters p;
+  const double ok[4] = {0.1, 0.0, 5e6, 5e6};
+  EXPECT_EQ(ImpossibleState(p, ok), "");
+  const double cavitating[4] = {0.1, 0.0, -2e5, 5e6};
+  EXPECT_EQ(ImpossibleState(p, cavitating),
+            "cavitation: p1 = -2e+05 Pa gauge, below -101325 Pa (absolute "
+            "pressure below zero)");
+  const double high[4] = {0.1, 0.0, 5e6, 4 * p[Param::kSupplyPressure]};
+  EXPECT_EQ(ImpossibleState(p, high).substr(0, 14), "p2 = 8.4e+07 P")
+      << ImpossibleState(p, high);
+  const double crushed[4] = {-1.0, 0.0, 5e6, 5e6};
+  EXPECT_EQ(ImpossibleState(p, crushed).substr(0, 30),
+            "the cap-side chamber volume is");
+  const double fast[4] = {0.1, 11 * NoLoadSpeed(p), 5e6, 5e6};
+  EXPECT_NE(ImpossibleState(p, fast).find("beyond 10 times the valve's "
+                                          "no-load speed"),
+            std::string::npos);
+  const double just[4] = {0.1, 9 * NoLoadSpeed(p), 5e6, 5e6};
+  EXPECT_EQ(ImpossibleState(p, just), "");
+}
+
 TEST(ImpossibleStates, SimulateWarnsOfCavitationWithTheTimeAndFigure) {
   TempDir dir;
   const auto r = RunHsd(
-      "simulate --quiet --signal step --set leakage.internal=1e-6 --out " +
+      "simulate --quiet --signal sine --set leakage.internal=1e-6 --out " +
       Quote(dir.File("x.csv")));
   EXPECT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(r.err, "");
+  EXPECT_EQ(r.err,
+            "hsd simulate: warning: the piston reached an end stop at t = "
+            "0.786837 s; the stops are modelled as a stiff contact\n"
+            "hsd simulate: warning: physically impossible state from t = "
+            "0.067 s: cavitation: p1 = -1.349e+05 Pa gauge, below -101325 Pa "
+            "(absolute pressure below zero); the model does not describe it, "
+            "so the run after that time is not a prediction (check the "
+            "parameters)\n");
+  EXPECT_TRUE(std::filesystem::exists(dir.File("x.csv")));
 }
 
 }  // namespace
