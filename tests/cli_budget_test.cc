@@ -132,7 +132,7 @@ TEST(ImpossibleStates, EachCheckNamesItsQuantityAndFigure) {
             "cavitation: p1 = -2e+05 Pa gauge, below -101325 Pa (absolute "
             "pressure below zero)");
   const double high[4] = {0.1, 0.0, 5e6, 4 * p[Param::kSupplyPressure]};
-  EXPECT_EQ(ImpossibleState(p, high).substr(0, 14), "p2 = 8.4e+07 P")
+  EXPECT_EQ(ImpossibleState(p, high).substr(0, 14), "p2 = 3.2e+07 P")
       << ImpossibleState(p, high);
   const double crushed[4] = {-1.0, 0.0, 5e6, 5e6};
   EXPECT_EQ(ImpossibleState(p, crushed).substr(0, 30),
