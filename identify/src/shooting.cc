@@ -114,8 +114,10 @@ struct ShootingProblem::Impl {
   ResidualLayout layout;
   std::vector<OutputChannel> channels;  // used, noise_sigma as used
   std::vector<bool> estimated;
-  std::vector<std::vector<double>> y;    // per channel of `channels`
+  std::vector<std::vector<double>> y;  // per channel of `channels`
+  // The measured states, for start_states only (then released).
   std::vector<double> x_p, p1, p2, v_p;  // v_p empty when not logged
+  std::vector<double> start_states;      // see StartStates
   std::vector<std::pair<int, int>> segments;
   // Per segment: does it end where the next one starts (a continuity
   // residual joins them)? Not at a gap in the log, nor for the last one.
@@ -123,12 +125,34 @@ struct ShootingProblem::Impl {
   // Per sample: does a segment cover it? Samples of runs too short for a
   // segment (between two gaps) are not fitted.
   std::vector<bool> covered;
-  int max_intervals = 0;
   int num_residuals = 0;
   int num_finite_residuals = 0;
   int velocity_window = 11;
   double numeric_step = 1e-6;
   bool numeric_ridders = false;
+
+  // x_p, p1, p2 measured, v_p logged or from the local fit, scaled.
+  std::vector<double> StartStates() const {
+    // The logged pressures carry the start's sensor offsets; the states do
+    // not (docs/model.md section 8).
+    double offset[kNumHydraulic] = {0, 0, 0, 0};
+    for (const OutputChannel& ch : channels) {
+      if (ch.offset && (ch.state == kP1 || ch.state == kP2)) {
+        offset[ch.state] = start[*ch.offset];
+      }
+    }
+    std::vector<double> z;
+    for (const auto& [k0, k1] : segments) {
+      const auto k = static_cast<std::size_t>(k0);
+      const double x[kNumHydraulic] = {x_p[k], EstimateVelocity(k0),
+                                       p1[k] - offset[kP1],
+                                       p2[k] - offset[kP2]};
+      for (int i = 0; i < kNumHydraulic; ++i) {
+        z.push_back(x[i] / layout.state_scale[i]);
+      }
+    }
+    return z;
+  }
 
   double EstimateVelocity(int k0) const {
     if (!v_p.empty() && std::isfinite(v_p[static_cast<std::size_t>(k0)])) {
@@ -249,7 +273,6 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
       const int k1 = i == pieces - 1 ? b : k0 + per_segment;
       im.segments.emplace_back(k0, k1);
       im.joined.push_back(i < pieces - 1);
-      im.max_intervals = std::max(im.max_intervals, k1 - k0);
       for (int k = k0; k <= k1; ++k) {
         im.covered[static_cast<std::size_t>(k)] = true;
       }
@@ -372,6 +395,8 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
   h.constant_force = start[Param::kLoadForce];
   h.base = start.values();
   h.free = im.free;
+  im.layout.integrators = std::make_unique<IntegratorPool>(
+      im.hlog, im.layout.state_scale, im.layout.tolerances);
   im.layout.spool_x.resize(static_cast<std::size_t>(n));
   for (int k = 0; k < n; ++k) {
     im.layout.spool_x[static_cast<std::size_t>(k)] = h.spool->At(t[k]).x;
@@ -389,6 +414,10 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
       im.num_finite_residuals += im.covered[static_cast<std::size_t>(k)] &&
                                  std::isfinite(yc[static_cast<std::size_t>(k)]);
     }
+  }
+  im.start_states = im.StartStates();
+  for (std::vector<double>* v : {&im.x_p, &im.p1, &im.p2, &im.v_p}) {
+    std::vector<double>().swap(*v);
   }
 }
 
@@ -423,6 +452,9 @@ const Parameters& ShootingProblem::start() const { return impl_->start; }
 const std::array<double, 4>& ShootingProblem::state_scale() const {
   return impl_->layout.state_scale;
 }
+double ShootingProblem::time(int k) const {
+  return impl_->hlog.t[static_cast<std::size_t>(k)];
+}
 std::pair<int, int> ShootingProblem::segment(int j) const {
   return impl_->segments[static_cast<std::size_t>(j)];
 }
@@ -435,26 +467,7 @@ std::vector<double> ShootingProblem::StartTheta() const {
 }
 
 std::vector<double> ShootingProblem::StartStates() const {
-  const Impl& im = *impl_;
-  // The logged pressures carry the start's sensor offsets; the states do
-  // not (docs/model.md section 8).
-  double offset[kNumHydraulic] = {0, 0, 0, 0};
-  for (const OutputChannel& ch : im.channels) {
-    if (ch.offset && (ch.state == kP1 || ch.state == kP2)) {
-      offset[ch.state] = im.start[*ch.offset];
-    }
-  }
-  std::vector<double> z;
-  for (const auto& [k0, k1] : im.segments) {
-    const auto k = static_cast<std::size_t>(k0);
-    const double x[kNumHydraulic] = {im.x_p[k], im.EstimateVelocity(k0),
-                                     im.p1[k] - offset[kP1],
-                                     im.p2[k] - offset[kP2]};
-    for (int i = 0; i < kNumHydraulic; ++i) {
-      z.push_back(x[i] / im.layout.state_scale[i]);
-    }
-  }
-  return z;
+  return impl_->start_states;
 }
 
 Parameters ShootingProblem::ParametersAt(const double* theta) const {
@@ -523,7 +536,7 @@ bool ShootingProblem::Simulate(const double* theta, const double* states,
                                std::string* error) const {
   const Impl& im = *impl_;
   SegmentIntegrator integrator(im.hlog, im.layout.state_scale,
-                               im.layout.tolerances, im.max_intervals);
+                               im.layout.tolerances);
   // Samples no segment covers stay NaN.
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   x->assign(im.hlog.t.size(), {kNaN, kNaN, kNaN, kNaN, kNaN});
@@ -533,13 +546,11 @@ bool ShootingProblem::Simulate(const double* theta, const double* states,
     for (int i = 0; i < kNumHydraulic; ++i) {
       x0[i] = states[kNumHydraulic * j + i] * im.layout.state_scale[i];
     }
-    if (!integrator.Run(theta, x0, k0, k1, false, error)) return false;
-    for (int k = k0; k <= k1; ++k) {
-      const double* s = integrator.State(k - k0);
-      (*x)[static_cast<std::size_t>(k)] = {
-          s[0], s[1], s[2], s[3],
-          im.layout.spool_x[static_cast<std::size_t>(k)]};
-    }
+    auto record = [&, k0 = k0](int i, const double* s, const double*) {
+      const auto k = static_cast<std::size_t>(k0 + i);
+      (*x)[k] = {s[0], s[1], s[2], s[3], im.layout.spool_x[k]};
+    };
+    if (!integrator.Run(theta, x0, k0, k1, false, record, error)) return false;
   }
   return true;
 }
