@@ -49,8 +49,8 @@ TEST(Budget, ATinyMemoryLimitRefusesBeforeAnyWork) {
   ExpectHsdError(
       "identify --quiet --data " + Quote(log) + " --out " + Quote(out) +
           " --max-memory 1M",
-      "hsd identify: error: the fit would need about 17.1 MB of memory (1001 "
-      "samples in 10 segments, 8 free parameters, 1 start(s) at once), above "
+      "hsd identify: error: the fit would need about 17.2 MB of memory (1001 "
+      "samples in 10 segments, 10 free parameters, 1 start(s) at once), above "
       "the limit of 1 MB (--max-memory); fit a shorter log, decimate it "
       "(fewer samples per second), fit fewer parameters or run fewer starts "
       "at once (--threads)\n");

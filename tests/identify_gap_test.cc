@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "hsd/identify/identify.h"
+#include "hsd/identify/parameter_space.h"
 #include "identify_test_util.h"
 
 namespace hsd {
@@ -50,12 +51,13 @@ TEST(IdentifyGap, NinetyFivePercentIntervalsCoverTheTruthAcrossAGap) {
       if (e.lower95 <= truth[e.param] && truth[e.param] <= e.upper95) ++inside;
     }
   }
-  ASSERT_EQ(total, 80);
+  ASSERT_EQ(total, 10 * static_cast<int>(DefaultFreeParameters().size()));
   RecordProperty("inside", inside);
-  // Nominal 95 %, 76 of 80; measured 77, and 31 when the run after a gap
-  // started at once on the spool state the interpolated u left. At least
-  // 80 % as the gap-free test requires.
-  EXPECT_GE(inside, 64) << inside << " of " << total;
+  // Nominal 95 % of the intervals; with 8 free parameters 77 of 80 were
+  // measured, and 31 when the run after a gap started at once on the spool
+  // state the interpolated u left. At least 80 % as the gap-free test
+  // requires.
+  EXPECT_GE(inside, (4 * total) / 5) << inside << " of " << total;
 }
 
 }  // namespace
