@@ -16,13 +16,13 @@
 #include <string>
 #include <vector>
 
+#include "cli_common.h"
 #include "hsd/controller/verification.h"
 #include "hsd/identify/compare.h"
 #include "hsd/identify/identify.h"
 #include "hsd/identify/verdict.h"
 #include "hsd/model/log.h"
 #include "hsd/model/parameters.h"
-#include "cli_common.h"
 #include "identify_cli.h"
 #include "interrupt.h"
 #include "output_folder.h"
