@@ -293,13 +293,14 @@ TEST(Diagnostics, ResidualsGrowingWithSupplyDrawAreSupplySag) {
       DiagnoseResiduals(tr, Parameters(), DiagnosticsOptions());
   const Finding* f = Find(d, "supply_sag");
   ASSERT_NE(f, nullptr) << AllMessages(d);
-  EXPECT_EQ(f->advice,
-            (std::vector<std::string>{"p_s", "supply.sag_resistance"}));
+  EXPECT_EQ(f->advice, (std::vector<std::string>{"supply.sag_resistance"}));
   EXPECT_NE(f->Message().find("residuals grow with the flow drawn from P"),
             std::string::npos);
-  EXPECT_NE(f->Message().find(
-                "supply sag, log `p_s` or free `supply.sag_resistance`"),
-            std::string::npos);
+  EXPECT_NE(
+      f->Message().find(
+          "supply sag, not fitted yet (identification holds the supply at "
+          "`supply.pressure`)"),
+      std::string::npos);
   EXPECT_EQ(Find(d, "valve_overlap"), nullptr) << AllMessages(d);
   EXPECT_EQ(Find(d, "flow_asymmetry"), nullptr) << AllMessages(d);
 }

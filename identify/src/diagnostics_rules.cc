@@ -241,8 +241,10 @@ void ChannelRules(const ChannelDiagnostics& c, const MismatchDiagnostics& d,
       out->push_back(Make(
           "supply_sag", c.name, "residuals grow with the flow drawn from P",
           ZStatistic(m->slope_z, thr), std::abs(m->slope_z), thr, "supply sag",
-          "log `p_s` or free `supply.sag_resistance`",
-          {"p_s", "supply.sag_resistance"}));
+          "not fitted yet (identification holds the supply at "
+          "`supply.pressure`): fit a log that draws less flow, or stiffen the "
+          "supply",
+          {"supply.sag_resistance"}));
     }
   }
   if (const ResidualMap* m = attributed("t")) {
