@@ -24,6 +24,14 @@ endif()
 if(HSD_WERROR)
   add_compile_options(-Werror)
 endif()
+if((HSD_SANITIZE OR HSD_FUZZ) AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU"
+   AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  # GCC 12 instrumented at -O1 reports -Wmaybe-uninitialized falsely inside
+  # libstdc++'s <regex> automaton (the std::function moved out of a
+  # just-constructed _State) in every file that builds a regex; the
+  # uninstrumented builds keep the warning.
+  add_compile_options(-Wno-maybe-uninitialized)
+endif()
 if(HSD_SANITIZE OR HSD_FUZZ)
   # -O1 keeps the instrumented suite fast without hiding reports.
   add_compile_options(-O1 -g -fsanitize=address,undefined

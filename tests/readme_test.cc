@@ -4,13 +4,6 @@
 // output between the markers). docs/model.md is the model the sources cite:
 // every citation of one of its sections must name a section it has, and no
 // source may cite the spec by a name the repository does not hold.
-// GCC 12 reports -Wmaybe-uninitialized falsely inside libstdc++'s
-// <regex> automaton when instrumented with the sanitizers at -O1 (the
-// std::function moved out of a just-constructed _State); the warning stays
-// on for every other file.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#endif
 
 #include <gtest/gtest.h>
 
