@@ -15,6 +15,7 @@
 
 #include "hsd/model/param_file.h"
 #include "hsd/model/state_checks.h"
+#include "workers.h"
 
 namespace hsd::internal {
 namespace {
@@ -108,13 +109,7 @@ std::vector<SegmentInformation> SegmentInformations(const ceres::Problem& cp,
   };
   const int workers =
       std::max(1, std::min<int>(threads, static_cast<int>(ids.size())));
-  if (workers == 1) {
-    work();
-  } else {
-    std::vector<std::thread> pool;
-    for (int w = 0; w < workers; ++w) pool.emplace_back(work);
-    for (std::thread& t : pool) t.join();
-  }
+  internal::RunOnWorkers(workers, work);
   return out;
 }
 

@@ -26,6 +26,7 @@
 #include "hsd/model/param_file.h"
 #include "optimality.h"
 #include "shooting_problem.h"
+#include "workers.h"
 
 namespace hsd {
 namespace {
@@ -571,13 +572,7 @@ IdentifySummary Identify(const Parameters& start, const Log& log,
                          &counters, &progress_mutex, t0);
     }
   };
-  if (workers == 1) {
-    work();
-  } else {
-    std::vector<std::thread> pool;
-    for (int w = 0; w < workers; ++w) pool.emplace_back(work);
-    for (std::thread& t : pool) t.join();
-  }
+  internal::RunOnWorkers(workers, work);
   for (const StartRun& r : runs) {
     summary.jacobian_evaluations += r.jacobian_evaluations;
     summary.residual_evaluations += r.residual_evaluations;
