@@ -33,13 +33,17 @@ void Calibration::StageIdentify() {
       std::cerr << "hsd calibrate: identify: " << line << "\n";
     };
   }
+  const std::string unresolved = UnresolvedDynamicsWarning(nominal_, train_);
+  if (!unresolved.empty()) PrintWarning(kCmd, unresolved);
   identify_ = Identify(nominal_, train_, o);
+  if (!unresolved.empty()) {
+    identify_.warnings.insert(identify_.warnings.begin(), unresolved);
+  }
   if (!c_.quiet) std::cerr << identify_.BriefReport();
   if (!identify_.ok()) {
     throw StageFailure("the fit failed: " + identify_.message, kExitRunFailed);
   }
-  for (const std::string& n : identify_.notes) PrintWarning(kCmd, n);
-  for (const std::string& w : identify_.warnings) PrintWarning(kCmd, w);
+  PrintFitNotesAndWarnings(kCmd, identify_, unresolved.empty() ? 0 : 1);
   const IdentifyOutputs out = FormatIdentifyOutputs(
       identify_, identify_options_, c_.data, c_.params, "hsd calibrate");
   WriteFileAtomically(StagedPath("calibrated.toml"), out.toml);

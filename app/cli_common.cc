@@ -46,6 +46,10 @@ void PrintWarning(std::string_view command, std::string_view message) {
   std::cerr << "hsd " << command << ": warning: " << message << "\n";
 }
 
+void PrintNote(std::string_view command, std::string_view message) {
+  std::cerr << "hsd " << command << ": note: " << message << "\n";
+}
+
 int RunStage(std::string_view command, int on_failure,
              const std::function<void()>& stage) {
   try {

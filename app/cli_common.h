@@ -43,6 +43,9 @@ std::string ExitCodesHelp(std::string_view failed,
 // Prints "hsd <command>: error: <message>" on stderr.
 void PrintError(std::string_view command, std::string_view message);
 void PrintWarning(std::string_view command, std::string_view message);
+// "hsd <command>: note: <message>": information that asks for no action
+// (warnings are kept for what the user should act on).
+void PrintNote(std::string_view command, std::string_view message);
 
 // What RunStage returns for a failure: ExitCodeFor the exception.
 inline constexpr int kExitForException = -1;

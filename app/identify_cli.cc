@@ -5,12 +5,15 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
+#include <vector>
 
 #include "cli_common.h"
 #include "hsd/identify/parameter_space.h"
 #include "hsd/identify/report.h"
 #include "hsd/model/file_hash.h"
+#include "hsd/model/internal/text.h"
 #include "hsd/model/param_file.h"
 
 namespace hsd::app {
@@ -164,6 +167,41 @@ void AddFitOptions(CLI::App* sub, FitCliOptions* o) {
   AddRtolOption(sub, &o->rtol, "the segment integrations",
                 "their error stays below the measurement noise and the "
                 "sensitivities are accurate enough for Levenberg-Marquardt");
+}
+
+std::string UnresolvedDynamicsWarning(const Parameters& start, const Log& log) {
+  using internal::Sig6;
+  const std::vector<double>& t = log.channels[Index(Channel::kT)].values;
+  // The median of the first intervals: the sampling, not a gap.
+  std::vector<double> dt;
+  for (std::size_t k = 1; k < t.size() && k <= 10001; ++k) {
+    dt.push_back(t[k] - t[k - 1]);
+  }
+  if (dt.empty()) return "";
+  std::nth_element(dt.begin(), dt.begin() + dt.size() / 2, dt.end());
+  const double nyquist = 0.5 / dt[dt.size() / 2];
+  const double f_h =
+      start.HydraulicNaturalFrequency(0.5 * start[Param::kStroke]) /
+      (2 * std::numbers::pi);
+  if (!(f_h > nyquist)) return "";
+  return "load.mass = " + Sig6(start[Param::kLoadMass]) +
+         " kg and fluid.bulk_modulus = " + Sig6(start[Param::kBulkModulus]) +
+         " Pa put the hydraulic natural frequency at mid-stroke at " +
+         Sig6(f_h) + " Hz (docs/model.md section 3.2), above the log's " +
+         "Nyquist frequency of " + Sig6(nyquist) +
+         " Hz: the log cannot show these dynamics, so the fit is "
+         "ill-conditioned and its stiff integrations take many times longer "
+         "(up to --max-iterations iterations); check load.mass (piston, rod "
+         "and load together) and fluid.bulk_modulus";
+}
+
+void PrintFitNotesAndWarnings(std::string_view command,
+                              const IdentifySummary& summary,
+                              std::size_t printed) {
+  for (const std::string& n : summary.notes) PrintNote(command, n);
+  for (std::size_t i = printed; i < summary.warnings.size(); ++i) {
+    PrintWarning(command, summary.warnings[i]);
+  }
 }
 
 IdentifyOptions MakeIdentifyOptions(const FitCliOptions& c) {

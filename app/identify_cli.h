@@ -46,6 +46,19 @@ void AddFitOptions(CLI::App* sub, FitCliOptions* o);
 // std::invalid_argument naming the flag for a bad value.
 IdentifyOptions MakeIdentifyOptions(const FitCliOptions& c);
 
+// Empty, or a warning when the hydraulic natural frequency at mid-stroke of
+// start (docs/model.md section 3.2) lies above the Nyquist frequency of
+// log's sampling: such dynamics (e.g. --set load.mass=1e-3) cannot be seen
+// in the log, the fit is ill-conditioned, and its stiff integrations are
+// many times slower than a fit of a resolvable model.
+std::string UnresolvedDynamicsWarning(const Parameters& start, const Log& log);
+
+// Prints summary's notes ("note:") and its warnings but the first
+// `printed` ones, which are already on the terminal.
+void PrintFitNotesAndWarnings(std::string_view command,
+                              const IdentifySummary& summary,
+                              std::size_t printed);
+
 // The calibrated parameter file (the estimates, with the [identification]
 // table) and report.json of a fit of data_path from start_path ("" = the
 // built-in nominal set), both stamped with the tool that made them. Throws

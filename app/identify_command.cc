@@ -32,6 +32,7 @@ int RunIdentify(const IdentifyCliOptions& c) {
   Parameters start;
   Log log;
   IdentifyOptions o;
+  std::string unresolved;
   int code = RunStage(kCmd, kExitBadInput, [&] {
     OutputPlan plan;
     plan.Input("--params", c.params);
@@ -43,6 +44,7 @@ int RunIdentify(const IdentifyCliOptions& c) {
     log = ReadLog(c.data, MakeLogReadOptions(c.format));
     o = MakeIdentifyOptions(c.fit);
     RequireLogPassesChecks(log, start, o.free);
+    unresolved = UnresolvedDynamicsWarning(start, log);
     if (!c.quiet) {
       o.progress = [](std::string_view line) {
         std::cerr << "hsd identify: " << line << "\n";
@@ -50,18 +52,22 @@ int RunIdentify(const IdentifyCliOptions& c) {
     }
   });
   if (code != kExitOk) return code;
+  // Before the fit, which it makes slow; the report keeps it too.
+  if (!unresolved.empty()) PrintWarning(kCmd, unresolved);
 
   IdentifySummary summary;
   code = RunStage(kCmd, kExitForException,
                   [&] { summary = Identify(start, log, o); });
   if (code != kExitOk) return code;
+  if (!unresolved.empty()) {
+    summary.warnings.insert(summary.warnings.begin(), unresolved);
+  }
   if (!c.quiet) std::cerr << summary.BriefReport();
   if (!summary.ok()) {
     PrintError(kCmd, "the fit failed: " + summary.message);
     return kExitRunFailed;
   }
-  for (const std::string& n : summary.notes) PrintWarning(kCmd, n);
-  for (const std::string& w : summary.warnings) PrintWarning(kCmd, w);
+  PrintFitNotesAndWarnings(kCmd, summary, unresolved.empty() ? 0 : 1);
   PrintDiagnostics(kCmd, summary.diagnostics, c.quiet);
 
   code = RunStage(kCmd, kExitRunFailed, [&] {

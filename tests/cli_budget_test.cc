@@ -4,13 +4,17 @@
 // on the terminal, and the named warnings of impossible states.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <nlohmann/json.hpp>
+#include <numbers>
 #include <regex>
 #include <sstream>
 #include <string>
 
 #include "hsd/identify/identify.h"
 #include "hsd/model/state_checks.h"
+#include "identify_test_util.h"
 #include "test_util.h"
 
 namespace hsd {
@@ -121,6 +125,92 @@ TEST(Budget, NoGlogLinesOfCeresOnTheTerminal) {
   for (std::string line; std::getline(lines, line);) {
     EXPECT_FALSE(std::regex_search(line, glog_line)) << line;
   }
+}
+
+// load.mass = 1e-3 kg puts omega_h at mid-stroke (docs/model.md section
+// 3.2) near 8 kHz, above the 500 Hz Nyquist frequency of a 1 kHz log: named
+// before the fit, which the iteration limit bounds, and kept first among
+// the report's warnings.
+TEST(Budget, DynamicsTheLogCannotResolveAreNamedBeforeTheFit) {
+  TempDir dir;
+  const std::string log = ShortLog(dir);
+  const std::string report = dir.File("r.json");
+  const auto r = RunHsd(
+      "identify --quiet --set load.mass=1e-3 --max-iterations "
+      "3 --data " +
+      Quote(log) + " --out " + Quote(dir.File("fit.toml")) + " --report " +
+      Quote(report));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // The figure from the formula, sqrt(E (A1^2 / V1 + A2^2 / V2) / m), to
+  // half a unit of its last printed digit.
+  Parameters p;
+  const double x = 0.5 * p[Param::kStroke];
+  const double a1 = p[Param::kPistonArea];
+  const double a2 = a1 * p[Param::kAreaRatio];
+  const double v1 = p[Param::kDeadVolume1] + a1 * x;
+  const double v2 = p[Param::kDeadVolume2] + a2 * (p[Param::kStroke] - x);
+  EXPECT_NEAR(
+      std::sqrt(p[Param::kBulkModulus] * (a1 * a1 / v1 + a2 * a2 / v2) / 1e-3) /
+          (2 * std::numbers::pi),
+      7942.54, 0.005);
+  const std::string expected =
+      "load.mass = 0.001 kg and fluid.bulk_modulus = 1.72e+08 Pa put the "
+      "hydraulic natural frequency at mid-stroke at 7942.54 Hz (docs/model.md "
+      "section 3.2), above the log's Nyquist frequency of 500 Hz: the log "
+      "cannot show these dynamics, so the fit is ill-conditioned and its "
+      "stiff integrations take many times longer (up to --max-iterations "
+      "iterations); check load.mass (piston, rod and load together) and "
+      "fluid.bulk_modulus";
+  EXPECT_EQ(r.err.substr(0, r.err.find('\n') + 1),
+            "hsd identify: warning: " + expected + "\n");
+  EXPECT_EQ(r.err.find(expected, r.err.find('\n')), std::string::npos)
+      << "printed twice";
+  EXPECT_NE(r.err.find("the fit stopped at the iteration limit (3)"),
+            std::string::npos)
+      << r.err;
+  const auto j = nlohmann::json::parse(testing::ReadFile(report));
+  EXPECT_EQ(j["warnings"][0], expected);
+  // The nominal 20 kg (56 Hz) draws no such warning.
+  const auto nominal =
+      RunHsd("identify --quiet --max-iterations 0 --data " + Quote(log) +
+             " --out " + Quote(dir.File("fit.toml")));
+  EXPECT_EQ(nominal.exit_code, 0) << nominal.err;
+  EXPECT_EQ(nominal.err.find("natural frequency"), std::string::npos)
+      << nominal.err;
+}
+
+// A start whose internal leakage (1e-6 m^3/(s Pa), held fixed) empties the
+// cap side faster than the valve fills it: the segments integrated at the
+// estimate cavitate, which the summary counts and names.
+TEST(ImpossibleStates, IdentifyCountsTheSegmentsThatReachOne) {
+  testing::TestLogOptions lo;
+  lo.duration = 1.0;
+  const Log log = testing::MakeClosedLoopLog(Parameters(), lo);
+  IdentifyOptions o;
+  o.free = {Param::kViscousFriction};
+  o.max_iterations = 0;
+  for (OutputChannel& c : o.channels) {
+    c.noise_sigma =
+        c.kind == QuantityKind::kPressure ? testing::kSigmaP : testing::kSigmaX;
+  }
+  const IdentifySummary nominal = Identify(Parameters(), log, o);
+  EXPECT_EQ(nominal.impossible_segments, 0) << nominal.impossible_state;
+  Parameters leaky;
+  leaky.Set(Param::kInternalLeakage, 1e-6);
+  const IdentifySummary s = Identify(leaky, log, o);
+  EXPECT_EQ(s.impossible_segments, 5);
+  EXPECT_EQ(s.impossible_state,
+            "at t = 0.089 s: cavitation: p1 = -1.172e+05 Pa gauge, below "
+            "-101325 Pa (absolute pressure below zero)");
+  const std::string warning =
+      "5 of 10 segments reach a physically impossible state at the estimate "
+      "(first " +
+      s.impossible_state +
+      "): the fit is not a description of the rig there; check the start "
+      "values and bounds";
+  EXPECT_NE(std::find(s.warnings.begin(), s.warnings.end(), warning),
+            s.warnings.end())
+      << ::testing::PrintToString(s.warnings);
 }
 
 TEST(ImpossibleStates, EachCheckNamesItsQuantityAndFigure) {

@@ -472,14 +472,19 @@ std::string IdentifySummary::BriefReport() const {
        << starts_near_best << " within 1 % of its cost)";
   }
   if (!ok()) os << "; " << message;
+  // So that a run with warnings never reads as a plain success.
+  if (!warnings.empty()) os << "; see the warnings below";
   os << "\n";
+  // Six significant digits: the file written keeps every digit, and none
+  // beyond the third of the std means anything to a reader.
   for (const ParameterEstimate& e : estimates) {
     const ParamSpec& spec = Spec(e.param);
-    os << "  " << spec.key << " = " << FormatNumber(e.estimate) << " "
-       << spec.unit;
+    const std::string unit =
+        spec.unit == "-" ? std::string() : " " + std::string(spec.unit);
+    os << "  " << spec.key << " = " << Num(e.estimate) << unit;
     if (std::isfinite(e.std)) {
-      os << "  (std " << Num(e.std) << ", 95 % [" << Num(e.lower95) << ", "
-         << Num(e.upper95) << "])";
+      os << "  (std " << Num(e.std) << unit << ", 95 % [" << Num(e.lower95)
+         << ", " << Num(e.upper95) << "]" << unit << ")";
     } else {
       os << "  (not determined)";
     }
