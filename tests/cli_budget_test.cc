@@ -115,6 +115,29 @@ TEST(Budget, ControllerSampleTimesAreBounded) {
           "sample time\n");
 }
 
+// Every candidate of a search whose reference runs exceed the controller
+// step budget fails at once: the search ends in a second with the budget's
+// figure, not with a bare "failed".
+TEST(Budget, ATuneWhoseRunsExceedTheStepBudgetNamesIt) {
+  TempDir dir;
+  const std::string req = dir.File("req.toml");
+  testing::WriteFile(req, "duration = 20000\n");
+  const std::string out = dir.File("g.toml");
+  const auto r = RunHsd(
+      "tune --quiet --controller pid --global-evals 3 --local-evals 3 "
+      "--requirements " +
+      Quote(req) + " --out " + Quote(out));
+  EXPECT_EQ(r.exit_code, 1);
+  // The last line (the summary before it says the same).
+  ASSERT_GT(r.err.size(), 2u);
+  EXPECT_EQ(r.err.substr(r.err.rfind('\n', r.err.size() - 2) + 1),
+            "hsd tune: error: no candidate simulated without failure; the "
+            "best candidate's: invalid closed-loop options: duration 20000 s "
+            "at sample_time 0.001 s is 2e+07 controller steps, above the "
+            "budget of 1e+07; shorten the run or lengthen the sample time\n");
+  EXPECT_FALSE(std::filesystem::exists(out));
+}
+
 TEST(Budget, NoGlogLinesOfCeresOnTheTerminal) {
   TempDir dir;
   const std::string log = ShortLog(dir);

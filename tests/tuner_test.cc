@@ -63,7 +63,11 @@ TEST(Tuner, FailedSimulationScoresAsInfeasibleAndNeverAborts) {
   const TuneSummary s = Tune(Parameters(), r, o);
   EXPECT_EQ(s.termination, TuneTermination::kNoStableDesign);
   EXPECT_FALSE(s.ok());
-  EXPECT_EQ(s.message, "no candidate simulated without failure");
+  ASSERT_FALSE(s.best.figures.empty());
+  EXPECT_EQ(s.message,
+            "no candidate simulated without failure; the best "
+            "candidate's: " +
+                s.best.figures[0].failure);
   EXPECT_EQ(s.failed_simulations + s.rejected_unstable, s.evaluations);
 }
 

@@ -577,8 +577,17 @@ TuneSummary Tune(const Parameters& model, const Requirements& requirements,
   }
   if (summary.best.cost >= kFailedCost) {
     summary.termination = TuneTermination::kNoStableDesign;
+    // The cause, so that a budget every candidate exceeds is named with
+    // its figure rather than as a failed search.
+    std::string why;
+    for (const DesignFigures& f : summary.best.figures) {
+      if (!f.simulated) {
+        why = "; the best candidate's: " + f.failure;
+        break;
+      }
+    }
     summary.message = summary.best.hurwitz
-                          ? "no candidate simulated without failure"
+                          ? "no candidate simulated without failure" + why
                           : "no candidate passed the Routh-Hurwitz test: " +
                                 summary.best.unstable_reason;
   }
