@@ -736,7 +736,11 @@ TEST(SimulatorBreakpoints, SampledSignalEqualsStepFunction) {
   const std::vector<double> times = UniformTimes(0.0, 0.5, 1e-3);
   const State x0 = p.InitialState();
 
-  Simulator sim(p, TightOptions());
+  // The six-state path, which restarts at every breakpoint of either signal
+  // (a sampled voltage otherwise goes to the held-input path, section 12).
+  SimulatorOptions o = TightOptions();
+  o.exact_spool_hold = false;
+  Simulator sim(p, o);
   Trajectory a, b;
   const SimulationSummary sa = sim.Run(sampled, nullptr, 0.0, x0, times, &a);
   ASSERT_TRUE(sa.ok()) << sa.BriefReport();
@@ -766,10 +770,11 @@ TEST(SimulatorBreakpoints, SampledSignalEqualsStepFunction) {
   EXPECT_EQ(a.u[300], -1.0);
 
   // The zero-order hold is exact: the same inputs as constant pieces through
-  // AdvanceTo give the same end state. The two integrations restart at the
-  // same times but take different steps (the first step size depends on the
-  // next output time), so they agree to the integrator's accuracy: with
-  // rtol 1e-10 that is ~1e-9 of a state's range, and 1e-7 is asserted.
+  // AdvanceTo (on the same six-state path) give the same end state. The two
+  // integrations restart at the same times but take different steps (the first
+  // step size depends on the next output time), so they agree to the
+  // integrator's accuracy: with rtol 1e-10 that is ~1e-9 of a state's range,
+  // and 1e-7 is asserted.
   State x = x0;
   sim.Reset(0.0, x0);
   ASSERT_TRUE(sim.AdvanceTo(0.1, DriveInput{0.0, 0.0}, &x).ok());
@@ -795,6 +800,116 @@ TEST(SimulatorBreakpoints, SampledSignalEqualsStepFunction) {
   const SimulationSummary sc = sim.Run(no_breaks, nullptr, 0.0, x0, times, &c);
   ASSERT_TRUE(sc.ok()) << sc.BriefReport();
   EXPECT_EQ(sc.restarts, 0);
+}
+
+// ---------------------------------------------------------------------------
+// 12. Replay of a logged (zero-order-hold) input on the held-input path.
+
+// A logged-looking input: u at 1 kHz (a 3 Hz sine with a pseudo-random
+// 0.2 V dither, so that it changes at every sample) and a load force that
+// jumps twice, from t = 0 to 0.4 s.
+struct LoggedInput {
+  SampledSignal u;
+  SampledSignal force;
+};
+LoggedInput MakeLoggedInput() {
+  std::vector<double> t, u, f;
+  unsigned seed = 12345;
+  for (int k = 0; k <= 400; ++k) {
+    seed = seed * 1103515245u + 12345u;
+    const double dither = 0.2 * (((seed >> 16) & 0xff) / 255.0 - 0.5);
+    t.push_back(1e-3 * k);
+    u.push_back(1.5 * std::sin(2 * Pi() * 3 * t.back()) + dither);
+    f.push_back(k < 150 ? 0.0 : (k < 280 ? 2000.0 : -500.0));
+  }
+  return {SampledSignal(t, u), SampledSignal(t, f)};
+}
+
+// The largest difference of each state between two runs over the same
+// times, and each state's range in the first.
+struct StateGap {
+  std::array<double, kNumStates> diff{}, range{};
+};
+StateGap Gap(const Trajectory& a, const Trajectory& b) {
+  StateGap g;
+  for (int i = 0; i < kNumStates; ++i) {
+    double lo = a.x[0][i], hi = lo;
+    for (std::size_t k = 0; k < a.x.size(); ++k) {
+      lo = std::min(lo, a.x[k][i]);
+      hi = std::max(hi, a.x[k][i]);
+      g.diff[i] = std::max(g.diff[i], std::abs(a.x[k][i] - b.x[k][i]));
+    }
+    g.range[i] = hi - lo;
+  }
+  return g;
+}
+
+// The held path integrates the same equations: at tight tolerances both
+// paths are within ~1e-9 of a state's range of the exact solution, and
+// 1e-7 is asserted, as for AdvanceTo in section 11. It restarts only at the
+// force's two jumps; the six-state path at every sample where u changes.
+// A start between two samples (t0 = 10.5 ms) takes the held value there.
+TEST(SimulatorHeldReplay, MatchesTheRestartingPathWithoutRestartsAtSamples) {
+  const Parameters p;
+  const LoggedInput in = MakeLoggedInput();
+  for (const double t0 : {0.0, 0.0105}) {
+    std::vector<double> times = {t0};
+    for (double t : in.u.times()) {
+      if (t > t0) times.push_back(t);
+    }
+    SimulatorOptions o = TightOptions();
+    Simulator held(p, o);
+    o.exact_spool_hold = false;
+    Simulator reference(p, o);
+    Trajectory a, b;
+    const SimulationSummary sa =
+        held.Run(in.u, &in.force, t0, p.InitialState(), times, &a);
+    const SimulationSummary sb =
+        reference.Run(in.u, &in.force, t0, p.InitialState(), times, &b);
+    ASSERT_TRUE(sa.ok()) << sa.BriefReport();
+    ASSERT_TRUE(sb.ok()) << sb.BriefReport();
+    EXPECT_EQ(sa.restarts, 2) << "t0 " << t0;
+    EXPECT_EQ(sb.restarts, static_cast<long>(times.size()) - 1) << "t0 " << t0;
+    ASSERT_EQ(a.t, b.t);
+    ASSERT_EQ(a.u, b.u);
+    const StateGap g = Gap(a, b);
+    for (int i = 0; i < kNumStates; ++i) {
+      EXPECT_LE(g.diff[i], 1e-7 * g.range[i]) << "state " << i << " t0 " << t0;
+    }
+    for (std::size_t k = 0; k < a.t.size(); ++k) {
+      ASSERT_NEAR(a.accel[k], b.accel[k], 1e-6 * 1e3) << "t = " << a.t[k];
+    }
+  }
+}
+
+// At the default tolerances the held path is at least as close to the
+// tight solution as the six-state path it replaces, state by state (with
+// 1e-6 of the range as a floor for states both get right to rounding).
+TEST(SimulatorHeldReplay, DefaultTolerancesKeepTheRestartingPathsAccuracy) {
+  const Parameters p;
+  const LoggedInput in = MakeLoggedInput();
+  const std::vector<double>& times = in.u.times();
+  Simulator tight(p, TightOptions());
+  SimulatorOptions o;
+  Simulator held(p, o);
+  o.exact_spool_hold = false;
+  Simulator restarting(p, o);
+  Trajectory ref, a, b;
+  ASSERT_TRUE(
+      tight.Run(in.u, &in.force, 0.0, p.InitialState(), times, &ref).ok());
+  const SimulationSummary sa =
+      held.Run(in.u, nullptr, 0.0, p.InitialState(), times, &a);
+  ASSERT_TRUE(sa.ok()) << sa.BriefReport();
+  EXPECT_EQ(sa.restarts, 0);
+  ASSERT_TRUE(held.Run(in.u, &in.force, 0.0, p.InitialState(), times, &a).ok());
+  ASSERT_TRUE(
+      restarting.Run(in.u, &in.force, 0.0, p.InitialState(), times, &b).ok());
+  const StateGap ga = Gap(ref, a), gb = Gap(ref, b);
+  for (int i = 0; i < kNumStates; ++i) {
+    EXPECT_LE(ga.diff[i], std::max(gb.diff[i], 1e-6 * ga.range[i]))
+        << "state " << i << ": held " << ga.diff[i] << ", restarting "
+        << gb.diff[i];
+  }
 }
 
 }  // namespace

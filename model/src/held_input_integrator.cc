@@ -4,6 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <memory>
+#include <vector>
 
 namespace hsd::internal {
 HeldInputIntegrator::HeldInputIntegrator(const Parameters& params,
@@ -67,7 +70,95 @@ bool HeldInputIntegrator::Finish(const CvodesCounters& before,
   return s->ok();
 }
 
+bool HeldInputIntegrator::Run(const SampledSignal& u,
+                              const SampledSignal* force, double t0,
+                              const State& x0, std::span<const double> times,
+                              const Recorder& record, SimulationSummary* s) {
+  // The spool trajectory starts from x0 at t0: the samples of u after t0,
+  // behind the value held at t0.
+  std::unique_ptr<SampledSignal> from_t0;
+  const SampledSignal* held_u = &u;
+  if (u.times().front() != t0) {
+    std::vector<double> tt = {t0}, vv = {u.Value(t0)};
+    for (std::size_t k = 0; k < u.times().size(); ++k) {
+      if (u.times()[k] <= t0) continue;
+      tt.push_back(u.times()[k]);
+      vv.push_back(u.values()[k]);
+    }
+    from_t0 = std::make_unique<SampledSignal>(std::move(tt), std::move(vv));
+    held_u = from_t0.get();
+  }
+  const SpoolTrajectory spool(params_, *held_u, {x0[kXs], x0[kVs]});
+  run_spool_ = &spool;
+  fresh_ = false;  // AdvanceTo starts afresh after a run
+  struct Detach {
+    const SpoolTrajectory** p;
+    ~Detach() { *p = nullptr; }
+  } detach{&run_spool_};
+
+  // The hydraulic rows do not read u (the spool comes from its
+  // trajectory), so input_.u stays 0.
+  input_ = DriveInput{};
+  input_.u = 0.0;
+  input_.force =
+      force != nullptr ? force->Value(t0) : params_[Param::kLoadForce];
+  double* y = driver_.y();
+  for (int i = 0; i < kN; ++i) y[i] = x0[i];
+  supply_ = parts_.valve.supply_pressure();
+  if (sags_) y[kN] = supply_;
+  driver_.Restart(t0);
+  driver_.ResetCounters();
+
+  // Only a jump of the load force is a discontinuity of the right-hand
+  // side: the integration stops there and restarts its history.
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  double t_current = t0;
+  double next_jump = force != nullptr ? force->NextBreak(t0) : kInf;
+  const double t_last = times.empty() ? t0 : times.back();
+  auto set_stop = [&] {
+    const double stop = std::min(next_jump, t_last);
+    if (stop > t_current) driver_.SetStopTime(stop);
+  };
+  set_stop();
+  const auto fill = [&] {
+    const CvodesCounters c = driver_.Totals();
+    s->steps = c.steps;
+    s->rhs_evals = c.rhs_evals;
+    s->jac_evals = c.jac_evals;
+    s->error_test_failures = c.error_test_failures;
+    s->restarts = c.restarts;
+    return s->ok();
+  };
+  for (const double t_out : times) {
+    while (next_jump <= t_out) {
+      if (!IntegrateTo(driver_, options_.end_stop, next_jump, &t_current, s)) {
+        return fill();
+      }
+      input_.force = force->Value(next_jump);
+      driver_.Restart(next_jump);
+      next_jump = force->NextBreak(next_jump);
+      set_stop();
+    }
+    double yo[kN + 1];
+    if (t_out == t_current) {
+      for (int i = 0; i < n_; ++i) yo[i] = y[i];
+    } else if (!InterpolateAt(driver_, options_, t_out, yo, s)) {
+      return fill();
+    }
+    State x;
+    for (int i = 0; i < kN; ++i) x[i] = yo[i];
+    const SpoolState sp = spool.At(t_out);
+    x[kXs] = sp.x;
+    x[kVs] = sp.v;
+    if (sags_) supply_ = yo[kN];
+    record(t_out, x, supply_);
+  }
+  s->t_end = t_last;
+  return fill();
+}
+
 SpoolState HeldInputIntegrator::SpoolAt(double t) const {
+  if (run_spool_ != nullptr) return run_spool_->At(t);
   if (options_.ideal_spool) return {spool_.StaticPosition(input_.u), 0.0};
   return spool_.Propagate(spool0_, input_.u, std::max(0.0, t - t_hold_));
 }

@@ -12,9 +12,16 @@
 // is continuously differentiable across samples, unlike the spool
 // acceleration the six-state system would see. It restarts only when the
 // load force F jumps or the caller moves the state.
+//
+// Simulator::Run under a zero-order-hold voltage (a SampledSignal, such as
+// a logged u) comes here too: the spool then follows its exact trajectory
+// over the whole run (SpoolTrajectory), so CVODES steps across the samples
+// of u, which only bend the hydraulic input, and outputs are interpolated.
 #ifndef HSD_MODEL_SRC_HELD_INPUT_INTEGRATOR_H_
 #define HSD_MODEL_SRC_HELD_INPUT_INTEGRATOR_H_
 
+#include <functional>
+#include <span>
 #include <string>
 
 #include "hsd/model/drive_model.h"
@@ -48,6 +55,16 @@ class HeldInputIntegrator final : public CvodesSystem {
   bool Advance(double t, double t1, const DriveInput& in, State* x,
                SimulationSummary* s);
 
+  // The state and supply pressure [Pa] at one output time of Run.
+  using Recorder = std::function<void(double t, const State& x, double supply)>;
+  // Simulator::Run from x0 at t0 under the held voltage u and the load
+  // force force (nullptr: the constant load.force), calling record at each
+  // of times (checked by the caller). Without an ideal spool only. Fills
+  // the counters of *s; restarts counts the jumps of force.
+  bool Run(const SampledSignal& u, const SampledSignal* force, double t0,
+           const State& x0, std::span<const double> times,
+           const Recorder& record, SimulationSummary* s);
+
   int Rhs(double t, const double* y, double* ydot) override;
   int Jacobian(double t, const double* y, double* jac) override;
   std::string Diagnose(const double* y) const override {
@@ -77,6 +94,8 @@ class HeldInputIntegrator final : public CvodesSystem {
   DriveInput input_;
   SpoolState spool0_;
   double t_hold_ = 0;
+  // The spool over the whole input during Run; nullptr otherwise.
+  const SpoolTrajectory* run_spool_ = nullptr;
 };
 
 }  // namespace hsd::internal

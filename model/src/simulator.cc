@@ -9,8 +9,10 @@
 // one atol per state from SimulatorOptions, end-stop roots at x_p = 0 and
 // x_p = L). u and F are piecewise smooth with declared breakpoints; the
 // integration stops at each one and restarts the BDF history there, so a
-// zero-order-hold input is exact. AdvanceTo with exact_spool_hold (the
-// default) goes to HeldInputIntegrator instead.
+// zero-order-hold input is exact. With exact_spool_hold (the default),
+// AdvanceTo, and Run under a sampled (zero-order-hold) voltage and load
+// force, go to HeldInputIntegrator instead, which restarts only where the
+// force jumps.
 #include "hsd/model/simulator.h"
 
 #include <algorithm>
@@ -195,48 +197,12 @@ struct Simulator::Impl final : internal::CvodesSystem {
     s->restarts = c.restarts;
   }
 
-  // Integrates exactly to t_target (the stop time or before it).
-  // driver.y() holds the state at t_target afterwards.
   bool IntegrateTo(double t_target, SimulationSummary* s) {
-    while (t_current < t_target) {
-      double t_ret = t_current;
-      const internal::CvodesStatus status = driver.Advance(t_target, &t_ret);
-      if (!internal::RecordReturn(driver, status, t_ret, options.end_stop, s)) {
-        return false;
-      }
-      t_current = t_ret;
-    }
-    return true;
+    return internal::IntegrateTo(driver, options.end_stop, t_target, &t_current,
+                                 s);
   }
-
-  // Takes internal steps until the integrator has passed t_out (< the stop
-  // time) and interpolates the state there into *x. Cheaper than a CV_NORMAL
-  // call per output when outputs are denser than the steps.
   bool InterpolateAt(double t_out, double* x, SimulationSummary* s) {
-    double t_internal = driver.CurrentTime();
-    // CV_ONE_STEP calls never hit CVODES' own per-call step limit, so the
-    // max_steps budget between two outputs is enforced here.
-    long steps_taken = 0;
-    while (t_internal < t_out) {
-      if (++steps_taken > options.max_steps) {
-        driver.FailTooMuchWork(
-            "more than max_steps = " + std::to_string(options.max_steps) +
-            " internal steps before the output at t = " + Num(t_out) + " s");
-        return internal::RecordReturn(driver, internal::CvodesStatus::kFailure,
-                                      t_internal, options.end_stop, s);
-      }
-      double t_ret = t_internal;
-      const internal::CvodesStatus status = driver.Step(t_out, &t_ret);
-      if (!internal::RecordReturn(driver, status, t_ret, options.end_stop, s)) {
-        return false;
-      }
-      t_internal = driver.CurrentTime();
-    }
-    if (!driver.Interpolate(t_out, x)) {
-      return internal::RecordReturn(driver, internal::CvodesStatus::kFailure,
-                                    t_out, options.end_stop, s);
-    }
-    return true;
+    return internal::InterpolateAt(driver, options, t_out, x, s);
   }
 };
 
@@ -352,6 +318,47 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
       return finish();
     }
   }
+  auto record = [&](double t, State x, double ps) {
+    DriveInput in;
+    in.u = u.Value(t);
+    in.force =
+        force != nullptr ? force->Value(t) : im.params[Param::kLoadForce];
+    if (im.options.ideal_spool) im.ApplyIdealSpool(in, x.data());
+    State dx;
+    DriveModel::Derivatives<double>(im.parts, x.data(), in.u, in.force, ps,
+                                    dx.data(), nullptr);
+    out->t.push_back(t);
+    out->x.push_back(x);
+    out->u.push_back(DriveModel::SaturatedVoltage(im.params.values(), in.u));
+    out->accel.push_back(dx[kVp]);
+    out->supply.push_back(ps);
+  };
+
+  out->t.reserve(times.size());
+  out->x.reserve(times.size());
+  out->u.reserve(times.size());
+  out->accel.reserve(times.size());
+  out->supply.reserve(times.size());
+
+  // A zero-order-hold voltage with a held (or constant) load force goes to
+  // the held-input path: no restart at the samples of u.
+  const auto* held_u = dynamic_cast<const SampledSignal*>(&u);
+  const auto* held_force = dynamic_cast<const SampledSignal*>(force);
+  if (im.options.exact_spool_hold && !im.options.ideal_spool &&
+      held_u != nullptr && (force == nullptr || held_force != nullptr)) {
+    if (!im.held) {
+      im.held = std::make_unique<internal::HeldInputIntegrator>(im.params,
+                                                                im.options);
+    }
+    im.held->Run(*held_u, held_force, t0, x0, times, record, &s);
+    if (!out->x.empty()) im.held_state = out->x.back();
+    im.t_current = out->t.empty() ? t0 : out->t.back();
+    s.wall_time =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+            .count();
+    return s;
+  }
+
   im.u_signal = &u;
   im.force_signal = force;
   im.ClearInputCache();
@@ -374,28 +381,7 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
       im.driver.SetStopTime(stop);
     }
   };
-  auto record = [&](double t, State x, double ps) {
-    DriveInput in;
-    in.u = u.Value(t);
-    in.force =
-        force != nullptr ? force->Value(t) : im.params[Param::kLoadForce];
-    if (im.options.ideal_spool) im.ApplyIdealSpool(in, x.data());
-    State dx;
-    DriveModel::Derivatives<double>(im.parts, x.data(), in.u, in.force, ps,
-                                    dx.data(), nullptr);
-    out->t.push_back(t);
-    out->x.push_back(x);
-    out->u.push_back(DriveModel::SaturatedVoltage(im.params.values(), in.u));
-    out->accel.push_back(dx[kVp]);
-    out->supply.push_back(ps);
-  };
-
   set_segment(t0);
-  out->t.reserve(times.size());
-  out->x.reserve(times.size());
-  out->u.reserve(times.size());
-  out->accel.reserve(times.size());
-  out->supply.reserve(times.size());
   for (const double t_out : times) {
     // Cross every breakpoint before t_out, restarting the BDF history there.
     while (im.segment_end <= t_out) {

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <string>
 
 #include "hsd/model/drive_model.h"
 #include "hsd/model/internal/text.h"
@@ -90,6 +91,43 @@ bool RecordReturn(const CvodesDriver& driver, CvodesStatus status, double t,
       s->message = driver.EndStopMessage(t);
       return false;
     }
+  }
+  return true;
+}
+
+bool IntegrateTo(CvodesDriver& driver, EndStopPolicy policy, double t_target,
+                 double* t_current, SimulationSummary* s) {
+  while (*t_current < t_target) {
+    double t_ret = *t_current;
+    const CvodesStatus status = driver.Advance(t_target, &t_ret);
+    if (!RecordReturn(driver, status, t_ret, policy, s)) return false;
+    *t_current = t_ret;
+  }
+  return true;
+}
+
+bool InterpolateAt(CvodesDriver& driver, const SimulatorOptions& options,
+                   double t_out, double* y, SimulationSummary* s) {
+  double t_internal = driver.CurrentTime();
+  long steps_taken = 0;
+  while (t_internal < t_out) {
+    if (++steps_taken > options.max_steps) {
+      driver.FailTooMuchWork(
+          "more than max_steps = " + std::to_string(options.max_steps) +
+          " internal steps before the output at t = " + Num(t_out) + " s");
+      return RecordReturn(driver, CvodesStatus::kFailure, t_internal,
+                          options.end_stop, s);
+    }
+    double t_ret = t_internal;
+    const CvodesStatus status = driver.Step(t_out, &t_ret);
+    if (!RecordReturn(driver, status, t_ret, options.end_stop, s)) {
+      return false;
+    }
+    t_internal = driver.CurrentTime();
+  }
+  if (!driver.Interpolate(t_out, y)) {
+    return RecordReturn(driver, CvodesStatus::kFailure, t_out, options.end_stop,
+                        s);
   }
   return true;
 }

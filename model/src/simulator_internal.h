@@ -54,6 +54,20 @@ CvodesSettings DriveSettings(const Parameters& params,
 bool RecordReturn(const CvodesDriver& driver, CvodesStatus status, double t,
                   EndStopPolicy policy, SimulationSummary* s);
 
+// Integrates exactly to t_target (the stop time or before it) from
+// *t_current, which follows; driver.y() holds the state there afterwards.
+// false when the run ends (see RecordReturn).
+bool IntegrateTo(CvodesDriver& driver, EndStopPolicy policy, double t_target,
+                 double* t_current, SimulationSummary* s);
+
+// Takes internal steps until the integrator has passed t_out (before the
+// stop time) and interpolates the n values of the state there into y:
+// cheaper than a CV_NORMAL call per output when outputs are denser than the
+// steps. CV_ONE_STEP calls never hit CVODES' own per-call step limit, so
+// the budget of max_steps between two outputs is enforced here.
+bool InterpolateAt(CvodesDriver& driver, const SimulatorOptions& options,
+                   double t_out, double* y, SimulationSummary* s);
+
 }  // namespace hsd::internal
 
 #endif  // HSD_MODEL_SRC_SIMULATOR_INTERNAL_H_

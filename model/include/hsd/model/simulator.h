@@ -46,10 +46,12 @@ struct SimulatorOptions {
   // once (v_s = 0): the spool lag is removed, for checks of the linearising
   // controller against its linear closed loop.
   bool ideal_spool = false;
-  // AdvanceTo (the closed-loop path) integrates the spool exactly for the
-  // held voltage and only the hydraulic states with CVODES, without a
-  // restart at every sample. false restarts the six-state integration at
-  // every call instead (the reference the tests compare against).
+  // AdvanceTo (the closed-loop path), and Run under a SampledSignal voltage
+  // with a SampledSignal or constant force (a logged input), integrate the
+  // spool exactly for the held voltage and only the hydraulic states with
+  // CVODES, without a restart at every sample. false restarts the six-state
+  // integration at every call or sample instead (the reference the tests
+  // compare against).
   bool exact_spool_hold = true;
 
   // Returns false and names the first bad field in *error.
