@@ -62,14 +62,18 @@ TEST(CliSimulate, InputFileInMillisecondsAndMillivoltsEqualsTheSignal) {
     log += std::to_string(k) + ";" + (k >= 50 ? "1000" : "0") + "\n";
   }
   WriteFile(dir.File("u.csv"), log);
+  // The logged input runs on the held-input path (exact spool), the signal
+  // on the six-state path: tight tolerances make both exact to far below
+  // the levels asserted.
+  const std::string tight = " --rtol 1e-10 --atol-scale 1e-3";
   auto a = RunHsd("simulate --input " + dir.File("u.csv") +
                   " --column t=time_ms:ms --column u=coil_mV:mV --rate 1000 "
                   "--out " +
-                  dir.File("a.csv"));
+                  dir.File("a.csv") + tight);
   ASSERT_EQ(a.exit_code, 0) << a.err;
   auto b = RunHsd(
       "simulate --signal step:amplitude=1,start=0.05 --duration 0.5 --out " +
-      dir.File("b.csv"));
+      dir.File("b.csv") + tight);
   ASSERT_EQ(b.exit_code, 0) << b.err;
   std::string ha, hb;
   const auto ra = ReadCsv(dir.File("a.csv"), &ha);
@@ -77,7 +81,7 @@ TEST(CliSimulate, InputFileInMillisecondsAndMillivoltsEqualsTheSignal) {
   ASSERT_EQ(ra.size(), rb.size());
   for (std::size_t k = 0; k < ra.size(); ++k) {
     // Same breakpoint, same held input: the runs differ only by the
-    // integrator's path, far below the 1e-7 m / 100 Pa level.
+    // integrators' errors, far below the 1e-7 m / 100 Pa level.
     EXPECT_NEAR(ra[k][2], rb[k][2], 1e-7) << "row " << k;
     EXPECT_NEAR(ra[k][5], rb[k][5], 100.0) << "row " << k;
   }

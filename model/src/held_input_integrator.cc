@@ -109,14 +109,25 @@ bool HeldInputIntegrator::Run(const SampledSignal& u,
   driver_.Restart(t0);
   driver_.ResetCounters();
 
-  // Only a jump of the load force is a discontinuity of the right-hand
-  // side: the integration stops there and restarts its history.
+  // A new value of u bends the spool trajectory (its acceleration jumps):
+  // the integration stops at every sample of u, as the closed loop does,
+  // so that no step and no interpolating polynomial spans a bend (and a
+  // step after a long hold cannot grow past the next sample), but keeps
+  // its history, which stays valid for the continuously differentiable
+  // hydraulic input. Only a jump of the load force is a discontinuity of
+  // the right-hand side: the history restarts there.
   constexpr double kInf = std::numeric_limits<double>::infinity();
   double t_current = t0;
+  const std::vector<double>& samples = u.times();
+  auto next_sample = [&](double t) {
+    const auto it = std::upper_bound(samples.begin(), samples.end(), t);
+    return it == samples.end() ? kInf : *it;
+  };
+  double next_u = next_sample(t0);
   double next_jump = force != nullptr ? force->NextBreak(t0) : kInf;
   const double t_last = times.empty() ? t0 : times.back();
   auto set_stop = [&] {
-    const double stop = std::min(next_jump, t_last);
+    const double stop = std::min({next_u, next_jump, t_last});
     if (stop > t_current) driver_.SetStopTime(stop);
   };
   set_stop();
@@ -130,13 +141,17 @@ bool HeldInputIntegrator::Run(const SampledSignal& u,
     return s->ok();
   };
   for (const double t_out : times) {
-    while (next_jump <= t_out) {
-      if (!IntegrateTo(driver_, options_.end_stop, next_jump, &t_current, s)) {
+    for (double b = std::min(next_u, next_jump); b <= t_out;
+         b = std::min(next_u, next_jump)) {
+      if (!IntegrateTo(driver_, options_.end_stop, b, &t_current, s)) {
         return fill();
       }
-      input_.force = force->Value(next_jump);
-      driver_.Restart(next_jump);
-      next_jump = force->NextBreak(next_jump);
+      if (b == next_jump) {
+        input_.force = force->Value(b);
+        driver_.Restart(b);
+        next_jump = force->NextBreak(b);
+      }
+      if (b == next_u) next_u = next_sample(b);
       set_stop();
     }
     double yo[kN + 1];
