@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include "hsd/model/internal/csv_writer.h"
+
 namespace hsd {
 
 bool ClosedLoopOptions::IsValid(std::string* error) const {
@@ -46,19 +48,19 @@ void ClosedLoopTrajectory::Clear() {
 }
 
 std::string FormatClosedLoopCsv(const ClosedLoopTrajectory& tr) {
-  std::string out = "t,x_ref,u,x_p,v_p,a_p,p1,p2,x_s,v_s,force\n";
-  out.reserve(out.size() + tr.plant.t.size() * 140);
-  char buf[400];
+  internal::CsvWriter w(12);
+  w.Reserve(tr.plant.t.size() + 1, 11 * 19);
+  w.Text("t,x_ref,u,x_p,v_p,a_p,p1,p2,x_s,v_s,force\n");
   for (std::size_t k = 0; k < tr.plant.t.size(); ++k) {
     const State& x = tr.plant.x[k];
-    const int n = std::snprintf(
-        buf, sizeof buf,
-        "%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n",
-        tr.plant.t[k], tr.x_ref[k], tr.plant.u[k], x[kXp], x[kVp],
-        tr.plant.accel[k], x[kP1], x[kP2], x[kXs], x[kVs], tr.force[k]);
-    out.append(buf, static_cast<std::size_t>(n));
+    for (const double v :
+         {tr.plant.t[k], tr.x_ref[k], tr.plant.u[k], x[kXp], x[kVp],
+          tr.plant.accel[k], x[kP1], x[kP2], x[kXs], x[kVs], tr.force[k]}) {
+      w.Number(v);
+    }
+    w.EndRow();
   }
-  return out;
+  return w.Take();
 }
 
 SimulationSummary RunClosedLoop(const Parameters& plant, Controller& controller,

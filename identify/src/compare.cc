@@ -10,6 +10,7 @@
 #include "channel_eval.h"
 #include "diagnostics_internal.h"
 #include "hsd/identify/identify.h"
+#include "hsd/model/internal/csv_writer.h"
 #include "hsd/model/internal/text.h"
 #include "shooting_problem.h"
 
@@ -217,28 +218,25 @@ std::string FormatCompareCsv(const Log& log, const CompareResult& result) {
     }
   }
   out += "\n";
-  char buf[40];
+  internal::CsvWriter w(12);
+  w.Text(out);
   for (std::size_t k = 0; k < result.t.size(); ++k) {
-    std::snprintf(buf, sizeof buf, "%.12g", result.t[k]);
-    out += buf;
-    for (const std::vector<double>& y : measured) {
-      std::snprintf(buf, sizeof buf, ",%.12g", y[k]);
-      out += buf;
-    }
+    w.Number(result.t[k]);
+    for (const std::vector<double>& y : measured) w.Number(y[k]);
     for (const auto& pair : result.runs) {
       for (const CompareRun& run : pair) {
         for (std::size_t c = 0; c < result.channels.size(); ++c) {
           if (run.ok) {
-            std::snprintf(buf, sizeof buf, ",%.12g", run.predicted[c][k]);
-            out += buf;
+            w.Number(run.predicted[c][k]);
           } else {
-            out += ",nan";
+            w.Field("nan");
           }
         }
       }
     }
-    out += "\n";
+    w.EndRow();
   }
+  out = w.Take();
   return out;
 }
 

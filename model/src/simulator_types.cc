@@ -1,10 +1,10 @@
 // The simulator's value types: SimulatorOptions::IsValid, the status and
 // summary text, the trajectory CSV and the output-time grid.
 #include <cmath>
-#include <cstdio>
 #include <sstream>
 #include <stdexcept>
 
+#include "hsd/model/internal/csv_writer.h"
 #include "hsd/model/simulator.h"
 #include "simulator_internal.h"
 
@@ -79,18 +79,18 @@ void Trajectory::Clear() {
 }
 
 std::string FormatTrajectoryCsv(const Trajectory& tr) {
-  std::string out = "t,u,x_p,v_p,a_p,p1,p2,x_s,v_s\n";
-  out.reserve(out.size() + tr.t.size() * 120);
-  char buf[320];
+  internal::CsvWriter w(12);
+  w.Reserve(tr.t.size() + 1, 9 * 19);
+  w.Text("t,u,x_p,v_p,a_p,p1,p2,x_s,v_s\n");
   for (std::size_t k = 0; k < tr.t.size(); ++k) {
     const State& x = tr.x[k];
-    const int n = std::snprintf(
-        buf, sizeof buf,
-        "%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n", tr.t[k],
-        tr.u[k], x[kXp], x[kVp], tr.accel[k], x[kP1], x[kP2], x[kXs], x[kVs]);
-    out.append(buf, static_cast<std::size_t>(n));
+    for (const double v : {tr.t[k], tr.u[k], x[kXp], x[kVp], tr.accel[k],
+                           x[kP1], x[kP2], x[kXs], x[kVs]}) {
+      w.Number(v);
+    }
+    w.EndRow();
   }
-  return out;
+  return w.Take();
 }
 
 std::vector<double> UniformTimes(double t0, double t_end, double dt) {
