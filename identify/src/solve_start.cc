@@ -1,0 +1,260 @@
+// One start of the fit (internal::SolveStart): the Ceres options and the
+// solve loop with the Gauss-Newton stopping rule, the per-iteration
+// progress and the collection of Ceres' own log lines.
+#include "solve_start.h"
+
+#include <ceres/iteration_callback.h>
+#include <ceres/manifold.h>
+#include <ceres/problem.h>
+#include <ceres/solver.h>
+#include <glog/logging.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <utility>
+
+#include "optimality.h"
+
+namespace hsd::internal {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+// Ceres logs through glog, which would write its own lines ("E1216
+// 06:40:00.123 trust_region_minimizer.cc:118] ...") to stderr: they are
+// collected here instead and become warnings of the summary. Set up once
+// per process; a program that set up glog itself keeps its settings and
+// gets the lines too.
+class CeresLogSink final : public google::LogSink {
+ public:
+  static CeresLogSink& Get() {
+    static CeresLogSink* sink = [] {
+      auto* s = new CeresLogSink;
+      if (!google::IsGoogleLoggingInitialized()) {
+        google::InitGoogleLogging("hsd");
+        FLAGS_logtostderr = false;
+        FLAGS_alsologtostderr = false;
+        FLAGS_stderrthreshold = google::GLOG_FATAL;
+        for (int severity = 0; severity < google::NUM_SEVERITIES; ++severity) {
+          google::SetLogDestination(severity, "");
+        }
+      }
+      google::AddLogSink(s);
+      return s;
+    }();
+    return *sink;
+  }
+
+  void send(google::LogSeverity /*severity*/, const char* /*full_filename*/,
+            const char* base_filename, int line,
+            const google::LogMessageTime& /*time*/, const char* message,
+            size_t message_len) override {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    lines_.push_back("Ceres (" + std::string(base_filename) + ":" +
+                     std::to_string(line) +
+                     "): " + std::string(message, message_len));
+  }
+
+  // The lines since the last call.
+  std::vector<std::string> Take() {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    return std::exchange(lines_, {});
+  }
+
+ private:
+  std::mutex mutex_;
+  std::vector<std::string> lines_;
+};
+
+// One line per iteration to options.progress, serialised across the
+// threads of a multistart.
+class ProgressCallback final : public ceres::IterationCallback {
+ public:
+  ProgressCallback(const std::function<void(std::string_view)>& sink,
+                   std::mutex* mutex, std::string prefix, Clock::time_point t0)
+      : sink_(sink), mutex_(mutex), prefix_(std::move(prefix)), t0_(t0) {}
+
+  ceres::CallbackReturnType operator()(
+      const ceres::IterationSummary& s) override {
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "%siter %3d  cost %.6e  |gradient| %.3e  |step| %.3e  "
+                  "elapsed %.2f s",
+                  prefix_.c_str(), s.iteration, s.cost, s.gradient_norm,
+                  s.step_norm, Seconds(t0_));
+    std::lock_guard<std::mutex> lock(*mutex_);
+    sink_(buf);
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const std::function<void(std::string_view)>& sink_;
+  std::mutex* mutex_;
+  std::string prefix_;
+  Clock::time_point t0_;
+};
+
+ceres::LinearSolverType ToCeres(StepSolver s) {
+  switch (s) {
+    case StepSolver::kDenseSchur:
+      return ceres::DENSE_SCHUR;
+    case StepSolver::kSparseNormalCholesky:
+      return ceres::SPARSE_NORMAL_CHOLESKY;
+    case StepSolver::kDenseQr:
+      return ceres::DENSE_QR;
+  }
+  return ceres::SPARSE_NORMAL_CHOLESKY;
+}
+
+}  // namespace
+
+std::vector<std::string> TakeCeresLog() { return CeresLogSink::Get().Take(); }
+
+StartRun SolveStart(const ShootingProblem& problem,
+                    const std::vector<double>& theta0,
+                    const std::vector<double>& states0,
+                    const IdentifyOptions& options, int index, int threads,
+                    ShootingCounters* counters, std::mutex* progress_mutex,
+                    Clock::time_point t0) {
+  StartRun run;
+  run.theta = theta0;
+  run.states = states0;
+  run.result.index = index;
+  for (int i = 0; i < problem.num_theta(); ++i) {
+    run.result.start.push_back(problem.free()[i].FromTheta(theta0[i]));
+  }
+  ceres::Problem cp;
+  problem.AddResidualBlocks(&cp, run.theta.data(), run.states.data(),
+                            options.jacobian, counters);
+  ceres::Solver::Options so;
+  so.minimizer_type = ceres::TRUST_REGION;
+  so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  so.linear_solver_type = ToCeres(options.step_solver);
+  so.num_threads = threads;
+  so.max_num_iterations = options.max_iterations;
+  so.function_tolerance = options.function_tolerance;
+  so.gradient_tolerance = options.gradient_tolerance;
+  so.parameter_tolerance = options.parameter_tolerance;
+  so.initial_trust_region_radius = options.initial_trust_region_radius;
+  // With bounds, Ceres line-searches along each projected step; bisection
+  // needs no gradient (a cubic fit would evaluate the Jacobian at every
+  // trial point), and two halvings are enough before the trust region
+  // takes over again.
+  so.line_search_interpolation_type = ceres::BISECTION;
+  so.max_num_line_search_step_size_iterations = 2;
+  so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
+  std::unique_ptr<ProgressCallback> callback;
+  if (options.progress) {
+    callback = std::make_unique<ProgressCallback>(
+        options.progress, progress_mutex,
+        options.starts > 1 ? "start " + std::to_string(index) + ": "
+                           : std::string(),
+        t0);
+    so.callbacks.push_back(callback.get());
+  }
+  // Stage 1 holds the parameters that act only near zero velocity: from a
+  // far start, Levenberg-Marquardt otherwise drives them onto their bounds
+  // (stiction to 0, or a Stribeck velocity so large that stiction acts as
+  // Coulomb friction) before the rest is near, and stays in that valley.
+  std::vector<int> held;
+  if (options.staged_start) {
+    for (int i = 0; i < problem.num_theta(); ++i) {
+      const Param p = problem.free()[i].param;
+      if (p == Param::kStictionFriction || p == Param::kStribeckVelocity) {
+        held.push_back(i);
+      }
+    }
+    if (static_cast<int>(held.size()) == problem.num_theta()) held.clear();
+  }
+  ceres::Solver::Summary cs;
+  double initial_cost = -1;
+  int iterations = 0;
+  if (!held.empty()) {
+    cp.SetManifold(run.theta.data(),
+                   new ceres::SubsetManifold(problem.num_theta(), held));
+    // Only a warm-up: with the held parameters off, it cannot converge to
+    // the noise level.
+    ceres::Solver::Options stage1 = so;
+    stage1.max_num_iterations =
+        std::min(options.max_iterations, options.staged_iterations);
+    std::unique_ptr<ProgressCallback> stage1_callback;
+    if (options.progress) {
+      stage1_callback = std::make_unique<ProgressCallback>(
+          options.progress, progress_mutex,
+          (options.starts > 1 ? "start " + std::to_string(index) + ": "
+                              : std::string()) +
+              "stage 1: ",
+          t0);
+      stage1.callbacks = {stage1_callback.get()};
+    }
+    ceres::Solve(stage1, &cp, &cs);
+    initial_cost = cs.initial_cost;
+    iterations += static_cast<int>(cs.iterations.size()) - 1;
+    run.jacobian_evaluations += cs.num_jacobian_evaluations;
+    run.residual_evaluations += cs.num_residual_evaluations;
+    cp.SetManifold(run.theta.data(), nullptr);
+  }
+  // Ceres' parameter tolerance is relative to the norm of all unknowns,
+  // which the scaled segment states dominate (x_p / sigma_x ~ 5e4 each): on
+  // a long log a step of 1e-2 in theta counts as "converged" while the cost
+  // is still far above its optimum. So a run stops only when a full
+  // Gauss-Newton step predicts less than decrease_tolerance; otherwise it
+  // restarts from where it stopped with a fresh trust region.
+  run.result.predicted_decrease = kNaN;
+  const int budget = options.max_iterations;
+  for (int round = 0;; ++round) {
+    so.max_num_iterations = std::max(0, budget - iterations);
+    ceres::Solve(so, &cp, &cs);
+    if (initial_cost < 0) initial_cost = cs.initial_cost;
+    iterations += static_cast<int>(cs.iterations.size()) - 1;
+    run.jacobian_evaluations += cs.num_jacobian_evaluations;
+    run.residual_evaluations += cs.num_residual_evaluations;
+    const bool failed = !cs.IsSolutionUsable() ||
+                        cs.termination_type == ceres::FAILURE ||
+                        cs.termination_type == ceres::USER_FAILURE;
+    if (failed || !(options.decrease_tolerance > 0)) break;
+    const double decrease = internal::PredictedDecrease(
+        problem, &cp, run.theta.data(), run.states.data(), threads);
+    run.result.predicted_decrease = decrease;
+    if (!(decrease > options.decrease_tolerance)) break;
+    // A restart that gained less than the tolerance would gain nothing
+    // more: the step the model predicts is not there (a kink, a bound).
+    const bool stalled = round > 0 && cs.initial_cost - cs.final_cost <
+                                          options.decrease_tolerance;
+    if (stalled || round >= options.max_restarts || iterations >= budget ||
+        cs.termination_type != ceres::CONVERGENCE) {
+      break;
+    }
+    ++run.result.restarts;
+  }
+  run.ceres_termination = ceres::TerminationTypeToString(cs.termination_type);
+  run.result.message = cs.message;
+  run.result.initial_cost = initial_cost;
+  run.result.final_cost = cs.final_cost;
+  run.result.iterations = iterations;
+  if (!cs.IsSolutionUsable() || cs.termination_type == ceres::FAILURE ||
+      cs.termination_type == ceres::USER_FAILURE) {
+    run.result.termination = IdentifyTermination::kFailure;
+  } else if (cs.termination_type == ceres::CONVERGENCE) {
+    run.result.termination = IdentifyTermination::kConverged;
+  } else {
+    run.result.termination = IdentifyTermination::kMaxIterations;
+  }
+  for (int i = 0; i < problem.num_theta(); ++i) {
+    run.result.estimates.push_back(problem.free()[i].FromTheta(run.theta[i]));
+  }
+  return run;
+}
+
+}  // namespace hsd::internal
