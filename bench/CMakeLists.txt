@@ -5,3 +5,11 @@ target_link_libraries(control_bench PRIVATE hsd_controller benchmark::benchmark)
 add_executable(identify_bench identify_bench.cc)
 target_link_libraries(identify_bench PRIVATE hsd_identify benchmark::benchmark)
 target_compile_definitions(identify_bench PRIVATE HSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The commands as a user runs them: the hsd executable, files included.
+add_executable(process_bench process_bench.cc)
+target_link_libraries(process_bench PRIVATE benchmark::benchmark)
+add_dependencies(process_bench hsd)
+target_compile_definitions(process_bench PRIVATE
+  HSD_BINARY="$<TARGET_FILE:hsd>" HSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_executable(csv_bench csv_bench.cc)
+target_link_libraries(csv_bench PRIVATE hsd_model benchmark::benchmark)

@@ -1,10 +1,11 @@
-// Control speed (issue 5). Floors, on the project's 2-core machines:
+// Control speed (issues 5 and 15). Floors, on the project's 2-core
+// machines, printed with each figure:
 //  - BM_ClosedLoopLinearizing: 2 s of the nominal drive under the
 //    linearising controller sampled at 1 kHz (zero-order hold), at least
-//    200x real time;
+//    500x real time;
 //  - BM_TuneDefault: a full hsd tune at the default settings (GN_DIRECT_L
 //    1000 + LN_BOBYQA 300 evaluations, 3 masses in parallel threads), under
-//    60 s wall.
+//    5 s wall.
 #include <benchmark/benchmark.h>
 
 #include "hsd/controller/tuner.h"
@@ -47,6 +48,7 @@ void BM_ClosedLoopLinearizing(benchmark::State& state) {
   state.counters["steps"] = static_cast<double>(run.simulation.steps);
   state.counters["rhs_evals"] = static_cast<double>(run.simulation.rhs_evals);
   state.counters["itae"] = run.figures.run.itae;
+  state.counters["floor_real_time_factor"] = 500;
 }
 BENCHMARK(BM_ClosedLoopLinearizing)
     ->Unit(benchmark::kMillisecond)
@@ -65,6 +67,7 @@ void BM_TuneDefault(benchmark::State& state) {
   state.counters["cost"] = summary.best.cost;
   state.counters["meets_requirements"] = summary.best.meets_requirements;
   state.counters["tune_wall_s"] = summary.wall_time;
+  state.counters["floor_wall_s"] = 5;
 }
 // One tune is the measurement; repeating it would only cost minutes.
 BENCHMARK(BM_TuneDefault)

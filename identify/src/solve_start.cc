@@ -149,7 +149,11 @@ StartRun SolveStart(const ShootingProblem& problem,
   // With bounds, Ceres line-searches along each projected step; bisection
   // needs no gradient (a cubic fit would evaluate the Jacobian at every
   // trial point), and two halvings are enough before the trust region
-  // takes over again.
+  // takes over again. Without the search (0 step-size iterations) a fit
+  // takes less than half the residual passes but stalls short of its
+  // optimum: on datasets/rig_a/train.csv a Gauss-Newton step still
+  // predicts a decrease of 1.5 (above kMaxPredictedDecrease) and the
+  // sensor offsets end 0.3 std away.
   so.line_search_interpolation_type = ceres::BISECTION;
   so.max_num_line_search_step_size_iterations = 2;
   so.logging_type = ceres::SILENT;
