@@ -231,9 +231,11 @@ int Calibration::Run() {
 
 void AddCalibrateCommand(CLI::App& app, Commands* commands) {
   using calibrate::CalibrateCliOptions;
-  auto o = std::make_shared<CalibrateCliOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "calibrate",
+  const auto [sub, o] = AddCommand<CalibrateCliOptions>(
+      app, commands, calibrate::kCmd,
+      [](const CalibrateCliOptions& c) {
+        return calibrate::Calibration(c).Run();
+      },
       "The main job in one command: identify the drive on --data, compare "
       "nominal and calibrated on --validate, tune the controller on both "
       "models, verify both designs in closed loop on the nominal and the "
@@ -310,8 +312,6 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands) {
                     "bound, a fit that did not converge; every file is "
                     "written for inspection; \"usable with reservations\" "
                     "exits 0)"));
-  commands->entries.emplace_back(
-      sub, [o] { return calibrate::Calibration(*o).Run(); });
 }
 
 }  // namespace hsd::app

@@ -69,9 +69,8 @@ void RequireLogPassesChecks(const Log& log, const Parameters& params,
 }
 
 void AddCheckCommand(CLI::App& app, Commands* commands) {
-  auto o = std::make_shared<CheckCliOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "check",
+  const auto [sub, o] = AddCommand<CheckCliOptions>(
+      app, commands, kCmd, RunCheck,
       "Check a rig log before a fit: the column mapping and units in use, "
       "the sample rate against controller.sample_time, gaps, position "
       "against [0, stroke] and end-stop contact, pressures against [0, "
@@ -91,7 +90,6 @@ void AddCheckCommand(CLI::App& app, Commands* commands) {
   sub->footer(
       "\nExit codes: 0 no error (warnings allowed), 2 bad input: the log "
       "cannot be read or a check found an error.\n");
-  commands->entries.emplace_back(sub, [o] { return RunCheck(*o); });
 }
 
 }  // namespace hsd::app

@@ -351,6 +351,14 @@ void OutputPlan::OutputFolder(std::string flag, std::string path) {
   if (!path.empty()) folders_.push_back({std::move(flag), std::move(path)});
 }
 
+void OutputPlan::Check(std::initializer_list<Path> inputs,
+                       std::initializer_list<Path> outputs) {
+  OutputPlan plan;
+  for (const Path& in : inputs) plan.Input(in.flag, in.path);
+  for (const Path& out : outputs) plan.Output(out.flag, out.path);
+  plan.Check();
+}
+
 void OutputPlan::Check() const {
   for (std::size_t i = 0; i < outputs_.size(); ++i) {
     const Entry& o = outputs_[i];

@@ -9,6 +9,7 @@
 #include <CLI/CLI.hpp>
 #include <exception>
 #include <functional>
+#include <initializer_list>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -133,6 +134,14 @@ CLI::Validator WholeNumberIn(long long lo, long long hi);
 // writable. Empty paths are skipped.
 class OutputPlan {
  public:
+  struct Path {
+    std::string flag;  // "--out"
+    std::string path;  // "" is skipped
+  };
+  // The plan of these inputs and outputs, checked (throws as Check does).
+  static void Check(std::initializer_list<Path> inputs,
+                    std::initializer_list<Path> outputs);
+
   void Input(std::string flag, std::string path);
   void Output(std::string flag, std::string path);
   // A folder the command fills (created when missing): no input may lie in

@@ -33,12 +33,8 @@ int RunIdentify(const IdentifyCliOptions& c) {
   Log log;
   IdentifyOptions o;
   int code = RunStage(kCmd, kExitBadInput, [&] {
-    OutputPlan plan;
-    plan.Input("--params", c.params);
-    plan.Input("--data", c.data);
-    plan.Output("--out", c.out);
-    plan.Output("--report", c.report);
-    plan.Check();
+    OutputPlan::Check({{"--params", c.params}, {"--data", c.data}},
+                      {{"--out", c.out}, {"--report", c.report}});
     start = LoadParameters(c.params, c.overrides);
     log = ReadLog(c.data, MakeLogReadOptions(c.format));
     o = MakeIdentifyOptions(c.fit);

@@ -17,10 +17,7 @@ struct ParamsOptions {
 
 int RunParams(const ParamsOptions& o) {
   try {
-    OutputPlan plan;
-    plan.Input("--check", o.check);
-    plan.Output("--write", o.write);
-    plan.Check();
+    OutputPlan::Check({{"--check", o.check}}, {{"--write", o.write}});
     if (!o.check.empty()) {
       LoadParameters(o.check, {});
       std::cout << o.check << ": ok\n";

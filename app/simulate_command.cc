@@ -46,11 +46,8 @@ int RunSimulate(const SimulateOptions& o) {
   std::vector<double> times;
   Parameters params;
   int code = RunStage(cmd, kExitForException, [&] {
-    OutputPlan plan;
-    plan.Input("--params", o.params);
-    plan.Input("--input", o.input);
-    plan.Output("--out", o.out);
-    plan.Check();
+    OutputPlan::Check({{"--params", o.params}, {"--input", o.input}},
+                      {{"--out", o.out}});
     params = LoadParameters(o.params, o.overrides);
     if (!(o.rate > 0) || !std::isfinite(o.rate)) {
       throw InputError("--rate must be a positive number of Hz");

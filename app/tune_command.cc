@@ -31,11 +31,9 @@ int RunTune(const TuneOptions& o) {
   TunerOptions options;
   GainsRecord record;
   int code = RunStage(kCmd, kExitBadInput, [&] {
-    OutputPlan plan;
-    plan.Input("--params", o.params);
-    plan.Input("--requirements", o.tuner.requirements);
-    plan.Output("--out", o.out);
-    plan.Check();
+    OutputPlan::Check(
+        {{"--params", o.params}, {"--requirements", o.tuner.requirements}},
+        {{"--out", o.out}});
     model = LoadParameters(o.params, o.overrides);
     MakeTunerSetup(o.tuner, &requirements, &options);
     record.model_file = o.params;

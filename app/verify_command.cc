@@ -472,9 +472,8 @@ int RunVerify(const VerifyOptions& o) {
 }  // namespace
 
 void AddVerifyCommand(CLI::App& app, Commands* commands) {
-  auto o = std::make_shared<VerifyOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "verify",
+  const auto [sub, o] = AddCommand<VerifyOptions>(
+      app, commands, kCmd, RunVerify,
       "Run the linearising controller (docs/model.md section 4), or the one of "
       "--controller, built on --model, in closed loop with --plant, and report "
       "per reference step the rise "
@@ -540,7 +539,6 @@ void AddVerifyCommand(CLI::App& app, Commands* commands) {
       "      --mass 20 --mass 100 --mass 125\n"
       "\nBuilt-in reference signals (--reference):\n" +
       SignalSpecHelp());
-  commands->entries.emplace_back(sub, [o] { return RunVerify(*o); });
 }
 
 }  // namespace hsd::app

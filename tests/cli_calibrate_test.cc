@@ -60,27 +60,23 @@ class CliCalibrate : public ::testing::Test {
         "seed=3 for 1.5 then aprbs:low=0.06,high=0.14,hold_min=0.2,hold_max="
         "0.5,rise=0.15,seed=4 for 1.2' --force 'steps:times=0.5;1.2;2.5,"
         "levels=1000;0;-600' --seed 7";
-    const auto train =
-        RunHsd("generate --quiet --params " + Quote(truth) + train_args +
-               " --extra force --out " + Quote(dir_->File("train.csv")));
-    ASSERT_EQ(train.exit_code, 0) << train.err;
-    const auto no_force =
-        RunHsd("generate --quiet --params " + Quote(truth) + train_args +
-               " --out " + Quote(dir_->File("train_no_force.csv")));
-    ASSERT_EQ(no_force.exit_code, 0) << no_force.err;
+    // hsd generate --quiet --params params args --out dir_/out.
+    const auto generate = [](const std::string& params, const std::string& args,
+                             const std::string& out) {
+      const auto r = RunHsd("generate --quiet --params " + Quote(params) +
+                            args + " --out " + Quote(dir_->File(out)));
+      EXPECT_EQ(r.exit_code, 0) << r.err;
+      return r.exit_code == 0;
+    };
+    ASSERT_TRUE(generate(truth, train_args + " --extra force", "train.csv"));
+    ASSERT_TRUE(generate(truth, train_args, "train_no_force.csv"));
     const std::string validate_args =
         " --excitation 'p2p:from=0.05,to=0.11,move_time=0.5 for 0.7 then "
         "multisine:amplitude=0.02,offset=0.11,f_min=0.4,f_max=5,count=6,"
         "seed=9 for 1.3' --seed 8";
-    const auto validate =
-        RunHsd("generate --quiet --params " + Quote(truth) + validate_args +
-               " --out " + Quote(dir_->File("validate.csv")));
-    ASSERT_EQ(validate.exit_code, 0) << validate.err;
-    const auto nominal =
-        RunHsd("generate --quiet --params " +
-               Quote(SourcePath("datasets/nominal.toml")) + validate_args +
-               " --out " + Quote(dir_->File("validate_nominal.csv")));
-    ASSERT_EQ(nominal.exit_code, 0) << nominal.err;
+    ASSERT_TRUE(generate(truth, validate_args, "validate.csv"));
+    ASSERT_TRUE(generate(SourcePath("datasets/nominal.toml"), validate_args,
+                         "validate_nominal.csv"));
     // The validation log without its p2 column, for the failing stage.
     std::string text = ReadFile(dir_->File("validate.csv"));
     std::string cut;

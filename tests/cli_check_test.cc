@@ -17,7 +17,6 @@ namespace hsd {
 namespace {
 
 using testing::Quote;
-using testing::ReadFile;
 using testing::RunHsd;
 using testing::SourcePath;
 using testing::TempDir;
@@ -91,7 +90,7 @@ class CliCheck : public ::testing::Test {
     TempDir dir;
     const auto r = RunHsd(GenerateArgs(dir.File("log.csv")));
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    table_ = new Table(Parse(ReadFile(dir.File("log.csv"))));
+    table_ = new Table(Parse(testing::ReadFile(dir.File("log.csv"))));
   }
   static void TearDownTestSuite() { delete table_; }
 

@@ -13,14 +13,13 @@
 namespace hsd {
 namespace {
 
-using testing::ReadFile;
 using testing::RunHsd;
 using testing::TempDir;
 using testing::WriteFile;
 
 std::vector<std::vector<double>> ReadCsv(const std::string& path,
                                          std::string* header) {
-  std::istringstream in(ReadFile(path));
+  std::istringstream in(testing::ReadFile(path));
   std::getline(in, *header);
   std::vector<std::vector<double>> rows;
   std::string line;
@@ -160,7 +159,7 @@ TEST(CliSimulateSolverFailure, CrushedChamberFailsMidRunNamingTimeAndFlag) {
           << r.err;
       EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
       if (existing) {
-        EXPECT_EQ(ReadFile(out), "previous content\n");
+        EXPECT_EQ(testing::ReadFile(out), "previous content\n");
       } else {
         EXPECT_FALSE(std::filesystem::exists(out));
       }
@@ -209,7 +208,7 @@ TEST_P(CliSimulateBadInput, ClearErrorNoOutputExistingOutputKept) {
   WriteFile(out, "previous content\n");
   r = RunHsd("simulate " + Expand(c.args, d) + " --out " + out);
   EXPECT_EQ(r.exit_code, c.exit_code);
-  EXPECT_EQ(ReadFile(out), "previous content\n");
+  EXPECT_EQ(testing::ReadFile(out), "previous content\n");
   // And no temporary file is left behind.
   int files = 0;
   for (const auto& e : std::filesystem::directory_iterator(dir.path())) {

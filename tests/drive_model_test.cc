@@ -36,27 +36,15 @@ enum class Region {
 };
 
 const char* RegionName(Region r) {
-  switch (r) {
-    case Region::kOpenPositive:
-      return "open x_s > 0";
-    case Region::kOpenNegative:
-      return "open x_s < 0";
-    case Region::kEdgePositive:
-      return "dp ~ 0, x_s > 0";
-    case Region::kEdgeNegative:
-      return "dp ~ 0, x_s < 0";
-    case Region::kSlowPiston:
-      return "v_p ~ v_eps";
-    case Region::kContactRetract:
-      return "contact at 0";
-    case Region::kContactExtend:
-      return "contact at L";
-    case Region::kContactSeparate:
-      return "outside stroke, separating";
-    case Region::kCount:
-      break;
-  }
-  return "?";
+  // In the order of Region.
+  constexpr const char* kNames[] = {
+      "open x_s > 0",    "open x_s < 0",
+      "dp ~ 0, x_s > 0", "dp ~ 0, x_s < 0",
+      "v_p ~ v_eps",     "contact at 0",
+      "contact at L",    "outside stroke, separating"};
+  static_assert(std::size(kNames) == static_cast<std::size_t>(Region::kCount));
+  const auto i = static_cast<std::size_t>(r);
+  return i < std::size(kNames) ? kNames[i] : "?";
 }
 
 // Magnitude floors of the state components [m, m/s, Pa, Pa, m, m/s]: the

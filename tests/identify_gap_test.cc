@@ -18,18 +18,7 @@ Log WithGap(const Log& full, double t0, double t1) {
   const std::vector<double>& t = full.get(Channel::kT);
   std::vector<bool> keep(t.size());
   for (std::size_t k = 0; k < t.size(); ++k) keep[k] = t[k] < t0 || t[k] >= t1;
-  Log log = full;
-  for (LogChannel& ch : log.channels) {
-    if (!ch.present) continue;
-    std::vector<double> kept;
-    for (std::size_t k = 0; k < ch.values.size(); ++k) {
-      if (keep[k]) kept.push_back(ch.values[k]);
-    }
-    ch.values = kept;
-  }
-  log.num_rows = static_cast<int>(log.channels[0].values.size());
-  log.lines.resize(static_cast<std::size_t>(log.num_rows));
-  return log;
+  return testing::KeepRows(full, keep);
 }
 
 TEST(IdentifyGap, NinetyFivePercentIntervalsCoverTheTruthAcrossAGap) {

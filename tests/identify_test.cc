@@ -105,19 +105,10 @@ TEST(Identify, LogWithLostRowsGivesEstimatesWithinTheirUncertainty) {
     if (k % 3 == 0) keep[static_cast<std::size_t>(k + 1)] = false;
     if (k % 3 == 1) keep[static_cast<std::size_t>(k + 2)] = false;
   }
-  Log log = full;
+  const Log log = testing::KeepRows(full, keep);
   int lost = 0;
-  for (LogChannel& ch : log.channels) {
-    if (!ch.present) continue;
-    std::vector<double> kept;
-    for (std::size_t k = 0; k < ch.values.size(); ++k) {
-      if (keep[k]) kept.push_back(ch.values[k]);
-    }
-    ch.values = kept;
-  }
   for (const bool k : keep) lost += !k;
-  log.num_rows -= lost;
-  log.lines.resize(static_cast<std::size_t>(log.num_rows));
+  ASSERT_EQ(log.num_rows, full.num_rows - lost);
   ASSERT_GT(lost, 50);
 
   const IdentifySummary s = Identify(Parameters(), log, IdentifyOptions());

@@ -196,6 +196,23 @@ inline std::string FormatLogCsv(const Log& log) {
   return out;
 }
 
+// log without the rows whose keep entry is false (keep has one entry a
+// row); the lines are cut to the new row count.
+inline Log KeepRows(const Log& full, const std::vector<bool>& keep) {
+  Log log = full;
+  for (LogChannel& ch : log.channels) {
+    if (!ch.present) continue;
+    std::vector<double> kept;
+    for (std::size_t k = 0; k < ch.values.size(); ++k) {
+      if (keep[k]) kept.push_back(ch.values[k]);
+    }
+    ch.values = kept;
+  }
+  log.num_rows = static_cast<int>(log.channels[0].values.size());
+  log.lines.resize(static_cast<std::size_t>(log.num_rows));
+  return log;
+}
+
 }  // namespace hsd::testing
 
 #endif  // HSD_TESTS_IDENTIFY_TEST_UTIL_H_

@@ -6,7 +6,9 @@
 
 #include <cmath>
 #include <functional>
+#include <memory>
 #include <numbers>
+#include <string>
 
 #include "hsd/model/signal_spec.h"
 #include "test_util.h"
@@ -110,6 +112,14 @@ TEST(StepMetrics, SlowResponseIsNotSettledAndHasNoRiseTime) {
   EXPECT_NEAR(m.steady_state_error, 0.01 * std::exp(-0.5), 1e-15);
 }
 
+// The reference of spec over a run of duration [s].
+std::unique_ptr<SpecSignal> Reference(const std::string& spec,
+                                      double duration) {
+  SignalContext ctx;
+  ctx.duration = duration;
+  return ParseSignalSpec(spec, ctx);
+}
+
 ClosedLoopTrajectory MakeTrajectory(const std::function<double(double)>& y,
                                     double t_end) {
   ClosedLoopTrajectory tr;
@@ -134,9 +144,7 @@ TEST(RunMetrics, FirstOrderErrorIntegrals) {
   //   ITAE = A [tau^2 - exp(-T/tau) (tau T + tau^2)],
   //   ISE  = A^2 tau / 2 (1 - exp(-2 T / tau)).
   const double a = 0.05, tau = 0.05, t_end = 1.0;
-  SignalContext ctx;
-  ctx.duration = t_end;
-  const auto ref = ParseSignalSpec("step:amplitude=0.05,offset=0.05", ctx);
+  const auto ref = Reference("step:amplitude=0.05,offset=0.05", t_end);
   ClosedLoopTrajectory tr = MakeTrajectory(
       [&](double t) { return 0.1 - a * std::exp(-t / tau); }, t_end);
   for (int k = 0; k < 100; ++k) tr.saturated[k] = true;
@@ -162,10 +170,8 @@ TEST(RunMetrics, JumpBetweenSamplesIsIntegratedExactly) {
   // samples: |e| is 0 before and 0.02 after, so ITAE = 0.02 (T^2 - t_s^2)
   // / 2 and ISE = 0.02^2 (T - t_s) exactly; a trapezoid across the jump
   // would be off by 0.01 * 0.1 * dt.
-  SignalContext ctx;
-  ctx.duration = 1.0;
   const auto ref =
-      ParseSignalSpec("step:amplitude=0.02,offset=0.05,start=0.1005", ctx);
+      Reference("step:amplitude=0.02,offset=0.05,start=0.1005", 1.0);
   const ClosedLoopTrajectory tr =
       MakeTrajectory([](double) { return 0.05; }, 1.0);
   const RunMetrics m = ComputeRunMetrics(tr, *ref);
@@ -175,10 +181,8 @@ TEST(RunMetrics, JumpBetweenSamplesIsIntegratedExactly) {
 }
 
 TEST(ReferenceSteps, FromBreakpointsAndTheInitialPosition) {
-  SignalContext ctx;
-  ctx.duration = 1.0;
-  const auto ref = ParseSignalSpec(
-      "steps:times=0;0.3;0.5;0.6,levels=0.1;0.08;0.08;0.12,initial=0.05", ctx);
+  const auto ref = Reference(
+      "steps:times=0;0.3;0.5;0.6,levels=0.1;0.08;0.08;0.12,initial=0.05", 1.0);
   const auto steps = FindReferenceSteps(*ref, 0.05, 1.0);
   ASSERT_EQ(steps.size(), 3u);  // 0.5 s repeats 0.08: no step
   EXPECT_EQ(steps[0].time, 0.0);
@@ -195,7 +199,7 @@ TEST(ReferenceSteps, FromBreakpointsAndTheInitialPosition) {
   // Starting at the reference: no step at t = 0.
   EXPECT_EQ(FindReferenceSteps(*ref, 0.1, 1.0).size(), 2u);
   // A sine has no jumps (its start is continuous at offset).
-  const auto sine = ParseSignalSpec("sine:amplitude=0.01,offset=0.1", ctx);
+  const auto sine = Reference("sine:amplitude=0.01,offset=0.1", 1.0);
   EXPECT_TRUE(FindReferenceSteps(*sine, 0.1, 1.0).empty());
 }
 
@@ -326,10 +330,7 @@ TEST(HoldMetrics, TheTailStartsAtItsFractionAndStopsBeforeTheNextStep) {
 }
 
 TEST(HoldMetrics, MeasureClosedLoopFillsEveryStep) {
-  SignalContext ctx;
-  ctx.duration = 2.0;
-  const auto ref =
-      ParseSignalSpec("steps:times=0,levels=0.1,initial=0.05", ctx);
+  const auto ref = Reference("steps:times=0,levels=0.1,initial=0.05", 2.0);
   const double a = 1e-4, w = 2 * std::numbers::pi * 4.8;
   ClosedLoopTrajectory tr = MakeTrajectory(
       [&](double t) { return t < 0.5 ? 0.05 : 0.1 + a * std::sin(w * t); },

@@ -8,11 +8,27 @@
 #include <cmath>
 #include <random>
 #include <stdexcept>
+#include <utility>
 
 namespace hsd {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// An estimate with its bounds and 95 % interval.
+ParameterEstimate Estimate(Param param, double estimate, double std,
+                           std::pair<double, double> bounds,
+                           std::pair<double, double> interval95) {
+  ParameterEstimate e;
+  e.param = param;
+  e.estimate = estimate;
+  e.std = std;
+  e.lower_bound = bounds.first;
+  e.upper_bound = bounds.second;
+  e.lower95 = interval95.first;
+  e.upper95 = interval95.second;
+  return e;
+}
 
 // A fit that is what it should be: converged, three channels of 10000
 // samples with estimated noise levels, 30000 degrees of freedom, two
@@ -33,23 +49,10 @@ IdentifySummary GoodFit() {
     c.sigma_estimated = true;
     s.channels.push_back(c);
   }
-  ParameterEstimate bulk;
-  bulk.param = Param::kBulkModulus;
-  bulk.estimate = 1.2e8;
-  bulk.std = 1e5;
-  bulk.lower_bound = 1.72e6;
-  bulk.upper_bound = 1.72e10;
-  bulk.lower95 = 1.198e8;
-  bulk.upper95 = 1.202e8;
-  ParameterEstimate coulomb;
-  coulomb.param = Param::kCoulombFriction;
-  coulomb.estimate = 160;
-  coulomb.std = 1;
-  coulomb.lower_bound = 0;
-  coulomb.upper_bound = 1000;
-  coulomb.lower95 = 158;
-  coulomb.upper95 = 162;
-  s.estimates = {bulk, coulomb};
+  s.estimates = {
+      Estimate(Param::kBulkModulus, 1.2e8, 1e5, {1.72e6, 1.72e10},
+               {1.198e8, 1.202e8}),
+      Estimate(Param::kCoulombFriction, 160, 1, {0, 1000}, {158, 162})};
   s.correlation = {{1.0, 0.3}, {0.3, 1.0}};
   s.starts.resize(1);
   return s;

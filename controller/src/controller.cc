@@ -52,6 +52,14 @@ std::size_t GainSet::IndexOf(std::string_view name) const {
   return i;
 }
 
+void GainSet::RequireFamily(const ControllerFamily& family,
+                            std::string_view as) const {
+  if (family_ == &family) return;
+  throw std::invalid_argument("gains of the " + std::string(family_->name) +
+                              " controller given to the " + std::string(as) +
+                              " one");
+}
+
 double GainSet::sample_time() const {
   return values_[family_->sample_time_gain];
 }

@@ -57,11 +57,7 @@ void LinearizingGains::ToParameters(Parameters* p) const {
 }
 
 LinearizingGains LinearizingGains::FromGainSet(const GainSet& gains) {
-  if (&gains.family() != &LinearizingFamily()) {
-    throw std::invalid_argument("gains of the " +
-                                std::string(gains.family().name) +
-                                " controller given to the linearizing one");
-  }
+  gains.RequireFamily(LinearizingFamily(), "linearizing");
   LinearizingGains g;
   for (std::size_t i = 0; i < kNumLinearizingGains; ++i) {
     g.*kFields[i] = gains[i];

@@ -89,11 +89,7 @@ bool PidGains::IsValid(std::string* error) const {
 }
 
 PidGains PidGains::FromGainSet(const GainSet& gains) {
-  if (&gains.family() != &PidFamily()) {
-    throw std::invalid_argument("gains of the " +
-                                std::string(gains.family().name) +
-                                " controller given to the PID one");
-  }
+  gains.RequireFamily(PidFamily(), "PID");
   PidGains g;
   for (std::size_t i = 0; i < kNumPidGains; ++i) g.*kFields[i] = gains[i];
   return g;

@@ -88,28 +88,23 @@ std::string CheckBounds(const GainSpec& g, const GainRange& b) {
 
 std::string ValueProblem(const Requirements& r,
                          const ControllerFamily& family) {
-  std::string e;
-  if (!(e = CheckLimit("max_overshoot", r.max_overshoot, true)).empty()) {
-    return e;
-  }
-  if (!(e = CheckLimit("settling_time", r.settling_time, false)).empty()) {
-    return e;
-  }
-  if (!(e = CheckLimit("steady_state_error", r.steady_state_error, false))
-           .empty()) {
-    return e;
-  }
-  if (!(e = CheckLimit("saturation_fraction", r.saturation_fraction, true))
-           .empty()) {
-    return e;
-  }
-  if (!(e = CheckLimit("max_hold_peak_to_peak", r.max_hold_peak_to_peak, true))
-           .empty()) {
-    return e;
-  }
-  if (!(e = CheckLimit("max_hold_sign_changes", r.max_hold_sign_changes, true))
-           .empty()) {
-    return e;
+  // Each limit with whether 0 is allowed.
+  const struct {
+    const char* name;
+    double value;
+    bool zero_allowed;
+  } kLimits[] = {
+      {"max_overshoot", r.max_overshoot, true},
+      {"settling_time", r.settling_time, false},
+      {"steady_state_error", r.steady_state_error, false},
+      {"saturation_fraction", r.saturation_fraction, true},
+      {"max_hold_peak_to_peak", r.max_hold_peak_to_peak, true},
+      {"max_hold_sign_changes", r.max_hold_sign_changes, true},
+  };
+  for (const auto& limit : kLimits) {
+    const std::string e =
+        CheckLimit(limit.name, limit.value, limit.zero_allowed);
+    if (!e.empty()) return e;
   }
   for (const double m : r.masses) {
     if (!(m > 0) || !std::isfinite(m)) {
@@ -134,7 +129,8 @@ std::string ValueProblem(const Requirements& r,
   }
   for (const GainSpec& g : family.gains) {
     if (g.tuning == GainSpec::Tuning::kFixed) continue;
-    if (!(e = CheckBounds(g, SearchBounds(r, g))).empty()) return e;
+    const std::string e = CheckBounds(g, SearchBounds(r, g));
+    if (!e.empty()) return e;
   }
   return "";
 }
@@ -249,15 +245,23 @@ class Reader {
     Fail(node, key, msg);
   }
 
-  void ReadMasses(const toml::node& node) {
+  // node as an array; fails with "'key' must be an array of what, not ..."
+  // otherwise.
+  const toml::array& ArrayOf(const toml::node& node, const std::string& key,
+                             const std::string& what) {
     const toml::array* a = node.as_array();
     if (a == nullptr) {
-      Fail(node, "masses",
-           "'masses' must be an array of masses [kg], not " +
+      Fail(node, key,
+           Quoted(key) + " must be an array of " + what + ", not " +
                internal::TypeName(node.type()));
     }
+    return *a;
+  }
+
+  void ReadMasses(const toml::node& node) {
+    const toml::array& a = ArrayOf(node, "masses", "masses [kg]");
     r_.masses.clear();
-    for (const toml::node& m : *a) {
+    for (const toml::node& m : a) {
       double v = 0;
       if (!internal::AsNumber(m, &v) || !(v > 0) || !std::isfinite(v)) {
         Fail(node, "masses", "'masses' must hold positive numbers [kg]");
@@ -267,14 +271,9 @@ class Reader {
   }
 
   void ReadReferences(const toml::node& node) {
-    const toml::array* a = node.as_array();
-    if (a == nullptr) {
-      Fail(node, "references",
-           "'references' must be an array of signal specs, not " +
-               internal::TypeName(node.type()));
-    }
+    const toml::array& a = ArrayOf(node, "references", "signal specs");
     r_.references.clear();
-    for (const toml::node& s : *a) {
+    for (const toml::node& s : a) {
       const auto* str = s.as_string();
       if (str == nullptr) {
         Fail(node, "references",

@@ -150,6 +150,21 @@ void CheckStates(const ShootingProblem& problem, const std::vector<double>& th,
   }
 }
 
+// The eigen decomposition of the block of info on the rows and columns
+// idx, each scaled by its norm so that no parameter's unit sets the scale.
+Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> NormalisedEigen(
+    const Eigen::MatrixXd& info, const Eigen::VectorXd& norm,
+    const std::vector<int>& idx) {
+  const int n = static_cast<int>(idx.size());
+  Eigen::MatrixXd normalised(n, n);
+  for (int a = 0; a < n; ++a) {
+    for (int b = 0; b < n; ++b) {
+      normalised(a, b) = info(idx[a], idx[b]) / (norm[idx[a]] * norm[idx[b]]);
+    }
+  }
+  return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(normalised);
+}
+
 }  // namespace
 
 std::string ExcitationHint(Param p) {
@@ -301,14 +316,8 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
   const int na = static_cast<int>(active.size());
   summary->jacobian_rank = 0;
   if (na > 0) {
-    Eigen::MatrixXd normalised(na, na);
-    for (int a = 0; a < na; ++a) {
-      for (int b = 0; b < na; ++b) {
-        normalised(a, b) =
-            info(active[a], active[b]) / (norm[active[a]] * norm[active[b]]);
-      }
-    }
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(normalised);
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig =
+        NormalisedEigen(info, norm, active);
     const Eigen::VectorXd lambda = eig.eigenvalues();
     const double lambda_max = std::max(lambda.maxCoeff(), 0.0);
     std::vector<Param> in_null;
@@ -355,14 +364,8 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
   summary->covariance_ok = false;
   if (!kept.empty()) {
     const int nk = static_cast<int>(kept.size());
-    Eigen::MatrixXd normalised(nk, nk);
-    for (int a = 0; a < nk; ++a) {
-      for (int b = 0; b < nk; ++b) {
-        normalised(a, b) =
-            info(kept[a], kept[b]) / (norm[kept[a]] * norm[kept[b]]);
-      }
-    }
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(normalised);
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig =
+        NormalisedEigen(info, norm, kept);
     const Eigen::VectorXd lambda = eig.eigenvalues();
     if (eliminated && eig.info() == Eigen::Success && lambda.allFinite() &&
         lambda.minCoeff() > kRankTolerance * lambda.maxCoeff()) {

@@ -22,6 +22,25 @@ nlohmann::json Number(double v) {
 
 }  // namespace
 
+// The JSON of the diagnostics' parts: each key is the field's name.
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ResidualBin, lower, upper, center, samples,
+                                   effective_samples, mean, standard_error,
+                                   tested, significant)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ResidualMap, variable, unit,
+                                   autocorrelation_time, slope, slope_z,
+                                   explained, bins)
+// Without the severity, the message and the two numbers that may be
+// non-finite, which the report writes beside these.
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(Finding, id, channel, pattern, statistic,
+                                   cause, action, advice)
+// Without name and kind, which the report writes as "channel" and "unit".
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChannelDiagnostics, samples, mean, std,
+                                   mean_standard_error, autocorrelation_time,
+                                   autocorrelation, autocorrelation_band,
+                                   cross_correlation, cross_correlation_band,
+                                   ljung_box, ljung_box_p,
+                                   fraction_outside_band, maps)
+
 namespace internal {
 
 MismatchDiagnostics DiagnoseShooting(const ShootingProblem& problem,
@@ -89,58 +108,20 @@ nlohmann::json DiagnosticsJson(const MismatchDiagnostics& d) {
   j["threshold_z"] = d.threshold;
   json findings = json::array();
   for (const Finding& f : d.findings) {
-    findings.push_back({{"severity", ToString(f.severity)},
-                        {"id", f.id},
-                        {"channel", f.channel},
-                        {"pattern", f.pattern},
-                        {"statistic", f.statistic},
-                        {"value", Number(f.value)},
-                        {"threshold", Number(f.threshold)},
-                        {"cause", f.cause},
-                        {"action", f.action},
-                        {"advice", f.advice},
-                        {"message", f.Message()}});
+    json finding = f;
+    finding["severity"] = ToString(f.severity);
+    finding["value"] = Number(f.value);
+    finding["threshold"] = Number(f.threshold);
+    finding["message"] = f.Message();
+    findings.push_back(finding);
   }
   j["findings"] = findings;
   json channels = json::array();
   for (const ChannelDiagnostics& c : d.channels) {
-    json maps = json::array();
-    for (const ResidualMap& m : c.maps) {
-      json bins = json::array();
-      for (const ResidualBin& b : m.bins) {
-        bins.push_back({{"lower", b.lower},
-                        {"upper", b.upper},
-                        {"center", b.center},
-                        {"samples", b.samples},
-                        {"effective_samples", b.effective_samples},
-                        {"mean", b.mean},
-                        {"standard_error", b.standard_error},
-                        {"tested", b.tested},
-                        {"significant", b.significant}});
-      }
-      maps.push_back({{"variable", m.variable},
-                      {"unit", m.unit},
-                      {"autocorrelation_time", m.autocorrelation_time},
-                      {"slope", m.slope},
-                      {"slope_z", m.slope_z},
-                      {"explained", m.explained},
-                      {"bins", bins}});
-    }
-    channels.push_back({{"channel", c.name},
-                        {"unit", SiUnit(c.kind).name},
-                        {"samples", c.samples},
-                        {"mean", c.mean},
-                        {"std", c.std},
-                        {"mean_standard_error", c.mean_standard_error},
-                        {"autocorrelation_time", c.autocorrelation_time},
-                        {"autocorrelation", c.autocorrelation},
-                        {"autocorrelation_band", c.autocorrelation_band},
-                        {"cross_correlation", c.cross_correlation},
-                        {"cross_correlation_band", c.cross_correlation_band},
-                        {"ljung_box", c.ljung_box},
-                        {"ljung_box_p", c.ljung_box_p},
-                        {"fraction_outside_band", c.fraction_outside_band},
-                        {"maps", maps}});
+    json channel = c;
+    channel["channel"] = c.name;
+    channel["unit"] = SiUnit(c.kind).name;
+    channels.push_back(channel);
   }
   j["channels"] = channels;
   return j;

@@ -1,6 +1,7 @@
 // The verdicts, options and summary of the log checks
 // (hsd/identify/log_check.h); the checks themselves are in log_check.cc.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -16,15 +17,9 @@ constexpr auto Num = internal::Sig6;  // hsd/model/internal/text.h
 }  // namespace
 
 std::string_view VerdictName(Verdict v) {
-  switch (v) {
-    case Verdict::kOk:
-      return "ok";
-    case Verdict::kWarning:
-      return "warning";
-    case Verdict::kError:
-      return "error";
-  }
-  return "?";
+  constexpr std::array<std::string_view, 3> kNames = {"ok", "warning", "error"};
+  static_assert(static_cast<std::size_t>(Verdict::kError) + 1 == kNames.size());
+  return internal::EnumName(v, kNames, "?");
 }
 
 bool LogCheckOptions::IsValid(std::string* error) const {

@@ -51,6 +51,11 @@ nlohmann::json JsonNumber(double v) {
 
 }  // namespace
 
+// A channel's residual statistics in the report, each key the field's name;
+// the name, unit and fit % are added beside them.
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChannelResidualStats, sigma, sigma_estimated,
+                                   samples, mean, std, rms, max_abs)
+
 std::string UtcNow() {
   const std::time_t now =
       std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
@@ -208,16 +213,11 @@ nlohmann::json IdentificationReportJson(const IdentifySummary& s,
   j["correlation"] = {{"keys", keys}, {"matrix", matrix}};
   json channels = json::array();
   for (const ChannelResidualStats& c : s.channels) {
-    channels.push_back({{"channel", c.name},
-                        {"unit", SiUnit(c.kind).name},
-                        {"sigma", c.sigma},
-                        {"sigma_estimated", c.sigma_estimated},
-                        {"samples", c.samples},
-                        {"mean", c.mean},
-                        {"std", c.std},
-                        {"rms", c.rms},
-                        {"max_abs", c.max_abs},
-                        {"fit_percent", JsonNumber(c.fit_percent)}});
+    nlohmann::json channel = c;
+    channel["channel"] = c.name;
+    channel["unit"] = SiUnit(c.kind).name;
+    channel["fit_percent"] = JsonNumber(c.fit_percent);
+    channels.push_back(channel);
   }
   j["channels"] = channels;
   j["diagnostics"] = DiagnosticsJson(s.diagnostics);

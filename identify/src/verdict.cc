@@ -3,6 +3,7 @@
 #include "hsd/identify/verdict.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -190,15 +191,11 @@ void JudgeValidation(const CompareResult& validation, const VerdictOptions& o,
 }  // namespace
 
 std::string ToString(VerdictLevel level) {
-  switch (level) {
-    case VerdictLevel::kUsable:
-      return "usable";
-    case VerdictLevel::kUsableWithReservations:
-      return "usable with reservations";
-    case VerdictLevel::kNotToBeUsed:
-      break;
-  }
-  return "not to be used";
+  constexpr std::array<std::string_view, 3> kNames = {
+      "usable", "usable with reservations", "not to be used"};
+  static_assert(static_cast<std::size_t>(VerdictLevel::kNotToBeUsed) + 1 ==
+                kNames.size());
+  return std::string(internal::EnumName(level, kNames, kNames.back()));
 }
 
 bool VerdictOptions::IsValid(std::string* error) const {

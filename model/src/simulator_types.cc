@@ -1,10 +1,12 @@
 // The simulator's value types: SimulatorOptions::IsValid, the status and
 // summary text, the trajectory CSV and the output-time grid.
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
 #include <stdexcept>
 
+#include "hsd/model/internal/text.h"
 #include "hsd/model/simulator.h"
 #include "simulator_internal.h"
 
@@ -43,17 +45,11 @@ bool SimulatorOptions::IsValid(std::string* error) const {
 }
 
 std::string ToString(SimulationStatus status) {
-  switch (status) {
-    case SimulationStatus::kSuccess:
-      return "success";
-    case SimulationStatus::kSolverFailure:
-      return "solver failure";
-    case SimulationStatus::kEndStop:
-      return "end stop reached";
-    case SimulationStatus::kInvalidInput:
-      return "invalid input";
-  }
-  return "unknown";
+  constexpr std::array<std::string_view, 4> kNames = {
+      "success", "solver failure", "end stop reached", "invalid input"};
+  static_assert(static_cast<std::size_t>(SimulationStatus::kInvalidInput) + 1 ==
+                kNames.size());
+  return std::string(internal::EnumName(status, kNames, "unknown"));
 }
 
 std::string SimulationSummary::BriefReport() const {

@@ -22,20 +22,35 @@
 
 namespace hsd::internal {
 
-class SundialsContext {
+// The sole owner of a SUNDIALS object h, freed by Free(h); a null h is a
+// failed creation, and the constructor throws "<what> failed".
+template <typename H, void (*Free)(H&)>
+class Owner {
  public:
-  SundialsContext() {
-    if (SUNContext_Create(nullptr, &ctx_) != 0 || ctx_ == nullptr) {
-      throw std::runtime_error("SUNContext_Create failed");
-    }
+  Owner(H h, const char* what) : h_(h) {
+    if (h_ == nullptr) throw std::runtime_error(std::string(what) + " failed");
   }
-  ~SundialsContext() { SUNContext_Free(&ctx_); }
-  SundialsContext(const SundialsContext&) = delete;
-  SundialsContext& operator=(const SundialsContext&) = delete;
-  SUNContext get() const { return ctx_; }
+  ~Owner() { Free(h_); }
+  Owner(const Owner&) = delete;
+  Owner& operator=(const Owner&) = delete;
+  H get() const { return h_; }
 
  private:
-  SUNContext ctx_ = nullptr;
+  H h_;
+};
+
+inline SUNContext NewContext() {
+  SUNContext ctx = nullptr;
+  return SUNContext_Create(nullptr, &ctx) == 0 ? ctx : nullptr;
+}
+inline void FreeContext(SUNContext& ctx) { SUNContext_Free(&ctx); }
+inline void FreeVector(N_Vector& v) { N_VDestroy(v); }
+inline void FreeMatrix(SUNMatrix& m) { SUNMatDestroy(m); }
+inline void FreeCvode(void*& mem) { CVodeFree(&mem); }
+
+class SundialsContext : public Owner<SUNContext, FreeContext> {
+ public:
+  SundialsContext() : Owner(NewContext(), "SUNContext_Create") {}
 };
 
 // Replaces the operations CVODES calls in every step (linear sums, scaling,
@@ -45,20 +60,13 @@ class SundialsContext {
 void UseSmallVectorOps(N_Vector v);
 
 // A serial vector of n elements with the small-vector operations.
-class SerialVector {
+class SerialVector : public Owner<N_Vector, FreeVector> {
  public:
-  SerialVector(sunindextype n, SUNContext ctx) : v_(N_VNew_Serial(n, ctx)) {
-    if (v_ == nullptr) throw std::runtime_error("N_VNew_Serial failed");
-    UseSmallVectorOps(v_);
+  SerialVector(sunindextype n, SUNContext ctx)
+      : Owner(N_VNew_Serial(n, ctx), "N_VNew_Serial") {
+    UseSmallVectorOps(get());
   }
-  ~SerialVector() { N_VDestroy(v_); }
-  SerialVector(const SerialVector&) = delete;
-  SerialVector& operator=(const SerialVector&) = delete;
-  N_Vector get() const { return v_; }
-  realtype* data() const { return NV_DATA_S(v_); }
-
- private:
-  N_Vector v_;
+  realtype* data() const { return NV_DATA_S(get()); }
 };
 
 // Replaces the copy, zero and scale-add-identity operations of a dense
@@ -66,19 +74,12 @@ class SerialVector {
 void UseSmallMatrixOps(SUNMatrix a);
 
 // An n x n dense matrix with the small-matrix operations.
-class DenseMatrix {
+class DenseMatrix : public Owner<SUNMatrix, FreeMatrix> {
  public:
-  DenseMatrix(sunindextype n, SUNContext ctx) : m_(SUNDenseMatrix(n, n, ctx)) {
-    if (m_ == nullptr) throw std::runtime_error("SUNDenseMatrix failed");
-    UseSmallMatrixOps(m_);
+  DenseMatrix(sunindextype n, SUNContext ctx)
+      : Owner(SUNDenseMatrix(n, n, ctx), "SUNDenseMatrix") {
+    UseSmallMatrixOps(get());
   }
-  ~DenseMatrix() { SUNMatDestroy(m_); }
-  DenseMatrix(const DenseMatrix&) = delete;
-  DenseMatrix& operator=(const DenseMatrix&) = delete;
-  SUNMatrix get() const { return m_; }
-
- private:
-  SUNMatrix m_;
 };
 
 // A direct solver of (I - gamma J) x = b for a block-diagonal J whose
@@ -101,18 +102,10 @@ class BlockDenseLinearSolver {
   SUNLinearSolver ls_;
 };
 
-class CvodeMemory {
+class CvodeMemory : public Owner<void*, FreeCvode> {
  public:
-  explicit CvodeMemory(SUNContext ctx) : mem_(CVodeCreate(CV_BDF, ctx)) {
-    if (mem_ == nullptr) throw std::runtime_error("CVodeCreate failed");
-  }
-  ~CvodeMemory() { CVodeFree(&mem_); }
-  CvodeMemory(const CvodeMemory&) = delete;
-  CvodeMemory& operator=(const CvodeMemory&) = delete;
-  void* get() const { return mem_; }
-
- private:
-  void* mem_;
+  explicit CvodeMemory(SUNContext ctx)
+      : Owner(CVodeCreate(CV_BDF, ctx), "CVodeCreate") {}
 };
 
 // The symbolic name of a CVODES return flag ("CV_TOO_MUCH_WORK").

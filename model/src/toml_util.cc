@@ -1,37 +1,25 @@
 #include "hsd/model/internal/toml_util.h"
 
 #include <algorithm>
+#include <array>
 #include <limits>
 
+#include "hsd/model/internal/text.h"
 #include "hsd/model/param_file.h"
 #include "hsd/model/parameters.h"
 
 namespace hsd::internal {
 
 std::string TypeName(toml::node_type t) {
-  switch (t) {
-    case toml::node_type::table:
-      return "a table";
-    case toml::node_type::array:
-      return "an array";
-    case toml::node_type::string:
-      return "a string";
-    case toml::node_type::integer:
-      return "an integer";
-    case toml::node_type::floating_point:
-      return "a floating-point number";
-    case toml::node_type::boolean:
-      return "a boolean";
-    case toml::node_type::date:
-      return "a date";
-    case toml::node_type::time:
-      return "a time";
-    case toml::node_type::date_time:
-      return "a date-time";
-    case toml::node_type::none:
-      break;
-  }
-  return "nothing";
+  // In the order of toml::node_type, none first.
+  constexpr std::array<std::string_view, 10> kNames = {
+      "nothing",    "a table",    "an array",
+      "a string",   "an integer", "a floating-point number",
+      "a boolean",  "a date",     "a time",
+      "a date-time"};
+  static_assert(static_cast<std::size_t>(toml::node_type::date_time) + 1 ==
+                kNames.size());
+  return std::string(EnumName(t, kNames, kNames[0]));
 }
 
 toml::table ParseTomlFile(std::string_view text, const std::string& file) {

@@ -3,6 +3,8 @@
 #include <array>
 #include <stdexcept>
 
+#include "hsd/model/internal/text.h"
+
 namespace hsd {
 namespace {
 
@@ -62,23 +64,13 @@ std::string Join(bool (*keep)(const Unit&, K), K kind) {
 }  // namespace
 
 std::string_view QuantityName(QuantityKind kind) {
-  switch (kind) {
-    case K::kTime:
-      return "time";
-    case K::kLength:
-      return "length";
-    case K::kVelocity:
-      return "velocity";
-    case K::kPressure:
-      return "pressure";
-    case K::kVoltage:
-      return "voltage";
-    case K::kForce:
-      return "force";
-    case K::kDimensionless:
-      return "dimensionless";
-  }
-  return "unknown";
+  // In the order of QuantityKind.
+  constexpr std::array<std::string_view, 7> kNames = {
+      "time",    "length", "velocity",     "pressure",
+      "voltage", "force",  "dimensionless"};
+  static_assert(static_cast<std::size_t>(K::kDimensionless) + 1 ==
+                kNames.size());
+  return internal::EnumName(kind, kNames, "unknown");
 }
 
 std::span<const Unit> UnitTable() { return kUnits; }

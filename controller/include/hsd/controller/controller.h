@@ -57,6 +57,9 @@ class GainSet {
   std::size_t IndexOf(std::string_view name) const;
   // [s]
   double sample_time() const;
+  // Throws std::invalid_argument "gains of the pid controller given to the
+  // <as> one" unless these are family's gains.
+  void RequireFamily(const ControllerFamily& family, std::string_view as) const;
 
   // Every value in its range; false names the first bad one as
   // "'controller.a1' = -1 is outside its allowed range (0, inf) [1/s^2]".

@@ -5,6 +5,7 @@
 #ifndef HSD_MODEL_INTERNAL_TEXT_H_
 #define HSD_MODEL_INTERNAL_TEXT_H_
 
+#include <array>
 #include <cstddef>
 #include <functional>
 #include <initializer_list>
@@ -47,6 +48,16 @@ std::string DidYouMean(std::string_view hint);
 // solver failure, a state at a root).
 std::string Sig6(double v);
 std::string Sig9(double v);
+
+// The name of e, an enumerator of an enum numbered 0, 1, ... in the order
+// of names; out_of_range for a value outside names.
+template <typename E, std::size_t N>
+constexpr std::string_view EnumName(
+    E e, const std::array<std::string_view, N>& names,
+    std::string_view out_of_range) {
+  const auto i = static_cast<std::size_t>(e);
+  return i < N ? names[i] : out_of_range;
+}
 
 // The bytes of a file. kind names it in the error ("parameter" gives
 // "cannot open parameter file: No such file or directory"); a folder or a

@@ -123,42 +123,42 @@ class ServoValve {
     return xs >= 0.0 ? gain_extend_ : gain_retract_;
   }
 
-  // The flows at the spool position xs with the supply at p_s0.
+  // The flows and their partials at the spool position xs with the supply
+  // at p_s0.
   ValveFlows<T> Flows(const T& p1, const T& p2, const T& xs) const {
     return Flows(p1, p2, xs, supply_);
   }
+  ValveLinearization<T> Linearize(const T& p1, const T& p2, const T& xs) const {
+    return Linearize(p1, p2, xs, supply_);
+  }
+
   // The flows with the supply port at ps [Pa] (a sagging supply or a logged
   // one, docs/model.md section 8).
   ValveFlows<T> Flows(const T& p1, const T& p2, const T& xs,
                       const T& ps) const {
-    const Drops d = MeteringDrops(p1, p2, xs, ps);
+    const Metering m = MeteringAt(p1, p2, xs, ps);
     const T xe = dead_zone_.Opening(xs);
-    const T& k = DirectionGain(xs);
-    return {edge_.Flow(xe, d.chamber1, k), edge_.Flow(xe, d.chamber2, k)};
+    return {edge_.Flow(xe, m.drop1, m.gain), edge_.Flow(xe, m.drop2, m.gain)};
   }
   // The flow drawn from P [m^3/s] of the flows at xs.
   static T SupplyFlow(const ValveFlows<T>& q, const T& xs) {
     return xs >= 0.0 ? q.q1 : T(-q.q2);
   }
 
-  ValveLinearization<T> Linearize(const T& p1, const T& p2, const T& xs) const {
-    return Linearize(p1, p2, xs, supply_);
-  }
   ValveLinearization<T> Linearize(const T& p1, const T& p2, const T& xs,
                                   const T& ps) const {
-    const Drops d = MeteringDrops(p1, p2, xs, ps);
+    const Metering m = MeteringAt(p1, p2, xs, ps);
     const auto dz = dead_zone_.Linearize(xs);
-    const T& k = DirectionGain(xs);
-    const auto e1 = edge_.Linearize(dz.opening, d.chamber1, k);
-    const auto e2 = edge_.Linearize(dz.opening, d.chamber2, k);
+    const auto e1 = edge_.Linearize(dz.opening, m.drop1, m.gain);
+    const auto e2 = edge_.Linearize(dz.opening, m.drop2, m.gain);
     // The supply port feeds edge 1 for x_s >= 0 (drop p_s - p1) and edge 2
     // otherwise (drop p_s - p2).
     const bool extend = xs >= 0.0;
     return {e1.flow,
             e2.flow,
-            d.slope1 * e1.d_drop,
+            m.slope1 * e1.d_drop,
             e1.d_opening * dz.d_spool,
-            d.slope2 * e2.d_drop,
+            m.slope2 * e2.d_drop,
             e2.d_opening * dz.d_spool,
             extend ? e1.d_drop : T(0.0),
             extend ? T(0.0) : e2.d_drop,
@@ -166,17 +166,19 @@ class ServoValve {
   }
 
  private:
-  // The drops across the two metering edges in use, oriented so that a
-  // positive opening times a positive drop is a positive Q1 / Q2, and their
-  // slopes with respect to p1 and p2 (+-1).
-  struct Drops {
-    T chamber1, chamber2;
+  // The two metering edges in use at xs: their drops, oriented so that a
+  // positive opening times a positive drop is a positive Q1 / Q2, the
+  // slopes of the drops with respect to p1 and p2 (+-1), and the direction
+  // gain on K_q.
+  struct Metering {
+    T drop1, drop2;
     double slope1, slope2;
+    const T& gain;
   };
-  Drops MeteringDrops(const T& p1, const T& p2, const T& xs,
+  Metering MeteringAt(const T& p1, const T& p2, const T& xs,
                       const T& ps) const {
-    if (xs >= 0.0) return {ps - p1, p2 - tank_, -1.0, 1.0};
-    return {p1 - tank_, ps - p2, 1.0, -1.0};
+    if (xs >= 0.0) return {ps - p1, p2 - tank_, -1.0, 1.0, gain_extend_};
+    return {p1 - tank_, ps - p2, 1.0, -1.0, gain_retract_};
   }
 
   TurbulentOrifice<T> edge_;
