@@ -84,6 +84,14 @@ struct Plant {
   Parameters params;
 };
 
+// One design on fresh draws of the identified uncertainty (--uncertainty).
+struct DrawCell {
+  std::string design;
+  DesignEvaluation evaluation;
+  double lower_bound = 0;  // one-sided 95 %, Wilson score
+  std::string worst;       // the costliest draw's parameters
+};
+
 // The worst case of one design on one plant over the design masses.
 struct VerifyCell {
   std::string plant, design;
@@ -104,6 +112,8 @@ class Calibration {
   void StageCompare();
   void StageTune();
   void StageVerify();
+  // Both designs on fresh draws of uncertainty_ (after StageVerify).
+  void VerifyOnDraws();
   void StagePlots();
   // The verdict on the calibration from the fit, the validation and
   // structure_; into report.json.
@@ -158,6 +168,10 @@ class Calibration {
   CalibrationVerdict verdict_;
   std::vector<Design> designs_;  // nominal, calibrated
   std::vector<VerifyCell> cells_;
+  // The identified uncertainty with --perturb, and both designs on fresh
+  // draws of it (empty without --uncertainty).
+  PlantUncertainty uncertainty_;
+  std::vector<DrawCell> draw_cells_;
   std::vector<double> masses_;
   std::vector<std::string> references_;
   std::vector<std::string> completed_;

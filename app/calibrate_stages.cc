@@ -1,6 +1,7 @@
 // hsd calibrate's stages identify, compare, tune and verify: each calls the
 // libraries and writes its outputs atomically into the staging folder.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -25,6 +26,44 @@
 namespace hsd::app::calibrate {
 
 using nlohmann::json;
+
+namespace {
+
+// The fit's estimates with their full correlation, in the fitting scale;
+// parameters the data does not determine are left out (with a note).
+PlantUncertainty FitUncertainty(const IdentifySummary& s) {
+  PlantUncertainty u;
+  std::vector<std::size_t> kept;
+  for (std::size_t i = 0; i < s.estimates.size(); ++i) {
+    const ParameterEstimate& e = s.estimates[i];
+    const ParamSpec& spec = Spec(e.param);
+    if (!std::isfinite(e.std)) {
+      u.notes.push_back(std::string(spec.key) +
+                        " is not determined by the data: kept at its "
+                        "estimate");
+      continue;
+    }
+    UncertainParameter p;
+    p.param = e.param;
+    p.log_scale = spec.log_scale;
+    p.estimate = e.estimate;
+    p.theta_std = spec.log_scale ? e.std / e.estimate : e.std;
+    p.lower = e.lower_bound;
+    p.upper = e.upper_bound;
+    u.parameters.push_back(p);
+    kept.push_back(i);
+  }
+  if (s.correlation.size() == s.estimates.size()) {
+    for (const std::size_t a : kept) {
+      std::vector<double> row;
+      for (const std::size_t b : kept) row.push_back(s.correlation[a][b]);
+      u.correlation.push_back(row);
+    }
+  }
+  return u;
+}
+
+}  // namespace
 
 void Calibration::StageIdentify() {
   IdentifyOptions o = identify_options_;
@@ -161,10 +200,20 @@ void Calibration::StageTune() {
       {"nominal", nominal_, {}, "gains_nominal.toml", {}, false});
   designs_.push_back({"calibrated", calibrated_, {}, "gains.toml", {}, false});
   json tune = json::object();
+  if (c_.tuner.uncertainty > 0) {
+    uncertainty_ = FitUncertainty(identify_);
+    for (const std::string& p : c_.tuner.perturb) {
+      uncertainty_.perturbations.push_back(ParsePerturbation(p));
+    }
+    for (const std::string& n : uncertainty_.notes) PrintWarning(kCmd, n);
+  }
   // The calibrated design first: it is the one the user came for.
   for (int k : {1, 0}) {
     Design& d = designs_[k];
     TunerOptions o = tuner_options_;
+    // Robust on the calibrated model's uncertainty; the nominal design is
+    // what tuning without a calibration gives.
+    if (k == 1) DrawTuningPlants(c_.tuner, d.model, uncertainty_, true, &o);
     if (!c_.quiet) {
       const std::string label = d.label;
       o.progress = [label](const TuneProgress& p) {
@@ -345,6 +394,39 @@ void Calibration::StageVerify() {
                        {"masses", masses_},
                        {"summary", summary},
                        {"runs", runs}};
+  VerifyOnDraws();
+}
+
+void Calibration::VerifyOnDraws() {
+  draw_cells_.clear();
+  if (uncertainty_.empty() || c_.tuner.uncertainty == 0) return;
+  // Fresh draws: another seed than the tuning's.
+  TunerCliOptions fresh = c_.tuner;
+  fresh.seed = c_.tuner.seed + 1;
+  TunerOptions o = tuner_options_;
+  DrawTuningPlants(fresh, calibrated_, uncertainty_, false, &o);
+  o.include_model = false;
+  o.cvar_level = 1.0;
+  json cells = json::array();
+  for (const Design& d : designs_) {
+    DrawCell cell;
+    cell.design = d.label;
+    cell.evaluation =
+        EvaluateDesign(d.model, requirements_, d.gains.ToGainSet(), o);
+    const DesignEvaluation& e = cell.evaluation;
+    cell.lower_bound = WilsonLowerBound(e.plants_meeting, e.plants, 0.95);
+    cell.worst = UncertainValuesText(uncertainty_, o.plants[e.worst_plant]);
+    cells.push_back({{"design", d.label},
+                     {"draws", e.plants},
+                     {"meeting", e.plants_meeting},
+                     {"lower_bound_95", cell.lower_bound},
+                     {"worst_draw", cell.worst}});
+    draw_cells_.push_back(std::move(cell));
+  }
+  report_["verify"]["uncertainty"] = {{"seed", fresh.seed},
+                                      {"confidence", c_.tuner.confidence},
+                                      {"bound", "Wilson score, one-sided"},
+                                      {"designs", cells}};
 }
 
 }  // namespace hsd::app::calibrate

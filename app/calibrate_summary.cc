@@ -139,6 +139,21 @@ std::string Calibration::SummaryText() const {
          << "\n";
     }
   }
+  if (!draw_cells_.empty()) {
+    os << "\nuncertainty: each design on "
+       << draw_cells_.front().evaluation.plants
+       << " fresh draws of the calibrated model's identified uncertainty "
+          "(seed "
+       << c_.tuner.seed + 1 << "), worst over the masses:\n";
+    for (const DrawCell& d : draw_cells_) {
+      const DesignEvaluation& e = d.evaluation;
+      os << "  " << Pad(d.design, 12) << e.plants_meeting << " of " << e.plants
+         << " meet the requirements ("
+         << Sig(100.0 * e.plants_meeting / e.plants, 3)
+         << " %, 95 % lower bound " << Sig(100.0 * d.lower_bound, 3)
+         << " %, Wilson); costliest draw: " << d.worst << "\n";
+    }
+  }
   const std::string comparison = Comparison();
   if (!comparison.empty()) os << "\n" << comparison;
   if (!plots_note_.empty()) os << "\n" << plots_note_ << "\n";

@@ -1,5 +1,6 @@
 #include "tune_cli.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <stdexcept>
@@ -65,6 +66,7 @@ void AddTunerOptions(CLI::App* sub, TunerCliOptions* o,
                   "(repeatable; replaces the requirements' masses)");
   AddStageOptions(sub, "global", kGlobalAlgorithms, &o->global);
   AddStageOptions(sub, "local", kLocalAlgorithms, &o->local);
+  AddUncertaintyOptions(sub, o);
   if (!thread_flag.empty()) {
     AddThreadsOption(sub, &o->threads,
                      "simulating the masses of a candidate in parallel");
@@ -96,11 +98,105 @@ void MakeTunerSetup(const TunerCliOptions& c, Requirements* requirements,
   options->num_threads = c.threads;
   options->simulator.rtol = c.rtol;
   options->controller = std::string(family.name);
+  options->cvar_level = c.cvar;
+  if (!c.perturb.empty() && c.uncertainty == 0) {
+    throw std::invalid_argument("--perturb needs --uncertainty N");
+  }
+  for (const std::string& p : c.perturb) ParsePerturbation(p);
   std::string error;
   if (!options->IsValid(&error)) throw std::invalid_argument(error);
   if (!requirements->IsValid(&error, family)) {
     throw std::invalid_argument(error);
   }
+}
+
+void AddUncertaintyOptions(CLI::App* sub, TunerCliOptions* o) {
+  sub->add_option("--uncertainty", o->uncertainty,
+                  "Robust tuning: draw N plants from the identified estimates "
+                  "and covariance of the --params file's [identification] "
+                  "tables (fitting scale: ln p for log-scale keys), each at "
+                  "every design mass, and minimise the worst case over them "
+                  "and the model; the controller keeps the model")
+      ->check(CLI::NonNegativeNumber);
+  AddDefaultedOption(sub, "--confidence", &o->confidence,
+                     "Draws are truncated to the region of the normal "
+                     "distribution with this probability (and to the "
+                     "parameters' ranges); 1: no truncation");
+  // hsd calibrate has identify's --seed already.
+  const bool taken = sub->get_option_no_throw("--seed") != nullptr;
+  AddDefaultedOption(sub, taken ? "--uncertainty-seed" : "--seed", &o->seed,
+                     "Seed of the draws");
+  AddDefaultedOption(sub, "--cvar", &o->cvar,
+                     "Minimise the CVaR at this level, the mean of the worst "
+                     "(1 - ALPHA) fraction of the plants, instead of the "
+                     "worst case (1)");
+  sub->add_option("--perturb", o->perturb,
+                  "KEY=LOWER%:UPPER% (repeatable): a uniform relative "
+                  "change of KEY in every draw, for what identification "
+                  "cannot see (fluid.bulk_modulus=-20%:+10%); needs "
+                  "--uncertainty");
+}
+
+PlantUncertainty LoadTuningUncertainty(const TunerCliOptions& c,
+                                       const std::string& params_file) {
+  PlantUncertainty u;
+  if (c.uncertainty == 0) {
+    if (!c.perturb.empty()) {
+      throw std::invalid_argument("--perturb needs --uncertainty N");
+    }
+    return u;
+  }
+  std::vector<Perturbation> perturbations;
+  for (const std::string& p : c.perturb) {
+    perturbations.push_back(ParsePerturbation(p));
+  }
+  if (params_file.empty()) {
+    if (perturbations.empty()) {
+      throw std::invalid_argument(
+          "--uncertainty needs a calibrated --params file (with "
+          "[identification] tables) or --perturb");
+    }
+  } else {
+    try {
+      u = ReadIdentifiedUncertainty(params_file);
+    } catch (const ParamFileError&) {
+      throw;
+    } catch (const std::invalid_argument&) {
+      if (perturbations.empty()) throw;
+    }
+  }
+  u.perturbations = perturbations;
+  return u;
+}
+
+void DrawTuningPlants(const TunerCliOptions& c, const Parameters& model,
+                      const PlantUncertainty& u, bool corners,
+                      TunerOptions* options) {
+  options->cvar_level = c.cvar;
+  if (u.empty() || c.uncertainty == 0) return;
+  DrawOptions d;
+  d.draws = c.uncertainty;
+  d.confidence = c.confidence;
+  d.seed = c.seed;
+  d.corners = corners;
+  std::string error;
+  if (!d.IsValid(&error)) throw std::invalid_argument(error);
+  options->plants = DrawPlants(model, u, d);
+}
+
+std::string UncertainValuesText(const PlantUncertainty& u,
+                                const Parameters& plant) {
+  std::string out;
+  std::vector<Param> seen;
+  auto add = [&](Param p) {
+    if (std::find(seen.begin(), seen.end(), p) != seen.end()) return;
+    seen.push_back(p);
+    out += (out.empty() ? "" : ", ") + std::string(Spec(p).key) + " " +
+           Figure(plant[p]);
+  };
+  for (const UncertainParameter& q : u.parameters) add(q.param);
+  for (const Perturbation& q : u.perturbations) add(q.param);
+  return out;
 }
 
 std::string TunedGainsText(const ControllerFamily& family) {
@@ -176,7 +272,16 @@ std::string RequirementsHelp(const ControllerFamily& family) {
          "  tune_k_i = false\n"
          "  penalty_weight = " +
          FormatNumber(d.penalty_weight) +
-         "  # W in cost = max over masses ITAE (1 + W sum v_i)\n"
+         "  # W in cost = S (1 + W sum v_i) + hard penalties, worst over "
+         "masses\n"
+         "  # (S: each step's ITAE, time from the step, over that of "
+         "standing still,\n"
+         "  #  summed; +" +
+         FormatNumber(kHardPenalty) + " for a limit cycle in a hold, +" +
+         FormatNumber(kHardPenalty) +
+         " for missed\n"
+         "  #  requirements, more than any moving design per step that "
+         "never reaches 90 %)\n"
          "  [bounds]  # [lower, upper]; equal bounds fix a gain (a0 by "
          "default)\n" +
          bounds;

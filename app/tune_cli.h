@@ -10,6 +10,7 @@
 
 #include "hsd/controller/requirements.h"
 #include "hsd/controller/tuner.h"
+#include "hsd/controller/uncertainty.h"
 
 namespace hsd::app {
 
@@ -35,10 +36,44 @@ struct TunerCliOptions {
   // The controller family (--controller of hsd tune; calibrate tunes the
   // default).
   std::string controller = std::string(LinearizingFamily().name);
+  // Robust tuning: plants drawn from the identified uncertainty (0: the
+  // model only), the confidence region they are truncated to, the seed,
+  // the CVaR level (1: worst case) and the named perturbations.
+  int uncertainty = 0;
+  double confidence = DrawOptions().confidence;
+  unsigned long long seed = DrawOptions().seed;
+  double cvar = 1.0;
+  std::vector<std::string> perturb;
 };
 
+// --uncertainty, --confidence, --seed (--uncertainty-seed when sub has a
+// --seed), --cvar and --perturb (hsd tune and hsd calibrate;
+// AddTunerOptions adds them).
+void AddUncertaintyOptions(CLI::App* sub, TunerCliOptions* o);
+
+// The uncertainty of --params file params_file (its [identification]
+// tables, when it has them) with the --perturb perturbations; empty when
+// --uncertainty is 0. Throws std::invalid_argument for --perturb without
+// --uncertainty, or --uncertainty on a file without [identification]
+// tables and no --perturb.
+PlantUncertainty LoadTuningUncertainty(const TunerCliOptions& c,
+                                       const std::string& params_file);
+
+// The drawn plants of c for model into options->plants (and its CVaR
+// level), after the corners of the --perturb box when corners (tuning;
+// verification takes random draws only); nothing when u is empty.
+void DrawTuningPlants(const TunerCliOptions& c, const Parameters& model,
+                      const PlantUncertainty& u, bool corners,
+                      TunerOptions* options);
+
+// "fluid.bulk_modulus 1.1e9, friction.viscous 950": the uncertain
+// parameters' values in plant.
+std::string UncertainValuesText(const PlantUncertainty& u,
+                                const Parameters& plant);
+
 // Adds --requirements, --tune-ki, --mass, --global..., --local...,
-// --threads (as thread_flag) and --rtol (as rtol_flag) to sub; an empty
+// the uncertainty options, --threads (as thread_flag) and --rtol (as
+// rtol_flag) to sub; an empty
 // flag name leaves that option out (the caller sets the field itself).
 void AddTunerOptions(CLI::App* sub, TunerCliOptions* o,
                      const std::string& thread_flag = "--threads",

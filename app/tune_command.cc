@@ -30,6 +30,7 @@ int RunTune(const TuneOptions& o) {
   Requirements requirements;
   TunerOptions options;
   GainsRecord record;
+  PlantUncertainty uncertainty;
   int code = RunStage(kCmd, kExitBadInput, [&] {
     OutputPlan plan;
     plan.Input("--params", o.params);
@@ -38,10 +39,21 @@ int RunTune(const TuneOptions& o) {
     plan.Check();
     model = LoadParameters(o.params, o.overrides);
     MakeTunerSetup(o.tuner, &requirements, &options);
+    uncertainty = LoadTuningUncertainty(o.tuner, o.params);
+    DrawTuningPlants(o.tuner, model, uncertainty, true, &options);
     record.model_file = o.params;
     record.model_sha256 = o.params.empty() ? "" : Sha256File(o.params);
   });
   if (code != kExitOk) return code;
+  for (const std::string& note : uncertainty.notes) PrintWarning(kCmd, note);
+  if (!options.plants.empty() && !o.quiet) {
+    std::fprintf(stderr,
+                 "hsd tune: %zu plants besides the model (%zu identified "
+                 "parameters, %zu perturbations), each at %zu masses\n",
+                 options.plants.size(), uncertainty.parameters.size(),
+                 uncertainty.perturbations.size(),
+                 DesignMasses(requirements, model).size());
+  }
   if (!o.quiet) {
     options.progress = [](const TuneProgress& p) {
       std::fprintf(stderr,
@@ -70,6 +82,22 @@ int RunTune(const TuneOptions& o) {
             << "\n";
   bool missed = false;
   std::cout << FormatDesignLines(summary, requirements, &missed);
+  if (!options.plants.empty()) {
+    const DesignEvaluation& b = summary.best;
+    std::cout << "uncertainty: " << b.plants_meeting << " of " << b.plants
+              << " plants (the model, the corners of the --perturb box and "
+              << o.tuner.uncertainty
+              << " draws) meet the requirements; costliest: "
+              << (b.worst_plant == 0
+                      ? std::string("the model")
+                      : "plant " + std::to_string(b.worst_plant + 1) + " (" +
+                            UncertainValuesText(
+                                uncertainty,
+                                options.plants[b.worst_plant - 1]) +
+                            ")")
+              << "\n";
+    if (b.plants_meeting < b.plants) missed = true;
+  }
   if (missed) {
     PrintWarning(kCmd,
                  "the best gains found miss the requirements; "
@@ -93,8 +121,12 @@ void AddTuneCommand(CLI::App& app, Commands* commands) {
           ", with NLopt on the nonlinear closed loop of --params (spool "
           "dynamics, friction, saturation): a global stage, then a local one "
           "from its best point. The cost is the worst case over the masses "
-          "of the ITAE on the reference set, with penalties for missed "
-          "requirements; linearising gains whose linear closed loop is not "
+          "of each reference step's ITAE (time from the step) over that of "
+          "standing still, summed over the steps, with penalties for missed "
+          "requirements, limit cycles and steps that never reach 90 % (see "
+          "docs/model.md, tuning); with --uncertainty the worst case (or "
+          "CVaR) over plants drawn from the identified uncertainty too; "
+          "linearising gains whose linear closed loop is not "
           "Hurwitz are rejected without simulating. Progress goes to "
           "stderr.");
   AddParamsOptions(sub, &o->params, &o->overrides, "Model parameter file");

@@ -17,6 +17,7 @@
 #include "hsd/controller/controller.h"
 #include "hsd/controller/gains_file.h"
 #include "hsd/controller/linearizing_controller.h"
+#include "hsd/controller/margins.h"
 #include "hsd/controller/requirements.h"
 #include "hsd/controller/verification.h"
 #include "hsd/model/atomic_file.h"
@@ -43,7 +44,21 @@ struct VerifyOptions {
   std::string out;
   std::string report;
   bool allow_unstable = false;
+  bool margins = false;
   bool quiet = false;
+  // Verification with a probability: fresh draws of the plant file's
+  // identified uncertainty (tune_cli.h; its seed differs from hsd tune's).
+  TunerCliOptions draws = [] {
+    TunerCliOptions c;
+    c.seed = 2;
+    return c;
+  }();
+};
+
+// One column's design on the draws.
+struct DrawResult {
+  DesignEvaluation evaluation;
+  double lower_bound = 0;  // Wilson, one-sided
 };
 
 // One controller: a gains file (or the family's start gains, for the
@@ -69,7 +84,13 @@ struct VerifySetup {
   std::vector<double> masses;
   double duration = 1.0;
   SimulatorOptions sim;
+  PlantUncertainty uncertainty;
+  std::vector<Parameters> draws;
 };
+
+// The confidence of the bound on the fraction of draws that meet the
+// requirements [-].
+constexpr double kBoundConfidence = 0.95;
 
 // Every (column, mass, reference) run, in that order.
 struct RunGrid {
@@ -230,7 +251,73 @@ VerifySetup LoadSetup(const VerifyOptions& o) {
   LoadReferences(o, &s);
   std::string error;
   if (!s.sim.IsValid(&error)) throw std::invalid_argument(error);
+  s.uncertainty = LoadTuningUncertainty(o.draws, o.plant);
+  TunerOptions drawn;
+  DrawTuningPlants(o.draws, s.plant, s.uncertainty, false, &drawn);
+  s.draws = std::move(drawn.plants);
   return s;
+}
+
+// Every column's design on the draws, at the requirement masses (the
+// defaults without --requirements) plus the column model's, as hsd tune
+// scores it.
+std::vector<DrawResult> RunDraws(const VerifySetup& s) {
+  std::vector<DrawResult> out;
+  if (s.draws.empty()) return out;
+  Requirements r = s.requirements;
+  r.masses = s.masses;
+  r.references = s.references;
+  r.duration = s.duration;
+  TunerOptions options;
+  options.simulator = s.sim;
+  options.plants = s.draws;
+  options.include_model = false;
+  for (const Column& c : s.columns) {
+    options.controller = std::string(c.gains.family().name);
+    DrawResult d;
+    d.evaluation = EvaluateDesign(c.model, r, c.gains, options);
+    d.lower_bound = WilsonLowerBound(d.evaluation.plants_meeting,
+                                     d.evaluation.plants, kBoundConfidence);
+    out.push_back(std::move(d));
+  }
+  return out;
+}
+
+// The fraction of draws each column meets the requirements on, its bound
+// and the costliest draw.
+std::string DrawLines(const VerifyOptions& o, const VerifySetup& s,
+                      const std::vector<DrawResult>& results) {
+  if (results.empty()) return "";
+  std::ostringstream os;
+  os << "\nuncertainty: " << s.draws.size() << " draws of " << o.plant
+     << " (seed " << o.draws.seed << ", confidence "
+     << FormatNumber(o.draws.confidence) << "), requirements of "
+     << (o.requirements.empty() ? std::string("(defaults)") : o.requirements)
+     << "\n";
+  for (std::size_t c = 0; c < results.size(); ++c) {
+    const DesignEvaluation& e = results[c].evaluation;
+    os << "  " << s.columns[c].label << " " << e.plants_meeting << " of "
+       << e.plants << " draws meet every requirement ("
+       << Figure(100.0 * e.plants_meeting / e.plants) << " %); "
+       << FormatNumber(100 * kBoundConfidence) << " % lower confidence bound "
+       << Figure(100.0 * results[c].lower_bound)
+       << " % (Wilson score, one-sided)\n";
+    os << "      costliest draw " << e.worst_plant + 1 << ": "
+       << UncertainValuesText(s.uncertainty, s.draws[e.worst_plant]);
+    const std::vector<DesignFigures>& w = e.worst_figures;
+    std::vector<std::string> v;
+    for (const DesignFigures& f : w) {
+      for (const std::string& x : Violations(s.requirements, f)) {
+        v.push_back(FormatNumber(f.mass) + " kg: " + x);
+      }
+    }
+    os << (v.empty() ? "; meets the requirements" : "; MISSES");
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      os << (i > 0 ? ";" : "") << " " << v[i];
+    }
+    os << "\n";
+  }
+  return os.str();
 }
 
 // Runs every (column, mass, reference); a run that fails or touches an end
@@ -394,6 +481,35 @@ std::string RequirementLines(const VerifyOptions& o, const VerifySetup& s,
   return os.str();
 }
 
+// --margins: per mass, each column's loop linearised at rest at the
+// plant's initial.position.
+std::string MarginLines(const VerifySetup& s) {
+  std::ostringstream os;
+  os << "\nmargins, the loop linearised at rest at "
+     << FormatNumber(s.plant[Param::kInitialPosition])
+     << " m (delay margin at the valve input, gain margin of the outer "
+        "loop):\n";
+  for (const double m : s.masses) {
+    Parameters p = s.plant;
+    p.Set(Param::kLoadMass, m);
+    for (const Column& c : s.columns) {
+      const LoopMargins g = ComputeMargins(p, c.model, c.gains);
+      os << "  mass " << FormatNumber(m) << " kg " << c.label << ": ";
+      if (!g.ok) {
+        os << g.message << "\n";
+        continue;
+      }
+      os << "delay margin " << Figure(g.delay_margin) << " s";
+      if (std::isfinite(g.crossover)) {
+        os << " (crossover " << Figure(g.crossover) << " rad/s, phase margin "
+           << Figure(g.phase_margin) << " deg)";
+      }
+      os << ", gain margin " << Figure(g.gain_margin) << "\n";
+    }
+  }
+  return os.str();
+}
+
 // The whole printed report; *missed tells whether a requirement was missed.
 std::string FormatReport(const VerifyOptions& o, const VerifySetup& s,
                          RunGrid& grid, bool* missed) {
@@ -422,7 +538,7 @@ void WriteTraces(const VerifyOptions& o, const VerifySetup& s, RunGrid& grid) {
 }
 
 void WriteJsonReport(const VerifyOptions& o, const VerifySetup& s,
-                     RunGrid& grid) {
+                     RunGrid& grid, const std::vector<DrawResult>& draws) {
   nlohmann::json j;
   j["plant"] = o.plant;
   j["duration"] = s.duration;
@@ -444,7 +560,24 @@ void WriteJsonReport(const VerifyOptions& o, const VerifySetup& s,
         col["runs"].push_back(run);
       }
     }
+    if (c < draws.size()) {
+      const DesignEvaluation& e = draws[c].evaluation;
+      col["uncertainty"] = {
+          {"draws", e.plants},
+          {"meeting", e.plants_meeting},
+          {"fraction", static_cast<double>(e.plants_meeting) / e.plants},
+          {"lower_bound", draws[c].lower_bound},
+          {"bound", "Wilson score, one-sided"},
+          {"bound_confidence", kBoundConfidence},
+          {"worst_draw", e.worst_plant + 1},
+          {"worst_draw_parameters",
+           UncertainValuesText(s.uncertainty, s.draws[e.worst_plant])}};
+    }
     j["columns"].push_back(col);
+  }
+  if (!draws.empty()) {
+    j["uncertainty"] = {{"seed", o.draws.seed},
+                        {"confidence", o.draws.confidence}};
   }
   WriteFileAtomically(o.report, j.dump(2) + "\n");
 }
@@ -452,17 +585,28 @@ void WriteJsonReport(const VerifyOptions& o, const VerifySetup& s,
 int RunVerify(const VerifyOptions& o) {
   VerifySetup setup;
   RunGrid grid;
+  std::vector<DrawResult> draws;
   int run_code = kExitOk;
   int code = RunStage(kCmd, kExitForException, [&] {
     setup = LoadSetup(o);
     run_code = RunAll(setup, &grid);
+    draws = RunDraws(setup);
   });
   if (code != kExitOk) return code;
+  for (const std::string& note : setup.uncertainty.notes) {
+    PrintWarning(kCmd, note);
+  }
   bool missed = false;
   std::cout << FormatReport(o, setup, grid, &missed);
+  std::cout << DrawLines(o, setup, draws);
+  if (o.margins) {
+    code = RunStage(kCmd, kExitForException,
+                    [&] { std::cout << MarginLines(setup); });
+    if (code != kExitOk) return code;
+  }
   code = RunStage(kCmd, kExitRunFailed, [&] {
     if (!o.out.empty()) WriteTraces(o, setup, grid);
-    if (!o.report.empty()) WriteJsonReport(o, setup, grid);
+    if (!o.report.empty()) WriteJsonReport(o, setup, grid, draws);
   });
   if (code != kExitOk) return code;
   if (run_code != kExitOk) return run_code;
@@ -525,6 +669,25 @@ void AddVerifyCommand(CLI::App& app, Commands* commands) {
   sub->add_flag("--allow-unstable", o->allow_unstable,
                 "Simulate gains whose linear closed loop is not Hurwitz "
                 "(otherwise an error, exit code 2) with a warning");
+  sub->add_flag("--margins", o->margins,
+                "Also report per mass and column the delay margin (the "
+                "largest extra delay at the valve input before instability) "
+                "and the gain margin of the outer (position-error) loop, the "
+                "closed loop linearised at rest at initial.position");
+  sub->add_option("--uncertainty", o->draws.uncertainty,
+                  "Also run every design on N fresh draws of the --plant "
+                  "file's identified uncertainty (as hsd tune --uncertainty, "
+                  "at the requirement masses) and report the fraction that "
+                  "meets every requirement, its 95 % lower confidence bound "
+                  "(Wilson score, one-sided) and the costliest draw")
+      ->check(CLI::NonNegativeNumber);
+  AddDefaultedOption(sub, "--seed", &o->draws.seed,
+                     "Seed of the draws (hsd tune's default is 1, so that "
+                     "the default draws here are fresh ones)");
+  AddDefaultedOption(sub, "--confidence", &o->draws.confidence,
+                     "Region the draws are truncated to (as hsd tune)");
+  sub->add_option("--perturb", o->draws.perturb,
+                  "KEY=LOWER%:UPPER% in every draw (as hsd tune)");
   AddQuietOption(sub, &o->quiet, "No file list on stderr");
   sub->footer(
       ExitCodesHelp("a run failed or a requirement was missed; gains that "

@@ -156,37 +156,43 @@ TEST(LimitCycle, TheTunerPenalisesTheCycleAndNotTheSettlingLoop) {
   o.num_threads = 1;
   const Requirements with = HoldOnly(Requirements().max_hold_peak_to_peak);
   const Requirements without = HoldOnly(kInf);
-  // Settles: the hold term is zero, the cost is the ITAE to the bit.
+  // Settles: the hold term is zero, the cost is the normalised ITAE to
+  // the bit.
   const Parameters smooth = WithDryFriction(0);
   const DesignEvaluation s = EvaluateDesign(smooth, with, HuntingPi(), o);
   const DesignEvaluation s0 = EvaluateDesign(smooth, without, HuntingPi(), o);
   ASSERT_EQ(s.figures.size(), 1u);
   EXPECT_FALSE(s.figures[0].limit_cycle);
   EXPECT_EQ(s.cost, s0.cost);
-  EXPECT_EQ(s.cost, s.figures[0].itae);
+  EXPECT_EQ(s.cost, s.figures[0].normalized_itae);
   EXPECT_TRUE(s.meets_requirements);
-  // Cycles: ITAE (1 + W v) with v the relative excess of the peak-to-peak
-  // over its limit.
+  // Cycles: S (1 + W v) with v the relative excess of the peak-to-peak
+  // over its limit, plus the hard penalties of the cycle and of the missed
+  // limit; without the limit only the cycle's.
   const Parameters sticky = WithDryFriction(500);
   const DesignEvaluation c = EvaluateDesign(sticky, with, HuntingPi(), o);
   const DesignEvaluation c0 = EvaluateDesign(sticky, without, HuntingPi(), o);
   ASSERT_EQ(c.figures.size(), 1u);
   const DesignFigures& f = c.figures[0];
   EXPECT_TRUE(f.limit_cycle);
-  EXPECT_EQ(c0.cost, f.itae);
+  EXPECT_EQ(c0.cost, f.normalized_itae + kHardPenalty);
   const double limit = with.max_hold_peak_to_peak;
   const double v = (f.hold_peak_to_peak - limit) / limit;
   EXPECT_GT(v, 0.1);
-  EXPECT_NEAR(c.cost, f.itae * (1 + with.penalty_weight * v), 1e-12 * c.cost);
+  EXPECT_NEAR(
+      c.cost,
+      f.normalized_itae * (1 + with.penalty_weight * v) + 2 * kHardPenalty,
+      1e-12 * c.cost);
   EXPECT_FALSE(c.meets_requirements);
   // The count of reversals is a term of its own once it has a limit.
   Requirements counted = without;
   counted.max_hold_sign_changes = 4;
   const DesignEvaluation n = EvaluateDesign(sticky, counted, HuntingPi(), o);
-  EXPECT_NEAR(
-      n.cost,
-      f.itae * (1 + counted.penalty_weight * (f.hold_sign_changes - 4.0) / 4.0),
-      1e-12 * n.cost);
+  EXPECT_NEAR(n.cost,
+              f.normalized_itae * (1 + counted.penalty_weight *
+                                           (f.hold_sign_changes - 4.0) / 4.0) +
+                  2 * kHardPenalty,
+              1e-12 * n.cost);
 }
 
 TEST(LimitCycle, TheTunerSteersAwayFromAHuntingDesign) {

@@ -8,6 +8,7 @@
 #include <functional>
 #include <numbers>
 
+#include "hsd/model/param_file.h"
 #include "hsd/model/signal_spec.h"
 #include "test_util.h"
 
@@ -172,6 +173,63 @@ TEST(RunMetrics, JumpBetweenSamplesIsIntegratedExactly) {
   const double ts = 0.1005;
   EXPECT_NEAR(m.itae, 0.02 * (1 - ts * ts) / 2, 1e-12);
   EXPECT_NEAR(m.rms_error, std::sqrt(0.02 * 0.02 * (1 - ts)), 1e-12);
+}
+
+TEST(StepItae, IsTheSameWhenTheStepHappensLaterAndOneForStandingStill) {
+  // The same first-order response to a 50 mm step at 0.2 s and at 0.6 s
+  // (and back down 0.4 s later):
+  // with time from the step its ITAE is A [tau^2 - exp(-W/tau) (tau W +
+  // tau^2)] (W the window) for either, while the whole-run ITAE, time from
+  // 0, grows with the step's time.
+  const double a = 0.05, tau = 0.05, t_end = 1.4, window = 0.4;
+  auto at = [&](double ts) {
+    SignalContext ctx;
+    ctx.duration = t_end;
+    const std::string spec = "steps:times=" + FormatNumber(ts) + ";" +
+                             FormatNumber(ts + window) +
+                             ",levels=0.1;0.05,initial=0.05";
+    const auto ref = ParseSignalSpec(spec, ctx);
+    const ClosedLoopTrajectory tr = MakeTrajectory(
+        [&](double t) {
+          if (t < ts) return 0.05;
+          if (t < ts + window) return 0.1 - a * std::exp(-(t - ts) / tau);
+          // Back down as a first-order response too, from where it is.
+          const double top = 0.1 - a * std::exp(-window / tau);
+          return 0.05 + (top - 0.05) * std::exp(-(t - ts - window) / tau);
+        },
+        t_end);
+    return std::make_pair(MeasureClosedLoop(tr, *ref),
+                          ComputeRunMetrics(tr, *ref));
+  };
+  const auto [early, early_run] = at(0.2);
+  const auto [late, late_run] = at(0.6);
+  ASSERT_EQ(early.steps.size(), 2u);
+  ASSERT_EQ(late.steps.size(), 2u);
+  const double expected =
+      a * (tau * tau - std::exp(-window / tau) * (tau * window + tau * tau));
+  // The trapezoidal rule at dt / tau = 0.02 (see FirstOrderErrorIntegrals);
+  // the two agree to rounding, the grids being the same relative to the
+  // step.
+  EXPECT_NEAR(early.steps[0].itae, expected, 2e-4 * expected);
+  EXPECT_NEAR(late.steps[0].itae, early.steps[0].itae,
+              1e-9 * early.steps[0].itae);
+  EXPECT_GT(late_run.itae, 2 * early_run.itae);
+  // Standing still at 50 mm costs A W^2 / 2 in the window, and the ratio
+  // is the same too.
+  EXPECT_NEAR(early.steps[0].still_itae, a * window * window / 2, 1e-12);
+  EXPECT_NEAR(late.steps[0].still_itae, a * window * window / 2, 1e-12);
+  EXPECT_NEAR(late.steps[0].normalized_itae(), early.steps[0].normalized_itae(),
+              1e-9);
+
+  // A piston that never moves scores exactly 1 on the first step.
+  SignalContext ctx;
+  ctx.duration = t_end;
+  const auto ref =
+      ParseSignalSpec("steps:times=0.2,levels=0.1,initial=0.05", ctx);
+  const ClosedLoopFigures still = MeasureClosedLoop(
+      MakeTrajectory([](double) { return 0.05; }, t_end), *ref);
+  ASSERT_EQ(still.steps.size(), 1u);
+  EXPECT_NEAR(still.steps[0].normalized_itae(), 1.0, 1e-12);
 }
 
 TEST(ReferenceSteps, FromBreakpointsAndTheInitialPosition) {

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -65,6 +66,64 @@ TEST(Tuner, FailedSimulationScoresAsInfeasibleAndNeverAborts) {
   EXPECT_FALSE(s.ok());
   EXPECT_EQ(s.message, "no candidate simulated without failure");
   EXPECT_EQ(s.failed_simulations + s.rejected_unstable, s.evaluations);
+}
+
+TEST(TuningCost, StandingStillRanksBelowEveryMovingDesign) {
+  // PID designs on the nominal drive, 0.6 s of the default reference (up
+  // 50 mm, back at 0.3 s): kp 0 never moves; the others span sluggish
+  // (kp 10 V/m, which does not reach 90 % in 0.3 s), good and ringing
+  // ones.
+  Requirements r;
+  r.masses = {};
+  r.duration = 0.6;
+  TunerOptions o;
+  o.controller = "pid";
+  o.num_threads = 2;
+  auto evaluate = [&](double kp, double kd, double ki) {
+    PidGains g;
+    g.kp = kp;
+    g.kd = kd;
+    g.ki = ki;
+    return EvaluateDesign(Parameters(), r, g.ToGainSet(), o);
+  };
+  const DesignEvaluation still = evaluate(0, 0, 0);
+  ASSERT_EQ(still.figures.size(), 1u);
+  const DesignFigures& f = still.figures[0];
+  EXPECT_EQ(f.unreached_steps, 1);
+  // No better than standing still on the first step (but for the creep of
+  // a closed valve against the leakage); on the second, back to where it
+  // stands, it is perfect.
+  EXPECT_NEAR(f.normalized_itae, 1.0, 0.01);
+  EXPECT_NEAR(f.unreached_shortfall, 1.0, 0.01);
+  EXPECT_GT(still.cost, ReachedCostBound(r, f.steps));
+  int reached = 0;
+  for (const auto& [kp, kd, ki] :
+       std::vector<std::array<double, 3>>{{10, 0, 0},
+                                          {50, 0, 0},
+                                          {200, 0, 0},
+                                          {1000, 0, 0},
+                                          {3000, 0, 0},
+                                          {200, 5, 0},
+                                          {500, 0, 5000}}) {
+    const DesignEvaluation e = evaluate(kp, kd, ki);
+    ASSERT_EQ(e.figures.size(), 1u);
+    EXPECT_LT(e.cost, still.cost) << "kp " << kp << " kd " << kd;
+    EXPECT_LT(e.figures[0].unreached_shortfall, f.unreached_shortfall);
+    if (e.figures[0].unreached_steps == 0) {
+      ++reached;
+      EXPECT_LE(e.cost, ReachedCostBound(r, e.figures[0].steps));
+    }
+  }
+  EXPECT_GE(reached, 5);
+}
+
+TEST(TuningCost, CvarIsTheMeanOfTheWorstFraction) {
+  EXPECT_EQ(RiskOf({1, 5, 3, 2}, 1.0), 5.0);
+  EXPECT_EQ(RiskOf({1, 5, 3, 2}, 0.5), 4.0);    // 5 and 3
+  EXPECT_EQ(RiskOf({1, 5, 3, 2}, 0.01), 2.75);  // all four
+  // 0.9 of 10 plants: the worst one, not two, whatever the rounding.
+  EXPECT_EQ(RiskOf({1, 2, 3, 4, 5, 6, 7, 8, 9, 10}, 0.9), 10.0);
+  EXPECT_EQ(RiskOf({}, 1.0), 0.0);
 }
 
 TEST(Tuner, TunedGainsMeetTheirRequirementsOnEveryMassAndBeatTriplePoles) {

@@ -278,10 +278,17 @@ std::string FormatGainsToml(const GainSet& g, const GainsRecord* record) {
   out += "\n[tuning]\n";
   out += "model_file = " + TomlString(record->model_file) + "\n";
   out += "model_sha256 = " + TomlString(record->model_sha256) + "\n";
-  out +=
-      "objective = \"worst case over masses of ITAE summed over the "
-      "references, times (1 + penalty_weight * sum of requirement "
-      "violations)\"\n";
+  out += "objective = \"" +
+         std::string(record->options.cvar_level < 1 ? "CVaR" : "worst case") +
+         " over plants of the worst case over masses of the per-step ITAE "
+         "normalised by standing still, summed over the steps, times (1 + "
+         "penalty_weight * sum of requirement violations), plus hard "
+         "penalties\"\n";
+  if (!record->options.plants.empty()) {
+    out += "plants = " + std::to_string(s.best.plants) + "\n";
+    out += "plants_meeting = " + std::to_string(s.best.plants_meeting) + "\n";
+    out += "cvar_level = " + TomlNumber(record->options.cvar_level) + "\n";
+  }
   out += "cost = " + TomlNumber(s.best.cost) + "\n";
   out += "initial_cost = " + TomlNumber(s.initial.cost) + "\n";
   out += "meets_requirements = " +

@@ -29,6 +29,10 @@ double Crossing(std::span<const double> t, std::span<const double> v,
 
 bool StepMetrics::settled() const { return std::isfinite(settling_time); }
 
+double StepMetrics::normalized_itae() const {
+  return still_itae > 0 ? itae / still_itae : 0.0;
+}
+
 bool HoldOptions::IsValid(std::string* error) const {
   auto fail = [&](const char* msg) {
     if (error != nullptr) *error = msg;
@@ -221,7 +225,9 @@ RunMetrics ComputeRunMetrics(const ClosedLoopTrajectory& tr,
   RunMetrics m;
   m.duration = t.back() - t.front();
   double itae = 0;
+  double still = 0;
   double ise = 0;
+  const double y_first = tr.plant.x.front()[kXp];
   for (std::size_t k = 0; k + 1 < n; ++k) {
     const double ta = t[k];
     const double tb = t[k + 1];
@@ -237,11 +243,15 @@ RunMetrics ComputeRunMetrics(const ClosedLoopTrajectory& tr,
       const double ea = std::abs(x_ref.Value(a) - y_at(a));
       const double eb = std::abs(x_ref.LeftValue(b) - y_at(b));
       itae += 0.5 * (b - a) * (a * ea + b * eb);
+      still += 0.5 * (b - a) *
+               (a * std::abs(x_ref.Value(a) - y_first) +
+                b * std::abs(x_ref.LeftValue(b) - y_first));
       ise += 0.5 * (b - a) * (ea * ea + eb * eb);
       a = b;
     }
   }
   m.itae = itae;
+  m.still_itae = still;
   m.rms_error = m.duration > 0 ? std::sqrt(ise / m.duration) : 0.0;
   for (const double u : tr.plant.u) m.peak_u = std::max(m.peak_u, std::abs(u));
   std::size_t clamped = 0;
@@ -251,6 +261,43 @@ RunMetrics ComputeRunMetrics(const ClosedLoopTrajectory& tr,
   m.saturated_fraction =
       static_cast<double>(clamped) / static_cast<double>(n - 1);
   return m;
+}
+
+void ComputeStepItae(const ClosedLoopTrajectory& tr, const Signal& x_ref,
+                     const ReferenceStep& step, double* itae,
+                     double* still_itae) {
+  const std::vector<double>& t = tr.plant.t;
+  const std::size_t n = t.size();
+  if (n < 2 || tr.plant.x.size() != n) {
+    throw std::invalid_argument("step ITAE: need at least two samples");
+  }
+  // Not moving at all: staying at the level the reference jumps from.
+  const double y_still = step.from;
+  double sum = 0, still = 0;
+  for (std::size_t k = 0; k + 1 < n; ++k) {
+    const double ta = std::max(t[k], step.time);
+    const double tb = std::min(t[k + 1], step.end);
+    if (!(tb > ta)) continue;
+    const double t0 = t[k], t1 = t[k + 1];
+    const double y0 = tr.plant.x[k][kXp], y1 = tr.plant.x[k + 1][kXp];
+    auto y_at = [&](double s) { return y0 + (y1 - y0) * (s - t0) / (t1 - t0); };
+    // As ComputeRunMetrics: split at the reference's jumps, one-sided
+    // values on either side.
+    double a = ta;
+    while (a < tb) {
+      double b = std::min(x_ref.NextBreak(a), tb);
+      if (!(b > a)) b = tb;
+      const double ra = x_ref.Value(a), rb = x_ref.LeftValue(b);
+      const double wa = a - step.time, wb = b - step.time;
+      sum += 0.5 * (b - a) *
+             (wa * std::abs(ra - y_at(a)) + wb * std::abs(rb - y_at(b)));
+      still += 0.5 * (b - a) *
+               (wa * std::abs(ra - y_still) + wb * std::abs(rb - y_still));
+      a = b;
+    }
+  }
+  *itae = sum;
+  *still_itae = still;
 }
 
 ClosedLoopFigures MeasureClosedLoop(const ClosedLoopTrajectory& tr,
@@ -265,6 +312,8 @@ ClosedLoopFigures MeasureClosedLoop(const ClosedLoopTrajectory& tr,
        FindReferenceSteps(x_ref, y.front(), t.back())) {
     f.steps.push_back(ComputeStepMetrics(t, y, s));
     f.steps.back().hold = ComputeHoldMetrics(t, y, tr.plant.u, s, hold);
+    ComputeStepItae(tr, x_ref, s, &f.steps.back().itae,
+                    &f.steps.back().still_itae);
   }
   return f;
 }

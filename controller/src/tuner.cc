@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <memory>
 #include <stdexcept>
 #include <system_error>
@@ -22,39 +23,6 @@ using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
-}
-
-// Floors of the relative violations, in the units of each requirement.
-constexpr double kOvershootFloor = 1.0;    // %
-constexpr double kSettlingFloor = 0.01;    // s
-constexpr double kErrorFloor = 1e-5;       // m
-constexpr double kSaturationFloor = 0.01;  // -
-constexpr double kHoldFloor = 1e-5;        // m
-constexpr double kReversalFloor = 1.0;     // -
-
-double Violation(double value, double limit, double floor) {
-  if (std::isinf(limit)) return 0.0;
-  if (!std::isfinite(value)) return kMaxViolation;
-  const double v = std::max(0.0, value - limit) / std::max(limit, floor);
-  return std::min(v, kMaxViolation);
-}
-
-double MassCost(const Requirements& r, const DesignFigures& f) {
-  if (!f.simulated) return kFailedCost;
-  double sum =
-      Violation(f.overshoot, r.max_overshoot, kOvershootFloor) +
-      Violation(f.settling_time, r.settling_time, kSettlingFloor) +
-      Violation(f.steady_state_error, r.steady_state_error, kErrorFloor) +
-      Violation(f.saturated_fraction, r.saturation_fraction, kSaturationFloor) +
-      // A design that settles stands still at the end of its holds, so
-      // these are zero for it and positive for one that limit-cycles.
-      Violation(f.hold_peak_to_peak, r.max_hold_peak_to_peak, kHoldFloor) +
-      Violation(f.hold_sign_changes, r.max_hold_sign_changes, kReversalFloor);
-  // A step that never reaches 90 % is as bad as one that never settles.
-  if (std::isnan(f.rise_time) && !std::isinf(r.settling_time)) {
-    sum += kMaxViolation;
-  }
-  return f.itae * (1.0 + r.penalty_weight * sum);
 }
 
 std::string ResultName(nlopt_result r) {
@@ -87,28 +55,37 @@ std::string ResultName(nlopt_result r) {
   return "NLOPT_RESULT_" + std::to_string(static_cast<int>(r));
 }
 
-// The simulations of one candidate: every (mass, reference) pair, spread
-// over threads that each build their own Simulator (RunClosedLoop does).
+// The simulations of one candidate: every (plant, mass, reference)
+// triple, spread over threads that each build their own Simulator
+// (RunClosedLoop does).
 class Evaluator {
  public:
   Evaluator(const Parameters& model, const Requirements& requirements,
             const TunerOptions& options)
       : model_(model),
         requirements_(requirements),
-        masses_(DesignMasses(requirements, model)) {
+        masses_(DesignMasses(requirements, model)),
+        cvar_level_(options.cvar_level) {
     SignalContext context;
     context.duration = requirements.duration;
     for (const std::string& spec : ReferenceSet(requirements, model)) {
       references_.push_back(ParseSignalSpec(spec, context));
     }
-    for (const double m : masses_) {
-      Parameters p = model;
-      p.Set(Param::kLoadMass, m);
-      plants_.push_back(p);
+    const std::size_t first = options.include_model ? 1 : 0;
+    num_plants_ = first + options.plants.size();
+    if (num_plants_ == 0) {
+      throw std::invalid_argument("no plant to evaluate the design on");
+    }
+    for (std::size_t j = 0; j < num_plants_; ++j) {
+      for (const double m : masses_) {
+        Parameters p = j < first ? model : options.plants[j - first];
+        p.Set(Param::kLoadMass, m);
+        plants_.push_back(p);
+      }
     }
     verification_.duration = requirements.duration;
     verification_.simulator = options.simulator;
-    const int jobs = static_cast<int>(masses_.size() * references_.size());
+    const int jobs = static_cast<int>(plants_.size() * references_.size());
     int threads = options.num_threads;
     if (threads <= 0) {
       threads =
@@ -129,7 +106,7 @@ class Evaluator {
       return e;
     }
     const std::size_t nr = references_.size();
-    const std::size_t jobs = masses_.size() * nr;
+    const std::size_t jobs = plants_.size() * nr;
     std::vector<VerificationRun> runs(jobs);
     std::atomic<std::size_t> next{0};
     auto work = [&] {
@@ -154,16 +131,31 @@ class Evaluator {
     work();
     for (std::thread& t : pool) t.join();
 
-    e.cost = 0;
-    e.meets_requirements = true;
-    for (std::size_t i = 0; i < masses_.size(); ++i) {
-      const std::span<const VerificationRun> mine(runs.data() + i * nr, nr);
-      e.figures.push_back(SummarizeRuns(masses_[i], mine));
-      e.cost = std::max(e.cost, MassCost(requirements_, e.figures.back()));
-      if (!Violations(requirements_, e.figures.back()).empty()) {
-        e.meets_requirements = false;
+    const std::size_t nm = masses_.size();
+    std::vector<double> plant_costs(num_plants_, 0.0);
+    std::vector<std::vector<DesignFigures>> figures(num_plants_);
+    e.plants = static_cast<int>(num_plants_);
+    for (std::size_t j = 0; j < num_plants_; ++j) {
+      bool meets = true;
+      for (std::size_t i = 0; i < nm; ++i) {
+        const std::span<const VerificationRun> mine(
+            runs.data() + (j * nm + i) * nr, nr);
+        figures[j].push_back(SummarizeRuns(masses_[i], mine));
+        plant_costs[j] = std::max(plant_costs[j],
+                                  DesignCost(requirements_, figures[j].back()));
+        if (!Violations(requirements_, figures[j].back()).empty()) {
+          meets = false;
+        }
+      }
+      if (meets) ++e.plants_meeting;
+      if (plant_costs[j] > plant_costs[e.worst_plant]) {
+        e.worst_plant = static_cast<int>(j);
       }
     }
+    e.meets_requirements = e.plants_meeting == e.plants;
+    e.cost = RiskOf(plant_costs, cvar_level_);
+    e.worst_figures = figures[e.worst_plant];
+    e.figures = std::move(figures[0]);
     return e;
   }
 
@@ -171,7 +163,9 @@ class Evaluator {
   const Parameters& model_;
   const Requirements& requirements_;
   std::vector<double> masses_;
-  std::vector<Parameters> plants_;
+  double cvar_level_ = 1.0;
+  std::size_t num_plants_ = 1;
+  std::vector<Parameters> plants_;  // plant-major, then mass
   std::vector<std::unique_ptr<SpecSignal>> references_;
   VerificationOptions verification_;
   int threads_ = 1;
@@ -474,6 +468,12 @@ bool TunerOptions::IsValid(std::string* error) const {
     return fail("local_initial_step must be positive");
   }
   if (num_threads < 0) return fail("num_threads must be >= 0");
+  if (!(cvar_level > 0 && cvar_level <= 1)) {
+    return fail("cvar_level must be in (0, 1]");
+  }
+  for (const Parameters& p : plants) {
+    if (!p.IsValid(error)) return false;
+  }
   try {
     FindControllerFamily(controller);
   } catch (const std::invalid_argument& e) {
@@ -484,6 +484,18 @@ bool TunerOptions::IsValid(std::string* error) const {
     return fail("progress_interval must be >= 0 s");
   }
   return simulator.IsValid(error);
+}
+
+double RiskOf(std::vector<double> costs, double cvar_level) {
+  if (costs.empty()) return 0.0;
+  std::sort(costs.begin(), costs.end(), std::greater<>());
+  const double n = static_cast<double>(costs.size());
+  // A tolerance keeps 0.9 of 10 plants at one, not two, by rounding.
+  const auto k = static_cast<std::size_t>(
+      std::clamp(std::ceil((1.0 - cvar_level) * n - 1e-9), 1.0, n));
+  double sum = 0;
+  for (std::size_t i = 0; i < k; ++i) sum += costs[i];
+  return sum / static_cast<double>(k);
 }
 
 DesignEvaluation EvaluateDesign(const Parameters& model,

@@ -83,8 +83,19 @@ DesignFigures SummarizeRuns(double mass,
     d.rms_error = std::max(d.rms_error, m.rms_error);
     d.saturated_fraction = std::max(d.saturated_fraction, m.saturated_fraction);
     d.peak_u = std::max(d.peak_u, m.peak_u);
+    // A run without steps (a smooth reference) is one window from t = 0.
+    if (run.figures.steps.empty() && m.still_itae > 0) {
+      d.normalized_itae += m.itae / m.still_itae;
+    }
     for (const StepMetrics& s : run.figures.steps) {
       ++d.steps;
+      d.normalized_itae += s.normalized_itae();
+      if (std::isnan(s.rise_time)) {
+        ++d.unreached_steps;
+        const double z = 1.0 - s.steady_state_error / s.step.amplitude();
+        d.unreached_shortfall +=
+            std::isnan(z) ? 1.0 : std::clamp((0.9 - z) / 0.9, 0.0, 1.0);
+      }
       // NaN (90 % never reached) must win the maximum, so it is not lost.
       if (std::isnan(s.rise_time) || std::isnan(d.rise_time)) {
         d.rise_time = std::numeric_limits<double>::quiet_NaN();

@@ -92,6 +92,18 @@ struct StepMetrics {
   // The end of the step's hold (MeasureClosedLoop; ComputeStepMetrics
   // leaves it at its defaults).
   HoldMetrics hold;
+  // Integral of (t - step.time) |x_ref - x_p| dt over the step's window,
+  // time from the jump, so that it does not depend on when the step
+  // happens [m s^2]; and the same integral for a piston that stays at the
+  // level the reference jumps from, the ITAE of not moving at all, |to -
+  // from| (end - time)^2 / 2 for a constant reference [m s^2]
+  // (MeasureClosedLoop; ComputeStepMetrics leaves both 0).
+  double itae = 0;
+  double still_itae = 0;
+
+  // itae / still_itae: 1 is no better than standing still (0 when the
+  // window is empty).
+  double normalized_itae() const;
 
   bool settled() const;
 };
@@ -119,6 +131,9 @@ HoldMetrics ComputeHoldMetrics(std::span<const double> t,
 struct RunMetrics {
   // Integral of t |x_ref - x_p| dt over the run, t from 0 [m s^2].
   double itae = 0;
+  // The same for a piston that stays at its first position [m s^2]: what
+  // a run without reference steps is normalised by.
+  double still_itae = 0;
   // sqrt(integral of (x_ref - x_p)^2 dt / duration) [m].
   double rms_error = 0;
   // Largest |u| applied [V].
@@ -142,9 +157,17 @@ struct ClosedLoopFigures {
   std::vector<StepMetrics> steps;
 };
 
+// The step's ITAE and its standing-still counterpart (StepMetrics::itae
+// and still_itae) from the trajectory, with the same quadrature as
+// ComputeRunMetrics. Throws std::invalid_argument for fewer than two
+// samples.
+void ComputeStepItae(const ClosedLoopTrajectory& trajectory,
+                     const Signal& x_ref, const ReferenceStep& step,
+                     double* itae, double* still_itae);
+
 // FindReferenceSteps (from the run's first position, over its span), then
-// ComputeStepMetrics and ComputeHoldMetrics for each step and
-// ComputeRunMetrics.
+// ComputeStepMetrics, ComputeHoldMetrics and ComputeStepItae for each step
+// and ComputeRunMetrics.
 ClosedLoopFigures MeasureClosedLoop(const ClosedLoopTrajectory& trajectory,
                                     const Signal& x_ref,
                                     const HoldOptions& hold = {});

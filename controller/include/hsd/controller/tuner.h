@@ -12,21 +12,14 @@
 // Cost of a candidate (smaller is better):
 //  - not stable by the family's check (IsHurwitz for the linearising
 //    one): kUnstableCost, without simulating;
-//  - otherwise every (mass, reference) pair is simulated on the nonlinear
-//    model (spool dynamics, saturation, friction) with load.mass set to the
-//    mass; the controller always uses the model file as it is (it does not
-//    know the load). Per mass
-//        J_m = ITAE_m * (1 + W * sum_i min(v_i, kMaxViolation))
-//    with ITAE_m summed over the references, W = penalty_weight, and for
-//    each requirement i (overshoot, settling time, steady-state error,
-//    saturated fraction, and the limit-cycle terms: peak-to-peak x_p and
-//    reversals of u at the end of the holds) the relative violation
-//        v_i = max(0, value_i - limit_i) / max(limit_i, floor_i)
-//    (floors 1 %, 0.01 s, 1e-5 m, 0.01, 1e-5 m, 1 keep a zero limit
-//    usable); a step
-//    that does not settle or never reaches 90 % counts kMaxViolation. A
-//    mass whose simulation fails scores kFailedCost. The cost is the worst
-//    J_m over the masses.
+//  - otherwise every (plant, mass, reference) triple is simulated on the
+//    nonlinear model (spool dynamics, saturation, friction) with load.mass
+//    set to the mass; the plants are the model and TunerOptions::plants.
+//    The controller always uses the model file as it is (it knows neither
+//    the load nor the drawn plant). Per (plant, mass) the cost is
+//    DesignCost (tuning_cost.h); per plant the worst over the masses; the
+//    candidate's cost is the worst over the plants, or their CVaR
+//    (TunerOptions::cvar_level).
 #ifndef HSD_CONTROLLER_TUNER_H_
 #define HSD_CONTROLLER_TUNER_H_
 
@@ -38,20 +31,12 @@
 #include "hsd/controller/controller.h"
 #include "hsd/controller/linearizing_controller.h"
 #include "hsd/controller/requirements.h"
+#include "hsd/controller/tuning_cost.h"
 #include "hsd/controller/verification.h"
 #include "hsd/model/parameters.h"
 #include "hsd/model/simulator.h"
 
 namespace hsd {
-
-// Cost of a candidate rejected by the Routh-Hurwitz test [-]: above any
-// simulated cost (ITAE is below stroke * duration^2 / 2 for a run that
-// stays in the stroke, times at most 1 + 7 W kMaxViolation).
-inline constexpr double kUnstableCost = 1e9;
-// Cost of a candidate whose closed loop failed to simulate [-].
-inline constexpr double kFailedCost = 1e8;
-// Cap of one relative requirement violation in the penalty [-].
-inline constexpr double kMaxViolation = 10.0;
 
 enum class GlobalAlgorithm {
   kNone,     // skip the global stage
@@ -104,6 +89,17 @@ struct TunerOptions {
   int num_threads = 0;
   // Options of the plant integration.
   SimulatorOptions simulator;
+  // Plants the design must hold on besides the model, each at every design
+  // mass (their load.mass is replaced): hsd tune --uncertainty draws them
+  // from the identified uncertainty (uncertainty.h). Empty: the model.
+  std::vector<Parameters> plants;
+  // Whether the model is a plant too (the first); false evaluates a design
+  // on the plants alone (hsd verify --uncertainty).
+  bool include_model = true;
+  // 1: the cost over the plants is the worst one; below 1 it is the
+  // conditional value at risk at this level, the mean of the worst
+  // ceil((1 - cvar_level) n) of the n plant costs [-], in (0, 1].
+  double cvar_level = 1.0;
   // The controller family tuned (ControllerFamilies()).
   std::string controller = std::string(LinearizingFamily().name);
   // Least time between two progress calls [s].
@@ -121,9 +117,25 @@ struct DesignEvaluation {
   bool hurwitz = true;          // passed the family's stability check
   std::string unstable_reason;  // its explanation when not
   double cost = 0;
-  std::vector<DesignFigures> figures;  // one per design mass, when simulated
-  bool meets_requirements = false;     // every mass meets every requirement
+  // One per design mass on the first plant (the model), when simulated.
+  std::vector<DesignFigures> figures;
+  // Every plant at every mass meets every requirement.
+  bool meets_requirements = false;
+  // The plants simulated (the model and TunerOptions::plants) and how
+  // many meet every requirement at every mass [-].
+  int plants = 0;
+  int plants_meeting = 0;
+  // Index of the plant with the highest cost (0: the first, the model
+  // unless TunerOptions::include_model is false) and its
+  // figures per mass, when simulated.
+  int worst_plant = 0;
+  std::vector<DesignFigures> worst_figures;
 };
+
+// The cost over plants of the costs per plant: the largest when cvar_level
+// is 1, else the mean of the largest ceil((1 - cvar_level) n) of the n
+// (at least one); 0 for none.
+double RiskOf(std::vector<double> costs, double cvar_level);
 
 // The cost above for one gain set on model, over DesignMasses and
 // ReferenceSet of the requirements, with the controller family of gains.

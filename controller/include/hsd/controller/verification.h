@@ -63,7 +63,15 @@ struct DesignFigures {
   // Every run simulated to its end; otherwise failure says why.
   bool simulated = true;
   std::string failure;
-  double itae = 0;           // sum over the runs [m s^2]
+  double itae = 0;  // sum over the runs [m s^2]
+  // Sum over the steps of StepMetrics::normalized_itae [-]: each step's
+  // ITAE with time from that step over that of standing still.
+  double normalized_itae = 0;
+  int unreached_steps = 0;  // steps that never reach 90 % [-]
+  // Over those steps, how far short of 90 % each ends, (0.9 - z) / 0.9
+  // with z the fraction of the step covered at the window's end, clamped
+  // to [0, 1], summed [-]: 1 for a step the piston never moves on.
+  double unreached_shortfall = 0;
   double rms_error = 0;      // largest over the runs [m]
   double rise_time = 0;      // largest over the steps [s] (NaN: 90 % missed)
   double settling_time = 0;  // largest over the steps [s] (inf: unsettled)
