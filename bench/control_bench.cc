@@ -4,11 +4,19 @@
 //    200x real time;
 //  - BM_TuneDefault: a full hsd tune at the default settings (GN_DIRECT_L
 //    1000 + LN_BOBYQA 300 evaluations, 3 masses in parallel threads), under
-//    60 s wall.
+//    60 s wall;
+//  - BM_TuneUncertainty32: hsd tune --uncertainty 32 on the calibrated
+//    rig_a model (bench/data/rig_a_calibrated.toml, written by hsd identify
+//    on datasets/rig_a/train.csv), the model and 32 draws at 3 masses, 99
+//    closed loops per candidate, at the default settings, under 60 s wall.
 #include <benchmark/benchmark.h>
 
+#include <filesystem>
+
 #include "hsd/controller/tuner.h"
+#include "hsd/controller/uncertainty.h"
 #include "hsd/controller/verification.h"
+#include "hsd/model/param_file.h"
 #include "hsd/model/signal_spec.h"
 
 namespace {
@@ -68,6 +76,35 @@ void BM_TuneDefault(benchmark::State& state) {
 }
 // One tune is the measurement; repeating it would only cost minutes.
 BENCHMARK(BM_TuneDefault)
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond)
+    ->UseRealTime();
+
+void BM_TuneUncertainty32(benchmark::State& state) {
+  const std::string path = (std::filesystem::path(__FILE__).parent_path() /
+                            "data" / "rig_a_calibrated.toml")
+                               .string();
+  const hsd::Parameters model = hsd::LoadParameterFile(path);
+  const hsd::PlantUncertainty uncertainty =
+      hsd::ReadIdentifiedUncertainty(path);
+  hsd::DrawOptions draws;
+  draws.draws = 32;
+  const hsd::Requirements requirements;
+  hsd::TunerOptions options;
+  options.plants = hsd::DrawPlants(model, uncertainty, draws);
+  hsd::TuneSummary summary;
+  for (auto _ : state) {
+    summary = hsd::Tune(model, requirements, options);
+    if (!summary.ok()) state.SkipWithError(summary.message.c_str());
+  }
+  state.counters["evaluations"] = summary.evaluations;
+  state.counters["evaluations_per_s"] = summary.evaluations / summary.wall_time;
+  state.counters["plants"] = summary.best.plants;
+  state.counters["plants_meeting"] = summary.best.plants_meeting;
+  state.counters["cost"] = summary.best.cost;
+  state.counters["tune_wall_s"] = summary.wall_time;
+}
+BENCHMARK(BM_TuneUncertainty32)
     ->Iterations(1)
     ->Unit(benchmark::kSecond)
     ->UseRealTime();
