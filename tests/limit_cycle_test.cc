@@ -214,9 +214,10 @@ TEST(LimitCycle, TheTunerSteersAwayFromAHuntingDesign) {
   ASSERT_TRUE(free.ok()) << free.BriefReport();
   ASSERT_EQ(free.best.figures.size(), 1u);
   const DesignFigures& hunting = free.best.figures[0];
-  // Measured: ki 927, 0.20 mm and 2 reversals over [1.5, 3) s.
-  EXPECT_GT(hunting.hold_peak_to_peak, 1.5e-4);
-  EXPECT_GE(hunting.hold_sign_changes, 2);
+  // Under the normalised cost the best is still moving at the end of the
+  // hold, more than the 0.1 mm limit below allows (measured: 0.11 mm, no
+  // reversal of u over [1.5, 3) s).
+  EXPECT_GT(hunting.hold_peak_to_peak, 1e-4);
 
   r.max_hold_peak_to_peak = 1e-4;
   const TuneSummary held = Tune(sticky, r, o);

@@ -3,6 +3,8 @@
 // the model alone does not, and the search is deterministic for a seed.
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "hsd/controller/pid.h"
 #include "hsd/controller/tuner.h"
 #include "hsd/controller/uncertainty.h"
@@ -18,7 +20,8 @@ namespace {
 Requirements Tight() {
   Requirements r;
   r.max_overshoot = 2.0;
-  r.settling_time = 0.2;
+  r.settling_time = r.steady_state_error = r.max_hold_peak_to_peak =
+      std::numeric_limits<double>::infinity();
   r.masses = {};
   r.duration = 0.4;
   return r;

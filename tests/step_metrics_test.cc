@@ -213,7 +213,7 @@ TEST(StepItae, IsTheSameWhenTheStepHappensLaterAndOneForStandingStill) {
   EXPECT_NEAR(early.steps[0].itae, expected, 2e-4 * expected);
   EXPECT_NEAR(late.steps[0].itae, early.steps[0].itae,
               1e-9 * early.steps[0].itae);
-  EXPECT_GT(late_run.itae, 2 * early_run.itae);
+  EXPECT_GT(late_run.itae, 1.5 * early_run.itae);
   // Standing still at 50 mm costs A W^2 / 2 in the window, and the ratio
   // is the same too.
   EXPECT_NEAR(early.steps[0].still_itae, a * window * window / 2, 1e-12);

@@ -172,8 +172,11 @@ LoopMargins ComputeMargins(const Parameters& plant, const Parameters& model,
             std::log(last_mag) / (std::log(last_mag) - std::log(mag));
         const double wc = last_w * std::pow(w / last_w, f);
         const double ph = last_phase + f * (phase - last_phase);
-        const double pm = std::remainder(ph + kPi, 2 * kPi);
-        const double dm = pm > 0 ? pm / wc : 0.0;
+        // The lag a delay must add to bring the phase to -180 deg (mod
+        // 360): a delay only ever adds lag.
+        const double pm =
+            std::fmod(std::fmod(ph + kPi, 2 * kPi) + 2 * kPi, 2 * kPi);
+        const double dm = pm / wc;
         if (dm < out.delay_margin) {
           out.delay_margin = dm;
           out.crossover = wc;
