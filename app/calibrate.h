@@ -108,6 +108,9 @@ class Calibration {
   // The verdict on the calibration from the fit, the validation and
   // structure_; into report.json.
   void Judge();
+  // The verdict into report.json (again after verify weighs the closed
+  // loop).
+  void VerdictJson();
   std::string SummaryText() const;
   // The validation and closed-loop comparison lines of the summary; the
   // closed loop claims no improvement unless the verdict is usable.

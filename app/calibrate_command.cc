@@ -294,10 +294,13 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands) {
       "(segments) at least as well as nominal (RMS within 1 %) and the "
       "residuals show no structure; usable with reservations names what "
       "limits it (a chi-square moderately outside its band, parameters the "
-      "log does not determine, residual structure); not to be used names "
+      "log does not determine, residual structure, the calibrated design "
+      "limit-cycling on the calibrated model); not to be used names "
       "each reason with its figures (a reduced chi-square above 1.5 and its "
       "band, a channel fitted worse than nominal, a parameter on a bound, a "
-      "fit that did not converge). Only a usable calibration headlines the "
+      "fit that did not converge, the calibrated design limit-cycling on "
+      "--truth: a hold requirement missed). Only a usable calibration "
+      "headlines the "
       "closed-loop comparison as an improvement.\n" +
       ExitCodesHelp("a stage's solver did not succeed; a design that misses "
                     "the requirements is a finding (MISSED in the summary, "
@@ -307,7 +310,8 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands) {
                     "the verdict is \"not to be used\" (a reduced "
                     "chi-square far above its spread, a channel fitted "
                     "worse than nominal on --validate, a parameter on a "
-                    "bound, a fit that did not converge; every file is "
+                    "bound, a fit that did not converge, the calibrated "
+                    "design limit-cycling on --truth; every file is "
                     "written for inspection; \"usable with reservations\" "
                     "exits 0)"));
   commands->entries.emplace_back(

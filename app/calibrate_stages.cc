@@ -133,6 +133,10 @@ void Calibration::Judge() {
   }
   verdict_ =
       JudgeCalibration(identify_, compare_, structure_, verdict_options_);
+  VerdictJson();
+}
+
+void Calibration::VerdictJson() {
   json validation = json::array();
   for (const ChannelValidation& c : verdict_.validation) {
     validation.push_back(
@@ -345,6 +349,20 @@ void Calibration::StageVerify() {
                        {"masses", masses_},
                        {"summary", summary},
                        {"runs", runs}};
+  // A design that cycles on the rig (or on its own model) is no
+  // calibration to use, whatever the fit said.
+  std::vector<ClosedLoopHold> holds;
+  for (const VerifyCell& cell : cells_) {
+    if (cell.design != "calibrated" || cell.plant == "nominal") continue;
+    for (const DesignFigures& f : cell.per_mass) {
+      holds.push_back({cell.plant, cell.plant == "truth", f.mass,
+                       f.hold_peak_to_peak, requirements_.max_hold_peak_to_peak,
+                       f.hold_sign_changes, requirements_.max_hold_sign_changes,
+                       f.limit_cycle, f.cycle_frequency});
+    }
+  }
+  JudgeClosedLoop(holds, &verdict_);
+  VerdictJson();
 }
 
 }  // namespace hsd::app::calibrate

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <random>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 namespace hsd {
 namespace {
@@ -399,6 +401,78 @@ TEST(JudgeCalibration, RejectsBadOptionsAndAValidationOfOneSet) {
               "JudgeCalibration: the validation must compare two sets "
               "(nominal, calibrated), got 1");
   }
+}
+
+// The calibrated design's holds at the three design masses on one plant:
+// 0.8 um and 2 reversals at 20 and 100 kg (a settled loop), the given
+// figures at 125 kg; the default hold limit of 0.5 mm.
+std::vector<ClosedLoopHold> Holds(const std::string& plant, bool true_plant,
+                                  double peak_to_peak, int sign_changes,
+                                  double max_sign_changes = kInf) {
+  std::vector<ClosedLoopHold> h;
+  for (const double m : {20.0, 100.0, 125.0}) {
+    ClosedLoopHold c;
+    c.plant = plant;
+    c.true_plant = true_plant;
+    c.mass = m;
+    c.peak_to_peak = m == 125.0 ? peak_to_peak : 8e-7;
+    c.sign_changes = m == 125.0 ? sign_changes : 2;
+    c.max_peak_to_peak = 5e-4;
+    c.max_sign_changes = max_sign_changes;
+    c.limit_cycle = m == 125.0 && peak_to_peak > 5e-4;
+    c.cycle_frequency = c.limit_cycle ? 2.04 : std::nan("");
+    h.push_back(c);
+  }
+  return h;
+}
+
+TEST(JudgeClosedLoop, ADesignThatCyclesOnTheTruthIsNotToBeUsed) {
+  CalibrationVerdict v = JudgeCalibration(GoodFit(), GoodValidation(), {});
+  std::vector<ClosedLoopHold> holds = Holds("calibrated", false, 3e-6, 2);
+  for (const ClosedLoopHold& h : Holds("truth", true, 1.02e-3, 9)) {
+    holds.push_back(h);
+  }
+  JudgeClosedLoop(holds, &v);
+  EXPECT_EQ(v.level, VerdictLevel::kNotToBeUsed);
+  EXPECT_TRUE(v.reservations.empty());
+  EXPECT_EQ(v.Line(),
+            "verdict: not to be used: the calibrated design limit-cycles on "
+            "the truth plant at 125 kg (hold peak-to-peak 1.02 mm > 0.5 mm, "
+            "9 sign changes of u, 2.04 Hz)");
+}
+
+TEST(JudgeClosedLoop, ACycleOnTheCalibratedModelIsAReservation) {
+  CalibrationVerdict v = JudgeCalibration(GoodFit(), GoodValidation(), {});
+  // Within the peak-to-peak limit, but more reversals than allowed.
+  JudgeClosedLoop(Holds("calibrated", false, 2e-4, 12, 4), &v);
+  EXPECT_EQ(v.level, VerdictLevel::kUsableWithReservations);
+  EXPECT_TRUE(v.reasons.empty());
+  EXPECT_EQ(v.Line(),
+            "verdict: usable with reservations: the calibrated design "
+            "limit-cycles on the calibrated plant at 125 kg (hold "
+            "peak-to-peak 0.2 mm, 12 sign changes of u > 4)");
+}
+
+TEST(JudgeClosedLoop, HoldsWithinTheirRequirementsLeaveTheVerdict) {
+  CalibrationVerdict v = JudgeCalibration(GoodFit(), GoodValidation(), {});
+  std::vector<ClosedLoopHold> holds = Holds("calibrated", false, 4.9e-4, 40);
+  for (const ClosedLoopHold& h : Holds("truth", true, 4.9e-4, 40)) {
+    holds.push_back(h);
+  }
+  JudgeClosedLoop(holds, &v);
+  EXPECT_EQ(v.level, VerdictLevel::kUsable);
+  EXPECT_EQ(v.Line(), "verdict: usable");
+  // A verdict already not to be used stays so, with the cycle added.
+  IdentifySummary fit = GoodFit();
+  fit.reduced_chi2 = 4000;
+  CalibrationVerdict bad = JudgeCalibration(fit, GoodValidation(), {});
+  JudgeClosedLoop(Holds("truth", true, 1.02e-3, 9), &bad);
+  EXPECT_EQ(bad.level, VerdictLevel::kNotToBeUsed);
+  ASSERT_EQ(bad.reasons.size(), 2u);
+  EXPECT_EQ(bad.reasons[1].rfind("the calibrated design limit-cycles on the "
+                                 "truth plant at 125 kg",
+                                 0),
+            0u);
 }
 
 TEST(VerdictLevel, Names) {

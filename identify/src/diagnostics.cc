@@ -290,10 +290,6 @@ bool DiagnosticsOptions::IsValid(std::string* error) const {
     return fail("min_effective_samples = " + Num(min_effective_samples) +
                 " must be at least 2");
   }
-  if (!(large_opening_fraction >= 0 && large_opening_fraction < 1)) {
-    return fail("large_opening_fraction = " + Num(large_opening_fraction) +
-                " must lie in [0, 1)");
-  }
   if (!(min_effect >= 0) || !std::isfinite(min_effect)) {
     return fail("min_effect = " + Num(min_effect) + " must not be negative");
   }

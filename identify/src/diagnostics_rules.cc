@@ -58,22 +58,40 @@ bool SlopeMatters(const ResidualMap& m, double threshold, double min_effect,
   return std::abs(m.slope) * (hi - lo) > min_effect * std;
 }
 
-// Inverse-variance pooled mean and standard error of the tested bins of
-// one side whose |centre| is at least from.
+// Inverse-variance pooled mean, standard error and effective samples of
+// bins of one side of the spool map.
 struct Pooled {
-  double mean = 0, se = 0;
+  double mean = 0, se = 0, effective = 0;
   bool ok = false;
 };
-Pooled PoolSide(const ResidualMap& m, int sign, double from) {
-  double sw = 0, swm = 0;
-  for (const ResidualBin& b : m.bins) {
-    if (!b.tested || b.center * sign < from) continue;
-    const double w = 1.0 / (b.standard_error * b.standard_error);
+Pooled Pool(const std::vector<const ResidualBin*>& bins) {
+  double sw = 0, swm = 0, ne = 0;
+  for (const ResidualBin* b : bins) {
+    if (b->samples == 0 || !(b->standard_error > 0)) continue;
+    const double w = 1.0 / (b->standard_error * b->standard_error);
     sw += w;
-    swm += w * b.mean;
+    swm += w * b->mean;
+    ne += b->effective_samples;
   }
   if (!(sw > 0)) return {};
-  return {swm / sw, 1.0 / std::sqrt(sw), true};
+  return {swm / sw, 1.0 / std::sqrt(sw), ne, true};
+}
+
+// Half the difference (odd) or half the sum (even) of two pooled sides.
+struct Contrast {
+  double value = 0, se = 0, effective = 0;
+  bool ok = false;
+  double z() const { return value / se; }
+};
+Contrast Half(const Pooled& pos, const Pooled& neg, int sign) {
+  if (!pos.ok || !neg.ok) return {};
+  return {0.5 * (pos.mean + sign * neg.mean), 0.5 * std::hypot(pos.se, neg.se),
+          pos.effective + neg.effective, true};
+}
+Contrast Difference(const Contrast& a, const Contrast& b) {
+  if (!a.ok || !b.ok) return {};
+  return {a.value - b.value, std::hypot(a.se, b.se), a.effective + b.effective,
+          true};
 }
 
 Finding Make(const std::string& id, const std::string& channel,
@@ -93,46 +111,65 @@ Finding Make(const std::string& id, const std::string& channel,
   return f;
 }
 
-// The spool-map rules: a jump of opposite sign on the two sides of x_s = 0
-// is overlap; a direction-dependent mean at large openings without it is
-// a flow-gain asymmetry.
+// The spool-map rules, on the bins mirrored about x_s = 0 (the k-th from
+// zero on each side): their half difference is the odd part of the
+// residual over x_s, their half sum the even part. Overlap leaves the
+// unmodelled flow sign(x_s) min(|x_s|, overlap): an odd step, already
+// whole at small openings. A flow gain that differs between the
+// directions leaves a residual proportional to the opening with a
+// different slope on each side: an even part that grows with |x_s|. The
+// bins are pooled over the inner and the outer half of each side, so the
+// pressure channels, whose residuals are correlated over a segment, are
+// tested on enough effective samples where each bin alone has too few.
 void SpoolRules(const ChannelDiagnostics& c, const MismatchDiagnostics& d,
                 const DiagnosticsOptions& o, std::vector<Finding>* out) {
   const ResidualMap* m = FindMap(c, "x_s");
   if (m == nullptr || m->bins.size() < 2) return;
-  const double thr = d.threshold;
-  bool overlap = false;
-  for (std::size_t b = 0; b + 1 < m->bins.size(); ++b) {
-    const ResidualBin& left = m->bins[b];
-    const ResidualBin& right = m->bins[b + 1];
-    if (left.upper != 0.0 || right.lower != 0.0) continue;
-    if (!left.significant || !right.significant) break;
-    if ((left.mean < 0) == (right.mean < 0)) break;
-    const double z = (right.mean - left.mean) /
-                     std::hypot(left.standard_error, right.standard_error);
-    if (std::abs(z) > thr) {
-      overlap = true;
-      out->push_back(Make("valve_overlap", c.name,
-                          "residuals jump at x_s = 0 in both directions",
-                          ZStatistic(z, thr), std::abs(z), thr, "valve overlap",
-                          "free `valve.overlap`", {"valve.overlap"}));
-    }
-    break;
+  std::vector<const ResidualBin*> neg, pos;  // from zero outward
+  for (const ResidualBin& b : m->bins) {
+    if (b.upper <= 0) neg.insert(neg.begin(), &b);
+    if (b.lower >= 0 && b.upper > 0) pos.push_back(&b);
   }
-  if (overlap) return;
-  const double reach =
-      std::max(std::abs(m->bins.front().lower), std::abs(m->bins.back().upper));
-  const double from = o.large_opening_fraction * reach;
-  const Pooled pos = PoolSide(*m, 1, from);
-  const Pooled neg = PoolSide(*m, -1, from);
-  if (!pos.ok || !neg.ok) return;
-  const double z = (pos.mean - neg.mean) / std::hypot(pos.se, neg.se);
-  if (std::abs(z) > thr &&
-      std::max(std::abs(pos.mean), std::abs(neg.mean)) > o.min_effect * c.std) {
+  const std::size_t sides = std::min(neg.size(), pos.size());
+  if (sides < 2) return;
+  const auto half = static_cast<std::ptrdiff_t>((sides + 1) / 2);
+  const auto all = static_cast<std::ptrdiff_t>(sides);
+  auto range = [](const std::vector<const ResidualBin*>& v, std::ptrdiff_t a,
+                  std::ptrdiff_t b) {
+    return std::vector<const ResidualBin*>(v.begin() + a, v.begin() + b);
+  };
+  const Pooled neg_in = Pool(range(neg, 0, half));
+  const Pooled pos_in = Pool(range(pos, 0, half));
+  const Pooled neg_out = Pool(range(neg, half, all));
+  const Pooled pos_out = Pool(range(pos, half, all));
+  const double thr = d.threshold;
+  auto matters = [&](const Contrast& k) {
+    return k.ok && k.effective >= o.min_effective_samples &&
+           std::abs(k.z()) > thr && std::abs(k.value) > o.min_effect * c.std;
+  };
+  const Contrast odd_in = Half(pos_in, neg_in, -1);
+  const Contrast odd_out = Half(pos_out, neg_out, -1);
+  // A step, not the start of a ramp: at the outer openings the odd part is
+  // at most step_ratio times what it is at the inner ones (a ramp from zero
+  // grows by the ratio of the openings, about 4 for quantile bins).
+  constexpr double kStepRatio = 2.0;
+  if (matters(odd_in) &&
+      (!odd_out.ok || std::copysign(1.0, odd_in.value) * odd_out.value <=
+                          kStepRatio * std::abs(odd_in.value))) {
+    out->push_back(Make(
+        "valve_overlap", c.name, "residuals jump at x_s = 0 in both directions",
+        ZStatistic(odd_in.z(), thr), std::abs(odd_in.z()), thr, "valve overlap",
+        "free `valve.overlap`", {"valve.overlap"}));
+    return;
+  }
+  const Contrast ramp =
+      Difference(Half(pos_out, neg_out, 1), Half(pos_in, neg_in, 1));
+  if (matters(ramp)) {
     out->push_back(
         Make("flow_asymmetry", c.name,
-             "the residual mean at large openings depends on the direction",
-             ZStatistic(z, thr), std::abs(z), thr, "flow-gain asymmetry",
+             "the residual's slope over x_s differs between the directions",
+             ZStatistic(ramp.z(), thr), std::abs(ramp.z()), thr,
+             "flow-gain asymmetry",
              "free `valve.gain_extend` and `valve.gain_retract`",
              {"valve.gain_extend", "valve.gain_retract"}));
   }

@@ -187,6 +187,12 @@ void JudgeValidation(const CompareResult& validation, const VerdictOptions& o,
   }
 }
 
+VerdictLevel LevelOf(const CalibrationVerdict& v) {
+  return !v.reasons.empty()        ? VerdictLevel::kNotToBeUsed
+         : !v.reservations.empty() ? VerdictLevel::kUsableWithReservations
+                                   : VerdictLevel::kUsable;
+}
+
 }  // namespace
 
 std::string ToString(VerdictLevel level) {
@@ -274,10 +280,54 @@ CalibrationVerdict JudgeCalibration(
                              f.cause +
                              (f.advice.empty() ? "" : " (" + f.advice + ")"));
   }
-  v.level = !v.reasons.empty()        ? VerdictLevel::kNotToBeUsed
-            : !v.reservations.empty() ? VerdictLevel::kUsableWithReservations
-                                      : VerdictLevel::kUsable;
+  v.level = LevelOf(v);
   return v;
+}
+
+void JudgeClosedLoop(const std::vector<ClosedLoopHold>& holds,
+                     CalibrationVerdict* v) {
+  std::vector<std::string> plants;
+  for (const ClosedLoopHold& h : holds) {
+    if (std::find(plants.begin(), plants.end(), h.plant) == plants.end()) {
+      plants.push_back(h.plant);
+    }
+  }
+  for (const std::string& plant : plants) {
+    const ClosedLoopHold* worst = nullptr;
+    double worst_ratio = 0;
+    for (const ClosedLoopHold& h : holds) {
+      if (h.plant != plant) continue;
+      const bool missed = h.peak_to_peak > h.max_peak_to_peak ||
+                          h.sign_changes > h.max_sign_changes;
+      if (!missed) continue;
+      const double ratio = h.peak_to_peak / h.max_peak_to_peak;
+      if (worst == nullptr || ratio > worst_ratio)
+        worst = &h, worst_ratio = ratio;
+    }
+    if (worst == nullptr) continue;
+    std::string figures =
+        "hold peak-to-peak " + Printf("%.3g", worst->peak_to_peak * 1e3) +
+        " mm" +
+        (worst->peak_to_peak > worst->max_peak_to_peak
+             ? " > " + Printf("%.3g", worst->max_peak_to_peak * 1e3) + " mm"
+             : std::string()) +
+        ", " + std::to_string(worst->sign_changes) + " sign changes of u" +
+        (worst->sign_changes > worst->max_sign_changes
+             ? " > " + Printf("%.0f", worst->max_sign_changes)
+             : std::string());
+    if (worst->limit_cycle && std::isfinite(worst->cycle_frequency)) {
+      figures += ", " + Printf("%.3g", worst->cycle_frequency) + " Hz";
+    }
+    const std::string line = "the calibrated design limit-cycles on the " +
+                             plant + " plant at " + Num(worst->mass) + " kg (" +
+                             figures + ")";
+    if (worst->true_plant) {
+      v->reasons.push_back(line);
+    } else {
+      v->reservations.push_back(line);
+    }
+  }
+  v->level = LevelOf(*v);
 }
 
 std::vector<StructureFinding> StructureFindingsOf(const MismatchDiagnostics& d,

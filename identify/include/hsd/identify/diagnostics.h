@@ -47,9 +47,6 @@ struct DiagnosticsOptions {
   // Fewest effective samples (samples / integrated autocorrelation time)
   // of a bin that is tested [-].
   double min_effective_samples = 20;
-  // Openings at least this fraction of the largest |x_s| are "large" for
-  // the direction rule [-].
-  double large_opening_fraction = 0.4;
   // Smallest bin mean, as a fraction of the channel's residual standard
   // deviation, that counts as structure however many samples there are [-].
   double min_effect = 0.05;

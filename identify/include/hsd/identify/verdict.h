@@ -100,6 +100,31 @@ struct CalibrationVerdict {
   std::string Line() const;
 };
 
+// The calibrated design's worst hold in closed loop on one plant at one
+// mass, as verify measured it (HoldMetrics, step_metrics.h), and the
+// requirements on it.
+struct ClosedLoopHold {
+  std::string plant;  // "calibrated", "truth"
+  // The rig itself (--truth) rather than a model of it.
+  bool true_plant = false;
+  double mass = 0;          // [kg]
+  double peak_to_peak = 0;  // largest peak-to-peak x_p [m]
+  double max_peak_to_peak = std::numeric_limits<double>::infinity();  // [m]
+  int sign_changes = 0;  // most reversals of u [-]
+  double max_sign_changes = std::numeric_limits<double>::infinity();  // [-]
+  bool limit_cycle = false;  // regular full periods
+  double cycle_frequency = std::numeric_limits<double>::quiet_NaN();  // [Hz]
+};
+
+// Adds to v what the calibrated design's holds say: a design that misses
+// a hold requirement (it limit-cycles) on the true plant makes the
+// calibration not to be used, since the model it was tuned on does not
+// hold for the rig; on a model (the calibrated one) it is a reservation.
+// One entry per plant, at the mass with the largest peak-to-peak over its
+// limit; the level is judged again.
+void JudgeClosedLoop(const std::vector<ClosedLoopHold>& holds,
+                     CalibrationVerdict* v);
+
 // The standard deviation of the reduced chi-square of a model that fits
 // the log to its noise [-]: sqrt(2 / dof) from the sampling, and from each
 // channel whose noise level was estimated, 2 w r / sqrt(n) (w the

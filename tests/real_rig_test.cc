@@ -1,0 +1,181 @@
+// Known-truth tests of the real-rig extensions (docs/model.md section 8)
+// through identification and its mismatch diagnostics: a short P-loop log
+// of the worn rig with one effect, fitted with the default free set (the
+// effect not freed), names the effect in a finding; fitted with it freed,
+// it is recovered within its 95 % interval and the finding is gone. For
+// the overlap, the design tuned on that fit comes to rest on the plant
+// (no limit cycle). docs/model.md section 5.9 lists what fires.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "hsd/controller/linearizing_controller.h"
+#include "hsd/controller/requirements.h"
+#include "hsd/controller/tuner.h"
+#include "hsd/controller/verification.h"
+#include "hsd/identify/diagnostics.h"
+#include "hsd/identify/identify.h"
+#include "hsd/model/signal_spec.h"
+#include "identify_test_util.h"
+
+namespace hsd {
+namespace {
+
+// 2.5 % of the spool's opening at 10 V (1 mm): the emulated rig.
+constexpr double kOverlap = 2.5e-5;
+
+// 2 s of the worn rig with the extensions of with on, noisy at the rig's
+// sensor levels (seed 21, as the sensor-offset tests).
+Log RigLog(const Parameters& with) {
+  testing::TestLogOptions lo;
+  lo.duration = 2.0;
+  Log log = testing::MakeClosedLoopLog(with, lo);
+  testing::AddNoise(&log, testing::kSigmaX, testing::kSigmaP, 21);
+  return log;
+}
+
+// The default free set and extra, from the nominal set.
+IdentifySummary Fit(const Log& log, const std::vector<Param>& extra) {
+  IdentifyOptions o = testing::GivenNoiseOptions();
+  o.free = DefaultFreeParameters();
+  o.free.insert(o.free.end(), extra.begin(), extra.end());
+  return Identify(Parameters(), log, o);
+}
+
+std::string Findings(const IdentifySummary& s) {
+  std::string all;
+  for (const Finding& f : s.diagnostics.findings) all += f.Message() + "\n";
+  return all;
+}
+
+const Finding* FindingOf(const IdentifySummary& s, const std::string& id) {
+  for (const Finding& f : s.diagnostics.findings) {
+    if (f.id == id) return &f;
+  }
+  return nullptr;
+}
+
+const ParameterEstimate& EstimateOf(const IdentifySummary& s, Param p) {
+  for (const ParameterEstimate& e : s.estimates) {
+    if (e.param == p) return e;
+  }
+  throw std::logic_error("not fitted");
+}
+
+// The nominal set with the fitted values: what calibrate writes.
+Parameters Calibrated(const IdentifySummary& s) {
+  Parameters p;
+  for (const ParameterEstimate& e : s.estimates) p.Set(e.param, e.estimate);
+  return p;
+}
+
+// The fit with the effect freed: it converges to the noise, gives each
+// of the effect's parameters back within its 95 % interval, and leaves
+// no named finding.
+void ExpectRecovered(const IdentifySummary& s, const Parameters& truth,
+                     const std::vector<Param>& effect) {
+  ASSERT_TRUE(s.ok()) << s.message;
+  EXPECT_EQ(s.termination, IdentifyTermination::kConverged);
+  EXPECT_NEAR(s.reduced_chi2, 1.0, 0.1);
+  for (const Param p : effect) {
+    const ParameterEstimate& e = EstimateOf(s, p);
+    EXPECT_LE(e.lower95, truth[p]) << Spec(p).key << " = " << e.estimate;
+    EXPECT_GE(e.upper95, truth[p]) << Spec(p).key << " = " << e.estimate;
+    EXPECT_FALSE(e.negligible) << Spec(p).key;
+  }
+  EXPECT_TRUE(s.diagnostics.ok) << s.diagnostics.message;
+  EXPECT_TRUE(s.diagnostics.findings.empty()) << Findings(s);
+}
+
+TEST(RealRig, OverlapNotFreedIsNamedValveOverlap) {
+  Parameters truth = testing::WornRigTruth();
+  truth.Set(Param::kValveOverlap, kOverlap);
+  const IdentifySummary s = Fit(RigLog(truth), {});
+  ASSERT_TRUE(s.ok()) << s.message;
+  ASSERT_TRUE(s.diagnostics.ok) << s.diagnostics.message;
+  // The fit absorbs the dead zone into dry friction and misses by far.
+  EXPECT_GT(s.reduced_chi2, 100);
+  EXPECT_GT(EstimateOf(s, Param::kCoulombFriction).estimate, 500);
+  const Finding* f = FindingOf(s, "valve_overlap");
+  ASSERT_NE(f, nullptr) << Findings(s);
+  // Named first, on both pressures, with the parameter to free.
+  EXPECT_EQ(&s.diagnostics.findings.front(), f) << Findings(s);
+  EXPECT_NE(f->channel.find("p1"), std::string::npos) << f->Message();
+  EXPECT_NE(f->channel.find("p2"), std::string::npos) << f->Message();
+  EXPECT_GT(f->value, f->threshold);
+  EXPECT_EQ(f->advice, std::vector<std::string>{"valve.overlap"});
+  EXPECT_EQ(f->action, "free `valve.overlap`");
+  EXPECT_EQ(FindingOf(s, "flow_asymmetry"), nullptr) << Findings(s);
+}
+
+TEST(RealRig, OverlapFreedIsRecoveredAndItsDesignComesToRest) {
+  Parameters truth = testing::WornRigTruth();
+  truth.Set(Param::kValveOverlap, kOverlap);
+  const IdentifySummary s = Fit(RigLog(truth), {Param::kValveOverlap});
+  ExpectRecovered(s, truth, {Param::kValveOverlap});
+  if (HasFatalFailure()) return;
+
+  // The linearising design tuned on the calibrated model (dead-zone
+  // inverse included), on a fifth of the default budget at the model's
+  // mass, holds its steps on the plant without a limit cycle.
+  const Parameters calibrated = Calibrated(s);
+  Requirements r;
+  r.masses.clear();
+  TunerOptions o;
+  o.global_max_evaluations = 200;
+  o.local_max_evaluations = 100;
+  o.num_threads = 1;
+  const TuneSummary tune = Tune(calibrated, r, o);
+  ASSERT_TRUE(tune.ok()) << tune.BriefReport();
+  EXPECT_TRUE(tune.best.meets_requirements) << tune.BriefReport();
+  const LinearizingGains gains = LinearizingGains::FromGainSet(tune.best.gains);
+  VerificationOptions vo;
+  vo.duration = r.duration;
+  vo.simulator = o.simulator;
+  SignalContext context;
+  context.duration = r.duration;
+  std::vector<VerificationRun> runs;
+  for (const std::string& ref : ReferenceSet(r, calibrated)) {
+    const std::unique_ptr<SpecSignal> x_ref = ParseSignalSpec(ref, context);
+    runs.push_back(RunVerification(truth, calibrated, gains, *x_ref, vo));
+    ASSERT_TRUE(runs.back().simulation.ok()) << runs.back().simulation.message;
+  }
+  const DesignFigures f = SummarizeRuns(truth[Param::kLoadMass], runs);
+  EXPECT_FALSE(f.limit_cycle)
+      << f.hold_peak_to_peak << " m, " << f.hold_sign_changes << " reversals";
+  EXPECT_LE(f.hold_peak_to_peak, r.max_hold_peak_to_peak);
+  EXPECT_LE(f.steady_state_error, r.steady_state_error);
+}
+
+TEST(RealRig, AsymmetryNotFreedIsNamedFlowAsymmetry) {
+  // 8 % between the directions: 4 % more flow gain extending, 4 % less
+  // retracting.
+  Parameters truth = testing::WornRigTruth();
+  truth.Set(Param::kGainExtend, 1.04);
+  truth.Set(Param::kGainRetract, 0.96);
+  const IdentifySummary s = Fit(RigLog(truth), {});
+  ASSERT_TRUE(s.ok()) << s.message;
+  ASSERT_TRUE(s.diagnostics.ok) << s.diagnostics.message;
+  EXPECT_GT(s.reduced_chi2, 10);
+  const Finding* f = FindingOf(s, "flow_asymmetry");
+  ASSERT_NE(f, nullptr) << Findings(s);
+  EXPECT_EQ(&s.diagnostics.findings.front(), f) << Findings(s);
+  EXPECT_EQ(f->action, "free `valve.gain_extend` and `valve.gain_retract`");
+  EXPECT_EQ(FindingOf(s, "valve_overlap"), nullptr) << Findings(s);
+}
+
+TEST(RealRig, AsymmetryFreedIsRecovered) {
+  Parameters truth = testing::WornRigTruth();
+  truth.Set(Param::kGainExtend, 1.04);
+  truth.Set(Param::kGainRetract, 0.96);
+  const std::vector<Param> effect = {Param::kGainExtend, Param::kGainRetract};
+  ExpectRecovered(Fit(RigLog(truth), effect), truth, effect);
+}
+
+}  // namespace
+}  // namespace hsd
