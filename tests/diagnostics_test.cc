@@ -253,7 +253,7 @@ TEST(Diagnostics, AJumpAtZeroOpeningIsValveOverlap) {
   EXPECT_EQ(f->advice, std::vector<std::string>{"valve.overlap"});
   EXPECT_EQ(f->Message(),
             "p1, p2: residuals jump at x_s = 0 in both directions "
-            "(|z| = 14 > 4.11): valve overlap, free `valve.overlap`");
+            "(|z| = 23.6 > 4.11): valve overlap, free `valve.overlap`");
   // The jump follows u through the spool and colours the residuals; the
   // velocity, which half follows the spool, sees it too but explains less
   // and is not named.

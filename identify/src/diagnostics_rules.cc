@@ -121,8 +121,11 @@ Finding Make(const std::string& id, const std::string& channel,
 // bins are pooled over the inner and the outer half of each side, so the
 // pressure channels, whose residuals are correlated over a segment, are
 // tested on enough effective samples where each bin alone has too few.
+// A supply sag draws pressure in proportion to |flow|, so it too leaves an
+// even part that grows with |x_s|: with sag the asymmetry is not named.
 void SpoolRules(const ChannelDiagnostics& c, const MismatchDiagnostics& d,
-                const DiagnosticsOptions& o, std::vector<Finding>* out) {
+                const DiagnosticsOptions& o, bool sag,
+                std::vector<Finding>* out) {
   const ResidualMap* m = FindMap(c, "x_s");
   if (m == nullptr || m->bins.size() < 2) return;
   std::vector<const ResidualBin*> neg, pos;  // from zero outward
@@ -164,7 +167,7 @@ void SpoolRules(const ChannelDiagnostics& c, const MismatchDiagnostics& d,
   }
   const Contrast ramp =
       Difference(Half(pos_out, neg_out, 1), Half(pos_in, neg_in, 1));
-  if (matters(ramp)) {
+  if (!sag && matters(ramp)) {
     out->push_back(
         Make("flow_asymmetry", c.name,
              "the residual's slope over x_s differs between the directions",
@@ -249,7 +252,10 @@ void ChannelRules(const ChannelDiagnostics& c, const MismatchDiagnostics& d,
         "log `x_s` or free `spool.force_gain`", {"x_s", "spool.force_gain"}));
   }
 
-  SpoolRules(c, d, o, out);
+  const ResidualMap* draw = attributed("supply_draw");
+  const bool sag =
+      draw != nullptr && SlopeMatters(*draw, thr, o.min_effect, c.std);
+  SpoolRules(c, d, o, sag, out);
 
   if (const ResidualMap* m = attributed("v_p")) {
     const double z = LargestSignificantZ(*m);
@@ -273,8 +279,8 @@ void ChannelRules(const ChannelDiagnostics& c, const MismatchDiagnostics& d,
           "free `fluid.air_fraction`", {"fluid.air_fraction"}));
     }
   }
-  if (const ResidualMap* m = attributed("supply_draw")) {
-    if (SlopeMatters(*m, thr, o.min_effect, c.std)) {
+  if (const ResidualMap* m = draw) {
+    if (sag) {
       out->push_back(Make(
           "supply_sag", c.name, "residuals grow with the flow drawn from P",
           ZStatistic(m->slope_z, thr), std::abs(m->slope_z), thr, "supply sag",
