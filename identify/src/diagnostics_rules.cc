@@ -59,22 +59,24 @@ bool SlopeMatters(const ResidualMap& m, double threshold, double min_effect,
 }
 
 // Inverse-variance pooled mean, standard error and effective samples of
-// bins of one side of the spool map.
+// bins of one side of the spool map, and the same weighted mean of |x_s|
+// over their centres (opening).
 struct Pooled {
-  double mean = 0, se = 0, effective = 0;
+  double mean = 0, se = 0, effective = 0, opening = 0;
   bool ok = false;
 };
 Pooled Pool(const std::vector<const ResidualBin*>& bins) {
-  double sw = 0, swm = 0, ne = 0;
+  double sw = 0, swm = 0, swx = 0, ne = 0;
   for (const ResidualBin* b : bins) {
     if (b->samples == 0 || !(b->standard_error > 0)) continue;
     const double w = 1.0 / (b->standard_error * b->standard_error);
     sw += w;
     swm += w * b->mean;
+    swx += w * std::abs(b->center);
     ne += b->effective_samples;
   }
   if (!(sw > 0)) return {};
-  return {swm / sw, 1.0 / std::sqrt(sw), ne, true};
+  return {swm / sw, 1.0 / std::sqrt(sw), ne, swx / sw, true};
 }
 
 // Half the difference (odd) or half the sum (even) of two pooled sides.
@@ -152,13 +154,16 @@ void SpoolRules(const ChannelDiagnostics& c, const MismatchDiagnostics& d,
   };
   const Contrast odd_in = Half(pos_in, neg_in, -1);
   const Contrast odd_out = Half(pos_out, neg_out, -1);
-  // A step, not the start of a ramp: at the outer openings the odd part is
-  // at most step_ratio times what it is at the inner ones (a ramp from zero
-  // grows by the ratio of the openings, about 4 for quantile bins).
-  constexpr double kStepRatio = 2.0;
+  // A step, not the start of a ramp: from the inner to the outer openings
+  // a step's odd part stays (ratio 1) and a ramp's from zero grows by the
+  // ratio R of their mean openings; the odd part is a step when it grows
+  // by less than sqrt(R), their geometric middle.
+  const double grows =
+      std::sqrt(std::max(1.0, (pos_out.opening + neg_out.opening) /
+                                  (pos_in.opening + neg_in.opening)));
   if (matters(odd_in) &&
       (!odd_out.ok || std::copysign(1.0, odd_in.value) * odd_out.value <=
-                          kStepRatio * std::abs(odd_in.value))) {
+                          grows * std::abs(odd_in.value))) {
     out->push_back(Make(
         "valve_overlap", c.name, "residuals jump at x_s = 0 in both directions",
         ZStatistic(odd_in.z(), thr), std::abs(odd_in.z()), thr, "valve overlap",
