@@ -76,7 +76,7 @@ std::pair<Channel, std::string> SensorAssignment(const std::string& option,
   const std::size_t eq = text.find('=');
   const std::string name = text.substr(0, std::min(eq, text.size()));
   const std::optional<Channel> c = FindChannel(name);
-  const std::string known = "x_p, p1, p2, x_s, v_p, force";
+  const std::string known = "x_p, p1, p2, x_s, v_p, force, p_s";
   if (eq == std::string::npos) {
     throw std::invalid_argument(
         option + " '" + text +
@@ -265,10 +265,11 @@ RigLogFormat LogFormat(const GenerateOptions& o) {
   RigLogFormat format;
   for (const std::string& name : o.extra) {
     const std::optional<Channel> c = FindChannel(name);
-    if (!c || (*c != Channel::kXs && *c != Channel::kVp &&
-               *c != Channel::kXref && *c != Channel::kForce)) {
-      throw std::invalid_argument("--extra '" + name +
-                                  "' is not one of x_s, v_p, x_ref, force");
+    if (!c ||
+        (*c != Channel::kXs && *c != Channel::kVp && *c != Channel::kXref &&
+         *c != Channel::kForce && *c != Channel::kPs)) {
+      throw std::invalid_argument(
+          "--extra '" + name + "' is not one of x_s, v_p, x_ref, force, p_s");
     }
     if (std::find(format.channels.begin(), format.channels.end(), *c) ==
         format.channels.end()) {
@@ -395,7 +396,8 @@ nlohmann::ordered_json ControllerJson(const GenerateOptions& o,
   };
 }
 
-nlohmann::ordered_json SensorJson(const SensorOptions& sensor) {
+nlohmann::ordered_json SensorJson(const SensorOptions& sensor,
+                                  const RigLogFormat& format) {
   nlohmann::ordered_json jsensor;
   jsensor["seed"] = sensor.seed;
   jsensor["sample_rate"] = sensor.sample_rate;
@@ -403,7 +405,12 @@ nlohmann::ordered_json SensorJson(const SensorOptions& sensor) {
   jsensor["noise"] = "Gaussian, Box-Muller over std::mt19937_64";
   nlohmann::ordered_json jchannels;
   for (const ChannelSpec& spec : ChannelTable()) {
-    if (SensorOptions::HasSensor(spec.id)) {
+    // The supply pressure's sensor is described only when it is logged.
+    const bool written =
+        spec.id != Channel::kPs ||
+        std::find(format.channels.begin(), format.channels.end(), spec.id) !=
+            format.channels.end();
+    if (SensorOptions::HasSensor(spec.id) && written) {
       jchannels[std::string(spec.name)] = ChannelJson(sensor.channel(spec.id));
     }
   }
@@ -441,7 +448,7 @@ nlohmann::ordered_json Sidecar(const GenerateOptions& o,
                                   : nlohmann::ordered_json(o.force);
   meta["duration"] = o.rig.duration;
   meta["controller"] = ControllerJson(o, plan.truth);
-  meta["sensor"] = SensorJson(o.rig.sensor);
+  meta["sensor"] = SensorJson(o.rig.sensor, plan.format);
   meta["summary"] = SummaryJson(summary, o.rig.simulator);
   return meta;
 }
@@ -563,12 +570,13 @@ void AddGenerateCommand(CLI::App& app, Commands* commands) {
   sub->add_option("--range", o->range,
                   "Converter range of a sensor channel, CHANNEL=MIN:MAX; "
                   "readings are clipped to it (repeatable); defaults: "
-                  "p1=p2=0:25e6 Pa, the others unbounded");
+                  "p1=p2=p_s=0:25e6 Pa, the others unbounded");
   AddDefaultedOption(sub, "--drop", &o->rig.sensor.drop_probability,
                      "Probability that a row is missing from the log [-]");
   sub->add_option("--extra", o->extra,
-                  "Also log these channels: x_s, v_p, x_ref, force "
-                  "(comma-separated or repeated)")
+                  "Also log these channels: x_s, v_p, x_ref, force, p_s "
+                  "(the supply pressure at the valve, the sag state of "
+                  "supply.sag_resistance > 0; comma-separated or repeated)")
       ->delimiter(',');
   sub->add_option("--column", o->columns,
                   "Name and unit of a written channel, CHANNEL=COLUMN[:UNIT] "
@@ -585,7 +593,8 @@ void AddGenerateCommand(CLI::App& app, Commands* commands) {
       ExitCodesHelp("the emulated run failed (an end stop, a solver "
                     "failure); no log written") +
       "\nThe log has the columns t,u,x_p,p1,p2 (then the --extra ones) in SI "
-      "units\n(s, V, m, Pa, Pa; x_s m, v_p m/s, x_ref m, force N) unless "
+      "units\n(s, V, m, Pa, Pa; x_s m, v_p m/s, x_ref m, force N, p_s Pa) "
+      "unless "
       "--column says\notherwise, one row per logger sample; numbers carry as "
       "few digits as their\nquantisation allows. The controller runs at "
       "--controller-rate; the logger takes\nevery (controller-rate / rate)-th "

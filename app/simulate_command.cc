@@ -1,4 +1,5 @@
 // hsd simulate: the open-loop drive under a logged or built-in coil voltage.
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <memory>
@@ -32,6 +33,28 @@ struct SimulateOptions {
   bool quiet = false;
 };
 
+// A logged supply pressure p_s [Pa] as the valve's supply (docs/model.md
+// section 8): linear between samples, as identification and compare take
+// it, since p_s is a measured continuous pressure, not a held input.
+std::unique_ptr<Signal> LoggedSupply(const std::vector<double>& t,
+                                     const std::vector<double>& ps) {
+  for (const double v : ps) {
+    if (!std::isfinite(v)) {
+      throw InputError(
+          "the log's channel 'p_s' has a missing or non-finite value");
+    }
+  }
+  auto at = [t, ps](double time) {
+    const auto hi = std::upper_bound(t.begin(), t.end(), time);
+    if (hi == t.begin()) return ps.front();
+    if (hi == t.end()) return ps.back();
+    const auto k = static_cast<std::size_t>(hi - t.begin());
+    const double f = (time - t[k - 1]) / (t[k] - t[k - 1]);
+    return ps[k - 1] + f * (ps[k] - ps[k - 1]);
+  };
+  return std::make_unique<FunctionSignal>(at, t);
+}
+
 int RunSimulate(const SimulateOptions& o) {
   const char* cmd = "simulate";
   SimulatorOptions sim_options;
@@ -41,6 +64,7 @@ int RunSimulate(const SimulateOptions& o) {
       o.end_stops == "error" ? EndStopPolicy::kError : EndStopPolicy::kContact;
   std::unique_ptr<Signal> u;
   std::unique_ptr<Signal> force;
+  std::unique_ptr<Signal> supply;
   double t0 = 0;
   double t_end = 0;
   std::vector<double> times;
@@ -79,6 +103,8 @@ int RunSimulate(const SimulateOptions& o) {
       if (log.has(Channel::kForce)) {
         force = std::make_unique<SampledSignal>(t, log.get(Channel::kForce));
       }
+      if (log.has(Channel::kPs))
+        supply = LoggedSupply(t, log.get(Channel::kPs));
     } else {
       if (!o.format.columns.empty()) {
         throw InputError("--column applies to --input only");
@@ -103,7 +129,7 @@ int RunSimulate(const SimulateOptions& o) {
   const auto init = params.InitialState();
   for (int i = 0; i < kNumStates; ++i) x0[i] = init[i];
   const SimulationSummary summary =
-      sim.Run(*u, force.get(), t0, x0, times, &trajectory);
+      sim.Run(*u, force.get(), supply.get(), t0, x0, times, &trajectory);
   if (!summary.ok()) {
     PrintError(cmd, summary.message);
     return kExitRunFailed;
@@ -142,7 +168,9 @@ void AddSimulateCommand(CLI::App& app, Commands* commands) {
   AddParamsOptions(sub, &o->params, &o->overrides, "Parameter file");
   sub->add_option("--input", o->input,
                   "Input log (CSV) with columns t [s] and u [V] (optional "
-                  "force [N]); u is held constant between samples");
+                  "force [N], held like u, and p_s [Pa], the supply "
+                  "pressure at the valve, linear between samples); u is "
+                  "held constant between samples");
   AddLogFormatOptions(sub, &o->format, "--input");
   sub->add_option("--signal", o->signal,
                   "Built-in coil voltage [V] instead of --input, "

@@ -227,7 +227,7 @@ TEST(CliGenerateTest, BadInputGivesAClearErrorAndNoFile) {
       {"--duration 1 --excitation constant:value=0.05 --column x_s=spool",
        "--column maps 'x_s', which is not written (add --extra x_s)"},
       {"--duration 1 --excitation constant:value=0.05 --extra p3",
-       "--extra 'p3' is not one of x_s, v_p, x_ref, force"},
+       "--extra 'p3' is not one of x_s, v_p, x_ref, force, p_s"},
       {"--duration 1 --excitation constant:value=0.05 --decimal-comma",
        "a decimal comma needs the separator ';' or a tab"},
   };

@@ -298,8 +298,8 @@ TEST(Diagnostics, ResidualsGrowingWithSupplyDrawAreSupplySag) {
             std::string::npos);
   EXPECT_NE(
       f->Message().find(
-          "supply sag, not fitted yet (identification holds the supply at "
-          "`supply.pressure`)"),
+          "supply sag, log the supply pressure at the valve as `p_s` "
+          "(`--column p_s=COLUMN:UNIT`) or free `supply.sag_resistance`"),
       std::string::npos);
   EXPECT_EQ(Find(d, "valve_overlap"), nullptr) << AllMessages(d);
   EXPECT_EQ(Find(d, "flow_asymmetry"), nullptr) << AllMessages(d);

@@ -62,10 +62,12 @@ struct TestLogOptions {
   double atol_scale = 1e-3;  // times SimulatorOptions' atol
   bool with_xs = false;      // log the spool position
   bool with_vp = false;      // log the piston velocity
+  bool with_ps = false;      // log the supply pressure at the valve
 };
 
 // A noise-free closed-loop log of the drive with parameters truth, sampled
-// at 1 kHz: t, u (applied), x_p, p1, p2 (and x_s, v_p, x_ref on request).
+// at 1 kHz: t, u (applied), x_p, p1, p2 (and x_s, v_p, p_s on request)
+// and x_ref.
 inline Log MakeClosedLoopLog(const Parameters& truth,
                              const TestLogOptions& o = TestLogOptions()) {
   PidController pid(PidGains{});
@@ -102,6 +104,9 @@ inline Log MakeClosedLoopLog(const Parameters& truth,
   }
   if (o.with_vp) {
     put(Channel::kVp, [&](std::size_t k) { return tr.plant.x[k][kVp]; });
+  }
+  if (o.with_ps) {
+    put(Channel::kPs, [&](std::size_t k) { return tr.plant.supply[k]; });
   }
   for (int k = 0; k < log.num_rows; ++k) log.lines.push_back(k + 2);
   return log;

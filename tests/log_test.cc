@@ -133,7 +133,7 @@ TEST(LogColumnMapTest, UnknownChannelSuggestsTheClosest) {
             "force");
   EXPECT_EQ(MapError("pressure=pA"),
             "column mapping 'pressure=pA': unknown channel 'pressure'; known "
-            "channels: t, u, x_p, p1, p2, x_s, v_p, x_ref, force");
+            "channels: t, u, x_p, p1, p2, x_s, v_p, x_ref, force, p_s");
 }
 
 TEST(LogColumnMapTest, EmptyColumn) {

@@ -343,6 +343,7 @@ RigSummary EmulateRig(const Parameters& truth, const SpecSignal& x_ref,
     log->v_p.push_back(read(Channel::kVp, x[kVp]));
     log->x_ref.push_back(run.x_ref[k]);
     log->force.push_back(read(Channel::kForce, run.force[k]));
+    log->p_s.push_back(read(Channel::kPs, run.plant.supply[k]));
   }
   summary.rows = static_cast<long>(log->size());
   return summary;

@@ -241,9 +241,8 @@ void ChannelRules(const ChannelDiagnostics& c, const MismatchDiagnostics& d,
       out->push_back(Make(
           "supply_sag", c.name, "residuals grow with the flow drawn from P",
           ZStatistic(m->slope_z, thr), std::abs(m->slope_z), thr, "supply sag",
-          "not fitted yet (identification holds the supply at "
-          "`supply.pressure`): fit a log that draws less flow, or stiffen the "
-          "supply",
+          "log the supply pressure at the valve as `p_s` (`--column "
+          "p_s=COLUMN:UNIT`) or free `supply.sag_resistance`",
           {"supply.sag_resistance"}));
     }
   }

@@ -379,8 +379,11 @@ class Checker {
             : "not logged: the constant load.force " +
                   Num(p_[Param::kLoadForce]) + " N is assumed");
     Add("supply pressure", Verdict::kOk,
-        "not logged: the constant supply.pressure " +
-            Num(p_[Param::kSupplyPressure]) + " Pa is assumed");
+        log_.has(Channel::kPs)
+            ? "logged (column '" + log_.channel(Channel::kPs).column +
+                  "'): it drives the valve's supply port"
+            : "not logged: the constant supply.pressure " +
+                  Num(p_[Param::kSupplyPressure]) + " Pa is assumed");
   }
 
   // The force balance m a = A1 p1 - A2 p2 - F_tc - F (docs/model.md section

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "hsd/model/param_file.h"
+#include "hsd/model/state_checks.h"
 
 namespace hsd {
 namespace {
@@ -91,12 +92,6 @@ bool IsFittable(Param p, std::string* why) {
       return fail(
           "the load force is an input (the log's force column or the "
           "parameter file's constant), not a parameter of the dynamics");
-    case Param::kSagResistance:
-    case Param::kSagTimeConstant:
-      return fail(
-          "the shooting segments integrate the four hydraulic states with "
-          "the supply at supply.pressure, not the sag state of "
-          "docs/model.md section 8");
     default:
       break;
   }
@@ -208,6 +203,13 @@ std::vector<FreeParameter> MakeFreeParameters(
     f.log_scale = spec.log_scale;
     const double s = start[p];
     DefaultBounds(p, s, &f.lower, &f.upper);
+    if (p == Param::kSagResistance && s == 0) {
+      // Off at 0, it has no magnitude of its own: at most the whole supply
+      // pressure lost at the full flow of the valve (docs/model.md section 8).
+      const double q_full = NoLoadSpeed(start) * start[Param::kPistonArea] *
+                            start[Param::kAreaRatio];
+      if (q_full > 0) f.upper = start[Param::kSupplyPressure] / q_full;
+    }
     for (const ParameterBound& b : bounds) {
       if (b.param != p) continue;
       if (!std::isnan(b.lower)) f.lower = b.lower;

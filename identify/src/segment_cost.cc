@@ -96,11 +96,13 @@ bool SegmentCost::Evaluate(double const* const* parameters, double* residuals,
     }
     const ceres::LossFunction* loss = layout_.loss_function.get();
     const int k_end = last_ ? k1_ : k1_ - 1;
+    const IntegratorPool::Lease integrator = layout_.integrators->Acquire();
+    const int block = integrator->block();
     // The residual rows of a sample from its states and sensitivities as
     // the integrator reaches it: the trajectory is never stored.
     int row = 0;
     auto at_sample = [&](int i, const double* state, const double* sens_all) {
-      auto sens_of = [&](int column) { return sens_all + 4 * column; };
+      auto sens_of = [&](int column) { return sens_all + block * column; };
       const int k = k0_ + i;
       if (k <= k_end) {
         for (int c = 0; c < nc; ++c, ++row) {
@@ -175,7 +177,6 @@ bool SegmentCost::Evaluate(double const* const* parameters, double* residuals,
         }
       }
     };
-    const IntegratorPool::Lease integrator = layout_.integrators->Acquire();
     if (!integrator->Run(theta, x0, k0_, k1_, sens, at_sample, nullptr)) {
       return false;
     }

@@ -16,6 +16,12 @@
 // d(J s)/dx), but dropping that lower block only slows the modified Newton
 // iteration a little, as in CVODES' simultaneous corrector, while every
 // block shares one 4 x 4 factorisation (CvodesSettings::block = 4).
+//
+// The supply port sees p_s0 (supply.pressure), the logged p_s when the log
+// has one, or the sag state of docs/model.md section 8: then every block
+// holds a fifth row, p_s with dp_s/dt = (p_s0 - R_sag Q_P - p_s) / T_sag,
+// started at its quasi-steady value for the segment's start state (see
+// SupplyStart), and the Newton blocks are 5 x 5.
 #include "segment_integrator.h"
 
 #include <ceres/jet.h>
@@ -23,6 +29,7 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
+#include <vector>
 
 #include "hsd/model/drive_model.h"
 #include "hsd/model/internal/cvodes_driver.h"
@@ -35,7 +42,35 @@ namespace {
 constexpr int kChunk = 8;
 using Jet = ceres::Jet<double, kChunk>;
 
+// The parameters as constants of another scalar type.
+template <typename T>
+ParamVector<T> Constant(const ParamVector<double>& p) {
+  ParamVector<T> out;
+  for (int k = 0; k < kNumParams; ++k) out[k] = T(p[k]);
+  return out;
+}
+
+// dp_s/dt of the sagging supply at p_s = ps with the hydraulic states x
+// and the spool at xs (docs/model.md section 8).
+template <typename T>
+T SupplyRate(const ParamVector<T>& p, const T* x, double xs, const T& ps) {
+  const physics::ServoValve<T> valve(p);
+  const physics::Supply<T> supply(p);
+  const T spool(xs);
+  const physics::ValveFlows<T> q = valve.Flows(x[kP1], x[kP2], spool, ps);
+  return supply.PressureRate(ps, physics::ServoValve<T>::SupplyFlow(q, spool));
+}
+
 }  // namespace
+
+double HydraulicLog::SupplyAt(double time) const {
+  const auto hi = std::upper_bound(t.begin(), t.end(), time);
+  if (hi == t.begin()) return supply.front();
+  if (hi == t.end()) return supply.back();
+  const auto k = static_cast<std::size_t>(hi - t.begin());
+  const double f = (time - t[k - 1]) / (t[k] - t[k - 1]);
+  return supply[k - 1] + f * (supply[k] - supply[k - 1]);
+}
 
 // One integrator of the states (ns = 0) or of the states and their ns
 // sensitivity columns. Integrating them as one system (rather than through
@@ -63,7 +98,8 @@ struct SegmentIntegrator::Impl {
   IntegratorTolerances tol;
   int n_theta;
   int ns;
-  std::optional<System> plain;      // states only
+  int nb;                       // rows per block: 4, or 5 with the sag state
+  std::optional<System> plain;  // states only
   std::optional<System> augmented;  // states and sensitivities
   System* active = nullptr;
 
@@ -71,6 +107,9 @@ struct SegmentIntegrator::Impl {
   // vector per chunk of free parameters (each seeded with dp/dtheta).
   ParamVector<double> p;
   std::vector<ParamVector<Jet>> p_jet;
+  // The parts built from p and from each p_jet.
+  std::optional<DriveParts<double>> parts;
+  std::vector<DriveParts<Jet>> parts_jet;
   double force_now = 0;
 
   Impl(const HydraulicLog& l, const std::array<double, kNumHydraulic>& s,
@@ -79,9 +118,23 @@ struct SegmentIntegrator::Impl {
         scale(s),
         tol(t),
         n_theta(static_cast<int>(l.free.size())),
-        ns(n_theta + kNumHydraulic) {
+        ns(n_theta + kNumHydraulic),
+        nb(kNumHydraulic + (l.sag ? 1 : 0)) {
     p_jet.resize(static_cast<std::size_t>((n_theta + kChunk - 1) / kChunk));
   }
+
+  // The supply pressure at the valve at t with the integrated vector y.
+  double SupplyNow(double t, const double* y) const {
+    if (!log.supply.empty()) return log.SupplyAt(t);
+    return log.sag ? y[kNumHydraulic] : parts->valve.supply_pressure();
+  }
+
+  // The sag state's start at sample k0: the quasi-steady p_s that the
+  // segment's start state x0 draws, the root of dp_s/dt = 0 in
+  // [p_s0 - R_sag Q_P(p_s0), p_s0] (Q_P grows with p_s), and into sens
+  // (num_sens entries) its derivatives with respect to theta and the scaled
+  // states by the implicit function theorem.
+  double SupplyStart(const double* x0, int k0, double* sens) const;
 
   // The six-state vector at t: the hydraulic states and the exact spool.
   void FullState(double t, const double* yv, double* x) const {
@@ -106,6 +159,9 @@ struct SegmentIntegrator::Impl {
         pj[Index(f.param)].v[i] = f.Derivative(theta[first + i]);
       }
     }
+    parts.emplace(p);
+    parts_jet.clear();
+    for (const ParamVector<Jet>& pj : p_jet) parts_jet.emplace_back(pj);
   }
 
   System& Select(bool sensitivities) {
@@ -124,22 +180,24 @@ struct SegmentIntegrator::Impl {
 
 namespace {
 
-internal::CvodesSettings Settings(const IntegratorTolerances& tol,
+internal::CvodesSettings Settings(const IntegratorTolerances& tol, int nb,
                                   int num_sens) {
   internal::CvodesSettings s;
   s.name = "CVODE";
   s.rtol = tol.rtol;
-  s.atol.resize(static_cast<std::size_t>(kNumHydraulic * (1 + num_sens)));
+  s.atol.resize(static_cast<std::size_t>(nb * (1 + num_sens)));
+  const auto unb = static_cast<std::size_t>(nb);
   for (std::size_t i = 0; i < s.atol.size(); ++i) {
     // Sensitivity rows take the tolerance of their state row: unit
     // parameter scales, as CVodeSensEEtolerances. Without sensitivity
     // error control their weight in the error norm is nil, so the states
-    // alone choose the steps.
-    s.atol[i] = i < kNumHydraulic || tol.sensitivity_error_control
-                    ? tol.atol[i % kNumHydraulic]
+    // alone choose the steps. The sag state takes that of p1.
+    const std::size_t row = i % unb;
+    s.atol[i] = i < unb || tol.sensitivity_error_control
+                    ? tol.atol[row < kNumHydraulic ? row : std::size_t{kP1}]
                     : 1e300;
   }
-  s.block = kNumHydraulic;  // the block-diagonal Newton matrix
+  s.block = nb;  // the block-diagonal Newton matrix
   s.max_steps = tol.max_steps;
   return s;
 }
@@ -149,53 +207,80 @@ internal::CvodesSettings Settings(const IntegratorTolerances& tol,
 SegmentIntegrator::System::System(SegmentIntegrator::Impl* o, int num_sens)
     : owner(o),
       ns(num_sens),
-      n(kNumHydraulic * (1 + num_sens)),
-      driver(this, Settings(o->tol, num_sens)) {}
+      n(o->nb * (1 + num_sens)),
+      driver(this, Settings(o->tol, o->nb, num_sens)) {}
 
 // The hydraulic rows do not read u (only the spool rows do, and the spool
 // comes from its exact trajectory), so u is passed as 0.
 int SegmentIntegrator::System::Rhs(double t, const double* in, double* out) {
   const Impl* self = owner;
+  const DriveParts<double>& parts = *self->parts;
+  const bool sag = self->log.sag;
+  const int nb = self->nb;
   double x[kNumStates];
   self->FullState(t, in, x);
-  if (ns == 0) {
+  const double ps = self->SupplyNow(t, in);
+  // The value rows: the states' right-hand side and the sag state's rate.
+  auto values = [&]() {
     double dx[kNumStates];
-    DriveModel::Derivatives<double>(self->p, x, 0.0, self->force_now, dx,
-                                    nullptr);
+    DriveTerms<double> terms;
+    DriveModel::Derivatives<double>(parts, x, 0.0, self->force_now, ps, dx,
+                                    sag ? &terms : nullptr);
     for (int i = 0; i < kNumHydraulic; ++i) out[i] = dx[i];
+    if (sag)
+      out[kNumHydraulic] = parts.supply.PressureRate(ps, terms.supply_flow);
+  };
+  if (ns == 0) {
+    values();
   } else {
     hsd::Jacobian j;
-    DriveModel::StateJacobian(self->p, x, 0.0, self->force_now, &j);
+    SupplyCoupling sc;
+    DriveModel::StateJacobian(parts, x, 0.0, self->force_now, ps, &j,
+                              sag ? &sc : nullptr);
     for (int c = 0; c < ns; ++c) {
-      const double* s = in + kNumHydraulic * (c + 1);
-      double* ds = out + kNumHydraulic * (c + 1);
+      const double* s = in + nb * (c + 1);
+      double* ds = out + nb * (c + 1);
       for (int r = 0; r < kNumHydraulic; ++r) {
         double acc = 0;
         for (int k = 0; k < kNumHydraulic; ++k) acc += j[r][k] * s[k];
+        if (sag) acc += sc.column[r] * s[kNumHydraulic];
         ds[r] = acc;
+      }
+      if (sag) {
+        double acc = 0;
+        for (int k = 0; k < kNumHydraulic; ++k) acc += sc.row[k] * s[k];
+        ds[kNumHydraulic] = acc + sc.diagonal * s[kNumHydraulic];
       }
     }
     Jet xj[kNumStates], dxj[kNumStates];
     for (int i = 0; i < kNumStates; ++i) xj[i] = Jet(x[i]);
+    Jet rate;
     for (std::size_t chunk = 0; chunk < self->p_jet.size(); ++chunk) {
-      DriveModel::Derivatives<Jet>(self->p_jet[chunk], xj, 0.0, self->force_now,
-                                   dxj, nullptr);
+      const DriveParts<Jet>& pj = self->parts_jet[chunk];
+      // The stiff supply's p_s0 may be free; a logged or integrated p_s is
+      // data or a state here, whose sensitivity the rows above carry.
+      const Jet psj = !self->log.supply.empty() || sag
+                          ? Jet(ps)
+                          : pj.valve.supply_pressure();
+      DriveTerms<Jet> tj;
+      DriveModel::Derivatives<Jet>(pj, xj, 0.0, self->force_now, psj, dxj,
+                                   sag ? &tj : nullptr);
+      if (sag) rate = pj.supply.PressureRate(psj, tj.supply_flow);
       const int first = static_cast<int>(chunk) * kChunk;
       const int count = std::min(kChunk, self->n_theta - first);
       for (int i = 0; i < count; ++i) {
-        double* ds = out + kNumHydraulic * (first + i + 1);
+        double* ds = out + nb * (first + i + 1);
         for (int r = 0; r < kNumHydraulic; ++r) ds[r] += dxj[r].v[i];
+        if (sag) ds[kNumHydraulic] += rate.v[i];
       }
     }
     // The value part is the double right-hand side, operation for
     // operation; without free parameters there is no dual pass.
     if (self->p_jet.empty()) {
-      double dx[kNumStates];
-      DriveModel::Derivatives<double>(self->p, x, 0.0, self->force_now, dx,
-                                      nullptr);
-      for (int i = 0; i < kNumHydraulic; ++i) out[i] = dx[i];
+      values();
     } else {
       for (int i = 0; i < kNumHydraulic; ++i) out[i] = dxj[i].a;
+      if (sag) out[kNumHydraulic] = rate.a;
     }
   }
   for (int i = 0; i < n; ++i) {
@@ -207,17 +292,87 @@ int SegmentIntegrator::System::Rhs(double t, const double* in, double* out) {
 int SegmentIntegrator::System::Jacobian(double t, const double* y,
                                         double* jac) {
   const Impl* self = owner;
+  const bool sag = self->log.sag;
+  const int nb = self->nb;
   double x[kNumStates];
   self->FullState(t, y, x);
   hsd::Jacobian j;
-  DriveModel::StateJacobian(self->p, x, 0.0, self->force_now, &j);
+  SupplyCoupling sc;
+  DriveModel::StateJacobian(*self->parts, x, 0.0, self->force_now,
+                            self->SupplyNow(t, y), &j, sag ? &sc : nullptr);
   for (int r = 0; r < kNumHydraulic; ++r) {
     for (int c = 0; c < kNumHydraulic; ++c) {
       if (!std::isfinite(j[r][c])) return 1;
-      jac[c * kNumHydraulic + r] = j[r][c];
+      jac[c * nb + r] = j[r][c];
+    }
+  }
+  if (sag) {
+    constexpr int q = kNumHydraulic;
+    for (int i = 0; i < kNumHydraulic; ++i) {
+      jac[q * nb + i] = sc.column[i];
+      jac[i * nb + q] = sc.row[i];
+    }
+    jac[q * nb + q] = sc.diagonal;
+    for (int i = 0; i < nb * nb; ++i) {
+      if (!std::isfinite(jac[i])) return 1;
     }
   }
   return 0;
+}
+
+double SegmentIntegrator::Impl::SupplyStart(const double* x0, int k0,
+                                            double* sens) const {
+  using Jet1 = ceres::Jet<double, 1>;
+  using Jet4 = ceres::Jet<double, kNumHydraulic>;
+  const double xs = log.spool->At(log.t[static_cast<std::size_t>(k0)]).x;
+  const ParamVector<Jet1> p1 = Constant<Jet1>(p);
+  Jet1 x1[kNumHydraulic];
+  for (int i = 0; i < kNumHydraulic; ++i) x1[i] = Jet1(x0[i]);
+  auto rate = [&](double ps) {
+    return SupplyRate<Jet1>(p1, x1, xs, Jet1(ps, 0));
+  };
+  const double nominal = parts->valve.supply_pressure();
+  const double t_sag = p[Index(Param::kSagTimeConstant)];
+  // The rate is p_s0 - R_sag max(Q_P, 0) - p_s over T_sag: decreasing in
+  // p_s, so the root is bracketed and a safeguarded Newton finds it.
+  double hi = nominal;
+  double lo = nominal + t_sag * std::min(0.0, rate(nominal).a);
+  double ps = nominal;
+  Jet1 r = rate(ps);
+  for (int it = 0; it < 100 && r.a != 0.0; ++it) {
+    if (r.a > 0)
+      lo = ps;
+    else
+      hi = ps;
+    double next = ps - r.a / r.v[0];
+    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+    if (std::abs(next - ps) <= 1e-12 * nominal) {
+      ps = next;
+      break;
+    }
+    ps = next;
+    r = rate(ps);
+  }
+  r = rate(ps);
+  const double d_ps = r.v[0];  // < 0: -(1 + R_sag dQ_P/dp_s) / T_sag
+  if (sens != nullptr) {
+    for (std::size_t chunk = 0; chunk < p_jet.size(); ++chunk) {
+      Jet xj[kNumHydraulic];
+      for (int i = 0; i < kNumHydraulic; ++i) xj[i] = Jet(x0[i]);
+      const Jet rj = SupplyRate<Jet>(p_jet[chunk], xj, xs, Jet(ps));
+      const int first = static_cast<int>(chunk) * kChunk;
+      const int count = std::min(kChunk, n_theta - first);
+      for (int i = 0; i < count; ++i) sens[first + i] = -rj.v[i] / d_ps;
+    }
+    const ParamVector<Jet4> p4 = Constant<Jet4>(p);
+    Jet4 x4[kNumHydraulic];
+    for (int i = 0; i < kNumHydraulic; ++i) x4[i] = Jet4(x0[i], i);
+    const Jet4 r4 = SupplyRate<Jet4>(p4, x4, xs, Jet4(ps));
+    for (int m = 0; m < kNumHydraulic; ++m) {
+      sens[n_theta + m] = -r4.v[m] / d_ps * scale[m];
+    }
+  }
+  return ps;
 }
 
 SegmentIntegrator::SegmentIntegrator(
@@ -225,7 +380,8 @@ SegmentIntegrator::SegmentIntegrator(
     const std::array<double, kNumHydraulic>& state_scale,
     const IntegratorTolerances& tolerances)
     : impl_(std::make_unique<Impl>(log, state_scale, tolerances)),
-      num_sens_(impl_->ns) {}
+      num_sens_(impl_->ns),
+      block_(impl_->nb) {}
 
 SegmentIntegrator::~SegmentIntegrator() = default;
 
@@ -254,15 +410,24 @@ bool SegmentIntegrator::Run(const double* theta, const double* x0, int k0,
   im.active = &sys;
   double* y = sys.driver.y();
 
+  const int nb = im.nb;
   for (int i = 0; i < kNumHydraulic; ++i) y[i] = x0[i];
-  // ds/dtheta = 0 and ds/dz = diag(state_scale) at the segment start.
+  std::vector<double> supply_sens;
+  if (log.sag) {
+    if (sys.ns > 0) supply_sens.resize(static_cast<std::size_t>(sys.ns));
+    y[kNumHydraulic] =
+        im.SupplyStart(x0, k0, sys.ns > 0 ? supply_sens.data() : nullptr);
+  }
+  // ds/dtheta = 0 and ds/dz = diag(state_scale) at the segment start; the
+  // sag state's from its quasi-steady start.
   for (int c = 0; c < sys.ns; ++c) {
-    double* s = y + kNumHydraulic * (c + 1);
+    double* s = y + nb * (c + 1);
     for (int r = 0; r < kNumHydraulic; ++r) {
       s[r] = (c - im.n_theta == r) ? im.scale[r] : 0.0;
     }
+    if (log.sag) s[kNumHydraulic] = supply_sens[static_cast<std::size_t>(c)];
   }
-  const double* sens = sensitivities ? y + kNumHydraulic : nullptr;
+  const double* sens = sensitivities ? y + nb : nullptr;
   visit(0, y, sens);
 
   // The load force is held between samples like u; where it changes, the

@@ -32,9 +32,19 @@ struct HydraulicLog {
   ParamVector<double> base;   // start parameters (the fixed ones matter)
   std::vector<FreeParameter> free;
 
+  // The logged supply pressure p_s per sample [Pa]; empty: not logged. It
+  // replaces the supply model (docs/model.md section 8).
+  std::vector<double> supply;
+  // Does each segment integrate the sag state p_s (supply.sag_resistance > 0
+  // or free, and no logged p_s)?
+  bool sag = false;
+
   double ForceAt(int k) const {
     return force.empty() ? constant_force : force[static_cast<size_t>(k)];
   }
+  // The logged p_s at t [Pa], linear between samples: p_s is a measured
+  // continuous pressure, unlike u, which the controller holds.
+  double SupplyAt(double t) const;
 };
 
 struct IntegratorTolerances {
@@ -45,8 +55,9 @@ struct IntegratorTolerances {
 };
 
 // What a Run hands over at each sample k0 + i, i = 0 .. k1 - k0: the 4
-// states [SI] and, with sensitivities, the num_sens() columns of 4
-// derivatives each (column c at sens + 4 c), else nullptr. The pointers
+// states [SI] (and the sag state after them) and, with sensitivities, the
+// num_sens() columns of block() derivatives each (column c at
+// sens + block() c), else nullptr. The pointers
 // are valid during the call only: nothing of a segment's trajectory is
 // kept, so that memory does not grow with the log's length.
 using SampleVisitor =
@@ -72,12 +83,16 @@ class SegmentIntegrator {
 
   // Sensitivity columns: the free parameters, then the 4 scaled states.
   int num_sens() const { return num_sens_; }
+  // Entries per column of what Run hands over: the 4 states, and p_s [Pa]
+  // after them when the segment integrates the sag state.
+  int block() const { return block_; }
 
  private:
   struct Impl;
   struct System;
   std::unique_ptr<Impl> impl_;
   int num_sens_;
+  int block_;
 };
 
 }  // namespace hsd::internal

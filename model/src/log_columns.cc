@@ -32,6 +32,7 @@ constexpr std::array<ChannelSpec, kNumChannels> kChannels = {{
     {Channel::kVp, "v_p", K::kVelocity, "piston velocity"},
     {Channel::kXref, "x_ref", K::kLength, "position reference"},
     {Channel::kForce, "force", K::kForce, "external load force"},
+    {Channel::kPs, "p_s", K::kPressure, "supply pressure at the valve"},
 }};
 
 constexpr std::string_view kMappingSyntax =

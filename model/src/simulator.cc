@@ -49,6 +49,7 @@ struct Simulator::Impl final : internal::CvodesSystem {
   // What drives the right-hand side now: either signals or a constant input.
   const Signal* u_signal = nullptr;
   const Signal* force_signal = nullptr;
+  const Signal* supply_signal = nullptr;
   double segment_end = kInf;  // the next breakpoint of the signals
   DriveInput constant_input;
   // The last InputAt result (see there); NaN when invalid.
@@ -87,6 +88,10 @@ struct Simulator::Impl final : internal::CvodesSystem {
                         : force_signal->Value(t);
     } else {
       in.force = params[Param::kLoadForce];
+    }
+    if (supply_signal != nullptr) {
+      in.supply_pressure = at_end ? supply_signal->LeftValue(segment_end)
+                                  : supply_signal->Value(t);
     }
     cached_t = t;
     cached_segment_end = segment_end;
@@ -322,6 +327,13 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
                                  double t0, const State& x0,
                                  std::span<const double> times,
                                  Trajectory* out) {
+  return Run(u, force, nullptr, t0, x0, times, out);
+}
+
+SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
+                                 const Signal* supply, double t0,
+                                 const State& x0, std::span<const double> times,
+                                 Trajectory* out) {
   Impl& im = *impl_;
   SimulationSummary s;
   const auto start = std::chrono::steady_clock::now();
@@ -333,6 +345,7 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
             .count();
     im.u_signal = nullptr;
     im.force_signal = nullptr;
+    im.supply_signal = nullptr;
     return s;
   };
   for (std::size_t k = 0; k < times.size(); ++k) {
@@ -354,6 +367,7 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
   }
   im.u_signal = &u;
   im.force_signal = force;
+  im.supply_signal = supply;
   im.ClearInputCache();
   im.StartSupply();
   im.ReInit(t0, x0.data());
@@ -362,6 +376,7 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
   auto next_break = [&](double t) {
     double b = u.NextBreak(t);
     if (force != nullptr) b = std::min(b, force->NextBreak(t));
+    if (supply != nullptr) b = std::min(b, supply->NextBreak(t));
     return b;
   };
   // CVODES keeps an old stop time across CVodeReInit, so one is always set:
@@ -379,6 +394,7 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
     in.u = u.Value(t);
     in.force =
         force != nullptr ? force->Value(t) : im.params[Param::kLoadForce];
+    if (supply != nullptr) ps = supply->Value(t);
     if (im.options.ideal_spool) im.ApplyIdealSpool(in, x.data());
     State dx;
     DriveModel::Derivatives<double>(im.parts, x.data(), in.u, in.force, ps,

@@ -119,6 +119,7 @@ struct RigLog {
   std::vector<double> v_p;    // [m/s]
   std::vector<double> x_ref;  // [m]
   std::vector<double> force;  // [N]
+  std::vector<double> p_s;    // supply pressure at the valve [Pa]
 
   // The values of a channel.
   const std::vector<double>& get(Channel c) const;

@@ -63,7 +63,7 @@ struct SensorChannel {
 };
 
 // The member of record named after the channel c if c has a sensor (x_p,
-// p1, p2, x_s, v_p, force), else nullptr: the one mapping of those
+// p1, p2, x_s, v_p, force, p_s), else nullptr: the one mapping of those
 // channels onto the members of the sensors and of the rig's log.
 template <typename Record>
 auto* SensorMember(Record& record, Channel c) {
@@ -71,7 +71,8 @@ auto* SensorMember(Record& record, Channel c) {
   static constexpr std::pair<Channel, decltype(&R::x_p)> kMembers[] = {
       {Channel::kXp, &R::x_p}, {Channel::kP1, &R::p1},
       {Channel::kP2, &R::p2},  {Channel::kXs, &R::x_s},
-      {Channel::kVp, &R::v_p}, {Channel::kForce, &R::force}};
+      {Channel::kVp, &R::v_p}, {Channel::kForce, &R::force},
+      {Channel::kPs, &R::p_s}};
   decltype(&(record.*kMembers[0].second)) found = nullptr;
   for (const auto& [channel, member] : kMembers) {
     if (channel == c) found = &(record.*member);
@@ -95,6 +96,8 @@ struct SensorOptions {
   SensorChannel v_p{0, 1e-6};
   // Load cell [N]: no noise, 0.1 N steps.
   SensorChannel force{0, 0.1};
+  // Supply pressure transducer at the valve [Pa]: as p1 and p2.
+  SensorChannel p_s{2e4, 25e6 / 4095.0, 0, 0, 25e6};
   // Probability that a logged row is missing (a dropped sample) [-].
   double drop_probability = 0;
   // Seed of every random stream of the sensors.
@@ -104,7 +107,7 @@ struct SensorOptions {
   // which have no sensor (u is the applied voltage, x_ref the set point).
   const SensorChannel& channel(Channel c) const;
   SensorChannel& channel(Channel c);
-  // True for the channels with a sensor: x_p, p1, p2, x_s, v_p, force.
+  // True for the channels with a sensor: x_p, p1, p2, x_s, v_p, force, p_s.
   static bool HasSensor(Channel c);
 
   // False with the first bad field in *error, named like "p1.quantum".

@@ -34,6 +34,7 @@ enum class Channel : int {
   kVp,     // piston velocity [m/s]
   kXref,   // position reference [m]
   kForce,  // external load force [N]
+  kPs,     // supply pressure at the valve's P port [Pa]
   kCount
 };
 

@@ -117,6 +117,12 @@ class Simulator {
   SimulationSummary Run(const Signal& u, const Signal* force, double t0,
                         const State& x0, std::span<const double> times,
                         Trajectory* out);
+  // The same with the supply pressure at the valve [Pa] from supply (a
+  // logged p_s, docs/model.md section 8), which replaces the supply model;
+  // nullptr: the model's.
+  SimulationSummary Run(const Signal& u, const Signal* force,
+                        const Signal* supply, double t0, const State& x0,
+                        std::span<const double> times, Trajectory* out);
 
   // Stepping interface for closed loops: Reset, then AdvanceTo with the
   // input held constant over each interval. x receives the state at t1.
