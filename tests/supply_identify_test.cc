@@ -191,6 +191,21 @@ TEST(SupplyReplay, ALoggedSupplyStandsInForTheSagState) {
   EXPECT_LT(replay_error, 0.05 * stiff_error);
 }
 
+// The small instrumented cover of the logged-p_s path: one parameter of a
+// short log.
+TEST(SupplyIdentify, LoggedSupplyGivesTheBulkModulusOfAShortLog) {
+  const Parameters truth = SagTruth(kDrop);
+  const Log log = SagLog(truth, 0.3, 5);
+  IdentifyOptions o;
+  o.free = {Param::kBulkModulus};
+  const IdentifySummary s = Identify(Parameters(), log, o);
+  ASSERT_TRUE(s.ok()) << s.message;
+  ASSERT_EQ(s.estimates.size(), 1u);
+  const ParameterEstimate& e = s.estimates[0];
+  EXPECT_LT(std::abs(e.estimate - truth[Param::kBulkModulus]), 3 * e.std)
+      << e.estimate << " +- " << e.std;
+}
+
 TEST(SupplyIdentify, SagCannotBeFittedWithALoggedSupply) {
   const Log log = SagLog(SagTruth(kDrop), 0.3, 4);
   IdentifyOptions o;
