@@ -218,7 +218,7 @@ TEST(CliGenerateTest, BadInputGivesAClearErrorAndNoFile) {
        "--drop must lie in [0, 1), got 1"},
       {"--duration 1 --excitation constant:value=0.05 --noise xp=1e-6",
        "--noise 'xp=1e-6': unknown sensor channel 'xp' (sensor channels: "
-       "x_p, p1, p2, x_s, v_p, force)"},
+       "x_p, p1, p2, x_s, v_p, force, p_s)"},
       {"--duration 1 --excitation constant:value=0.05 --quantum p1=-1",
        "sensor channel p1: quantum must be a finite number >= 0, got -1"},
       {"--duration 1 --excitation constant:value=0.05 --force steps:times=x",
