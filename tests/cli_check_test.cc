@@ -115,7 +115,7 @@ TEST_F(CliCheck, ACleanLogPassesWithTheMappingShown) {
   EXPECT_EQ(LineStarting(r.out, "ok       columns:"),
             "ok       columns: t = 't' [s], u = 'u' [V], x_p = 'x_p' [m], p1 "
             "= 'p1' [Pa], p2 = 'p2' [Pa], force = 'force' [N]; not in the "
-            "log: x_s, v_p, x_ref");
+            "log: x_s, v_p, x_ref, p_s");
   EXPECT_EQ(LineStarting(r.out, "ok       sample rate:"),
             "ok       sample rate: 1000 Hz (mean interval 0.001 s, jitter 0 "
             "%), controller.sample_time 0.001 s");

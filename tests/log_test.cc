@@ -126,11 +126,11 @@ TEST(LogColumnMapTest, UnknownChannelSuggestsTheClosest) {
   EXPECT_EQ(MapError("xp=pos:mm"),
             "column mapping 'xp=pos:mm': unknown channel 'xp' (did you mean "
             "'x_p'?); known channels: t, u, x_p, p1, p2, x_s, v_p, x_ref, "
-            "force");
+            "force, p_s");
   EXPECT_EQ(MapError("P1=pA"),
             "column mapping 'P1=pA': unknown channel 'P1' (did you mean "
             "'p1'?); known channels: t, u, x_p, p1, p2, x_s, v_p, x_ref, "
-            "force");
+            "force, p_s");
   EXPECT_EQ(MapError("pressure=pA"),
             "column mapping 'pressure=pA': unknown channel 'pressure'; known "
             "channels: t, u, x_p, p1, p2, x_s, v_p, x_ref, force, p_s");
