@@ -218,7 +218,7 @@ TEST(CliGenerateTest, BadInputGivesAClearErrorAndNoFile) {
        "--drop must lie in [0, 1), got 1"},
       {"--duration 1 --excitation constant:value=0.05 --noise xp=1e-6",
        "--noise 'xp=1e-6': unknown sensor channel 'xp' (sensor channels: "
-       "x_p, p1, p2, x_s, v_p, force)"},
+       "x_p, p1, p2, x_s, v_p, force, p_s)"},
       {"--duration 1 --excitation constant:value=0.05 --quantum p1=-1",
        "sensor channel p1: quantum must be a finite number >= 0, got -1"},
       {"--duration 1 --excitation constant:value=0.05 --force steps:times=x",
@@ -227,7 +227,7 @@ TEST(CliGenerateTest, BadInputGivesAClearErrorAndNoFile) {
       {"--duration 1 --excitation constant:value=0.05 --column x_s=spool",
        "--column maps 'x_s', which is not written (add --extra x_s)"},
       {"--duration 1 --excitation constant:value=0.05 --extra p3",
-       "--extra 'p3' is not one of x_s, v_p, x_ref, force"},
+       "--extra 'p3' is not one of x_s, v_p, x_ref, force, p_s"},
       {"--duration 1 --excitation constant:value=0.05 --decimal-comma",
        "a decimal comma needs the separator ';' or a tab"},
   };

@@ -51,6 +51,7 @@ struct Simulator::Impl final : internal::CvodesSystem {
   // What drives the right-hand side now: either signals or a constant input.
   const Signal* u_signal = nullptr;
   const Signal* force_signal = nullptr;
+  const Signal* supply_signal = nullptr;
   double segment_end = kInf;  // the next breakpoint of the signals
   DriveInput constant_input;
   // The last InputAt result (see there); NaN when invalid.
@@ -89,6 +90,10 @@ struct Simulator::Impl final : internal::CvodesSystem {
                         : force_signal->Value(t);
     } else {
       in.force = params[Param::kLoadForce];
+    }
+    if (supply_signal != nullptr) {
+      in.supply_pressure = at_end ? supply_signal->LeftValue(segment_end)
+                                  : supply_signal->Value(t);
     }
     cached_t = t;
     cached_segment_end = segment_end;
@@ -288,6 +293,13 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
                                  double t0, const State& x0,
                                  std::span<const double> times,
                                  Trajectory* out) {
+  return Run(u, force, nullptr, t0, x0, times, out);
+}
+
+SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
+                                 const Signal* supply, double t0,
+                                 const State& x0, std::span<const double> times,
+                                 Trajectory* out) {
   Impl& im = *impl_;
   SimulationSummary s;
   const auto start = std::chrono::steady_clock::now();
@@ -299,6 +311,7 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
             .count();
     im.u_signal = nullptr;
     im.force_signal = nullptr;
+    im.supply_signal = nullptr;
     return s;
   };
   for (std::size_t k = 0; k < times.size(); ++k) {
@@ -323,6 +336,7 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
     in.u = u.Value(t);
     in.force =
         force != nullptr ? force->Value(t) : im.params[Param::kLoadForce];
+    if (supply != nullptr) ps = supply->Value(t);
     if (im.options.ideal_spool) im.ApplyIdealSpool(in, x.data());
     State dx;
     DriveModel::Derivatives<double>(im.parts, x.data(), in.u, in.force, ps,
@@ -340,12 +354,14 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
   out->accel.reserve(times.size());
   out->supply.reserve(times.size());
 
-  // A zero-order-hold voltage with a held (or constant) load force goes to
-  // the held-input path: no restart at the samples of u.
+  // A zero-order-hold voltage with a held (or constant) load force and the
+  // supply of the model goes to the held-input path: no restart at the
+  // samples of u.
   const auto* held_u = dynamic_cast<const SampledSignal*>(&u);
   const auto* held_force = dynamic_cast<const SampledSignal*>(force);
   if (im.options.exact_spool_hold && !im.options.ideal_spool &&
-      held_u != nullptr && (force == nullptr || held_force != nullptr)) {
+      held_u != nullptr && (force == nullptr || held_force != nullptr) &&
+      supply == nullptr) {
     if (!im.held) {
       im.held = std::make_unique<internal::HeldInputIntegrator>(im.params,
                                                                 im.options);
@@ -361,6 +377,7 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
 
   im.u_signal = &u;
   im.force_signal = force;
+  im.supply_signal = supply;
   im.ClearInputCache();
   im.StartSupply();
   im.ReInit(t0, x0.data());
@@ -369,6 +386,7 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
   auto next_break = [&](double t) {
     double b = u.NextBreak(t);
     if (force != nullptr) b = std::min(b, force->NextBreak(t));
+    if (supply != nullptr) b = std::min(b, supply->NextBreak(t));
     return b;
   };
   // CVODES keeps an old stop time across CVodeReInit, so one is always set:
