@@ -78,6 +78,7 @@ void Calibration::StageCompare() {
   report_["inputs"]["validate"]["sha256"] = Sha256File(c_.validate);
   CompareOptions co;
   co.segment_length = identify_options_.segment_length;
+  co.fit_end_stops = identify_options_.fit_end_stops;
   std::string error;
   if (!co.IsValid(&error)) throw std::invalid_argument(error);
   compare_ = Compare(validate, {nominal_, calibrated_}, co);

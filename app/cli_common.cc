@@ -230,6 +230,18 @@ void AddQuietOption(CLI::App* sub, bool* quiet, const std::string& what) {
   sub->add_flag("--quiet", *quiet, what);
 }
 
+void AddFitEndStopsOption(CLI::App* sub, bool* fit, double distance,
+                          const std::string& what) {
+  sub->add_flag("--fit-end-stops", *fit,
+                "Fit the samples where x_p is within " +
+                    internal::Sig6(distance) +
+                    " m of 0 or cylinder.stroke (end-stop contact); "
+                    "default: " +
+                    what +
+                    " leaves them out, since a real stop is not the model's "
+                    "contact law and its force would go into friction");
+}
+
 namespace {
 
 // The number of s, or false when s is not one.

@@ -118,6 +118,12 @@ void AddRtolOption(CLI::App* sub, double* rtol, const std::string& what,
 // --quiet (what: what it silences).
 void AddQuietOption(CLI::App* sub, bool* quiet, const std::string& what);
 
+// --fit-end-stops: fit the samples within distance [m] of an end of the
+// stroke (IdentifyOptions::fit_end_stops); what: what leaves them out
+// otherwise.
+void AddFitEndStopsOption(CLI::App* sub, bool* fit, double distance,
+                          const std::string& what);
+
 // Validators whose messages stay readable ("must be a positive number, got
 // 0") where CLI11's print the double range in 300 digits.
 const CLI::Validator& PositiveNumber();

@@ -10,6 +10,7 @@
 #include "diagnostics_cli.h"
 #include "hsd/identify/compare.h"
 #include "hsd/identify/diagnostics.h"
+#include "hsd/identify/identify.h"
 #include "hsd/model/atomic_file.h"
 #include "hsd/model/log.h"
 
@@ -26,6 +27,7 @@ struct CompareCliOptions {
   std::string diagnostics;
   double segment_length = CompareOptions().segment_length;
   double rtol = CompareOptions().rtol;
+  bool fit_end_stops = false;
 };
 
 int RunCompare(const CompareCliOptions& c) {
@@ -44,6 +46,7 @@ int RunCompare(const CompareCliOptions& c) {
     RequireLogPassesChecks(log, sets.front());
     o.segment_length = c.segment_length;
     o.rtol = c.rtol;
+    o.fit_end_stops = c.fit_end_stops;
     std::string error;
     if (!o.IsValid(&error)) throw std::invalid_argument(error);
   });
@@ -123,6 +126,8 @@ void AddCompareCommand(CLI::App& app, Commands* commands) {
   AddDefaultedOption(sub, "--segment-length", &o->segment_length,
                      "Length of a segment of the segment fit [s]")
       ->check(PositiveNumber());
+  AddFitEndStopsOption(sub, &o->fit_end_stops,
+                       IdentifyOptions().end_stop_distance, "the segment fit");
   AddRtolOption(sub, &o->rtol, "the free runs and segments",
                 "tighter than identify's, since the free run integrates "
                 "over the whole log and its error accumulates");

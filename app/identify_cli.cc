@@ -161,6 +161,8 @@ void AddFitOptions(CLI::App* sub, FitCliOptions* o) {
                   "Memory the fit may take, SIZE in bytes or with K, M, G "
                   "(e.g. 4G); the fit's estimate is checked before any "
                   "work; 0: no limit; default: half the physical memory");
+  AddFitEndStopsOption(sub, &o->fit_end_stops,
+                       IdentifyOptions().end_stop_distance, "the fit");
   AddRtolOption(sub, &o->rtol, "the segment integrations",
                 "their error stays below the measurement noise and the "
                 "sensitivities are accurate enough for Levenberg-Marquardt");
@@ -201,6 +203,7 @@ IdentifyOptions MakeIdentifyOptions(const FitCliOptions& c) {
   o.num_threads = c.threads;
   o.max_iterations = c.max_iterations;
   o.rtol = c.rtol;
+  o.fit_end_stops = c.fit_end_stops;
   o.max_memory =
       c.max_memory.empty() ? DefaultMaxMemory() : ParseMemorySize(c.max_memory);
   std::string error;

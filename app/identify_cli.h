@@ -30,6 +30,7 @@ struct FitCliOptions {
   int max_iterations = IdentifyOptions().max_iterations;
   double rtol = IdentifyOptions().rtol;
   std::string max_memory;  // "": DefaultMaxMemory()
+  bool fit_end_stops = false;
 };
 
 // Half the physical memory [bytes]: the default of --max-memory.

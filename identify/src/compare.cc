@@ -29,6 +29,7 @@ IdentifyOptions ShootingOptions(const CompareOptions& o) {
   io.atol_fraction = o.atol_fraction;
   io.max_steps = o.max_steps;
   io.channels = o.channels;
+  io.fit_end_stops = o.fit_end_stops;
   return io;
 }
 
@@ -49,7 +50,9 @@ CompareRun Run(const ShootingProblem& problem, CompareMode mode) {
     long n = 0;
     for (std::size_t k = 0; k < y.size(); ++k) {
       y_hat[k] = Predict(ch, run.trace[k], problem.start());
-      if (std::isfinite(y[k])) {
+      // NaN where no segment covers the sample (after a gap, in end-stop
+      // contact).
+      if (std::isfinite(y[k]) && std::isfinite(y_hat[k])) {
         ss += (y_hat[k] - y[k]) * (y_hat[k] - y[k]);
         ++n;
       }

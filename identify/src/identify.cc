@@ -395,6 +395,10 @@ bool IdentifyOptions::IsValid(std::string* error) const {
     return fail("velocity_window = " + std::to_string(velocity_window) +
                 " must be at least 3 samples");
   }
+  if (!(end_stop_distance >= 0) || !std::isfinite(end_stop_distance)) {
+    return fail("end_stop_distance = " + Num(end_stop_distance) +
+                " m must be >= 0");
+  }
   if (!positive(numeric_relative_step) || numeric_relative_step >= 1) {
     return fail("numeric_relative_step = " + Num(numeric_relative_step) +
                 " must lie in (0, 1)");
@@ -549,6 +553,10 @@ IdentifySummary Identify(const Parameters& start, const Log& log,
   summary.num_segments = problem.num_segments();
   summary.num_residuals = problem.num_residuals();
   summary.num_unknowns = problem.num_theta() + 4 * problem.num_segments();
+  summary.end_stop_samples = problem.end_stops().count;
+  if (problem.end_stops().count > 0) {
+    summary.notes.push_back(problem.end_stops().Note());
+  }
 
   CeresLogSink& ceres_log = CeresLogSink::Get();
   ceres_log.Take();

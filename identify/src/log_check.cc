@@ -285,16 +285,12 @@ class Checker {
   }
 
   void EndStops() {
-    const std::vector<double>& x = log_.get(Channel::kXp);
-    const double stroke = p_[Param::kStroke];
-    contact_.assign(x.size(), false);
+    contact_ = EndStopContact(log_, p_[Param::kStroke], o_.contact_distance);
     std::vector<Interval> intervals;
-    for (std::size_t k = 0; k < x.size(); ++k) {
-      const bool c =
-          std::isfinite(x[k]) &&
-          (x[k] < o_.contact_distance || x[k] > stroke - o_.contact_distance);
-      contact_[k] = c;
-      if (!c) continue;
+    long count = 0;
+    for (std::size_t k = 0; k < contact_.size(); ++k) {
+      if (!contact_[k]) continue;
+      ++count;
       if (k > 0 && contact_[k - 1]) {
         intervals.back().t1 = t_[k];
       } else {
@@ -309,9 +305,11 @@ class Checker {
     }
     Add("end stops", Verdict::kWarning,
         "the piston touches an end stop (within " + Num(o_.contact_distance) +
-            " m of 0 or the stroke) " + ListIntervals(intervals) +
-            ": the stop force is not friction, and it taints the friction "
-            "fit; fit a --window without the contact");
+            " m of 0 or the stroke) " + ListIntervals(intervals) + ", " +
+            std::to_string(count) + (count == 1 ? " sample" : " samples") +
+            ": the stop force is not friction, so these samples are left "
+            "out of the fit of identify and calibrate and of compare's "
+            "segments (--fit-end-stops fits them)");
   }
 
   void Pressures() {
@@ -577,6 +575,21 @@ class Checker {
 };
 
 }  // namespace
+
+std::vector<bool> EndStopContact(const Log& log, double stroke,
+                                 double distance) {
+  if (!log.has(Channel::kXp)) {
+    return std::vector<bool>(
+        log.has(Channel::kT) ? log.get(Channel::kT).size() : 0, false);
+  }
+  const std::vector<double>& x = log.get(Channel::kXp);
+  std::vector<bool> contact(x.size(), false);
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    contact[k] =
+        std::isfinite(x[k]) && (x[k] < distance || x[k] > stroke - distance);
+  }
+  return contact;
+}
 
 LogCheckSummary CheckLog(const Log& log, const Parameters& params,
                          const LogCheckOptions& options) {

@@ -100,6 +100,8 @@ std::string FormatIdentificationToml(const IdentifySummary& s,
   os << "start_file = " << Quote(src.start_file) << "\n";
   os << "samples = " << s.num_samples << "\n";
   os << "segments = " << s.num_segments << "\n";
+  os << "end_stop_samples = " << s.end_stop_samples << "  # "
+     << (o.fit_end_stops ? "fitted" : "left out of the fit") << "\n";
   os << "segment_length = " << Float(o.segment_length) << "  # [s]\n";
   os << "continuity_weight = " << Float(o.continuity_weight) << "\n";
   os << "jacobian = " << Quote(ToString(o.jacobian)) << "\n";
@@ -155,7 +157,9 @@ nlohmann::json IdentificationReportJson(const IdentifySummary& s,
   j["date"] = src.date;
   j["data"] = {{"file", src.data_file},
                {"sha256", src.data_sha256},
-               {"samples", s.num_samples}};
+               {"samples", s.num_samples},
+               {"end_stop_samples", s.end_stop_samples},
+               {"end_stops_fitted", o.fit_end_stops}};
   j["start_file"] = src.start_file;
   j["termination"] = ToString(s.termination);
   j["ceres_termination"] = s.ceres_termination;

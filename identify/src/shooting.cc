@@ -125,6 +125,7 @@ struct ShootingProblem::Impl {
   // Per sample: does a segment cover it? Samples of runs too short for a
   // segment (between two gaps) are not fitted.
   std::vector<bool> covered;
+  EndStopSamples end_stops;
   int num_residuals = 0;
   int num_finite_residuals = 0;
   int velocity_window = 11;
@@ -263,6 +264,14 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
     }
   }
   runs.emplace_back(r0, n - 1);
+  if (!single_segment) {
+    im.end_stops =
+        FindEndStopSamples(log, start[Param::kStroke],
+                           options.end_stop_distance, options.fit_end_stops);
+    if (!options.fit_end_stops && im.end_stops.count > 0) {
+      runs = WithoutContact(runs, im.end_stops.contact);
+    }
+  }
   im.covered.assign(static_cast<std::size_t>(n), false);
   for (const auto& [a, b] : runs) {
     const int intervals = b - a;
@@ -277,6 +286,11 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
         im.covered[static_cast<std::size_t>(k)] = true;
       }
     }
+  }
+  if (im.segments.empty() && im.end_stops.count > 0 && !options.fit_end_stops) {
+    throw std::invalid_argument(
+        "the log has no run of 3 regular samples out of end-stop contact; "
+        "fit the contact with --fit-end-stops");
   }
   if (im.segments.empty()) {
     throw std::invalid_argument(
@@ -457,6 +471,10 @@ double ShootingProblem::time(int k) const {
 }
 std::pair<int, int> ShootingProblem::segment(int j) const {
   return impl_->segments[static_cast<std::size_t>(j)];
+}
+
+const EndStopSamples& ShootingProblem::end_stops() const {
+  return impl_->end_stops;
 }
 
 std::vector<double> ShootingProblem::StartTheta() const {

@@ -11,6 +11,7 @@
 #include <utility>
 #include <vector>
 
+#include "end_stops.h"
 #include "hsd/identify/identify.h"
 #include "hsd/identify/output_channel.h"
 #include "hsd/identify/parameter_space.h"
@@ -67,6 +68,9 @@ class ShootingProblem {
   double time(int k) const;
   // First and last sample of segment j (the last is the next one's first).
   std::pair<int, int> segment(int j) const;
+  // The samples in end-stop contact, which no segment covers unless
+  // options.fit_end_stops (none for a single_segment problem).
+  const EndStopSamples& end_stops() const;
 
   // theta of the start values, and the scaled segment states from the data
   // (x_p, p1, p2 measured, v_p logged or from the local fit), 4 per segment.

@@ -152,7 +152,15 @@ std::string ChannelLabel(Channel c) {
         return ParseNumber(s, sep != ',', &v) == Field::kNumber;
       });
   const bool single_column = found.size() == 1 && sep_detected;
-  if (!looks_like_data && !single_column) {
+  // A differential pressure is no chamber pressure: offering it as p1 would
+  // be wrong advice.
+  std::string dp;
+  if (c == Channel::kP1 || c == Channel::kP2) {
+    for (const std::string& name : found) {
+      if (dp.empty() && LooksLikeDifferentialPressure(name)) dp = name;
+    }
+  }
+  if (!looks_like_data && !single_column && dp.empty()) {
     // Suggest only columns no other channel reads: "p2" is no fix for "p1".
     std::vector<std::string_view> free;
     for (const std::string& name : found) {
@@ -175,8 +183,17 @@ std::string ChannelLabel(Channel c) {
         " The header has a single column: columns must be separated by ',', "
         "';' or tab.";
   }
-  reason += " Map another column with --column " + std::string(Spec(c).name) +
-            "=NAME[:UNIT].";
+  if (!dp.empty()) {
+    reason += " Column " + Quoted(dp) +
+              " reads like a differential pressure p1 - p2, which the model "
+              "cannot use: it integrates each chamber's pressure "
+              "(docs/model.md section 2), and p1 - p2 does not give them. "
+              "Log the cap-side and the rod-side pressure and map them with "
+              "--column p1=COLUMN:UNIT --column p2=COLUMN:UNIT.";
+  } else {
+    reason += " Map another column with --column " + std::string(Spec(c).name) +
+              "=NAME[:UNIT].";
+  }
   if (missing.size() > 1) {
     reason += " Also missing:";
     for (std::size_t i = 1; i < missing.size(); ++i) {

@@ -1,7 +1,10 @@
 // The text rules of a log's head: which separator a header line uses, how
-// a whitespace-separated line reads, how many fields a line has, and the
-// units row under the header.
+// a whitespace-separated line reads, how many fields a line has, the units
+// row under the header, and which column names mean a differential
+// pressure.
 #include <algorithm>
+#include <array>
+#include <cctype>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -167,6 +170,53 @@ void ApplyUnitsRow(const std::string& path, int units_line,
                          "; correct the mapping or drop its unit");
     }
   }
+}
+
+bool LooksLikeDifferentialPressure(std::string_view name) {
+  // The name's words, a Greek delta as "delta", without a pressure unit at
+  // the end ("dp_bar", "dP [kPa]"), joined in lower case.
+  std::vector<std::string> words(1);
+  for (std::size_t i = 0; i < name.size(); ++i) {
+    const unsigned char c = static_cast<unsigned char>(name[i]);
+    if (c == 0xCE && i + 1 < name.size() &&
+        (name[i + 1] == '\x94' || name[i + 1] == '\xB4')) {
+      words.back() += "delta";
+      ++i;
+    } else if (std::isalnum(c)) {
+      words.back() += static_cast<char>(c);
+    } else if (!words.back().empty()) {
+      words.emplace_back();
+    }
+  }
+  if (words.back().empty()) words.pop_back();
+  if (words.size() > 1) {
+    const Unit* unit = FindUnit(words.back());
+    if (unit != nullptr && unit->kind == QuantityKind::kPressure) {
+      words.pop_back();
+    }
+  }
+  std::string joined;
+  for (const std::string& w : words) {
+    for (const char c : w) {
+      joined += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    }
+  }
+  static constexpr std::array<std::string_view, 14> kNames = {
+      "dp",
+      "deltap",
+      "pdelta",
+      "pdiff",
+      "diffp",
+      "dpressure",
+      "p12",
+      "p1p2",
+      "pload",
+      "loadpressure",
+      "deltapressure",
+      "diffpressure",
+      "differentialpressure",
+      "pressuredifference"};
+  return std::find(kNames.begin(), kNames.end(), joined) != kNames.end();
 }
 
 }  // namespace hsd::internal::logs

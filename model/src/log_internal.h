@@ -71,6 +71,12 @@ void ApplyUnitsRow(const std::string& path, int units_line,
                    const std::array<bool, kNumChannels>& present,
                    ColumnMap* columns);
 
+// Does a column name read like a differential pressure p1 - p2 ("dp",
+// "delta_p", "dP [bar]", "p_diff", "load pressure")? Such a log lacks the
+// chamber pressures, and its message says so instead of offering the column
+// as p1.
+bool LooksLikeDifferentialPressure(std::string_view name);
+
 // Fails for a path that cannot be read, an empty file and a file that is not
 // text, before the CSV parser sees it.
 void CheckTextFile(const std::string& path);

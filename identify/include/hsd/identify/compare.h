@@ -33,6 +33,9 @@ struct CompareOptions {
   double atol_fraction = 1e-3;
   // Most CVODES steps between two samples [-].
   long max_steps = 20000;
+  // The segment mode leaves out the samples in end-stop contact, as the
+  // fit does (IdentifyOptions::fit_end_stops); true keeps them.
+  bool fit_end_stops = false;
   // The channels compared (those the log has), as IdentifyOptions::channels.
   std::vector<OutputChannel> channels = DefaultOutputChannels();
   // The mismatch diagnostics of each set's segment run; no whiteness

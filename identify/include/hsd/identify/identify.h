@@ -69,6 +69,13 @@ struct IdentifyOptions {
   // Samples of the local quadratic fit to x_p that gives v_p at a segment
   // start when the log has no v_p [-].
   int velocity_window = 11;
+  // Samples with x_p within end_stop_distance of 0 or cylinder.stroke touch
+  // an end stop (EndStopContact, hsd/identify/log_check.h) [m]. A real
+  // stop is not the model's contact law (docs/model.md section 2.7), and
+  // the fit would put the difference into friction, so the segments are
+  // cut around them and they are not fitted, unless fit_end_stops.
+  double end_stop_distance = 5e-4;
+  bool fit_end_stops = false;
   // Jacobian of the residuals.
   JacobianMode jacobian = JacobianMode::kSensitivity;
   // Scheme and relative step of the numeric Jacobian (the initial step for
@@ -228,6 +235,9 @@ struct IdentifySummary {
   double predicted_decrease = 0;
   int restarts = 0;
   int num_samples = 0, num_segments = 0, num_residuals = 0;
+  // Samples in end-stop contact (IdentifyOptions::end_stop_distance): left
+  // out of the fit, or fitted with fit_end_stops; a note names them.
+  int end_stop_samples = 0;
   int num_unknowns = 0;           // free parameters + 4 per segment
   long jacobian_evaluations = 0;  // of the whole problem, all starts
   long residual_evaluations = 0;  // of the whole problem, all starts

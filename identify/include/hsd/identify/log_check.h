@@ -75,6 +75,14 @@ struct LogCheckSummary {
   std::vector<std::string> Errors() const;
 };
 
+// Per sample of log: is the piston at an end stop, x_p within distance [m]
+// of 0 or of stroke [m] (docs/model.md section 2.7)? A missing x_p value is
+// not; all false when the log has no x_p. The check's end-stop intervals
+// and the samples identification leaves out (IdentifyOptions::
+// fit_end_stops) are these.
+std::vector<bool> EndStopContact(const Log& log, double stroke,
+                                 double distance);
+
 // Checks log against the drive and controller of params. Throws
 // std::invalid_argument for invalid options or a log without t.
 LogCheckSummary CheckLog(const Log& log, const Parameters& params,
