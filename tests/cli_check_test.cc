@@ -233,9 +233,10 @@ TEST_F(CliCheck, EndStopContactIsReported) {
   const auto r = Check(rows);
   EXPECT_EQ(LineStarting(r.out, "warning  end stops:"),
             "warning  end stops: the piston touches an end stop (within "
-            "0.0005 m of 0 or the stroke) 1 to 1.1 s: the stop force is not "
-            "friction, and it taints the friction fit; fit a --window "
-            "without the contact");
+            "0.0005 m of 0 or the stroke) 1 to 1.1 s, 101 samples: the "
+            "stop force is not friction, so these samples are left out of "
+            "the fit of identify and calibrate and of compare's segments "
+            "(--fit-end-stops fits them)");
 }
 
 TEST_F(CliCheck, SaturationAndPressuresAboveTheSupplyAreWarned) {

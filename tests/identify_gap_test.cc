@@ -1,6 +1,6 @@
 // Identification on logs with a gap: the run after a long gap starts once
 // the spool, simulated through the gap on the interpolated u, has settled,
-// so the 95 % intervals keep their coverage for gaps of 10 ms to 0.5 s.
+// so the 95 % intervals keep their coverage for gaps of 10 ms to 2 s.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -9,6 +9,7 @@
 #include "hsd/identify/identify.h"
 #include "hsd/identify/parameter_space.h"
 #include "identify_test_util.h"
+#include "shooting_problem.h"
 
 namespace hsd {
 namespace {
@@ -58,6 +59,45 @@ TEST(IdentifyGap, NinetyFivePercentIntervalsCoverTheTruthAcrossAGap) {
   // state the interpolated u left. At least 80 % as the gap-free test
   // requires.
   EXPECT_GE(inside, (4 * total) / 5) << inside << " of " << total;
+}
+
+TEST(IdentifyGap, TwoSecondsLostKeepTheTruthInsideTheIntervals) {
+  const Parameters truth = testing::WornRigTruth();
+  Log log = WithGap(testing::WornRigLog(3.5), 0.5, 2.5);
+  testing::AddNoise(&log, testing::kSigmaX, testing::kSigmaP, 2101);
+  IdentifyOptions o = testing::GivenNoiseOptions();
+  o.staged_start = false;
+
+  // No segment covers the gap or the spool's settling after it: 9.2 time
+  // constants of its slowest mode (m_s x'' + f_s x' + c_s x = F,
+  // docs/model.md section 2).
+  const double m = truth[Param::kSpoolMass];
+  const double sigma = truth[Param::kSpoolDamping] / (2 * m);
+  const double omega2 = truth[Param::kSpringStiffness] / m;
+  const double rate = sigma * sigma > omega2
+                          ? sigma - std::sqrt(sigma * sigma - omega2)
+                          : sigma;
+  const double settle = std::log(1e4) / rate;
+  const internal::ShootingProblem problem(truth, log, {}, o);
+  int after = 0;
+  for (int j = 0; j < problem.num_segments(); ++j) {
+    const auto [k0, k1] = problem.segment(j);
+    const double t0 = problem.time(k0), t1 = problem.time(k1);
+    EXPECT_TRUE(t1 < 0.5 || t0 >= 2.5 + settle - 1e-9)
+        << "segment " << j << " from " << t0 << " to " << t1 << " s";
+    if (t0 >= 2.5) {
+      // The first one after the gap starts within a sample of the settling.
+      if (after++ == 0) EXPECT_LT(t0, 2.5 + settle + 1.5e-3) << t0;
+    }
+  }
+  EXPECT_GT(after, 0);
+
+  const IdentifySummary s = Identify(truth, log, o);
+  ASSERT_TRUE(s.ok()) << s.message;
+  for (const ParameterEstimate& e : s.estimates) {
+    EXPECT_LE(e.lower95, truth[e.param]) << Spec(e.param).key;
+    EXPECT_GE(e.upper95, truth[e.param]) << Spec(e.param).key;
+  }
 }
 
 }  // namespace

@@ -2,7 +2,8 @@
 // preamble, a units row, timestamps and epoch times, imperial and absolute
 // units, % and mA with their ranges, per-column offset and scale,
 // whitespace separators, a time window and excluded intervals, rows with a
-// missing value skipped and counted, and a mapping naming a missing column.
+// missing value skipped and counted, a mapping naming a missing column, and
+// a differential pressure in place of the chamber pressures.
 // Each reads without editing the file.
 #include <gtest/gtest.h>
 
@@ -216,6 +217,30 @@ TEST_F(LogImportTest, AnOptionalChannelMappedToAMissingColumnIsAnError) {
           "load force) by --column 'force=Force_N:N' but not in the "
           "header. Found columns: 't', 'u', 'x_p', 'p1', 'p2', 'F_N'. "
           "Map another column with --column force=NAME[:UNIT].");
+}
+
+TEST_F(LogImportTest, ADifferentialPressureAloneIsRefusedWithAdvice) {
+  const std::string advice =
+      " reads like a differential pressure p1 - p2, which the model cannot "
+      "use: it integrates each chamber's pressure (docs/model.md section "
+      "2), and p1 - p2 does not give them. Log the cap-side and the "
+      "rod-side pressure and map them with --column p1=COLUMN:UNIT "
+      "--column p2=COLUMN:UNIT.";
+  // No "Did you mean 'dp'?": a differential pressure is no p1.
+  EXPECT_EQ(Error("t,u,x_p,dp\n0,1,2,3\n"),
+            path_ +
+                ":1: column 'p1': required for channel 'p1' (cap-side "
+                "pressure) but not in the header. Found columns: 't', 'u', "
+                "'x_p', 'dp'. Column 'dp'" +
+                advice + " Also missing: 'p2' (channel p2).");
+  for (const char* name : {"delta_p", "dP [bar]", "p_diff", "Load pressure",
+                           "p1-p2 (kPa)", "\xCE\x94p"}) {
+    const std::string text = std::string("t,u,x_p,\"") + name + "\"\n0,1,2,3\n";
+    EXPECT_NE(Error(text).find(advice), std::string::npos) << name;
+  }
+  // A pressure that is not a difference gets the usual hint.
+  EXPECT_EQ(Error("t,u,x_p,pA,p2\n0,1,2,3,4\n").find(advice),
+            std::string::npos);
 }
 
 }  // namespace
