@@ -85,9 +85,9 @@ TEST(IdentifyGap, TwoSecondsLostKeepTheTruthInsideTheIntervals) {
     const double t0 = problem.time(k0), t1 = problem.time(k1);
     EXPECT_TRUE(t1 < 0.5 || t0 >= 2.5 + settle - 1e-9)
         << "segment " << j << " from " << t0 << " to " << t1 << " s";
-    if (t0 >= 2.5) {
-      // The first one after the gap starts within a sample of the settling.
-      if (after++ == 0) EXPECT_LT(t0, 2.5 + settle + 1.5e-3) << t0;
+    // The first one after the gap starts within a sample of the settling.
+    if (t0 >= 2.5 && after++ == 0) {
+      EXPECT_LT(t0, 2.5 + settle + 1.5e-3) << t0;
     }
   }
   EXPECT_GT(after, 0);
