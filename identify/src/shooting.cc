@@ -47,6 +47,7 @@ struct ShootingProblem::Impl {
   // Per sample: does a segment cover it? Samples of runs too short for a
   // segment (between two gaps) are not fitted.
   std::vector<bool> covered;
+  EndStopSamples end_stops;
   int num_residuals = 0;
   int num_finite_residuals = 0;
   int velocity_window = 11;
@@ -144,11 +145,23 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
   // five parameters 4 to 17 std off the truth when segments spanned the
   // gaps). The free run of Compare (single_segment) must cross them.
   const double gap = kGapFactor * dt;
+  if (!single_segment) {
+    im.end_stops =
+        FindEndStopSamples(log, start[Param::kStroke],
+                           options.end_stop_distance, options.fit_end_stops);
+  }
+  const bool cut_contact = !options.fit_end_stops && im.end_stops.count > 0;
   SegmentLayout layout =
-      CutSegments(t, dt, per_segment, single_segment, SpoolSettlingTime(start));
+      CutSegments(t, dt, per_segment, single_segment, SpoolSettlingTime(start),
+                  cut_contact ? &im.end_stops.contact : nullptr);
   im.segments = std::move(layout.segments);
   im.joined = std::move(layout.joined);
   im.covered = std::move(layout.covered);
+  if (im.segments.empty() && cut_contact) {
+    throw std::invalid_argument(
+        "the log has no run of 3 regular samples out of end-stop contact; "
+        "fit the contact with --fit-end-stops");
+  }
   if (im.segments.empty()) {
     throw std::invalid_argument(
         "the log has no run of 3 regular samples between its gaps; "
@@ -353,6 +366,10 @@ double ShootingProblem::time(int k) const {
 }
 std::pair<int, int> ShootingProblem::segment(int j) const {
   return impl_->segments[static_cast<std::size_t>(j)];
+}
+
+const EndStopSamples& ShootingProblem::end_stops() const {
+  return impl_->end_stops;
 }
 
 std::vector<double> ShootingProblem::StartTheta() const {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 
+#include "end_stops.h"
 #include "hsd/identify/identify.h"
 
 namespace hsd {
@@ -84,7 +85,8 @@ std::unique_ptr<SampledSignal> GapFilledInput(const std::vector<double>& t,
 }
 
 SegmentLayout CutSegments(const std::vector<double>& t, double dt,
-                          int per_segment, bool single_segment, double settle) {
+                          int per_segment, bool single_segment, double settle,
+                          const std::vector<bool>* contact) {
   const int n = static_cast<int>(t.size());
   const double gap = kGapFactor * dt;
   SegmentLayout out;
@@ -106,6 +108,7 @@ SegmentLayout CutSegments(const std::vector<double>& t, double dt,
     }
   }
   runs.emplace_back(r0, n - 1);
+  if (contact != nullptr) runs = WithoutContact(runs, *contact);
   out.covered.assign(static_cast<std::size_t>(n), false);
   for (const auto& [a, b] : runs) {
     const int intervals = b - a;

@@ -45,8 +45,11 @@ struct SegmentLayout {
 // interval dt [s]): each run between gaps is cut on its own, and after a
 // long gap the run starts once the spool has settled (settle [s]).
 // single_segment: one segment over the whole log, across its gaps.
+// contact: when given, the samples (per sample of the log) that no segment
+// may hold, cut out like a gap (end-stop contact, end_stops.h).
 SegmentLayout CutSegments(const std::vector<double>& t, double dt,
-                          int per_segment, bool single_segment, double settle);
+                          int per_segment, bool single_segment, double settle,
+                          const std::vector<bool>* contact = nullptr);
 
 // The piston velocity at sample k0 [m/s]: v_p when logged (non-empty and
 // finite there), else the slope of a local quadratic least-squares fit of
