@@ -22,6 +22,8 @@ void RegisterCommands(CLI::App& app, Commands* commands) {
   AddCompareCommand(app, commands);
   AddCalibrateCommand(app, commands);
   AddCheckCommand(app, commands);
+  AddExportCommand(app, commands);
+  AddBodeCommand(app, commands);
 }
 
 namespace {

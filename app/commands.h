@@ -50,6 +50,8 @@ void AddIdentifyCommand(CLI::App& app, Commands* commands);
 void AddCompareCommand(CLI::App& app, Commands* commands);
 void AddCalibrateCommand(CLI::App& app, Commands* commands);
 void AddCheckCommand(CLI::App& app, Commands* commands);
+void AddExportCommand(CLI::App& app, Commands* commands);
+void AddBodeCommand(CLI::App& app, Commands* commands);
 
 }  // namespace hsd::app
 

@@ -9,6 +9,7 @@
 #include "commands.h"
 #include "diagnostics_cli.h"
 #include "hsd/identify/compare.h"
+#include "hsd/identify/compare_report.h"
 #include "hsd/identify/diagnostics.h"
 #include "hsd/model/atomic_file.h"
 #include "hsd/model/log.h"
@@ -24,6 +25,7 @@ struct CompareCliOptions {
   LogFormatCli format;
   std::string out;
   std::string diagnostics;
+  std::string report;
   double segment_length = CompareOptions().segment_length;
   double rtol = CompareOptions().rtol;
 };
@@ -38,6 +40,7 @@ int RunCompare(const CompareCliOptions& c) {
     for (const std::string& p : c.params) plan.Input("--params", p);
     plan.Output("--out", c.out);
     plan.Output("--diagnostics", c.diagnostics);
+    plan.Output("--report", c.report);
     plan.Check();
     for (const std::string& p : c.params) sets.push_back(LoadParameters(p, {}));
     log = ReadLog(c.data, MakeLogReadOptions(c.format));
@@ -92,6 +95,14 @@ int RunCompare(const CompareCliOptions& c) {
     });
     if (code != kExitOk) return code;
   }
+  if (!c.report.empty()) {
+    code = RunStage(kCmd, kExitRunFailed, [&] {
+      WriteFileAtomically(
+          c.report,
+          CompareReportJson(result, c.params, o, c.data).dump(2) + "\n");
+    });
+    if (code != kExitOk) return code;
+  }
   if (!result.ok()) {
     PrintError(kCmd, "a simulation failed (see the table)");
     return kExitRunFailed;
@@ -120,6 +131,9 @@ void AddCompareCommand(CLI::App& app, Commands* commands) {
                   "Mismatch diagnostics of each set's segment run (JSON): "
                   "residual correlations with their bands, binned residual "
                   "maps, findings; tools/plot.py diagnostics draws it");
+  sub->add_option("--report", o->report,
+                  "Report (JSON) like identify's: per set and mode each "
+                  "channel's fit % and RMS, the segment run's diagnostics");
   AddDefaultedOption(sub, "--segment-length", &o->segment_length,
                      "Length of a segment of the segment fit [s]")
       ->check(PositiveNumber());

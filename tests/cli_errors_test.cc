@@ -196,13 +196,13 @@ TEST(CliParseErrors, UnknownOptionsAndCommandsSuggestTheNearest) {
                            "hsd: error: unknown command 'idenitfy' (did you "
                            "mean 'identify'?); the commands: simulate, "
                            "params, verify, tune, generate, identify, "
-                           "compare, calibrate, check\n")
+                           "compare, calibrate, check, export, bode\n")
                 .out,
             "");
   ExpectHsdError("frobnicate",
                  "hsd: error: unknown command 'frobnicate'; the commands: "
                  "simulate, params, verify, tune, generate, identify, "
-                 "compare, calibrate, check\n");
+                 "compare, calibrate, check, export, bode\n");
 }
 
 TEST(CliParseErrors, CliElevenErrorsReadLikeTheTools) {
@@ -235,8 +235,9 @@ TEST(CliParseErrors, CliElevenErrorsReadLikeTheTools) {
 }
 
 TEST(CliHelp, EveryCommandDocumentsItsExitCodesAndSharedOptions) {
-  for (const char* cmd : {"simulate", "params", "verify", "tune", "generate",
-                          "identify", "compare", "calibrate"}) {
+  for (const char* cmd :
+       {"simulate", "params", "verify", "tune", "generate", "identify",
+        "compare", "calibrate", "export", "bode"}) {
     const auto r = RunHsd(std::string(cmd) + " --help");
     EXPECT_EQ(r.exit_code, 0) << cmd;
     EXPECT_NE(r.out.find("Exit codes: 0 ok, 1 "), std::string::npos) << cmd;

@@ -86,5 +86,36 @@ TEST(Install, TheInstalledHsdDrawsWithTheInstalledPlotScript) {
       << fallback.out;
 }
 
+// The Python module in the prefix's site-packages: python3 imports it from
+// there (not from the build tree) and it runs, beside the installed CLI.
+TEST(Install, TheInstalledPythonModuleImportsAndRuns) {
+  // python/CMakeLists.txt writes where the package goes in a prefix.
+  const std::string where =
+      std::string(HSD_BUILD_DIR) + "/python/install_dir.txt";
+  if (!fs::exists(where)) GTEST_SKIP() << "built without the Python module";
+  TempDir prefix;
+  const auto install =
+      RunShell(std::string("'") + HSD_CMAKE_COMMAND + "' --install '" +
+               HSD_BUILD_DIR + "' --prefix " + Quote(prefix.path()));
+  ASSERT_EQ(install.exit_code, 0) << install.out << install.err;
+  const std::string site = prefix.File(ReadFile(where));
+  ScopedEnv no_path("PYTHONPATH");
+  const auto run = RunShell(
+      "cd " + Quote(prefix.path()) + " && PYTHONPATH=" + Quote(site) +
+      " /usr/bin/python3 -c \"import hsd; "
+      "print(hsd.__file__); "
+      "print(hsd.load_params('" +
+      SourcePath("datasets/rig_a/truth.toml") + "')['cylinder.stroke'])\"");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_EQ(run.out, site + "/hsd/__init__.py\n0.2\n");
+  const auto cli = RunShell(
+      Quote(prefix.File("bin/hsd")) + " export --params " +
+      Quote(SourcePath("datasets/rig_a/truth.toml")) + " --format csv");
+  ASSERT_EQ(cli.exit_code, 0) << cli.err;
+  EXPECT_NE(cli.out.find("\ncylinder.stroke,0.2,m,\n"), std::string::npos)
+      << cli.out;
+  EXPECT_TRUE(fs::exists(prefix.File("share/doc/hsd/model.md")));
+}
+
 }  // namespace
 }  // namespace hsd::testing

@@ -453,6 +453,53 @@ def calibrate(folder):
             os.unlink(tmp)
 
 
+def bode(model_csv, out_png, data_csv=None, labels=None):
+    """hsd bode's responses: u to x_p of each parameter set (magnitude and
+    phase), the closed loop T and S when present, and with data_csv the
+    log's Welch estimate (coherence shading its reliability) over each set's
+    model at the same frequencies."""
+    plt = _pyplot()
+    m = _read_csv(model_csv)
+    sets = sorted(int(c.rsplit("_", 1)[1]) for c in m.columns
+                  if c.startswith("x_p_mag_db_"))
+    names = (labels or []) + ["set %d" % i for i in sets[len(labels or []):]]
+    closed = any(c.startswith("T_mag_db_") for c in m.columns)
+    rows = 3 if data_csv or closed else 2
+    fig, ax = plt.subplots(rows, 1, figsize=(8, 3 * rows), sharex=False)
+    for i, name in zip(sets, names):
+        ax[0].semilogx(m["f_hz"], m["x_p_mag_db_%d" % i], label=name)
+        ax[1].semilogx(m["f_hz"], m["x_p_phase_deg_%d" % i], label=name)
+    ax[0].set_ylabel("|x_p / u| [dB m/V]")
+    ax[1].set_ylabel("phase [deg]")
+    ax[0].set_title("open loop u to x_p, linearised at rest")
+    if data_csv:
+        d = _read_csv(data_csv)
+        good = d["coherence"] > 0.8
+        ax[0].semilogx(d["f_hz"][good], d["data_mag_db"][good], ".",
+                       color="k", label="log (coherence > 0.8)")
+        ax[1].semilogx(d["f_hz"][good], d["data_phase_deg"][good], ".",
+                       color="k")
+        ax[2].semilogx(d["f_hz"], d["coherence"], color="k")
+        ax[2].set_ylabel("coherence [-]")
+        ax[2].set_ylim(0, 1.05)
+    elif closed:
+        for i, name in zip(sets, names):
+            ax[2].semilogx(m["f_hz"], m["T_mag_db_%d" % i],
+                           label="T " + name)
+            ax[2].semilogx(m["f_hz"], m["S_mag_db_%d" % i], "--",
+                           label="S " + name)
+        ax[2].axhline(-3, color="grey", lw=0.5)
+        ax[2].set_ylabel("closed loop [dB]")
+        ax[2].legend(fontsize=8)
+    for a in ax:
+        a.grid(True, which="both", lw=0.3)
+    ax[0].legend(fontsize=8)
+    ax[-1].set_xlabel("frequency [Hz]")
+    fig.tight_layout()
+    _save(fig, out_png)
+    plt.close(fig)
+
+
 def main(argv):
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawTextHelpFormatter)
@@ -468,11 +515,19 @@ def main(argv):
     dg.add_argument("json")
     dg.add_argument("out_png")
     dg.add_argument("--set", type=int, default=1)
+    bd = sub.add_parser("bode", help="the frequency responses of hsd bode")
+    bd.add_argument("model_csv")
+    bd.add_argument("out_png")
+    bd.add_argument("--data", help="hsd bode --data-out's estimate")
+    bd.add_argument("--label", action="append",
+                    help="name of each set in order (repeatable)")
     args = parser.parse_args(argv)
     if args.kind == "figure2":
         figure2(args.sim_csv, args.out_png, args.title)
     elif args.kind == "calibrate":
         calibrate(args.folder)
+    elif args.kind == "bode":
+        bode(args.model_csv, args.out_png, args.data, args.label)
     elif args.kind == "diagnostics":
         return diagnostics(args.json, args.out_png, args.set)
     return 0

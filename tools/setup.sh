@@ -10,7 +10,8 @@ packages=(
   libeigen3-dev libsundials-dev libceres-dev libnlopt-cxx-dev libfccp-dev
   libgtest-dev libbenchmark-dev libtomlplusplus-dev libcli11-dev
   nlohmann-json3-dev libssl-dev
-  python3 python3-numpy python3-pandas python3-matplotlib
+  python3 python3-dev python3-numpy python3-pandas python3-matplotlib
+  pybind11-dev python3-pybind11
   python3-nbconvert python3-ipykernel python3-nbformat
 )
 missing=()

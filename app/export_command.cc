@@ -1,0 +1,72 @@
+// hsd export: a parameter file (with its calibration) and a gains file as
+// flat JSON, CSV or a MATLAB script (hsd/controller/export.h).
+#include <iostream>
+
+#include "cli_common.h"
+#include "commands.h"
+#include "hsd/controller/controller.h"
+#include "hsd/controller/export.h"
+#include "hsd/model/atomic_file.h"
+
+namespace hsd::app {
+namespace {
+
+constexpr const char* kCmd = "export";
+
+struct ExportCliOptions {
+  std::string params;
+  std::string gains;
+  std::string controller = std::string(LinearizingFamily().name);
+  std::string report;
+  std::string format = "json";
+  std::string out;
+};
+
+int RunExport(const ExportCliOptions& c) {
+  std::string text;
+  int code = RunStage(kCmd, kExitBadInput, [&] {
+    OutputPlan plan;
+    plan.Input("--params", c.params);
+    plan.Input("--gains", c.gains);
+    plan.Input("--report", c.report);
+    plan.Output("--out", c.out);
+    plan.Check();
+    text = FormatExport(
+        ReadExportTable(c.params, c.gains, c.controller, c.report), c.format);
+  });
+  if (code != kExitOk) return code;
+  if (c.out.empty()) {
+    std::cout << text;
+    return kExitOk;
+  }
+  return RunStage(kCmd, kExitRunFailed,
+                  [&] { WriteFileAtomically(c.out, text); });
+}
+
+}  // namespace
+
+void AddExportCommand(CLI::App& app, Commands* commands) {
+  const auto [sub, o] = AddCommand<ExportCliOptions>(
+      app, commands, kCmd, RunExport,
+      "Write a parameter file (its fitted values' std from the "
+      "[identification] table, with --report the correlation and "
+      "covariance) and a gains file flat, for tools without a TOML reader: "
+      "json (json.load, MATLAB jsondecode), csv (pandas.read_csv; one row "
+      "per key) or m (a MATLAB script building the struct hsd).");
+  AddInputFileOption(sub, "--params", &o->params, "Parameter file (TOML)")
+      ->required();
+  AddInputFileOption(sub, "--gains", &o->gains, "Gains file (TOML)");
+  sub->add_option("--controller", o->controller,
+                  "Controller family of --gains: " + ControllerFamilyNames())
+      ->capture_default_str();
+  AddInputFileOption(sub, "--report", &o->report,
+                     "identify's report.json of --params, for the "
+                     "correlation and covariance of the fitted parameters");
+  sub->add_option("--format", o->format, "json, csv or m")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"json", "csv", "m"}));
+  sub->add_option("--out", o->out, "Output file; default: standard output");
+  sub->footer(ExitCodesHelp("the output could not be written"));
+}
+
+}  // namespace hsd::app

@@ -1,0 +1,679 @@
+// The extension hsd._hsd: the toolkit's library calls on numpy arrays and
+// plain dicts. Options are the CLI's option structs, filled by the same
+// translation functions (app/*_cli.h), so a keyword here means what the
+// flag of the same name means there; library errors reach Python as
+// exceptions with the CLI's messages (std::invalid_argument -> ValueError,
+// anything else -> RuntimeError). Solves run without the GIL; progress
+// callbacks take it back for each call.
+#include <pybind11/complex.h>
+#include <pybind11/functional.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <cmath>
+#include <complex>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "check_cli.h"
+#include "cli_common.h"
+#include "hsd/controller/export.h"
+#include "hsd/controller/frequency_response.h"
+#include "hsd/controller/gains_file.h"
+#include "hsd/controller/requirements.h"
+#include "hsd/controller/tuner.h"
+#include "hsd/controller/verification.h"
+#include "hsd/identify/compare.h"
+#include "hsd/identify/compare_report.h"
+#include "hsd/identify/identify.h"
+#include "hsd/identify/log_check.h"
+#include "hsd/identify/report.h"
+#include "hsd/model/file_hash.h"
+#include "hsd/model/log.h"
+#include "hsd/model/param_file.h"
+#include "hsd/model/signal.h"
+#include "hsd/model/signal_spec.h"
+#include "hsd/model/simulator.h"
+#include "identify_cli.h"
+#include "tune_cli.h"
+
+namespace py = pybind11;
+
+namespace hsd::python {
+namespace {
+
+using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+py::array_t<double> ToArray(const std::vector<double>& v) {
+  py::array_t<double> a(static_cast<py::ssize_t>(v.size()));
+  std::copy(v.begin(), v.end(), a.mutable_data());
+  return a;
+}
+
+std::vector<double> ToVector(const Array& a, const char* name) {
+  if (a.ndim() != 1) {
+    throw std::invalid_argument(std::string(name) +
+                                " must be a one-dimensional array");
+  }
+  return std::vector<double>(a.data(), a.data() + a.size());
+}
+
+// JSON the libraries build, as Python objects (through the json module,
+// so NaN and nested tables come out as json.loads gives them).
+py::object ToPython(const nlohmann::json& j) {
+  return py::module_::import("json").attr("loads")(j.dump());
+}
+
+// "controller.NAME" for a gain of the parameter files' [controller] table.
+std::string ControllerKey(const GainSpec& g) {
+  return std::string(kControllerSection) + "." + std::string(g.name);
+}
+
+py::dict ParamsToDict(const Parameters& p) {
+  py::dict d;
+  for (const ParamSpec& s : ParameterTable()) {
+    d[py::str(std::string(s.key))] = p.Get(s.id);
+  }
+  const std::span<const GainSpec> gains = ControllerSectionTable();
+  for (std::size_t i = 0; i < gains.size(); ++i) {
+    d[py::str(ControllerKey(gains[i]))] = p.controller_gains()[i];
+  }
+  return d;
+}
+
+// The nominal set with the dict's keys set; unknown keys and values outside
+// their range throw the messages of a --set override.
+Parameters DictToParams(const py::dict& d) {
+  Parameters p;
+  for (const auto& [k, v] : d) {
+    const std::string key = py::cast<std::string>(k);
+    const double value = py::cast<double>(v);
+    const std::string prefix = std::string(kControllerSection) + ".";
+    if (key.rfind(prefix, 0) == 0) {
+      const GainSpec* g = FindControllerKey(key.substr(prefix.size()));
+      if (g == nullptr) {
+        throw std::invalid_argument("unknown key '" + key + "'");
+      }
+      p.SetControllerGain(
+          static_cast<std::size_t>(g - ControllerSectionTable().data()), value);
+    } else {
+      p.Set(key, value);
+    }
+  }
+  std::string error;
+  if (!p.IsValid(&error)) throw std::invalid_argument(error);
+  return p;
+}
+
+// A parameter argument: None (the nominal set), a file path or a dict.
+Parameters ParamsArg(const py::object& o) {
+  if (o.is_none()) return Parameters();
+  if (py::isinstance<py::dict>(o)) return DictToParams(o.cast<py::dict>());
+  return app::LoadParameters(py::str(o).cast<std::string>(), {});
+}
+
+std::string PathOrEmpty(const py::object& o) {
+  return o.is_none() || py::isinstance<py::dict>(o)
+             ? std::string()
+             : py::str(o).cast<std::string>();
+}
+
+// A log argument: a CSV path (read with the CLI's --column/--separator
+// options) or a dict of arrays keyed by channel name (t, u, x_p, ...; SI).
+Log LogArg(const py::object& o, const std::vector<std::string>& columns,
+           const std::string& separator) {
+  if (!py::isinstance<py::dict>(o)) {
+    app::LogFormatCli format;
+    format.columns = columns;
+    format.separator = separator;
+    return ReadLog(py::str(o).cast<std::string>(),
+                   app::MakeLogReadOptions(format));
+  }
+  Log log;
+  log.path = "<arrays>";
+  std::size_t n = 0;
+  for (const auto& [k, v] : o.cast<py::dict>()) {
+    const std::string name = py::cast<std::string>(k);
+    const std::optional<Channel> c = FindChannel(name);
+    if (!c) throw std::invalid_argument("unknown log channel '" + name + "'");
+    LogChannel& ch = log.channels[Index(*c)];
+    ch.present = true;
+    ch.column = name;
+    ch.unit = SiUnit(Spec(*c).kind);
+    ch.values = ToVector(py::cast<Array>(v), name.c_str());
+    if (n != 0 && ch.values.size() != n) {
+      throw std::invalid_argument("log channel '" + name +
+                                  "' differs in length from the others");
+    }
+    n = ch.values.size();
+  }
+  if (!log.has(Channel::kT)) {
+    throw std::invalid_argument("a log needs the channel 't'");
+  }
+  log.num_rows = static_cast<int>(n);
+  log.lines.resize(n);
+  for (std::size_t i = 0; i < n; ++i) log.lines[i] = static_cast<int>(i) + 2;
+  return log;
+}
+
+// Calls a Python progress callable from the library's threads, one at a
+// time; an exception it raises is kept and re-raised after the solve.
+struct Progress {
+  py::object callback;
+  std::mutex mutex;
+  std::optional<py::error_already_set> error;
+
+  // make builds the callback's argument with the GIL held.
+  void Call(const std::function<py::object()>& make) {
+    std::lock_guard<std::mutex> lock(mutex);
+    py::gil_scoped_acquire gil;
+    if (error) return;
+    try {
+      callback(make());
+    } catch (py::error_already_set& e) {
+      error = std::move(e);
+    }
+  }
+  void Rethrow() {
+    if (error) throw *error;
+  }
+};
+
+// --- Bindings ---------------------------------------------------------
+
+py::list ParamTable() {
+  py::list rows;
+  for (const ParamSpec& s : ParameterTable()) {
+    py::dict r;
+    r["key"] = std::string(s.key);
+    r["symbol"] = std::string(s.symbol);
+    r["description"] = std::string(s.description);
+    r["unit"] = std::string(s.unit);
+    r["nominal"] = s.nominal;
+    r["min"] = s.min;
+    r["max"] = s.max;
+    r["range"] = RangeText(s);
+    r["required"] = s.required;
+    r["log_scale"] = s.log_scale;
+    r["source"] = std::string(s.source);
+    rows.append(r);
+  }
+  for (const GainSpec& g : ControllerSectionTable()) {
+    py::dict r;
+    r["key"] = ControllerKey(g);
+    r["symbol"] = std::string(g.symbol);
+    r["description"] = std::string(g.description);
+    r["unit"] = std::string(g.unit);
+    r["nominal"] = g.nominal;
+    r["min"] = g.min;
+    r["max"] = g.max;
+    r["range"] = RangeText(g);
+    r["required"] = g.required;
+    r["log_scale"] = g.log_scale;
+    r["source"] = std::string(g.source);
+    rows.append(r);
+  }
+  return rows;
+}
+
+void SaveParams(const py::dict& d, const std::string& path) {
+  SaveParameterFile(path, DictToParams(d));
+}
+
+py::dict Simulate(const py::object& params, const Array& t_in,
+                  const Array& u_in, const std::optional<Array>& force_in,
+                  double rtol, double atol_scale,
+                  const std::string& end_stops) {
+  const Parameters p = ParamsArg(params);
+  const std::vector<double> t = ToVector(t_in, "t");
+  const std::vector<double> u = ToVector(u_in, "u");
+  if (t.empty() || t.size() != u.size()) {
+    throw std::invalid_argument("t and u must be non-empty and of one length");
+  }
+  if (end_stops != "contact" && end_stops != "error") {
+    throw std::invalid_argument("end_stops must be 'contact' or 'error'");
+  }
+  SimulatorOptions o;
+  o.rtol = rtol;
+  for (double& a : o.atol) a *= atol_scale;
+  o.end_stop =
+      end_stops == "error" ? EndStopPolicy::kError : EndStopPolicy::kContact;
+  std::string error;
+  if (!o.IsValid(&error)) throw std::invalid_argument(error);
+  // As hsd simulate --input: u (and force) held between samples, one output
+  // row per sample, from the initial.* state.
+  const SampledSignal u_signal(t, u);
+  std::unique_ptr<SampledSignal> force;
+  if (force_in) {
+    force = std::make_unique<SampledSignal>(t, ToVector(*force_in, "force"));
+  }
+  State x0;
+  const auto init = p.InitialState();
+  for (int i = 0; i < kNumStates; ++i) x0[i] = init[i];
+  Trajectory tr;
+  SimulationSummary summary;
+  {
+    py::gil_scoped_release release;
+    Simulator sim(p, o);
+    summary = sim.Run(u_signal, force.get(), t.front(), x0, t, &tr);
+  }
+  if (!summary.ok()) throw std::runtime_error(summary.message);
+  py::dict out;
+  out["t"] = ToArray(tr.t);
+  out["u"] = ToArray(tr.u);
+  const char* names[] = {"x_p", "v_p", "p1", "p2", "x_s", "v_s"};
+  for (int i = 0; i < kNumStates; ++i) {
+    std::vector<double> c(tr.x.size());
+    for (std::size_t k = 0; k < c.size(); ++k) c[k] = tr.x[k][i];
+    out[names[i]] = ToArray(c);
+    if (i == kVp) out["a_p"] = ToArray(tr.accel);
+  }
+  return out;
+}
+
+py::dict Check(const py::object& params, const py::object& data,
+               const std::vector<std::string>& free,
+               const std::vector<std::string>& columns,
+               const std::string& separator) {
+  const Parameters p = ParamsArg(params);
+  const Log log = LogArg(data, columns, separator);
+  LogCheckOptions o;
+  for (const std::string& f : free) {
+    for (const Param q : ParseParameterList(f)) o.free.push_back(q);
+  }
+  const LogCheckSummary s = CheckLog(log, p, o);
+  py::list items;
+  for (const LogCheckItem& i : s.items) {
+    py::dict r;
+    r["verdict"] = std::string(VerdictName(i.verdict));
+    r["topic"] = i.topic;
+    r["message"] = i.message;
+    items.append(r);
+  }
+  py::dict out;
+  out["items"] = items;
+  out["errors"] = s.Errors();
+  out["warnings"] = s.num_warnings();
+  out["report"] = s.Report();
+  return out;
+}
+
+py::dict CompareBinding(const py::object& data, const py::list& params,
+                        double segment_length, double rtol,
+                        const std::vector<std::string>& columns,
+                        const std::string& separator) {
+  std::vector<Parameters> sets;
+  std::vector<std::string> labels;
+  for (const py::handle h : params) {
+    const py::object o = py::reinterpret_borrow<py::object>(h);
+    sets.push_back(ParamsArg(o));
+    labels.push_back(py::isinstance<py::dict>(o)
+                         ? "set " + std::to_string(sets.size())
+                         : PathOrEmpty(o));
+  }
+  if (sets.empty()) throw std::invalid_argument("give at least one set");
+  const Log log = LogArg(data, columns, separator);
+  app::RequireLogPassesChecks(log, sets.front());
+  CompareOptions o;
+  o.segment_length = segment_length;
+  o.rtol = rtol;
+  std::string error;
+  if (!o.IsValid(&error)) throw std::invalid_argument(error);
+  CompareResult result;
+  {
+    py::gil_scoped_release release;
+    result = Compare(log, sets, o);
+  }
+  py::dict out;
+  out["report"] = ToPython(CompareReportJson(result, labels, o, log.path));
+  out["table"] = FormatCompareTable(result, labels);
+  out["t"] = ToArray(result.t);
+  py::list traces;
+  for (const auto& pair : result.runs) {
+    py::dict modes;
+    for (const CompareRun& run : pair) {
+      py::dict channels;
+      for (std::size_t c = 0; c < result.channels.size(); ++c) {
+        if (c < run.predicted.size()) {
+          channels[py::str(result.channels[c].name)] =
+              ToArray(run.predicted[c]);
+        }
+      }
+      modes[py::str(ToString(run.mode))] = channels;
+    }
+    traces.append(modes);
+  }
+  out["predicted"] = traces;
+  return out;
+}
+
+py::dict IdentifyBinding(const py::object& params, const py::object& data,
+                         const app::FitCliOptions& fit,
+                         const std::vector<std::string>& columns,
+                         const std::string& separator,
+                         const py::object& progress) {
+  const Parameters start = ParamsArg(params);
+  const Log log = LogArg(data, columns, separator);
+  IdentifyOptions o = app::MakeIdentifyOptions(fit);
+  app::RequireLogPassesChecks(log, start, o.free);
+  auto callback = std::make_shared<Progress>();
+  if (!progress.is_none()) {
+    callback->callback = progress;
+    o.progress = [callback](std::string_view line) {
+      callback->Call([&] { return py::str(std::string(line)); });
+    };
+  }
+  IdentifySummary summary;
+  {
+    py::gil_scoped_release release;
+    summary = Identify(start, log, o);
+  }
+  callback->Rethrow();
+  if (!summary.ok()) {
+    throw std::runtime_error("the fit failed: " + summary.message);
+  }
+  py::dict out;
+  out["params"] = ParamsToDict(summary.calibrated);
+  if (py::isinstance<py::dict>(data)) {
+    IdentificationProvenance src;
+    src.data_file = log.path;
+    src.start_file = PathOrEmpty(params);
+    src.date = UtcNow();
+    src.version = ToolkitVersion();
+    out["report"] = ToPython(IdentificationReportJson(summary, o, src));
+  } else {
+    const app::IdentifyOutputs files = app::FormatIdentifyOutputs(
+        summary, o, log.path, PathOrEmpty(params), "hsd.identify");
+    out["toml"] = files.toml;
+    out["report"] = ToPython(files.report);
+  }
+  out["summary"] = summary.BriefReport();
+  return out;
+}
+
+py::dict GainsToDict(const GainSet& g) {
+  py::dict d;
+  for (std::size_t i = 0; i < g.specs().size(); ++i) {
+    d[py::str(std::string(g.specs()[i].name))] = g[i];
+  }
+  return d;
+}
+
+py::dict TuneBinding(const py::object& params, const app::TunerCliOptions& c,
+                     const std::string& out_path, const py::object& progress) {
+  const Parameters model = ParamsArg(params);
+  Requirements requirements;
+  TunerOptions options;
+  app::MakeTunerSetup(c, &requirements, &options);
+  auto callback = std::make_shared<Progress>();
+  if (!progress.is_none()) {
+    callback->callback = progress;
+    options.progress = [callback](const TuneProgress& p) {
+      callback->Call([&] {
+        py::dict d;
+        d["stage"] = p.stage;
+        d["evaluations"] = p.evaluations;
+        d["best_cost"] = p.best_cost;
+        d["elapsed"] = p.elapsed;
+        return py::object(d);
+      });
+    };
+  }
+  TuneSummary summary;
+  {
+    py::gil_scoped_release release;
+    summary = Tune(model, requirements, options);
+  }
+  callback->Rethrow();
+  if (!summary.ok()) throw std::runtime_error(summary.message);
+  bool missed = false;
+  py::dict out;
+  out["gains"] = GainsToDict(summary.best.gains);
+  out["cost"] = summary.best.cost;
+  out["meets_requirements"] = summary.best.meets_requirements;
+  out["designs"] = app::FormatDesignLines(summary, requirements, &missed);
+  out["summary"] = summary.BriefReport();
+  if (!out_path.empty()) {
+    GainsRecord record;
+    record.model_file = PathOrEmpty(params);
+    record.model_sha256 =
+        record.model_file.empty() ? "" : Sha256File(record.model_file);
+    record.requirements = requirements;
+    record.references = ReferenceSet(requirements, model);
+    record.options = options;
+    record.summary = summary;
+    SaveGainsFile(out_path, summary.best.gains, &record);
+  }
+  return out;
+}
+
+py::dict VerifyBinding(const py::object& plant_arg, const py::object& model_arg,
+                       const std::string& gains_path,
+                       const std::string& controller, const std::string& signal,
+                       double duration, double rtol) {
+  const Parameters plant = ParamsArg(plant_arg);
+  const Parameters model = model_arg.is_none() ? plant : ParamsArg(model_arg);
+  const ControllerFamily& family = FindControllerFamily(controller);
+  const GainSet gains = gains_path.empty() ? family.start(model)
+                                           : LoadGainsFile(gains_path, family);
+  SignalContext context;
+  context.duration = duration;
+  const std::unique_ptr<Signal> x_ref = ParseSignalSpec(signal, context);
+  VerificationOptions o;
+  o.duration = duration;
+  o.simulator.rtol = rtol;
+  VerificationRun run;
+  {
+    py::gil_scoped_release release;
+    run = RunVerification(plant, model, gains, *x_ref, o);
+  }
+  if (!run.simulation.ok()) throw std::runtime_error(run.simulation.message);
+  const Trajectory& tr = run.trajectory.plant;
+  py::dict out;
+  out["t"] = ToArray(tr.t);
+  out["x_ref"] = ToArray(run.trajectory.x_ref);
+  out["u"] = ToArray(tr.u);
+  const char* names[] = {"x_p", "v_p", "p1", "p2", "x_s", "v_s"};
+  for (int i = 0; i < kNumStates; ++i) {
+    std::vector<double> c(tr.x.size());
+    for (std::size_t k = 0; k < c.size(); ++k) c[k] = tr.x[k][i];
+    out[names[i]] = ToArray(c);
+  }
+  out["gains"] = GainsToDict(gains);
+  return out;
+}
+
+py::array_t<std::complex<double>> ToComplexArray(
+    const std::vector<std::complex<double>>& v) {
+  py::array_t<std::complex<double>> a(static_cast<py::ssize_t>(v.size()));
+  std::copy(v.begin(), v.end(), a.mutable_data());
+  return a;
+}
+
+py::dict BodeBinding(const py::object& params, double position, double mass,
+                     const std::string& gains_path, const Array& f_in,
+                     const py::object& data, int segment) {
+  OperatingPoint point;
+  point.position = position;
+  point.mass = mass;
+  const LinearizedDrive d = LinearizeDrive(ParamsArg(params), point);
+  const std::vector<double> f = ToVector(f_in, "f");
+  py::dict out;
+  out["f"] = ToArray(f);
+  out["natural_frequency"] = d.natural_frequency;
+  out["damping"] = d.damping;
+  out["formula_natural_frequency"] = d.formula_natural_frequency;
+  for (const auto& [name, state] :
+       {std::pair{"x_p", int{kXp}}, {"p1", int{kP1}}, {"p2", int{kP2}}}) {
+    std::vector<std::complex<double>> h;
+    for (double fk : f) h.push_back(OpenLoopResponse(d, state, fk));
+    out[name] = ToComplexArray(h);
+  }
+  if (!gains_path.empty()) {
+    const LinearizedLoop loop =
+        LinearizeLoop(d, LoadGainsFile(gains_path, LinearizingFamily()));
+    std::vector<std::complex<double>> t, s;
+    for (double fk : f) {
+      const ClosedLoopPoint p = ClosedLoopResponse(loop, fk);
+      t.push_back(p.t);
+      s.push_back(p.s);
+    }
+    out["T"] = ToComplexArray(t);
+    out["S"] = ToComplexArray(s);
+    out["bandwidth"] = Bandwidth(loop, f.front(), f.back());
+  }
+  if (!data.is_none()) {
+    const Log log = LogArg(data, {}, "");
+    const SpectralEstimate e =
+        EstimateResponse(log.get(Channel::kT), log.get(Channel::kU),
+                         log.get(Channel::kXp), segment);
+    out["f_data"] = ToArray(e.f);
+    out["x_p_data"] = ToComplexArray(e.h);
+    out["coherence"] = ToArray(e.coherence);
+  }
+  return out;
+}
+
+py::object ExportBinding(const std::string& params, const std::string& gains,
+                         const std::string& controller,
+                         const std::string& report, const std::string& format) {
+  return py::str(
+      FormatExport(ReadExportTable(params, gains, controller, report), format));
+}
+
+}  // namespace
+}  // namespace hsd::python
+
+PYBIND11_MODULE(_hsd, m) {
+  using namespace hsd;
+  using namespace hsd::python;
+  namespace app = hsd::app;
+  m.doc() = "hsd: the hydraulic servo drive toolkit's libraries";
+  m.attr("__version__") = ToolkitVersion();
+  py::register_exception<ParamFileError>(m, "ParamFileError", PyExc_ValueError);
+  m.def("param_table", &ParamTable,
+        "The parameter table: key, symbol, description, unit, nominal, "
+        "min, max, range, required, log_scale, source per row");
+  m.def(
+      "load_params",
+      [](const std::string& path) {
+        return ParamsToDict(LoadParameterFile(path));
+      },
+      py::arg("path"), "A parameter file as a flat dict keyed by TOML keys");
+  m.def("save_params", &SaveParams, py::arg("params"), py::arg("path"),
+        "Writes a dict of TOML keys (the rest nominal) as a parameter file");
+  m.def("simulate", &Simulate, py::arg("params"), py::arg("t"), py::arg("u"),
+        py::kw_only(), py::arg("force") = py::none(),
+        py::arg("rtol") = SimulatorOptions().rtol, py::arg("atol_scale") = 1.0,
+        py::arg("end_stops") = "contact",
+        "hsd simulate --input: the open loop on u (held between samples), "
+        "one row per t; a dict of arrays t,u,x_p,v_p,a_p,p1,p2,x_s,v_s");
+  m.def("check", &Check, py::arg("params"), py::arg("data"), py::kw_only(),
+        py::arg("free") = std::vector<std::string>{},
+        py::arg("column") = std::vector<std::string>{},
+        py::arg("separator") = "", "hsd check: the log checks");
+  m.def("compare", &CompareBinding, py::arg("data"), py::arg("params"),
+        py::kw_only(),
+        py::arg("segment_length") = CompareOptions().segment_length,
+        py::arg("rtol") = CompareOptions().rtol,
+        py::arg("column") = std::vector<std::string>{},
+        py::arg("separator") = "",
+        "hsd compare: the fit of each parameter set on a log; the report is "
+        "the JSON of hsd compare --report");
+  m.def(
+      "identify",
+      [](const py::object& params, const py::object& data,
+         const std::vector<std::string>& free,
+         const std::vector<std::string>& fix,
+         const std::vector<std::string>& bounds,
+         const std::vector<std::string>& noise, double segment_length,
+         int starts, std::uint64_t seed, int threads, int max_iterations,
+         double rtol, const std::string& loss,
+         const std::vector<std::string>& columns, const std::string& separator,
+         const py::object& progress) {
+        app::FitCliOptions fit;
+        fit.free = free;
+        fit.fix = fix;
+        fit.bounds = bounds;
+        fit.noise = noise;
+        fit.segment_length = segment_length;
+        fit.starts = starts;
+        fit.seed = seed;
+        fit.threads = threads;
+        fit.max_iterations = max_iterations;
+        fit.rtol = rtol;
+        fit.loss = loss;
+        return IdentifyBinding(params, data, fit, columns, separator, progress);
+      },
+      py::arg("params"), py::arg("data"), py::kw_only(),
+      py::arg("free") = std::vector<std::string>{},
+      py::arg("fix") = std::vector<std::string>{},
+      py::arg("bound") = std::vector<std::string>{},
+      py::arg("noise") = std::vector<std::string>{},
+      py::arg("segment_length") = app::FitCliOptions().segment_length,
+      py::arg("starts") = 1, py::arg("seed") = 1, py::arg("threads") = 1,
+      py::arg("max_iterations") = app::FitCliOptions().max_iterations,
+      py::arg("rtol") = app::FitCliOptions().rtol, py::arg("loss") = "none",
+      py::arg("column") = std::vector<std::string>{}, py::arg("separator") = "",
+      py::arg("progress") = py::none(),
+      "hsd identify: fits parameters to a log; returns the calibrated "
+      "params, the report (report.json) and the calibrated file text");
+  m.def(
+      "tune",
+      [](const py::object& params, const std::string& requirements,
+         const std::vector<double>& masses, const std::string& controller,
+         bool tune_ki, int global_evals, int local_evals, double global_time,
+         double local_time, int threads, double rtol, const std::string& out,
+         const py::object& progress) {
+        app::TunerCliOptions c;
+        c.requirements = requirements;
+        c.masses = masses;
+        c.controller = controller;
+        c.tune_k_i = tune_ki;
+        c.global.evals = global_evals;
+        c.local.evals = local_evals;
+        c.global.time = global_time;
+        c.local.time = local_time;
+        c.threads = threads;
+        c.rtol = rtol;
+        return TuneBinding(params, c, out, progress);
+      },
+      py::arg("params"), py::kw_only(), py::arg("requirements") = "",
+      py::arg("mass") = std::vector<double>{},
+      py::arg("controller") = app::TunerCliOptions().controller,
+      py::arg("tune_ki") = false,
+      py::arg("global_evals") = app::TunerCliOptions().global.evals,
+      py::arg("local_evals") = app::TunerCliOptions().local.evals,
+      py::arg("global_time") = app::TunerCliOptions().global.time,
+      py::arg("local_time") = app::TunerCliOptions().local.time,
+      py::arg("threads") = 0, py::arg("rtol") = app::TunerCliOptions().rtol,
+      py::arg("out") = "", py::arg("progress") = py::none(),
+      "hsd tune: tunes the controller on the nonlinear closed loop; "
+      "out writes the gains file hsd tune writes");
+  m.def("bode", &BodeBinding, py::arg("params"), py::kw_only(),
+        py::arg("position") = std::nan(""), py::arg("mass") = std::nan(""),
+        py::arg("gains") = "", py::arg("f"), py::arg("data") = py::none(),
+        py::arg("segment") = 1024,
+        "hsd bode: complex responses at f [Hz] of the drive linearised at "
+        "rest (x_p, p1, p2 per V), with gains the closed loop (T, S, "
+        "bandwidth), with data Welch's estimate (f_data, x_p_data, "
+        "coherence)");
+  m.def("export", &ExportBinding, py::arg("params"), py::kw_only(),
+        py::arg("gains") = "",
+        py::arg("controller") = app::TunerCliOptions().controller,
+        py::arg("report") = "", py::arg("format") = "json",
+        "hsd export: the text of the flat export");
+  m.def("verify", &VerifyBinding, py::arg("params"), py::kw_only(),
+        py::arg("model") = py::none(), py::arg("gains") = "",
+        py::arg("controller") = app::TunerCliOptions().controller,
+        py::arg("signal") = "step:amplitude=0.05",
+        py::arg("duration") = VerificationOptions().duration,
+        py::arg("rtol") = SimulatorOptions().rtol,
+        "One closed-loop run of hsd verify: the controller with the gains "
+        "(default: the model's) on the plant under the reference signal");
+}

@@ -1,0 +1,186 @@
+"""Each binding of the hsd module against the CLI on the same input.
+
+Usage: module_test.py HSD_BINARY WORK_DIR (PYTHONPATH holds the build's
+python/ folder). Exits non-zero on the first mismatch.
+"""
+import csv
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+
+import hsd
+
+HSD, WORK = sys.argv[1], sys.argv[2]
+SRC = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
+TRUTH = os.path.join(SRC, "datasets", "rig_a", "truth.toml")
+TRAIN = os.path.join(SRC, "datasets", "rig_a", "train.csv")
+shutil.rmtree(WORK, ignore_errors=True)
+os.makedirs(WORK)
+
+
+def run(*args, ok=(0,)):
+    r = subprocess.run([HSD, *args], capture_output=True, text=True)
+    assert r.returncode in ok, (args, r.returncode, r.stderr)
+    return r
+
+
+def w(name):
+    return os.path.join(WORK, name)
+
+
+def expect_error(call, exception, message):
+    try:
+        call()
+    except exception as e:
+        assert str(e) == message, (str(e), message)
+        return
+    raise AssertionError("no %s: %s" % (exception.__name__, message))
+
+
+# A 1.2 s piece of rig_a's training log: every binding runs on it.
+with open(TRAIN) as f:
+    lines = f.readlines()
+with open(w("short.csv"), "w") as f:
+    f.writelines(lines[:1201])
+log = pd.read_csv(w("short.csv"))
+
+# --- the parameter table and parameter files ----------------------------
+table = hsd.param_table()
+keys = [r["key"] for r in table]
+assert "cylinder.piston_area" in keys and "controller.a1" in keys, keys
+params = hsd.load_params(TRUTH)
+assert list(params) == keys, "load_params gives every key in table order"
+hsd.save_params(params, w("saved.toml"))
+again = hsd.load_params(w("saved.toml"))
+for k in keys:
+    a, b = params[k], again[k]
+    assert a == b or (math.isnan(a) and math.isnan(b)), (k, a, b)
+# The saved file is the one the formatter writes: the CLI reads it alike.
+run("check", "--data", w("short.csv"), "--params", w("saved.toml"))
+
+# Errors carry the CLI's messages.
+with open(w("bad.toml"), "w") as f:
+    f.write("[cylinder]\npiston_area = -1\n")
+cli = run("simulate", "--params", w("bad.toml"), "--signal", "const",
+          "--out", w("x.csv"), ok=(2,))
+prefix = "hsd simulate: error: "
+message = cli.stderr.strip().splitlines()[0][len(prefix):]
+expect_error(lambda: hsd.load_params(w("bad.toml")), ValueError, message)
+expect_error(lambda: hsd.save_params({"cylinder.piston_aera": 1}, w("y.toml")),
+             ValueError, run("simulate", "--set", "cylinder.piston_aera=1",
+                             "--signal", "const", "--out", w("x.csv"),
+                             ok=(2,)).stderr.strip()[len(prefix):])
+
+# --- simulate: the CLI's output columns, equal to its 12 digits ---------
+run("simulate", "--params", TRUTH, "--input", w("short.csv"), "--out",
+    w("sim.csv"), "--quiet")
+cli = pd.read_csv(w("sim.csv"), dtype=str)
+mod = hsd.simulate(TRUTH, log["t"].to_numpy(), log["u"].to_numpy(),
+                   force=log["force"].to_numpy())
+assert list(mod) == list(cli.columns), (list(mod), list(cli.columns))
+for c in cli.columns:
+    assert len(mod[c]) == len(cli[c]), c
+    text = ["%.12g" % v for v in mod[c]]
+    bad = [i for i in range(len(text)) if text[i] != cli[c][i]]
+    assert not bad, (c, bad[:3], text[bad[0]], cli[c][bad[0]])
+# A dict of parameters is the file's values.
+mod2 = hsd.simulate(params, log["t"].to_numpy(), log["u"].to_numpy(),
+                    force=log["force"].to_numpy())
+assert np.array_equal(mod2["x_p"], mod["x_p"])
+
+# --- check ------------------------------------------------------------
+cli = run("check", "--data", w("short.csv"), "--params", TRUTH)
+mod = hsd.check(TRUTH, w("short.csv"))
+assert mod["report"] in cli.stdout, (mod["report"], cli.stdout)
+arrays = {c: log[c].to_numpy() for c in log.columns}
+assert hsd.check(TRUTH, arrays)["report"].splitlines()[1:] == \
+    mod["report"].splitlines()[1:]
+
+# --- compare, and compare --report ---------------------------------------
+run("compare", "--data", w("short.csv"), "--params", TRUTH, "--report",
+    w("compare.json"))
+with open(w("compare.json")) as f:
+    cli = json.load(f)
+mod = hsd.compare(w("short.csv"), [TRUTH])
+assert mod["report"] == cli, (mod["report"], cli)
+assert cli["sets"][0]["runs"]["segments"]["channels"][0]["channel"] == "x_p"
+assert len(mod["predicted"][0]["segments"]["x_p"]) == len(log)
+
+# --- identify: the same fit, the same report ---------------------------
+fit = ["--free", "friction.viscous,friction.coulomb", "--max-iterations", "4",
+       "--threads", "1"]
+run("identify", "--params", TRUTH, "--data", w("short.csv"), "--out",
+    w("cal.toml"), "--report", w("report.json"), "--quiet", *fit)
+with open(w("report.json")) as f:
+    cli = json.load(f)
+lines_seen = []
+mod = hsd.identify(TRUTH, w("short.csv"),
+                   free=["friction.viscous,friction.coulomb"],
+                   max_iterations=4, threads=1, progress=lines_seen.append)
+assert lines_seen, "identify called its progress callback"
+for a, b in zip(mod["report"]["parameters"], cli["parameters"]):
+    assert a["key"] == b["key"] and a["estimate"] == b["estimate"], (a, b)
+calibrated = hsd.load_params(w("cal.toml"))
+for k in ("friction.viscous", "friction.coulomb"):
+    assert mod["params"][k] == calibrated[k], k
+# A log that cannot be fitted fails with identify's message.
+cli = run("identify", "--data", w("short.csv"), "--free", "bogus.key",
+          "--out", w("z.toml"), ok=(2,))
+expect_error(lambda: hsd.identify(None, w("short.csv"), free=["bogus.key"]),
+             ValueError, cli.stderr.strip()[len("hsd identify: error: "):])
+
+# --- export: loadable without a TOML reader ------------------------------
+for fmt in ("json", "csv", "m"):
+    run("export", "--params", w("cal.toml"), "--report", w("report.json"),
+        "--format", fmt, "--out", w("cal." + fmt))
+    with open(w("cal." + fmt)) as f:
+        assert f.read() == hsd.export(w("cal.toml"), report=w("report.json"),
+                                      format=fmt), fmt
+with open(w("cal.json")) as f:
+    j = json.load(f)
+assert j["params"]["friction.viscous"] == calibrated["friction.viscous"]
+assert j["fitted"] == ["friction.viscous", "friction.coulomb"], j["fitted"]
+corr = np.array(j["correlation"])
+cov = np.array(j["covariance"])
+std = np.array([j["std"][k] for k in j["fitted"]])
+assert np.allclose(np.diag(corr), 1.0, rtol=1e-12)
+assert np.allclose(cov, np.outer(std, std) * corr, rtol=1e-15, atol=0)
+table = pd.read_csv(w("cal.csv"))
+row = table.set_index("key").loc["friction.viscous"]
+assert row["value"] == calibrated["friction.viscous"]
+assert row["cov_friction.viscous"] == std[0] ** 2 * corr[0, 0]
+assert math.isnan(table.set_index("key").loc["cylinder.stroke", "std"])
+
+# --- tune and verify ---------------------------------------------------
+budget = ["--global-evals", "4", "--local-evals", "3", "--mass", "100",
+          "--threads", "1"]
+run("tune", "--params", TRUTH, "--out", w("gains.toml"), "--quiet", *budget,
+    ok=(0, 1))
+stages = []
+mod = hsd.tune(TRUTH, global_evals=4, local_evals=3, mass=[100], threads=1,
+               out=w("gains_py.toml"), progress=stages.append)
+assert stages and stages[-1]["stage"] in ("global", "local"), stages
+cli_gains = hsd.export(TRUTH, gains=w("gains.toml"), format="json")
+py_gains = hsd.export(TRUTH, gains=w("gains_py.toml"), format="json")
+assert json.loads(cli_gains)["gains"] == json.loads(py_gains)["gains"]
+assert json.loads(py_gains)["gains"]["controller.a1"] == mod["gains"]["a1"]
+ver = hsd.verify(TRUTH, gains=w("gains.toml"), signal="step:amplitude=0.05",
+                 duration=0.5)
+assert abs(ver["x_p"][-1] - ver["x_ref"][-1]) < 5e-3, ver["x_p"][-1]
+
+# --- bode ---------------------------------------------------------------
+f = np.logspace(0, 2, 50)
+b = hsd.bode(None, f=f, position=0.1)
+assert abs(b["natural_frequency"] / b["formula_natural_frequency"] - 1) < 0.02
+run("bode", "--position", "0.1", "--f-min", "1", "--f-max", "100",
+    "--points", "50", "--out", w("bode.csv"))
+cli = pd.read_csv(w("bode.csv"))
+assert np.allclose(cli["x_p_mag_db_1"], 20 * np.log10(abs(b["x_p"])),
+                   rtol=1e-9, atol=0)
+print("python_module: every binding matches the CLI")
