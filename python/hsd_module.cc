@@ -101,7 +101,11 @@ Parameters DictToParams(const py::dict& d) {
       }
       p.SetControllerGain(
           static_cast<std::size_t>(g - ControllerSectionTable().data()), value);
-    } else {
+    } else if (const ParamSpec* spec = FindSpec(key);
+               spec == nullptr || !std::isnan(value) ||
+               !std::isnan(p.Get(spec->id))) {
+      // NaN stands for a derived value (initial.pressure_2) as in
+      // load_params' dicts; elsewhere Set names the allowed range.
       p.Set(key, value);
     }
   }
@@ -136,6 +140,7 @@ Log LogArg(const py::object& o, const std::vector<std::string>& columns,
   }
   Log log;
   log.path = "<arrays>";
+  log.header_line = 1;  // rows numbered as in a CSV file with a header
   std::size_t n = 0;
   for (const auto& [k, v] : o.cast<py::dict>()) {
     const std::string name = py::cast<std::string>(k);

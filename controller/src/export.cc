@@ -1,6 +1,7 @@
 // The flat exports of hsd/controller/export.h.
 #include "hsd/controller/export.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -42,13 +43,19 @@ std::vector<std::pair<std::string, double>> FittedStd(const std::string& path) {
   std::vector<std::pair<std::string, double>> out;
   const toml::table* params = root["identification"]["parameters"].as_table();
   if (params == nullptr) return out;
+  // toml++ keeps a table's keys sorted; the file's order is the fit's.
+  std::vector<std::pair<int, std::pair<std::string, double>>> lines;
   for (const auto& [key, node] : *params) {
     double std = kNaN;
     if (const toml::table* t = node.as_table()) {
       if (const toml::node* s = t->get("std")) internal::AsNumber(*s, &std);
     }
-    out.emplace_back(std::string(key.str()), std);
+    lines.push_back({internal::LineOf(node), {std::string(key.str()), std}});
   }
+  std::stable_sort(
+      lines.begin(), lines.end(),
+      [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (const auto& l : lines) out.push_back(l.second);
   return out;
 }
 

@@ -37,6 +37,14 @@ LinearizedDrive LinearizeDrive(const Parameters& params,
   LinearizedDrive d;
   d.params = params;
   if (!std::isnan(point.mass)) d.params.Set(Param::kLoadMass, point.mass);
+  // At rest the smoothed dry friction is a damper of slope F_c / v_s,
+  // orders above critical damping, where on the rig it is a breakaway
+  // threshold, not a linear element: as in the linearising controller's
+  // own model (docs/model.md section 4.1), only the viscous part is kept.
+  for (const Param p : {Param::kCoulombFriction, Param::kStictionFriction,
+                        Param::kSealCoefficient}) {
+    d.params.Set(p, 0.0);
+  }
   const auto init = d.params.InitialState();
   for (int i = 0; i < kNumStates; ++i) d.x[i] = init[i];
   if (!std::isnan(point.position)) {

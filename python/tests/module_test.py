@@ -72,10 +72,13 @@ cli = run("simulate", "--params", w("bad.toml"), "--signal", "const",
 prefix = "hsd simulate: error: "
 message = cli.stderr.strip().splitlines()[0][len(prefix):]
 expect_error(lambda: hsd.load_params(w("bad.toml")), ValueError, message)
+# A dict key is the library's message, which --set prefixes with the
+# override it came from.
+cli = run("simulate", "--set", "cylinder.piston_aera=1", "--signal", "const",
+          "--out", w("x.csv"), ok=(2,)).stderr.strip()[len(prefix):]
 expect_error(lambda: hsd.save_params({"cylinder.piston_aera": 1}, w("y.toml")),
-             ValueError, run("simulate", "--set", "cylinder.piston_aera=1",
-                             "--signal", "const", "--out", w("x.csv"),
-                             ok=(2,)).stderr.strip()[len(prefix):])
+             ValueError,
+             cli[len("override 'cylinder.piston_aera=1': "):])
 
 # --- simulate: the CLI's output columns, equal to its 12 digits ---------
 run("simulate", "--params", TRUTH, "--input", w("short.csv"), "--out",

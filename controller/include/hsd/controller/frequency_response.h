@@ -26,12 +26,14 @@ struct OperatingPoint {
 
 // The drive at rest at x_p with the initial.* pressures (p2 derived
 // A1 p1 / A2 when not given) and the spool centred, the supply stiff at
-// p_s0.
+// p_s0, without the dry friction (Coulomb, stiction, seal: a threshold,
+// not a linear element; the viscous part is kept).
 struct LinearizedDrive {
-  Parameters params;  // with the operating point's mass
-  State x{};          // the operating point
-  Jacobian a{};       // d(dx/dt)/dx [SI]
-  State b{};          // d(dx/dt)/du [SI per V]
+  // With the operating point's mass and the dry friction at zero.
+  Parameters params;
+  State x{};     // the operating point
+  Jacobian a{};  // d(dx/dt)/dx [SI]
+  State b{};     // d(dx/dt)/du [SI per V]
   // |lambda| and -Re(lambda)/|lambda| of the oscillatory eigenvalue pair
   // of the piston and chamber states [rad/s, -]; NaN when they are real.
   double natural_frequency = std::numeric_limits<double>::quiet_NaN();
