@@ -54,7 +54,10 @@ std::complex<double> OpenLoopResponse(const LinearizedDrive& drive, int state,
 // The linearising controller (gains, on the drive's own parameters)
 // linearised about the operating point: u = K x + k_r x_ref + k_I I, its
 // partials by central differences of the controller's law, held for half a
-// sample time (the zero-order hold's delay, exp(-j w T_s / 2)).
+// sample time (the zero-order hold's delay, exp(-j w T_s / 2)). At rest
+// the commanded opening sits at the valve's branch point, so the partials
+// average the two metering edges' g: the low-frequency gain of T is within
+// a few % of 1, not exactly 1.
 struct LinearizedLoop {
   LinearizedDrive drive;
   State k{};               // du/dx [V per SI unit]
