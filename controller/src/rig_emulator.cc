@@ -182,15 +182,9 @@ bool RigEmulatorOptions::IsValid(std::string* error) const {
 }
 
 std::string ToString(RigStatus status) {
-  switch (status) {
-    case RigStatus::kSuccess:
-      return "success";
-    case RigStatus::kSolverFailure:
-      return "solver failure";
-    case RigStatus::kEndStop:
-      return "end stop";
-  }
-  return "unknown";
+  static constexpr std::array<std::string_view, 3> kNames = {
+      "success", "solver failure", "end stop"};
+  return std::string(internal::EnumName(status, kNames, "unknown"));
 }
 
 std::string RigSummary::BriefReport() const {

@@ -1,11 +1,31 @@
-// The end-stop contact samples of a log and the runs of samples without
-// them (end_stops.h).
+// The end-stop contact samples of a log (EndStopContact,
+// hsd/identify/log_check.h) and the runs of samples without them
+// (end_stops.h).
 #include "end_stops.h"
+
+#include <cmath>
 
 #include "hsd/identify/log_check.h"
 #include "hsd/model/internal/text.h"
 
-namespace hsd::internal {
+namespace hsd {
+
+std::vector<bool> EndStopContact(const Log& log, double stroke,
+                                 double distance) {
+  if (!log.has(Channel::kXp)) {
+    return std::vector<bool>(
+        log.has(Channel::kT) ? log.get(Channel::kT).size() : 0, false);
+  }
+  const std::vector<double>& x = log.get(Channel::kXp);
+  std::vector<bool> contact(x.size(), false);
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    contact[k] =
+        std::isfinite(x[k]) && (x[k] < distance || x[k] > stroke - distance);
+  }
+  return contact;
+}
+
+namespace internal {
 namespace {
 
 constexpr auto Num = Sig6;  // hsd/model/internal/text.h
@@ -77,4 +97,5 @@ std::vector<std::pair<int, int>> WithoutContact(
   return out;
 }
 
-}  // namespace hsd::internal
+}  // namespace internal
+}  // namespace hsd

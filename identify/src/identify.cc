@@ -97,39 +97,22 @@ std::string ToString(JacobianMode mode) {
 }
 
 std::string ToString(RobustLoss loss) {
-  switch (loss) {
-    case RobustLoss::kNone:
-      return "none";
-    case RobustLoss::kHuber:
-      return "huber";
-    case RobustLoss::kCauchy:
-      return "cauchy";
-  }
-  return "none";
+  static constexpr std::array<std::string_view, 3> kNames = {"none", "huber",
+                                                             "cauchy"};
+  return std::string(internal::EnumName(loss, kNames, "none"));
 }
 
 std::string ToString(StepSolver solver) {
-  switch (solver) {
-    case StepSolver::kDenseSchur:
-      return "dense_schur";
-    case StepSolver::kSparseNormalCholesky:
-      return "sparse_normal_cholesky";
-    case StepSolver::kDenseQr:
-      return "dense_qr";
-  }
-  return "sparse_normal_cholesky";
+  static constexpr std::array<std::string_view, 3> kNames = {
+      "dense_schur", "sparse_normal_cholesky", "dense_qr"};
+  return std::string(
+      internal::EnumName(solver, kNames, "sparse_normal_cholesky"));
 }
 
 std::string ToString(IdentifyTermination termination) {
-  switch (termination) {
-    case IdentifyTermination::kConverged:
-      return "converged";
-    case IdentifyTermination::kMaxIterations:
-      return "iteration limit";
-    case IdentifyTermination::kFailure:
-      return "failure";
-  }
-  return "failure";
+  static constexpr std::array<std::string_view, 3> kNames = {
+      "converged", "iteration limit", "failure"};
+  return std::string(internal::EnumName(termination, kNames, "failure"));
 }
 
 bool IdentifyOptions::IsValid(std::string* error) const {

@@ -11,6 +11,7 @@
 #include "hsd/identify/identify.h"
 #include "hsd/identify/parameter_space.h"
 #include "hsd/model/internal/text.h"
+#include "shooting_layout.h"
 
 namespace hsd {
 namespace {
@@ -19,13 +20,6 @@ constexpr auto Num = internal::Sig6;  // hsd/model/internal/text.h
 
 // At most this many intervals (gaps, contacts) are listed in one line.
 constexpr std::size_t kMaxListed = 3;
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
 
 double SampleTime(const Parameters& p) {
   const auto table = ControllerSectionTable();
@@ -183,7 +177,7 @@ class Checker {
     if (n < 2) return;
     std::vector<double> dts(n - 1);
     for (std::size_t k = 1; k < n; ++k) dts[k - 1] = t_[k] - t_[k - 1];
-    dt_ = Median(dts);
+    dt_ = internal::Median(dts);
     double sum = 0, sq = 0;
     int regular = 0;
     for (std::size_t k = 1; k < n; ++k) {
@@ -578,21 +572,6 @@ class Checker {
 };
 
 }  // namespace
-
-std::vector<bool> EndStopContact(const Log& log, double stroke,
-                                 double distance) {
-  if (!log.has(Channel::kXp)) {
-    return std::vector<bool>(
-        log.has(Channel::kT) ? log.get(Channel::kT).size() : 0, false);
-  }
-  const std::vector<double>& x = log.get(Channel::kXp);
-  std::vector<bool> contact(x.size(), false);
-  for (std::size_t k = 0; k < x.size(); ++k) {
-    contact[k] =
-        std::isfinite(x[k]) && (x[k] < distance || x[k] > stroke - distance);
-  }
-  return contact;
-}
 
 LogCheckSummary CheckLog(const Log& log, const Parameters& params,
                          const LogCheckOptions& options) {
