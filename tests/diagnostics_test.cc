@@ -91,18 +91,8 @@ std::set<std::string> Ids(const MismatchDiagnostics& d) {
   return ids;
 }
 
-const Finding* Find(const MismatchDiagnostics& d, const std::string& id) {
-  for (const Finding& f : d.findings) {
-    if (f.id == id) return &f;
-  }
-  return nullptr;
-}
-
-std::string AllMessages(const MismatchDiagnostics& d) {
-  std::string s;
-  for (const Finding& f : d.findings) s += f.Message() + "\n";
-  return s;
-}
+constexpr auto Find = testing::FindFinding;
+constexpr auto AllMessages = testing::FindingMessages;
 
 TEST(DiagnosticsMath, ChiSquareAndNormalQuantilesAreTheTabulatedOnes) {
   // Tables: chi2(1) 95 % 3.841459, chi2(20) 99 % 37.566235, chi2(25) at its
@@ -296,11 +286,10 @@ TEST(Diagnostics, ResidualsGrowingWithSupplyDrawAreSupplySag) {
   EXPECT_EQ(f->advice, (std::vector<std::string>{"supply.sag_resistance"}));
   EXPECT_NE(f->Message().find("residuals grow with the flow drawn from P"),
             std::string::npos);
-  EXPECT_NE(
-      f->Message().find(
-          "supply sag, log the supply pressure at the valve as `p_s` "
-          "(`--column p_s=COLUMN:UNIT`) or free `supply.sag_resistance`"),
-      std::string::npos);
+  EXPECT_NE(f->Message().find(
+                "supply sag, log the supply pressure at the valve as `p_s` "
+                "(`--column p_s=COLUMN:UNIT`) or free `supply.sag_resistance`"),
+            std::string::npos);
   EXPECT_EQ(Find(d, "valve_overlap"), nullptr) << AllMessages(d);
   EXPECT_EQ(Find(d, "flow_asymmetry"), nullptr) << AllMessages(d);
 }

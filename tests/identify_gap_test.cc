@@ -3,12 +3,14 @@
 // so the 95 % intervals keep their coverage for gaps of 10 ms to 2 s.
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
 #include <cmath>
 #include <vector>
 
 #include "hsd/identify/identify.h"
 #include "hsd/identify/parameter_space.h"
 #include "identify_test_util.h"
+#include "shooting_layout.h"
 #include "shooting_problem.h"
 
 namespace hsd {
@@ -58,15 +60,15 @@ TEST(IdentifyGap, TwoSecondsLostKeepTheTruthInsideTheIntervals) {
   o.staged_start = false;
 
   // No segment covers the gap or the spool's settling after it: 9.2 time
-  // constants of its slowest mode (m_s x'' + f_s x' + c_s x = F,
-  // docs/model.md section 2).
+  // constants of the slowest mode of m_s x'' + f_s x' + c_s x = F
+  // (docs/model.md section 2), here from the eigenvalues of its matrix.
   const double m = truth[Param::kSpoolMass];
-  const double sigma = truth[Param::kSpoolDamping] / (2 * m);
-  const double omega2 = truth[Param::kSpringStiffness] / m;
-  const double rate = sigma * sigma > omega2
-                          ? sigma - std::sqrt(sigma * sigma - omega2)
-                          : sigma;
-  const double settle = std::log(1e4) / rate;
+  Eigen::Matrix2d spool;
+  spool << 0, 1, -truth[Param::kSpringStiffness] / m,
+      -truth[Param::kSpoolDamping] / m;
+  const double rate = -spool.eigenvalues().real().maxCoeff();
+  const double settle = internal::SpoolSettlingTime(truth);
+  EXPECT_NEAR(settle, std::log(1e4) / rate, 1e-9 * settle);
   const internal::ShootingProblem problem(truth, log, {}, o);
   int after = 0;
   for (int j = 0; j < problem.num_segments(); ++j) {

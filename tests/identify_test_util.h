@@ -19,6 +19,7 @@
 
 #include "hsd/controller/closed_loop.h"
 #include "hsd/controller/pid.h"
+#include "hsd/identify/diagnostics.h"
 #include "hsd/identify/identify.h"
 #include "hsd/identify/output_channel.h"
 #include "hsd/model/log.h"
@@ -65,6 +66,36 @@ struct TestLogOptions {
   bool with_ps = false;      // log the supply pressure at the valve
 };
 
+// Channel c of a log, from the samples k0 to n of a trajectory (value(k)).
+template <typename Value>
+void PutTrajectoryChannel(Log* log, Channel c, std::size_t k0, std::size_t n,
+                          Value value) {
+  LogChannel& ch = log->channels[Index(c)];
+  ch.present = true;
+  ch.column = std::string(Spec(c).name);
+  ch.values.clear();
+  for (std::size_t k = k0; k < n; ++k) ch.values.push_back(value(k));
+}
+
+// The log every test log starts from: t, u (applied), x_p, p1 and p2 of tr
+// from sample k0 on, its lines numbered as below a CSV header.
+inline Log TrajectoryLog(const ClosedLoopTrajectory& tr, std::size_t k0 = 0) {
+  Log log;
+  log.path = "in-memory";
+  const std::size_t n = tr.plant.t.size();
+  log.num_rows = static_cast<int>(n - k0);
+  auto put = [&](Channel c, auto value) {
+    PutTrajectoryChannel(&log, c, k0, n, value);
+  };
+  put(Channel::kT, [&](std::size_t k) { return tr.plant.t[k]; });
+  put(Channel::kU, [&](std::size_t k) { return tr.plant.u[k]; });
+  put(Channel::kXp, [&](std::size_t k) { return tr.plant.x[k][kXp]; });
+  put(Channel::kP1, [&](std::size_t k) { return tr.plant.x[k][kP1]; });
+  put(Channel::kP2, [&](std::size_t k) { return tr.plant.x[k][kP2]; });
+  for (int k = 0; k < log.num_rows; ++k) log.lines.push_back(k + 2);
+  return log;
+}
+
 // A noise-free closed-loop log of the drive with parameters truth, sampled
 // at 1 kHz: t, u (applied), x_p, p1, p2 (and x_s, v_p, p_s on request)
 // and x_ref.
@@ -81,23 +112,10 @@ inline Log MakeClosedLoopLog(const Parameters& truth,
   ClosedLoopTrajectory tr;
   const SimulationSummary s = RunClosedLoop(truth, pid, *ref, nullptr, cl, &tr);
   if (!s.ok()) throw std::runtime_error("test log: " + s.message);
-  Log log;
-  log.path = "in-memory";
-  log.num_rows = static_cast<int>(tr.plant.t.size());
+  Log log = TrajectoryLog(tr);
   auto put = [&](Channel c, auto value) {
-    LogChannel& ch = log.channels[Index(c)];
-    ch.present = true;
-    ch.column = std::string(Spec(c).name);
-    ch.values.clear();
-    for (std::size_t k = 0; k < tr.plant.t.size(); ++k) {
-      ch.values.push_back(value(k));
-    }
+    PutTrajectoryChannel(&log, c, 0, tr.plant.t.size(), value);
   };
-  put(Channel::kT, [&](std::size_t k) { return tr.plant.t[k]; });
-  put(Channel::kU, [&](std::size_t k) { return tr.plant.u[k]; });
-  put(Channel::kXp, [&](std::size_t k) { return tr.plant.x[k][kXp]; });
-  put(Channel::kP1, [&](std::size_t k) { return tr.plant.x[k][kP1]; });
-  put(Channel::kP2, [&](std::size_t k) { return tr.plant.x[k][kP2]; });
   put(Channel::kXref, [&](std::size_t k) { return tr.x_ref[k]; });
   if (o.with_xs) {
     put(Channel::kXs, [&](std::size_t k) { return tr.plant.x[k][kXs]; });
@@ -108,8 +126,23 @@ inline Log MakeClosedLoopLog(const Parameters& truth,
   if (o.with_ps) {
     put(Channel::kPs, [&](std::size_t k) { return tr.plant.supply[k]; });
   }
-  for (int k = 0; k < log.num_rows; ++k) log.lines.push_back(k + 2);
   return log;
+}
+
+// The finding of d with this id; nullptr when there is none.
+inline const Finding* FindFinding(const MismatchDiagnostics& d,
+                                  const std::string& id) {
+  for (const Finding& f : d.findings) {
+    if (f.id == id) return &f;
+  }
+  return nullptr;
+}
+
+// Every finding's message, one a line: what a failed expectation prints.
+inline std::string FindingMessages(const MismatchDiagnostics& d) {
+  std::string s;
+  for (const Finding& f : d.findings) s += f.Message() + "\n";
+  return s;
 }
 
 // Standard normal draws: Box-Muller on 53-bit uniforms from the raw output

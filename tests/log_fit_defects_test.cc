@@ -39,29 +39,13 @@ Log ForcedLog(const Parameters& truth, const std::string& reference,
   const SimulationSummary s =
       RunClosedLoop(truth, pid, *ref, force.get(), cl, &tr);
   if (!s.ok()) throw std::runtime_error("test log: " + s.message);
-  Log log;
-  log.path = "in-memory";
-  log.num_rows = static_cast<int>(tr.plant.t.size());
   // The log starts once the loop has taken the piston to the reference,
   // as a rig log starts mid-run.
   std::size_t k0 = 0;
   while (tr.plant.t[k0] < 0.2) ++k0;
-  log.num_rows -= static_cast<int>(k0);
-  auto put = [&](Channel c, auto value) {
-    LogChannel& ch = log.channels[Index(c)];
-    ch.present = true;
-    ch.column = std::string(Spec(c).name);
-    for (std::size_t k = k0; k < tr.plant.t.size(); ++k) {
-      ch.values.push_back(value(k));
-    }
-  };
-  put(Channel::kT, [&](std::size_t k) { return tr.plant.t[k]; });
-  put(Channel::kU, [&](std::size_t k) { return tr.plant.u[k]; });
-  put(Channel::kXp, [&](std::size_t k) { return tr.plant.x[k][kXp]; });
-  put(Channel::kP1, [&](std::size_t k) { return tr.plant.x[k][kP1]; });
-  put(Channel::kP2, [&](std::size_t k) { return tr.plant.x[k][kP2]; });
-  put(Channel::kForce, [&](std::size_t k) { return tr.force[k]; });
-  for (int k = 0; k < log.num_rows; ++k) log.lines.push_back(k + 2);
+  Log log = testing::TrajectoryLog(tr, k0);
+  testing::PutTrajectoryChannel(&log, Channel::kForce, k0, tr.plant.t.size(),
+                                [&](std::size_t k) { return tr.force[k]; });
   testing::AddNoise(&log, testing::kSigmaX, testing::kSigmaP, 11);
   return log;
 }

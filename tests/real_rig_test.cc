@@ -48,16 +48,11 @@ IdentifySummary Fit(const Log& log, const std::vector<Param>& extra) {
 }
 
 std::string Findings(const IdentifySummary& s) {
-  std::string all;
-  for (const Finding& f : s.diagnostics.findings) all += f.Message() + "\n";
-  return all;
+  return testing::FindingMessages(s.diagnostics);
 }
 
 const Finding* FindingOf(const IdentifySummary& s, const std::string& id) {
-  for (const Finding& f : s.diagnostics.findings) {
-    if (f.id == id) return &f;
-  }
-  return nullptr;
+  return testing::FindFinding(s.diagnostics, id);
 }
 
 const ParameterEstimate& EstimateOf(const IdentifySummary& s, Param p) {

@@ -14,6 +14,7 @@
 #include "hsd/identify/identify.h"
 #include "hsd/identify/log_check.h"
 #include "hsd/identify/parameter_space.h"
+#include "hsd/model/internal/interpolate.h"
 #include "hsd/model/signal.h"
 #include "hsd/model/simulator.h"
 #include "hsd/model/state_checks.h"
@@ -56,19 +57,8 @@ Log WithoutSupply(Log log) {
   return log;
 }
 
-const Finding* FindFinding(const MismatchDiagnostics& d,
-                           const std::string& id) {
-  for (const Finding& f : d.findings) {
-    if (f.id == id) return &f;
-  }
-  return nullptr;
-}
-
-std::string Findings(const MismatchDiagnostics& d) {
-  std::string s;
-  for (const Finding& f : d.findings) s += f.Message() + "\n";
-  return s;
-}
+using testing::FindFinding;
+constexpr auto Findings = testing::FindingMessages;
 
 // 40 bar at full flow: the P loop on the rich reference draws a fraction
 // of it, a sag of a few bar, tens of the pressure noise.
@@ -160,15 +150,7 @@ TEST(SupplyReplay, ALoggedSupplyStandsInForTheSagState) {
   // Linear between the 1 ms samples, as the log reader's p_s is taken.
   const std::vector<double> t = truth.t, ps = truth.supply;
   const FunctionSignal supply(
-      [t, ps](double time) {
-        const auto hi = std::upper_bound(t.begin(), t.end(), time);
-        if (hi == t.begin()) return ps.front();
-        if (hi == t.end()) return ps.back();
-        const auto k = static_cast<std::size_t>(hi - t.begin());
-        const double f = (time - t[k - 1]) / (t[k] - t[k - 1]);
-        return ps[k - 1] + f * (ps[k] - ps[k - 1]);
-      },
-      t);
+      [t, ps](double time) { return internal::LinearAt(t, ps, time); }, t);
   Trajectory replay, stiff;
   const Parameters nominal;
   ASSERT_TRUE(Simulator(nominal, SimulatorOptions())

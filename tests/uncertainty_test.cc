@@ -20,36 +20,26 @@ std::string ErrorOf(const std::function<void()>& f) {
 
 // Two identified parameters as hsd identify writes them: a log-scale one
 // (bulk modulus, std 10 % of the estimate) and a linear one.
-constexpr const char* kCalibrated = R"([identification]
-data_file = "train.csv"
+// One table of [identification.parameters] as hsd identify writes it.
+std::string Estimate(const std::string& key, const std::string& unit,
+                     const std::string& start, const std::string& estimate,
+                     const std::string& std, const std::string& interval95,
+                     const std::string& bounds, bool identifiable) {
+  return "\n[identification.parameters.\"" + key + "\"]\nunit = \"" + unit +
+         "\"\nstart = " + start + "\nestimate = " + estimate +
+         "\nstd = " + std + "\ninterval95 = " + interval95 +
+         "\nbounds = " + bounds +
+         "\nidentifiable = " + (identifiable ? "true" : "false") + "\n";
+}
 
-[identification.parameters."fluid.bulk_modulus"]
-unit = "Pa"
-start = 1.2e9
-estimate = 1e9
-std = 1e8
-interval95 = [8.2e8, 1.2e9]
-bounds = [1.2e7, 1.2e11]
-identifiable = true
-
-[identification.parameters."friction.viscous"]
-unit = "N s/m"
-start = 1000.0
-estimate = 900.0
-std = 50.0
-interval95 = [802.0, 998.0]
-bounds = [0.0, 1e4]
-identifiable = true
-
-[identification.parameters."friction.coulomb"]
-unit = "N"
-start = 100.0
-estimate = 100.0
-std = inf
-interval95 = [-inf, inf]
-bounds = [0.0, 1e3]
-identifiable = false
-)";
+const std::string kCalibrated =
+    "[identification]\ndata_file = \"train.csv\"\n" +
+    Estimate("fluid.bulk_modulus", "Pa", "1.2e9", "1e9", "1e8",
+             "[8.2e8, 1.2e9]", "[1.2e7, 1.2e11]", true) +
+    Estimate("friction.viscous", "N s/m", "1000.0", "900.0", "50.0",
+             "[802.0, 998.0]", "[0.0, 1e4]", true) +
+    Estimate("friction.coulomb", "N", "100.0", "100.0", "inf", "[-inf, inf]",
+             "[0.0, 1e3]", false);
 
 TEST(Uncertainty, ReadsTheIdentifiedEstimatesInTheirFittingScale) {
   const PlantUncertainty u = ParseIdentifiedUncertainty(kCalibrated, "c.toml");
