@@ -15,6 +15,7 @@
 
 #include "cli_common.h"
 #include "commands.h"
+#include "generate_internal.h"
 #include "hsd/controller/rig_emulator.h"
 #include "hsd/model/atomic_file.h"
 #include "hsd/model/file_hash.h"
@@ -26,6 +27,9 @@
 namespace hsd::app {
 namespace {
 
+using generate::GenerateOptions;
+using generate::GeneratePlan;
+
 constexpr const char* kCmd = "generate";
 // Above these fractions of the run a log is a poor identification input:
 // the loop was not in control, or the pressures were clipped by the model's
@@ -35,29 +39,6 @@ constexpr double kWarnPressureOutside = 0.02;
 // A reference that starts farther than this from initial.position starts
 // the run with a step [m].
 constexpr double kWarnStartOffset = 1e-3;
-
-struct GenerateOptions {
-  double atol_scale = 1.0;  // on RigEmulatorOptions::PlantSimulatorOptions()
-  std::string params;
-  std::vector<std::string> overrides;
-  std::string excitation;
-  std::string force;
-  double duration = 0;  // 0: the excitation's own length
-  std::string out;
-  RigEmulatorOptions rig;
-  std::string feedback = "true";
-  std::uint64_t seed = 1;
-  std::vector<std::string> noise;
-  std::vector<std::string> quantum;
-  std::vector<std::string> bias;
-  std::vector<std::string> range;
-  std::vector<std::string> extra;
-  std::vector<std::string> columns;
-  std::string separator = ",";
-  bool decimal_comma = false;
-  std::vector<std::string> comments;
-  bool quiet = false;
-};
 
 // Numbers in messages: six significant digits, "1000" rather than "1e3".
 constexpr auto Num = internal::Sig6;  // hsd/model/internal/text.h
@@ -100,18 +81,34 @@ double SensorNumber(const std::string& option, const std::string& text,
   return v;
 }
 
+// The sensor options of one number per channel, CHANNEL=VALUE: the
+// option's texts and the channel's field they set.
+struct SensorFlag {
+  const char* flag;
+  std::vector<std::string> GenerateOptions::*texts;
+  double SensorChannel::*field;
+  const char* help;
+};
+constexpr SensorFlag kSensorFlags[] = {
+    {"--noise", &GenerateOptions::noise, &SensorChannel::noise_std,
+     "Noise standard deviation of a sensor channel, CHANNEL=STD in its SI "
+     "unit (repeatable); defaults: x_p=2e-6 m, p1=p2=2e4 Pa, "
+     "x_s=v_p=force=0"},
+    {"--quantum", &GenerateOptions::quantum, &SensorChannel::quantum,
+     "Quantisation step of a sensor channel, CHANNEL=STEP (repeatable); "
+     "defaults: x_p=1e-6 m, p1=p2=25e6/4095 Pa (12 bits over 0-25 MPa), "
+     "x_s=1e-8 m, v_p=1e-6 m/s, force=0.1 N; 0: none"},
+    {"--bias", &GenerateOptions::bias, &SensorChannel::bias,
+     "Constant offset of a sensor channel, CHANNEL=VALUE (repeatable); "
+     "default 0"},
+};
+
 void ApplySensorOptions(const GenerateOptions& o, SensorOptions* s) {
-  for (const std::string& text : o.noise) {
-    const auto [c, value] = SensorAssignment("--noise", text);
-    s->channel(c).noise_std = SensorNumber("--noise", text, value);
-  }
-  for (const std::string& text : o.quantum) {
-    const auto [c, value] = SensorAssignment("--quantum", text);
-    s->channel(c).quantum = SensorNumber("--quantum", text, value);
-  }
-  for (const std::string& text : o.bias) {
-    const auto [c, value] = SensorAssignment("--bias", text);
-    s->channel(c).bias = SensorNumber("--bias", text, value);
+  for (const SensorFlag& f : kSensorFlags) {
+    for (const std::string& text : o.*f.texts) {
+      const auto [c, value] = SensorAssignment(f.flag, text);
+      s->channel(c).*f.field = SensorNumber(f.flag, text, value);
+    }
   }
   for (const std::string& text : o.range) {
     const auto [c, value] = SensorAssignment("--range", text);
@@ -132,67 +129,6 @@ void ApplySensorOptions(const GenerateOptions& o, SensorOptions* s) {
     }
   }
 }
-
-// The command as typed, for the sidecar: argv from /proc/self/cmdline with
-// the program shown as "hsd" (the build folder is not part of how a log was
-// made), each argument quoted for a POSIX shell when it needs to be.
-std::string CommandLine() {
-  const std::string raw =
-      internal::ReadFileText("/proc/self/cmdline", "command line");
-  std::vector<std::string> args;
-  std::string current;
-  for (char c : raw) {
-    if (c == '\0') {
-      args.push_back(current);
-      current.clear();
-    } else {
-      current += c;
-    }
-  }
-  if (args.empty()) return "hsd generate";
-  args[0] = "hsd";
-  std::string out;
-  for (const std::string& a : args) {
-    if (!out.empty()) out += ' ';
-    const bool plain =
-        !a.empty() && a.find_first_not_of(
-                          "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVW"
-                          "XYZ0123456789_@%+=:,./-") == std::string::npos;
-    if (plain) {
-      out += a;
-      continue;
-    }
-    out += '\'';
-    for (char c : a) {
-      if (c == '\'') {
-        out += "'\\''";
-      } else {
-        out += c;
-      }
-    }
-    out += '\'';
-  }
-  return out;
-}
-
-nlohmann::ordered_json ChannelJson(const SensorChannel& c) {
-  return {
-      {"noise_std", c.noise_std},
-      {"quantum", c.quantum},
-      {"bias", c.bias},
-      // JSON has no infinity: an open end of the range is null.
-      {"min", std::isfinite(c.min) ? nlohmann::ordered_json(c.min) : nullptr},
-      {"max", std::isfinite(c.max) ? nlohmann::ordered_json(c.max) : nullptr},
-  };
-}
-
-// What a run is made of once its options are checked.
-struct GeneratePlan {
-  Parameters truth;
-  std::unique_ptr<SpecSignal> x_ref;
-  std::unique_ptr<SpecSignal> force;  // nullptr: the constant load.force
-  RigLogFormat format;
-};
 
 // The rates, the drop probability and the sensor options into o->rig.
 void ApplyRigOptions(GenerateOptions* o) {
@@ -334,125 +270,6 @@ void WarnAboutRun(const RigSummary& summary) {
   }
 }
 
-// The sidecar's "log" block: the CSV's hash, size and layout.
-nlohmann::ordered_json LogJson(const std::string& csv,
-                               const RigLogFormat& format,
-                               const RigSummary& summary) {
-  nlohmann::ordered_json jlog;
-  jlog["sha256"] = Sha256Hex(csv);
-  jlog["rows"] = summary.rows;
-  jlog["dropped_rows"] = summary.dropped_rows;
-  jlog["separator"] = std::string(1, format.separator);
-  jlog["decimal_comma"] = format.decimal_comma;
-  nlohmann::ordered_json cols = nlohmann::ordered_json::array();
-  for (Channel c : format.channels) {
-    nlohmann::ordered_json col;
-    col["channel"] = std::string(Spec(c).name);
-    col["column"] = format.columns.column(c);
-    col["unit"] = std::string(format.columns.unit(c).name);
-    cols.push_back(col);
-  }
-  jlog["columns"] = cols;
-  return jlog;
-}
-
-// The sidecar's "truth" block; throws when the parameter file cannot be
-// hashed.
-nlohmann::ordered_json TruthJson(const GenerateOptions& o,
-                                 const Parameters& truth) {
-  nlohmann::ordered_json j = {
-      {"file", o.params.empty() ? nlohmann::ordered_json(nullptr)
-                                : nlohmann::ordered_json(o.params)},
-      {"sha256", o.params.empty()
-                     ? nlohmann::ordered_json(nullptr)
-                     : nlohmann::ordered_json(Sha256File(o.params))},
-      {"overrides", o.overrides},
-      // The parameters actually used, overrides applied, as the canonical file
-      // text FormatParameterToml writes.
-      {"effective_sha256", Sha256Hex(FormatParameterToml(truth))},
-  };
-  // The real-rig extensions the plant has (docs/model.md section 8), only
-  // when it has any, so a plain plant's sidecar stays as it was.
-  nlohmann::ordered_json extensions = nlohmann::ordered_json::object();
-  for (const Param p : kExtensionParams) {
-    if (truth[p] != Spec(p).nominal) extensions[Spec(p).key] = truth[p];
-  }
-  if (!extensions.empty()) j["extensions"] = extensions;
-  return j;
-}
-
-nlohmann::ordered_json ControllerJson(const GenerateOptions& o,
-                                      const Parameters& truth) {
-  return {
-      {"law", "u = kp (x_ref - x_p) + ki integral - kd v_p, zero-order hold"},
-      {"kp", o.rig.kp},
-      {"ki", o.rig.ki},
-      {"kd", o.rig.kd},
-      {"rate", o.rig.controller_rate},
-      {"u_resolution", o.rig.u_resolution},
-      {"u_max", truth[Param::kMaxVoltage]},
-      {"feedback", o.feedback},
-      {"margin", o.rig.margin},
-  };
-}
-
-nlohmann::ordered_json SensorJson(const SensorOptions& sensor,
-                                  const RigLogFormat& format) {
-  nlohmann::ordered_json jsensor;
-  jsensor["seed"] = sensor.seed;
-  jsensor["sample_rate"] = sensor.sample_rate;
-  jsensor["drop_probability"] = sensor.drop_probability;
-  jsensor["noise"] = "Gaussian, Box-Muller over std::mt19937_64";
-  nlohmann::ordered_json jchannels;
-  for (const ChannelSpec& spec : ChannelTable()) {
-    // The supply pressure's sensor is described only when it is logged.
-    const bool written =
-        spec.id != Channel::kPs ||
-        std::find(format.channels.begin(), format.channels.end(), spec.id) !=
-            format.channels.end();
-    if (SensorOptions::HasSensor(spec.id) && written) {
-      jchannels[std::string(spec.name)] = ChannelJson(sensor.channel(spec.id));
-    }
-  }
-  jsensor["channels"] = jchannels;
-  return jsensor;
-}
-
-nlohmann::ordered_json SummaryJson(const RigSummary& summary,
-                                   const SimulatorOptions& simulator) {
-  return {
-      {"status", ToString(summary.status)},
-      {"controller_samples", summary.controller_samples},
-      {"saturated_fraction", summary.saturated_fraction},
-      {"hold_fraction", summary.hold_fraction},
-      {"pressure_outside_fraction", summary.pressure_outside_fraction},
-      {"end_stop_contact", summary.end_stop_contact},
-      {"rtol", simulator.rtol},
-      {"atol", simulator.atol},
-  };
-}
-
-// OUT.meta.json: how the log was made. Throws like TruthJson.
-nlohmann::ordered_json Sidecar(const GenerateOptions& o,
-                               const GeneratePlan& plan,
-                               const RigSummary& summary,
-                               const std::string& csv) {
-  nlohmann::ordered_json meta;
-  meta["generator"] = "hsd generate";
-  meta["hsd_version"] = HSD_VERSION;
-  meta["command"] = CommandLine();
-  meta["log"] = LogJson(csv, plan.format, summary);
-  meta["truth"] = TruthJson(o, plan.truth);
-  meta["excitation"] = o.excitation;
-  meta["force"] = o.force.empty() ? nlohmann::ordered_json(nullptr)
-                                  : nlohmann::ordered_json(o.force);
-  meta["duration"] = o.rig.duration;
-  meta["controller"] = ControllerJson(o, plan.truth);
-  meta["sensor"] = SensorJson(o.rig.sensor, plan.format);
-  meta["summary"] = SummaryJson(summary, o.rig.simulator);
-  return meta;
-}
-
 int RunGenerate(GenerateOptions o) {
   for (double& a : o.rig.simulator.atol) a *= o.atol_scale;
   GeneratePlan plan;
@@ -555,18 +372,9 @@ void AddGenerateCommand(CLI::App& app, Commands* commands) {
                      "Logger sample rate [Hz]");
   AddDefaultedOption(sub, "--seed", &o->seed,
                      "Seed of the sensor noise and the dropped rows");
-  sub->add_option(
-      "--noise", o->noise,
-      "Noise standard deviation of a sensor channel, CHANNEL=STD in its SI "
-      "unit (repeatable); defaults: x_p=2e-6 m, p1=p2=2e4 Pa, x_s=v_p=force=0");
-  sub->add_option(
-      "--quantum", o->quantum,
-      "Quantisation step of a sensor channel, CHANNEL=STEP (repeatable); "
-      "defaults: x_p=1e-6 m, p1=p2=25e6/4095 Pa (12 bits over 0-25 MPa), "
-      "x_s=1e-8 m, v_p=1e-6 m/s, force=0.1 N; 0: none");
-  sub->add_option("--bias", o->bias,
-                  "Constant offset of a sensor channel, CHANNEL=VALUE "
-                  "(repeatable); default 0");
+  for (const SensorFlag& f : kSensorFlags) {
+    sub->add_option(f.flag, o->*f.texts, f.help);
+  }
   sub->add_option("--range", o->range,
                   "Converter range of a sensor channel, CHANNEL=MIN:MAX; "
                   "readings are clipped to it (repeatable); defaults: "

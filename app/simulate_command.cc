@@ -9,6 +9,7 @@
 #include "hsd/model/atomic_file.h"
 #include "hsd/model/internal/text.h"
 #include "hsd/model/log.h"
+#include "hsd/model/signal.h"
 #include "hsd/model/signal_spec.h"
 #include "hsd/model/simulator.h"
 #include "hsd/model/state_checks.h"
@@ -44,15 +45,8 @@ std::unique_ptr<Signal> LoggedSupply(const std::vector<double>& t,
           "the log's channel 'p_s' has a missing or non-finite value");
     }
   }
-  auto at = [t, ps](double time) {
-    const auto hi = std::upper_bound(t.begin(), t.end(), time);
-    if (hi == t.begin()) return ps.front();
-    if (hi == t.end()) return ps.back();
-    const auto k = static_cast<std::size_t>(hi - t.begin());
-    const double f = (time - t[k - 1]) / (t[k] - t[k - 1]);
-    return ps[k - 1] + f * (ps[k] - ps[k - 1]);
-  };
-  return std::make_unique<FunctionSignal>(at, t);
+  return std::make_unique<FunctionSignal>(
+      [t, ps](double time) { return InterpolateLinear(t, ps, time); }, t);
 }
 
 int RunSimulate(const SimulateOptions& o) {

@@ -62,10 +62,13 @@ BENCHMARK(BM_ClosedLoopLinearizing)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();  // the floor is on wall time
 
-void BM_TuneDefault(benchmark::State& state) {
-  const hsd::Parameters model;
+// Tunes model at the default requirements with options, the tune being the
+// measurement, and records the counters both tune benchmarks report.
+hsd::TuneSummary MeasureTune(benchmark::State& state,
+                             const hsd::Parameters& model,
+                             const hsd::TunerOptions& options,
+                             double floor_wall_s) {
   const hsd::Requirements requirements;
-  const hsd::TunerOptions options;
   hsd::TuneSummary summary;
   for (auto _ : state) {
     summary = hsd::Tune(model, requirements, options);
@@ -73,9 +76,15 @@ void BM_TuneDefault(benchmark::State& state) {
   }
   state.counters["evaluations"] = summary.evaluations;
   state.counters["cost"] = summary.best.cost;
-  state.counters["meets_requirements"] = summary.best.meets_requirements;
   state.counters["tune_wall_s"] = summary.wall_time;
-  state.counters["floor_wall_s"] = 5;
+  state.counters["floor_wall_s"] = floor_wall_s;
+  return summary;
+}
+
+void BM_TuneDefault(benchmark::State& state) {
+  const hsd::TuneSummary summary =
+      MeasureTune(state, hsd::Parameters(), hsd::TunerOptions(), 5);
+  state.counters["meets_requirements"] = summary.best.meets_requirements;
 }
 // One tune is the measurement; repeating it would only cost minutes.
 BENCHMARK(BM_TuneDefault)
@@ -92,21 +101,12 @@ void BM_TuneUncertainty32(benchmark::State& state) {
       hsd::ReadIdentifiedUncertainty(path);
   hsd::DrawOptions draws;
   draws.draws = 32;
-  const hsd::Requirements requirements;
   hsd::TunerOptions options;
   options.plants = hsd::DrawPlants(model, uncertainty, draws);
-  hsd::TuneSummary summary;
-  for (auto _ : state) {
-    summary = hsd::Tune(model, requirements, options);
-    if (!summary.ok()) state.SkipWithError(summary.message.c_str());
-  }
-  state.counters["evaluations"] = summary.evaluations;
+  const hsd::TuneSummary summary = MeasureTune(state, model, options, 60);
   state.counters["evaluations_per_s"] = summary.evaluations / summary.wall_time;
   state.counters["plants"] = summary.best.plants;
   state.counters["plants_meeting"] = summary.best.plants_meeting;
-  state.counters["cost"] = summary.best.cost;
-  state.counters["tune_wall_s"] = summary.wall_time;
-  state.counters["floor_wall_s"] = 60;
 }
 BENCHMARK(BM_TuneUncertainty32)
     ->Iterations(1)

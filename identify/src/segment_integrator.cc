@@ -33,6 +33,7 @@
 
 #include "hsd/model/drive_model.h"
 #include "hsd/model/internal/cvodes_driver.h"
+#include "hsd/model/signal.h"
 
 namespace hsd::internal {
 namespace {
@@ -64,12 +65,7 @@ T SupplyRate(const ParamVector<T>& p, const T* x, double xs, const T& ps) {
 }  // namespace
 
 double HydraulicLog::SupplyAt(double time) const {
-  const auto hi = std::upper_bound(t.begin(), t.end(), time);
-  if (hi == t.begin()) return supply.front();
-  if (hi == t.end()) return supply.back();
-  const auto k = static_cast<std::size_t>(hi - t.begin());
-  const double f = (time - t[k - 1]) / (t[k] - t[k - 1]);
-  return supply[k - 1] + f * (supply[k] - supply[k - 1]);
+  return InterpolateLinear(t, supply, time);
 }
 
 // One integrator of the states (ns = 0) or of the states and their ns

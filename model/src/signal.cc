@@ -68,4 +68,14 @@ double FunctionSignal::NextBreak(double t) const {
   return it == breaks_.end() ? std::numeric_limits<double>::infinity() : *it;
 }
 
+double InterpolateLinear(const std::vector<double>& t,
+                         const std::vector<double>& v, double time) {
+  const auto hi = std::upper_bound(t.begin(), t.end(), time);
+  if (hi == t.begin()) return v.front();
+  if (hi == t.end()) return v.back();
+  const auto k = static_cast<std::size_t>(hi - t.begin());
+  const double f = (time - t[k - 1]) / (t[k] - t[k - 1]);
+  return v[k - 1] + f * (v[k] - v[k - 1]);
+}
+
 }  // namespace hsd

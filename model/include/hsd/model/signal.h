@@ -67,6 +67,13 @@ class FunctionSignal final : public Signal {
   std::vector<double> breaks_;  // sorted
 };
 
+// The samples v at the sorted times t (as many, at least one) linear
+// between samples and held beyond the ends: how a logged, continuous
+// quantity such as the supply pressure p_s is read between rows
+// (docs/model.md section 8).
+double InterpolateLinear(const std::vector<double>& t,
+                         const std::vector<double>& v, double time);
+
 }  // namespace hsd
 
 #endif  // HSD_MODEL_SIGNAL_H_
