@@ -50,6 +50,18 @@ namespace {
 
 // --- Bindings ---------------------------------------------------------
 
+// A trajectory's states as arrays keyed x_p, v_p, p1, p2, x_s, v_s, with
+// accel the acceleration a_p after v_p.
+void AddStateColumns(const Trajectory& tr, bool accel, py::dict* out) {
+  const char* names[] = {"x_p", "v_p", "p1", "p2", "x_s", "v_s"};
+  for (int i = 0; i < kNumStates; ++i) {
+    std::vector<double> c(tr.x.size());
+    for (std::size_t k = 0; k < c.size(); ++k) c[k] = tr.x[k][i];
+    (*out)[names[i]] = ToArray(c);
+    if (accel && i == kVp) (*out)["a_p"] = ToArray(tr.accel);
+  }
+}
+
 // One row of param_table(): a parameter's or a [controller] gain's spec.
 template <typename Spec>
 py::dict SpecRow(const Spec& s, const std::string& key) {
@@ -124,13 +136,7 @@ py::dict Simulate(const py::object& params, const Array& t_in,
   py::dict out;
   out["t"] = ToArray(tr.t);
   out["u"] = ToArray(tr.u);
-  const char* names[] = {"x_p", "v_p", "p1", "p2", "x_s", "v_s"};
-  for (int i = 0; i < kNumStates; ++i) {
-    std::vector<double> c(tr.x.size());
-    for (std::size_t k = 0; k < c.size(); ++k) c[k] = tr.x[k][i];
-    out[names[i]] = ToArray(c);
-    if (i == kVp) out["a_p"] = ToArray(tr.accel);
-  }
+  AddStateColumns(tr, /*accel=*/true, &out);
   return out;
 }
 
@@ -336,12 +342,7 @@ py::dict VerifyBinding(const py::object& plant_arg, const py::object& model_arg,
   out["t"] = ToArray(tr.t);
   out["x_ref"] = ToArray(run.trajectory.x_ref);
   out["u"] = ToArray(tr.u);
-  const char* names[] = {"x_p", "v_p", "p1", "p2", "x_s", "v_s"};
-  for (int i = 0; i < kNumStates; ++i) {
-    std::vector<double> c(tr.x.size());
-    for (std::size_t k = 0; k < c.size(); ++k) c[k] = tr.x[k][i];
-    out[names[i]] = ToArray(c);
-  }
+  AddStateColumns(tr, /*accel=*/false, &out);
   out["gains"] = GainsToDict(gains);
   return out;
 }
