@@ -14,7 +14,6 @@
 #include "hsd/identify/identify.h"
 #include "hsd/identify/log_check.h"
 #include "hsd/identify/parameter_space.h"
-#include "hsd/model/internal/interpolate.h"
 #include "hsd/model/signal.h"
 #include "hsd/model/simulator.h"
 #include "hsd/model/state_checks.h"
@@ -150,7 +149,7 @@ TEST(SupplyReplay, ALoggedSupplyStandsInForTheSagState) {
   // Linear between the 1 ms samples, as the log reader's p_s is taken.
   const std::vector<double> t = truth.t, ps = truth.supply;
   const FunctionSignal supply(
-      [t, ps](double time) { return internal::LinearAt(t, ps, time); }, t);
+      [t, ps](double time) { return InterpolateLinear(t, ps, time); }, t);
   Trajectory replay, stiff;
   const Parameters nominal;
   ASSERT_TRUE(Simulator(nominal, SimulatorOptions())

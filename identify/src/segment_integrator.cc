@@ -33,7 +33,7 @@
 
 #include "hsd/model/drive_model.h"
 #include "hsd/model/internal/cvodes_driver.h"
-#include "hsd/model/internal/interpolate.h"
+#include "hsd/model/signal.h"
 
 namespace hsd::internal {
 namespace {
@@ -65,7 +65,7 @@ T SupplyRate(const ParamVector<T>& p, const T* x, double xs, const T& ps) {
 }  // namespace
 
 double HydraulicLog::SupplyAt(double time) const {
-  return LinearAt(t, supply, time);
+  return InterpolateLinear(t, supply, time);
 }
 
 // One integrator of the states (ns = 0) or of the states and their ns
