@@ -160,7 +160,11 @@ PlantUncertainty ParseIdentifiedUncertainty(std::string_view text,
         "identify or hsd calibrate has them)");
   }
   PlantUncertainty u;
-  for (auto&& [key, node] : *params) {
+  for (auto&& entry : *params) {
+    // Named references, not structured bindings: clang 14 (the fuzz build)
+    // cannot capture a binding in the lambdas below.
+    const toml::key& key = entry.first;
+    const toml::node& node = entry.second;
     const ParamSpec* spec = FindSpec(key.str());
     const toml::table* t = node.as_table();
     if (spec == nullptr || t == nullptr) {
