@@ -2,13 +2,13 @@
 // 5): the memory estimate of identify against --max-memory, the bounds on
 // rates, run lengths and controller sample times, no glog lines of Ceres
 // on the terminal, and the named warnings of impossible states.
+#include <glog/logging.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <numbers>
-#include <regex>
 #include <sstream>
 #include <string>
 
@@ -138,16 +138,32 @@ TEST(Budget, ATuneWhoseRunsExceedTheStepBudgetNamesIt) {
   EXPECT_FALSE(std::filesystem::exists(out));
 }
 
-TEST(Budget, NoGlogLinesOfCeresOnTheTerminal) {
-  TempDir dir;
-  const std::string log = ShortLog(dir);
-  const auto r = RunHsd("identify --quiet --set load.mass=1e-3 --data " +
-                        Quote(log) + " --out " + Quote(dir.File("fit.toml")));
-  const std::regex glog_line("^[IWEF][0-9]{4} ");
-  std::istringstream lines(r.err);
-  for (std::string line; std::getline(lines, line);) {
-    EXPECT_FALSE(std::regex_search(line, glog_line)) << line;
-  }
+// Ceres logs through glog; a line it logs during a fit must become a
+// warning of the summary and never reach stderr. The line is planted from
+// the progress callback, which runs inside the fit on the solver's thread
+// as Ceres' own logging does.
+TEST(Budget, LinesCeresLogsBecomeWarningsNotTerminalLines) {
+  testing::TestLogOptions o;
+  o.duration = 0.3;
+  const Log log = testing::MakeClosedLoopLog(Parameters(), o);
+  IdentifyOptions options;
+  options.free = {Param::kViscousFriction};
+  options.max_iterations = 2;
+  int planted = 0;
+  options.progress = [&](std::string_view) {
+    if (planted++ == 0) LOG(WARNING) << "planted line";
+  };
+  ::testing::internal::CaptureStderr();
+  const IdentifySummary s = Identify(Parameters(), log, options);
+  const std::string err = ::testing::internal::GetCapturedStderr();
+  ASSERT_GT(planted, 0);
+  EXPECT_EQ(err, "");
+  const auto it = std::find_if(
+      s.warnings.begin(), s.warnings.end(), [](const std::string& w) {
+        return w.find("): planted line") != std::string::npos;
+      });
+  ASSERT_NE(it, s.warnings.end());
+  EXPECT_EQ(it->rfind("Ceres (cli_budget_test.cc:", 0), 0u) << *it;
 }
 
 // load.mass = 1e-3 kg puts omega_h at mid-stroke (docs/model.md section
