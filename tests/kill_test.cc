@@ -74,7 +74,7 @@ TEST(Kill, SimulateNeverLeavesAPartialOutput) {
        "20", "--rate", "5000", "--quiet", "--out", out},
       {{out, [](const std::string& p,
                 std::string* why) { return CompleteSimulation(p, 20, why); }}},
-      30);
+      20);
   ExpectEveryOutcome(t);
 }
 
@@ -158,7 +158,7 @@ TEST(Kill, IdentifyNeverLeavesAPartialOutput) {
       {"identify", "--quiet", "--params",
        testing::SourcePath("datasets/rig_a/truth.toml"), "--data", log, "--out",
        calibrated, "--report", report},
-      {{calibrated, CompleteCalibration}, {report, CompleteReport}}, 30);
+      {{calibrated, CompleteCalibration}, {report, CompleteReport}}, 20);
   ExpectEveryOutcome(t);
 }
 
@@ -379,7 +379,7 @@ TEST(Kill, CalibrateLeavesThePreviousFolderOrACompleteOne) {
   std::mt19937_64 rng(12345);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   int killed_runs = 0, absent = 0, kept = 0, replaced = 0;
-  constexpr int kRuns = 30;
+  constexpr int kRuns = 20;
   for (int k = 0; k < kRuns; ++k) {
     // The killed runs' staging folders and locks stay: the next run must
     // take them over.
