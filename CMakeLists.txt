@@ -33,8 +33,9 @@ if((HSD_SANITIZE OR HSD_FUZZ) AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU"
   add_compile_options(-Wno-maybe-uninitialized)
 endif()
 if(HSD_SANITIZE OR HSD_FUZZ)
-  # -O1 keeps the instrumented suite fast without hiding reports.
-  add_compile_options(-O1 -g -fsanitize=address,undefined
+  # -O1 keeps the instrumented suite fast without hiding reports; -g1 (line
+  # tables) is all a report's stack trace needs and compiles faster than -g.
+  add_compile_options(-O1 -g1 -fsanitize=address,undefined
                       -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
 endif()

@@ -16,7 +16,18 @@ bash tools/setup.sh
 echo "test: clang-format --dry-run -Werror" >&2
 git ls-files -- '*.h' '*.cc' | xargs clang-format --dry-run -Werror
 
+# CTest starts the longest tests first when it knows their cost; a fresh
+# build folder gets the checked-in figures (tools/test_costs.sh).
+seed_costs() {  # build folder, tests/ctest_costs/ file
+  local data="$1/Testing/Temporary/CTestCostData.txt"
+  if [ ! -f "$data" ]; then
+    mkdir -p "$(dirname "$data")"
+    awk '!/^#/ { print $1, 1, $2 }' "$2" > "$data"
+  fi
+}
+
 build_dir="${HSD_BUILD_DIR:-build}"
+seed_costs "$build_dir" tests/ctest_costs/release.txt
 ctest --test-dir "$build_dir" --output-on-failure -j "$jobs"
 
 if [ "${HSD_SKIP_SANITIZERS:-0}" != 1 ]; then
@@ -26,6 +37,7 @@ if [ "${HSD_SKIP_SANITIZERS:-0}" != 1 ]; then
   cmake --build build-asan -j "$jobs"
   exclude="$(sed -e 's/#.*//' -e 's/[[:space:]]*$//' tests/sanitizer_excluded.txt |
              grep -v '^$' | paste -sd '|' -)"
+  seed_costs build-asan tests/ctest_costs/sanitize.txt
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:halt_on_error=1 \
   UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     ctest --test-dir build-asan --output-on-failure -j "$jobs" -E "$exclude"
