@@ -2,7 +2,8 @@
 # extension hsd._hsd (hsd_module.cc, hsd_convert.cc), both laid out in build/python so that
 # PYTHONPATH=build/python imports the build's module.
 # NO_EXTRAS: no link-time optimisation (minutes of CI for a thin wrapper).
-pybind11_add_module(hsd_python NO_EXTRAS hsd_module.cc hsd_convert.cc)
+pybind11_add_module(hsd_python NO_EXTRAS hsd_module.cc hsd_convert.cc
+                   hsd_fleet_bindings.cc)
 set_target_properties(hsd_python PROPERTIES
   OUTPUT_NAME _hsd
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/hsd)
@@ -11,7 +12,8 @@ target_link_libraries(hsd_python PRIVATE hsd_cli)
 # executables keep their flags.
 set_target_properties(hsd_model hsd_controller hsd_identify hsd_cli PROPERTIES
   POSITION_INDEPENDENT_CODE ON)
-set(HSD_PYTHON_FILES __init__.py)
+set(HSD_PYTHON_FILES __init__.py fleet/__init__.py fleet/__main__.py
+    fleet/manifest.py fleet/task.py fleet/run.py fleet/drift.py)
 foreach(f ${HSD_PYTHON_FILES})
   configure_file(hsd/${f} ${CMAKE_BINARY_DIR}/python/hsd/${f} COPYONLY)
 endforeach()
@@ -27,6 +29,8 @@ set(HSD_PYTHON_INSTALL_DIR
     CACHE STRING "Where cmake --install puts the Python package, relative to the prefix")
 install(TARGETS hsd_python LIBRARY DESTINATION ${HSD_PYTHON_INSTALL_DIR}/hsd)
 install(FILES hsd/__init__.py DESTINATION ${HSD_PYTHON_INSTALL_DIR}/hsd)
+install(DIRECTORY hsd/fleet DESTINATION ${HSD_PYTHON_INSTALL_DIR}/hsd
+        FILES_MATCHING PATTERN "*.py")
 
 # Each binding against the CLI on the same input.
 if(HSD_BUILD_TESTS)
@@ -36,6 +40,17 @@ if(HSD_BUILD_TESTS)
   set_tests_properties(python_module PROPERTIES
     ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python"
     TIMEOUT 300)
+  # python -m hsd.fleet on a LocalCluster and on a separately started
+  # scheduler with two workers (one killed mid-run), drift and a rerun;
+  # 77: distributed is not installed. Two worker processes: two cores.
+  add_test(NAME python_fleet
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tests/fleet_test.py
+            $<TARGET_FILE:hsd> ${CMAKE_BINARY_DIR}/python_fleet_test)
+  set_tests_properties(python_fleet PROPERTIES
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;MPLBACKEND=Agg"
+    SKIP_RETURN_CODE 77
+    PROCESSORS 2
+    TIMEOUT 240)
 endif()
 # tests/install_test.cc imports the installed package from the folder this
 # file names (relative to the prefix).

@@ -40,6 +40,7 @@
 #include "hsd/model/signal_spec.h"
 #include "hsd/model/simulator.h"
 #include "hsd_convert.h"
+#include "hsd_fleet_bindings.h"
 #include "identify_cli.h"
 #include "tune_cli.h"
 
@@ -538,4 +539,5 @@ PYBIND11_MODULE(_hsd, m) {
         py::arg("rtol") = SimulatorOptions().rtol,
         "One closed-loop run of hsd verify: the controller with the gains "
         "(default: the model's) on the plant under the reference signal");
+  AddFleetBindings(m);
 }

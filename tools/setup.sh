@@ -13,6 +13,7 @@ packages=(
   python3 python3-dev python3-numpy python3-pandas python3-matplotlib
   pybind11-dev python3-pybind11
   python3-nbconvert python3-ipykernel python3-nbformat
+  python3-distributed
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -12,6 +12,7 @@ from ._hsd import (  # noqa: F401
     ParamFileError,
     __version__,
     bode,
+    calibrate_log,
     check,
     compare,
     export,
