@@ -39,13 +39,14 @@ from hsd.fleet import run as fleet_run
 
 HSD, WORK = sys.argv[1], os.path.abspath(sys.argv[2])
 FREE = ["leakage.internal", "friction.viscous", "fluid.bulk_modulus"]
-# 2 s at 1 kHz: a hold under a load step (leakage, bulk modulus), a
-# multisine (friction, bulk modulus), a second hold in the held-back
-# quarter.
+# 2 s at 1 kHz: a hold under a load step (leakage, bulk modulus) and a
+# multisine (friction, bulk modulus) to fit on, a second multisine with a
+# load step in the held-back quarter.
 EXCITATION = ("p2p:from=0.05,to=0.1,move_time=0.3 for 0.4 then hold for 0.5 "
               "then multisine:amplitude=0.02,offset=0.1,f_min=1,f_max=8,"
-              "count=8,seed=3 for 0.6 then hold for 0.5")
-FORCE = "steps:times=0.5;1.55,levels=2000;-1500"
+              "count=8,seed=3 for 0.6 then multisine:amplitude=0.02,"
+              "offset=0.1,f_min=1,f_max=6,count=6,seed=7 for 0.5")
+FORCE = "steps:times=0.5;1.6,levels=2000;-1500"
 DAYS = 4
 LEAK0, LEAK_PER_DAY = 1e-12, 1e-12
 failures = []
@@ -168,7 +169,10 @@ def check_table(out, label):
               f"{label}: {folder} has the calibrated file and report")
         check(r["verdict"] in ("usable", "usable with reservations",
                                "not to be used"), f"{label}: {r['verdict']}")
-        check(float(r["fit_percent.x_p"]) > 90,
+        # Segments started from the data on 0.5 s of multisine: the
+        # calibrated model tracks most of the motion (the channel's fit
+        # of a model missing the leakage or friction is far lower).
+        check(float(r["fit_percent.x_p"]) > 50,
               f"{label}: {r['rig']} {r['log']} x_p fit {r['fit_percent.x_p']}")
     return rows
 
@@ -209,14 +213,14 @@ def check_against_cli(rows):
     with open(log) as f:
         t = [float(line.split(",")[0]) for line in f.readlines()[1:]]
     split = t[0] + 0.75 * (t[-1] - t[0])
-    out = os.path.join(WORK, "cli_identify")
+    out = os.path.join(WORK, "cli_identify.toml")
     p = subprocess.run([HSD, "identify", "--quiet", "--params",
                         os.path.join(WORK, "start.toml"), "--data", log,
                         "--window", f"0:{split!r}", "--free", ",".join(FREE),
                         "--threads", "1", "--out", out], capture_output=True,
                        text=True)
     check(p.returncode == 0, f"hsd identify: {p.stderr}")
-    cli = hsd.load_params(os.path.join(out, "calibrated.toml"))
+    cli = hsd.load_params(out)
     row = next(r for r in rows if r["log"] == "logs/a/day2.csv")
     for k in FREE:
         check(float(row[k]) == cli[k], f"{k}: fleet {row[k]}, CLI {cli[k]}")
@@ -247,6 +251,7 @@ def check_rerun(out):
     p = fleet(["run", os.path.join(WORK, "fleet.toml"), "--out", out])
     with open(os.path.join(out, "run.json")) as f:
         s = json.load(f)
+    check(p.returncode == 1, f"rerun exit {p.returncode}: the bad log's row")
     check(s["computed"] == 0 and s["skipped"] == 3 * DAYS + 1,
           f"rerun computed {s['computed']}, skipped {s['skipped']}")
     check("LocalCluster" not in p.stderr.split("\n")[0],
@@ -283,7 +288,8 @@ def scheduler_run(local_rows):
     bindir = os.path.dirname(sys.executable)
     log = open(os.path.join(WORK, "cluster.log"), "w")
     start([os.path.join(bindir, "dask-scheduler"), "--host", "127.0.0.1",
-           "--port", "0", "--no-dashboard", "--scheduler-file", sched_file],
+           "--port", "0", "--dashboard-address", "127.0.0.1:0",
+           "--scheduler-file", sched_file],
           stdout=log, stderr=log)
     deadline = time.monotonic() + 60
     while not os.path.exists(sched_file) and time.monotonic() < deadline:
@@ -292,7 +298,8 @@ def scheduler_run(local_rows):
         address = json.load(f)["address"]
     workers = [start([os.path.join(bindir, "dask-worker"), "--scheduler-file",
                       sched_file, "--nthreads", "1", "--no-nanny",
-                      "--no-dashboard", "--host", "127.0.0.1"],
+                      "--dashboard-address", "127.0.0.1:0",
+                      "--host", "127.0.0.1"],
                      stdout=log, stderr=log) for _ in range(2)]
     from distributed import Client
     with Client(address, timeout=60) as c:
@@ -315,6 +322,12 @@ def scheduler_run(local_rows):
     check(f"on {address}" in text, "the run names the scheduler")
     check(killed_at is not None and int(killed_at.split("/")[0]) < 3 * DAYS,
           f"a worker killed mid-run (at {killed_at})")
+    # The scheduler's log line for the killed worker: it had work.
+    log.flush()
+    with open(os.path.join(WORK, "cluster.log")) as f:
+        removed = [line for line in f if "Remove worker <WorkerState" in line]
+    check(removed and "processing: 0>" not in removed[0],
+          f"the killed worker had tasks: {removed[:1]}")
     rows = check_table(out, "--scheduler")
     key = lambda r: (r["rig"], r["log"])  # noqa: E731
     local = {key(r): r for r in local_rows}

@@ -1,6 +1,7 @@
 """python3 -m hsd.fleet run MANIFEST --out DIR [--scheduler tcp://HOST:8786]
-[--workers N] | drift DIR. Exit codes: 0 done, 1 a log failed or a rig
-was flagged with --fail-on-flag, 2 bad input."""
+[--workers N] | drift DIR [--fail-on-flag]. Exit codes: 0 done; 1 a row of
+the table has an error, or a rig was flagged with --fail-on-flag; 2 bad
+input or no scheduler."""
 
 import argparse
 import sys
@@ -31,11 +32,11 @@ def main(argv=None):
                 raise ManifestError("--workers must be at least 1")
             s = run(a.manifest, a.out, scheduler=a.scheduler,
                     workers=a.workers)
-            return 1 if s["failed"] else 0
+            return 1 if s["rows_with_error"] else 0
         from .drift import drift
         _, flagged, _ = drift(a.folder)
         return 1 if flagged and a.fail_on_flag else 0
-    except (ManifestError, FileNotFoundError) as e:
+    except (ManifestError, OSError) as e:  # OSError: no file, no scheduler
         print(f"hsd fleet: error: {e}", file=sys.stderr)
         return 2
 

@@ -111,7 +111,7 @@ def store(out, spec, result):
                           json.dumps(result["report"], indent=2) + "\n")
     keep = {k: result.get(k) for k in ("hash", "rig", "date", "name",
                                        "error", "error_kind", "row",
-                                       "seconds")}
+                                       "seconds", "cpu_seconds")}
     keep["log"] = spec["log_label"]
     _write_atomically(os.path.join(folder, "result.json"),
                       json.dumps(keep, indent=2) + "\n")
@@ -283,6 +283,7 @@ def run(manifest_path, out, scheduler=None, workers=2, stream=sys.stderr):
     summary = {"logs": len(specs), "computed": len(todo),
                "skipped": len(specs) - len(todo), "done": progress.done,
                "failed": progress.failed,
+               "rows_with_error": sum(bool(r.get("error")) for r in done),
                "wall_time_s": time.monotonic() - t0,
                "scheduler": scheduler or "LocalCluster",
                "version": hsd.__version__, "files": written}

@@ -36,7 +36,7 @@ def calibrate(spec):
     raises for a bad log, whose error becomes the result."""
     import hsd  # on the worker, from its own PYTHONPATH
 
-    t0 = time.monotonic()
+    t0, cpu0 = time.monotonic(), time.process_time()
     result = {"hash": spec["hash"], "rig": spec["rig"], "log": spec["log"],
               "date": spec["date"], "name": spec["name"]}
     try:
@@ -54,4 +54,5 @@ def calibrate(spec):
         result["error_kind"] = "log"
         result["traceback"] = traceback.format_exc()
     result["seconds"] = time.monotonic() - t0
+    result["cpu_seconds"] = time.process_time() - cpu0
     return result
