@@ -50,7 +50,7 @@ if(HSD_BUILD_TESTS)
     ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;MPLBACKEND=Agg"
     SKIP_RETURN_CODE 77
     PROCESSORS 2
-    TIMEOUT 240)
+    TIMEOUT 300)
 endif()
 # tests/install_test.cc imports the installed package from the folder this
 # file names (relative to the prefix).

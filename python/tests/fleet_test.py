@@ -257,6 +257,16 @@ def check_rerun(out):
     check("LocalCluster" not in p.stderr.split("\n")[0],
           f"rerun started no cluster: {p.stderr}")
     print(f"fleet_test: rerun {time.monotonic() - t0:.1f} s")
+    # A misspelt key is bad input, named with its rig.
+    bad = os.path.join(WORK, "bad.toml")
+    with open(bad, "w") as f:
+        f.write('[[rig]]\nname = "x"\nparams = "start.toml"\n'
+                'logs = ["logs/a/day0.csv"]\ncolums = { t = "t:s" }\n')
+    p = fleet(["run", bad, "--out", os.path.join(WORK, "out_bad")])
+    check(p.returncode == 2 and p.stderr.strip() ==
+          f"hsd fleet: error: {bad}: rig 'x': unknown key 'colums' (known: "
+          "columns, dates, free, logs, name, params, separator, set, "
+          "validate)", f"bad manifest: {p.returncode} {p.stderr}")
     # A changed byte of the log, the start file or the version changes
     # the hash.
     rigs, options = fleet_run.manifest_mod.load(
@@ -348,8 +358,10 @@ def main():
     print(f"fleet_test: LocalCluster run {time.monotonic() - t1:.1f} s")
     check(p.returncode == 1, f"run exit {p.returncode} (1: one bad log)")
     check("a LocalCluster (2 workers)" in p.stderr, "LocalCluster line")
-    check(" 0 running, 1 failed" in p.stderr.strip().split("\n")[-2],
-          "the last progress line")
+    bars = [x for x in p.stderr.split("\n") if x.startswith("hsd fleet: [")]
+    check(len(bars) == 3 * DAYS + 1 and bars[-1].startswith(
+        f"hsd fleet: [{'#' * 20}] 13/13: 12 done, 0 running, 1 failed, "
+        "0 skipped; elapsed "), f"the last progress line: {bars[-1:]}")
     rows = check_table(out, "LocalCluster")
     check_estimates(rows)
     check_against_cli(rows)
