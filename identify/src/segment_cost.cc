@@ -64,7 +64,8 @@ SegmentCost::SegmentCost(const HydraulicLog& log, const ResidualLayout& layout,
       k0_(k0),
       k1_(k1),
       last_(last),
-      counters_(counters) {
+      counters_(counters),
+      theta_column_(SensitivityColumns(log.free)) {
   set_num_residuals(NumResiduals(layout, k0, k1, last));
   mutable_parameter_block_sizes()->push_back(static_cast<int>(log.free.size()));
   mutable_parameter_block_sizes()->push_back(kNumHydraulic);
@@ -98,6 +99,10 @@ bool SegmentCost::Evaluate(double const* const* parameters, double* residuals,
     const int k_end = last_ ? k1_ : k1_ - 1;
     const IntegratorPool::Lease integrator = layout_.integrators->Acquire();
     const int block = integrator->block();
+    // A sensor offset has no sensitivity column: its only derivative is
+    // that of the measurement equation below.
+    const std::vector<int>& theta_column = theta_column_;
+    const int state_column = integrator->num_sens() - kNumHydraulic;
     // The residual rows of a sample from its states and sensitivities as
     // the integrator reaches it: the trajectory is never stored.
     int row = 0;
@@ -134,7 +139,7 @@ bool SegmentCost::Evaluate(double const* const* parameters, double* residuals,
           // x_s and missing samples do not depend on the unknowns.
           const double f = s != kXs ? g / layout_.sigma[c] : 0.0;
           auto derivative = [&](int column) {
-            if (f == 0) return 0.0;
+            if (f == 0 || column < 0) return 0.0;
             const double* ds = sens_of(column);
             if (s >= 0) return f * ds[s];
             double sum = 0;
@@ -143,7 +148,7 @@ bool SegmentCost::Evaluate(double const* const* parameters, double* residuals,
           };
           if (j_theta != nullptr) {
             for (int col = 0; col < nt; ++col) {
-              j_theta[row * nt + col] = derivative(col);
+              j_theta[row * nt + col] = derivative(theta_column[col]);
             }
             if (oc >= 0) {
               j_theta[row * nt + oc] +=
@@ -153,7 +158,7 @@ bool SegmentCost::Evaluate(double const* const* parameters, double* residuals,
           }
           if (j_z != nullptr) {
             for (int m = 0; m < kNumHydraulic; ++m) {
-              j_z[row * kNumHydraulic + m] = derivative(nt + m);
+              j_z[row * kNumHydraulic + m] = derivative(state_column + m);
             }
           }
         }
@@ -165,12 +170,13 @@ bool SegmentCost::Evaluate(double const* const* parameters, double* residuals,
           residuals[row] = f * state[s] - w * z_next[s];
           if (j_theta != nullptr) {
             for (int col = 0; col < nt; ++col) {
-              j_theta[row * nt + col] = f * sens_of(col)[s];
+              const int sc = theta_column[col];
+              j_theta[row * nt + col] = sc < 0 ? 0.0 : f * sens_of(sc)[s];
             }
           }
           if (j_z != nullptr) {
             for (int m = 0; m < kNumHydraulic; ++m) {
-              j_z[row * kNumHydraulic + m] = f * sens_of(nt + m)[s];
+              j_z[row * kNumHydraulic + m] = f * sens_of(state_column + m)[s];
             }
           }
           if (j_next != nullptr) j_next[row * kNumHydraulic + s] = -w;

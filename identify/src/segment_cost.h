@@ -102,6 +102,7 @@ class SegmentCost final : public ceres::CostFunction {
   int k0_, k1_;
   bool last_;
   ShootingCounters* counters_;
+  std::vector<int> theta_column_;  // SensitivityColumns(log.free)
 };
 
 // The residual functor of the numeric Jacobian: the same residuals without

@@ -2,7 +2,9 @@
 // and optionally their forward sensitivities, on CvodesDriver.
 //
 // The system of 4 (1 + ns) equations, for the states x = [x_p, v_p, p1, p2]
-// with the spool from its exact trajectory and ns sensitivity columns s_c:
+// with the spool from its exact trajectory and ns sensitivity columns s_c,
+// one per free parameter that enters the dynamics (not the sensor offsets:
+// SensitivityColumns) and one per scaled start state:
 //   x' = f(x; theta),  s_c' = J(x) s_c + df/dtheta_c (zero for the state
 //   columns),
 // with J the analytic state Jacobian and df/dtheta the dual part of the one
@@ -28,6 +30,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -37,6 +40,16 @@
 
 namespace hsd::internal {
 namespace {
+
+// The theta indices of the free parameters that have a sensitivity column.
+std::vector<int> DynamicColumns(const std::vector<FreeParameter>& free) {
+  std::vector<int> out;
+  const std::vector<int> column = SensitivityColumns(free);
+  for (std::size_t i = 0; i < column.size(); ++i) {
+    if (column[i] >= 0) out.push_back(static_cast<int>(i));
+  }
+  return out;
+}
 
 // Free-parameter derivatives are carried in chunks of this many parameters:
 // the default set (8) takes one pass of the right-hand side.
@@ -63,6 +76,20 @@ T SupplyRate(const ParamVector<T>& p, const T* x, double xs, const T& ps) {
 }
 
 }  // namespace
+
+// The pressure-sensor offsets enter only the measurement equation
+// (docs/model.md section 8): their state sensitivities are zero, and a
+// column for each would cost a dual pass of the model and a Newton block.
+std::vector<int> SensitivityColumns(const std::vector<FreeParameter>& free) {
+  std::vector<int> out;
+  int next = 0;
+  for (const FreeParameter& f : free) {
+    const bool measurement_only =
+        f.param == Param::kSensorP1Offset || f.param == Param::kSensorP2Offset;
+    out.push_back(measurement_only ? -1 : next++);
+  }
+  return out;
+}
 
 double HydraulicLog::SupplyAt(double time) const {
   return InterpolateLinear(t, supply, time);
@@ -93,6 +120,9 @@ struct SegmentIntegrator::Impl {
   std::array<double, kNumHydraulic> scale;
   IntegratorTolerances tol;
   int n_theta;
+  // The free parameters that have a sensitivity column, in theta order.
+  std::vector<int> dynamic;
+  int n_dyn;
   int ns;
   int nb;                       // rows per block: 4, or 5 with the sag state
   std::optional<System> plain;  // states only
@@ -114,9 +144,11 @@ struct SegmentIntegrator::Impl {
         scale(s),
         tol(t),
         n_theta(static_cast<int>(l.free.size())),
-        ns(n_theta + kNumHydraulic),
+        dynamic(DynamicColumns(l.free)),
+        n_dyn(static_cast<int>(dynamic.size())),
+        ns(n_dyn + kNumHydraulic),
         nb(kNumHydraulic + (l.sag ? 1 : 0)) {
-    p_jet.resize(static_cast<std::size_t>((n_theta + kChunk - 1) / kChunk));
+    p_jet.resize(static_cast<std::size_t>((n_dyn + kChunk - 1) / kChunk));
   }
 
   // The supply pressure at the valve at t with the integrated vector y.
@@ -133,12 +165,19 @@ struct SegmentIntegrator::Impl {
   double SupplyStart(const double* x0, int k0, double* sens) const;
 
   // The six-state vector at t: the hydraulic states and the exact spool.
+  // The Newton iterations of a step evaluate at one t: the spool there is
+  // kept, not propagated again.
   void FullState(double t, const double* yv, double* x) const {
     for (int i = 0; i < kNumHydraulic; ++i) x[i] = yv[i];
-    const SpoolState s = log.spool->At(t);
-    x[kXs] = s.x;
-    x[kVs] = s.v;
+    if (!(t == spool_t)) {
+      spool_now = log.spool->At(t);
+      spool_t = t;
+    }
+    x[kXs] = spool_now.x;
+    x[kVs] = spool_now.v;
   }
+  mutable double spool_t = std::numeric_limits<double>::quiet_NaN();
+  mutable SpoolState spool_now{};
 
   void SetParameters(const double* theta) {
     p = log.base;
@@ -149,10 +188,11 @@ struct SegmentIntegrator::Impl {
       ParamVector<Jet>& pj = p_jet[chunk];
       for (int k = 0; k < kNumParams; ++k) pj[k] = Jet(p[k]);
       const int first = static_cast<int>(chunk) * kChunk;
-      const int count = std::min(kChunk, n_theta - first);
+      const int count = std::min(kChunk, n_dyn - first);
       for (int i = 0; i < count; ++i) {
-        const FreeParameter& f = log.free[first + i];
-        pj[Index(f.param)].v[i] = f.Derivative(theta[first + i]);
+        const int q = dynamic[static_cast<std::size_t>(first + i)];
+        const FreeParameter& f = log.free[static_cast<std::size_t>(q)];
+        pj[Index(f.param)].v[i] = f.Derivative(theta[q]);
       }
     }
     parts.emplace(p);
@@ -263,7 +303,7 @@ int SegmentIntegrator::System::Rhs(double t, const double* in, double* out) {
                                    sag ? &tj : nullptr);
       if (sag) rate = pj.supply.PressureRate(psj, tj.supply_flow);
       const int first = static_cast<int>(chunk) * kChunk;
-      const int count = std::min(kChunk, self->n_theta - first);
+      const int count = std::min(kChunk, self->n_dyn - first);
       for (int i = 0; i < count; ++i) {
         double* ds = out + nb * (first + i + 1);
         for (int r = 0; r < kNumHydraulic; ++r) ds[r] += dxj[r].v[i];
@@ -357,7 +397,7 @@ double SegmentIntegrator::Impl::SupplyStart(const double* x0, int k0,
       for (int i = 0; i < kNumHydraulic; ++i) xj[i] = Jet(x0[i]);
       const Jet rj = SupplyRate<Jet>(p_jet[chunk], xj, xs, Jet(ps));
       const int first = static_cast<int>(chunk) * kChunk;
-      const int count = std::min(kChunk, n_theta - first);
+      const int count = std::min(kChunk, n_dyn - first);
       for (int i = 0; i < count; ++i) sens[first + i] = -rj.v[i] / d_ps;
     }
     const ParamVector<Jet4> p4 = Constant<Jet4>(p);
@@ -365,7 +405,7 @@ double SegmentIntegrator::Impl::SupplyStart(const double* x0, int k0,
     for (int i = 0; i < kNumHydraulic; ++i) x4[i] = Jet4(x0[i], i);
     const Jet4 r4 = SupplyRate<Jet4>(p4, x4, xs, Jet4(ps));
     for (int m = 0; m < kNumHydraulic; ++m) {
-      sens[n_theta + m] = -r4.v[m] / d_ps * scale[m];
+      sens[n_dyn + m] = -r4.v[m] / d_ps * scale[m];
     }
   }
   return ps;
@@ -419,7 +459,7 @@ bool SegmentIntegrator::Run(const double* theta, const double* x0, int k0,
   for (int c = 0; c < sys.ns; ++c) {
     double* s = y + nb * (c + 1);
     for (int r = 0; r < kNumHydraulic; ++r) {
-      s[r] = (c - im.n_theta == r) ? im.scale[r] : 0.0;
+      s[r] = (c - im.n_dyn == r) ? im.scale[r] : 0.0;
     }
     if (log.sag) s[kNumHydraulic] = supply_sens[static_cast<std::size_t>(c)];
   }

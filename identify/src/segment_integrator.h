@@ -47,6 +47,11 @@ struct HydraulicLog {
   double SupplyAt(double t) const;
 };
 
+// Per free parameter its sensitivity column in a SegmentIntegrator's
+// output, or -1 for one that enters only the measurement equation (a
+// sensor offset), whose state sensitivities are zero.
+std::vector<int> SensitivityColumns(const std::vector<FreeParameter>& free);
+
 struct IntegratorTolerances {
   double rtol = 1e-7;
   std::array<double, kNumHydraulic> atol = {1e-9, 1e-8, 10.0, 10.0};
@@ -81,7 +86,8 @@ class SegmentIntegrator {
   bool Run(const double* theta, const double* x0, int k0, int k1,
            bool sensitivities, const SampleVisitor& visit, std::string* error);
 
-  // Sensitivity columns: the free parameters, then the 4 scaled states.
+  // Sensitivity columns: the free parameters that enter the dynamics (see
+  // SensitivityColumns), then the 4 scaled states.
   int num_sens() const { return num_sens_; }
   // Entries per column of what Run hands over: the 4 states, and p_s [Pa]
   // after them when the segment integrates the sag state.
