@@ -912,5 +912,46 @@ TEST(SimulatorHeldReplay, DefaultTolerancesKeepTheRestartingPathsAccuracy) {
   }
 }
 
+// A logged supply pressure p_s (linear between its 1 kHz samples, as the
+// log reader takes it) only bends the hydraulic input, as u does: the held
+// path crosses its samples without restarting, and at tight tolerances it
+// agrees with the restarting path to 1e-7 of each state's range, as above.
+TEST(SimulatorHeldReplay, LoggedSupplyPressureNeedsNoRestarts) {
+  const Parameters p;
+  const LoggedInput in = MakeLoggedInput();
+  const std::vector<double>& times = in.u.times();
+  std::vector<double> ps;
+  for (const double t : times) {
+    ps.push_back(p[Param::kSupplyPressure] * (1 - 0.1 * std::sin(40 * t)));
+  }
+  const FunctionSignal supply(
+      [&times, &ps](double t) { return InterpolateLinear(times, ps, t); },
+      times);
+  SimulatorOptions o = TightOptions();
+  Simulator held(p, o);
+  o.exact_spool_hold = false;
+  Simulator reference(p, o);
+  Trajectory a, b;
+  const SimulationSummary sa =
+      held.Run(in.u, nullptr, &supply, 0.0, p.InitialState(), times, &a);
+  const SimulationSummary sb =
+      reference.Run(in.u, nullptr, &supply, 0.0, p.InitialState(), times, &b);
+  ASSERT_TRUE(sa.ok()) << sa.BriefReport();
+  ASSERT_TRUE(sb.ok()) << sb.BriefReport();
+  EXPECT_EQ(sa.restarts, 0);
+  EXPECT_EQ(sb.restarts, static_cast<long>(times.size()) - 1);
+  ASSERT_EQ(a.t, b.t);
+  EXPECT_EQ(a.supply, b.supply);
+  const StateGap g = Gap(a, b);
+  for (int i = 0; i < kNumStates; ++i) {
+    EXPECT_LE(g.diff[i], 1e-7 * g.range[i]) << "state " << i;
+  }
+  // The supply moves the piston: a stiff supply ends elsewhere.
+  Trajectory stiff;
+  ASSERT_TRUE(
+      held.Run(in.u, nullptr, 0.0, p.InitialState(), times, &stiff).ok());
+  EXPECT_GT(Gap(a, stiff).diff[kXp], 1e3 * g.diff[kXp]);
+}
+
 }  // namespace
 }  // namespace hsd

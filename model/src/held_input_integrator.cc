@@ -21,7 +21,12 @@ HeldInputIntegrator::HeldInputIntegrator(const Parameters& params,
       spool_(params),
       driver_(this, DriveSettings(params, o, kN)) {}
 
-double HeldInputIntegrator::SupplyAt(const double* y) const {
+double HeldInputIntegrator::SupplyAt(double t, const double* y) const {
+  if (run_supply_ != nullptr) {
+    // A step that ends at a break of p_s sees its left limit there.
+    return t == supply_stop_ ? run_supply_->LeftValue(t)
+                             : run_supply_->Value(t);
+  }
   if (input_.has_supply_pressure()) return input_.supply_pressure;
   return sags_ ? y[kN] : parts_.valve.supply_pressure();
 }
@@ -71,8 +76,9 @@ bool HeldInputIntegrator::Finish(const CvodesCounters& before,
 }
 
 bool HeldInputIntegrator::Run(const SampledSignal& u,
-                              const SampledSignal* force, double t0,
-                              const State& x0, std::span<const double> times,
+                              const SampledSignal* force, const Signal* supply,
+                              double t0, const State& x0,
+                              std::span<const double> times,
                               const Recorder& record, SimulationSummary* s) {
   // The spool trajectory starts from x0 at t0: the samples of u after t0,
   // behind the value held at t0.
@@ -90,11 +96,15 @@ bool HeldInputIntegrator::Run(const SampledSignal& u,
   }
   const SpoolTrajectory spool(params_, *held_u, {x0[kXs], x0[kVs]});
   run_spool_ = &spool;
+  run_supply_ = supply;
   fresh_ = false;  // AdvanceTo starts afresh after a run
   struct Detach {
-    const SpoolTrajectory** p;
-    ~Detach() { *p = nullptr; }
-  } detach{&run_spool_};
+    HeldInputIntegrator* self;
+    ~Detach() {
+      self->run_spool_ = nullptr;
+      self->run_supply_ = nullptr;
+    }
+  } detach{this};
 
   // The hydraulic rows do not read u (the spool comes from its
   // trajectory), so input_.u stays 0.
@@ -115,7 +125,11 @@ bool HeldInputIntegrator::Run(const SampledSignal& u,
   // step after a long hold cannot grow past the next sample), but keeps
   // its history, which stays valid for the continuously differentiable
   // hydraulic input. Only a jump of the load force is a discontinuity of
-  // the right-hand side: the history restarts there.
+  // the right-hand side: the history restarts there. A supply pressure
+  // p_s linear between its samples (a logged one) is continuous, so the
+  // integration stops at its samples, where the slope of p_s changes, and
+  // keeps its history too; it restarts only where p_s jumps by more than
+  // rtol |p_s|, which the integrator could not follow as a bend.
   constexpr double kInf = std::numeric_limits<double>::infinity();
   double t_current = t0;
   const std::vector<double>& samples = u.times();
@@ -125,11 +139,13 @@ bool HeldInputIntegrator::Run(const SampledSignal& u,
   };
   double next_u = next_sample(t0);
   double next_jump = force != nullptr ? force->NextBreak(t0) : kInf;
+  supply_stop_ = supply != nullptr ? supply->NextBreak(t0) : kInf;
   const double t_last = times.empty() ? t0 : times.back();
   auto set_stop = [&] {
-    const double stop = std::min({next_u, next_jump, t_last});
+    const double stop = std::min({next_u, next_jump, supply_stop_, t_last});
     if (stop > t_current) driver_.SetStopTime(stop);
   };
+  auto next_stop = [&] { return std::min({next_u, next_jump, supply_stop_}); };
   set_stop();
   const auto fill = [&] {
     const CvodesCounters c = driver_.Totals();
@@ -141,16 +157,23 @@ bool HeldInputIntegrator::Run(const SampledSignal& u,
     return s->ok();
   };
   for (const double t_out : times) {
-    for (double b = std::min(next_u, next_jump); b <= t_out;
-         b = std::min(next_u, next_jump)) {
+    for (double b = next_stop(); b <= t_out; b = next_stop()) {
       if (!IntegrateTo(driver_, options_.end_stop, b, &t_current, s)) {
         return fill();
       }
+      bool restart = false;
       if (b == next_jump) {
         input_.force = force->Value(b);
-        driver_.Restart(b);
+        restart = true;
         next_jump = force->NextBreak(b);
       }
+      if (b == supply_stop_) {
+        const double right = supply->Value(b);
+        restart = restart || std::abs(right - supply->LeftValue(b)) >
+                                 options_.rtol * std::abs(right);
+        supply_stop_ = supply->NextBreak(b);
+      }
+      if (restart) driver_.Restart(b);
       if (b == next_u) next_u = next_sample(b);
       set_stop();
     }
@@ -193,7 +216,7 @@ int HeldInputIntegrator::Rhs(double t, const double* y, double* ydot) {
     driver_.Refuse(limits_.Why(x[kXp]));
     return 1;  // recoverable: a smaller step may stay inside
   }
-  const double ps = SupplyAt(y);
+  const double ps = SupplyAt(t, y);
   DriveTerms<double> terms;
   DriveModel::Derivatives<double>(parts_, x, input_.u, input_.force, ps, dx,
                                   sags_ ? &terms : nullptr);
@@ -203,9 +226,8 @@ int HeldInputIntegrator::Rhs(double t, const double* y, double* ydot) {
   }
   if (sags_) {
     // A logged supply pressure replaces the model: the state rests.
-    ydot[kN] = input_.has_supply_pressure()
-                   ? 0.0
-                   : parts_.supply.PressureRate(ps, terms.supply_flow);
+    ydot[kN] =
+        SupplyGiven() ? 0.0 : parts_.supply.PressureRate(ps, terms.supply_flow);
     if (!std::isfinite(ydot[kN])) return 1;
   }
   return 0;
@@ -216,8 +238,8 @@ int HeldInputIntegrator::Jacobian(double t, const double* y, double* jac) {
   FullState(t, y, x);
   hsd::Jacobian j;
   SupplyCoupling sc;
-  DriveModel::StateJacobian(parts_, x, input_.u, input_.force, SupplyAt(y), &j,
-                            sags_ ? &sc : nullptr);
+  DriveModel::StateJacobian(parts_, x, input_.u, input_.force, SupplyAt(t, y),
+                            &j, sags_ ? &sc : nullptr);
   for (int r = 0; r < kN; ++r) {
     for (int c = 0; c < kN; ++c) {
       if (!std::isfinite(j[r][c])) return 1;
@@ -225,7 +247,7 @@ int HeldInputIntegrator::Jacobian(double t, const double* y, double* jac) {
     }
   }
   if (sags_) {
-    if (input_.has_supply_pressure()) sc = SupplyCoupling{};
+    if (SupplyGiven()) sc = SupplyCoupling{};
     // The spool is not among the unknowns here: its row entry drops out.
     for (int i = 0; i < kN; ++i) {
       jac[kN * n_ + i] = sc.column[i];

@@ -16,7 +16,8 @@
 // Simulator::Run under a zero-order-hold voltage (a SampledSignal, such as
 // a logged u) comes here too: the spool then follows its exact trajectory
 // over the whole run (SpoolTrajectory), so CVODES steps across the samples
-// of u, which only bend the hydraulic input, and outputs are interpolated.
+// of u, which only bend the hydraulic input, and outputs are interpolated;
+// a logged supply pressure, linear between its samples, only bends it too.
 #ifndef HSD_MODEL_SRC_HELD_INPUT_INTEGRATOR_H_
 #define HSD_MODEL_SRC_HELD_INPUT_INTEGRATOR_H_
 
@@ -57,13 +58,16 @@ class HeldInputIntegrator final : public CvodesSystem {
 
   // The state and supply pressure [Pa] at one output time of Run.
   using Recorder = std::function<void(double t, const State& x, double supply)>;
-  // Simulator::Run from x0 at t0 under the held voltage u and the load
-  // force force (nullptr: the constant load.force), calling record at each
-  // of times (checked by the caller). Without an ideal spool only. Fills
-  // the counters of *s; restarts counts the jumps of force.
-  bool Run(const SampledSignal& u, const SampledSignal* force, double t0,
-           const State& x0, std::span<const double> times,
-           const Recorder& record, SimulationSummary* s);
+  // Simulator::Run from x0 at t0 under the held voltage u, the load force
+  // force (nullptr: the constant load.force) and the supply pressure
+  // supply at the valve (nullptr: the supply model), calling record at
+  // each of times (checked by the caller). Without an ideal spool only.
+  // Fills the counters of *s; restarts counts the jumps of force and of
+  // supply.
+  bool Run(const SampledSignal& u, const SampledSignal* force,
+           const Signal* supply, double t0, const State& x0,
+           std::span<const double> times, const Recorder& record,
+           SimulationSummary* s);
 
   int Rhs(double t, const double* y, double* ydot) override;
   int Jacobian(double t, const double* y, double* jac) override;
@@ -77,8 +81,12 @@ class HeldInputIntegrator final : public CvodesSystem {
   void FullState(double t, const double* y, double* x) const;
   bool Finish(const CvodesCounters& before, SimulationSummary* s) const;
 
-  // The supply pressure the valve sees with the vector y.
-  double SupplyAt(const double* y) const;
+  // The supply pressure the valve sees at t with the vector y.
+  double SupplyAt(double t, const double* y) const;
+  // Is the supply pressure an input (the state, if any, rests)?
+  bool SupplyGiven() const {
+    return run_supply_ != nullptr || input_.has_supply_pressure();
+  }
 
   const Parameters& params_;
   SimulatorOptions options_;
@@ -96,6 +104,10 @@ class HeldInputIntegrator final : public CvodesSystem {
   double t_hold_ = 0;
   // The spool over the whole input during Run; nullptr otherwise.
   const SpoolTrajectory* run_spool_ = nullptr;
+  // The supply pressure during Run (nullptr: the model's), and its next
+  // break ahead of the integration.
+  const Signal* run_supply_ = nullptr;
+  double supply_stop_ = 0;
 };
 
 }  // namespace hsd::internal

@@ -354,19 +354,18 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
   out->accel.reserve(times.size());
   out->supply.reserve(times.size());
 
-  // A zero-order-hold voltage with a held (or constant) load force and the
-  // supply of the model goes to the held-input path: no restart at the
-  // samples of u.
+  // A zero-order-hold voltage with a held (or constant) load force goes to
+  // the held-input path: no restart at the samples of u (or of a logged,
+  // continuous supply pressure).
   const auto* held_u = dynamic_cast<const SampledSignal*>(&u);
   const auto* held_force = dynamic_cast<const SampledSignal*>(force);
   if (im.options.exact_spool_hold && !im.options.ideal_spool &&
-      held_u != nullptr && (force == nullptr || held_force != nullptr) &&
-      supply == nullptr) {
+      held_u != nullptr && (force == nullptr || held_force != nullptr)) {
     if (!im.held) {
       im.held = std::make_unique<internal::HeldInputIntegrator>(im.params,
                                                                 im.options);
     }
-    im.held->Run(*held_u, held_force, t0, x0, times, record, &s);
+    im.held->Run(*held_u, held_force, supply, t0, x0, times, record, &s);
     if (!out->x.empty()) im.held_state = out->x.back();
     im.t_current = out->t.empty() ? t0 : out->t.back();
     s.wall_time =
