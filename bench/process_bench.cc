@@ -9,8 +9,19 @@
 //    which must be 0;
 //  - BM_IdentifyRigA: hsd identify on datasets/rig_a/train.csv from
 //    datasets/nominal.toml with the default settings (threads: the cores),
-//    wall time, floor 3 s (goal 2 s).
+//    wall time, floor 3 s (goal 2 s);
+//  - BM_PeakRss: the peak resident memory of hsd identify (two iterations,
+//    enough for every stage of a fit to run: the Jacobian, the predicted-
+//    decrease check, the covariance, the diagnostics) and of hsd simulate
+//    --input on generated logs of 20, 60 and
+//    200 s at 1 kHz; the bytes per sample between 20 and 200 s (the slope),
+//    floor at most 1 KB (the reliability issue), and how far the 60 s
+//    figure lies from the line through the other two (0 for linear growth).
 #include <benchmark/benchmark.h>
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
 
 #include <algorithm>
 #include <cctype>
@@ -22,6 +33,9 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <vector>
+
+extern char** environ;
 
 namespace {
 
@@ -114,6 +128,70 @@ void BM_IdentifyRigA(benchmark::State& state) {
   state.counters["floor_wall_s"] = 3;
 }
 BENCHMARK(BM_IdentifyRigA)->Unit(benchmark::kSecond)->Iterations(1);
+
+// Runs kHsd with args, its output to /dev/null; its peak resident set
+// [bytes] from wait4 (posix_spawn, not a shell, so the figure is hsd's
+// own). Throws on a non-zero exit.
+double PeakRss(const std::vector<std::string>& args) {
+  std::vector<std::string> all = {kHsd};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
+  pid_t pid = 0;
+  const int spawned =
+      posix_spawn(&pid, kHsd.c_str(), &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (spawned != 0) throw std::runtime_error("cannot start " + kHsd);
+  int status = 0;
+  rusage usage{};
+  if (wait4(pid, &status, 0, &usage) != pid || !WIFEXITED(status) ||
+      WEXITSTATUS(status) != 0) {
+    throw std::runtime_error("failed: hsd " + args.front());
+  }
+  return static_cast<double>(usage.ru_maxrss) * 1024.0;  // ru_maxrss: KiB
+}
+
+void BM_PeakRss(benchmark::State& state) {
+  const auto dir = Scratch();
+  const std::vector<double> seconds = {20, 60, 200};
+  std::vector<double> identify, simulate, samples;
+  for (auto _ : state) {
+    for (const double s : seconds) {
+      const std::string tag = std::to_string(static_cast<int>(s));
+      const std::string log = (dir / ("rss" + tag + ".csv")).string();
+      if (!std::filesystem::exists(log)) {
+        Timed(kHsd +
+              " generate --excitation "
+              "'multisine:amplitude=0.03,f_min=0.2,f_max=5,count=8,offset=0.1'"
+              " --duration " +
+              tag + " --quiet --out " + log + " 2>/dev/null");
+      }
+      samples.push_back(s * 1000 + 1);
+      identify.push_back(
+          PeakRss({"identify", "--quiet", "--data", log, "--max-iterations",
+                   "2", "--out", (dir / "rss.toml").string()}));
+      simulate.push_back(PeakRss({"simulate", "--input", log, "--out",
+                                  (dir / "rss_sim.csv").string()}));
+    }
+  }
+  auto report = [&](const std::string& name, const std::vector<double>& rss) {
+    const double slope = (rss[2] - rss[0]) / (samples[2] - samples[0]);
+    const double line = rss[0] + slope * (samples[1] - samples[0]);
+    state.counters[name + "_20s_MB"] = rss[0] / 1e6;
+    state.counters[name + "_200s_MB"] = rss[2] / 1e6;
+    state.counters[name + "_bytes_per_sample"] = slope;
+    state.counters[name + "_60s_off_line"] = (rss[1] - line) / rss[1];
+  };
+  report("identify", identify);
+  report("simulate", simulate);
+  state.counters["floor_bytes_per_sample"] = 1024;
+}
+BENCHMARK(BM_PeakRss)->Unit(benchmark::kSecond)->Iterations(1);
 
 }  // namespace
 
