@@ -13,10 +13,10 @@
 //  - BM_PeakRss: the peak resident memory of hsd identify (two iterations,
 //    enough for every stage of a fit to run: the Jacobian, the predicted-
 //    decrease check, the covariance, the diagnostics) and of hsd simulate
-//    --input on generated logs of 20, 60 and
-//    200 s at 1 kHz; the bytes per sample between 20 and 200 s (the slope),
-//    floor at most 1 KB (the reliability issue), and how far the 60 s
-//    figure lies from the line through the other two (0 for linear growth).
+//    --input on generated logs of 20, 60 and 200 s at 1 kHz; the bytes per
+//    sample between 20 and 200 s (the slope), floor at most 1 KB (the
+//    reliability issue), and how far the 60 s figure lies from the line
+//    through the other two (0 for linear growth).
 #include <benchmark/benchmark.h>
 #include <fcntl.h>
 #include <spawn.h>
