@@ -12,22 +12,17 @@ from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 COMMON = '''\
-import os, subprocess, sys
+import os, sys
 import numpy as np
 import pandas as pd
 ROOT = os.path.abspath(os.path.join(os.getcwd(), "..")) if os.path.basename(os.getcwd()) == "notebooks" else os.getcwd()
-HSD = os.environ.get("HSD_BIN", os.path.join(ROOT, "build", "app", "hsd"))
 OUT = os.environ.get("HSD_NOTEBOOK_OUT", os.path.join(ROOT, "out", "notebooks"))
 os.makedirs(OUT, exist_ok=True)
 sys.path.insert(0, os.path.join(ROOT, "tools"))
+# The module of PYTHONPATH (CTest names the build's), else build/python.
+sys.path.append(os.path.join(ROOT, "build", "python"))
+import hsd
 import plot
-
-def hsd(*args):
-    """Runs hsd and fails the notebook with its message when it fails."""
-    r = subprocess.run([HSD, *args], capture_output=True, text=True)
-    if r.returncode != 0:
-        raise RuntimeError(f"hsd {' '.join(args)} failed ({r.returncode}):\\n{r.stderr}")
-    return r
 '''
 
 FIGURE2 = [
@@ -35,16 +30,21 @@ FIGURE2 = [
         "# Fig. 2 of Woś & Dindorf: dynamic characteristics at 100 kg\n\n"
         "The nominal drive (`datasets/nominal.toml`, docs/model.md section 3) under a "
         "±1.5 V square coil voltage starting at 0.05 s (the paper does not give its "
-        "input; this one shows both valve directions). `hsd simulate` integrates the "
-        "6-state model with CVODES; this notebook draws the seven characteristics of "
-        "the paper's Fig. 2 and checks two numbers against hand calculations."),
+        "input; this one shows both valve directions). `hsd.simulate` (the library "
+        "of `hsd simulate`) integrates the 6-state model with CVODES on the voltage "
+        "held between the 1 kHz samples; this notebook draws the seven "
+        "characteristics of the paper's Fig. 2 and checks two numbers against hand "
+        "calculations."),
     new_code_cell(COMMON),
     new_code_cell(
+        '# The square wave of hsd simulate --signal square:amplitude=1.5,frequency=1,start=0.05:\n'
+        '# 0 V before start, then +1.5 V and -1.5 V for half a period each.\n'
+        't = np.arange(1001) / 1000.0\n'
+        'half = np.floor(np.round((t - 0.05) / 0.5, 9))\n'
+        'u = np.where(t < 0.05, 0.0, np.where(half % 2 == 0, 1.5, -1.5))\n'
+        'd = pd.DataFrame(hsd.simulate(os.path.join(ROOT, "datasets", "nominal.toml"), t, u))\n'
         'sim_csv = os.path.join(OUT, "figure2.csv")\n'
-        'hsd("simulate", "--params", os.path.join(ROOT, "datasets", "nominal.toml"),\n'
-        '    "--signal", "square:amplitude=1.5,frequency=1,start=0.05",\n'
-        '    "--duration", "1", "--rate", "1000", "--out", sim_csv, "--quiet")\n'
-        'd = pd.read_csv(sim_csv)\n'
+        'd.to_csv(sim_csv, index=False)\n'
         'd.describe().T[["min", "max"]]'),
     new_code_cell(
         'png = os.path.join(OUT, "figure2.png")\n'
@@ -73,10 +73,11 @@ IDENTIFICATION = [
         "`datasets/rig_a/train.csv` is a 39 s log of a worn rig, emulated by "
         "`hsd generate` from `datasets/rig_a/truth.toml` (sensor noise, "
         "quantisation, a 1 kHz sampler). We pretend not to know the truth, fit "
-        "the default free set of docs/model.md section 5 with `hsd identify` from the "
-        "nominal parameters, look at what the fit says about itself (residuals, "
-        "intervals, correlations), and then check it against the truth and on the "
-        "held-out `validate.csv` with `hsd compare`."),
+        "the default free set of docs/model.md section 5 with `hsd.identify` (the "
+        "library of `hsd identify`, the same options) from the nominal parameters, "
+        "look at what the fit says about itself (residuals, intervals, "
+        "correlations), and then check it against the truth and on the held-out "
+        "`validate.csv` with `hsd.compare`."),
     new_code_cell(COMMON),
     new_markdown_cell(
         "## 1. The log\n\nThe columns are SI (`t` s, `u` V, `x_p` m, `p1`, `p2` "
@@ -110,12 +111,11 @@ IDENTIFICATION = [
         "divided by its channel's noise level (estimated from the data), the "
         "Jacobian from CVODES forward sensitivities."),
     new_code_cell(
+        'fit = hsd.identify(nominal, train, threads=2)\n'
         'cal = os.path.join(OUT, "calibrated.toml")\n'
-        'report_path = os.path.join(OUT, "identify_report.json")\n'
-        'r = hsd("identify", "--params", nominal, "--data", train, "--out", cal,\n'
-        '        "--report", report_path, "--threads", "2", "--quiet")\n'
-        'import json\n'
-        'report = json.load(open(report_path))\n'
+        'with open(cal, "w") as f:\n'
+        '    f.write(fit["toml"])  # the file hsd identify --out writes\n'
+        'report = fit["report"]  # hsd identify --report\'s JSON as a dict\n'
         'print(report["termination"], "after", report["iterations"], "iterations,",\n'
         '      f"{report[\'wall_time_s\']:.1f} s, reduced chi2 {report[\'reduced_chi2\']:.3f}")\n'
         'for w in report["warnings"]:\n'
@@ -126,25 +126,25 @@ IDENTIFICATION = [
         "A reduced chi-square near 1 says the residuals are as large as the noise "
         "explains, so the intervals are not stretched."),
     new_code_cell(
-        'import tomllib\n'
-        'truth_toml = tomllib.load(open(truth_file, "rb"))\n'
-        'def truth(key):\n'
-        '    section, name = key.split(".")\n'
-        '    return truth_toml[section][name]\n'
+        '# Every key of the truth, those the file leaves out at their defaults\n'
+        '# (the pressure-sensor offsets are 0 on this rig).\n'
+        'truth = hsd.load_params(truth_file)\n'
         'rows = []\n'
         'for p in report["parameters"]:\n'
-        '    t = truth(p["key"])\n'
+        '    t = truth[p["key"]]\n'
         '    rows.append(dict(key=p["key"], unit=p["unit"], start=p["start"], estimate=p["estimate"],\n'
         '                     std=p["std"], lower95=p["lower95"], upper95=p["upper95"], truth=t,\n'
-        '                     error_pct=100 * (p["estimate"] - t) / t,\n'
+        '                     error_pct=100 * (p["estimate"] - t) / t if t != 0 else np.nan,\n'
         '                     z=(p["estimate"] - t) / p["std"]))\n'
         'est = pd.DataFrame(rows).set_index("key")\n'
         'est'),
     new_code_cell(
         '# The fit recovers every parameter of the worn rig to a few per cent\n'
-        '# (measured: well under 1 %) from a start up to 4x off.\n'
+        '# (measured: well under 1 %) from a start up to 4x off, and finds the\n'
+        '# offsets that are 0 within 3 std of 0.\n'
         'assert report["termination"] == "converged"\n'
-        'assert (est.error_pct.abs() < 5).all(), est.error_pct\n'
+        'assert (est.error_pct.dropna().abs() < 5).all(), est.error_pct\n'
+        'assert (est[est.truth == 0].z.abs() < 3).all(), est.z\n'
         'assert 0.8 < report["reduced_chi2"] < 1.25, report["reduced_chi2"]'),
     new_markdown_cell(
         "## 4. Correlations\n\nLarge |correlation| means the log cannot tell two "
@@ -174,20 +174,23 @@ IDENTIFICATION = [
         'print(ch[["unit", "sigma", "sigma_estimated", "rms", "rms_over_sigma", "fit_percent"]])\n'
         'assert (ch.rms_over_sigma < 1.2).all()'),
     new_markdown_cell(
-        "## 6. Held-out validation: `hsd compare`\n\nBoth parameter sets are "
+        "## 6. Held-out validation: `hsd.compare`\n\nBoth parameter sets are "
         "simulated on the validation log's `u`. The free run starts once from the "
         "first sample; on a closed-loop log the integrating cylinder drifts, so "
         "the shooting-segment fit (each 0.1 s piece restarted from the data) is "
         "the meaningful one for `x_p`."),
     new_code_cell(
-        'traces_path = os.path.join(OUT, "compare_traces.csv")\n'
-        'r = hsd("compare", "--data", validate, "--params", nominal, "--params", cal,\n'
-        '        "--out", traces_path)\n'
-        'print(r.stdout)'),
+        'cmp = hsd.compare(validate, [nominal, cal])\n'
+        'print(cmp["table"])'),
     new_code_cell(
         '# The fit % again, computed here from the traces with numpy: the MATLAB\n'
         '# compare definition 100 (1 - ||y - y_hat|| / ||y - mean(y)||).\n'
-        'tr = pd.read_csv(traces_path)\n'
+        'measured = pd.read_csv(validate, comment="#")\n'
+        'tr = pd.DataFrame({"t": cmp["t"]})\n'
+        'for c in ["x_p", "p1", "p2"]:\n'
+        '    tr[c] = np.interp(tr.t, measured.t, measured[c])\n'
+        '    for i, pred in enumerate(cmp["predicted"], start=1):\n'
+        '        tr[f"{c}_segments_{i}"] = pred["segments"][c]\n'
         'def fit(y, yhat):\n'
         '    return 100 * (1 - np.linalg.norm(y - yhat) / np.linalg.norm(y - y.mean()))\n'
         'table = pd.DataFrame({s: {c: fit(tr[c], tr[f"{c}_segments_{i}"]) for c in ["x_p", "p1", "p2"]}\n'
@@ -220,17 +223,19 @@ TUNING = [
         "parameters it meets its requirements on the nominal model; the question "
         "is what it does on the real (here: emulated) rig, and whether tuning on "
         "an identified model does better. We identify rig_a, tune on both "
-        "models with `hsd tune`, and run both designs on the true plant with "
-        "`hsd verify`."),
+        "models with `hsd.tune`, and run both designs on the true plant with "
+        "`hsd.verify` (the libraries of `hsd tune` and `hsd verify`, the same "
+        "options)."),
     new_code_cell(COMMON),
     new_code_cell(
-        'import json, tomllib\n'
+        'import tomllib\n'
         'import matplotlib.pyplot as plt\n'
         'nominal = os.path.join(ROOT, "datasets", "nominal.toml")\n'
         'truth = os.path.join(ROOT, "datasets", "rig_a", "truth.toml")\n'
         'train = os.path.join(ROOT, "datasets", "rig_a", "train.csv")\n'
         'cal = os.path.join(OUT, "tuning_calibrated.toml")\n'
-        'hsd("identify", "--params", nominal, "--data", train, "--out", cal, "--threads", "2", "--quiet")\n'
+        'with open(cal, "w") as f:\n'
+        '    f.write(hsd.identify(nominal, train, threads=2)["toml"])\n'
         'print("identified:", cal)'),
     new_markdown_cell(
         "## 1. Tune on each model\n\nNLopt: a global DIRECT-L stage, then "
@@ -242,8 +247,8 @@ TUNING = [
         'gains = {}\n'
         'for label, model in [("nominal", nominal), ("calibrated", cal)]:\n'
         '    path = os.path.join(OUT, f"gains_{label}.toml")\n'
-        '    r = hsd("tune", "--params", model, "--out", path, "--quiet")\n'
-        '    print(label, "model:\\n" + r.stdout)\n'
+        '    r = hsd.tune(model, out=path)\n'
+        '    print(label, "model:\\n" + r["summary"] + "\\n" + "\\n".join(r["designs"]))\n'
         '    gains[label] = path\n'
         'pd.DataFrame({k: tomllib.load(open(v, "rb"))["controller"] for k, v in gains.items()})'),
     new_markdown_cell(
@@ -251,24 +256,18 @@ TUNING = [
         "controller built on its own model with the gains tuned on it; the plant "
         "is the truth of rig_a, at each design mass."),
     new_code_cell(
-        'verify_json = os.path.join(OUT, "verify_truth.json")\n'
-        'traces = os.path.join(OUT, "verify_truth.csv")\n'
-        'r = hsd("verify", "--plant", truth,\n'
-        '        "--model", nominal, "--gains", gains["nominal"],\n'
-        '        "--model", cal, "--gains", gains["calibrated"],\n'
-        '        "--mass", "20", "--mass", "100", "--mass", "125",\n'
-        '        "--out", traces, "--report", verify_json, "--quiet")\n'
-        'print(r.stdout)'),
-    new_code_cell(
-        'v = json.load(open(verify_json))\n'
+        'runs = {}\n'
         'rows = []\n'
-        'for label, col in zip(["nominal", "calibrated"], v["columns"]):\n'
-        '    for run in col["runs"]:\n'
-        '        steps = run["steps"]\n'
-        '        rows.append(dict(design=label, mass=run["mass"], itae=run["itae"],\n'
+        'for label, model in [("nominal", nominal), ("calibrated", cal)]:\n'
+        '    for mass in [20, 100, 125]:\n'
+        '        run = hsd.verify(truth, model=model, gains=gains[label], mass=mass)\n'
+        '        runs[label, mass] = run\n'
+        '        fig, steps = run["figures"], run["figures"]["steps"]\n'
+        '        rows.append(dict(design=label, mass=mass, itae=fig["itae"],\n'
         '                         overshoot=max(s["overshoot"] for s in steps),\n'
         '                         settling=max(s["settling_time"] or np.inf for s in steps),\n'
         '                         ss_error_mm=1e3 * max(abs(s["steady_state_error"]) for s in steps)))\n'
+        'print("reference:", runs["nominal", 100]["reference"])\n'
         'fig_table = pd.DataFrame(rows).set_index(["design", "mass"])\n'
         'fig_table'),
     new_code_cell(
@@ -282,9 +281,9 @@ TUNING = [
         'assert worst.loc["calibrated", "ss_error_mm"] < worst.loc["nominal", "ss_error_mm"]'),
     new_code_cell(
         'fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)\n'
-        'for g, label in [(1, "nominal"), (2, "calibrated")]:\n'
-        '    d = pd.read_csv(traces.replace(".csv", f".g{g}.m100.csv"))\n'
-        '    if g == 1:\n'
+        'for label in ["nominal", "calibrated"]:\n'
+        '    d = pd.DataFrame({k: v for k, v in runs[label, 100].items() if k in ("t", "x_ref", "x_p")})\n'
+        '    if label == "nominal":\n'
         '        ax[0].plot(d.t, d.x_ref * 1e3, "k--", lw=1, label="reference")\n'
         '    ax[0].plot(d.t, d.x_p * 1e3, label=f"{label} design")\n'
         '    ax[1].plot(d.t, (d.x_p - d.x_ref) * 1e3, label=label)\n'

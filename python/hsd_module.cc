@@ -22,6 +22,7 @@
 
 #include "check_cli.h"
 #include "cli_common.h"
+#include "figures_json.h"
 #include "hsd/controller/export.h"
 #include "hsd/controller/frequency_response.h"
 #include "hsd/controller/gains_file.h"
@@ -42,6 +43,7 @@
 #include "hsd_convert.h"
 #include "identify_cli.h"
 #include "tune_cli.h"
+#include "verify_internal.h"
 
 namespace py = pybind11;
 
@@ -319,15 +321,27 @@ py::dict TuneBinding(const py::object& params, const app::TunerCliOptions& c,
 py::dict VerifyBinding(const py::object& plant_arg, const py::object& model_arg,
                        const std::string& gains_path,
                        const std::string& controller, const std::string& signal,
-                       double duration, double rtol) {
-  const Parameters plant = ParamsArg(plant_arg);
-  const Parameters model = model_arg.is_none() ? plant : ParamsArg(model_arg);
+                       double mass, double duration, double rtol) {
+  const Parameters file_plant = ParamsArg(plant_arg);
+  const Parameters model =
+      model_arg.is_none() ? file_plant : ParamsArg(model_arg);
   const ControllerFamily& family = FindControllerFamily(controller);
   const GainSet gains = gains_path.empty() ? family.start(model)
                                            : LoadGainsFile(gains_path, family);
+  // As hsd verify without --requirements: the default reference of the
+  // plant file, the mass set on the plant alone.
+  const std::string reference =
+      signal.empty() ? DefaultReferences(file_plant, duration).front() : signal;
+  Parameters plant = file_plant;
+  if (!std::isnan(mass)) {
+    if (!(mass > 0) || !std::isfinite(mass)) {
+      throw std::invalid_argument("--mass must be a positive number of kg");
+    }
+    plant.Set(Param::kLoadMass, mass);
+  }
   SignalContext context;
   context.duration = duration;
-  const std::unique_ptr<Signal> x_ref = ParseSignalSpec(signal, context);
+  const std::unique_ptr<Signal> x_ref = ParseSignalSpec(reference, context);
   VerificationOptions o;
   o.duration = duration;
   o.simulator.rtol = rtol;
@@ -344,6 +358,8 @@ py::dict VerifyBinding(const py::object& plant_arg, const py::object& model_arg,
   out["u"] = ToArray(tr.u);
   AddStateColumns(tr, /*accel=*/false, &out);
   out["gains"] = GainsToDict(gains);
+  out["reference"] = reference;
+  out["figures"] = ToPython(app::ClosedLoopFiguresJson(run.figures));
   return out;
 }
 
@@ -533,9 +549,11 @@ PYBIND11_MODULE(_hsd, m) {
   m.def("verify", &VerifyBinding, py::arg("params"), py::kw_only(),
         py::arg("model") = py::none(), py::arg("gains") = "",
         py::arg("controller") = app::TunerCliOptions().controller,
-        py::arg("signal") = "step:amplitude=0.05",
-        py::arg("duration") = VerificationOptions().duration,
+        py::arg("signal") = "", py::arg("mass") = std::nan(""),
+        py::arg("duration") = app::verify::VerifySetup().duration,
         py::arg("rtol") = SimulatorOptions().rtol,
         "One closed-loop run of hsd verify: the controller with the gains "
-        "(default: the model's) on the plant under the reference signal");
+        "(default: the model's) on the plant (load.mass = mass when given) "
+        "under the reference signal (default: hsd verify's); figures are "
+        "the run's entry of hsd verify --report");
 }

@@ -24,20 +24,22 @@ target_compile_definitions(hsd_tests PRIVATE
   HSD_BUILD_DIR="${CMAKE_BINARY_DIR}")
 gtest_discover_tests(hsd_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
-# The notebooks run headless against the freshly built hsd; a failing cell
-# fails the test.
+# The notebooks run headless on the freshly built Python module (python/);
+# a failing cell fails the test.
 find_program(HSD_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
-foreach(nb figure2 identification tuning)
-  add_test(NAME notebook_${nb}
-    COMMAND ${HSD_PYTHON3} -m nbconvert --to notebook --execute
-            --ExecutePreprocessor.timeout=600
-            --output-dir ${CMAKE_BINARY_DIR}/notebooks
-            ${PROJECT_SOURCE_DIR}/notebooks/${nb}.ipynb
-    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/notebooks)
-  set_tests_properties(notebook_${nb} PROPERTIES
-    ENVIRONMENT "HSD_BIN=$<TARGET_FILE:hsd>;HSD_NOTEBOOK_OUT=${CMAKE_BINARY_DIR}/notebooks;PYDEVD_DISABLE_FILE_VALIDATION=1"
-    TIMEOUT 900)
-endforeach()
+if(HSD_WITH_PYTHON)
+  foreach(nb figure2 identification tuning)
+    add_test(NAME notebook_${nb}
+      COMMAND ${HSD_PYTHON3} -m nbconvert --to notebook --execute
+              --ExecutePreprocessor.timeout=600
+              --output-dir ${CMAKE_BINARY_DIR}/notebooks
+              ${PROJECT_SOURCE_DIR}/notebooks/${nb}.ipynb
+      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/notebooks)
+    set_tests_properties(notebook_${nb} PROPERTIES
+      ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;HSD_NOTEBOOK_OUT=${CMAKE_BINARY_DIR}/notebooks;PYDEVD_DISABLE_FILE_VALIDATION=1"
+      TIMEOUT 900)
+  endforeach()
+endif()
 
 # The bundled rig logs of datasets/ regenerate byte for byte, and each
 # folder's README holds the exact command of each of its logs.

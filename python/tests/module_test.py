@@ -176,6 +176,21 @@ assert json.loads(py_gains)["gains"]["controller.a1"] == mod["gains"]["a1"]
 ver = hsd.verify(TRUTH, gains=w("gains.toml"), signal="step:amplitude=0.05",
                  duration=0.5)
 assert abs(ver["x_p"][-1] - ver["x_ref"][-1]) < 5e-3, ver["x_p"][-1]
+# With the CLI's default reference and a mass: the figures of its report,
+# and its traces.
+run("verify", "--plant", TRUTH, "--gains", w("gains.toml"), "--mass", "20",
+    "--duration", "0.5", "--report", w("verify.json"), "--out",
+    w("verify.csv"), "--quiet", ok=(0, 1))
+with open(w("verify.json")) as f:
+    cli = json.load(f)
+ver = hsd.verify(TRUTH, gains=w("gains.toml"), mass=20, duration=0.5)
+cli_run = cli["columns"][0]["runs"][0]
+assert ver["reference"] == cli_run["reference"], (ver["reference"], cli_run)
+for k in ("itae", "rms_error", "peak_u", "saturated_fraction", "steps"):
+    assert ver["figures"][k] == cli_run[k], (k, ver["figures"][k], cli_run[k])
+traces = pd.read_csv(w("verify.csv"), dtype=str)
+for c in ("t", "x_ref", "u", "x_p", "p1"):
+    assert ["%.12g" % v for v in ver[c]] == list(traces[c]), c
 
 # --- bode ---------------------------------------------------------------
 f = np.logspace(0, 2, 50)
