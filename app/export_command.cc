@@ -1,5 +1,6 @@
 // hsd export: a parameter file (with its calibration) and a gains file as
-// flat JSON, CSV or a MATLAB script (hsd/controller/export.h).
+// flat JSON, CSV, a MATLAB script or a MAT-file
+// (hsd/controller/export.h).
 #include <iostream>
 
 #include "cli_common.h"
@@ -31,6 +32,9 @@ int RunExport(const ExportCliOptions& c) {
     plan.Input("--report", c.report);
     plan.Output("--out", c.out);
     plan.Check();
+    if (c.format == "mat" && c.out.empty()) {
+      throw InputError("--format mat writes a binary file: give --out");
+    }
     text = FormatExport(
         ReadExportTable(c.params, c.gains, c.controller, c.report), c.format);
   });
@@ -52,7 +56,9 @@ void AddExportCommand(CLI::App& app, Commands* commands) {
       "[identification] table, with --report the correlation and "
       "covariance) and a gains file flat, for tools without a TOML reader: "
       "json (json.load, MATLAB jsondecode), csv (pandas.read_csv; one row "
-      "per key) or m (a MATLAB script building the struct hsd).");
+      "per key), m (a MATLAB script building the struct hsd) or mat (a "
+      "MATLAB Level 5 MAT-file holding that struct: load, "
+      "scipy.io.loadmat).");
   AddInputFileOption(sub, "--params", &o->params, "Parameter file (TOML)")
       ->required();
   AddInputFileOption(sub, "--gains", &o->gains, "Gains file (TOML)");
@@ -62,9 +68,9 @@ void AddExportCommand(CLI::App& app, Commands* commands) {
   AddInputFileOption(sub, "--report", &o->report,
                      "identify's report.json of --params, for the "
                      "correlation and covariance of the fitted parameters");
-  sub->add_option("--format", o->format, "json, csv or m")
+  sub->add_option("--format", o->format, "json, csv, m or mat")
       ->capture_default_str()
-      ->check(CLI::IsMember({"json", "csv", "m"}));
+      ->check(CLI::IsMember({"json", "csv", "m", "mat"}));
   sub->add_option("--out", o->out, "Output file; default: standard output");
   sub->footer(ExitCodesHelp("the output could not be written"));
 }

@@ -417,8 +417,10 @@ py::dict BodeBinding(const py::object& params, double position, double mass,
 py::object ExportBinding(const std::string& params, const std::string& gains,
                          const std::string& controller,
                          const std::string& report, const std::string& format) {
-  return py::str(
-      FormatExport(ReadExportTable(params, gains, controller, report), format));
+  const std::string text =
+      FormatExport(ReadExportTable(params, gains, controller, report), format);
+  if (format == "mat") return py::bytes(text);
+  return py::str(text);
 }
 
 }  // namespace
@@ -545,7 +547,7 @@ PYBIND11_MODULE(_hsd, m) {
         py::arg("gains") = "",
         py::arg("controller") = app::TunerCliOptions().controller,
         py::arg("report") = "", py::arg("format") = "json",
-        "hsd export: the text of the flat export");
+        "hsd export: the text of the flat export (bytes for mat)");
   m.def("verify", &VerifyBinding, py::arg("params"), py::kw_only(),
         py::arg("model") = py::none(), py::arg("gains") = "",
         py::arg("controller") = app::TunerCliOptions().controller,

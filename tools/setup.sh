@@ -9,7 +9,7 @@ packages=(
   build-essential cmake clang clang-format libclang-rt-14-dev
   libeigen3-dev libsundials-dev libceres-dev libnlopt-cxx-dev libfccp-dev
   libgtest-dev libbenchmark-dev libtomlplusplus-dev libcli11-dev
-  nlohmann-json3-dev libssl-dev
+  nlohmann-json3-dev libssl-dev libmatio-dev
   python3 python3-dev python3-numpy python3-pandas python3-matplotlib
   pybind11-dev python3-pybind11
   python3-nbconvert python3-ipykernel python3-nbformat

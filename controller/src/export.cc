@@ -235,8 +235,9 @@ std::string FormatExport(const ExportTable& t, const std::string& format) {
     }
     return out;
   }
+  if (format == "mat") return FormatMatExport(t);
   throw std::invalid_argument("unknown export format '" + format +
-                              "' (known: json, csv, m)");
+                              "' (known: json, csv, m, mat)");
 }
 
 }  // namespace hsd

@@ -160,6 +160,37 @@ assert row["value"] == calibrated["friction.viscous"]
 assert row["cov_friction.viscous"] == std[0] ** 2 * corr[0, 0]
 assert math.isnan(table.set_index("key").loc["cylinder.stroke", "std"])
 
+# --- export --format mat: the json export's values in a MAT-file --------
+mat_cli = run("export", "--params", w("cal.toml"), "--report",
+              w("report.json"), "--format", "mat", "--out", w("cal.mat"),
+              ok=(0, 2))
+if mat_cli.returncode == 2:
+    # A build without matio says so, in the module alike.
+    expect_error(lambda: hsd.export(w("cal.toml"), format="mat"), ValueError,
+                 mat_cli.stderr.strip()[len("hsd export: error: "):])
+else:
+    import scipy.io
+    with open(w("cal.mat"), "rb") as f:
+        assert f.read() == hsd.export(w("cal.toml"), report=w("report.json"),
+                                      format="mat")
+    m = scipy.io.loadmat(w("cal.mat"), simplify_cells=True)["hsd"]
+    assert list(m) == ["params", "units", "std", "fitted", "correlation",
+                       "covariance"], list(m)
+
+    def same(a, b):  # json null is NaN in the MAT-file
+        return (b is None and math.isnan(a)) or a == b
+
+    for section in ("params", "units", "std"):
+        assert list(m[section]) == [k.replace(".", "_") for k in j[section]]
+        for k, v in j[section].items():
+            assert same(m[section][k.replace(".", "_")], v), (section, k)
+    assert list(m["fitted"]) == j["fitted"], m["fitted"]
+    for name in ("correlation", "covariance"):
+        assert m[name].shape == (2, 2), m[name]
+        for r in range(2):
+            for c in range(2):
+                assert same(m[name][r, c], j[name][r][c]), (name, r, c)
+
 # --- tune and verify ---------------------------------------------------
 budget = ["--global-evals", "4", "--local-evals", "3", "--mass", "100",
           "--threads", "1"]
@@ -170,6 +201,13 @@ mod = hsd.tune(TRUTH, global_evals=4, local_evals=3, mass=[100], threads=1,
                out=w("gains_py.toml"), progress=stages.append)
 assert stages and stages[-1]["stage"] in ("global", "local"), stages
 cli_gains = hsd.export(TRUTH, gains=w("gains.toml"), format="json")
+if mat_cli.returncode == 0:
+    run("export", "--params", TRUTH, "--gains", w("gains.toml"), "--format",
+        "mat", "--out", w("gains.mat"))
+    m = scipy.io.loadmat(w("gains.mat"), simplify_cells=True)["hsd"]
+    for k, v in json.loads(cli_gains)["gains"].items():
+        assert m["gains"][k.replace(".", "_")] == v, k
+    assert "correlation" not in m and len(m["fitted"]) == 0, m
 py_gains = hsd.export(TRUTH, gains=w("gains_py.toml"), format="json")
 assert json.loads(cli_gains)["gains"] == json.loads(py_gains)["gains"]
 assert json.loads(py_gains)["gains"]["controller.a1"] == mod["gains"]["a1"]
