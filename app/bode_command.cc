@@ -1,6 +1,6 @@
 // hsd bode: frequency responses of the drive linearised at an operating
-// point, of its closed loop with a gains file, and Welch's estimate from a
-// log (hsd/controller/frequency_response.h).
+// point, of its closed loop with a gains file (linearising or PID), and
+// Welch's estimate from a log (hsd/controller/frequency_response.h).
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -22,6 +22,7 @@ struct BodeCliOptions {
   std::vector<std::string> params;
   OperatingPoint point;
   std::string gains;
+  std::string controller = std::string(LinearizingFamily().name);
   std::string data;
   LogFormatCli format;
   int segment = 1024;
@@ -72,7 +73,9 @@ int RunBode(const BodeCliOptions& c) {
       sets.push_back(LoadParameters(p, {}));
       labels.push_back(p);
     }
-    if (!c.gains.empty()) gains = LoadGainsFile(c.gains, LinearizingFamily());
+    if (!c.gains.empty()) {
+      gains = LoadGainsFile(c.gains, FindControllerFamily(c.controller));
+    }
     if (!c.data.empty()) {
       LogReadOptions o = MakeLogReadOptions(c.format);
       o.required_channels = {Channel::kT, Channel::kU, Channel::kXp};
@@ -179,7 +182,8 @@ void AddBodeCommand(CLI::App& app, Commands* commands) {
       app, commands, kCmd, RunBode,
       "Frequency responses of the drive linearised at rest at an operating "
       "point (u to x_p, p1, p2; the hydraulic natural frequency and damping "
-      "printed), of the closed loop with --gains (x_ref to x_p, the "
+      "printed), of the closed loop with --gains of the linearising or the "
+      "PID controller (x_ref to x_p, the "
       "sensitivity, the -3 dB bandwidth), and with --data Welch's estimate "
       "of the log's u to x_p with its coherence beside each set's model. "
       "tools/plot.py bode draws them.");
@@ -193,8 +197,10 @@ void AddBodeCommand(CLI::App& app, Commands* commands) {
                   "Moving mass [kg]; default load.mass")
       ->check(PositiveNumber());
   AddInputFileOption(sub, "--gains", &o->gains,
-                     "Gains file of the linearising controller, for the "
-                     "closed loop");
+                     "Gains file of --controller, for the closed loop");
+  sub->add_option("--controller", o->controller,
+                  "Controller family of --gains: " + ControllerFamilyNames())
+      ->capture_default_str();
   AddInputFileOption(sub, "--data", &o->data,
                      "Log (CSV) with t, u, x_p for the spectral estimate");
   AddLogFormatOptions(sub, &o->format, "--data");

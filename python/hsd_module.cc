@@ -371,7 +371,8 @@ py::array_t<std::complex<double>> ToComplexArray(
 }
 
 py::dict BodeBinding(const py::object& params, double position, double mass,
-                     const std::string& gains_path, const Array& f_in,
+                     const std::string& gains_path,
+                     const std::string& controller, const Array& f_in,
                      const py::object& data, int segment) {
   OperatingPoint point;
   point.position = position;
@@ -390,8 +391,8 @@ py::dict BodeBinding(const py::object& params, double position, double mass,
     out[name] = ToComplexArray(h);
   }
   if (!gains_path.empty()) {
-    const LinearizedLoop loop =
-        LinearizeLoop(d, LoadGainsFile(gains_path, LinearizingFamily()));
+    const LinearizedLoop loop = LinearizeLoop(
+        d, LoadGainsFile(gains_path, FindControllerFamily(controller)));
     std::vector<std::complex<double>> t, s;
     for (double fk : f) {
       const ClosedLoopPoint p = ClosedLoopResponse(loop, fk);
@@ -537,8 +538,9 @@ PYBIND11_MODULE(_hsd, m) {
       "out writes the gains file hsd tune writes");
   m.def("bode", &BodeBinding, py::arg("params"), py::kw_only(),
         py::arg("position") = std::nan(""), py::arg("mass") = std::nan(""),
-        py::arg("gains") = "", py::arg("f"), py::arg("data") = py::none(),
-        py::arg("segment") = 1024,
+        py::arg("gains") = "",
+        py::arg("controller") = app::TunerCliOptions().controller, py::arg("f"),
+        py::arg("data") = py::none(), py::arg("segment") = 1024,
         "hsd bode: complex responses at f [Hz] of the drive linearised at "
         "rest (x_p, p1, p2 per V), with gains the closed loop (T, S, "
         "bandwidth), with data Welch's estimate (f_data, x_p_data, "

@@ -1,12 +1,19 @@
 // The drive linearised through its state Jacobian against docs/model.md
-// section 3.2, the linearised closed loop, and Welch's estimate on a signal
+// section 3.2, the linearised closed loops (the PID one against a
+// time-domain run), and Welch's estimate on a signal
 // whose response is known.
 #include "hsd/controller/frequency_response.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
+#include <string>
 #include <vector>
+
+#include "hsd/controller/pid.h"
+#include "hsd/controller/verification.h"
+#include "hsd/model/signal_spec.h"
 
 namespace hsd {
 namespace {
@@ -68,8 +75,67 @@ TEST(FrequencyResponse, ClosedLoopFollowsSlowReferences) {
   const double bw = Bandwidth(loop, 0.1, 200);
   EXPECT_GT(bw, 0.5);
   EXPECT_LT(bw, 50.0);
-  EXPECT_THROW(LinearizeLoop(loop.drive, GainSet(PidFamily())),
-               std::invalid_argument);
+}
+
+// The PID loop with integral action follows slow references without
+// error (T(0) = 1), rolls off at a finite bandwidth, and below it agrees
+// with the nonlinear loop simulated on the linearised drive's own
+// parameters (dry friction off) under a 1 mm sine about the operating
+// point.
+TEST(FrequencyResponse, PidClosedLoopAgainstATimeDomainRun) {
+  // Both chambers at half the supply, the load force balancing them: the
+  // metering edges into and out of each chamber see the same pressure
+  // drop, so the valve's kink at x_s = 0 is symmetric and the sine's
+  // describing function is the linearisation's average of the two edges.
+  Parameters p;
+  const double half = p[Param::kSupplyPressure] / 2;
+  p.Set(Param::kInitialPressure1, half);
+  p.Set(Param::kInitialPressure2, half);
+  p.Set(Param::kLoadForce, (p[Param::kPistonArea] - p.RodArea()) * half);
+  const LinearizedDrive d = LinearizeDrive(p, OperatingPoint());
+  PidGains g;
+  g.kp = 200;
+  g.ki = 400;
+  const LinearizedLoop loop = LinearizeLoop(d, g.ToGainSet());
+  // u = kp (x_ref - x_p) + ki I: the differences of a linear law are exact
+  // to rounding.
+  EXPECT_NEAR(loop.k[kXp], -200, 1e-6);
+  EXPECT_NEAR(loop.k_ref, 200, 1e-6);
+  EXPECT_EQ(loop.k_integral, 400);
+  EXPECT_NEAR(std::abs(ClosedLoopResponse(loop, 1e-4).t), 1.0, 1e-4);
+  const double bw = Bandwidth(loop, 0.1, 200);
+  EXPECT_GT(bw, 0.5);
+  EXPECT_LT(bw, 50.0);
+
+  const double f = bw / 2;
+  const double x0 = d.x[kXp];
+  SignalContext context;
+  VerificationOptions o;
+  o.duration = 8 / f;
+  context.duration = o.duration;
+  const auto ref =
+      ParseSignalSpec("sine:amplitude=0.001,frequency=" + std::to_string(f) +
+                          ",offset=" + std::to_string(x0),
+                      context);
+  const VerificationRun run =
+      RunVerification(d.params, d.params, g.ToGainSet(), *ref, o);
+  ASSERT_TRUE(run.simulation.ok()) << run.simulation.message;
+  // The x_p harmonic at f over the last four periods, against x_ref's.
+  const Trajectory& tr = run.trajectory.plant;
+  std::complex<double> xp = 0, xr = 0;
+  for (std::size_t k = 0; k < tr.t.size(); ++k) {
+    if (tr.t[k] < 4 / f || tr.t[k] >= 8 / f) continue;
+    const std::complex<double> w =
+        std::polar(1.0, -2 * std::numbers::pi * f * tr.t[k]);
+    xp += (tr.x[k][kXp] - x0) * w;
+    xr += (run.trajectory.x_ref[k] - x0) * w;
+  }
+  const std::complex<double> measured = xp / xr;
+  const std::complex<double> model = ClosedLoopResponse(loop, f).t;
+  // What remains is the orifice's square root over the 1 mm stroke and
+  // the hold taken as half a sample's delay: well under 1 % and 0.01 rad.
+  EXPECT_NEAR(std::abs(measured) / std::abs(model), 1.0, 0.01) << f;
+  EXPECT_NEAR(std::arg(measured / model), 0.0, 0.01) << f;
 }
 
 // y = 2 u: the estimate is 2 at every bin with coherence 1.

@@ -8,6 +8,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "hsd/controller/pid.h"
+
 namespace hsd {
 namespace {
 
@@ -99,10 +101,11 @@ std::complex<double> OpenLoopResponse(const LinearizedDrive& d, int state,
 
 LinearizedLoop LinearizeLoop(const LinearizedDrive& drive,
                              const GainSet& gains) {
-  if (&gains.family() != &LinearizingFamily()) {
+  const bool linearizing = &gains.family() == &LinearizingFamily();
+  if (!linearizing && &gains.family() != &PidFamily()) {
     throw std::invalid_argument(
-        "the closed loop is linearised for the linearizing controller only, "
-        "not the " +
+        "the closed loop is linearised for the linearizing and pid "
+        "controllers only, not the " +
         std::string(gains.family().name) + " one");
   }
   LinearizedLoop l;
@@ -125,11 +128,16 @@ LinearizedLoop LinearizeLoop(const LinearizedDrive& drive,
     l.k[j] = (law(xp, ref) - law(xm, ref)) / (2 * step[j]);
   }
   l.k_ref = (law(drive.x, ref + 1e-6) - law(drive.x, ref - 1e-6)) / 2e-6;
-  // w = ... + k_s e + k_i I (docs/model.md section 4.1): I enters as e
-  // does, scaled by k_i / k_s.
-  const double k_s = gains[gains.IndexOf("k_s")];
-  const double k_i = gains[gains.IndexOf("k_i")];
-  l.k_integral = k_s > 0 ? l.k_ref * k_i / k_s : 0.0;
+  if (linearizing) {
+    // w = ... + k_s e + k_i I (docs/model.md section 4.1): I enters as e
+    // does, scaled by k_i / k_s.
+    const double k_s = gains[gains.IndexOf("k_s")];
+    const double k_i = gains[gains.IndexOf("k_i")];
+    l.k_integral = k_s > 0 ? l.k_ref * k_i / k_s : 0.0;
+  } else {
+    // u = kp e + ki I - kd v_p (pid.h), unsaturated at rest.
+    l.k_integral = gains[kRowPidKi];
+  }
   return l;
 }
 

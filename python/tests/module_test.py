@@ -239,4 +239,25 @@ run("bode", "--position", "0.1", "--f-min", "1", "--f-max", "100",
 cli = pd.read_csv(w("bode.csv"))
 assert np.allclose(cli["x_p_mag_db_1"], 20 * np.log10(abs(b["x_p"])),
                    rtol=1e-9, atol=0)
+# The closed loops of both controller families: T and S as the CLI's.
+with open(w("pid.toml"), "w") as out:
+    out.write("[controller]\nkp = 200\nki = 400\n")
+for controller, gains in (("linearizing", w("gains.toml")),
+                          ("pid", w("pid.toml"))):
+    run("bode", "--position", "0.1", "--f-min", "1", "--f-max", "100",
+        "--points", "50", "--controller", controller, "--gains", gains,
+        "--out", w("bode_cl.csv"))
+    cli = pd.read_csv(w("bode_cl.csv"))
+    b = hsd.bode(None, f=f, position=0.1, controller=controller, gains=gains)
+    for name in ("T", "S"):
+        assert np.allclose(cli[name + "_mag_db_1"],
+                           20 * np.log10(abs(b[name])), rtol=1e-9, atol=1e-9)
+    assert 0 < b["bandwidth"] < 100, (controller, b["bandwidth"])
+# Integral action: no error at low frequency.
+b = hsd.bode(None, f=np.array([1e-4, 1e-3]), controller="pid",
+             gains=w("pid.toml"))
+assert abs(abs(b["T"][0]) - 1) < 1e-4, b["T"]
+expect_error(lambda: hsd.bode(None, f=f, gains=w("pid.toml")), ValueError,
+             run("bode", "--gains", w("pid.toml"), ok=(2,)).stderr.strip()
+             [len("hsd bode: error: "):])
 print("python_module: every binding matches the CLI")

@@ -1,9 +1,10 @@
 // Frequency responses of the drive (hsd bode, the Python module's bode):
 // the model linearised at an operating point through its state Jacobian
 // (u to x_p, p1, p2, with the hydraulic pole pair's natural frequency and
-// damping), the closed loop of the linearising controller linearised about
-// the same point (x_ref to x_p, the sensitivity, the -3 dB bandwidth), and
-// a Welch estimate of a log's u to x_p response with its coherence.
+// damping), the closed loop of the linearising or the PID controller
+// linearised about the same point (x_ref to x_p, the sensitivity, the
+// -3 dB bandwidth), and a Welch estimate of a log's u to x_p response with
+// its coherence.
 #ifndef HSD_CONTROLLER_FREQUENCY_RESPONSE_H_
 #define HSD_CONTROLLER_FREQUENCY_RESPONSE_H_
 
@@ -51,13 +52,15 @@ LinearizedDrive LinearizeDrive(const Parameters& params,
 std::complex<double> OpenLoopResponse(const LinearizedDrive& drive, int state,
                                       double f);
 
-// The linearising controller (gains, on the drive's own parameters)
-// linearised about the operating point: u = K x + k_r x_ref + k_I I, its
-// partials by central differences of the controller's law, held for half a
-// sample time (the zero-order hold's delay, exp(-j w T_s / 2)). At rest
-// the commanded opening sits at the valve's branch point, so the partials
-// average the two metering edges' g: the low-frequency gain of T is within
-// a few % of 1, not exactly 1.
+// The linearising or the PID controller (gains, on the drive's own
+// parameters) linearised about the operating point: u = K x + k_r x_ref +
+// k_I I, its partials by central differences of the controller's law
+// (k_I from the family's integral gain), held for half a sample time (the
+// zero-order hold's delay, exp(-j w T_s / 2)). At rest the linearising
+// law's commanded opening sits at the valve's branch point, so its
+// partials average the two metering edges' g: without integral action the
+// low-frequency gain of T is within a few % of 1, not exactly 1; with it
+// (k_I != 0) T(0) is 1.
 struct LinearizedLoop {
   LinearizedDrive drive;
   State k{};               // du/dx [V per SI unit]
@@ -65,8 +68,8 @@ struct LinearizedLoop {
   double k_integral = 0;   // du/dI [V/(m s)]
   double sample_time = 0;  // [s]
 };
-// Throws std::invalid_argument for gains of a family other than the
-// linearising one, or invalid gains.
+// Throws std::invalid_argument for gains of a family other than those
+// two, or invalid gains.
 LinearizedLoop LinearizeLoop(const LinearizedDrive& drive,
                              const GainSet& gains);
 
