@@ -1,17 +1,24 @@
 // hsd bode: frequency responses of the drive linearised at an operating
 // point, of its closed loop with a gains file (linearising or PID), and
 // Welch's estimate from a log (hsd/controller/frequency_response.h).
+#include <sys/wait.h>
+
 #include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <numbers>
+#include <stdexcept>
+#include <string>
+#include <vector>
 
+#include "calibrate.h"
 #include "cli_common.h"
 #include "commands.h"
 #include "hsd/controller/frequency_response.h"
 #include "hsd/controller/gains_file.h"
 #include "hsd/model/atomic_file.h"
 #include "hsd/model/log.h"
+#include "interrupt.h"
 
 namespace hsd::app {
 namespace {
@@ -31,6 +38,7 @@ struct BodeCliOptions {
   int points = 200;
   std::string out;
   std::string data_out;
+  std::string plot;
 };
 
 std::string G(double v) {
@@ -64,6 +72,7 @@ int RunBode(const BodeCliOptions& c) {
     plan.Input("--data", c.data);
     plan.Output("--out", c.out);
     plan.Output("--data-out", c.data_out);
+    plan.Output("--plot", c.plot);
     plan.Check();
     if (c.params.empty()) {
       sets.push_back(Parameters());
@@ -83,6 +92,9 @@ int RunBode(const BodeCliOptions& c) {
     }
     if (c.data_out.empty() != c.data.empty()) {
       throw InputError("--data and --data-out go together");
+    }
+    if (!c.plot.empty() && c.out.empty()) {
+      throw InputError("--plot draws the files it is given: give --out");
     }
   });
   if (code != kExitOk) return code;
@@ -175,18 +187,55 @@ int RunBode(const BodeCliOptions& c) {
                   [&] { WriteFileAtomically(c.data_out, dtext); });
 }
 
+// --plot: tools/plot.py bode on the written files, as hsd calibrate runs
+// it, each set labelled with its file.
+int DrawBode(const BodeCliOptions& c) {
+  return RunStage(kCmd, kExitRunFailed, [&] {
+    const std::string python = calibrate::PlotPython();
+    const std::string script = calibrate::PlotScript();
+    std::vector<std::string> args = {python, script, "bode", c.out, c.plot};
+    if (!c.data_out.empty()) {
+      args.push_back("--data");
+      args.push_back(c.data_out);
+    }
+    for (const std::string& p : c.params) {
+      args.push_back("--label");
+      args.push_back(p);
+    }
+    std::string error;
+    const pid_t pid = SpawnChild(args, &error);
+    if (pid < 0)
+      throw std::runtime_error("cannot run " + python + ": " + error);
+    const int status = WaitChild(pid);
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+      throw std::runtime_error(
+          script + " bode failed (" +
+          (WIFEXITED(status)
+               ? "exit code " + std::to_string(WEXITSTATUS(status))
+               : std::string("killed by a signal")) +
+          ")");
+    }
+  });
+}
+
+int RunBodeAndDraw(const BodeCliOptions& c) {
+  const int code = RunBode(c);
+  if (code != kExitOk || c.plot.empty()) return code;
+  return DrawBode(c);
+}
+
 }  // namespace
 
 void AddBodeCommand(CLI::App& app, Commands* commands) {
   const auto [sub, o] = AddCommand<BodeCliOptions>(
-      app, commands, kCmd, RunBode,
+      app, commands, kCmd, RunBodeAndDraw,
       "Frequency responses of the drive linearised at rest at an operating "
       "point (u to x_p, p1, p2; the hydraulic natural frequency and damping "
       "printed), of the closed loop with --gains of the linearising or the "
       "PID controller (x_ref to x_p, the "
       "sensitivity, the -3 dB bandwidth), and with --data Welch's estimate "
       "of the log's u to x_p with its coherence beside each set's model. "
-      "tools/plot.py bode draws them.");
+      "--plot (or tools/plot.py bode) draws them.");
   AddInputFileOption(sub, "--params", &o->params,
                      "Parameter file (TOML); repeat for several sets, e.g. "
                      "nominal and calibrated; default: the built-in set");
@@ -220,6 +269,10 @@ void AddBodeCommand(CLI::App& app, Commands* commands) {
   sub->add_option("--data-out", o->data_out,
                   "With --data: the estimate (CSV) f_hz, coherence, "
                   "data_mag_db, data_phase_deg, then each set's x_p_...");
+  sub->add_option("--plot", o->plot,
+                  "Picture (PNG) of --out and --data-out, drawn by "
+                  "tools/plot.py bode with matplotlib (HSD_PYTHON, "
+                  "HSD_PLOT_SCRIPT as for hsd calibrate)");
   sub->footer(ExitCodesHelp("an output could not be written"));
 }
 

@@ -493,6 +493,7 @@ def bode(model_csv, out_png, data_csv=None, labels=None):
         ax[2].legend(fontsize=8)
     for a in ax:
         a.grid(True, which="both", lw=0.3)
+        a.set_xlim(m["f_hz"].min(), m["f_hz"].max())
     ax[0].legend(fontsize=8)
     ax[-1].set_xlabel("frequency [Hz]")
     fig.tight_layout()

@@ -253,6 +253,18 @@ for controller, gains in (("linearizing", w("gains.toml")),
         assert np.allclose(cli[name + "_mag_db_1"],
                            20 * np.log10(abs(b[name])), rtol=1e-9, atol=1e-9)
     assert 0 < b["bandwidth"] < 100, (controller, b["bandwidth"])
+# Welch's estimate from a log beside the model, and the picture of both.
+run("bode", "--params", TRUTH, "--data", w("short.csv"), "--segment", "256",
+    "--out", w("bode_m.csv"), "--data-out", w("bode_d.csv"), "--plot",
+    w("bode.png"))
+cli = pd.read_csv(w("bode_d.csv"))
+b = hsd.bode(TRUTH, f=f, data=w("short.csv"), segment=256)
+assert np.allclose(cli["f_hz"], b["f_data"], rtol=1e-9, atol=0)
+assert np.allclose(cli["coherence"], b["coherence"], rtol=1e-8, atol=1e-10)
+assert np.allclose(cli["data_mag_db"], 20 * np.log10(abs(b["x_p_data"])),
+                   rtol=1e-9, atol=1e-9)
+with open(w("bode.png"), "rb") as png:
+    assert png.read(8) == b"\x89PNG\r\n\x1a\n"
 # Integral action: no error at low frequency.
 b = hsd.bode(None, f=np.array([1e-4, 1e-3]), controller="pid",
              gains=w("pid.toml"))
