@@ -54,6 +54,17 @@ log = pd.read_csv(w("short.csv"))
 table = hsd.param_table()
 keys = [r["key"] for r in table]
 assert "cylinder.piston_area" in keys and "controller.a1" in keys, keys
+# hsd params lists the plant rows: key, default, unit and range as the
+# table's (columns apart by spaces, units may hold one).
+listed = [line.split() for line in run("params").stdout.splitlines()]
+rows = {r["key"]: r for r in table}
+for line in listed:
+    r = rows[line[0]]
+    assert line[1] == "derived" or float(line[1]) == r["nominal"], (line, r)
+    assert " ".join(line[2:]).startswith(r["unit"] + " " + r["range"] + " "), \
+        (line, r)
+assert [line[0] for line in listed] == \
+    [k for k in keys if not k.startswith("controller.")], "hsd params order"
 params = hsd.load_params(TRUTH)
 assert list(params) == keys, "load_params gives every key in table order"
 hsd.save_params(params, w("saved.toml"))
