@@ -22,6 +22,7 @@
 
 #include "check_cli.h"
 #include "cli_common.h"
+#include "figures_json.h"
 #include "hsd/controller/export.h"
 #include "hsd/controller/frequency_response.h"
 #include "hsd/controller/gains_file.h"
@@ -43,6 +44,7 @@
 #include "hsd_fleet_bindings.h"
 #include "identify_cli.h"
 #include "tune_cli.h"
+#include "verify_internal.h"
 
 namespace py = pybind11;
 
@@ -320,15 +322,27 @@ py::dict TuneBinding(const py::object& params, const app::TunerCliOptions& c,
 py::dict VerifyBinding(const py::object& plant_arg, const py::object& model_arg,
                        const std::string& gains_path,
                        const std::string& controller, const std::string& signal,
-                       double duration, double rtol) {
-  const Parameters plant = ParamsArg(plant_arg);
-  const Parameters model = model_arg.is_none() ? plant : ParamsArg(model_arg);
+                       double mass, double duration, double rtol) {
+  const Parameters file_plant = ParamsArg(plant_arg);
+  const Parameters model =
+      model_arg.is_none() ? file_plant : ParamsArg(model_arg);
   const ControllerFamily& family = FindControllerFamily(controller);
   const GainSet gains = gains_path.empty() ? family.start(model)
                                            : LoadGainsFile(gains_path, family);
+  // As hsd verify without --requirements: the default reference of the
+  // plant file, the mass set on the plant alone.
+  const std::string reference =
+      signal.empty() ? DefaultReferences(file_plant, duration).front() : signal;
+  Parameters plant = file_plant;
+  if (!std::isnan(mass)) {
+    if (!(mass > 0) || !std::isfinite(mass)) {
+      throw std::invalid_argument("--mass must be a positive number of kg");
+    }
+    plant.Set(Param::kLoadMass, mass);
+  }
   SignalContext context;
   context.duration = duration;
-  const std::unique_ptr<Signal> x_ref = ParseSignalSpec(signal, context);
+  const std::unique_ptr<Signal> x_ref = ParseSignalSpec(reference, context);
   VerificationOptions o;
   o.duration = duration;
   o.simulator.rtol = rtol;
@@ -345,6 +359,8 @@ py::dict VerifyBinding(const py::object& plant_arg, const py::object& model_arg,
   out["u"] = ToArray(tr.u);
   AddStateColumns(tr, /*accel=*/false, &out);
   out["gains"] = GainsToDict(gains);
+  out["reference"] = reference;
+  out["figures"] = ToPython(app::ClosedLoopFiguresJson(run.figures));
   return out;
 }
 
@@ -356,7 +372,8 @@ py::array_t<std::complex<double>> ToComplexArray(
 }
 
 py::dict BodeBinding(const py::object& params, double position, double mass,
-                     const std::string& gains_path, const Array& f_in,
+                     const std::string& gains_path,
+                     const std::string& controller, const Array& f_in,
                      const py::object& data, int segment) {
   OperatingPoint point;
   point.position = position;
@@ -375,8 +392,8 @@ py::dict BodeBinding(const py::object& params, double position, double mass,
     out[name] = ToComplexArray(h);
   }
   if (!gains_path.empty()) {
-    const LinearizedLoop loop =
-        LinearizeLoop(d, LoadGainsFile(gains_path, LinearizingFamily()));
+    const LinearizedLoop loop = LinearizeLoop(
+        d, LoadGainsFile(gains_path, FindControllerFamily(controller)));
     std::vector<std::complex<double>> t, s;
     for (double fk : f) {
       const ClosedLoopPoint p = ClosedLoopResponse(loop, fk);
@@ -402,8 +419,10 @@ py::dict BodeBinding(const py::object& params, double position, double mass,
 py::object ExportBinding(const std::string& params, const std::string& gains,
                          const std::string& controller,
                          const std::string& report, const std::string& format) {
-  return py::str(
-      FormatExport(ReadExportTable(params, gains, controller, report), format));
+  const std::string text =
+      FormatExport(ReadExportTable(params, gains, controller, report), format);
+  if (format == "mat") return py::bytes(text);
+  return py::str(text);
 }
 
 }  // namespace
@@ -520,8 +539,9 @@ PYBIND11_MODULE(_hsd, m) {
       "out writes the gains file hsd tune writes");
   m.def("bode", &BodeBinding, py::arg("params"), py::kw_only(),
         py::arg("position") = std::nan(""), py::arg("mass") = std::nan(""),
-        py::arg("gains") = "", py::arg("f"), py::arg("data") = py::none(),
-        py::arg("segment") = 1024,
+        py::arg("gains") = "",
+        py::arg("controller") = app::TunerCliOptions().controller, py::arg("f"),
+        py::arg("data") = py::none(), py::arg("segment") = 1024,
         "hsd bode: complex responses at f [Hz] of the drive linearised at "
         "rest (x_p, p1, p2 per V), with gains the closed loop (T, S, "
         "bandwidth), with data Welch's estimate (f_data, x_p_data, "
@@ -530,14 +550,16 @@ PYBIND11_MODULE(_hsd, m) {
         py::arg("gains") = "",
         py::arg("controller") = app::TunerCliOptions().controller,
         py::arg("report") = "", py::arg("format") = "json",
-        "hsd export: the text of the flat export");
+        "hsd export: the text of the flat export (bytes for mat)");
   m.def("verify", &VerifyBinding, py::arg("params"), py::kw_only(),
         py::arg("model") = py::none(), py::arg("gains") = "",
         py::arg("controller") = app::TunerCliOptions().controller,
-        py::arg("signal") = "step:amplitude=0.05",
-        py::arg("duration") = VerificationOptions().duration,
+        py::arg("signal") = "", py::arg("mass") = std::nan(""),
+        py::arg("duration") = app::verify::VerifySetup().duration,
         py::arg("rtol") = SimulatorOptions().rtol,
         "One closed-loop run of hsd verify: the controller with the gains "
-        "(default: the model's) on the plant under the reference signal");
+        "(default: the model's) on the plant (load.mass = mass when given) "
+        "under the reference signal (default: hsd verify's); figures are "
+        "the run's entry of hsd verify --report");
   AddFleetBindings(m);
 }

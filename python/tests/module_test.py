@@ -54,6 +54,17 @@ log = pd.read_csv(w("short.csv"))
 table = hsd.param_table()
 keys = [r["key"] for r in table]
 assert "cylinder.piston_area" in keys and "controller.a1" in keys, keys
+# hsd params lists the plant rows: key, default, unit and range as the
+# table's (columns apart by spaces, units may hold one).
+listed = [line.split() for line in run("params").stdout.splitlines()]
+rows = {r["key"]: r for r in table}
+for line in listed:
+    r = rows[line[0]]
+    assert line[1] == "derived" or float(line[1]) == r["nominal"], (line, r)
+    assert " ".join(line[2:]).startswith(r["unit"] + " " + r["range"] + " "), \
+        (line, r)
+assert [line[0] for line in listed] == \
+    [k for k in keys if not k.startswith("controller.")], "hsd params order"
 params = hsd.load_params(TRUTH)
 assert list(params) == keys, "load_params gives every key in table order"
 hsd.save_params(params, w("saved.toml"))
@@ -160,6 +171,37 @@ assert row["value"] == calibrated["friction.viscous"]
 assert row["cov_friction.viscous"] == std[0] ** 2 * corr[0, 0]
 assert math.isnan(table.set_index("key").loc["cylinder.stroke", "std"])
 
+# --- export --format mat: the json export's values in a MAT-file --------
+mat_cli = run("export", "--params", w("cal.toml"), "--report",
+              w("report.json"), "--format", "mat", "--out", w("cal.mat"),
+              ok=(0, 2))
+if mat_cli.returncode == 2:
+    # A build without matio says so, in the module alike.
+    expect_error(lambda: hsd.export(w("cal.toml"), format="mat"), ValueError,
+                 mat_cli.stderr.strip()[len("hsd export: error: "):])
+else:
+    import scipy.io
+    with open(w("cal.mat"), "rb") as f:
+        assert f.read() == hsd.export(w("cal.toml"), report=w("report.json"),
+                                      format="mat")
+    m = scipy.io.loadmat(w("cal.mat"), simplify_cells=True)["hsd"]
+    assert list(m) == ["params", "units", "std", "fitted", "correlation",
+                       "covariance"], list(m)
+
+    def same(a, b):  # json null is NaN in the MAT-file
+        return (b is None and math.isnan(a)) or a == b
+
+    for section in ("params", "units", "std"):
+        assert list(m[section]) == [k.replace(".", "_") for k in j[section]]
+        for k, v in j[section].items():
+            assert same(m[section][k.replace(".", "_")], v), (section, k)
+    assert list(m["fitted"]) == j["fitted"], m["fitted"]
+    for name in ("correlation", "covariance"):
+        assert m[name].shape == (2, 2), m[name]
+        for r in range(2):
+            for c in range(2):
+                assert same(m[name][r, c], j[name][r][c]), (name, r, c)
+
 # --- tune and verify ---------------------------------------------------
 budget = ["--global-evals", "4", "--local-evals", "3", "--mass", "100",
           "--threads", "1"]
@@ -170,12 +212,34 @@ mod = hsd.tune(TRUTH, global_evals=4, local_evals=3, mass=[100], threads=1,
                out=w("gains_py.toml"), progress=stages.append)
 assert stages and stages[-1]["stage"] in ("global", "local"), stages
 cli_gains = hsd.export(TRUTH, gains=w("gains.toml"), format="json")
+if mat_cli.returncode == 0:
+    run("export", "--params", TRUTH, "--gains", w("gains.toml"), "--format",
+        "mat", "--out", w("gains.mat"))
+    m = scipy.io.loadmat(w("gains.mat"), simplify_cells=True)["hsd"]
+    for k, v in json.loads(cli_gains)["gains"].items():
+        assert m["gains"][k.replace(".", "_")] == v, k
+    assert "correlation" not in m and len(m["fitted"]) == 0, m
 py_gains = hsd.export(TRUTH, gains=w("gains_py.toml"), format="json")
 assert json.loads(cli_gains)["gains"] == json.loads(py_gains)["gains"]
 assert json.loads(py_gains)["gains"]["controller.a1"] == mod["gains"]["a1"]
 ver = hsd.verify(TRUTH, gains=w("gains.toml"), signal="step:amplitude=0.05",
                  duration=0.5)
 assert abs(ver["x_p"][-1] - ver["x_ref"][-1]) < 5e-3, ver["x_p"][-1]
+# With the CLI's default reference and a mass: the figures of its report,
+# and its traces.
+run("verify", "--plant", TRUTH, "--gains", w("gains.toml"), "--mass", "20",
+    "--duration", "0.5", "--report", w("verify.json"), "--out",
+    w("verify.csv"), "--quiet", ok=(0, 1))
+with open(w("verify.json")) as f:
+    cli = json.load(f)
+ver = hsd.verify(TRUTH, gains=w("gains.toml"), mass=20, duration=0.5)
+cli_run = cli["columns"][0]["runs"][0]
+assert ver["reference"] == cli_run["reference"], (ver["reference"], cli_run)
+for k in ("itae", "rms_error", "peak_u", "saturated_fraction", "steps"):
+    assert ver["figures"][k] == cli_run[k], (k, ver["figures"][k], cli_run[k])
+traces = pd.read_csv(w("verify.csv"), dtype=str)
+for c in ("t", "x_ref", "u", "x_p", "p1"):
+    assert ["%.12g" % v for v in ver[c]] == list(traces[c]), c
 
 # --- bode ---------------------------------------------------------------
 f = np.logspace(0, 2, 50)
@@ -186,4 +250,37 @@ run("bode", "--position", "0.1", "--f-min", "1", "--f-max", "100",
 cli = pd.read_csv(w("bode.csv"))
 assert np.allclose(cli["x_p_mag_db_1"], 20 * np.log10(abs(b["x_p"])),
                    rtol=1e-9, atol=0)
+# The closed loops of both controller families: T and S as the CLI's.
+with open(w("pid.toml"), "w") as out:
+    out.write("[controller]\nkp = 200\nki = 400\n")
+for controller, gains in (("linearizing", w("gains.toml")),
+                          ("pid", w("pid.toml"))):
+    run("bode", "--position", "0.1", "--f-min", "1", "--f-max", "100",
+        "--points", "50", "--controller", controller, "--gains", gains,
+        "--out", w("bode_cl.csv"))
+    cli = pd.read_csv(w("bode_cl.csv"))
+    b = hsd.bode(None, f=f, position=0.1, controller=controller, gains=gains)
+    for name in ("T", "S"):
+        assert np.allclose(cli[name + "_mag_db_1"],
+                           20 * np.log10(abs(b[name])), rtol=1e-9, atol=1e-9)
+    assert 0 < b["bandwidth"] < 100, (controller, b["bandwidth"])
+# Welch's estimate from a log beside the model, and the picture of both.
+run("bode", "--params", TRUTH, "--data", w("short.csv"), "--segment", "256",
+    "--out", w("bode_m.csv"), "--data-out", w("bode_d.csv"), "--plot",
+    w("bode.png"))
+cli = pd.read_csv(w("bode_d.csv"))
+b = hsd.bode(TRUTH, f=f, data=w("short.csv"), segment=256)
+assert np.allclose(cli["f_hz"], b["f_data"], rtol=1e-9, atol=0)
+assert np.allclose(cli["coherence"], b["coherence"], rtol=1e-8, atol=1e-10)
+assert np.allclose(cli["data_mag_db"], 20 * np.log10(abs(b["x_p_data"])),
+                   rtol=1e-9, atol=1e-9)
+with open(w("bode.png"), "rb") as png:
+    assert png.read(8) == b"\x89PNG\r\n\x1a\n"
+# Integral action: no error at low frequency.
+b = hsd.bode(None, f=np.array([1e-4, 1e-3]), controller="pid",
+             gains=w("pid.toml"))
+assert abs(abs(b["T"][0]) - 1) < 1e-4, b["T"]
+expect_error(lambda: hsd.bode(None, f=f, gains=w("pid.toml")), ValueError,
+             run("bode", "--gains", w("pid.toml"), ok=(2,)).stderr.strip()
+             [len("hsd bode: error: "):])
 print("python_module: every binding matches the CLI")
