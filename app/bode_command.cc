@@ -10,7 +10,6 @@
 #include "commands.h"
 #include "hsd/controller/frequency_response.h"
 #include "hsd/controller/gains_file.h"
-#include "hsd/model/atomic_file.h"
 #include "hsd/model/log.h"
 
 namespace hsd::app {
@@ -56,7 +55,7 @@ int RunBode(const BodeCliOptions& c) {
   std::vector<std::string> labels;
   GainSet gains;
   Log log;
-  int code = RunStage(kCmd, kExitBadInput, [&] {
+  RunStage(kCmd, kExitBadInput, [&] {
     OutputPlan plan;
     for (const std::string& p : c.params) plan.Input("--params", p);
     plan.Input("--gains", c.gains);
@@ -82,12 +81,11 @@ int RunBode(const BodeCliOptions& c) {
       throw InputError("--data and --data-out go together");
     }
   });
-  if (code != kExitOk) return code;
   std::vector<double> f;
   std::vector<LinearizedDrive> drives;
   std::vector<LinearizedLoop> loops;
   SpectralEstimate estimate;
-  code = RunStage(kCmd, kExitBadInput, [&] {
+  RunStage(kCmd, kExitBadInput, [&] {
     f = LogFrequencies(c.f_min, c.f_max, c.points);
     for (const Parameters& p : sets) {
       drives.push_back(LinearizeDrive(p, c.point));
@@ -99,7 +97,6 @@ int RunBode(const BodeCliOptions& c) {
                                   log.get(Channel::kXp), c.segment);
     }
   });
-  if (code != kExitOk) return code;
 
   std::string head = "f_hz";
   std::vector<std::string> rows(f.size());
@@ -144,10 +141,7 @@ int RunBode(const BodeCliOptions& c) {
   }
   std::string text = head + "\n";
   for (const std::string& r : rows) text += r + "\n";
-  code = RunStage(kCmd, kExitRunFailed, [&] {
-    if (!c.out.empty()) WriteFileAtomically(c.out, text);
-  });
-  if (code != kExitOk) return code;
+  WriteOutput(kCmd, c.out, text);
   if (c.data.empty()) return kExitOk;
 
   // The estimate with each set's model response at its frequencies.
@@ -168,8 +162,8 @@ int RunBode(const BodeCliOptions& c) {
   }
   std::string dtext = dhead + "\n";
   for (const std::string& r : drows) dtext += r + "\n";
-  return RunStage(kCmd, kExitRunFailed,
-                  [&] { WriteFileAtomically(c.data_out, dtext); });
+  WriteOutput(kCmd, c.data_out, dtext);
+  return kExitOk;
 }
 
 }  // namespace

@@ -37,12 +37,11 @@ int RunCheck(const CheckCliOptions& c) {
   Parameters params;
   Log log;
   LogCheckOptions o;
-  const int code = RunStage(kCmd, kExitBadInput, [&] {
+  RunStage(kCmd, kExitBadInput, [&] {
     params = LoadParameters(c.params, c.overrides);
     log = ReadLog(c.data, MakeLogReadOptions(c.format));
     o.free = FreeList(c.free);
   });
-  if (code != kExitOk) return code;
   const LogCheckSummary s = CheckLog(log, params, o);
   std::cout << "data: " << c.data << "\n" << s.Report();
   const std::size_t errors = s.Errors().size();

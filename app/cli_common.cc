@@ -12,6 +12,7 @@
 #include <thread>
 #include <tuple>
 
+#include "hsd/model/atomic_file.h"
 #include "hsd/model/internal/text.h"
 #include "hsd/model/param_file.h"
 
@@ -50,15 +51,42 @@ void PrintNote(std::string_view command, std::string_view message) {
   std::cerr << "hsd " << command << ": note: " << message << "\n";
 }
 
-int RunStage(std::string_view command, int on_failure,
-             const std::function<void()>& stage) {
+void RunStage(std::string_view command, int on_failure,
+              const std::function<void()>& stage) {
   try {
     stage();
   } catch (const std::exception& e) {
     PrintError(command, e.what());
-    return on_failure == kExitForException ? ExitCodeFor(e) : on_failure;
+    throw CommandExit{on_failure == kExitForException ? ExitCodeFor(e)
+                                                      : on_failure};
   }
-  return kExitOk;
+}
+
+void WriteOutput(std::string_view command, const std::string& path,
+                 const std::function<std::string()>& text) {
+  if (path.empty()) return;
+  RunStage(command, kExitRunFailed, [&] { WriteFileAtomically(path, text()); });
+}
+
+void WriteOutput(std::string_view command, const std::string& path,
+                 std::string_view text) {
+  WriteOutput(command, path, [text] { return std::string(text); });
+}
+
+int RunFailed(std::string_view command, std::string_view message) {
+  PrintError(command, message);
+  return kExitRunFailed;
+}
+
+int RunCommand(std::string_view command, const std::function<int()>& body) {
+  try {
+    return body();
+  } catch (const CommandExit& exit) {
+    return exit.code;
+  } catch (const std::exception& e) {
+    PrintError(command, e.what());
+    return ExitCodeFor(e);
+  }
 }
 
 Parameters LoadParameters(const std::string& path,

@@ -48,15 +48,38 @@ void PrintWarning(std::string_view command, std::string_view message);
 // (warnings are kept for what the user should act on).
 void PrintNote(std::string_view command, std::string_view message);
 
-// What RunStage returns for a failure: ExitCodeFor the exception.
+// Ends a command with code once its failure is reported: thrown by
+// RunStage, caught by RunCommand. Not an std::exception, so that no handler
+// of a stage's own takes it for a failure of that stage.
+struct CommandExit {
+  int code;
+};
+
+// What a failed RunStage ends the command with: ExitCodeFor the exception.
 inline constexpr int kExitForException = -1;
 
 // Runs one stage of a command (reading its inputs, the run, writing its
 // outputs). A stage that throws is reported by PrintError and ends the
-// command with on_failure (kExitForException: ExitCodeFor the exception);
-// a stage that returns gives kExitOk.
-int RunStage(std::string_view command, int on_failure,
-             const std::function<void()>& stage);
+// command with on_failure (kExitForException: ExitCodeFor the exception),
+// by throwing CommandExit.
+void RunStage(std::string_view command, int on_failure,
+              const std::function<void()>& stage);
+
+// The output stage of one file: writes text() to path atomically, nothing
+// for an empty path. A failure of text or of the write is reported and
+// ends the command with kExitRunFailed.
+void WriteOutput(std::string_view command, const std::string& path,
+                 const std::function<std::string()>& text);
+void WriteOutput(std::string_view command, const std::string& path,
+                 std::string_view text);
+
+// Reports a run that did not succeed (PrintError) and gives kExitRunFailed.
+int RunFailed(std::string_view command, std::string_view message);
+
+// Runs a command's body and gives its exit code: the body's own, the one a
+// stage ended it with (CommandExit), or for an exception it lets through,
+// ExitCodeFor that exception after PrintError.
+int RunCommand(std::string_view command, const std::function<int()>& body);
 
 // Loads a parameter file (or the built-in nominal set when path is empty)
 // and applies --set KEY=VALUE overrides. Throws on bad input.

@@ -1,6 +1,5 @@
 #include "commands.h"
 
-#include <exception>
 #include <iostream>
 #include <optional>
 #include <string>
@@ -120,13 +119,7 @@ int ParseAndRun(CLI::App& app, const Commands& commands, int argc,
     return kExitBadInput;
   }
   for (const auto& [sub, run] : commands.entries) {
-    if (!sub->parsed()) continue;
-    try {
-      return run();
-    } catch (const std::exception& e) {
-      PrintError(sub->get_name(), e.what());
-      return ExitCodeFor(e);
-    }
+    if (sub->parsed()) return RunCommand(sub->get_name(), run);
   }
   return kExitBadInput;
 }

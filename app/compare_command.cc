@@ -12,7 +12,6 @@
 #include "hsd/identify/compare_report.h"
 #include "hsd/identify/diagnostics.h"
 #include "hsd/identify/identify.h"
-#include "hsd/model/atomic_file.h"
 #include "hsd/model/log.h"
 
 namespace hsd::app {
@@ -36,7 +35,7 @@ int RunCompare(const CompareCliOptions& c) {
   Log log;
   std::vector<Parameters> sets;
   CompareOptions o;
-  int code = RunStage(kCmd, kExitBadInput, [&] {
+  RunStage(kCmd, kExitBadInput, [&] {
     OutputPlan plan;
     plan.Input("--data", c.data);
     for (const std::string& p : c.params) plan.Input("--params", p);
@@ -53,11 +52,8 @@ int RunCompare(const CompareCliOptions& c) {
     std::string error;
     if (!o.IsValid(&error)) throw std::invalid_argument(error);
   });
-  if (code != kExitOk) return code;
   CompareResult result;
-  code = RunStage(kCmd, kExitForException,
-                  [&] { result = Compare(log, sets, o); });
-  if (code != kExitOk) return code;
+  RunStage(kCmd, kExitForException, [&] { result = Compare(log, sets, o); });
   std::cout << "data: " << c.data << " (" << result.t.size() << " samples)\n"
             << "free-run: one simulation over the whole log on its u, from "
                "its first sample (x_p, p1, p2 measured, v_p logged or from a "
@@ -77,39 +73,22 @@ int RunCompare(const CompareCliOptions& c) {
       PrintDiagnostics(kCmd, result.runs[i][1].diagnostics, false, set);
     }
   }
-  if (!c.out.empty()) {
-    code = RunStage(kCmd, kExitRunFailed, [&] {
-      WriteFileAtomically(c.out, FormatCompareCsv(log, result));
-    });
-    if (code != kExitOk) return code;
-  }
-  if (!c.diagnostics.empty()) {
-    code = RunStage(kCmd, kExitRunFailed, [&] {
-      nlohmann::json sets = nlohmann::json::array();
-      for (std::size_t i = 0; i < result.runs.size(); ++i) {
-        sets.push_back(
-            {{"params", c.params[i]},
-             {"mode", "segments"},
-             {"diagnostics", DiagnosticsJson(result.runs[i][1].diagnostics)}});
-      }
-      WriteFileAtomically(
-          c.diagnostics,
-          nlohmann::json{{"data", c.data}, {"sets", sets}}.dump(1) + "\n");
-    });
-    if (code != kExitOk) return code;
-  }
-  if (!c.report.empty()) {
-    code = RunStage(kCmd, kExitRunFailed, [&] {
-      WriteFileAtomically(
-          c.report,
-          CompareReportJson(result, c.params, o, c.data).dump(2) + "\n");
-    });
-    if (code != kExitOk) return code;
-  }
-  if (!result.ok()) {
-    PrintError(kCmd, "a simulation failed (see the table)");
-    return kExitRunFailed;
-  }
+  WriteOutput(kCmd, c.out, [&] { return FormatCompareCsv(log, result); });
+  WriteOutput(kCmd, c.diagnostics, [&] {
+    nlohmann::json sets = nlohmann::json::array();
+    for (std::size_t i = 0; i < result.runs.size(); ++i) {
+      sets.push_back(
+          {{"params", c.params[i]},
+           {"mode", "segments"},
+           {"diagnostics", DiagnosticsJson(result.runs[i][1].diagnostics)}});
+    }
+    return nlohmann::json{{"data", c.data}, {"sets", sets}}.dump(1) + "\n";
+  });
+  WriteOutput(kCmd, c.report, [&] {
+    return CompareReportJson(result, c.params, o, c.data).dump(2) + "\n";
+  });
+  if (!result.ok())
+    return RunFailed(kCmd, "a simulation failed (see the table)");
   return kExitOk;
 }
 

@@ -6,7 +6,6 @@
 #include "commands.h"
 #include "hsd/controller/controller.h"
 #include "hsd/controller/export.h"
-#include "hsd/model/atomic_file.h"
 
 namespace hsd::app {
 namespace {
@@ -24,7 +23,7 @@ struct ExportCliOptions {
 
 int RunExport(const ExportCliOptions& c) {
   std::string text;
-  int code = RunStage(kCmd, kExitBadInput, [&] {
+  RunStage(kCmd, kExitBadInput, [&] {
     OutputPlan plan;
     plan.Input("--params", c.params);
     plan.Input("--gains", c.gains);
@@ -34,13 +33,12 @@ int RunExport(const ExportCliOptions& c) {
     text = FormatExport(
         ReadExportTable(c.params, c.gains, c.controller, c.report), c.format);
   });
-  if (code != kExitOk) return code;
   if (c.out.empty()) {
     std::cout << text;
     return kExitOk;
   }
-  return RunStage(kCmd, kExitRunFailed,
-                  [&] { WriteFileAtomically(c.out, text); });
+  WriteOutput(kCmd, c.out, text);
+  return kExitOk;
 }
 
 }  // namespace

@@ -273,8 +273,7 @@ void WarnAboutRun(const RigSummary& summary) {
 int RunGenerate(GenerateOptions o) {
   for (double& a : o.rig.simulator.atol) a *= o.atol_scale;
   GeneratePlan plan;
-  int code = RunStage(kCmd, kExitBadInput, [&] { plan = Plan(&o); });
-  if (code != kExitOk) return code;
+  RunStage(kCmd, kExitBadInput, [&] { plan = Plan(&o); });
 
   const double x0 = plan.truth[Param::kInitialPosition];
   if (std::abs(plan.x_ref->Value(0.0) - x0) > kWarnStartOffset) {
@@ -286,22 +285,17 @@ int RunGenerate(GenerateOptions o) {
   RigLog log;
   const RigSummary summary =
       EmulateRig(plan.truth, *plan.x_ref, plan.force.get(), o.rig, &log);
-  if (!summary.ok()) {
-    PrintError(kCmd, summary.BriefReport() + "; no log written");
-    return kExitRunFailed;
-  }
+  if (!summary.ok())
+    return RunFailed(kCmd, summary.BriefReport() + "; no log written");
   WarnAboutRun(summary);
 
   std::string csv;
-  code = RunStage(kCmd, kExitBadInput,
-                  [&] { csv = FormatRigLog(log, plan.format); });
-  if (code != kExitOk) return code;
-  code = RunStage(kCmd, kExitRunFailed, [&] {
+  RunStage(kCmd, kExitBadInput, [&] { csv = FormatRigLog(log, plan.format); });
+  RunStage(kCmd, kExitRunFailed, [&] {
     const nlohmann::ordered_json meta = Sidecar(o, plan, summary, csv);
     WriteFileAtomically(o.out, csv);
     WriteFileAtomically(o.out + ".meta.json", meta.dump(2) + "\n");
   });
-  if (code != kExitOk) return code;
   if (!o.quiet) std::cerr << summary.BriefReport() << "\n";
   return kExitOk;
 }

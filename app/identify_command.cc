@@ -33,7 +33,7 @@ int RunIdentify(const IdentifyCliOptions& c) {
   Log log;
   IdentifyOptions o;
   std::string unresolved;
-  int code = RunStage(kCmd, kExitBadInput, [&] {
+  RunStage(kCmd, kExitBadInput, [&] {
     OutputPlan::Check({{"--params", c.params}, {"--data", c.data}},
                       {{"--out", c.out}, {"--report", c.report}});
     start = LoadParameters(c.params, c.overrides);
@@ -47,26 +47,21 @@ int RunIdentify(const IdentifyCliOptions& c) {
       };
     }
   });
-  if (code != kExitOk) return code;
   // Before the fit, which it makes slow; the report keeps it too.
   if (!unresolved.empty()) PrintWarning(kCmd, unresolved);
 
   IdentifySummary summary;
-  code = RunStage(kCmd, kExitForException,
-                  [&] { summary = Identify(start, log, o); });
-  if (code != kExitOk) return code;
+  RunStage(kCmd, kExitForException, [&] { summary = Identify(start, log, o); });
   if (!unresolved.empty()) {
     summary.warnings.insert(summary.warnings.begin(), unresolved);
   }
   if (!c.quiet) std::cerr << summary.BriefReport();
-  if (!summary.ok()) {
-    PrintError(kCmd, "the fit failed: " + summary.message);
-    return kExitRunFailed;
-  }
+  if (!summary.ok())
+    return RunFailed(kCmd, "the fit failed: " + summary.message);
   PrintFitNotesAndWarnings(kCmd, summary, unresolved.empty() ? 0 : 1);
   PrintDiagnostics(kCmd, summary.diagnostics, c.quiet);
 
-  code = RunStage(kCmd, kExitRunFailed, [&] {
+  RunStage(kCmd, kExitRunFailed, [&] {
     const IdentifyOutputs out =
         FormatIdentifyOutputs(summary, o, c.data, c.params, "hsd identify");
     WriteFileAtomically(c.out, out.toml);
@@ -74,7 +69,6 @@ int RunIdentify(const IdentifyCliOptions& c) {
       WriteFileAtomically(c.report, out.report.dump(2) + "\n");
     }
   });
-  if (code != kExitOk) return code;
   return kExitOk;
 }
 

@@ -6,7 +6,6 @@
 
 #include "cli_common.h"
 #include "commands.h"
-#include "hsd/model/atomic_file.h"
 #include "hsd/model/internal/text.h"
 #include "hsd/model/log.h"
 #include "hsd/model/signal.h"
@@ -63,7 +62,7 @@ int RunSimulate(const SimulateOptions& o) {
   double t_end = 0;
   std::vector<double> times;
   Parameters params;
-  int code = RunStage(cmd, kExitForException, [&] {
+  RunStage(cmd, kExitForException, [&] {
     OutputPlan::Check({{"--params", o.params}, {"--input", o.input}},
                       {{"--out", o.out}});
     params = LoadParameters(o.params, o.overrides);
@@ -111,7 +110,6 @@ int RunSimulate(const SimulateOptions& o) {
     std::string error;
     if (!sim_options.IsValid(&error)) throw std::invalid_argument(error);
   });
-  if (code != kExitOk) return code;
 
   if (times.empty()) times = UniformTimes(t0, t_end, 1.0 / o.rate);
   Simulator sim(params, sim_options);
@@ -121,10 +119,7 @@ int RunSimulate(const SimulateOptions& o) {
   for (int i = 0; i < kNumStates; ++i) x0[i] = init[i];
   const SimulationSummary summary =
       sim.Run(*u, force.get(), supply.get(), t0, x0, times, &trajectory);
-  if (!summary.ok()) {
-    PrintError(cmd, summary.message);
-    return kExitRunFailed;
-  }
+  if (!summary.ok()) return RunFailed(cmd, summary.message);
   if (summary.end_stop_contact) {
     PrintWarning(cmd, "the piston reached an end stop at t = " +
                           std::to_string(summary.first_contact_time) +
@@ -140,10 +135,7 @@ int RunSimulate(const SimulateOptions& o) {
                           "parameters)");
     break;
   }
-  code = RunStage(cmd, kExitRunFailed, [&] {
-    WriteFileAtomically(o.out, FormatTrajectoryCsv(trajectory));
-  });
-  if (code != kExitOk) return code;
+  WriteOutput(cmd, o.out, [&] { return FormatTrajectoryCsv(trajectory); });
   if (!o.quiet) std::cerr << summary.BriefReport() << "\n";
   return kExitOk;
 }

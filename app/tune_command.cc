@@ -31,7 +31,7 @@ int RunTune(const TuneOptions& o) {
   TunerOptions options;
   GainsRecord record;
   PlantUncertainty uncertainty;
-  int code = RunStage(kCmd, kExitBadInput, [&] {
+  RunStage(kCmd, kExitBadInput, [&] {
     OutputPlan::Check(
         {{"--params", o.params}, {"--requirements", o.tuner.requirements}},
         {{"--out", o.out}});
@@ -42,7 +42,6 @@ int RunTune(const TuneOptions& o) {
     record.model_file = o.params;
     record.model_sha256 = o.params.empty() ? "" : Sha256File(o.params);
   });
-  if (code != kExitOk) return code;
   for (const std::string& note : uncertainty.notes) PrintWarning(kCmd, note);
   if (!options.plants.empty() && !o.quiet) {
     std::fprintf(stderr,
@@ -60,21 +59,16 @@ int RunTune(const TuneOptions& o) {
     };
   }
   TuneSummary summary;
-  code = RunStage(kCmd, kExitForException,
-                  [&] { summary = Tune(model, requirements, options); });
-  if (code != kExitOk) return code;
+  RunStage(kCmd, kExitForException,
+           [&] { summary = Tune(model, requirements, options); });
   std::cerr << summary.BriefReport() << "\n";
-  if (!summary.ok()) {
-    PrintError(kCmd, summary.message);
-    return kExitRunFailed;
-  }
+  if (!summary.ok()) return RunFailed(kCmd, summary.message);
   record.requirements = requirements;
   record.references = ReferenceSet(requirements, model);
   record.options = options;
   record.summary = summary;
-  code = RunStage(kCmd, kExitRunFailed,
-                  [&] { SaveGainsFile(o.out, summary.best.gains, &record); });
-  if (code != kExitOk) return code;
+  RunStage(kCmd, kExitRunFailed,
+           [&] { SaveGainsFile(o.out, summary.best.gains, &record); });
 
   std::cout << "gains: " << SearchableGainsText(summary.best.gains, &Figure)
             << "\n";

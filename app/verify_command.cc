@@ -265,12 +265,11 @@ int RunVerify(const VerifyOptions& o) {
   RunGrid grid;
   std::vector<DrawResult> draws;
   int run_code = kExitOk;
-  int code = RunStage(kCmd, kExitForException, [&] {
+  RunStage(kCmd, kExitForException, [&] {
     setup = LoadSetup(o);
     run_code = RunAll(setup, &grid);
     draws = RunDraws(setup);
   });
-  if (code != kExitOk) return code;
   for (const std::string& note : setup.uncertainty.notes) {
     PrintWarning(kCmd, note);
   }
@@ -278,15 +277,12 @@ int RunVerify(const VerifyOptions& o) {
   std::cout << FormatReport(o, setup, grid, &missed);
   std::cout << DrawLines(o, setup, draws);
   if (o.margins) {
-    code = RunStage(kCmd, kExitForException,
-                    [&] { std::cout << MarginLines(setup); });
-    if (code != kExitOk) return code;
+    RunStage(kCmd, kExitForException, [&] { std::cout << MarginLines(setup); });
   }
-  code = RunStage(kCmd, kExitRunFailed, [&] {
+  RunStage(kCmd, kExitRunFailed, [&] {
     if (!o.out.empty()) WriteTraces(o, setup, grid);
     if (!o.report.empty()) WriteJsonReport(o, setup, grid, draws);
   });
-  if (code != kExitOk) return code;
   if (run_code != kExitOk) return run_code;
   return missed ? kExitRunFailed : kExitOk;
 }
