@@ -16,6 +16,7 @@
 #include "hsd/identify/compare.h"
 #include "hsd/model/drive_model.h"
 #include "identify_test_util.h"
+#include "options_test_util.h"
 
 namespace hsd {
 namespace {
@@ -111,13 +112,11 @@ TEST(DiagnosticsOptions, RejectsBadFieldsByName) {
   DiagnosticsOptions o;
   std::string error;
   EXPECT_TRUE(o.IsValid(&error));
-  o.family_level = 1.5;
-  EXPECT_FALSE(o.IsValid(&error));
-  EXPECT_EQ(error, "family_level = 1.5 must lie in (0, 1)");
-  o = DiagnosticsOptions();
+  EXPECT_EQ(testing::InvalidBecause(&DiagnosticsOptions::family_level, 1.5),
+            "family_level = 1.5 must lie in (0, 1)");
+  EXPECT_EQ(testing::InvalidBecause(&DiagnosticsOptions::max_lag, 0),
+            "max_lag = 0 must be at least 1 sample");
   o.max_lag = 0;
-  EXPECT_FALSE(o.IsValid(&error));
-  EXPECT_EQ(error, "max_lag = 0 must be at least 1 sample");
   EXPECT_THROW(DiagnoseResiduals(MakeTrace(1), Parameters(), o),
                std::invalid_argument);
 }

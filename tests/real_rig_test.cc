@@ -22,6 +22,7 @@
 #include "hsd/identify/identify.h"
 #include "hsd/model/signal_spec.h"
 #include "identify_test_util.h"
+#include "tuner_test_util.h"
 
 namespace hsd {
 namespace {
@@ -121,10 +122,7 @@ TEST(RealRig, OverlapFreedIsRecoveredAndItsDesignComesToRest) {
   const Parameters calibrated = Calibrated(s);
   Requirements r;
   r.masses.clear();
-  TunerOptions o;
-  o.global_max_evaluations = 200;
-  o.local_max_evaluations = 100;
-  o.num_threads = 1;
+  const TunerOptions o = testing::SmallTuneBudget(1);
   const TuneSummary tune = Tune(calibrated, r, o);
   ASSERT_TRUE(tune.ok()) << tune.BriefReport();
   EXPECT_TRUE(tune.best.meets_requirements) << tune.BriefReport();

@@ -12,6 +12,7 @@
 
 #include "hsd/model/param_file.h"
 #include "hsd/model/signal_spec.h"
+#include "options_test_util.h"
 #include "test_util.h"
 
 namespace hsd {
@@ -408,19 +409,13 @@ TEST(HoldMetrics, RejectsMismatchedSamplesAndBadOptions) {
   EXPECT_EQ(testing::ThrownMessage<std::invalid_argument>(
                 [&] { ComputeHoldMetrics(t, y, u, kHoldStep); }, "none"),
             "hold metrics: t, y and u differ in length");
-  HoldOptions o;
-  o.tail_fraction = 0;
+  EXPECT_EQ(testing::InvalidBecause(&HoldOptions::tail_fraction, 0),
+            "hold tail_fraction must be in (0, 1]");
+  EXPECT_EQ(testing::InvalidBecause(&HoldOptions::u_dead_band, -1),
+            "hold u_dead_band must be a non-negative number of V");
+  EXPECT_EQ(testing::InvalidBecause(&HoldOptions::min_cycle_sign_changes, 2),
+            "hold min_cycle_sign_changes must be >= 3");
   std::string error;
-  EXPECT_FALSE(o.IsValid(&error));
-  EXPECT_EQ(error, "hold tail_fraction must be in (0, 1]");
-  o = HoldOptions();
-  o.u_dead_band = -1;
-  EXPECT_FALSE(o.IsValid(&error));
-  EXPECT_EQ(error, "hold u_dead_band must be a non-negative number of V");
-  o = HoldOptions();
-  o.min_cycle_sign_changes = 2;
-  EXPECT_FALSE(o.IsValid(&error));
-  EXPECT_EQ(error, "hold min_cycle_sign_changes must be >= 3");
   EXPECT_TRUE(HoldOptions().IsValid(&error));
 }
 

@@ -15,6 +15,7 @@
 #include "hsd/controller/verification.h"
 #include "hsd/model/signal_spec.h"
 #include "test_util.h"
+#include "tuner_test_util.h"
 
 namespace hsd {
 namespace {
@@ -133,12 +134,7 @@ TEST(TuningCost, CvarIsTheMeanOfTheWorstFraction) {
 TEST(Tuner, TunedGainsMeetTheirRequirementsOnEveryMassAndBeatTriplePoles) {
   const Parameters model;
   Requirements r;  // the defaults: 5 %, 0.25 s, 0.5 mm, 0.2; 20, 100, 125 kg
-  TunerOptions o;
-  // A small budget: the three-gain DIRECT search reaches the basin of the
-  // default tune (cost 1.62e-3 at 1000 evaluations) within about 150.
-  o.global_max_evaluations = 200;
-  o.local_max_evaluations = 100;
-  o.num_threads = 2;
+  const TunerOptions o = testing::SmallTuneBudget(2);
   const TuneSummary s = Tune(model, r, o);
   ASSERT_TRUE(s.ok()) << s.BriefReport();
   EXPECT_EQ(s.global.algorithm, "GN_DIRECT_L");

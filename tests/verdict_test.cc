@@ -429,13 +429,26 @@ std::vector<ClosedLoopHold> Holds(const std::string& plant, bool true_plant,
   return h;
 }
 
-TEST(JudgeClosedLoop, ADesignThatCyclesOnTheTruthIsNotToBeUsed) {
+// The holds on the calibrated model followed by those on the truth plant,
+// as calibrate with --truth passes them.
+std::vector<ClosedLoopHold> BothPlants(
+    std::vector<ClosedLoopHold> calibrated,
+    const std::vector<ClosedLoopHold>& truth) {
+  calibrated.insert(calibrated.end(), truth.begin(), truth.end());
+  return calibrated;
+}
+
+// The verdict of a good fit and validation once holds are judged.
+CalibrationVerdict GoodCalibrationWith(
+    const std::vector<ClosedLoopHold>& holds) {
   CalibrationVerdict v = JudgeCalibration(GoodFit(), GoodValidation(), {});
-  std::vector<ClosedLoopHold> holds = Holds("calibrated", false, 3e-6, 2);
-  for (const ClosedLoopHold& h : Holds("truth", true, 1.02e-3, 9)) {
-    holds.push_back(h);
-  }
   JudgeClosedLoop(holds, &v);
+  return v;
+}
+
+TEST(JudgeClosedLoop, ADesignThatCyclesOnTheTruthIsNotToBeUsed) {
+  const CalibrationVerdict v = GoodCalibrationWith(BothPlants(
+      Holds("calibrated", false, 3e-6, 2), Holds("truth", true, 1.02e-3, 9)));
   EXPECT_EQ(v.level, VerdictLevel::kNotToBeUsed);
   EXPECT_TRUE(v.reservations.empty());
   EXPECT_EQ(v.Line(),
@@ -445,9 +458,9 @@ TEST(JudgeClosedLoop, ADesignThatCyclesOnTheTruthIsNotToBeUsed) {
 }
 
 TEST(JudgeClosedLoop, ACycleOnTheCalibratedModelIsAReservation) {
-  CalibrationVerdict v = JudgeCalibration(GoodFit(), GoodValidation(), {});
   // Within the peak-to-peak limit, but more reversals than allowed.
-  JudgeClosedLoop(Holds("calibrated", false, 2e-4, 12, 4), &v);
+  const CalibrationVerdict v =
+      GoodCalibrationWith(Holds("calibrated", false, 2e-4, 12, 4));
   EXPECT_EQ(v.level, VerdictLevel::kUsableWithReservations);
   EXPECT_TRUE(v.reasons.empty());
   EXPECT_EQ(v.Line(),
@@ -457,12 +470,9 @@ TEST(JudgeClosedLoop, ACycleOnTheCalibratedModelIsAReservation) {
 }
 
 TEST(JudgeClosedLoop, HoldsWithinTheirRequirementsLeaveTheVerdict) {
-  CalibrationVerdict v = JudgeCalibration(GoodFit(), GoodValidation(), {});
-  std::vector<ClosedLoopHold> holds = Holds("calibrated", false, 4.9e-4, 40);
-  for (const ClosedLoopHold& h : Holds("truth", true, 4.9e-4, 40)) {
-    holds.push_back(h);
-  }
-  JudgeClosedLoop(holds, &v);
+  const CalibrationVerdict v =
+      GoodCalibrationWith(BothPlants(Holds("calibrated", false, 4.9e-4, 40),
+                                     Holds("truth", true, 4.9e-4, 40)));
   EXPECT_EQ(v.level, VerdictLevel::kUsable);
   EXPECT_EQ(v.Line(), "verdict: usable");
   // A verdict already not to be used stays so, with the cycle added.
