@@ -9,6 +9,7 @@
 
 #include "hsd/controller/pid.h"
 #include "hsd/model/internal/text.h"
+#include "hsd/model/internal/validation.h"
 
 namespace hsd {
 namespace {
@@ -143,10 +144,7 @@ SimulatorOptions RigEmulatorOptions::PlantSimulatorOptions() {
 }
 
 bool RigEmulatorOptions::IsValid(std::string* error) const {
-  auto fail = [&](const std::string& msg) {
-    if (error != nullptr) *error = msg;
-    return false;
-  };
+  const auto fail = internal::FailInto(error);
   if (!(duration > 0) || !std::isfinite(duration)) {
     return fail("duration must be a positive number of s, got " +
                 Num(duration));
@@ -344,10 +342,7 @@ RigSummary EmulateRig(const Parameters& truth, const SpecSignal& x_ref,
 }
 
 bool RigLogFormat::IsValid(std::string* error) const {
-  auto fail = [&](const std::string& msg) {
-    if (error != nullptr) *error = msg;
-    return false;
-  };
+  const auto fail = internal::FailInto(error);
   if (channels.empty() || channels.front() != Channel::kT) {
     return fail("the first column must be the time t");
   }

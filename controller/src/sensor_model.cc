@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "hsd/model/internal/text.h"
+#include "hsd/model/internal/validation.h"
 
 namespace hsd {
 namespace {
@@ -47,10 +48,7 @@ std::uint64_t StreamSeed(std::uint64_t seed, std::uint64_t stream) {
 }
 
 bool SensorChannel::IsValid(std::string* error) const {
-  auto fail = [&](const std::string& msg) {
-    if (error != nullptr) *error = msg;
-    return false;
-  };
+  const auto fail = internal::FailInto(error);
   if (!(noise_std >= 0) || !std::isfinite(noise_std)) {
     return fail("noise_std must be a finite number >= 0, got " +
                 Num(noise_std));
@@ -93,10 +91,7 @@ SensorChannel& SensorOptions::channel(Channel c) {
 }
 
 bool SensorOptions::IsValid(std::string* error) const {
-  auto fail = [&](const std::string& msg) {
-    if (error != nullptr) *error = msg;
-    return false;
-  };
+  const auto fail = internal::FailInto(error);
   if (!(sample_rate > 0) || !std::isfinite(sample_rate)) {
     return fail("sample_rate must be a positive number of Hz, got " +
                 Num(sample_rate));
