@@ -16,7 +16,6 @@
 #include "commands.h"
 #include "hsd/controller/frequency_response.h"
 #include "hsd/controller/gains_file.h"
-#include "hsd/model/atomic_file.h"
 #include "hsd/model/log.h"
 #include "interrupt.h"
 
@@ -65,7 +64,7 @@ int RunBode(const BodeCliOptions& c) {
   std::vector<std::string> labels;
   GainSet gains;
   Log log;
-  int code = RunStage(kCmd, kExitBadInput, [&] {
+  RunStage(kCmd, kExitBadInput, [&] {
     OutputPlan plan;
     for (const std::string& p : c.params) plan.Input("--params", p);
     plan.Input("--gains", c.gains);
@@ -97,12 +96,11 @@ int RunBode(const BodeCliOptions& c) {
       throw InputError("--plot draws the files it is given: give --out");
     }
   });
-  if (code != kExitOk) return code;
   std::vector<double> f;
   std::vector<LinearizedDrive> drives;
   std::vector<LinearizedLoop> loops;
   SpectralEstimate estimate;
-  code = RunStage(kCmd, kExitBadInput, [&] {
+  RunStage(kCmd, kExitBadInput, [&] {
     f = LogFrequencies(c.f_min, c.f_max, c.points);
     for (const Parameters& p : sets) {
       drives.push_back(LinearizeDrive(p, c.point));
@@ -114,7 +112,6 @@ int RunBode(const BodeCliOptions& c) {
                                   log.get(Channel::kXp), c.segment);
     }
   });
-  if (code != kExitOk) return code;
 
   std::string head = "f_hz";
   std::vector<std::string> rows(f.size());
@@ -159,10 +156,7 @@ int RunBode(const BodeCliOptions& c) {
   }
   std::string text = head + "\n";
   for (const std::string& r : rows) text += r + "\n";
-  code = RunStage(kCmd, kExitRunFailed, [&] {
-    if (!c.out.empty()) WriteFileAtomically(c.out, text);
-  });
-  if (code != kExitOk) return code;
+  WriteOutput(kCmd, c.out, text);
   if (c.data.empty()) return kExitOk;
 
   // The estimate with each set's model response at its frequencies.
@@ -183,8 +177,8 @@ int RunBode(const BodeCliOptions& c) {
   }
   std::string dtext = dhead + "\n";
   for (const std::string& r : drows) dtext += r + "\n";
-  return RunStage(kCmd, kExitRunFailed,
-                  [&] { WriteFileAtomically(c.data_out, dtext); });
+  WriteOutput(kCmd, c.data_out, dtext);
+  return kExitOk;
 }
 
 // --plot: tools/plot.py bode on the written files, as hsd calibrate runs
