@@ -136,7 +136,13 @@ std::string RequirementLines(const VerifyOptions& o, const VerifySetup& s,
      << o.requirements << "\n";
   for (std::size_t c = 0; c < grid.nc; ++c) {
     const std::span<const VerificationRun> mine(&grid.at(c, m, 0), grid.nr);
-    const auto v = Violations(s.requirements, SummarizeRuns(s.masses[m], mine));
+    DesignFigures f = SummarizeRuns(s.masses[m], mine);
+    if (s.requirements.BoundsMargins()) {
+      Parameters p = s.plant;
+      p.Set(Param::kLoadMass, s.masses[m]);
+      AddMargins(p, s.columns[c].model, s.columns[c].gains, &f);
+    }
+    const auto v = Violations(s.requirements, f);
     os << "  " << s.columns[c].label << " ";
     if (v.empty()) {
       os << "met\n";

@@ -24,6 +24,8 @@ const std::vector<std::string_view>& TopKeys() {
                                                      "saturation_fraction",
                                                      "max_hold_peak_to_peak",
                                                      "max_hold_sign_changes",
+                                                     "min_delay_margin",
+                                                     "min_gain_margin",
                                                      "masses",
                                                      "references",
                                                      "duration",
@@ -41,6 +43,21 @@ std::string CheckLimit(std::string_view key, double v, bool allow_zero) {
   if (std::isnan(v) || v < 0 || (!allow_zero && v == 0)) {
     return Quoted(key) + " = " + FormatNumber(v) + " must be " +
            (allow_zero ? ">= 0" : "> 0") + " (inf: no limit)";
+  }
+  return "";
+}
+
+// A lower bound on a margin: 0 switches it off, inf would reject every
+// design; a gain margin below 1 bounds nothing a stable loop lacks.
+std::string CheckMargin(std::string_view key, double v, bool factor) {
+  if (!std::isfinite(v) || v < 0) {
+    return Quoted(key) + " = " + FormatNumber(v) + " must be " +
+           (factor ? "0 (no bound) or a finite factor >= 1"
+                   : "a finite number of s >= 0 (0: no bound)");
+  }
+  if (factor && v > 0 && v < 1) {
+    return Quoted(key) + " = " + FormatNumber(v) +
+           " must be 0 (no bound) or a finite factor >= 1";
   }
   return "";
 }
@@ -104,6 +121,11 @@ std::string ValueProblem(const Requirements& r,
   for (const auto& limit : kLimits) {
     const std::string e =
         CheckLimit(limit.name, limit.value, limit.zero_allowed);
+    if (!e.empty()) return e;
+  }
+  for (const std::string& e :
+       {CheckMargin("min_delay_margin", r.min_delay_margin, false),
+        CheckMargin("min_gain_margin", r.min_gain_margin, true)}) {
     if (!e.empty()) return e;
   }
   for (const double m : r.masses) {
@@ -207,6 +229,14 @@ class Reader {
     }
     if (key == "max_hold_sign_changes") {
       return Limit(key, node, &r_.max_hold_sign_changes, true);
+    }
+    if (key == "min_delay_margin" || key == "min_gain_margin") {
+      const bool factor = key == "min_gain_margin";
+      double& out = factor ? r_.min_gain_margin : r_.min_delay_margin;
+      out = Number(key, node);
+      const std::string e = CheckMargin(key, out, factor);
+      if (!e.empty()) Fail(node, key, e);
+      return;
     }
     if (key == "duration") {
       r_.duration = Number(key, node);

@@ -106,11 +106,25 @@ class Evaluator {
       return e;
     }
     const std::size_t nr = references_.size();
-    const std::size_t jobs = plants_.size() * nr;
-    std::vector<VerificationRun> runs(jobs);
+    const std::size_t sims = plants_.size() * nr;
+    // After the simulations, one linearisation per (plant, mass) when the
+    // requirements bound a margin.
+    const bool margins = requirements_.BoundsMargins();
+    const std::size_t jobs = sims + (margins ? plants_.size() : 0);
+    std::vector<VerificationRun> runs(sims);
+    std::vector<DesignFigures> margin_figures(margins ? plants_.size() : 0);
     std::atomic<std::size_t> next{0};
     auto work = [&] {
       for (std::size_t k = next++; k < jobs; k = next++) {
+        if (k >= sims) {
+          try {
+            AddMargins(plants_[k - sims], model_, gains,
+                       &margin_figures[k - sims]);
+          } catch (const std::exception&) {
+            // Left NaN: the margin requirement is missed.
+          }
+          continue;
+        }
         try {
           runs[k] = RunVerification(plants_[k / nr], model_, gains,
                                     *references_[k % nr], verification_);
@@ -141,6 +155,12 @@ class Evaluator {
         const std::span<const VerificationRun> mine(
             runs.data() + (j * nm + i) * nr, nr);
         figures[j].push_back(SummarizeRuns(masses_[i], mine));
+        if (margins) {
+          figures[j].back().delay_margin =
+              margin_figures[j * nm + i].delay_margin;
+          figures[j].back().gain_margin =
+              margin_figures[j * nm + i].gain_margin;
+        }
         plant_costs[j] = std::max(plant_costs[j],
                                   DesignCost(requirements_, figures[j].back()));
         if (!Violations(requirements_, figures[j].back()).empty()) {

@@ -9,18 +9,21 @@
 #include <stdexcept>
 #include <string>
 
+#include "hsd/controller/margins.h"
 #include "hsd/model/param_file.h"
 
 namespace hsd {
 namespace {
 
-// value, known to be above limit, to 4 significant digits, or to as many
-// more as it takes not to print it at or below the limit.
-std::string ValueAbove(double value, double limit) {
+// value, known to be beyond limit (above it, or below when !above), to 4
+// significant digits, or to as many more as it takes not to print it on
+// the limit's side.
+std::string ValueBeyond(double value, double limit, bool above) {
   for (const int digits : {4, 6, 9}) {
     char buf[64];
     std::snprintf(buf, sizeof buf, "%.*g", digits, value);
-    if (std::strtod(buf, nullptr) > limit) return buf;
+    const double printed = std::strtod(buf, nullptr);
+    if (above ? printed > limit : printed < limit) return buf;
   }
   return FormatNumber(value);
 }
@@ -120,6 +123,15 @@ DesignFigures SummarizeRuns(double mass,
   return d;
 }
 
+void AddMargins(const Parameters& plant, const Parameters& model,
+                const GainSet& gains, DesignFigures* figures) {
+  const LoopMargins m = ComputeMargins(plant, model, gains);
+  figures->delay_margin =
+      m.ok ? m.delay_margin : std::numeric_limits<double>::quiet_NaN();
+  figures->gain_margin =
+      m.ok ? m.gain_margin : std::numeric_limits<double>::quiet_NaN();
+}
+
 std::vector<std::string> Violations(const Requirements& r,
                                     const DesignFigures& f) {
   std::vector<std::string> out;
@@ -138,8 +150,21 @@ std::vector<std::string> Violations(const Requirements& r,
       out.push_back(what + ": not settled (limit " + FormatNumber(limit) +
                     with_unit + ")");
     } else {
-      out.push_back(what + " " + ValueAbove(value, limit) + with_unit + " > " +
-                    FormatNumber(limit) + with_unit);
+      out.push_back(what + " " + ValueBeyond(value, limit, true) + with_unit +
+                    " > " + FormatNumber(limit) + with_unit);
+    }
+  };
+  // A lower bound; 0 is none.
+  auto check_min = [&](double value, double limit, const std::string& what,
+                       const std::string& unit) {
+    if (!(limit > 0) || value >= limit) return;
+    const std::string with_unit = unit.empty() ? "" : " " + unit;
+    if (std::isnan(value)) {
+      out.push_back(what + " n/a (limit " + FormatNumber(limit) + with_unit +
+                    ")");
+    } else {
+      out.push_back(what + " " + ValueBeyond(value, limit, false) + with_unit +
+                    " < " + FormatNumber(limit) + with_unit);
     }
   };
   check(f.overshoot, r.max_overshoot, "overshoot", "%");
@@ -149,6 +174,8 @@ std::vector<std::string> Violations(const Requirements& r,
   check(f.hold_peak_to_peak, r.max_hold_peak_to_peak, "hold peak-to-peak", "m");
   check(f.hold_sign_changes, r.max_hold_sign_changes, "hold sign changes of u",
         "");
+  check_min(f.delay_margin, r.min_delay_margin, "delay margin", "s");
+  check_min(f.gain_margin, r.min_gain_margin, "gain margin", "");
   return out;
 }
 

@@ -12,6 +12,10 @@
 //   max_hold_peak_to_peak = 5e-4   # [m]  largest peak-to-peak x_p at the
 //                                  #      end of a hold (HoldMetrics)
 //   max_hold_sign_changes = inf    # [-]  most reversals of u there
+//   min_delay_margin = 0           # [s]  least delay margin (margins.h);
+//                                  #      0: no bound
+//   min_gain_margin = 0            # [-]  least gain margin of the outer
+//                                  #      loop; 0: no bound, else >= 1
 //   masses = [20.0, 125.0]         # [kg] the model's load.mass is added
 //   references = ["steps:..."]     # signal specs (hsd simulate --help)
 //   duration = 1.0                 # [s]  length of each reference run
@@ -60,6 +64,14 @@ struct Requirements {
   // inf by default, since a chattering valve that does not move the piston
   // is a matter of taste.
   double max_hold_sign_changes = std::numeric_limits<double>::infinity();
+  // Least delay margin of the loop linearised at rest, at every mass [s]
+  // (LoopMargins::delay_margin, margins.h): the extra input delay the
+  // loop takes before it loses stability. 0: no bound.
+  double min_delay_margin = 0;
+  // Least gain margin of the outer loop, at every mass [-]
+  // (LoopMargins::gain_margin): the factor on the position-error gain
+  // before instability. 0: no bound; otherwise >= 1.
+  double min_gain_margin = 0;
   // Load masses the design must hold for, besides the model's load.mass
   // [kg].
   std::vector<double> masses = {20.0, 125.0};
@@ -81,6 +93,10 @@ struct Requirements {
   // gains of family.
   bool IsValid(std::string* error,
                const ControllerFamily& family = LinearizingFamily()) const;
+  // Whether a margin is bounded, so that the margins must be computed.
+  bool BoundsMargins() const {
+    return min_delay_margin > 0 || min_gain_margin > 0;
+  }
 };
 
 // The bounds hsd tune searches a gain within: requirements.bounds, else

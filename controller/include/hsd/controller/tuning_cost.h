@@ -22,7 +22,10 @@
 //  - v_i = min(max(0, value_i - limit_i) / max(limit_i, floor_i),
 //    kMaxViolation) for overshoot, settling time, steady-state error,
 //    saturated fraction, hold peak-to-peak and hold reversals of u (floors
-//    1 %, 0.01 s, 1e-5 m, 0.01, 1e-5 m, 1), W = penalty_weight;
+//    1 %, 0.01 s, 1e-5 m, 0.01, 1e-5 m, 1), and when the requirements
+//    bound them the margins' shortfalls min(max(0, limit - value) / limit,
+//    kMaxViolation) (DesignFigures::delay_margin, gain_margin; NaN, not
+//    computable, counts kMaxViolation), W = penalty_weight;
 //  - H = kHardPenalty;
 //  - U(steps) = ReachedCostBound(requirements, steps) + 1: one unreached
 //    step costs more than any design whose every step reaches 90 %.

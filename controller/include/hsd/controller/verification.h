@@ -88,16 +88,31 @@ struct DesignFigures {
   int hold_sign_changes = 0;
   bool limit_cycle = false;
   double cycle_frequency = std::numeric_limits<double>::quiet_NaN();
+  // The margins of the loop linearised at rest at this mass (margins.h),
+  // set by AddMargins when the requirements bound them: the delay margin
+  // [s] and the outer loop's gain margin [-], inf when the loop has no
+  // crossover of that kind, NaN when not computed or not computable.
+  double delay_margin = std::numeric_limits<double>::quiet_NaN();
+  double gain_margin = std::numeric_limits<double>::quiet_NaN();
 };
 
 DesignFigures SummarizeRuns(double mass, std::span<const VerificationRun> runs);
 
+// The margins of MakeController(model, gains) on plant (ComputeMargins at
+// the plant's initial.position) into figures->delay_margin and
+// gain_margin; both stay NaN when the linearisation fails. Throws
+// std::invalid_argument for invalid inputs.
+void AddMargins(const Parameters& plant, const Parameters& model,
+                const GainSet& gains, DesignFigures* figures);
+
 // One line per requirement the figures miss, empty when all are met:
 // "overshoot 12.3 % > 5 %", "settling time: not settled (limit 0.25 s)",
 // "saturated fraction 0.969 > 0.2", "hold peak-to-peak 0.001021 m >
-// 5e-4 m", "hold sign changes of u 6 > 2". Values are printed to 4
-// significant digits (more when that would not show them above the limit),
-// limits as given. A run that did not simulate misses everything.
+// 5e-4 m", "hold sign changes of u 6 > 2", and for the margins the
+// requirements bound "delay margin 0.001234 s < 0.002 s", "gain margin
+// 1.8 < 2", "gain margin n/a (limit 2)" (not computed). Values are printed
+// to 4 significant digits (more when that would not show them beyond the
+// limit), limits as given. A run that did not simulate misses everything.
 std::vector<std::string> Violations(const Requirements& requirements,
                                     const DesignFigures& figures);
 
