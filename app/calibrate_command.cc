@@ -270,6 +270,7 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands) {
   AddLogFormatOptions(sub, &o->format, "both logs");
   AddFitOptions(sub, &o->fit);
   AddTunerOptions(sub, &o->tuner, /*thread_flag=*/"", /*rtol_flag=*/"");
+  AddVerifyDrawsOption(sub, &o->tuner);
   sub->add_flag("--no-plots", o->no_plots, "Skip the pictures");
   AddQuietOption(sub, &o->quiet, "No progress on stderr");
   sub->footer(

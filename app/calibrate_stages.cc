@@ -352,6 +352,9 @@ void Calibration::StageVerify() {
           mass_runs.push_back(std::move(run));
         }
         cell.per_mass.push_back(SummarizeRuns(m, mass_runs));
+        if (requirements_.BoundsMargins()) {
+          AddMargins(p, d.model, d.gains.ToGainSet(), &cell.per_mass.back());
+        }
       }
       // Worst case over the masses, as the tuner scores a design.
       DesignFigures& w = cell.worst;
@@ -378,6 +381,11 @@ void Calibration::StageVerify() {
         if (f.limit_cycle && !w.limit_cycle)
           w.cycle_frequency = f.cycle_frequency;
         w.limit_cycle = w.limit_cycle || f.limit_cycle;
+        // The smallest margin; NaN (not computed) wins, so it is not lost.
+        for (auto field :
+             {&DesignFigures::delay_margin, &DesignFigures::gain_margin}) {
+          if (std::isnan(f.*field) || f.*field < w.*field) w.*field = f.*field;
+        }
       }
       cells_.push_back(std::move(cell));
     }
@@ -426,6 +434,7 @@ void Calibration::VerifyOnDraws() {
   // Fresh draws: another seed than the tuning's.
   TunerCliOptions fresh = c_.tuner;
   fresh.seed = c_.tuner.seed + 1;
+  if (c_.tuner.verify_draws > 0) fresh.uncertainty = c_.tuner.verify_draws;
   TunerOptions o = tuner_options_;
   DrawTuningPlants(fresh, calibrated_, uncertainty_, false, &o);
   o.include_model = false;

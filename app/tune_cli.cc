@@ -102,6 +102,9 @@ void MakeTunerSetup(const TunerCliOptions& c, Requirements* requirements,
   if (!c.perturb.empty() && c.uncertainty == 0) {
     throw std::invalid_argument("--perturb needs --uncertainty N");
   }
+  if (c.verify_draws > 0 && c.uncertainty == 0) {
+    throw std::invalid_argument("--verify-draws needs --uncertainty N");
+  }
   for (const std::string& p : c.perturb) ParsePerturbation(p);
   std::string error;
   if (!options->IsValid(&error)) throw std::invalid_argument(error);
@@ -135,6 +138,15 @@ void AddUncertaintyOptions(CLI::App* sub, TunerCliOptions* o) {
                   "change of KEY in every draw, for what identification "
                   "cannot see (fluid.bulk_modulus=-20%:+10%); needs "
                   "--uncertainty");
+}
+
+void AddVerifyDrawsOption(CLI::App* sub, TunerCliOptions* o) {
+  sub->add_option("--verify-draws", o->verify_draws,
+                  "Fresh draws (seed + 1) both designs are verified on; a "
+                  "check is cheaper than a tune, and more draws tighten the "
+                  "confidence bound on the fraction that meets the "
+                  "requirements; default: as many as --uncertainty")
+      ->check(CLI::NonNegativeNumber);
 }
 
 PlantUncertainty LoadTuningUncertainty(const TunerCliOptions& c,
@@ -260,6 +272,13 @@ std::string RequirementsHelp(const ControllerFamily& family) {
          "  max_hold_sign_changes = " +
          FormatNumber(d.max_hold_sign_changes) +
          "  # [-], reversals of u there\n"
+         "  min_delay_margin = " +
+         FormatNumber(d.min_delay_margin) +
+         "  # [s], least delay margin at every mass (0: no bound)\n"
+         "  min_gain_margin = " +
+         FormatNumber(d.min_gain_margin) +
+         "  # [-], least gain margin of the outer loop (0: no bound, else "
+         ">= 1)\n"
          "  masses = [" +
          masses +
          "]  # [kg], the file's load.mass is added\n"
@@ -303,6 +322,10 @@ std::string FormatDesignLines(const TuneSummary& summary,
            (f.limit_cycle ? ", limit cycle " + Figure(f.hold_peak_to_peak) +
                                 " m at " + Figure(f.cycle_frequency) + " Hz"
                           : "") +
+           (requirements.BoundsMargins()
+                ? ", delay margin " + Figure(f.delay_margin) +
+                      " s, gain margin " + Figure(f.gain_margin)
+                : "") +
            ": " + (v.empty() ? "meets the requirements" : "MISSES");
     for (std::size_t i = 0; i < v.size(); ++i) {
       out += (i > 0 ? ";" : "") + std::string(" ") + v[i];

@@ -44,12 +44,19 @@ struct TunerCliOptions {
   unsigned long long seed = DrawOptions().seed;
   double cvar = 1.0;
   std::vector<std::string> perturb;
+  // Fresh draws hsd calibrate verifies both designs on (0: --uncertainty
+  // of them).
+  int verify_draws = 0;
 };
 
 // --uncertainty, --confidence, --seed (--uncertainty-seed when sub has a
 // --seed), --cvar and --perturb (hsd tune and hsd calibrate;
 // AddTunerOptions adds them).
 void AddUncertaintyOptions(CLI::App* sub, TunerCliOptions* o);
+
+// --verify-draws M (hsd calibrate): the count of fresh draws both designs
+// are verified on, apart from the --uncertainty N the tuning draws.
+void AddVerifyDrawsOption(CLI::App* sub, TunerCliOptions* o);
 
 // The uncertainty of --params file params_file (its [identification]
 // tables, when it has them) with the --perturb perturbations; empty when

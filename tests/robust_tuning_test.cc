@@ -8,6 +8,7 @@
 #include "hsd/controller/pid.h"
 #include "hsd/controller/tuner.h"
 #include "hsd/controller/uncertainty.h"
+#include "test_util.h"
 
 namespace hsd {
 namespace {
@@ -106,6 +107,19 @@ TEST(RobustTuning, IsDeterministicForAFixedSeed) {
     EXPECT_EQ(a.best.gains[i], b.best.gains[i]);
   }
   EXPECT_EQ(a.best.plants, 4);
+}
+
+TEST(RobustTuning, CalibrateVerifiesOnFreshDrawsOnlyWithUncertainty) {
+  testing::TempDir dir;
+  testing::ExpectHsdError(
+      "calibrate --quiet --params " +
+          testing::Quote(testing::SourcePath("datasets/nominal.toml")) +
+          " --data " +
+          testing::Quote(testing::SourcePath("datasets/rig_a/train.csv")) +
+          " --validate " +
+          testing::Quote(testing::SourcePath("datasets/rig_a/validate.csv")) +
+          " --verify-draws 100 --out " + testing::Quote(dir.File("out")),
+      "hsd calibrate: error: --verify-draws needs --uncertainty N\n");
 }
 
 }  // namespace

@@ -25,7 +25,13 @@ else
   echo "main job: wrote $out/figure2.csv; no picture (python3-matplotlib or python3-pandas missing)" >&2
 fi
 
+# The calibrated design robust over 16 draws of the fit's uncertainty,
+# both designs checked on 100 fresh ones; evaluation limits with room in
+# the time limits, so that the designs do not depend on the machine's
+# speed.
 "$hsd" calibrate --params datasets/nominal.toml \
   --data datasets/rig_a/train.csv --validate datasets/rig_a/validate.csv \
-  --truth datasets/rig_a/truth.toml --out out/rig_a
+  --truth datasets/rig_a/truth.toml --out out/rig_a \
+  --uncertainty 16 --verify-draws 100 --global-evals 200 --local-evals 100 \
+  --global-time 300 --local-time 150
 echo "main job: wrote out/rig_a (see out/rig_a/summary.txt)"
