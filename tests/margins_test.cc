@@ -166,6 +166,18 @@ TEST(MarginRequirements, AreReadWithPinnedErrors) {
             ">= 1");
 }
 
+// Requirements on the margins alone: the default triple pole limit-cycles
+// against the nominal drive's dry friction, so it misses the step and
+// hold limits, which are switched off here.
+Requirements MarginsOnly() {
+  Requirements r;
+  r.max_overshoot = r.settling_time = r.steady_state_error =
+      r.saturation_fraction = r.max_hold_peak_to_peak =
+          std::numeric_limits<double>::infinity();
+  r.masses = {};
+  return r;
+}
+
 // The default triple-pole design at 100 kg on the nominal drive, its
 // figures over the default reference with its margins.
 DesignFigures DefaultDesignFigures(const Requirements& r) {
@@ -188,7 +200,7 @@ TEST(MarginRequirements, VerifyNamesTheMissedMarginAndTuneCostsIt) {
   const LoopMargins m =
       ComputeMargins(model, model, TriplePoleGains(25.0).ToGainSet());
   ASSERT_TRUE(m.ok) << m.message;
-  Requirements loose;
+  Requirements loose = MarginsOnly();
   const DesignFigures f = DefaultDesignFigures(loose);
   EXPECT_EQ(f.gain_margin, m.gain_margin);
   EXPECT_EQ(f.delay_margin, m.delay_margin);
@@ -200,10 +212,10 @@ TEST(MarginRequirements, VerifyNamesTheMissedMarginAndTuneCostsIt) {
   loose.min_gain_margin = 0.99 * m.gain_margin;
   loose.min_delay_margin = 0.99 * m.delay_margin;
   EXPECT_TRUE(Violations(loose, f).empty());
-  const double base = DesignCost(Requirements(), f);
+  const double base = DesignCost(MarginsOnly(), f);
   EXPECT_DOUBLE_EQ(DesignCost(loose, f), base);
 
-  Requirements tight;
+  Requirements tight = MarginsOnly();
   tight.min_gain_margin = 1.1 * m.gain_margin;
   tight.min_delay_margin = 1.2 * m.delay_margin;
   const std::vector<std::string> v = Violations(tight, f);
@@ -216,20 +228,21 @@ TEST(MarginRequirements, VerifyNamesTheMissedMarginAndTuneCostsIt) {
   EXPECT_EQ(v[1], std::string("gain margin ") + gm + " < " +
                       FormatNumber(tight.min_gain_margin));
   const double s = f.normalized_itae;
+  // base holds the hard penalty of the design's limit cycle.
   EXPECT_NEAR(
       DesignCost(tight, f),
-      s * (1 + tight.penalty_weight * (0.2 / 1.2 + 0.1 / 1.1)) + kHardPenalty,
+      base + s * tight.penalty_weight * (0.2 / 1.2 + 0.1 / 1.1) + kHardPenalty,
       1e-9 * DesignCost(tight, f));
   // Not computable: missed, at the largest relative shortfall.
   DesignFigures unknown = f;
   unknown.gain_margin = std::numeric_limits<double>::quiet_NaN();
-  Requirements only_gain;
+  Requirements only_gain = MarginsOnly();
   only_gain.min_gain_margin = 2;
   EXPECT_EQ(Violations(only_gain, unknown),
             (std::vector<std::string>{"gain margin n/a (limit 2)"}));
   EXPECT_DOUBLE_EQ(
       DesignCost(only_gain, unknown),
-      s * (1 + only_gain.penalty_weight * kMaxViolation) + kHardPenalty);
+      base + s * only_gain.penalty_weight * kMaxViolation + kHardPenalty);
 }
 
 TEST(MarginRequirements, TheTunerComputesTheMarginsItIsAskedToBound) {
@@ -237,8 +250,7 @@ TEST(MarginRequirements, TheTunerComputesTheMarginsItIsAskedToBound) {
   const GainSet g = TriplePoleGains(25.0).ToGainSet();
   const LoopMargins m = ComputeMargins(model, model, g);
   ASSERT_TRUE(m.ok) << m.message;
-  Requirements r;
-  r.masses = {};
+  Requirements r = MarginsOnly();
   TunerOptions o;
   o.num_threads = 2;
   const DesignEvaluation free = EvaluateDesign(model, r, g, o);
@@ -256,7 +268,7 @@ TEST(MarginRequirements, TheTunerComputesTheMarginsItIsAskedToBound) {
 
 TEST(MarginRequirements, VerifyReportsTheMissedMargin) {
   // The nominal drive and its own triple-pole gains at the requirement
-  // masses; at 100 kg every other requirement is met.
+  // masses, the margin the only requirement.
   Parameters at100;
   at100.Set(Param::kLoadMass, 100);
   const LoopMargins m =
@@ -264,9 +276,14 @@ TEST(MarginRequirements, VerifyReportsTheMissedMargin) {
   ASSERT_TRUE(m.ok) << m.message;
   ASSERT_LT(m.gain_margin, 12.0);
   testing::TempDir dir;
-  const std::string req = dir.Write("req.toml", "min_gain_margin = 12\n");
-  const testing::CommandResult r =
-      testing::RunHsd("verify --quiet --requirements " + testing::Quote(req));
+  const std::string req = dir.Write(
+      "req.toml",
+      "max_overshoot = inf\nsettling_time = inf\nsteady_state_error = inf\n"
+      "max_hold_peak_to_peak = inf\nmin_gain_margin = 12\n");
+  const testing::CommandResult r = testing::RunHsd(
+      "verify --quiet --plant " +
+      testing::Quote(testing::SourcePath("datasets/nominal.toml")) +
+      " --requirements " + testing::Quote(req));
   EXPECT_EQ(r.exit_code, 1) << r.err;
   char gm[64];
   std::snprintf(gm, sizeof gm, "%.4g", m.gain_margin);
