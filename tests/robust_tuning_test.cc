@@ -3,11 +3,16 @@
 // the model alone does not, and the search is deterministic for a seed.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <limits>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <utility>
 
 #include "hsd/controller/pid.h"
 #include "hsd/controller/tuner.h"
 #include "hsd/controller/uncertainty.h"
+#include "hsd/model/param_file.h"
 #include "test_util.h"
 
 namespace hsd {
@@ -120,6 +125,65 @@ TEST(RobustTuning, CalibrateVerifiesOnFreshDrawsOnlyWithUncertainty) {
           testing::Quote(testing::SourcePath("datasets/rig_a/validate.csv")) +
           " --verify-draws 100 --out " + testing::Quote(dir.File("out")),
       "hsd calibrate: error: --verify-draws needs --uncertainty N\n");
+}
+
+TEST(RobustTuning, CalibrateChecksBothDesignsOnItsFreshDraws) {
+  // A 2 s log of a rig worn in the three parameters the fit frees (the
+  // worn rig_a's), a robust tune over 2 draws on small budgets, both
+  // designs checked on 6 fresh draws.
+  testing::TempDir dir;
+  const Parameters rig_a =
+      LoadParameterFile(testing::SourcePath("datasets/rig_a/truth.toml"));
+  Parameters worn;
+  for (const Param k : {Param::kBulkModulus, Param::kViscousFriction,
+                        Param::kCoulombFriction}) {
+    worn.Set(k, rig_a[k]);
+  }
+  SaveParameterFile(dir.File("truth.toml"), worn);
+  const std::string truth = testing::Quote(dir.File("truth.toml"));
+  const std::string excitation =
+      " --excitation 'p2p:from=0.05,to=0.1,move_time=0.4 for 0.8 then "
+      "multisine:amplitude=0.02,offset=0.1,f_min=0.5,f_max=6,count=8,seed=3 "
+      "for 1.2'";
+  for (const auto& [name, seed] : {std::pair{"train.csv", 7}, {"val.csv", 8}}) {
+    const testing::CommandResult g = testing::RunHsd(
+        "generate --quiet --params " + truth + excitation + " --seed " +
+        std::to_string(seed) + " --out " + testing::Quote(dir.File(name)));
+    ASSERT_EQ(g.exit_code, 0) << g.err;
+  }
+  const std::string out = dir.File("out");
+  const testing::CommandResult r = testing::RunHsd(
+      "calibrate --quiet --no-plots --data " +
+      testing::Quote(dir.File("train.csv")) + " --validate " +
+      testing::Quote(dir.File("val.csv")) +
+      " --free fluid.bulk_modulus,friction.viscous,friction.coulomb"
+      " --uncertainty 2 --verify-draws 6 --global-evals 20 --local-evals 5"
+      " --out " +
+      testing::Quote(out));
+  ASSERT_NE(r.exit_code, 2) << r.err;
+  const std::string summary = testing::ReadFile(out + "/summary.txt");
+  EXPECT_NE(summary.find("uncertainty: each design on 6 fresh draws of the "
+                         "calibrated model's identified uncertainty (seed "
+                         "2), worst over the masses:\n"),
+            std::string::npos)
+      << summary;
+  const nlohmann::json j =
+      nlohmann::json::parse(testing::ReadFile(out + "/report.json"));
+  const auto& u = j["verify"]["uncertainty"];
+  EXPECT_EQ(u["seed"], 2);
+  ASSERT_EQ(u["designs"].size(), 2u);
+  for (const auto& d : u["designs"]) {
+    EXPECT_EQ(d["draws"], 6) << d.dump();
+    const int k = d["meeting"];
+    // The Wilson bound the summary prints, at the count of draws met.
+    EXPECT_DOUBLE_EQ(d["lower_bound_95"].get<double>(),
+                     WilsonLowerBound(k, 6, 0.95))
+        << d.dump();
+    char line[128];
+    std::snprintf(line, sizeof line, "\n  %-12s%d of 6 meet the requirements",
+                  d["design"].get<std::string>().c_str(), k);
+    EXPECT_NE(summary.find(line), std::string::npos) << line << summary;
+  }
 }
 
 }  // namespace
