@@ -101,6 +101,10 @@ constexpr SensorFlag kSensorFlags[] = {
     {"--bias", &GenerateOptions::bias, &SensorChannel::bias,
      "Constant offset of a sensor channel, CHANNEL=VALUE (repeatable); "
      "default 0"},
+    {"--gain", &GenerateOptions::gain, &SensorChannel::gain,
+     "Relative gain error of a sensor channel, CHANNEL=VALUE (repeatable): "
+     "it reads (1 + VALUE) times the true value, e.g. p1=0.01 for 1 % high; "
+     "default 0"},
 };
 
 void ApplySensorOptions(const GenerateOptions& o, SensorOptions* s) {

@@ -28,6 +28,7 @@ struct GenerateOptions {
   std::vector<std::string> noise;
   std::vector<std::string> quantum;
   std::vector<std::string> bias;
+  std::vector<std::string> gain;
   std::vector<std::string> range;
   std::vector<std::string> extra;
   std::vector<std::string> columns;

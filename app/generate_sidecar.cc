@@ -58,7 +58,7 @@ std::string CommandLine() {
 }
 
 nlohmann::ordered_json ChannelJson(const SensorChannel& c) {
-  return {
+  nlohmann::ordered_json j = {
       {"noise_std", c.noise_std},
       {"quantum", c.quantum},
       {"bias", c.bias},
@@ -66,6 +66,10 @@ nlohmann::ordered_json ChannelJson(const SensorChannel& c) {
       {"min", std::isfinite(c.min) ? nlohmann::ordered_json(c.min) : nullptr},
       {"max", std::isfinite(c.max) ? nlohmann::ordered_json(c.max) : nullptr},
   };
+  // Written only when set, so that the sidecars of logs without one keep
+  // their bytes.
+  if (c.gain != 0) j["gain"] = c.gain;
+  return j;
 }
 
 // The sidecar's "log" block: the CSV's hash, size and layout.

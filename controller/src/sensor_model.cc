@@ -61,6 +61,9 @@ bool SensorChannel::IsValid(std::string* error) const {
   if (!std::isfinite(bias)) {
     return fail("bias must be a finite number, got " + Num(bias));
   }
+  if (!(gain > -1) || !std::isfinite(gain)) {
+    return fail("gain must be a finite number > -1, got " + Num(gain));
+  }
   if (std::isnan(min) || std::isnan(max) || !(min < max)) {
     return fail("the range needs min < max, got [" + Num(min) + ", " +
                 Num(max) + "]");
@@ -69,7 +72,9 @@ bool SensorChannel::IsValid(std::string* error) const {
 }
 
 double SensorChannel::Read(double value, double z) const {
-  double v = value + bias + noise_std * z;
+  // (1 + 0) * value is value exactly, so a channel without a gain error
+  // reads as before.
+  double v = (1.0 + gain) * value + bias + noise_std * z;
   // Rounding half away from zero (std::round) is exact and the same on
   // every platform.
   if (quantum > 0) v = quantum * std::round(v / quantum);

@@ -53,12 +53,16 @@ struct SensorChannel {
   // Range of the converter [unit]: readings are clipped to [min, max].
   double min = -std::numeric_limits<double>::infinity();
   double max = std::numeric_limits<double>::infinity();
+  // Relative gain error [-]: the sensor reads (1 + gain) times the true
+  // value (0.01: a 1 % high span); must exceed -1. Last, so that the
+  // positional initialisers {noise, quantum, bias, min, max} keep meaning.
+  double gain = 0;
 
   // False with the first bad field in *error ("noise_std must be ...").
   bool IsValid(std::string* error) const;
 
   // The reading for a true value and one standard normal number z:
-  // clip(quantise(value + bias + noise_std z)).
+  // clip(quantise((1 + gain) value + bias + noise_std z)).
   double Read(double value, double z) const;
 };
 
