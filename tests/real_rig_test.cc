@@ -16,6 +16,8 @@
 
 #include "hsd/controller/linearizing_controller.h"
 #include "hsd/controller/requirements.h"
+#include "hsd/controller/rig_emulator.h"
+#include "hsd/controller/sensor_model.h"
 #include "hsd/controller/tuner.h"
 #include "hsd/controller/verification.h"
 #include "hsd/identify/diagnostics.h"
@@ -170,6 +172,54 @@ TEST(RealRig, AsymmetryFreedIsRecovered) {
   truth.Set(Param::kGainRetract, 0.96);
   const std::vector<Param> effect = {Param::kGainExtend, Param::kGainRetract};
   ExpectRecovered(Fit(RigLog(truth), effect), truth, effect);
+}
+
+TEST(SensorGain, ReadsTheTrueValueScaledByOnePlusTheGain) {
+  SensorChannel p{0, 0, 3e4, 0, 25e6};
+  // Without a gain error the reading is value + bias to the last bit.
+  EXPECT_EQ(p.Read(1e7 / 3, 0.0), 1e7 / 3 + 3e4);
+  p.gain = 0.01;
+  EXPECT_DOUBLE_EQ(p.Read(1e7, 0.0), 1.01e7 + 3e4);
+  // The gain acts before the converter's range.
+  EXPECT_EQ(p.Read(24.9e6, 0.0), 25e6);
+  std::string error;
+  p.gain = -1;
+  EXPECT_FALSE(p.IsValid(&error));
+  EXPECT_EQ(error, "gain must be a finite number > -1, got -1");
+}
+
+TEST(SensorGain, EmulatedPressuresCarryTheirGainErrors) {
+  // 0.3 s of the rig's P loop, the pressure sensors without noise and
+  // quantisation: each logged pressure is its true value times 1 + gain.
+  RigEmulatorOptions o;
+  o.duration = 0.3;
+  const double gain[] = {0.01, -0.01};
+  const Channel channels[] = {Channel::kP1, Channel::kP2};
+  for (int i = 0; i < 2; ++i) {
+    SensorChannel& ch = o.sensor.channel(channels[i]);
+    ch.noise_std = 0;
+    ch.quantum = 0;
+    ch.gain = gain[i];
+  }
+  SignalContext context;
+  context.duration = o.duration;
+  const auto ref =
+      ParseSignalSpec("steps:times=0;0.1,levels=0.05;0.07", context);
+  // (struct: RigLog is also this file's log maker.)
+  struct RigLog log;
+  ClosedLoopTrajectory run;
+  const RigSummary s =
+      EmulateRig(testing::WornRigTruth(), *ref, nullptr, o, &log, &run);
+  ASSERT_TRUE(s.ok()) << s.BriefReport();
+  ASSERT_EQ(log.size(), run.plant.t.size());
+  const int state[] = {kP1, kP2};
+  for (int i = 0; i < 2; ++i) {
+    for (std::size_t k = 0; k < log.size(); k += 50) {
+      const double truth = run.plant.x[k][static_cast<std::size_t>(state[i])];
+      EXPECT_DOUBLE_EQ(log.get(channels[i])[k], (1 + gain[i]) * truth)
+          << Spec(channels[i]).name << " at sample " << k;
+    }
+  }
 }
 
 }  // namespace
