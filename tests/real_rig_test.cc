@@ -23,6 +23,7 @@
 #include "hsd/identify/diagnostics.h"
 #include "hsd/identify/identify.h"
 #include "hsd/model/signal_spec.h"
+#include "hsd/model/state_checks.h"
 #include "identify_test_util.h"
 
 namespace hsd {
@@ -33,12 +34,22 @@ constexpr double kOverlap = 2.5e-5;
 
 // 2 s of the worn rig with the extensions of with on, noisy at the rig's
 // sensor levels (seed 21, as the sensor-offset tests).
-Log RigLog(const Parameters& with) {
+Log RigLog(const Parameters& with, std::uint64_t seed = 21) {
   testing::TestLogOptions lo;
   lo.duration = 2.0;
   Log log = testing::MakeClosedLoopLog(with, lo);
-  testing::AddNoise(&log, testing::kSigmaX, testing::kSigmaP, 21);
+  testing::AddNoise(&log, testing::kSigmaX, testing::kSigmaP, seed);
   return log;
+}
+
+// The worn rig whose supply loses 8 bar at the valve's full flow (the
+// issue's rich rig), with the default lag of 0.05 s.
+Parameters SagTruth() {
+  Parameters p = testing::WornRigTruth();
+  const double q_full =
+      NoLoadSpeed(p) * p[Param::kPistonArea] * p[Param::kAreaRatio];
+  p.Set(Param::kSagResistance, 8e5 / q_full);
+  return p;
 }
 
 // The default free set and extra, from the nominal set.
@@ -172,6 +183,50 @@ TEST(RealRig, AsymmetryFreedIsRecovered) {
   truth.Set(Param::kGainRetract, 0.96);
   const std::vector<Param> effect = {Param::kGainExtend, Param::kGainRetract};
   ExpectRecovered(Fit(RigLog(truth), effect), truth, effect);
+}
+
+TEST(RealRig, AirNotFreedIsNamedAir) {
+  // 1 % air: 13 times softer at 0 gauge, within 0.5 % of E at 10 MPa.
+  Parameters truth = testing::WornRigTruth();
+  truth.Set(Param::kAirFraction, 0.01);
+  const IdentifySummary s = Fit(RigLog(truth), {});
+  ASSERT_TRUE(s.ok()) << s.message;
+  ASSERT_TRUE(s.diagnostics.ok) << s.diagnostics.message;
+  const Finding* f = FindingOf(s, "air");
+  ASSERT_NE(f, nullptr) << Findings(s);
+  EXPECT_EQ(f->action, "free `fluid.air_fraction`");
+  EXPECT_GT(f->value, f->threshold);
+  EXPECT_EQ(FindingOf(s, "supply_sag"), nullptr) << Findings(s);
+}
+
+TEST(RealRig, AirFreedIsRecovered) {
+  Parameters truth = testing::WornRigTruth();
+  truth.Set(Param::kAirFraction, 0.01);
+  ExpectRecovered(Fit(RigLog(truth), {Param::kAirFraction}), truth,
+                  {Param::kAirFraction});
+}
+
+TEST(RealRig, SagNotFreedIsNamedSupplySag) {
+  const IdentifySummary s = Fit(RigLog(SagTruth()), {});
+  ASSERT_TRUE(s.ok()) << s.message;
+  ASSERT_TRUE(s.diagnostics.ok) << s.diagnostics.message;
+  const Finding* f = FindingOf(s, "supply_sag");
+  ASSERT_NE(f, nullptr) << Findings(s);
+  EXPECT_EQ(f->pattern, "residuals grow with the flow drawn from P");
+  EXPECT_EQ(f->advice, std::vector<std::string>{"supply.sag_resistance"});
+  EXPECT_EQ(FindingOf(s, "air"), nullptr) << Findings(s);
+}
+
+TEST(RealRig, CleanLogsNameNeitherAirNorSag) {
+  // The false-positive side: logs of the model itself, three noise seeds.
+  for (const std::uint64_t seed : {21u, 22u, 23u}) {
+    const IdentifySummary s = Fit(RigLog(testing::WornRigTruth(), seed), {});
+    ASSERT_TRUE(s.ok()) << s.message;
+    ASSERT_TRUE(s.diagnostics.ok) << s.diagnostics.message;
+    EXPECT_EQ(FindingOf(s, "air"), nullptr) << seed << ": " << Findings(s);
+    EXPECT_EQ(FindingOf(s, "supply_sag"), nullptr)
+        << seed << ": " << Findings(s);
+  }
 }
 
 TEST(SensorGain, ReadsTheTrueValueScaledByOnePlusTheGain) {

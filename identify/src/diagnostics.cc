@@ -247,7 +247,8 @@ int TestsPerChannel(const DiagnosticsOptions& o) {
       std::max(0, o.max_lag - std::max(o.min_cross_lag, -o.max_lag) + 1);
   const int maps =
       2 * (2 * o.bins_per_side + 1) + 2 * (o.bins + 1) + (o.time_windows + 1);
-  return 1 + (o.whiteness_finding ? 1 : 0) + lags + maps + 2;
+  // + 2: the air and sag rate regressions of a chamber pressure.
+  return 1 + (o.whiteness_finding ? 1 : 0) + lags + maps + 2 + 2;
 }
 
 double MedianSpacing(const std::vector<double>& t) {
@@ -494,6 +495,21 @@ MismatchDiagnostics DiagnoseResiduals(const ResidualTrace& trace,
     cd.maps.push_back(std::move(draw_map));
     cd.maps.push_back(
         MakeMap("t", QuantityKind::kTime, time, c, t_edges, d.threshold, o));
+    // Only for a model restarted in segments: over one run from the first
+    // sample a start error accumulates like a rate error.
+    if ((ch.state == kP1 || ch.state == kP2) && !trace.segment_starts.empty()) {
+      const internal::RateFit rf =
+          internal::FitRates(c.e, c.finite,
+                             internal::ChamberRateRegressors(
+                                 trace, params, ch.state == kP1 ? 1 : 2));
+      cd.rates_ok = rf.ok;
+      cd.air_coefficient = rf.air;
+      cd.air_z = rf.air_z;
+      cd.air_amplitude = rf.air_amplitude;
+      cd.sag_coefficient = rf.sag;
+      cd.sag_z = rf.sag_z;
+      cd.sag_amplitude = rf.sag_amplitude;
+    }
     d.channels.push_back(std::move(cd));
   }
   d.ok = true;

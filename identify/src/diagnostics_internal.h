@@ -29,6 +29,29 @@ double IntegratedAutocorrelationTime(const std::vector<double>& e, long n);
 std::vector<Finding> DiagnosticFindings(const MismatchDiagnostics& d,
                                         const DiagnosticsOptions& o);
 
+// Per sample of a trace, for chamber 1 or 2: the change of the model's
+// chamber pressure since its segment's start [Pa], the same change of the
+// primitive of (p_atm / p_abs)^(1 + 1/n) (the shape of the softening by a
+// little air) [Pa], and the pressure a missing supply sag of unit
+// resistance would have added by then [Pa per Pa s/m^3]; valid where the
+// model is finite.
+struct RateRegressors {
+  std::vector<double> pressure, air, sag;
+  std::vector<char> valid;
+};
+RateRegressors ChamberRateRegressors(const ResidualTrace& trace,
+                                     const Parameters& params, int chamber);
+
+// The least-squares fit of e (where finite) on 1 and the three regressors,
+// standard errors from the leftover's integrated autocorrelation time.
+struct RateFit {
+  bool ok = false;
+  double air = 0, air_z = 0, air_amplitude = 0;
+  double sag = 0, sag_z = 0, sag_amplitude = 0;
+};
+RateFit FitRates(const std::vector<double>& e, const std::vector<char>& finite,
+                 const RateRegressors& r);
+
 }  // namespace hsd::internal
 
 #endif  // HSD_IDENTIFY_SRC_DIAGNOSTICS_INTERNAL_H_

@@ -258,8 +258,12 @@ void ChannelRules(const ChannelDiagnostics& c, const MismatchDiagnostics& d,
   }
 
   const ResidualMap* draw = attributed("supply_draw");
-  const bool sag =
-      draw != nullptr && SlopeMatters(*draw, thr, o.min_effect, c.std);
+  // A slope over the supply draw is a sag only where the rate regression
+  // does not give a sag of the opposite sign: air, too, leaves residuals
+  // that change with the flow.
+  const bool sag = draw != nullptr &&
+                   SlopeMatters(*draw, thr, o.min_effect, c.std) &&
+                   !(c.rates_ok && c.sag_z < 0);
   SpoolRules(c, d, o, sag, out);
 
   if (const ResidualMap* m = attributed("v_p")) {
@@ -283,6 +287,26 @@ void ChannelRules(const ChannelDiagnostics& c, const MismatchDiagnostics& d,
           ZStatistic(z, thr), z, thr, "air in the oil (softer at low pressure)",
           "free `fluid.air_fraction`", {"fluid.air_fraction"}));
     }
+  }
+  // The rate regressions: positive coefficients only, the sign an
+  // unmodelled softening at low pressure and a missing supply drop give
+  // (the model's pressure changes too much, its fed chamber rises too
+  // fast).
+  if (c.rates_ok && c.air_z > thr && c.air_amplitude > o.min_effect * c.std) {
+    out->push_back(
+        Make("air", c.name,
+             "residuals follow the pressure changes more at low pressure",
+             ZStatistic(c.air_z, thr), c.air_z, thr,
+             "air in the oil (softer at low pressure)",
+             "free `fluid.air_fraction`", {"fluid.air_fraction"}));
+  }
+  if (c.rates_ok && c.sag_z > thr && c.sag_amplitude > o.min_effect * c.std) {
+    out->push_back(
+        Make("supply_sag", c.name, "residuals grow with the flow drawn from P",
+             ZStatistic(c.sag_z, thr), c.sag_z, thr, "supply sag",
+             "log the supply pressure at the valve as `p_s` (`--column "
+             "p_s=COLUMN:UNIT`) or free `supply.sag_resistance`",
+             {"supply.sag_resistance"}));
   }
   if (const ResidualMap* m = draw) {
     if (sag) {

@@ -66,6 +66,10 @@ MismatchDiagnostics DiagnoseShooting(const ShootingProblem& problem,
     d.message = "the model trajectory and the log differ in length";
     return d;
   }
+  for (int j = 0; j < problem.num_segments(); ++j) {
+    trace.segment_starts.push_back(
+        static_cast<std::size_t>(problem.segment(j).first));
+  }
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   for (std::size_t c = 0; c < problem.channels().size(); ++c) {
     const OutputChannel& ch = problem.channels()[c];

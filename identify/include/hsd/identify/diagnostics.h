@@ -75,6 +75,9 @@ struct ResidualTrace {
   std::vector<double> u;           // coil voltage [V]
   std::vector<ModelOutput> model;  // x_p, v_p, p1, p2, x_s [m, m/s, Pa, m]
   std::vector<Channel> channels;
+  // First sample of each piece the model was restarted at (the shooting
+  // segments); empty: one run from the first sample.
+  std::vector<std::size_t> segment_starts;
 };
 
 // Flow drawn from the supply port P at every model sample [m^3/s]: Q1 into
@@ -139,6 +142,15 @@ struct ChannelDiagnostics {
   double ljung_box = 0, ljung_box_p = 1;
   double fraction_outside_band = 0;
   std::vector<ResidualMap> maps;  // x_s, v_p, pressure, supply_draw, t
+  // Chamber pressures only: the residual regressed on the within-segment
+  // integrals of the rate errors of air and of a supply sag the model
+  // lacks (docs/model.md section 5.9), with the pressure change and a
+  // constant. air: about air_fraction E / (n p_atm) [-]; sag: about the
+  // missing supply.sag_resistance [Pa s/m^3]; their z values, and the RMS
+  // residual each term explains [Pa]. rates_ok false: not computed.
+  bool rates_ok = false;
+  double air_coefficient = 0, air_z = 0, air_amplitude = 0;
+  double sag_coefficient = 0, sag_z = 0, sag_amplitude = 0;
 };
 
 enum class FindingSeverity { kWarning };
