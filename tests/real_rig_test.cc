@@ -16,11 +16,14 @@
 
 #include "hsd/controller/linearizing_controller.h"
 #include "hsd/controller/requirements.h"
+#include "hsd/controller/rig_emulator.h"
+#include "hsd/controller/sensor_model.h"
 #include "hsd/controller/tuner.h"
 #include "hsd/controller/verification.h"
 #include "hsd/identify/diagnostics.h"
 #include "hsd/identify/identify.h"
 #include "hsd/model/signal_spec.h"
+#include "hsd/model/state_checks.h"
 #include "identify_test_util.h"
 #include "tuner_test_util.h"
 
@@ -32,12 +35,22 @@ constexpr double kOverlap = 2.5e-5;
 
 // 2 s of the worn rig with the extensions of with on, noisy at the rig's
 // sensor levels (seed 21, as the sensor-offset tests).
-Log RigLog(const Parameters& with) {
+Log RigLog(const Parameters& with, std::uint64_t seed = 21) {
   testing::TestLogOptions lo;
   lo.duration = 2.0;
   Log log = testing::MakeClosedLoopLog(with, lo);
-  testing::AddNoise(&log, testing::kSigmaX, testing::kSigmaP, 21);
+  testing::AddNoise(&log, testing::kSigmaX, testing::kSigmaP, seed);
   return log;
+}
+
+// The worn rig whose supply loses 8 bar at the valve's full flow (the
+// issue's rich rig), with the default lag of 0.05 s.
+Parameters SagTruth() {
+  Parameters p = testing::WornRigTruth();
+  const double q_full =
+      NoLoadSpeed(p) * p[Param::kPistonArea] * p[Param::kAreaRatio];
+  p.Set(Param::kSagResistance, 8e5 / q_full);
+  return p;
 }
 
 // The default free set and extra, from the nominal set.
@@ -168,6 +181,98 @@ TEST(RealRig, AsymmetryFreedIsRecovered) {
   truth.Set(Param::kGainRetract, 0.96);
   const std::vector<Param> effect = {Param::kGainExtend, Param::kGainRetract};
   ExpectRecovered(Fit(RigLog(truth), effect), truth, effect);
+}
+
+TEST(RealRig, AirNotFreedIsNamedAir) {
+  // 1 % air: 13 times softer at 0 gauge, within 0.5 % of E at 10 MPa.
+  Parameters truth = testing::WornRigTruth();
+  truth.Set(Param::kAirFraction, 0.01);
+  const IdentifySummary s = Fit(RigLog(truth), {});
+  ASSERT_TRUE(s.ok()) << s.message;
+  ASSERT_TRUE(s.diagnostics.ok) << s.diagnostics.message;
+  const Finding* f = FindingOf(s, "air");
+  ASSERT_NE(f, nullptr) << Findings(s);
+  EXPECT_EQ(f->action, "free `fluid.air_fraction`");
+  EXPECT_GT(f->value, f->threshold);
+  EXPECT_EQ(FindingOf(s, "supply_sag"), nullptr) << Findings(s);
+}
+
+TEST(RealRig, AirFreedIsRecovered) {
+  Parameters truth = testing::WornRigTruth();
+  truth.Set(Param::kAirFraction, 0.01);
+  ExpectRecovered(Fit(RigLog(truth), {Param::kAirFraction}), truth,
+                  {Param::kAirFraction});
+}
+
+TEST(RealRig, SagNotFreedIsNamedSupplySag) {
+  const IdentifySummary s = Fit(RigLog(SagTruth()), {});
+  ASSERT_TRUE(s.ok()) << s.message;
+  ASSERT_TRUE(s.diagnostics.ok) << s.diagnostics.message;
+  const Finding* f = FindingOf(s, "supply_sag");
+  ASSERT_NE(f, nullptr) << Findings(s);
+  EXPECT_EQ(f->pattern, "residuals grow with the flow drawn from P");
+  EXPECT_EQ(f->advice, std::vector<std::string>{"supply.sag_resistance"});
+  EXPECT_EQ(FindingOf(s, "air"), nullptr) << Findings(s);
+}
+
+TEST(RealRig, CleanLogsNameNeitherAirNorSag) {
+  // The false-positive side: logs of the model itself, three noise seeds.
+  for (const std::uint64_t seed : {21u, 22u, 23u}) {
+    const IdentifySummary s = Fit(RigLog(testing::WornRigTruth(), seed), {});
+    ASSERT_TRUE(s.ok()) << s.message;
+    ASSERT_TRUE(s.diagnostics.ok) << s.diagnostics.message;
+    EXPECT_EQ(FindingOf(s, "air"), nullptr) << seed << ": " << Findings(s);
+    EXPECT_EQ(FindingOf(s, "supply_sag"), nullptr)
+        << seed << ": " << Findings(s);
+  }
+}
+
+TEST(SensorGain, ReadsTheTrueValueScaledByOnePlusTheGain) {
+  SensorChannel p{0, 0, 3e4, 0, 25e6};
+  // Without a gain error the reading is value + bias to the last bit.
+  EXPECT_EQ(p.Read(1e7 / 3, 0.0), 1e7 / 3 + 3e4);
+  p.gain = 0.01;
+  EXPECT_DOUBLE_EQ(p.Read(1e7, 0.0), 1.01e7 + 3e4);
+  // The gain acts before the converter's range.
+  EXPECT_EQ(p.Read(24.9e6, 0.0), 25e6);
+  std::string error;
+  p.gain = -1;
+  EXPECT_FALSE(p.IsValid(&error));
+  EXPECT_EQ(error, "gain must be a finite number > -1, got -1");
+}
+
+TEST(SensorGain, EmulatedPressuresCarryTheirGainErrors) {
+  // 0.3 s of the rig's P loop, the pressure sensors without noise and
+  // quantisation: each logged pressure is its true value times 1 + gain.
+  RigEmulatorOptions o;
+  o.duration = 0.3;
+  const double gain[] = {0.01, -0.01};
+  const Channel channels[] = {Channel::kP1, Channel::kP2};
+  for (int i = 0; i < 2; ++i) {
+    SensorChannel& ch = o.sensor.channel(channels[i]);
+    ch.noise_std = 0;
+    ch.quantum = 0;
+    ch.gain = gain[i];
+  }
+  SignalContext context;
+  context.duration = o.duration;
+  const auto ref =
+      ParseSignalSpec("steps:times=0;0.1,levels=0.05;0.07", context);
+  // (struct: RigLog is also this file's log maker.)
+  struct RigLog log;
+  ClosedLoopTrajectory run;
+  const RigSummary s =
+      EmulateRig(testing::WornRigTruth(), *ref, nullptr, o, &log, &run);
+  ASSERT_TRUE(s.ok()) << s.BriefReport();
+  ASSERT_EQ(log.size(), run.plant.t.size());
+  const int state[] = {kP1, kP2};
+  for (int i = 0; i < 2; ++i) {
+    for (std::size_t k = 0; k < log.size(); k += 50) {
+      const double truth = run.plant.x[k][static_cast<std::size_t>(state[i])];
+      EXPECT_DOUBLE_EQ(log.get(channels[i])[k], (1 + gain[i]) * truth)
+          << Spec(channels[i]).name << " at sample " << k;
+    }
+  }
 }
 
 }  // namespace
