@@ -184,7 +184,7 @@ int RunBode(const BodeCliOptions& c) {
 // --plot: tools/plot.py bode on the written files, as hsd calibrate runs
 // it, each set labelled with its file.
 int DrawBode(const BodeCliOptions& c) {
-  return RunStage(kCmd, kExitRunFailed, [&] {
+  RunStage(kCmd, kExitRunFailed, [&] {
     const std::string python = calibrate::PlotPython();
     const std::string script = calibrate::PlotScript();
     std::vector<std::string> args = {python, script, "bode", c.out, c.plot};
@@ -210,6 +210,7 @@ int DrawBode(const BodeCliOptions& c) {
           ")");
     }
   });
+  return kExitOk;
 }
 
 int RunBodeAndDraw(const BodeCliOptions& c) {
