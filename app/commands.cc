@@ -24,6 +24,7 @@ void RegisterCommands(CLI::App& app, Commands* commands) {
   AddCheckCommand(app, commands);
   AddExportCommand(app, commands);
   AddBodeCommand(app, commands);
+  AddProfileCommand(app, commands);
 }
 
 namespace {

@@ -52,6 +52,7 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands);
 void AddCheckCommand(CLI::App& app, Commands* commands);
 void AddExportCommand(CLI::App& app, Commands* commands);
 void AddBodeCommand(CLI::App& app, Commands* commands);
+void AddProfileCommand(CLI::App& app, Commands* commands);
 
 }  // namespace hsd::app
 

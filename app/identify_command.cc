@@ -1,5 +1,6 @@
 // hsd identify: fit drive parameters to a rig log (multiple shooting,
 // Ceres, CVODES sensitivities) and write a calibrated parameter file.
+#include <cmath>
 #include <iostream>
 #include <memory>
 
@@ -8,6 +9,7 @@
 #include "commands.h"
 #include "diagnostics_cli.h"
 #include "hsd/identify/identify.h"
+#include "hsd/identify/profile.h"
 #include "hsd/model/atomic_file.h"
 #include "hsd/model/log.h"
 #include "identify_cli.h"
@@ -25,8 +27,37 @@ struct IdentifyCliOptions {
   std::string out;
   std::string report;
   FitCliOptions fit;
+  std::string profile;  // KEY,... or all
   bool quiet = false;
 };
+
+// The profile intervals of keys ("all": every determined free parameter)
+// into summary's estimates, and a note per parameter that says whether
+// they agree with the Wald ones.
+void AddProfileIntervals(const std::string& keys, const Log& log,
+                         const IdentifyOptions& o, IdentifySummary* summary) {
+  std::vector<Param> ps;
+  if (keys == "all") {
+    for (const ParameterEstimate& e : summary->estimates) {
+      if (std::isfinite(e.std)) ps.push_back(e.param);
+    }
+  } else {
+    ps = ParseParameterList(keys);
+  }
+  for (const Param p : ps) {
+    ProfileOptions po;
+    po.parameter = p;
+    po.num_threads = o.num_threads;
+    const ProfileSummary r = ProfileLikelihood(*summary, log, o, po);
+    for (ParameterEstimate& e : summary->estimates) {
+      if (e.param != p) continue;
+      e.profile_lower95 = r.lower95;
+      e.profile_upper95 = r.upper95;
+      e.profile_open = r.lower_open || r.upper_open;
+    }
+    summary->notes.push_back(r.Brief());
+  }
+}
 
 int RunIdentify(const IdentifyCliOptions& c) {
   Parameters start;
@@ -62,6 +93,11 @@ int RunIdentify(const IdentifyCliOptions& c) {
   if (!summary.ok()) {
     PrintError(kCmd, "the fit failed: " + summary.message);
     return kExitRunFailed;
+  }
+  if (!c.profile.empty()) {
+    code = RunStage(kCmd, kExitForException,
+                    [&] { AddProfileIntervals(c.profile, log, o, &summary); });
+    if (code != kExitOk) return code;
   }
   PrintFitNotesAndWarnings(kCmd, summary, unresolved.empty() ? 0 : 1);
   PrintDiagnostics(kCmd, summary.diagnostics, c.quiet);
@@ -100,6 +136,11 @@ void AddIdentifyCommand(CLI::App& app, Commands* commands) {
                   "Report (JSON): estimates, correlation matrix, residual "
                   "statistics, fit %, multistart spread");
   AddFitOptions(sub, &o->fit);
+  sub->add_option("--profile", o->profile,
+                  "KEY,... or all: add the profile-likelihood 95 % interval "
+                  "of these free parameters (hsd profile, " +
+                      std::to_string(ProfileOptions().points) +
+                      " points each) next to the Wald one");
   AddQuietOption(sub, &o->quiet,
                  "No per-iteration progress and no summary on stderr");
   sub->footer(

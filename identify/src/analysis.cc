@@ -4,8 +4,6 @@
 #include <ceres/problem.h>
 
 #include <Eigen/Dense>
-#include <Eigen/Sparse>
-#include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -13,6 +11,7 @@
 #include <limits>
 #include <thread>
 
+#include "hsd/identify/verdict.h"
 #include "hsd/model/param_file.h"
 #include "hsd/model/state_checks.h"
 #include "workers.h"
@@ -27,6 +26,9 @@ constexpr double kZ95 = 1.959963984540054;
 // Eigenvalues of the normalised reduced information below this fraction of
 // the largest are taken as zero: the Jacobian is rank deficient.
 constexpr double kRankTolerance = 1e-12;
+// A parameter spans a direction of the information when its component is
+// at least this fraction of the largest one's.
+constexpr double kDirectionMember = 0.3;
 
 std::string Percent(double v) {
   char buf[32];
@@ -50,23 +52,28 @@ std::string JoinKeys(const std::vector<Param>& ps) {
   return out;
 }
 
-using SparseMatrix = Eigen::SparseMatrix<double>;
-
-// What one segment's residual block adds to the Gauss-Newton information
-// J^T J, over its parameter blocks theta, z_j and (unless it is the last
-// of its run) z_{j+1}, and to the cost.
+// What one segment's residual block says, over its parameter blocks theta
+// and z_j: per measured channel the Gauss-Newton information J_c^T J_c and
+// the sum of squared residuals, and (unless it is the last of its run) the
+// continuity rows divided by the weight, whose z_{j+1} part is -I
+// (segment_cost.cc), with the state defect they measure.
 struct SegmentInformation {
-  Eigen::MatrixXd h;  // (nt + 4 blocks) square, blocks in that order
-  double cost = 0;    // 1/2 |r|^2, as Ceres sums it
+  std::vector<Eigen::MatrixXd> h;  // per channel, (nt + 4) square
+  std::vector<double> ssr;         // per channel, sum r^2 [-]
+  Eigen::MatrixXd continuity;      // 4 x (nt + 4); empty for the last
+  Eigen::Vector4d defect = Eigen::Vector4d::Zero();  // [state scales]
+  double cost = 0;  // 1/2 |r|^2, as Ceres sums it
   bool ok = false;
 };
 
 // Evaluates every residual block of *cp with its Jacobian, one segment at
-// a time on `threads` threads, keeping only each block's J^T J: the
+// a time on `threads` threads, keeping only each block's information: the
 // Jacobian of the whole log (its rows grow with the samples) is never
 // held. Blocks are summed in segment order, so the result does not depend
-// on the thread count.
+// on the thread count. Rows are sample-major with `channels` rows per
+// sample, the 4 continuity rows last.
 std::vector<SegmentInformation> SegmentInformations(const ceres::Problem& cp,
+                                                    int channels, double weight,
                                                     int threads) {
   std::vector<ceres::ResidualBlockId> ids;
   cp.GetResidualBlocks(&ids);
@@ -85,32 +92,112 @@ std::vector<SegmentInformation> SegmentInformations(const ceres::Problem& cp,
       residuals.resize(static_cast<std::size_t>(rows));
       jac.resize(sizes.size());
       std::vector<double*> jp(sizes.size());
-      int cols = 0;
       for (std::size_t i = 0; i < sizes.size(); ++i) {
         jac[i].resize(static_cast<std::size_t>(rows) * sizes[i]);
         jp[i] = jac[i].data();
-        cols += sizes[i];
       }
       SegmentInformation& info = out[b];
       if (!cost->Evaluate(blocks.data(), residuals.data(), jp.data())) continue;
       using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
                                      Eigen::RowMajor>;
-      Eigen::MatrixXd j(rows, cols);
-      for (std::size_t i = 0, c0 = 0; i < sizes.size(); c0 += sizes[i], ++i) {
-        j.middleCols(static_cast<Eigen::Index>(c0), sizes[i]) =
-            Eigen::Map<const RowMajor>(jac[i].data(), rows, sizes[i]);
+      const int nt = sizes[0];
+      Eigen::MatrixXd j(rows, nt + 4);
+      j.leftCols(nt) = Eigen::Map<const RowMajor>(jac[0].data(), rows, nt);
+      j.rightCols(4) = Eigen::Map<const RowMajor>(jac[1].data(), rows, 4);
+      const Eigen::Map<const Eigen::VectorXd> r(residuals.data(), rows);
+      const bool last = sizes.size() == 2;
+      const int measured = last ? rows : rows - 4;
+      info.h.assign(static_cast<std::size_t>(channels),
+                    Eigen::MatrixXd::Zero(nt + 4, nt + 4));
+      info.ssr.assign(static_cast<std::size_t>(channels), 0.0);
+      bool finite = true;
+      for (int c = 0; c < channels; ++c) {
+        Eigen::MatrixXd jc(measured / channels, nt + 4);
+        for (int k = c, i = 0; k < measured; k += channels, ++i) {
+          jc.row(i) = j.row(k);
+          info.ssr[c] += r[k] * r[k];
+        }
+        info.h[c] = jc.transpose() * jc;
+        finite = finite && info.h[c].allFinite();
       }
-      info.h = j.transpose() * j;
-      info.cost =
-          0.5 * Eigen::Map<const Eigen::VectorXd>(residuals.data(), rows)
-                    .squaredNorm();
-      info.ok = info.h.allFinite() && std::isfinite(info.cost);
+      if (!last) {
+        info.continuity = j.bottomRows(4) / weight;
+        info.defect = r.tail(4) / weight;
+        finite = finite && info.continuity.allFinite();
+      }
+      info.cost = 0.5 * r.squaredNorm();
+      info.ok = finite && std::isfinite(info.cost);
     }
   };
   const int workers =
       std::max(1, std::min<int>(threads, static_cast<int>(ids.size())));
   internal::RunOnWorkers(workers, work);
   return out;
+}
+
+// The information about theta of the measurements alone, the continuity
+// defects taken as exact constraints (docs/model.md section 5: the model's
+// trajectory is continuous; a weighted defect counted as a measurement
+// would make the covariance depend on the arbitrary weight). Along a run
+// the states follow from theta and the run's first state, dz_{j+1} =
+// C_theta dtheta + C_z dz_j, so each segment's channel information maps to
+// (theta, first state); the first state is then eliminated (Schur
+// complement). channel_scale divides each channel's information (the
+// ratio of its residual variance to its sigma^2). *norm receives the
+// column norms of the measurements' Jacobian in theta.
+Eigen::MatrixXd ConstrainedInformation(
+    const std::vector<SegmentInformation>& blocks, int nt,
+    const std::vector<double>& channel_scale, Eigen::VectorXd* norm) {
+  Eigen::MatrixXd info = Eigen::MatrixXd::Zero(nt, nt);
+  Eigen::VectorXd norm2 = Eigen::VectorXd::Zero(nt);
+  const int n = nt + 4;
+  std::size_t j = 0;
+  while (j < blocks.size()) {
+    Eigen::MatrixXd t = Eigen::MatrixXd::Zero(4, n);  // dz_j / d(theta, z_0)
+    t.rightCols(4).setIdentity();
+    Eigen::MatrixXd run = Eigen::MatrixXd::Zero(n, n);
+    for (; j < blocks.size(); ++j) {
+      const SegmentInformation& b = blocks[j];
+      Eigen::MatrixXd h = Eigen::MatrixXd::Zero(n, n);
+      for (std::size_t c = 0; c < b.h.size(); ++c) {
+        h += b.h[c] / channel_scale[c];
+      }
+      Eigen::MatrixXd map = Eigen::MatrixXd::Zero(n, n);
+      map.topLeftCorner(nt, nt).setIdentity();
+      map.bottomRows(4) = t;
+      run += map.transpose() * h * map;
+      if (b.continuity.rows() == 0) {
+        ++j;
+        break;
+      }
+      Eigen::MatrixXd next = b.continuity.rightCols(4) * t;
+      next.leftCols(nt) += b.continuity.leftCols(nt);
+      t = next;
+    }
+    norm2 += run.diagonal().head(nt);
+    // The run's first state, in the normalised form; a direction the data
+    // does not see (zero eigenvalue) carries no information to remove.
+    Eigen::Vector4d d = run.diagonal().tail(4).cwiseSqrt();
+    for (int a = 0; a < 4; ++a) {
+      if (!(d[a] > 0)) d[a] = 1;
+    }
+    const Eigen::Matrix4d ss = d.cwiseInverse().asDiagonal() *
+                               run.bottomRightCorner(4, 4) *
+                               d.cwiseInverse().asDiagonal();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(ss);
+    Eigen::Vector4d inv = Eigen::Vector4d::Zero();
+    const double top = std::max(eig.eigenvalues().maxCoeff(), 0.0);
+    for (int a = 0; a < 4; ++a) {
+      const double l = eig.eigenvalues()[a];
+      if (l > kRankTolerance * top) inv[a] = 1 / l;
+    }
+    const Eigen::MatrixXd ts = run.topRightCorner(nt, 4) *
+                               d.cwiseInverse().asDiagonal() *
+                               eig.eigenvectors();
+    info += run.topLeftCorner(nt, nt) - ts * inv.asDiagonal() * ts.transpose();
+  }
+  *norm = norm2.cwiseSqrt();
+  return info;
 }
 
 // Counts the segments whose states at the estimate are physically
@@ -165,7 +252,179 @@ Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> NormalisedEigen(
   return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(normalised);
 }
 
+// Per channel, the ratio of its residual variance at the estimate to its
+// sigma^2, the residuals' degrees of freedom shared in proportion to the
+// samples: the noise level re-estimated from the residuals is sigma times
+// its square root. A channel whose sigma was estimated before the fit
+// takes the re-estimate, which does not move in the steps of a quantised
+// sensor; a given sigma is kept unless the residuals are larger. Fills
+// sigma_optimum of summary->channels.
+std::vector<double> ChannelVarianceRatios(
+    const ShootingProblem& problem,
+    const std::vector<SegmentInformation>& blocks, int dof,
+    IdentifySummary* summary) {
+  const std::size_t nc = problem.channels().size();
+  std::vector<double> ratio(nc, 1.0);
+  if (summary->channels.size() != nc || dof <= 0) return ratio;
+  double measured = 0;
+  for (const ChannelResidualStats& c : summary->channels) {
+    measured += static_cast<double>(c.samples);
+  }
+  for (std::size_t c = 0; c < nc; ++c) {
+    double ssr = 0;
+    for (const SegmentInformation& b : blocks) ssr += b.ssr[c];
+    ChannelResidualStats& stats = summary->channels[c];
+    if (stats.samples <= 0) continue;
+    const double r = ssr / static_cast<double>(stats.samples) * measured / dof;
+    if (!(r > 0) || !std::isfinite(r)) continue;
+    stats.sigma_optimum = stats.sigma * std::sqrt(r);
+    ratio[c] =
+        problem.sigma_estimated(static_cast<int>(c)) ? r : std::max(1.0, r);
+  }
+  return ratio;
+}
+
+// A joint whose state defect exceeds this many state scales (about noise
+// levels) is open: the weight lets a joint of a model that fits open by
+// about one, so ten is the model failing to run through the joint.
+constexpr double kOpenJoint = 10;
+
+// Warns of the joints where the fitted trajectory does not connect.
+void ReportOpenJoints(const ShootingProblem& problem,
+                      const std::vector<SegmentInformation>& blocks,
+                      IdentifySummary* summary) {
+  int open = 0, joints = 0;
+  double worst = 0;
+  int worst_segment = -1;
+  for (std::size_t j = 0; j < blocks.size(); ++j) {
+    if (blocks[j].continuity.rows() == 0) continue;
+    ++joints;
+    const double d = blocks[j].defect.cwiseAbs().maxCoeff();
+    if (!(d > kOpenJoint)) continue;
+    ++open;
+    if (d > worst) {
+      worst = d;
+      worst_segment = static_cast<int>(j);
+    }
+  }
+  summary->open_joints = open;
+  if (open == 0) return;
+  char t[32];
+  std::snprintf(t, sizeof t, "%.6g",
+                problem.time(problem.segment(worst_segment).second));
+  summary->warnings.push_back(
+      std::to_string(open) + " of " + std::to_string(joints) +
+      " segment joints are open (a state defect above " + Fixed(kOpenJoint, 0) +
+      " noise levels; the largest " + Fixed(worst, 1) + " at t = " + t +
+      " s): the model cannot follow the log there; check the start values "
+      "or the model");
+}
+
+// Warns when the reduced chi-square is above its sampling spread.
+void CheckChiSquare(IdentifySummary* summary) {
+  // The chi-square against its sampling spread for this many residuals
+  // and noise levels estimated from these samples (ReducedChi2Spread,
+  // hsd/identify/verdict.h): a fixed threshold such as 1.5 is tens of
+  // spreads above 1 on a long log, where a local minimum 28 % above a
+  // feasible cost passed unwarned. The warning takes the verdict's band
+  // (3 spreads: a model that fits exceeds it with probability 0.13 %), so
+  // that identify warns exactly when calibrate's verdict notes the fit.
+  const VerdictOptions verdict;
+  const double spread =
+      ReducedChi2Spread(*summary, verdict.noise_estimate_relative_std);
+  summary->chi2_spreads = (summary->reduced_chi2 - 1) / spread;
+  if (summary->chi2_spreads > verdict.chi2_sigmas) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%.3g (%.1f spreads of %.2g above 1)",
+                  summary->reduced_chi2, summary->chi2_spreads, spread);
+    summary->warnings.push_back(
+        std::string("the reduced chi-square is ") + buf +
+        ": the residuals are larger than the noise explains: a local "
+        "minimum, wrong noise levels or a model that does not fit this rig; "
+        "try more starts (--starts) or check --noise; the intervals take the "
+        "noise levels the residuals give");
+  }
+}
+
 }  // namespace
+
+std::vector<CollinearDirection> CollinearDirections(const Eigen::MatrixXd& info,
+                                                    double max_correlation) {
+  const Eigen::Index n = info.rows();
+  std::vector<CollinearDirection> out;
+  const Eigen::VectorXd d = info.diagonal().cwiseSqrt();
+  if (n == 0 || !(d.minCoeff() > 0) || !d.allFinite()) return out;
+  const Eigen::MatrixXd r =
+      d.cwiseInverse().asDiagonal() * info * d.cwiseInverse().asDiagonal();
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(r);
+  if (eig.info() != Eigen::Success) return out;
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const double lambda = eig.eigenvalues()[k];
+    if (!(lambda < 1 - max_correlation)) continue;
+    const Eigen::VectorXd v = eig.eigenvectors().col(k);
+    const double vmax = v.cwiseAbs().maxCoeff();
+    // The sign that makes the largest component positive, for a stable text.
+    Eigen::Index top = 0;
+    v.cwiseAbs().maxCoeff(&top);
+    const double sign = v[top] < 0 ? -1.0 : 1.0;
+    CollinearDirection c;
+    c.eigenvalue = lambda;
+    for (Eigen::Index a = 0; a < n; ++a) {
+      if (std::abs(v[a]) >= kDirectionMember * vmax) {
+        c.members.push_back(static_cast<int>(a));
+        c.weights.push_back(sign * v[a]);
+      }
+    }
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+void WarnCollinear(const Eigen::MatrixXd& info, const std::vector<int>& index,
+                   const std::vector<FreeParameter>& free,
+                   double max_correlation, IdentifySummary* summary) {
+  for (const CollinearDirection& d :
+       CollinearDirections(info, max_correlation)) {
+    if (d.members.size() < 3) continue;
+    std::vector<Param> ps;
+    std::string direction;
+    for (std::size_t a = 0; a < d.members.size(); ++a) {
+      const int i = index[static_cast<std::size_t>(d.members[a])];
+      ps.push_back(free[i].param);
+      summary->estimates[i].identifiable = false;
+      direction += (a == 0 ? "" : ", ") + Fixed(d.weights[a], 2) + " " +
+                   Key(free[i].param);
+    }
+    summary->warnings.push_back(
+        JoinKeys(ps) +
+        " cannot be told apart by this log: their normalised information "
+        "has the eigenvalue " +
+        Fixed(d.eigenvalue, 4) + ", below 1 - " + Fixed(max_correlation, 2) +
+        ", along (" + direction +
+        "): only a combination of them is determined, which no pair's "
+        "correlation shows; excite the drive more or fix one of them (--fix)");
+  }
+}
+
+void WarnSpreadOutsideIntervals(IdentifySummary* summary) {
+  const std::size_t n = summary->estimates.size();
+  if (summary->spread_min.size() != n || summary->spread_max.size() != n) {
+    return;
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const ParameterEstimate& e = summary->estimates[i];
+    if (summary->spread_min[i] < e.lower95 ||
+        summary->spread_max[i] > e.upper95) {
+      summary->warnings.push_back(
+          std::string(Spec(e.param).key) +
+          ": starts within 1 % of the best cost reach " +
+          FormatNumber(summary->spread_min[i]) + " .. " +
+          FormatNumber(summary->spread_max[i]) +
+          ", outside its 95 % interval: the cost is flat or has several "
+          "minima there");
+    }
+  }
+}
 
 std::string ExcitationHint(Param p) {
   switch (p) {
@@ -213,8 +472,9 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
   ceres::Problem cp;
   problem.AddResidualBlocks(&cp, th.data(), z.data(), options.jacobian,
                             nullptr);
-  const std::vector<SegmentInformation> blocks =
-      SegmentInformations(cp, options.num_threads);
+  const int nc = static_cast<int>(problem.channels().size());
+  const std::vector<SegmentInformation> blocks = SegmentInformations(
+      cp, nc, options.continuity_weight, options.num_threads);
   double cost = 0;
   bool evaluated = !blocks.empty();
   for (const SegmentInformation& b : blocks) {
@@ -222,7 +482,9 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
     cost += b.cost;
   }
 
-  // Residual statistics and the reduced chi-square.
+  // Residual statistics and the reduced chi-square, with the noise levels
+  // the fit used (the chi-square test needs levels that do not come from
+  // these residuals).
   const int unknowns = nt + 4 * m;
   summary->num_unknowns = unknowns;
   const int dof = problem.num_finite_residuals() - unknowns;
@@ -235,6 +497,7 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
   }
 
   CheckStates(problem, th, z, summary);
+  CheckChiSquare(summary);
 
   summary->estimates.clear();
   for (int i = 0; i < nt; ++i) {
@@ -262,36 +525,16 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
         "failure): no uncertainty can be given");
     return;
   }
+  const std::vector<double> scale =
+      ChannelVarianceRatios(problem, blocks, dof, summary);
+  ReportOpenJoints(problem, blocks, summary);
 
-  // The information about theta left after the segment states are
-  // eliminated (Schur complement of J^T J), normalised by the column norms
-  // of J_theta so that its eigenvalues compare across units. Each block's
-  // state columns are z_j, then z_{j+1} unless it ends its run.
-  Eigen::MatrixXd info = Eigen::MatrixXd::Zero(nt, nt);
-  Eigen::MatrixXd h_zt = Eigen::MatrixXd::Zero(4 * m, nt);
-  std::vector<Eigen::Triplet<double>> h_zz_entries;
-  for (int j = 0; j < m; ++j) {
-    const Eigen::MatrixXd& h = blocks[static_cast<std::size_t>(j)].h;
-    const int state_blocks = (static_cast<int>(h.rows()) - nt) / 4;
-    info += h.topLeftCorner(nt, nt);
-    for (int a = 0; a < state_blocks; ++a) {
-      h_zt.middleRows(4 * (j + a), 4) += h.block(nt + 4 * a, 0, 4, nt);
-      for (int b = 0; b < state_blocks; ++b) {
-        for (int r = 0; r < 4; ++r) {
-          for (int c = 0; c < 4; ++c) {
-            h_zz_entries.emplace_back(4 * (j + a) + r, 4 * (j + b) + c,
-                                      h(nt + 4 * a + r, nt + 4 * b + c));
-          }
-        }
-      }
-    }
-  }
-  SparseMatrix h_zz(4 * m, 4 * m);
-  h_zz.setFromTriplets(h_zz_entries.begin(), h_zz_entries.end());
-  Eigen::VectorXd norm = info.diagonal().cwiseSqrt();
-  Eigen::SimplicialLDLT<SparseMatrix> ldlt(h_zz);
-  const bool eliminated = ldlt.info() == Eigen::Success;
-  if (eliminated) info -= h_zt.transpose() * ldlt.solve(h_zt);
+  // The information about theta of the measurements, the continuity taken
+  // as constraints and the segment states eliminated, normalised by the
+  // column norms of J_theta so that its eigenvalues compare across units.
+  Eigen::VectorXd norm;
+  Eigen::MatrixXd info = ConstrainedInformation(blocks, nt, scale, &norm);
+  const bool eliminated = info.allFinite();
 
   std::vector<bool> undetermined(static_cast<std::size_t>(nt), false);
   std::vector<Param> no_effect;
@@ -330,7 +573,8 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
       const Eigen::VectorXd v = eig.eigenvectors().col(k);
       const double vmax = v.cwiseAbs().maxCoeff();
       for (int a = 0; a < na; ++a) {
-        if (std::abs(v[a]) >= 0.3 * vmax && !undetermined[active[a]]) {
+        if (std::abs(v[a]) >= kDirectionMember * vmax &&
+            !undetermined[active[a]]) {
           undetermined[active[a]] = true;
           in_null.push_back(free[active[a]].param);
         }
@@ -388,23 +632,18 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
       for (int i = 0; i < nt; ++i) undetermined[i] = true;
     }
   }
-  // A fit worse than the noise explains widens the intervals; a better one
-  // keeps them (the noise levels are taken as right).
-  const double inflate = std::isfinite(summary->reduced_chi2)
-                             ? std::max(1.0, summary->reduced_chi2)
-                             : 1.0;
-
+  // The noise levels are in the information (ChannelVarianceRatios).
   std::vector<double> std_theta(static_cast<std::size_t>(nt), kInf);
   for (int i = 0; i < nt; ++i) {
     if (undetermined[i] || !(cov(i, i) >= 0)) continue;
-    std_theta[i] = std::sqrt(cov(i, i) * inflate);
+    std_theta[i] = std::sqrt(cov(i, i));
   }
   for (int a = 0; a < nt; ++a) {
     for (int b = 0; b < nt; ++b) {
       if (std::isfinite(std_theta[a]) && std::isfinite(std_theta[b]) &&
           std_theta[a] > 0 && std_theta[b] > 0) {
         summary->correlation[a][b] =
-            a == b ? 1.0 : cov(a, b) * inflate / (std_theta[a] * std_theta[b]);
+            a == b ? 1.0 : cov(a, b) / (std_theta[a] * std_theta[b]);
       }
     }
   }
@@ -417,10 +656,23 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
       e.std = e.estimate * s;
       e.lower95 = e.estimate * std::exp(-kZ95 * s);
       e.upper95 = e.estimate * std::exp(kZ95 * s);
+      e.interval_kind = IntervalKind::kLogWald;
     } else {
       e.std = f.ref * s;
       e.lower95 = e.estimate - kZ95 * e.std;
       e.upper95 = e.estimate + kZ95 * e.std;
+      // A value outside the table range is no model (a negative friction
+      // force): the interval ends at the range.
+      const ParamSpec& spec = Spec(f.param);
+      e.interval_kind = IntervalKind::kWald;
+      if (spec.min_kind != Bound::kNone && e.lower95 < spec.min) {
+        e.lower95 = spec.min;
+        e.interval_kind = IntervalKind::kClippedWald;
+      }
+      if (spec.max_kind != Bound::kNone && e.upper95 > spec.max) {
+        e.upper95 = spec.max;
+        e.interval_kind = IntervalKind::kClippedWald;
+      }
     }
     e.identifiable = true;
     // An entry whose table default is 0 (a sensor offset) is often near 0
@@ -455,6 +707,16 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
             ExcitationHint(free[b].param));
       }
     }
+  }
+  // Collinearity among three or more parameters, which no pair's
+  // correlation shows (pairs are the check above).
+  if (summary->covariance_ok && kept.size() >= 3) {
+    const int nk = static_cast<int>(kept.size());
+    Eigen::MatrixXd block(nk, nk);
+    for (int a = 0; a < nk; ++a) {
+      for (int b = 0; b < nk; ++b) block(a, b) = info(kept[a], kept[b]);
+    }
+    WarnCollinear(block, kept, free, options.max_correlation, summary);
   }
   for (const ParameterEstimate& e : summary->estimates) {
     if (e.at_bound) {

@@ -3,6 +3,7 @@
 #ifndef HSD_IDENTIFY_SRC_ANALYSIS_H_
 #define HSD_IDENTIFY_SRC_ANALYSIS_H_
 
+#include <Eigen/Dense>
 #include <vector>
 
 #include "hsd/identify/identify.h"
@@ -16,6 +17,35 @@ namespace hsd::internal {
 void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
              const std::vector<double>& states, const IdentifyOptions& options,
              IdentifySummary* summary);
+
+// A direction of small information: its eigenvalue of the
+// correlation-scaled information D^-1/2 I D^-1/2 (D its diagonal), the
+// indices of the parameters whose components are at least 0.3 of the
+// largest, and those components (the largest positive).
+struct CollinearDirection {
+  double eigenvalue = 0;
+  std::vector<int> members;
+  std::vector<double> weights;
+};
+
+// The directions of info (the information about theta, square, positive
+// diagonal) whose correlation-scaled eigenvalue is below 1 -
+// max_correlation: for two parameters that is |r| above max_correlation,
+// and for more a combination that no pair shows.
+std::vector<CollinearDirection> CollinearDirections(const Eigen::MatrixXd& info,
+                                                    double max_correlation);
+
+// Warns of each direction of info (the information about the free
+// parameters index, in that order) that CollinearDirections finds among
+// three or more parameters, and marks them not identifiable in
+// summary->estimates (indexed as free).
+void WarnCollinear(const Eigen::MatrixXd& info, const std::vector<int>& index,
+                   const std::vector<FreeParameter>& free,
+                   double max_correlation, IdentifySummary* summary);
+
+// Warns of each parameter whose estimates over the starts near the best
+// cost (spread_min, spread_max) leave its 95 % interval.
+void WarnSpreadOutsideIntervals(IdentifySummary* summary);
 
 // What excitation helps determine p, for the warnings.
 std::string ExcitationHint(Param p);

@@ -26,9 +26,6 @@
 
 namespace hsd {
 namespace {
-// Above this reduced chi-square the fit is reported as not explaining the
-// data (see Identify).
-constexpr double kMaxReducedChi2 = 1.5;
 // A predicted decrease above this is a fit short of its optimum by more
 // than one standard deviation of its estimates (a cost change of 0.5).
 // Below it and above decrease_tolerance, the integration error of the
@@ -113,6 +110,12 @@ std::string ToString(IdentifyTermination termination) {
   static constexpr std::array<std::string_view, 3> kNames = {
       "converged", "iteration limit", "failure"};
   return std::string(internal::EnumName(termination, kNames, "failure"));
+}
+
+std::string ToString(IntervalKind kind) {
+  static constexpr std::array<std::string_view, 4> kNames = {
+      "none", "log-wald", "wald", "clipped-wald"};
+  return std::string(internal::EnumName(kind, kNames, "none"));
 }
 
 bool IdentifyOptions::IsValid(std::string* error) const {
@@ -235,7 +238,10 @@ std::string IdentifySummary::BriefReport() const {
     os << "  " << spec.key << " = " << Num(e.estimate) << unit;
     if (std::isfinite(e.std)) {
       os << "  (std " << Num(e.std) << unit << ", 95 % [" << Num(e.lower95)
-         << ", " << Num(e.upper95) << "]" << unit << ")";
+         << ", " << Num(e.upper95) << "]" << unit
+         << (e.interval_kind == IntervalKind::kClippedWald
+                 ? ", cut at the physical range)"
+                 : ")");
     } else {
       os << "  (not determined)";
     }
@@ -397,21 +403,6 @@ IdentifySummary Identify(const Parameters& start, const Log& log,
   internal::Analyze(problem, b.theta, b.states, options, &summary);
   summary.diagnostics = internal::DiagnoseShooting(
       problem, b.theta.data(), b.states.data(), log, options.diagnostics);
-  // With tens of thousands of residuals a reduced chi-square of 1.5 is far
-  // outside its sampling spread (sqrt(2 / dof) ~ 0.005) and beyond what an
-  // estimated noise level misses (a few %): measured, a fit from the
-  // nominal start on a log with dropped rows stopped in a local minimum at
-  // 1.8 with estimates 8 to 27 std off the truth, where the truth gives 0.99.
-  if (summary.reduced_chi2 > kMaxReducedChi2) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.3g", summary.reduced_chi2);
-    summary.warnings.push_back(
-        std::string("the residuals are ") + buf +
-        " times larger (in variance) than the noise explains: a local "
-        "minimum, wrong noise levels or a model that does not fit this rig; "
-        "try more starts (--starts) or check --noise; the intervals are "
-        "widened by that factor's square root");
-  }
   NoteNegligibleExtensions(&summary);
   if (summary.termination == IdentifyTermination::kConverged &&
       summary.predicted_decrease > kMaxPredictedDecrease) {
@@ -428,21 +419,7 @@ IdentifySummary Identify(const Parameters& start, const Log& log,
         std::to_string(options.max_iterations) +
         ") before converging; the estimates are the last iterate");
   }
-  if (n > 1) {
-    for (int i = 0; i < nt; ++i) {
-      const ParameterEstimate& e = summary.estimates[i];
-      if (summary.spread_min[i] < e.lower95 ||
-          summary.spread_max[i] > e.upper95) {
-        summary.warnings.push_back(
-            std::string(Spec(e.param).key) +
-            ": starts within 1 % of the best cost reach " +
-            FormatNumber(summary.spread_min[i]) + " .. " +
-            FormatNumber(summary.spread_max[i]) +
-            ", outside its 95 % interval: the cost is flat or has several "
-            "minima there");
-      }
-    }
-  }
+  if (n > 1) internal::WarnSpreadOutsideIntervals(&summary);
   return finish();
 }
 

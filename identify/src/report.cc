@@ -54,7 +54,8 @@ nlohmann::json JsonNumber(double v) {
 // A channel's residual statistics in the report, each key the field's name;
 // the name, unit and fit % are added beside them.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChannelResidualStats, sigma, sigma_estimated,
-                                   samples, mean, std, rms, max_abs)
+                                   sigma_optimum, samples, mean, std, rms,
+                                   max_abs)
 
 std::string UtcNow() {
   const std::time_t now =
@@ -114,6 +115,8 @@ std::string FormatIdentificationToml(const IdentifySummary& s,
   os << "initial_cost = " << Float(s.initial_cost) << "\n";
   os << "final_cost = " << Float(s.final_cost) << "\n";
   os << "reduced_chi2 = " << Float(s.reduced_chi2) << "\n";
+  os << "reduced_chi2_spreads = " << Float(s.chi2_spreads)
+     << "  # (reduced_chi2 - 1) / its sampling std\n";
   os << "iterations = " << s.iterations << "\n";
   os << "termination = " << Quote(ToString(s.termination)) << "\n";
   os << "ceres_termination = " << Quote(s.ceres_termination) << "\n";
@@ -146,6 +149,13 @@ std::string FormatIdentificationToml(const IdentifySummary& s,
     os << "std = " << Float(e.std) << "\n";
     os << "interval95 = [" << Float(e.lower95) << ", " << Float(e.upper95)
        << "]\n";
+    os << "interval95_kind = " << Quote(ToString(e.interval_kind)) << "\n";
+    if (std::isfinite(e.profile_lower95)) {
+      os << "profile95 = [" << Float(e.profile_lower95) << ", "
+         << Float(e.profile_upper95) << "]"
+         << (e.profile_open ? "  # open: reached the profile's range" : "")
+         << "\n";
+    }
     os << "bounds = [" << Float(e.lower_bound) << ", " << Float(e.upper_bound)
        << "]\n";
     os << "identifiable = " << (e.identifiable ? "true" : "false") << "\n";
@@ -173,6 +183,8 @@ nlohmann::json IdentificationReportJson(const IdentifySummary& s,
   j["initial_cost"] = JsonNumber(s.initial_cost);
   j["final_cost"] = JsonNumber(s.final_cost);
   j["reduced_chi2"] = JsonNumber(s.reduced_chi2);
+  j["reduced_chi2_spreads"] = JsonNumber(s.chi2_spreads);
+  j["open_joints"] = s.open_joints;
   j["wall_time_s"] = s.wall_time;
   j["formulation"] = {{"segments", s.num_segments},
                       {"segment_length_s", o.segment_length},
@@ -202,6 +214,10 @@ nlohmann::json IdentificationReportJson(const IdentifySummary& s,
                       {"std", JsonNumber(e.std)},
                       {"lower95", JsonNumber(e.lower95)},
                       {"upper95", JsonNumber(e.upper95)},
+                      {"interval_kind", ToString(e.interval_kind)},
+                      {"profile_lower95", JsonNumber(e.profile_lower95)},
+                      {"profile_upper95", JsonNumber(e.profile_upper95)},
+                      {"profile_open", e.profile_open},
                       {"lower_bound", e.lower_bound},
                       {"upper_bound", e.upper_bound},
                       {"at_bound", e.at_bound},

@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -161,6 +162,17 @@ enum class IdentifyTermination {
 
 std::string ToString(IdentifyTermination termination);
 
+// How a parameter's 95 % interval was made.
+enum class IntervalKind {
+  kNone,         // not determined: (-inf, +inf)
+  kLogWald,      // log-scale entry: exp(ln(estimate) +- z std / estimate)
+  kWald,         // estimate +- z std, inside the physical range
+  kClippedWald,  // estimate +- z std cut to the table's physical range
+};
+
+// "none", "log-wald", "wald", "clipped-wald".
+std::string ToString(IntervalKind kind);
+
 struct ParameterEstimate {
   Param param;
   double start = 0;     // start value of the best start [unit]
@@ -168,10 +180,18 @@ struct ParameterEstimate {
   double lower_bound = 0, upper_bound = 0;  // fit bounds [unit]
   bool at_bound = false;                    // the estimate sits on a bound
   // Standard deviation [unit] (delta method for log-scale entries) and the
-  // 95 % interval [unit] (exp of the theta interval for log-scale entries);
-  // +inf / (-inf, +inf) when the data does not determine the parameter.
+  // 95 % interval [unit] (exp of the theta interval for log-scale entries,
+  // never outside the table's physical range); +inf / (-inf, +inf) when
+  // the data does not determine the parameter.
   double std = 0;
   double lower95 = 0, upper95 = 0;
+  IntervalKind interval_kind = IntervalKind::kNone;
+  // The likelihood-ratio 95 % interval of a profile (hsd/identify/
+  // profile.h) [unit], NaN when not profiled; open: a side reached the
+  // profile's range.
+  double profile_lower95 = std::numeric_limits<double>::quiet_NaN();
+  double profile_upper95 = std::numeric_limits<double>::quiet_NaN();
+  bool profile_open = false;
   bool identifiable = true;  // false: named in a warning
   // An extension of docs/model.md section 8 (IsExtension) whose 95 %
   // interval contains its off value: this log shows no such effect (a note
@@ -185,11 +205,15 @@ struct ChannelResidualStats {
   QuantityKind kind = QuantityKind::kDimensionless;  // unit: SiUnit(kind)
   double sigma = 0;              // noise std used [SI unit of the channel]
   bool sigma_estimated = false;  // estimated from the data, not given
-  long samples = 0;              // finite samples used
-  double mean = 0;               // mean residual model - data [SI]
-  double std = 0;                // residual standard deviation [SI]
-  double rms = 0;                // RMS residual [SI]
-  double max_abs = 0;            // largest |residual| [SI]
+  // The noise std the residuals at the estimate give (the sigma the
+  // covariance uses when estimated; a given one is kept unless this is
+  // larger) [SI unit of the channel]; 0: not computed.
+  double sigma_optimum = 0;
+  long samples = 0;    // finite samples used
+  double mean = 0;     // mean residual model - data [SI]
+  double std = 0;      // residual standard deviation [SI]
+  double rms = 0;      // RMS residual [SI]
+  double max_abs = 0;  // largest |residual| [SI]
   // 100 (1 - ||y - y_hat|| / ||y - mean(y)||) over the shooting segments.
   double fit_percent = 0;
 };
@@ -223,11 +247,17 @@ struct IdentifySummary {
   std::vector<std::string> notes;     // start values moved into bounds etc.
   // Segments whose integration at the estimate reaches a physically
   // impossible state (hsd/model/state_checks.h), and the first finding.
+  // Segment joints whose state defect is far above its expected size (a
+  // warning names them).
+  int open_joints = 0;
   int impossible_segments = 0;
   std::string impossible_state;
   bool covariance_ok = false;  // ceres::Covariance succeeded
   int jacobian_rank = 0;       // numerical rank of the theta information
   double reduced_chi2 = 0;     // 2 cost / (residuals - unknowns)
+  // (reduced_chi2 - 1) over its sampling spread (ReducedChi2Spread,
+  // hsd/identify/verdict.h); a warning above VerdictOptions::chi2_sigmas.
+  double chi2_spreads = 0;
   double initial_cost = 0, final_cost = 0;  // 0.5 sum r^2 [-]
   int iterations = 0;                       // of the best start
   // Of the best start: the cost decrease a further Gauss-Newton step

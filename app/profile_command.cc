@@ -1,0 +1,138 @@
+// hsd profile: the profile likelihood of one fitted parameter (every other
+// free parameter re-fitted with it held at points of a range) and its
+// likelihood-ratio 95 % interval next to the Wald one.
+#include <cmath>
+#include <iostream>
+#include <limits>
+#include <string>
+
+#include "check_cli.h"
+#include "cli_common.h"
+#include "commands.h"
+#include "hsd/identify/identify.h"
+#include "hsd/identify/profile.h"
+#include "hsd/model/atomic_file.h"
+#include "hsd/model/internal/text.h"
+#include "hsd/model/log.h"
+#include "identify_cli.h"
+
+namespace hsd::app {
+namespace {
+
+constexpr const char* kCmd = "profile";
+
+struct ProfileCliOptions {
+  std::string params;
+  std::vector<std::string> overrides;
+  std::string data;
+  LogFormatCli format;
+  std::string parameter;
+  int points = ProfileOptions().points;
+  std::string range;
+  std::string out;
+  FitCliOptions fit;
+  bool quiet = false;
+};
+
+// "LO:HI" to the two ends; throws std::invalid_argument.
+void ParseRange(const std::string& text, double* lo, double* hi) {
+  const auto colon = text.find(':');
+  std::size_t used_lo = 0, used_hi = 0;
+  try {
+    if (colon == std::string::npos) throw std::invalid_argument("");
+    const std::string a = text.substr(0, colon), b = text.substr(colon + 1);
+    *lo = std::stod(a, &used_lo);
+    *hi = std::stod(b, &used_hi);
+    if (used_lo != a.size() || used_hi != b.size()) {
+      throw std::invalid_argument("");
+    }
+  } catch (const std::exception&) {
+    throw std::invalid_argument("--range '" + text +
+                                "': expected LO:HI (two numbers)");
+  }
+}
+
+int RunProfile(const ProfileCliOptions& c) {
+  Parameters start;
+  Log log;
+  IdentifyOptions o;
+  ProfileOptions po;
+  int code = RunStage(kCmd, kExitBadInput, [&] {
+    OutputPlan::Check({{"--params", c.params}, {"--data", c.data}},
+                      {{"--out", c.out}});
+    start = LoadParameters(c.params, c.overrides);
+    log = ReadLog(c.data, MakeLogReadOptions(c.format));
+    o = MakeIdentifyOptions(c.fit);
+    const std::vector<Param> key = ParseParameterList(c.parameter);
+    if (key.size() != 1) {
+      throw std::invalid_argument("--parameter takes one key, got '" +
+                                  c.parameter + "'");
+    }
+    po.parameter = key[0];
+    po.points = c.points;
+    po.num_threads = o.num_threads;
+    if (!c.range.empty()) ParseRange(c.range, &po.lower, &po.upper);
+    std::string why;
+    if (!po.IsValid(&why)) throw std::invalid_argument(why);
+    RequireLogPassesChecks(log, start, o.free);
+  });
+  if (code != kExitOk) return code;
+
+  IdentifySummary fit;
+  ProfileSummary profile;
+  code = RunStage(kCmd, kExitForException, [&] {
+    fit = Identify(start, log, o);
+    if (!fit.ok()) throw std::runtime_error("the fit failed: " + fit.message);
+    if (!c.quiet) std::cerr << fit.BriefReport();
+    profile = ProfileLikelihood(fit, log, o, po);
+  });
+  if (code != kExitOk) return code;
+  std::cout << profile.Brief() << "\n";
+  std::cout << "  " << profile.points.size() << " points, "
+            << internal::Sig6(profile.wall_time /
+                              static_cast<double>(profile.points.size()))
+            << " s per point (" << po.num_threads << " at once)\n";
+  for (const ProfilePoint& p : profile.points) {
+    if (!p.ok) {
+      PrintWarning(kCmd, "the re-fit at " + internal::Sig6(p.value) +
+                             " failed: " + p.message);
+    }
+  }
+  if (c.out.empty()) return kExitOk;
+  return RunStage(kCmd, kExitRunFailed,
+                  [&] { WriteFileAtomically(c.out, ProfileCsv(profile)); });
+}
+
+}  // namespace
+
+void AddProfileCommand(CLI::App& app, Commands* commands) {
+  const auto [sub, o] = AddCommand<ProfileCliOptions>(
+      app, commands, kCmd, RunProfile,
+      "Profile likelihood of one parameter: fit as hsd identify does, then "
+      "hold the parameter at points of a range, re-fit every other free "
+      "parameter at each, and print the likelihood-ratio 95 % interval "
+      "(where the cost rises by chi2_1(0.95) / 2 = 1.92 noise variances) "
+      "next to the Wald one.");
+  AddParamsOptions(sub, &o->params, &o->overrides, "Start parameter file");
+  sub->add_option("--data", o->data, "Rig log (CSV), as for hsd identify")
+      ->required();
+  AddLogFormatOptions(sub, &o->format, "--data");
+  sub->add_option("--parameter", o->parameter,
+                  "The parameter to profile (a key of the free set)")
+      ->required();
+  sub->add_option("--points", o->points,
+                  "Points of the profile, evenly spaced in the fitting scale "
+                  "(logarithmic for log-scale keys)")
+      ->capture_default_str();
+  sub->add_option("--range", o->range,
+                  "LO:HI in the parameter's unit (default: the estimate +- 4 "
+                  "Wald std, cut to the fit bounds)");
+  sub->add_option("--out", o->out,
+                  "Profile (CSV): value, ok, cost, delta, iterations and the "
+                  "re-fitted parameters");
+  AddFitOptions(sub, &o->fit);
+  AddQuietOption(sub, &o->quiet, "No fit summary on stderr");
+  sub->footer(ExitCodesHelp("the fit or every profile point failed"));
+}
+
+}  // namespace hsd::app
