@@ -150,20 +150,49 @@ TEST(Identify, NinetyFivePercentIntervalsCoverTheTruth) {
   IdentifyOptions o = testing::GivenNoiseOptions();
   o.staged_start = false;  // the start is the truth: no far-start warm-up
   int inside = 0, total = 0;
+  // Per parameter: the sums of the squared errors and squared reported std
+  // (in theta: relative for log-scale entries).
+  std::vector<double> error2(10, 0.0), std2(10, 0.0);
   for (int seed = 1; seed <= 20; ++seed) {
     Log log = clean;
     testing::AddNoise(&log, kSigmaX, kSigmaP, 1000 + seed);
     const IdentifySummary s = Identify(truth, log, o);
     ASSERT_TRUE(s.ok()) << s.message;
-    for (const ParameterEstimate& e : s.estimates) {
+    ASSERT_EQ(s.estimates.size(), 10u);
+    for (std::size_t i = 0; i < s.estimates.size(); ++i) {
+      const ParameterEstimate& e = s.estimates[i];
       ++total;
       if (e.lower95 <= truth[e.param] && truth[e.param] <= e.upper95) ++inside;
+      const bool log_scale = Spec(e.param).log_scale;
+      const double error = log_scale ? std::log(e.estimate / truth[e.param])
+                                     : e.estimate - truth[e.param];
+      const double sd = log_scale ? e.std / e.estimate : e.std;
+      error2[i] += error * error;
+      std2[i] += sd * sd;
     }
   }
   ASSERT_EQ(total, 200);
   RecordProperty("inside", inside);
-  // Nominal 95 %. At least 80 % as required.
-  EXPECT_GE(inside, 160) << inside << " of " << total;
+  // Nominal 95 %: 190 of 200. The band 88-99 % fails intervals too narrow
+  // and too wide (three times the std covers everything).
+  EXPECT_GE(inside, 176) << inside << " of " << total;
+  EXPECT_LE(inside, 198) << inside << " of " << total;
+  // The empirical std about the truth against the reported one. Pooled
+  // over the 200 standardised errors (chi-square, 200 degrees of freedom:
+  // a right std gives 1 +- 0.05) within 0.75-1.33; per parameter, 20
+  // squared errors put a right std within 0.6-1.67 with probability above
+  // 0.995. A std three times too large or small fails both.
+  double pooled = 0, count = 0;
+  for (int i = 0; i < 10; ++i) {
+    const double ratio = std::sqrt(error2[i] / std2[i]);
+    EXPECT_GT(ratio, 0.6) << i;
+    EXPECT_LT(ratio, 1.67) << i;
+    pooled += error2[i] / std2[i] * 20;
+    count += 20;
+  }
+  RecordProperty("pooled_ratio", std::to_string(std::sqrt(pooled / count)));
+  EXPECT_GT(std::sqrt(pooled / count), 0.75);
+  EXPECT_LT(std::sqrt(pooled / count), 1.33);
 }
 
 TEST(Identify, LogWithoutExcitationNamesTheUndeterminedParameters) {
@@ -184,6 +213,30 @@ TEST(Identify, LogWithoutExcitationNamesTheUndeterminedParameters) {
   }
   // The warnings say what would help.
   EXPECT_NE(all.find("needs"), std::string::npos) << all;
+  // However wide, an interval stays in the physical range: a log-scale
+  // entry's by its logarithm, a linear one cut at its table bound (a
+  // friction force is never negative).
+  for (const ParameterEstimate& e : s.estimates) {
+    const ParamSpec& spec = Spec(e.param);
+    if (e.interval_kind == IntervalKind::kNone) continue;
+    if (spec.min_kind != Bound::kNone) {
+      EXPECT_GE(e.lower95, spec.min) << spec.key;
+    }
+    EXPECT_EQ(e.interval_kind,
+              spec.log_scale ? IntervalKind::kLogWald
+              : e.estimate - 1.959963984540054 * e.std < spec.min
+                  ? IntervalKind::kClippedWald
+                  : IntervalKind::kWald)
+        << spec.key;
+  }
+  const ParameterEstimate* coulomb = nullptr;
+  for (const ParameterEstimate& e : s.estimates) {
+    if (e.param == Param::kCoulombFriction) coulomb = &e;
+  }
+  ASSERT_NE(coulomb, nullptr);
+  ASSERT_TRUE(std::isfinite(coulomb->std));
+  EXPECT_EQ(coulomb->interval_kind, IntervalKind::kClippedWald);
+  EXPECT_EQ(coulomb->lower95, 0.0);
 }
 
 // The shooting problem of log from start with the default free parameters.
@@ -318,6 +371,18 @@ TEST(Identify, MultistartKeepsTheBestAndReportsTheSpread) {
     }
   }
   EXPECT_DOUBLE_EQ(s.starts[s.best_start].final_cost, s.final_cost);
+  // The start file, then Latin hypercube points: distinct, each inside the
+  // bounds.
+  for (std::size_t i = 0; i < s.starts.size(); ++i) {
+    ASSERT_EQ(s.starts[i].start.size(), 3u);
+    for (int d = 0; d < 3; ++d) {
+      EXPECT_GE(s.starts[i].start[d], s.estimates[d].lower_bound) << i;
+      EXPECT_LE(s.starts[i].start[d], s.estimates[d].upper_bound) << i;
+      for (std::size_t k = 0; k < i; ++k) {
+        EXPECT_NE(s.starts[i].start[d], s.starts[k].start[d]) << i << k;
+      }
+    }
+  }
   ASSERT_EQ(s.spread_min.size(), 3u);
   for (int i = 0; i < 3; ++i) {
     EXPECT_LE(s.spread_min[i], s.estimates[i].estimate);

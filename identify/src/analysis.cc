@@ -4,6 +4,8 @@
 #include <ceres/problem.h>
 
 #include <Eigen/Dense>
+#include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -135,68 +137,54 @@ std::vector<SegmentInformation> SegmentInformations(const ceres::Problem& cp,
   return out;
 }
 
-// The information about theta of the measurements alone, the continuity
-// defects taken as exact constraints (docs/model.md section 5: the model's
-// trajectory is continuous; a weighted defect counted as a measurement
-// would make the covariance depend on the arbitrary weight). Along a run
-// the states follow from theta and the run's first state, dz_{j+1} =
-// C_theta dtheta + C_z dz_j, so each segment's channel information maps to
-// (theta, first state); the first state is then eliminated (Schur
-// complement). channel_scale divides each channel's information (the
-// ratio of its residual variance to its sigma^2). *norm receives the
-// column norms of the measurements' Jacobian in theta.
-Eigen::MatrixXd ConstrainedInformation(
-    const std::vector<SegmentInformation>& blocks, int nt,
-    const std::vector<double>& channel_scale, Eigen::VectorXd* norm) {
+// The information about theta left after the segment states are
+// eliminated (Schur complement of J^T J), each channel's measurement rows
+// divided by channel_scale (the ratio of its residual variance to its
+// sigma^2) and the continuity rows at their weight. *norm receives the
+// column norms of J_theta; *eliminated whether the states' block could be
+// factorised.
+Eigen::MatrixXd PenaltyInformation(
+    const std::vector<SegmentInformation>& blocks, int nt, double weight,
+    const std::vector<double>& channel_scale, Eigen::VectorXd* norm,
+    bool* eliminated) {
+  const int m = static_cast<int>(blocks.size());
   Eigen::MatrixXd info = Eigen::MatrixXd::Zero(nt, nt);
-  Eigen::VectorXd norm2 = Eigen::VectorXd::Zero(nt);
-  const int n = nt + 4;
-  std::size_t j = 0;
-  while (j < blocks.size()) {
-    Eigen::MatrixXd t = Eigen::MatrixXd::Zero(4, n);  // dz_j / d(theta, z_0)
-    t.rightCols(4).setIdentity();
-    Eigen::MatrixXd run = Eigen::MatrixXd::Zero(n, n);
-    for (; j < blocks.size(); ++j) {
-      const SegmentInformation& b = blocks[j];
-      Eigen::MatrixXd h = Eigen::MatrixXd::Zero(n, n);
-      for (std::size_t c = 0; c < b.h.size(); ++c) {
-        h += b.h[c] / channel_scale[c];
+  Eigen::MatrixXd h_zt = Eigen::MatrixXd::Zero(4 * m, nt);
+  std::vector<Eigen::Triplet<double>> h_zz_entries;
+  for (int j = 0; j < m; ++j) {
+    const SegmentInformation& b = blocks[static_cast<std::size_t>(j)];
+    const bool last = b.continuity.rows() == 0;
+    const int state_blocks = last ? 1 : 2;
+    const int n = nt + 4 * state_blocks;
+    Eigen::MatrixXd h = Eigen::MatrixXd::Zero(n, n);
+    for (std::size_t c = 0; c < b.h.size(); ++c) {
+      h.topLeftCorner(nt + 4, nt + 4) += b.h[c] / channel_scale[c];
+    }
+    if (!last) {
+      Eigen::MatrixXd jc(4, n);
+      jc.leftCols(nt + 4) = weight * b.continuity;
+      jc.rightCols(4) = -weight * Eigen::Matrix4d::Identity();
+      h += jc.transpose() * jc;
+    }
+    info += h.topLeftCorner(nt, nt);
+    for (int a = 0; a < state_blocks; ++a) {
+      h_zt.middleRows(4 * (j + a), 4) += h.block(nt + 4 * a, 0, 4, nt);
+      for (int q = 0; q < state_blocks; ++q) {
+        for (int r = 0; r < 4; ++r) {
+          for (int c = 0; c < 4; ++c) {
+            h_zz_entries.emplace_back(4 * (j + a) + r, 4 * (j + q) + c,
+                                      h(nt + 4 * a + r, nt + 4 * q + c));
+          }
+        }
       }
-      Eigen::MatrixXd map = Eigen::MatrixXd::Zero(n, n);
-      map.topLeftCorner(nt, nt).setIdentity();
-      map.bottomRows(4) = t;
-      run += map.transpose() * h * map;
-      if (b.continuity.rows() == 0) {
-        ++j;
-        break;
-      }
-      Eigen::MatrixXd next = b.continuity.rightCols(4) * t;
-      next.leftCols(nt) += b.continuity.leftCols(nt);
-      t = next;
     }
-    norm2 += run.diagonal().head(nt);
-    // The run's first state, in the normalised form; a direction the data
-    // does not see (zero eigenvalue) carries no information to remove.
-    Eigen::Vector4d d = run.diagonal().tail(4).cwiseSqrt();
-    for (int a = 0; a < 4; ++a) {
-      if (!(d[a] > 0)) d[a] = 1;
-    }
-    const Eigen::Matrix4d ss = d.cwiseInverse().asDiagonal() *
-                               run.bottomRightCorner(4, 4) *
-                               d.cwiseInverse().asDiagonal();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(ss);
-    Eigen::Vector4d inv = Eigen::Vector4d::Zero();
-    const double top = std::max(eig.eigenvalues().maxCoeff(), 0.0);
-    for (int a = 0; a < 4; ++a) {
-      const double l = eig.eigenvalues()[a];
-      if (l > kRankTolerance * top) inv[a] = 1 / l;
-    }
-    const Eigen::MatrixXd ts = run.topRightCorner(nt, 4) *
-                               d.cwiseInverse().asDiagonal() *
-                               eig.eigenvectors();
-    info += run.topLeftCorner(nt, nt) - ts * inv.asDiagonal() * ts.transpose();
   }
-  *norm = norm2.cwiseSqrt();
+  Eigen::SparseMatrix<double> h_zz(4 * m, 4 * m);
+  h_zz.setFromTriplets(h_zz_entries.begin(), h_zz_entries.end());
+  *norm = info.diagonal().cwiseSqrt();
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(h_zz);
+  *eliminated = ldlt.info() == Eigen::Success;
+  if (*eliminated) info -= h_zt.transpose() * ldlt.solve(h_zt);
   return info;
 }
 
@@ -252,19 +240,21 @@ Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> NormalisedEigen(
   return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(normalised);
 }
 
-// Per channel, the ratio of its residual variance at the estimate to its
-// sigma^2, the residuals' degrees of freedom shared in proportion to the
-// samples: the noise level re-estimated from the residuals is sigma times
-// its square root. A channel whose sigma was estimated before the fit
-// takes the re-estimate, which does not move in the steps of a quantised
-// sensor; a given sigma is kept unless the residuals are larger. Fills
-// sigma_optimum of summary->channels.
+// Per channel, the noise level the residuals at the estimate give
+// (sigma_optimum of summary->channels: sigma times the square root of the
+// ratio of its residual variance to sigma^2, the degrees of freedom shared
+// in proportion to the samples). The covariance divides every channel's
+// information by max(1, reduced chi-square): a fit worse than the noise
+// explains widens the intervals, a better one keeps them.
 std::vector<double> ChannelVarianceRatios(
     const ShootingProblem& problem,
     const std::vector<SegmentInformation>& blocks, int dof,
     IdentifySummary* summary) {
   const std::size_t nc = problem.channels().size();
-  std::vector<double> ratio(nc, 1.0);
+  const double inflate = std::isfinite(summary->reduced_chi2)
+                             ? std::max(1.0, summary->reduced_chi2)
+                             : 1.0;
+  std::vector<double> ratio(nc, inflate);
   if (summary->channels.size() != nc || dof <= 0) return ratio;
   double measured = 0;
   for (const ChannelResidualStats& c : summary->channels) {
@@ -276,10 +266,8 @@ std::vector<double> ChannelVarianceRatios(
     ChannelResidualStats& stats = summary->channels[c];
     if (stats.samples <= 0) continue;
     const double r = ssr / static_cast<double>(stats.samples) * measured / dof;
-    if (!(r > 0) || !std::isfinite(r)) continue;
-    stats.sigma_optimum = stats.sigma * std::sqrt(r);
-    ratio[c] =
-        problem.sigma_estimated(static_cast<int>(c)) ? r : std::max(1.0, r);
+    if (r > 0 && std::isfinite(r))
+      stats.sigma_optimum = stats.sigma * std::sqrt(r);
   }
   return ratio;
 }
@@ -341,8 +329,8 @@ void CheckChiSquare(IdentifySummary* summary) {
         std::string("the reduced chi-square is ") + buf +
         ": the residuals are larger than the noise explains: a local "
         "minimum, wrong noise levels or a model that does not fit this rig; "
-        "try more starts (--starts) or check --noise; the intervals take the "
-        "noise levels the residuals give");
+        "try more starts (--starts) or check --noise; the intervals are "
+        "widened by that factor's square root");
   }
 }
 
@@ -529,12 +517,13 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
       ChannelVarianceRatios(problem, blocks, dof, summary);
   ReportOpenJoints(problem, blocks, summary);
 
-  // The information about theta of the measurements, the continuity taken
-  // as constraints and the segment states eliminated, normalised by the
-  // column norms of J_theta so that its eigenvalues compare across units.
+  // The information about theta after the segment states are eliminated,
+  // normalised by the column norms of J_theta so that its eigenvalues
+  // compare across units.
   Eigen::VectorXd norm;
-  Eigen::MatrixXd info = ConstrainedInformation(blocks, nt, scale, &norm);
-  const bool eliminated = info.allFinite();
+  bool eliminated = false;
+  Eigen::MatrixXd info = PenaltyInformation(
+      blocks, nt, options.continuity_weight, scale, &norm, &eliminated);
 
   std::vector<bool> undetermined(static_cast<std::size_t>(nt), false);
   std::vector<Param> no_effect;

@@ -56,9 +56,9 @@ bool ProfileOptions::IsValid(std::string* error) const {
     return fail("num_threads = " + std::to_string(num_threads) +
                 " must be at least 1");
   }
-  if (!(continuity_weight > 0) || !std::isfinite(continuity_weight)) {
+  if (!(continuity_weight >= 0) || !std::isfinite(continuity_weight)) {
     return fail("continuity_weight = " + Num(continuity_weight) +
-                " must be positive");
+                " must be >= 0 (0: the fit's)");
   }
   return true;
 }
@@ -143,20 +143,22 @@ ProfileSummary ProfileLikelihood(const IdentifySummary& fit, const Log& log,
   }
 
   IdentifyOptions o = options;
-  o.continuity_weight =
-      std::max(options.continuity_weight, po.continuity_weight);
+  if (po.continuity_weight > 0) o.continuity_weight = po.continuity_weight;
   o.starts = 1;
   o.staged_start = false;  // each fit starts at the full fit's optimum
   o.progress = nullptr;
   o.num_threads = po.num_threads;
   o.free.clear();
   for (const ParameterEstimate& e : fit.estimates) o.free.push_back(e.param);
-  const IdentifySummary reference = Identify(fit.calibrated, log, o);
-  if (!reference.ok()) {
-    throw std::runtime_error(
-        "the re-fit of every free parameter at the "
-        "profile's continuity weight failed: " +
-        reference.message);
+  IdentifySummary reference = fit;
+  if (o.continuity_weight != options.continuity_weight) {
+    reference = Identify(fit.calibrated, log, o);
+    if (!reference.ok()) {
+      throw std::runtime_error(
+          "the re-fit of every free parameter at the profile's continuity "
+          "weight failed: " +
+          reference.message);
+    }
   }
   o.free = out.others;
   o.bounds.clear();
@@ -172,7 +174,7 @@ ProfileSummary ProfileLikelihood(const IdentifySummary& fit, const Log& log,
       ProfilePoint& p = out.points[static_cast<std::size_t>(i)];
       p.value = Unscale(po.parameter, s0 + (s1 - s0) * i / (po.points - 1));
       Parameters start = fit.calibrated;
-      start[po.parameter] = p.value;
+      start.Set(po.parameter, p.value);
       try {
         const IdentifySummary s = Identify(start, log, o);
         p.ok = s.ok();

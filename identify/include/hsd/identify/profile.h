@@ -30,11 +30,9 @@ struct ProfileOptions {
   double wald_span = 4;  // [Wald std]
   // Threads: profile points fitted at once [-].
   int num_threads = 1;
-  // Continuity weight of the profile's fits (at least the fit's) [-]: a
-  // weight of 1 lets every joint open by about a noise level, which makes
-  // the cost flatter than the continuous model's, whose curvature the Wald
-  // covariance (continuity as constraints) has.
-  double continuity_weight = 100;
+  // Continuity weight of the profile's fits [-]; 0: the fit's, whose
+  // cost the Wald covariance describes.
+  double continuity_weight = 0;
 
   // Returns false and names the first bad field in *error.
   bool IsValid(std::string* error) const;

@@ -1,0 +1,372 @@
+// Tests that catch a wrong uncertainty: the covariance against a dense
+// reference computed here, and each uncertainty warning
+// (at-bound, chi-square, spread, rank deficiency, collinearity, open
+// joints) against a case that must raise it.
+#include <ceres/crs_matrix.h>
+#include <ceres/problem.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "analysis.h"
+#include "hsd/identify/identify.h"
+#include "hsd/identify/profile.h"
+#include "hsd/model/param_file.h"
+#include "identify_test_util.h"
+#include "shooting_problem.h"
+#include "test_util.h"
+
+namespace hsd {
+namespace {
+
+using internal::ShootingProblem;
+using testing::kSigmaP;
+using testing::kSigmaX;
+using testing::WornRigTruth;
+
+constexpr double kZ95 = 1.959963984540054;
+
+std::string AllWarnings(const IdentifySummary& s) {
+  std::string all;
+  for (const std::string& w : s.warnings) all += w + "\n";
+  return all;
+}
+
+// Analyze at (theta, states) as Identify calls it.
+IdentifySummary AnalyzeAt(const ShootingProblem& sp,
+                          const std::vector<double>& theta,
+                          const std::vector<double>& states,
+                          const IdentifyOptions& o) {
+  IdentifySummary s;
+  s.num_residuals = sp.num_residuals();
+  internal::Analyze(sp, theta, states, o, &s);
+  return s;
+}
+
+// The covariance of theta from the dense Jacobian of every residual block:
+// the measurement rows, each channel's divided by the square root of its
+// residual variance ratio, and the continuity rows at their weight give
+// H = J^T J, whose inverse's theta block is the covariance.
+Eigen::MatrixXd DenseCovariance(const ShootingProblem& sp,
+                                std::vector<double> theta,
+                                std::vector<double> states,
+                                const std::vector<double>& ratio) {
+  ceres::Problem cp;
+  sp.AddResidualBlocks(&cp, theta.data(), states.data(),
+                       JacobianMode::kSensitivity, nullptr);
+  std::vector<ceres::ResidualBlockId> ids;
+  cp.GetResidualBlocks(&ids);
+  const int nt = sp.num_theta();
+  const int n = nt + 4 * sp.num_segments();
+  const int nc = static_cast<int>(sp.channels().size());
+  ceres::Problem::EvaluateOptions eo;
+  eo.parameter_blocks.push_back(theta.data());
+  for (int j = 0; j < sp.num_segments(); ++j) {
+    eo.parameter_blocks.push_back(states.data() + 4 * j);
+  }
+  Eigen::MatrixXd h = Eigen::MatrixXd::Zero(n, n);
+  for (const ceres::ResidualBlockId id : ids) {
+    std::vector<double*> blocks;
+    cp.GetParameterBlocksForResidualBlock(id, &blocks);
+    eo.residual_blocks = {id};
+    double cost = 0;
+    ceres::CRSMatrix crs;
+    EXPECT_TRUE(cp.Evaluate(eo, &cost, nullptr, nullptr, &crs));
+    const int measured = blocks.size() == 2 ? crs.num_rows : crs.num_rows - 4;
+    for (int r = 0; r < crs.num_rows; ++r) {
+      Eigen::RowVectorXd row = Eigen::RowVectorXd::Zero(n);
+      for (int i = crs.rows[r]; i < crs.rows[r + 1]; ++i) {
+        row[crs.cols[i]] = crs.values[i];
+      }
+      const double scale =
+          r < measured ? ratio[static_cast<std::size_t>(r % nc)] : 1.0;
+      h += row.transpose() * row / scale;
+    }
+  }
+  const Eigen::MatrixXd cov = h.inverse();
+  return cov.topLeftCorner(nt, nt);
+}
+
+TEST(IdentifyUncertainty, CovarianceMatchesADenseReference) {
+  const Parameters truth = WornRigTruth();
+  const Log log = testing::WornRigLog(0.5, 21);
+  IdentifyOptions o = testing::GivenNoiseOptions();
+  o.free = {Param::kBulkModulus, Param::kViscousFriction,
+            Param::kCoulombFriction, Param::kInternalLeakage};
+  const ShootingProblem sp(truth, log,
+                           MakeFreeParameters(truth, o.free, {}, nullptr), o);
+  const std::vector<double> theta = sp.StartTheta();
+  const std::vector<double> states = sp.StartStates();
+  const IdentifySummary s = AnalyzeAt(sp, theta, states, o);
+  ASSERT_TRUE(s.covariance_ok);
+  // The information is divided by max(1, reduced chi-square).
+  for (const ChannelResidualStats& c : s.channels) {
+    EXPECT_GT(c.sigma_optimum, 0) << c.name;
+  }
+  const std::vector<double> ratio(s.channels.size(),
+                                  std::max(1.0, s.reduced_chi2));
+  const Eigen::MatrixXd cov = DenseCovariance(sp, theta, states, ratio);
+  const int nt = sp.num_theta();
+  double largest_correlation = 0;
+  for (int a = 0; a < nt; ++a) {
+    const FreeParameter& f = sp.free()[a];
+    const ParameterEstimate& e = s.estimates[a];
+    const double st = std::sqrt(cov(a, a));
+    // The same algebra in another order: measured 1e-9 relative.
+    EXPECT_NEAR(e.std, f.log_scale ? e.estimate * st : f.ref * st, 1e-6 * e.std)
+        << Spec(e.param).key;
+    if (f.log_scale) {
+      EXPECT_EQ(e.interval_kind, IntervalKind::kLogWald);
+      EXPECT_NEAR(e.lower95, e.estimate * std::exp(-kZ95 * st),
+                  1e-6 * e.lower95);
+      EXPECT_NEAR(e.upper95, e.estimate * std::exp(kZ95 * st),
+                  1e-6 * e.upper95);
+    }
+    for (int b = 0; b < nt; ++b) {
+      if (a == b) continue;
+      const double r = cov(a, b) / std::sqrt(cov(a, a) * cov(b, b));
+      largest_correlation = std::max(largest_correlation, std::abs(r));
+      EXPECT_NEAR(s.correlation[a][b], r, 1e-6) << a << ", " << b;
+    }
+  }
+  // The reference has correlations worth comparing.
+  EXPECT_GT(largest_correlation, 0.3);
+}
+
+TEST(IdentifyUncertainty, AnEstimateOnABoundIsWarned) {
+  const Parameters truth = WornRigTruth();
+  const Log log = testing::WornRigLog(0.3, 4);
+  IdentifyOptions o = testing::GivenNoiseOptions();
+  o.free = {Param::kBulkModulus, Param::kViscousFriction};
+  // The start sits on the lower bound of friction.viscous.
+  const ShootingProblem sp(
+      truth, log,
+      MakeFreeParameters(
+          truth, o.free,
+          {ParseBound("friction.viscous=" +
+                      FormatNumber(truth[Param::kViscousFriction]) + ":5000")},
+          nullptr),
+      o);
+  const IdentifySummary s = AnalyzeAt(sp, sp.StartTheta(), sp.StartStates(), o);
+  EXPECT_FALSE(s.estimates[0].at_bound);
+  EXPECT_TRUE(s.estimates[1].at_bound);
+  EXPECT_NE(AllWarnings(s).find(
+                "friction.viscous ended on a bound (" +
+                FormatNumber(truth[Param::kViscousFriction]) + " in [" +
+                FormatNumber(truth[Param::kViscousFriction]) + ", " +
+                FormatNumber(5000.0) + "]): widen the bound"),
+            std::string::npos)
+      << AllWarnings(s);
+}
+
+TEST(IdentifyUncertainty, AChiSquareAboveItsSpreadIsWarned) {
+  const Parameters truth = WornRigTruth();
+  const Log log = testing::WornRigLog(0.5, 6);
+  IdentifyOptions o = testing::GivenNoiseOptions();
+  o.free = {Param::kBulkModulus, Param::kViscousFriction};
+  o.staged_start = false;
+  const IdentifySummary right = Identify(truth, log, o);
+  ASSERT_TRUE(right.ok()) << right.message;
+  // A fit to the noise: within the verdict's band of 3 spreads.
+  EXPECT_LT(std::abs(right.chi2_spreads), 3) << right.reduced_chi2;
+  EXPECT_EQ(AllWarnings(right).find("chi-square"), std::string::npos);
+  // Noise levels given at half the real ones: 4 times the variance.
+  for (OutputChannel& c : o.channels) c.noise_sigma /= 2;
+  const IdentifySummary low = Identify(truth, log, o);
+  ASSERT_TRUE(low.ok()) << low.message;
+  EXPECT_NEAR(low.reduced_chi2, 4.0, 0.4);
+  const double dof = low.num_residuals - low.num_unknowns;
+  EXPECT_NEAR(low.chi2_spreads, (low.reduced_chi2 - 1) / std::sqrt(2 / dof),
+              1e-9);
+  EXPECT_NE(AllWarnings(low).find("the reduced chi-square is "),
+            std::string::npos)
+      << AllWarnings(low);
+  EXPECT_NE(AllWarnings(low).find("spreads of"), std::string::npos);
+  // The intervals are widened by the square root of the chi-square: the
+  // same as the right fit's.
+  for (std::size_t i = 0; i < low.estimates.size(); ++i) {
+    EXPECT_NEAR(low.estimates[i].std / right.estimates[i].std, 1.0, 0.1) << i;
+  }
+}
+
+TEST(IdentifyUncertainty, StartsOutsideTheIntervalAreWarned) {
+  IdentifySummary s;
+  ParameterEstimate e;
+  e.param = Param::kCoulombFriction;
+  e.estimate = 100;
+  e.lower95 = 90;
+  e.upper95 = 110;
+  s.estimates = {e, e};
+  s.estimates[1].param = Param::kViscousFriction;
+  s.spread_min = {95, 80};
+  s.spread_max = {105, 101};
+  internal::WarnSpreadOutsideIntervals(&s);
+  ASSERT_EQ(s.warnings.size(), 1u);
+  EXPECT_EQ(s.warnings[0],
+            "friction.viscous: starts within 1 % of the best cost reach 80 .. "
+            "101, outside its 95 % interval: the cost is flat or has several "
+            "minima there");
+}
+
+TEST(IdentifyUncertainty, ARankDeficientJacobianNamesItsNullDirection) {
+  // The discharge coefficient and the density enter the model only as
+  // C_q sqrt(2 / rho) (docs/model.md section 2): no log tells them apart.
+  const Parameters truth = WornRigTruth();
+  const Log log = testing::WornRigLog(0.3, 4);
+  IdentifyOptions o = testing::GivenNoiseOptions();
+  o.free = {Param::kBulkModulus, Param::kDischargeCoefficient, Param::kDensity};
+  const ShootingProblem sp(truth, log,
+                           MakeFreeParameters(truth, o.free, {}, nullptr), o);
+  const IdentifySummary s = AnalyzeAt(sp, sp.StartTheta(), sp.StartStates(), o);
+  EXPECT_EQ(s.jacobian_rank, 2);
+  const std::string all = AllWarnings(s);
+  EXPECT_NE(all.find("the Jacobian is rank deficient (rank 2 of 3): this log "
+                     "does not determine "),
+            std::string::npos)
+      << all;
+  EXPECT_NE(all.find("valve.discharge_coefficient"), std::string::npos) << all;
+  EXPECT_NE(all.find("fluid.density"), std::string::npos) << all;
+  EXPECT_TRUE(std::isfinite(s.estimates[0].std));
+  EXPECT_FALSE(std::isfinite(s.estimates[1].std));
+  EXPECT_FALSE(std::isfinite(s.estimates[2].std));
+}
+
+TEST(IdentifyUncertainty, CollinearityOfFourParametersIsFoundWhereNoPairIs) {
+  // A correlation-scaled information a I + b 1 1^T with b = -0.32 over four
+  // parameters: its eigenvalue along (1, 1, 1, 1) is 1 + 3 b = 0.04, below
+  // 1 - 0.95, while every pair's correlation is (-b / (a + 4 b)) /
+  // (1 + ...) = 0.889, below 0.95.
+  const int n = 4;
+  const double b = -0.32;
+  Eigen::MatrixXd info = (1 - b) * Eigen::MatrixXd::Identity(n, n) +
+                         b * Eigen::MatrixXd::Ones(n, n);
+  const Eigen::MatrixXd cov = info.inverse();
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      EXPECT_LT(std::abs(cov(i, j) / std::sqrt(cov(i, i) * cov(j, j))), 0.95);
+    }
+  }
+  // Units must not matter: scale the parameters.
+  const Eigen::Vector4d unit(1e9, 1, 1e-3, 1e12);
+  info = unit.asDiagonal() * info * unit.asDiagonal();
+  const std::vector<internal::CollinearDirection> d =
+      internal::CollinearDirections(info, 0.95);
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_NEAR(d[0].eigenvalue, 0.04, 1e-12);
+  EXPECT_EQ(d[0].members, (std::vector<int>{0, 1, 2, 3}));
+
+  const std::vector<Param> ps = {Param::kBulkModulus, Param::kViscousFriction,
+                                 Param::kCoulombFriction,
+                                 Param::kInternalLeakage};
+  const std::vector<FreeParameter> free =
+      MakeFreeParameters(Parameters(), ps, {}, nullptr);
+  IdentifySummary s;
+  s.estimates.resize(4);
+  internal::WarnCollinear(info, {0, 1, 2, 3}, free, 0.95, &s);
+  ASSERT_EQ(s.warnings.size(), 1u);
+  EXPECT_EQ(s.warnings[0],
+            "fluid.bulk_modulus, friction.viscous, friction.coulomb, "
+            "leakage.internal cannot be told apart by this log: their "
+            "normalised information has the eigenvalue 0.0400, below 1 - "
+            "0.95, along (0.50 fluid.bulk_modulus, 0.50 friction.viscous, "
+            "0.50 friction.coulomb, 0.50 leakage.internal): only a "
+            "combination of them is determined, which no pair's correlation "
+            "shows; excite the drive more or fix one of them (--fix)");
+  for (const ParameterEstimate& e : s.estimates) EXPECT_FALSE(e.identifiable);
+}
+
+TEST(IdentifyUncertainty, AnOpenJointIsWarned) {
+  // x_p jumps by 200 noise levels at the joint of 0.5 s (a sensor that
+  // slipped): the model's position cannot jump, so that joint opens.
+  const Parameters truth = WornRigTruth();
+  const Log clean = testing::WornRigLog(1.0, 8);
+  Log log = clean;
+  std::vector<double>& x = log.channels[Index(Channel::kXp)].values;
+  for (std::size_t k = 500; k < x.size(); ++k) x[k] += 200 * kSigmaX;
+  IdentifyOptions o = testing::GivenNoiseOptions();
+  o.free = {Param::kBulkModulus, Param::kViscousFriction};
+  o.staged_start = false;
+  const IdentifySummary s = Identify(truth, log, o);
+  ASSERT_TRUE(s.ok()) << s.message;
+  EXPECT_EQ(s.open_joints, 1) << AllWarnings(s);
+  EXPECT_NE(AllWarnings(s).find("1 of 9 segment joints are open (a state "
+                                "defect above 10 noise levels; the largest "),
+            std::string::npos)
+      << AllWarnings(s);
+  EXPECT_NE(AllWarnings(s).find(" at t = 0.5 s)"), std::string::npos);
+  // The fit of the clean log closes every joint.
+  const IdentifySummary c = Identify(truth, clean, o);
+  ASSERT_TRUE(c.ok()) << c.message;
+  EXPECT_EQ(c.open_joints, 0) << AllWarnings(c);
+}
+
+}  // namespace
+}  // namespace hsd
+
+namespace hsd {
+namespace {
+
+TEST(ProfileLikelihood, MatchesTheWaldIntervalOfANearlyQuadraticCost) {
+  const Parameters truth = testing::WornRigTruth();
+  const Log log = testing::WornRigLog(0.5, 12);
+  IdentifyOptions o = testing::GivenNoiseOptions();
+  o.free = {Param::kBulkModulus, Param::kViscousFriction};
+  o.staged_start = false;
+  const IdentifySummary fit = Identify(truth, log, o);
+  ASSERT_TRUE(fit.ok()) << fit.message;
+  ProfileOptions po;
+  po.parameter = Param::kViscousFriction;
+  po.points = 5;  // -4, -2, 0, 2, 4 Wald std
+  po.num_threads = 2;
+  const ProfileSummary p = ProfileLikelihood(fit, log, o, po);
+  ASSERT_EQ(p.points.size(), 5u);
+  const ParameterEstimate& e = fit.estimates[1];
+  EXPECT_NEAR(p.points[0].value, e.estimate - 4 * e.std, 1e-9 * e.estimate);
+  EXPECT_NEAR(p.points[4].value, e.estimate + 4 * e.std, 1e-9 * e.estimate);
+  for (const ProfilePoint& q : p.points) {
+    ASSERT_TRUE(q.ok) << q.message;
+    ASSERT_EQ(q.others.size(), 1u);
+  }
+  // A quadratic cost rises by (k std)^2 / 2 at k std: 8 at the ends, 2 at
+  // +-2 std (the re-fitted bulk modulus takes up a little of it).
+  EXPECT_NEAR(p.points[2].delta, 0.0, 0.05);
+  EXPECT_NEAR(p.points[1].delta, 2.0, 0.3);
+  EXPECT_NEAR(p.points[3].delta, 2.0, 0.3);
+  EXPECT_NEAR(p.points[0].delta, 8.0, 1.2);
+  EXPECT_NEAR(p.points[4].delta, 8.0, 1.2);
+  EXPECT_FALSE(p.lower_open);
+  EXPECT_FALSE(p.upper_open);
+  // Linear between the points of a quadratic: 1.92 std instead of 1.96.
+  const double width = e.upper95 - e.lower95;
+  // Measured: 7 % and 6 % of the width.
+  EXPECT_NEAR(p.lower95, e.lower95, 0.1 * width);
+  EXPECT_NEAR(p.upper95, e.upper95, 0.1 * width);
+  EXPECT_FALSE(p.DisagreesWithWald());
+  const std::string csv = ProfileCsv(p);
+  EXPECT_EQ(csv.substr(0, csv.find('\n')),
+            "friction.viscous,ok,cost,delta,iterations,fluid.bulk_modulus");
+
+  // A range inside the interval: the profile never crosses, both sides
+  // open at the range's ends.
+  po.lower = e.estimate - 0.5 * e.std;
+  po.upper = e.estimate + 0.5 * e.std;
+  po.points = 3;
+  const ProfileSummary inside = ProfileLikelihood(fit, log, o, po);
+  EXPECT_TRUE(inside.lower_open);
+  EXPECT_TRUE(inside.upper_open);
+  EXPECT_DOUBLE_EQ(inside.lower95, po.lower);
+  EXPECT_DOUBLE_EQ(inside.upper95, po.upper);
+  EXPECT_TRUE(inside.DisagreesWithWald());
+  EXPECT_NE(inside.Brief().find("open below"), std::string::npos);
+
+  po.parameter = Param::kCoulombFriction;
+  EXPECT_EQ(testing::ThrownMessage<std::invalid_argument>(
+                [&] { ProfileLikelihood(fit, log, o, po); }, "none"),
+            "the profiled parameter friction.coulomb is not free in the fit");
+}
+
+}  // namespace
+}  // namespace hsd
