@@ -113,18 +113,8 @@ std::pair<double, double> ParseTimeRange(const std::string& flag,
 LogReadOptions MakeLogReadOptions(const LogFormatCli& format) {
   LogReadOptions lo;
   lo.columns = ColumnMap::Parse(format.columns);
-  // "tab" because a tab is awkward to type in a shell, as hsd generate.
-  const std::string& separator = format.separator;
-  const std::string sep = separator == "tab" || separator == "\\t" ? "\t"
-                          : separator == "space"                   ? " "
-                                                                   : separator;
-  if (sep.size() > 1) {
-    throw InputError(
-        "--separator takes one character (or 'tab', 'space'), "
-        "got '" +
-        separator + "'");
-  }
-  lo.separator = sep.empty() ? 0 : sep[0];
+  lo.separator =
+      LogReadOptions::ParseSeparator(format.separator, "--separator");
   lo.skip_lines = format.skip_lines;
   lo.drop_missing = format.drop_missing;
   if (format.windows.size() > 1) {

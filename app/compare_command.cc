@@ -14,6 +14,7 @@
 #include "hsd/identify/identify.h"
 #include "hsd/model/atomic_file.h"
 #include "hsd/model/log.h"
+#include "identify_cli.h"
 
 namespace hsd::app {
 namespace {
@@ -21,7 +22,7 @@ namespace {
 constexpr const char* kCmd = "compare";
 
 struct CompareCliOptions {
-  std::string data;
+  FitDataCli data;
   std::vector<std::string> params;
   LogFormatCli format;
   std::string out;
@@ -32,20 +33,72 @@ struct CompareCliOptions {
   bool fit_end_stops = false;
 };
 
-int RunCompare(const CompareCliOptions& c) {
-  Log log;
+// Several logs (--data repeated, --experiments): one table per log, each
+// set with the log's known values; the files take one log.
+int RunCompareLogs(const CompareCliOptions& c) {
+  FitData data;
   std::vector<Parameters> sets;
   CompareOptions o;
   int code = RunStage(kCmd, kExitBadInput, [&] {
+    if (!c.out.empty() || !c.diagnostics.empty() || !c.report.empty()) {
+      throw InputError(
+          "--out, --diagnostics and --report take one log; compare several "
+          "logs without them, or one --data at a time");
+    }
+    for (const std::string& p : c.params) sets.push_back(LoadParameters(p, {}));
+    data = LoadFitData(c.data, MakeLogReadOptions(c.format));
+    o.segment_length = c.segment_length;
+    o.rtol = c.rtol;
+    o.fit_end_stops = c.fit_end_stops;
+    std::string error;
+    if (!o.IsValid(&error)) throw std::invalid_argument(error);
+  });
+  if (code != kExitOk) return code;
+  bool ok = true;
+  for (const Experiment& e : data.experiments) {
+    CompareResult result;
+    code = RunStage(kCmd, kExitForException, [&] {
+      std::vector<Parameters> at = sets;
+      for (Parameters& p : at) {
+        for (const auto& [param, value] : e.set) p.Set(param, value);
+        std::string error;
+        if (!p.IsValid(&error)) throw InputError(e.name + ": " + error);
+      }
+      RequireLogPassesChecks(e.log, at.front());
+      result = Compare(e.log, at, o);
+    });
+    if (code != kExitOk) return code;
+    std::cout << "data: " << e.name << " (" << result.t.size()
+              << " samples, segments of " << c.segment_length << " s)\n"
+              << FormatCompareTable(result, c.params) << "\n";
+    ok = ok && result.ok();
+  }
+  if (!ok) {
+    PrintError(kCmd, "a simulation failed (see the tables)");
+    return kExitRunFailed;
+  }
+  return kExitOk;
+}
+
+int RunCompare(const CompareCliOptions& c) {
+  if (c.data.data.size() > 1 || !c.data.experiments.empty()) {
+    return RunCompareLogs(c);
+  }
+  Log log;
+  std::vector<Parameters> sets;
+  CompareOptions o;
+  const std::string data = c.data.data.empty() ? "" : c.data.data[0];
+  int code = RunStage(kCmd, kExitBadInput, [&] {
+    RequireFitData(c.data);
     OutputPlan plan;
-    plan.Input("--data", c.data);
+    plan.Input("--data", data);
     for (const std::string& p : c.params) plan.Input("--params", p);
     plan.Output("--out", c.out);
     plan.Output("--diagnostics", c.diagnostics);
     plan.Output("--report", c.report);
     plan.Check();
     for (const std::string& p : c.params) sets.push_back(LoadParameters(p, {}));
-    log = ReadLog(c.data, MakeLogReadOptions(c.format));
+    log = ReadLog(data, MakeLogReadOptions(c.format));
     RequireLogPassesChecks(log, sets.front());
     o.segment_length = c.segment_length;
     o.rtol = c.rtol;
@@ -58,7 +111,7 @@ int RunCompare(const CompareCliOptions& c) {
   code = RunStage(kCmd, kExitForException,
                   [&] { result = Compare(log, sets, o); });
   if (code != kExitOk) return code;
-  std::cout << "data: " << c.data << " (" << result.t.size() << " samples)\n"
+  std::cout << "data: " << data << " (" << result.t.size() << " samples)\n"
             << "free-run: one simulation over the whole log on its u, from "
                "its first sample (x_p, p1, p2 measured, v_p logged or from a "
                "local fit, spool from initial.spool_* or the logged x_s); "
@@ -94,7 +147,7 @@ int RunCompare(const CompareCliOptions& c) {
       }
       WriteFileAtomically(
           c.diagnostics,
-          nlohmann::json{{"data", c.data}, {"sets", sets}}.dump(1) + "\n");
+          nlohmann::json{{"data", data}, {"sets", sets}}.dump(1) + "\n");
     });
     if (code != kExitOk) return code;
   }
@@ -102,7 +155,7 @@ int RunCompare(const CompareCliOptions& c) {
     code = RunStage(kCmd, kExitRunFailed, [&] {
       WriteFileAtomically(
           c.report,
-          CompareReportJson(result, c.params, o, c.data).dump(2) + "\n");
+          CompareReportJson(result, c.params, o, data).dump(2) + "\n");
     });
     if (code != kExitOk) return code;
   }
@@ -121,8 +174,8 @@ void AddCompareCommand(CLI::App& app, Commands* commands) {
       "Simulate parameter sets on a log's u and print the per-channel fit "
       "% (MATLAB compare) and RMS error, for a free run over the whole log "
       "and for shooting segments re-initialised from the data.");
-  sub->add_option("--data", o->data, "Log (CSV) with t, u, x_p, p1, p2")
-      ->required();
+  AddFitDataOptions(sub, &o->data, "Log (CSV) with t, u, x_p, p1, p2",
+                    /*per_log=*/false);
   AddInputFileOption(sub, "--params", &o->params,
                      "Parameter file (TOML) to compare; repeat for each set")
       ->required();

@@ -12,6 +12,7 @@
 #include "cli_common.h"
 #include "hsd/identify/parameter_space.h"
 #include "hsd/identify/report.h"
+#include "hsd/model/experiments_file.h"
 #include "hsd/model/file_hash.h"
 #include "hsd/model/internal/text.h"
 #include "hsd/model/param_file.h"
@@ -254,9 +255,23 @@ IdentifyOutputs FormatIdentifyOutputs(const IdentifySummary& summary,
                                       const std::string& data_path,
                                       const std::string& start_path,
                                       std::string_view tool) {
+  return FormatIdentifyOutputs(
+      summary, options, std::vector<std::string>{data_path}, start_path, tool);
+}
+
+IdentifyOutputs FormatIdentifyOutputs(
+    const IdentifySummary& summary, const IdentifyOptions& options,
+    const std::vector<std::string>& data_paths, const std::string& start_path,
+    std::string_view tool) {
   IdentificationProvenance src;
+  std::string data_path;
+  for (const std::string& path : data_paths) {
+    const std::string sha = Sha256File(path);
+    data_path += (data_path.empty() ? "" : ", ") + path;
+    src.data_sha256 += (src.data_sha256.empty() ? "" : ", ") + sha;
+    if (data_paths.size() > 1) src.log_sha256.push_back(sha);
+  }
   src.data_file = data_path;
-  src.data_sha256 = Sha256File(data_path);
   src.start_file = start_path;
   src.date = UtcNow();
   src.version = ToolkitVersion();
@@ -276,6 +291,76 @@ IdentifyOutputs FormatIdentifyOutputs(const IdentifySummary& summary,
   out.toml = FormatParameterToml(summary.calibrated, fo);
   out.report = IdentificationReportJson(summary, options, src);
   return out;
+}
+
+void AddFitDataOptions(CLI::App* sub, FitDataCli* o,
+                       const std::string& data_help, bool per_log) {
+  CLI::Option* data =
+      sub->add_option(
+             "--data", o->data,
+             data_help + (per_log ? "; repeatable: several logs fitted "
+                                    "together, every parameter shared "
+                                    "unless --per-log"
+                                  : "; repeatable: one table per log"))
+          ->check(CLI::ExistingFile);
+  CLI::Option* experiments =
+      sub->add_option("--experiments", o->experiments,
+                      "Experiments file (TOML): one [[log]] table per log "
+                      "with data = \"FILE\" (relative to this file) and "
+                      "optionally set = { \"load.mass\" = 20.0 } (values "
+                      "known for that log, SI units), columns = { x_p = "
+                      "\"pos:mm\" } and separator, as --column and "
+                      "--separator; instead of --data")
+          ->check(CLI::ExistingFile);
+  data->excludes(experiments);
+  if (!per_log) return;
+  sub->add_option("--per-log", o->per_log,
+                  "Fit KEY once per log instead of once for all logs "
+                  "(repeatable or KEY,KEY; e.g. load.mass, the sensor "
+                  "offsets); it must be free");
+}
+
+void RequireFitData(const FitDataCli& o) {
+  if (o.data.empty() && o.experiments.empty()) {
+    throw InputError(
+        "give the rig log with --data (or several with --data "
+        "A --data B, or --experiments FILE)");
+  }
+}
+
+FitData LoadFitData(const FitDataCli& o, const LogReadOptions& format) {
+  RequireFitData(o);
+  FitData out;
+  if (!o.experiments.empty()) {
+    out.several = true;
+    for (const ExperimentEntry& e :
+         ReadExperimentsFile(o.experiments, format)) {
+      out.experiments.push_back({e.path, ReadLog(e.path, e.read), e.set});
+      out.paths.push_back(e.path);
+    }
+  } else {
+    out.several = o.data.size() > 1;
+    for (const std::string& path : o.data) {
+      out.experiments.push_back({path, ReadLog(path, format), {}});
+      out.paths.push_back(path);
+    }
+  }
+  std::string keys;
+  for (const std::string& k : o.per_log) keys += k + ",";
+  out.per_log = ParseParameterList(keys);
+  if (!out.per_log.empty() && !out.several) {
+    throw InputError(
+        "--per-log needs several logs (--data A --data B or "
+        "--experiments)");
+  }
+  return out;
+}
+
+IdentifySummary IdentifyFitData(const Parameters& start, const FitData& data,
+                                IdentifyOptions options) {
+  if (!data.several) return Identify(start, data.experiments[0].log, options);
+  options.per_log = data.per_log;
+  return Identify(start, data.experiments, options);
 }
 
 }  // namespace hsd::app

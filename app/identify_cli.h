@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "hsd/identify/identify.h"
+#include "hsd/model/log.h"
 
 namespace hsd::app {
 
@@ -73,6 +74,44 @@ IdentifyOutputs FormatIdentifyOutputs(const IdentifySummary& summary,
                                       const std::string& data_path,
                                       const std::string& start_path,
                                       std::string_view tool);
+// The same for a fit over several logs (one path: as above).
+IdentifyOutputs FormatIdentifyOutputs(
+    const IdentifySummary& summary, const IdentifyOptions& options,
+    const std::vector<std::string>& data_paths, const std::string& start_path,
+    std::string_view tool);
+
+// The logs of a fit: --data (repeatable), --experiments, --per-log.
+struct FitDataCli {
+  std::vector<std::string> data;     // --data FILE (repeatable)
+  std::string experiments;           // --experiments FILE
+  std::vector<std::string> per_log;  // --per-log KEY[,KEY] (repeatable)
+};
+
+// Adds --data (data_help says what the log holds; repeatable),
+// --experiments (excludes --data) and, when per_log, --per-log to sub.
+void AddFitDataOptions(CLI::App* sub, FitDataCli* o,
+                       const std::string& data_help, bool per_log = true);
+
+// Throws InputError when neither --data nor --experiments is given.
+void RequireFitData(const FitDataCli& o);
+
+// The logs read: each --data with format, or each [[log]] of the
+// experiments file (its columns and separator replacing format's).
+struct FitData {
+  std::vector<Experiment> experiments;  // named by their paths
+  std::vector<std::string> paths;       // the data files, in order
+  std::vector<Param> per_log;           // --per-log
+  // More than one --data, or an experiments file: the several-log fit.
+  bool several = false;
+};
+// Throws InputError (or LogError, ParamFileError) for bad input,
+// including --per-log with one --data.
+FitData LoadFitData(const FitDataCli& o, const LogReadOptions& format);
+
+// The one-log Identify on a single --data, else the several-log one with
+// data.per_log.
+IdentifySummary IdentifyFitData(const Parameters& start, const FitData& data,
+                                IdentifyOptions options);
 
 }  // namespace hsd::app
 

@@ -20,7 +20,7 @@ constexpr const char* kCmd = "identify";
 struct IdentifyCliOptions {
   std::string params;
   std::vector<std::string> overrides;
-  std::string data;
+  FitDataCli data;
   LogFormatCli format;
   std::string out;
   std::string report;
@@ -30,17 +30,33 @@ struct IdentifyCliOptions {
 
 int RunIdentify(const IdentifyCliOptions& c) {
   Parameters start;
-  Log log;
+  FitData data;
   IdentifyOptions o;
   std::string unresolved;
   int code = RunStage(kCmd, kExitBadInput, [&] {
-    OutputPlan::Check({{"--params", c.params}, {"--data", c.data}},
-                      {{"--out", c.out}, {"--report", c.report}});
+    RequireFitData(c.data);
+    OutputPlan plan;
+    plan.Input("--params", c.params);
+    for (const std::string& d : c.data.data) plan.Input("--data", d);
+    plan.Input("--experiments", c.data.experiments);
+    plan.Output("--out", c.out);
+    plan.Output("--report", c.report);
+    plan.Check();
     start = LoadParameters(c.params, c.overrides);
-    log = ReadLog(c.data, MakeLogReadOptions(c.format));
+    data = LoadFitData(c.data, MakeLogReadOptions(c.format));
+    // The logs an experiments file names are inputs too.
+    OutputPlan logs;
+    for (const std::string& d : data.paths) logs.Input("--experiments", d);
+    logs.Output("--out", c.out);
+    logs.Output("--report", c.report);
+    logs.Check();
     o = MakeIdentifyOptions(c.fit);
-    RequireLogPassesChecks(log, start, o.free);
-    unresolved = UnresolvedDynamicsWarning(start, log);
+    for (const Experiment& e : data.experiments) {
+      RequireLogPassesChecks(e.log, start, o.free);
+      if (unresolved.empty()) {
+        unresolved = UnresolvedDynamicsWarning(start, e.log);
+      }
+    }
     if (!c.quiet) {
       o.progress = [](std::string_view line) {
         std::cerr << "hsd identify: " << line << "\n";
@@ -53,7 +69,7 @@ int RunIdentify(const IdentifyCliOptions& c) {
 
   IdentifySummary summary;
   code = RunStage(kCmd, kExitForException,
-                  [&] { summary = Identify(start, log, o); });
+                  [&] { summary = IdentifyFitData(start, data, o); });
   if (code != kExitOk) return code;
   if (!unresolved.empty()) {
     summary.warnings.insert(summary.warnings.begin(), unresolved);
@@ -68,7 +84,7 @@ int RunIdentify(const IdentifyCliOptions& c) {
 
   code = RunStage(kCmd, kExitRunFailed, [&] {
     const IdentifyOutputs out =
-        FormatIdentifyOutputs(summary, o, c.data, c.params, "hsd identify");
+        FormatIdentifyOutputs(summary, o, data.paths, c.params, "hsd identify");
     WriteFileAtomically(c.out, out.toml);
     if (!c.report.empty()) {
       WriteFileAtomically(c.report, out.report.dump(2) + "\n");
@@ -89,10 +105,9 @@ void AddIdentifyCommand(CLI::App& app, Commands* commands) {
       "from CVODES forward sensitivities. Writes a complete parameter file "
       "with an [identification] table.");
   AddParamsOptions(sub, &o->params, &o->overrides, "Start parameter file");
-  sub->add_option("--data", o->data,
-                  "Rig log (CSV) with t, u, x_p, p1, p2 (x_s, v_p, force used "
-                  "when present)")
-      ->required();
+  AddFitDataOptions(sub, &o->data,
+                    "Rig log (CSV) with t, u, x_p, p1, p2 (x_s, v_p, force "
+                    "used when present)");
   AddLogFormatOptions(sub, &o->format, "--data");
   sub->add_option("--out", o->out, "Calibrated parameter file (TOML)")
       ->required();

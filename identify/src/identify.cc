@@ -20,6 +20,7 @@
 #include "diagnostics_internal.h"
 #include "hsd/model/internal/text.h"
 #include "hsd/model/param_file.h"
+#include "identify_internal.h"
 #include "shooting_problem.h"
 #include "solve_start.h"
 #include "workers.h"
@@ -229,22 +230,32 @@ std::string IdentifySummary::BriefReport() const {
   // Six significant digits: the file written keeps every digit, and none
   // beyond the third of the std means anything to a reader.
   for (const ParameterEstimate& e : estimates) {
-    const ParamSpec& spec = Spec(e.param);
-    const std::string unit =
-        spec.unit == "-" ? std::string() : " " + std::string(spec.unit);
-    os << "  " << spec.key << " = " << Num(e.estimate) << unit;
-    if (std::isfinite(e.std)) {
-      os << "  (std " << Num(e.std) << unit << ", 95 % [" << Num(e.lower95)
-         << ", " << Num(e.upper95) << "]" << unit << ")";
-    } else {
-      os << "  (not determined)";
-    }
-    if (!e.identifiable) os << "  [see warnings]";
-    if (e.negligible) os << "  [negligible]";
-    os << "\n";
+    os << "  " << internal::EstimateLine(e) << "\n";
   }
+  if (!logs.empty()) os << internal::LogsReport(*this);
   return os.str();
 }
+
+namespace internal {
+
+std::string EstimateLine(const ParameterEstimate& e) {
+  std::ostringstream os;
+  const ParamSpec& spec = Spec(e.param);
+  const std::string unit =
+      spec.unit == "-" ? std::string() : " " + std::string(spec.unit);
+  os << spec.key << " = " << Num(e.estimate) << unit;
+  if (std::isfinite(e.std)) {
+    os << "  (std " << Num(e.std) << unit << ", 95 % [" << Num(e.lower95)
+       << ", " << Num(e.upper95) << "]" << unit << ")";
+  } else {
+    os << "  (not determined)";
+  }
+  if (!e.identifiable) os << "  [see warnings]";
+  if (e.negligible) os << "  [negligible]";
+  return os.str();
+}
+
+}  // namespace internal
 
 double EstimateIdentifyMemory(long samples, long segments, int channels,
                               int free, int parallel_starts) {
@@ -270,20 +281,13 @@ std::string Bytes(double b) {
 
 }  // namespace
 
-IdentifySummary Identify(const Parameters& start, const Log& log,
-                         const IdentifyOptions& options) {
-  const Clock::time_point t0 = Clock::now();
-  std::string error;
-  if (!options.IsValid(&error)) {
-    throw std::invalid_argument("invalid identify options: " + error);
-  }
-  if (!start.IsValid(&error)) throw std::invalid_argument(error);
-  IdentifySummary summary;
-  summary.calibrated = start;
-  std::vector<FreeParameter> free = MakeFreeParameters(
-      start, options.free.empty() ? DefaultFreeParameters() : options.free,
-      options.bounds, &summary.notes);
-  const ShootingProblem problem(start, log, free, options);
+namespace internal {
+
+IdentifySummary SolveProblem(const ShootingProblem& problem,
+                             const std::vector<FreeParameter>& free,
+                             const IdentifyOptions& options,
+                             IdentifySummary summary, Clock::time_point t0,
+                             const DiagnoseAt& diagnose) {
   const int parallel = std::min(options.starts, options.num_threads);
   const double need =
       EstimateIdentifyMemory(problem.num_samples(), problem.num_segments(),
@@ -395,8 +399,7 @@ IdentifySummary Identify(const Parameters& start, const Log& log,
   }
 
   internal::Analyze(problem, b.theta, b.states, options, &summary);
-  summary.diagnostics = internal::DiagnoseShooting(
-      problem, b.theta.data(), b.states.data(), log, options.diagnostics);
+  summary.diagnostics = diagnose(b.theta, b.states);
   // With tens of thousands of residuals a reduced chi-square of 1.5 is far
   // outside its sampling spread (sqrt(2 / dof) ~ 0.005) and beyond what an
   // estimated noise level misses (a few %): measured, a fit from the
@@ -444,6 +447,30 @@ IdentifySummary Identify(const Parameters& start, const Log& log,
     }
   }
   return finish();
+}
+
+}  // namespace internal
+
+IdentifySummary Identify(const Parameters& start, const Log& log,
+                         const IdentifyOptions& options) {
+  const Clock::time_point t0 = Clock::now();
+  std::string error;
+  if (!options.IsValid(&error)) {
+    throw std::invalid_argument("invalid identify options: " + error);
+  }
+  if (!start.IsValid(&error)) throw std::invalid_argument(error);
+  IdentifySummary summary;
+  summary.calibrated = start;
+  std::vector<FreeParameter> free = MakeFreeParameters(
+      start, options.free.empty() ? DefaultFreeParameters() : options.free,
+      options.bounds, &summary.notes);
+  const ShootingProblem problem(start, log, free, options);
+  return internal::SolveProblem(
+      problem, free, options, std::move(summary), t0,
+      [&](const std::vector<double>& theta, const std::vector<double>& states) {
+        return internal::DiagnoseShooting(problem, theta.data(), states.data(),
+                                          log, options.diagnostics);
+      });
 }
 
 }  // namespace hsd

@@ -153,6 +153,38 @@ std::string FormatIdentificationToml(const IdentifySummary& s,
   return os.str();
 }
 
+namespace {
+
+nlohmann::json EstimateJson(const ParameterEstimate& e) {
+  const ParamSpec& spec = Spec(e.param);
+  return {{"key", spec.key},
+          {"unit", spec.unit},
+          {"log_scale", spec.log_scale},
+          {"start", e.start},
+          {"estimate", e.estimate},
+          {"std", JsonNumber(e.std)},
+          {"lower95", JsonNumber(e.lower95)},
+          {"upper95", JsonNumber(e.upper95)},
+          {"lower_bound", e.lower_bound},
+          {"upper_bound", e.upper_bound},
+          {"at_bound", e.at_bound},
+          {"identifiable", e.identifiable}};
+}
+
+nlohmann::json ChannelsJson(const std::vector<ChannelResidualStats>& stats) {
+  nlohmann::json channels = nlohmann::json::array();
+  for (const ChannelResidualStats& c : stats) {
+    nlohmann::json channel = c;
+    channel["channel"] = c.name;
+    channel["unit"] = SiUnit(c.kind).name;
+    channel["fit_percent"] = JsonNumber(c.fit_percent);
+    channels.push_back(channel);
+  }
+  return channels;
+}
+
+}  // namespace
+
 nlohmann::json IdentificationReportJson(const IdentifySummary& s,
                                         const IdentifyOptions& o,
                                         const IdentificationProvenance& src) {
@@ -192,20 +224,8 @@ nlohmann::json IdentificationReportJson(const IdentifySummary& s,
   json params = json::array();
   json keys = json::array();
   for (const ParameterEstimate& e : s.estimates) {
-    const ParamSpec& spec = Spec(e.param);
-    keys.push_back(spec.key);
-    params.push_back({{"key", spec.key},
-                      {"unit", spec.unit},
-                      {"log_scale", spec.log_scale},
-                      {"start", e.start},
-                      {"estimate", e.estimate},
-                      {"std", JsonNumber(e.std)},
-                      {"lower95", JsonNumber(e.lower95)},
-                      {"upper95", JsonNumber(e.upper95)},
-                      {"lower_bound", e.lower_bound},
-                      {"upper_bound", e.upper_bound},
-                      {"at_bound", e.at_bound},
-                      {"identifiable", e.identifiable}});
+    keys.push_back(Spec(e.param).key);
+    params.push_back(EstimateJson(e));
   }
   j["parameters"] = params;
   json matrix = json::array();
@@ -215,15 +235,7 @@ nlohmann::json IdentificationReportJson(const IdentifySummary& s,
     matrix.push_back(r);
   }
   j["correlation"] = {{"keys", keys}, {"matrix", matrix}};
-  json channels = json::array();
-  for (const ChannelResidualStats& c : s.channels) {
-    nlohmann::json channel = c;
-    channel["channel"] = c.name;
-    channel["unit"] = SiUnit(c.kind).name;
-    channel["fit_percent"] = JsonNumber(c.fit_percent);
-    channels.push_back(channel);
-  }
-  j["channels"] = channels;
+  j["channels"] = ChannelsJson(s.channels);
   j["diagnostics"] = DiagnosticsJson(s.diagnostics);
   j["warnings"] = s.warnings;
   j["notes"] = s.notes;
@@ -249,6 +261,27 @@ nlohmann::json IdentificationReportJson(const IdentifySummary& s,
                      {"within_1_percent_of_best", s.starts_near_best},
                      {"spread", spread},
                      {"runs", starts}};
+  if (!s.logs.empty()) {
+    json logs = json::array();
+    json per_log = json::array();
+    for (const Param p : o.per_log) per_log.push_back(Spec(p).key);
+    for (std::size_t i = 0; i < s.logs.size(); ++i) {
+      const LogFitSummary& l = s.logs[i];
+      json estimates = json::array();
+      for (const ParameterEstimate& e : l.estimates) {
+        estimates.push_back(EstimateJson(e));
+      }
+      logs.push_back(
+          {{"file", l.name},
+           {"sha256", i < src.log_sha256.size() ? src.log_sha256[i] : ""},
+           {"samples", l.num_samples},
+           {"segments", l.num_segments},
+           {"channels", ChannelsJson(l.channels)},
+           {"parameters", estimates}});
+    }
+    j["per_log"] = per_log;
+    j["logs"] = logs;
+  }
   return j;
 }
 

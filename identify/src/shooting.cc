@@ -392,6 +392,53 @@ Parameters ShootingProblem::ParametersAt(const double* theta) const {
   return p;
 }
 
+ShootingProblem::ShootingProblem() = default;
+
+bool ShootingProblem::joined(int j) const {
+  return impl_->joined[static_cast<std::size_t>(j)];
+}
+
+std::unique_ptr<ceres::CostFunction> ShootingProblem::SegmentCostFunction(
+    int j, JacobianMode mode, ShootingCounters* counters) const {
+  const Impl& im = *impl_;
+  const int nt = num_theta();
+  const auto [k0, k1] = im.segments[static_cast<std::size_t>(j)];
+  // Unjoined: the segment's own last sample is fitted and there is no
+  // continuity residual (at a gap, and at the end of the log).
+  const bool last = !im.joined[static_cast<std::size_t>(j)];
+  auto segment =
+      std::make_unique<SegmentCost>(im.hlog, im.layout, k0, k1, last, counters);
+  std::unique_ptr<ceres::CostFunction> cost;
+  if (mode == JacobianMode::kSensitivity) {
+    cost = std::move(segment);
+  } else {
+    const int rows = segment->num_residuals();
+    ceres::NumericDiffOptions nd;
+    nd.relative_step_size = im.numeric_step;
+    nd.ridders_relative_initial_step_size = im.numeric_step;
+    auto* functor = new SegmentResidualFunctor(std::move(segment));
+    auto add_blocks = [&](auto* numeric) {
+      numeric->AddParameterBlock(nt);
+      numeric->AddParameterBlock(kNumHydraulic);
+      if (!last) numeric->AddParameterBlock(kNumHydraulic);
+      numeric->SetNumResiduals(rows);
+      cost.reset(numeric);
+    };
+    if (im.numeric_ridders) {
+      add_blocks(
+          new ceres::DynamicNumericDiffCostFunction<SegmentResidualFunctor,
+                                                    ceres::RIDDERS>(
+              functor, ceres::TAKE_OWNERSHIP, nd));
+    } else {
+      add_blocks(
+          new ceres::DynamicNumericDiffCostFunction<SegmentResidualFunctor,
+                                                    ceres::CENTRAL>(
+              functor, ceres::TAKE_OWNERSHIP, nd));
+    }
+  }
+  return cost;
+}
+
 void ShootingProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
                                         double* states, JacobianMode mode,
                                         ShootingCounters* counters) const {
@@ -399,43 +446,10 @@ void ShootingProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
   const int m = num_segments();
   const int nt = num_theta();
   for (int j = 0; j < m; ++j) {
-    const auto [k0, k1] = im.segments[static_cast<std::size_t>(j)];
-    // Unjoined: the segment's own last sample is fitted and there is no
-    // continuity residual (at a gap, and at the end of the log).
-    const bool last = !im.joined[static_cast<std::size_t>(j)];
-    auto segment = std::make_unique<SegmentCost>(im.hlog, im.layout, k0, k1,
-                                                 last, counters);
-    std::unique_ptr<ceres::CostFunction> cost;
-    if (mode == JacobianMode::kSensitivity) {
-      cost = std::move(segment);
-    } else {
-      const int rows = segment->num_residuals();
-      ceres::NumericDiffOptions nd;
-      nd.relative_step_size = im.numeric_step;
-      nd.ridders_relative_initial_step_size = im.numeric_step;
-      auto* functor = new SegmentResidualFunctor(std::move(segment));
-      auto add_blocks = [&](auto* numeric) {
-        numeric->AddParameterBlock(nt);
-        numeric->AddParameterBlock(kNumHydraulic);
-        if (!last) numeric->AddParameterBlock(kNumHydraulic);
-        numeric->SetNumResiduals(rows);
-        cost.reset(numeric);
-      };
-      if (im.numeric_ridders) {
-        add_blocks(
-            new ceres::DynamicNumericDiffCostFunction<SegmentResidualFunctor,
-                                                      ceres::RIDDERS>(
-                functor, ceres::TAKE_OWNERSHIP, nd));
-      } else {
-        add_blocks(
-            new ceres::DynamicNumericDiffCostFunction<SegmentResidualFunctor,
-                                                      ceres::CENTRAL>(
-                functor, ceres::TAKE_OWNERSHIP, nd));
-      }
-    }
     std::vector<double*> blocks = {theta, states + kNumHydraulic * j};
-    if (!last) blocks.push_back(states + kNumHydraulic * (j + 1));
-    problem->AddResidualBlock(cost.release(), nullptr, blocks);
+    if (joined(j)) blocks.push_back(states + kNumHydraulic * (j + 1));
+    problem->AddResidualBlock(SegmentCostFunction(j, mode, counters).release(),
+                              nullptr, blocks);
   }
   for (int i = 0; i < nt; ++i) {
     const FreeParameter& f = im.free[static_cast<std::size_t>(i)];

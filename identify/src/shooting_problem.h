@@ -19,8 +19,9 @@
 #include "hsd/model/parameters.h"
 
 namespace ceres {
+class CostFunction;
 class Problem;
-}
+}  // namespace ceres
 
 namespace hsd::internal {
 
@@ -32,7 +33,9 @@ struct ShootingCounters {
 };
 
 // The segment layout, the residual scales, the data-based start of the
-// segment states and the Ceres cost functions of one log.
+// segment states and the Ceres cost functions of one log. The methods are
+// virtual for MultiLogProblem (multi_log_problem.h), which joins the
+// problems of several logs.
 class ShootingProblem {
  public:
   // Throws std::invalid_argument as Identify does. free may be empty (a
@@ -41,61 +44,73 @@ class ShootingProblem {
   ShootingProblem(const Parameters& start, const Log& log,
                   std::vector<FreeParameter> free,
                   const IdentifyOptions& options, bool single_segment = false);
-  ~ShootingProblem();
+  virtual ~ShootingProblem();
   ShootingProblem(const ShootingProblem&) = delete;
   ShootingProblem& operator=(const ShootingProblem&) = delete;
 
-  int num_theta() const;
-  int num_segments() const;
-  int num_samples() const;
-  int num_residuals() const;
+  virtual int num_theta() const;
+  virtual int num_segments() const;
+  virtual int num_samples() const;
+  virtual int num_residuals() const;
   // Residuals that carry data: finite measurements and continuity defects.
-  int num_finite_residuals() const;
-  const std::vector<FreeParameter>& free() const;
+  virtual int num_finite_residuals() const;
+  virtual const std::vector<FreeParameter>& free() const;
   // Channels used (those of options.channels the log has), in residual
   // order, with noise_sigma the sigma used.
-  const std::vector<OutputChannel>& channels() const;
+  virtual const std::vector<OutputChannel>& channels() const;
   // Per channel of channels(): was its sigma estimated from the data?
-  bool sigma_estimated(int channel) const;
+  virtual bool sigma_estimated(int channel) const;
   // The measurement of a channel of channels() at every sample [SI].
-  const std::vector<double>& measured(int channel) const;
+  virtual const std::vector<double>& measured(int channel) const;
   // The start parameter set (the fixed parameters of the predictions).
-  const Parameters& start() const;
+  virtual const Parameters& start() const;
   // Scales of the segment states [m, m/s, Pa, Pa]: the Ceres unknowns are
   // the states divided by these.
-  const std::array<double, 4>& state_scale() const;
+  virtual const std::array<double, 4>& state_scale() const;
   // Time of sample k [s].
-  double time(int k) const;
+  virtual double time(int k) const;
   // First and last sample of segment j (the last is the next one's first).
-  std::pair<int, int> segment(int j) const;
+  virtual std::pair<int, int> segment(int j) const;
   // The samples in end-stop contact, which no segment covers unless
   // options.fit_end_stops (none for a single_segment problem).
-  const EndStopSamples& end_stops() const;
+  virtual const EndStopSamples& end_stops() const;
 
   // theta of the start values, and the scaled segment states from the data
   // (x_p, p1, p2 measured, v_p logged or from the local fit), 4 per segment.
-  std::vector<double> StartTheta() const;
-  std::vector<double> StartStates() const;
+  virtual std::vector<double> StartTheta() const;
+  virtual std::vector<double> StartStates() const;
   // The full parameter set at theta.
-  Parameters ParametersAt(const double* theta) const;
+  virtual Parameters ParametersAt(const double* theta) const;
 
   // Adds one residual block per segment to *problem, with parameter blocks
   // theta (num_theta doubles), the segment's states and the next segment's
   // states (4 doubles each at states + 4 j), and theta's bounds. The arrays
   // must outlive the problem. counters may be nullptr.
-  void AddResidualBlocks(ceres::Problem* problem, double* theta, double* states,
-                         JacobianMode mode, ShootingCounters* counters) const;
+  virtual void AddResidualBlocks(ceres::Problem* problem, double* theta,
+                                 double* states, JacobianMode mode,
+                                 ShootingCounters* counters) const;
 
   // The model output at every sample, integrated segment by segment from
   // the given segment states (x_s from the spool trajectory); NaN where no
   // segment covers a sample. false with *error on a CVODES failure.
-  bool Simulate(const double* theta, const double* states,
-                std::vector<ModelOutput>* x, std::string* error) const;
+  virtual bool Simulate(const double* theta, const double* states,
+                        std::vector<ModelOutput>* x, std::string* error) const;
   // Per channel statistics of model - data over the segments at (theta,
   // states). false with *error on a CVODES failure.
-  bool ResidualStatistics(const double* theta, const double* states,
-                          std::vector<ChannelResidualStats>* stats,
-                          std::string* error) const;
+  virtual bool ResidualStatistics(const double* theta, const double* states,
+                                  std::vector<ChannelResidualStats>* stats,
+                                  std::string* error) const;
+
+  // The cost function of segment j's residuals (theta, the segment's
+  // states and, when joined(j), the next segment's), as AddResidualBlocks
+  // adds it.
+  std::unique_ptr<ceres::CostFunction> SegmentCostFunction(
+      int j, JacobianMode mode, ShootingCounters* counters) const;
+  // Does segment j end where segment j + 1 starts (a continuity residual)?
+  bool joined(int j) const;
+
+ protected:
+  ShootingProblem();  // for MultiLogProblem, which holds no log itself
 
  private:
   struct Impl;

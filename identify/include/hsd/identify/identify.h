@@ -11,6 +11,7 @@
 #include <functional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "hsd/identify/diagnostics.h"
@@ -50,6 +51,10 @@ std::string ToString(StepSolver solver);
 struct IdentifyOptions {
   // Parameters to fit; empty: DefaultFreeParameters().
   std::vector<Param> free;
+  // Of a fit over several logs: the free parameters fitted once per log
+  // (load.mass, the sensor offsets) instead of once for all; each must be
+  // free. The one-log Identify ignores it.
+  std::vector<Param> per_log;
   // Bound overrides [unit of each parameter]; the rest: DefaultBounds().
   std::vector<ParameterBound> bounds;
   // Length of a shooting segment [s]. Shorter segments keep the problem
@@ -210,6 +215,34 @@ struct StartResult {
   int restarts = 0;
 };
 
+// One log of a fit over several logs: what it measured and what is
+// known about it.
+struct Experiment {
+  std::string name;  // how the summary names it (the data file)
+  Log log;
+  // Parameter values known for this log only [SI unit of each parameter]
+  // (load.mass, supply.pressure), replacing the start set's. A value of a
+  // per_log parameter is its start value for this log; a shared free
+  // parameter cannot be set per log.
+  std::vector<std::pair<Param, double>> set;
+};
+
+// What a fit over several logs says about one of them.
+struct LogFitSummary {
+  std::string name;  // Experiment::name
+  int num_samples = 0, num_segments = 0;
+  // This log's channels at the estimate, each with the noise sigma
+  // estimated from (or given for) this log.
+  std::vector<ChannelResidualStats> channels;
+  // This log's estimates of IdentifyOptions::per_log, in that order.
+  std::vector<ParameterEstimate> estimates;
+  // This log's parameter set: the start set, its Experiment::set, the
+  // shared and its own estimates.
+  Parameters calibrated;
+  // The mismatch diagnostics of its fitted trajectory.
+  MismatchDiagnostics diagnostics;
+};
+
 struct IdentifySummary {
   IdentifyTermination termination = IdentifyTermination::kFailure;
   std::string message;                       // Ceres' message, or what failed
@@ -252,6 +285,12 @@ struct IdentifySummary {
   // Residual correlations and maps of the fitted shooting trajectory, and
   // the findings (diagnostics.findings) that name what the model lacks.
   MismatchDiagnostics diagnostics;
+  // A fit over several logs: one entry per log in order (empty for the
+  // one-log Identify). estimates, correlation, spread_min/max and the
+  // starts' values are then the shared parameters' only, calibrated is
+  // the start set with the shared estimates, channels pool the logs'
+  // residuals, and diagnostics is the first log's.
+  std::vector<LogFitSummary> logs;
 
   bool ok() const { return termination != IdentifyTermination::kFailure; }
   // A few lines for humans: termination, cost, iterations, estimates.
@@ -278,6 +317,19 @@ double EstimateIdentifyMemory(long samples, long segments, int channels,
 // log without a needed channel, a channel that depends on a free parameter
 // and a log shorter than one segment. Solver failures are in the summary.
 IdentifySummary Identify(const Parameters& start, const Log& log,
+                         const IdentifyOptions& options);
+
+// Fits options.free to several logs at once: every free parameter is
+// shared by all logs except options.per_log, which are fitted once per
+// log. Each log has its own shooting segments, noise levels (per channel)
+// and start set (start with its Experiment::set). One experiment is the
+// one-log Identify on its log and set (per_log has no meaning then) with
+// summary.logs filled. Throws as the one-log Identify does (a log's
+// problem named by its Experiment::name), and for no experiments, a
+// per_log parameter that is not free and a set key that is a shared free
+// parameter.
+IdentifySummary Identify(const Parameters& start,
+                         const std::vector<Experiment>& experiments,
                          const IdentifyOptions& options);
 
 // Noise standard deviation of a sampled channel from its high-frequency

@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "hsd/identify/identify.h"
 
@@ -17,6 +18,8 @@ struct IdentificationProvenance {
   std::string start_file;   // the start parameter file ("" = built in)
   std::string date;         // UTC, ISO 8601 ("2024-05-01T12:00:00Z")
   std::string version;      // toolkit version (HSD_VERSION)
+  // A fit over several logs: the SHA-256 of each log of summary.logs.
+  std::vector<std::string> log_sha256;
 };
 
 // The current UTC time as ISO 8601 with seconds.
@@ -35,7 +38,9 @@ std::string FormatIdentificationToml(const IdentifySummary& summary,
                                      const IdentificationProvenance& source);
 
 // report.json: the same plus the correlation matrix, per-channel residual
-// statistics and fit %, the multistart spread, notes and counters.
+// statistics and fit %, the multistart spread, notes and counters; for a
+// fit over several logs also per_log (the keys fitted per log) and logs
+// (each log's file, hash, residual statistics and per-log estimates).
 nlohmann::json IdentificationReportJson(const IdentifySummary& summary,
                                         const IdentifyOptions& options,
                                         const IdentificationProvenance& source);
