@@ -35,7 +35,7 @@ inline constexpr const char* kCmd = "calibrate";
 struct CalibrateCliOptions {
   std::string params;
   std::vector<std::string> overrides;
-  std::string data;
+  FitDataCli data;  // --data (repeatable), --experiments, --per-log
   std::string validate;
   std::string truth;
   std::string out;
@@ -157,7 +157,9 @@ class Calibration {
   Parameters nominal_;
   std::optional<Parameters> truth_;
   LogReadOptions log_options_;
-  Log train_;
+  FitData train_data_;  // the training logs
+  Log train_;           // the first of them
+  std::string data_;    // their paths, for the texts
   IdentifyOptions identify_options_;
   Requirements requirements_;
   TunerOptions tuner_options_;

@@ -126,10 +126,28 @@ bool Calibration::RunStage(const std::string& name, int index, int count,
   return false;
 }
 
+namespace {
+
+// The training logs of the report: one {file, sha256}, or a list of them.
+json DataJson(const std::vector<std::string>& paths) {
+  if (paths.size() == 1) {
+    return {{"file", paths[0]}, {"sha256", Sha256File(paths[0])}};
+  }
+  json logs = json::array();
+  for (const std::string& p : paths) {
+    logs.push_back({{"file", p}, {"sha256", Sha256File(p)}});
+  }
+  return logs;
+}
+
+}  // namespace
+
 void Calibration::Inputs() {
   OutputPlan plan;
   plan.Input("--params", c_.params);
-  plan.Input("--data", c_.data);
+  RequireFitData(c_.data);
+  for (const std::string& d : c_.data.data) plan.Input("--data", d);
+  plan.Input("--experiments", c_.data.experiments);
   plan.Input("--validate", c_.validate);
   plan.Input("--truth", c_.truth);
   plan.Input("--requirements", c_.tuner.requirements);
@@ -150,12 +168,14 @@ void Calibration::Inputs() {
       c_.out, [](const std::string& w) { PrintWarning(kCmd, w); });
   on_interrupt_ =
       std::make_unique<OnInterrupt>([this] { return folder_->Abandon(); });
-  for (const auto& [flag, path] :
-       {std::pair{"--params", &c_.params},
-        {"--data", &c_.data},
-        {"--validate", &c_.validate},
-        {"--truth", &c_.truth},
-        {"--requirements", &c_.tuner.requirements}}) {
+  std::vector<std::pair<std::string, const std::string*>> inputs = {
+      {"--params", &c_.params},
+      {"--experiments", &c_.data.experiments},
+      {"--validate", &c_.validate},
+      {"--truth", &c_.truth},
+      {"--requirements", &c_.tuner.requirements}};
+  for (const std::string& d : c_.data.data) inputs.emplace_back("--data", &d);
+  for (const auto& [flag, path] : inputs) {
     if (!path->empty() && folder_->Contains(*path)) {
       throw std::invalid_argument(
           std::string(flag) + " '" + *path + "' is inside '" + c_.out +
@@ -163,19 +183,27 @@ void Calibration::Inputs() {
           "', which this run replaces; copy it out of there first");
     }
   }
-  train_ = ReadLog(c_.data, log_options_);
-  RequireLogPassesChecks(train_, nominal_, identify_options_.free);
+  train_data_ = LoadFitData(c_.data, log_options_);
+  for (const Experiment& e : train_data_.experiments) {
+    if (folder_->Contains(e.name)) {
+      throw std::invalid_argument(
+          "--experiments log '" + e.name + "' is inside '" + c_.out +
+          "', which this run replaces; copy it out of there first");
+    }
+    RequireLogPassesChecks(e.log, nominal_, identify_options_.free);
+    data_ += (data_.empty() ? "" : ", ") + e.name;
+  }
+  train_ = train_data_.experiments[0].log;
 
   report_ = json::object();
   report_["tool"] = "hsd calibrate";
   report_["toolkit_version"] = ToolkitVersion();
   report_["date"] = UtcNow();
-  report_["inputs"] = {
-      {"params", c_.params},
-      {"data", {{"file", c_.data}, {"sha256", Sha256File(c_.data)}}},
-      {"validate", {{"file", c_.validate}}},
-      {"truth", c_.truth},
-      {"requirements", c_.tuner.requirements}};
+  report_["inputs"] = {{"params", c_.params},
+                       {"data", DataJson(train_data_.paths)},
+                       {"validate", {{"file", c_.validate}}},
+                       {"truth", c_.truth},
+                       {"requirements", c_.tuner.requirements}};
   report_["stages"] = json::array();
   report_["files"] = json::object();
   report_["files"]["report"] = "report.json";
@@ -250,11 +278,9 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands) {
   AddParamsOptions(sub, &o->params, &o->overrides,
                    "Nominal parameter file: the start of the fit and the "
                    "model it is compared with");
-  AddInputFileOption(
-      sub, "--data", &o->data,
-      "Training log (CSV) with t, u, x_p, p1, p2 (x_s, v_p, force "
-      "used when present)")
-      ->required();
+  AddFitDataOptions(sub, &o->data,
+                    "Training log (CSV) with t, u, x_p, p1, p2 (x_s, v_p, "
+                    "force used when present)");
   AddInputFileOption(sub, "--validate", &o->validate,
                      "Held-out validation log (CSV), same columns as --data")
       ->required();

@@ -35,7 +35,7 @@ std::string Calibration::DiagnosticsText() const {
   os << "\nmismatch diagnostics (family-wise level "
      << FormatNumber(100 * identify_options_.diagnostics.family_level)
      << " %):\n";
-  Block(os, "fit on " + c_.data, fit);
+  Block(os, "fit on " + data_, fit);
   if (compare_.runs.size() == 2 && compare_.runs[1][1].ok) {
     Block(os, "calibrated on " + c_.validate + " (segments)",
           compare_.runs[1][1].diagnostics);

@@ -74,7 +74,7 @@ void Calibration::StageIdentify() {
   }
   const std::string unresolved = UnresolvedDynamicsWarning(nominal_, train_);
   if (!unresolved.empty()) PrintWarning(kCmd, unresolved);
-  identify_ = Identify(nominal_, train_, o);
+  identify_ = IdentifyFitData(nominal_, train_data_, o);
   if (!unresolved.empty()) {
     identify_.warnings.insert(identify_.warnings.begin(), unresolved);
   }
@@ -83,8 +83,9 @@ void Calibration::StageIdentify() {
     throw StageFailure("the fit failed: " + identify_.message, kExitRunFailed);
   }
   PrintFitNotesAndWarnings(kCmd, identify_, unresolved.empty() ? 0 : 1);
-  const IdentifyOutputs out = FormatIdentifyOutputs(
-      identify_, identify_options_, c_.data, c_.params, "hsd calibrate");
+  const IdentifyOutputs out =
+      FormatIdentifyOutputs(identify_, identify_options_, train_data_.paths,
+                            c_.params, "hsd calibrate");
   WriteFileAtomically(StagedPath("calibrated.toml"), out.toml);
   Wrote("calibrated", "calibrated.toml");
   // Everything downstream uses the file as written, so what is tuned and

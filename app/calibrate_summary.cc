@@ -45,8 +45,8 @@ std::string Sig(double v, int digits = 4) {
 
 std::string Calibration::SummaryText() const {
   std::ostringstream os;
-  os << "hsd calibrate: " << c_.data << " -> " << dir_.string() << "\n\n";
-  os << "identified on " << c_.data << ": " << identify_.num_samples
+  os << "hsd calibrate: " << data_ << " -> " << dir_.string() << "\n\n";
+  os << "identified on " << data_ << ": " << identify_.num_samples
      << " samples, " << identify_.num_segments << " segments, "
      << ToString(identify_.termination) << " after " << identify_.iterations
      << " iterations, " << Sig(identify_.wall_time, 3) << " s\n";

@@ -12,6 +12,7 @@
 #include <thread>
 #include <tuple>
 
+#include "hsd/model/experiments_file.h"
 #include "hsd/model/internal/text.h"
 #include "hsd/model/param_file.h"
 
@@ -113,8 +114,7 @@ std::pair<double, double> ParseTimeRange(const std::string& flag,
 LogReadOptions MakeLogReadOptions(const LogFormatCli& format) {
   LogReadOptions lo;
   lo.columns = ColumnMap::Parse(format.columns);
-  lo.separator =
-      LogReadOptions::ParseSeparator(format.separator, "--separator");
+  lo.separator = ParseLogSeparator(format.separator, "--separator");
   lo.skip_lines = format.skip_lines;
   lo.drop_missing = format.drop_missing;
   if (format.windows.size() > 1) {

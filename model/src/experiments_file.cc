@@ -138,8 +138,7 @@ class Reader {
         }
       } else if (k == "separator") {
         try {
-          e.read.separator =
-              LogReadOptions::ParseSeparator(String(node, k), "'separator'");
+          e.read.separator = ParseLogSeparator(String(node, k), "'separator'");
         } catch (const ParamFileError&) {
           throw;
         } catch (const std::invalid_argument& error) {
@@ -179,6 +178,18 @@ class Reader {
 };
 
 }  // namespace
+
+// "tab" because a tab is awkward to type in a shell, as hsd generate.
+char ParseLogSeparator(const std::string& text, const std::string& what) {
+  const std::string sep = text == "tab" || text == "\\t" ? "\t"
+                          : text == "space"              ? " "
+                                                         : text;
+  if (sep.size() > 1) {
+    throw InputError(what + " takes one character (or 'tab', 'space'), got '" +
+                     text + "'");
+  }
+  return sep.empty() ? 0 : sep[0];
+}
 
 std::vector<ExperimentEntry> ParseExperimentsToml(
     std::string_view text, const std::string& source_name,

@@ -11,7 +11,6 @@
 #include <string_view>
 #include <vector>
 
-#include "hsd/model/input_error.h"
 #include "hsd/model/internal/text.h"
 #include "hsd/model/log.h"
 #include "log_internal.h"
@@ -305,21 +304,6 @@ std::optional<Channel> ColumnMap::ShadowedBy(Channel c) const {
     }
   }
   return std::nullopt;
-}
-
-// "tab" because a tab is awkward to type in a shell, as hsd generate.
-char LogReadOptions::ParseSeparator(const std::string& text,
-                                    const std::string& what) {
-  const std::string sep = text == "tab" || text == "\\t" ? "\t"
-                          : text == "space"              ? " "
-                                                         : text;
-  if (sep.size() > 1) {
-    throw InputError(what +
-                     " takes one character (or 'tab', 'space'), "
-                     "got '" +
-                     text + "'");
-  }
-  return sep.empty() ? 0 : sep[0];
 }
 
 }  // namespace hsd

@@ -23,6 +23,13 @@
 
 namespace hsd {
 
+// The log separator named by text as users type it (--separator, an
+// experiments file's separator): one character, "tab" (or "\\t") or
+// "space"; "" gives 0 (detect, LogReadOptions::separator). Throws
+// InputError "<what> takes one character (or 'tab', 'space'), got
+// '<text>'".
+char ParseLogSeparator(const std::string& text, const std::string& what);
+
 // One [[log]] table of an experiments file.
 struct ExperimentEntry {
   std::string data;  // the data file as written

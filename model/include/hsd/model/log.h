@@ -128,10 +128,6 @@ struct LogReadOptions {
   // but spaces. With ';', '\t' and ' ' a decimal comma ("1,5") is accepted.
   // Quoted fields of a whitespace-separated file must not hold spaces.
   char separator = 0;
-  // The separator named by text as users type it: one character, "tab" (or
-  // "\\t") or "space"; "" gives 0 (detect). Throws InputError
-  // "<what> takes one character (or 'tab', 'space'), got '<text>'".
-  static char ParseSeparator(const std::string& text, const std::string& what);
 
   // Lines (comments and blank lines included) before the header that are
   // not part of the table, as acquisition software writes a title, a date
