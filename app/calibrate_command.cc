@@ -280,7 +280,8 @@ void AddCalibrateCommand(CLI::App& app, Commands* commands) {
                    "model it is compared with");
   AddFitDataOptions(sub, &o->data,
                     "Training log (CSV) with t, u, x_p, p1, p2 (x_s, v_p, "
-                    "force used when present)");
+                    "force used when present)")
+      ->check(CLI::ExistingFile);
   AddInputFileOption(sub, "--validate", &o->validate,
                      "Held-out validation log (CSV), same columns as --data")
       ->required();

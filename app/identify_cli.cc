@@ -293,16 +293,13 @@ IdentifyOutputs FormatIdentifyOutputs(
   return out;
 }
 
-void AddFitDataOptions(CLI::App* sub, FitDataCli* o,
-                       const std::string& data_help, bool per_log) {
-  CLI::Option* data =
-      sub->add_option(
-             "--data", o->data,
-             data_help + (per_log ? "; repeatable: several logs fitted "
-                                    "together, every parameter shared "
-                                    "unless --per-log"
-                                  : "; repeatable: one table per log"))
-          ->check(CLI::ExistingFile);
+CLI::Option* AddFitDataOptions(CLI::App* sub, FitDataCli* o,
+                               const std::string& data_help, bool per_log) {
+  CLI::Option* data = sub->add_option(
+      "--data", o->data,
+      data_help + (per_log ? "; repeatable: several logs fitted together, "
+                             "every parameter shared unless --per-log"
+                           : "; repeatable: one table per log"));
   CLI::Option* experiments =
       sub->add_option("--experiments", o->experiments,
                       "Experiments file (TOML): one [[log]] table per log "
@@ -313,11 +310,12 @@ void AddFitDataOptions(CLI::App* sub, FitDataCli* o,
                       "--separator; instead of --data")
           ->check(CLI::ExistingFile);
   data->excludes(experiments);
-  if (!per_log) return;
+  if (!per_log) return data;
   sub->add_option("--per-log", o->per_log,
                   "Fit KEY once per log instead of once for all logs "
                   "(repeatable or KEY,KEY; e.g. load.mass, the sensor "
                   "offsets); it must be free");
+  return data;
 }
 
 void RequireFitData(const FitDataCli& o) {

@@ -88,9 +88,11 @@ struct FitDataCli {
 };
 
 // Adds --data (data_help says what the log holds; repeatable),
-// --experiments (excludes --data) and, when per_log, --per-log to sub.
-void AddFitDataOptions(CLI::App* sub, FitDataCli* o,
-                       const std::string& data_help, bool per_log = true);
+// --experiments (excludes --data) and, when per_log, --per-log to sub;
+// returns --data.
+CLI::Option* AddFitDataOptions(CLI::App* sub, FitDataCli* o,
+                               const std::string& data_help,
+                               bool per_log = true);
 
 // Throws InputError when neither --data nor --experiments is given.
 void RequireFitData(const FitDataCli& o);
