@@ -124,8 +124,9 @@ TEST(MultiLogIdentify, MassFittedPerLogIsRecoveredForEachLog) {
     EXPECT_EQ(m.param, Param::kLoadMass);
     EXPECT_LE(m.lower95, masses[i]) << s.logs[i].name;
     EXPECT_GE(m.upper95, masses[i]) << s.logs[i].name;
-    // Determined: the two masses are told apart.
-    EXPECT_LT(m.upper95 - m.lower95, 0.5 * (kHeavy - kLight));
+    // Determined to within 1 % (the accelerations of the steps and the
+    // multisine show the mass in p1 - p2).
+    EXPECT_LT(m.upper95 - m.lower95, 0.01 * masses[i]);
     EXPECT_DOUBLE_EQ(s.logs[i].calibrated[Param::kLoadMass], m.estimate);
   }
   for (const ParameterEstimate& e : s.estimates) {
