@@ -279,25 +279,32 @@ TEST(CliMultiLog, IdentifyReadsAnExperimentsFile) {
                      "columns = { x_p = \"pos\" }\n");
   const std::string out = dir.File("calibrated.toml");
   const std::string report = dir.File("report.json");
+  // The worn rig but for the two fitted parameters, which start nominal.
+  const std::string start =
+      dir.Write("start.toml", FormatParameterToml(Start()));
   const auto r = testing::RunHsd(
       "identify --quiet --experiments '" + dir.File("exp.toml") +
-      "' --out '" + out + "' --report '" + report +
+      "' --params '" + start + "' --out '" + out + "' --report '" + report +
       "' --free fluid.bulk_modulus,friction.viscous");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json j = nlohmann::json::parse(testing::ReadFile(report));
   ASSERT_EQ(j["logs"].size(), 2u);
   EXPECT_EQ(j["logs"][1]["file"], dir.File("heavy.csv"));
   EXPECT_EQ(j["logs"][1]["channels"].size(), 3u);
-  EXPECT_EQ(j["parameters"].size(), 2u);
+  ASSERT_EQ(j["parameters"].size(), 2u);
+  const nlohmann::json& bulk = j["parameters"][0];
+  EXPECT_EQ(bulk["key"], "fluid.bulk_modulus");
+  const double truth = WornRigTruth()[Param::kBulkModulus];
+  EXPECT_LE(bulk["lower95"].get<double>(), truth);
+  EXPECT_GE(bulk["upper95"].get<double>(), truth);
   const Parameters p = LoadParameterFile(out);
-  EXPECT_NEAR(p[Param::kBulkModulus] / WornRigTruth()[Param::kBulkModulus],
-              1.0, 0.05);
+  EXPECT_DOUBLE_EQ(p[Param::kBulkModulus], bulk["estimate"].get<double>());
   // A bad file: exit 2, nothing written.
   testing::WriteFile(dir.File("bad.toml"), "[[log]]\ndata = 3\n");
   const std::string out2 = dir.File("never.toml");
-  const auto bad = testing::RunHsd("identify --quiet --experiments '" +
-                                   dir.File("bad.toml") + "' --out '" + out2 +
-                                   "'");
+  const auto bad =
+      testing::RunHsd("identify --quiet --experiments '" +
+                      dir.File("bad.toml") + "' --out '" + out2 + "'");
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.err.find(dir.File("bad.toml") +
                          ":2:8: 'data' must be a string, not an integer"),
