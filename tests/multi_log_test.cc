@@ -279,19 +279,20 @@ TEST(CliMultiLog, IdentifyReadsAnExperimentsFile) {
                      "columns = { x_p = \"pos\" }\n");
   const std::string out = dir.File("calibrated.toml");
   const std::string report = dir.File("report.json");
-  // The worn rig but for the two fitted parameters, which start nominal.
+  // The worn rig but for the fitted parameters, which start nominal.
   const std::string start =
       dir.Write("start.toml", FormatParameterToml(Start()));
   const auto r = testing::RunHsd(
       "identify --quiet --experiments '" + dir.File("exp.toml") +
       "' --params '" + start + "' --out '" + out + "' --report '" + report +
-      "' --free fluid.bulk_modulus,friction.viscous");
+      "' --free fluid.bulk_modulus,friction.viscous,friction.coulomb,"
+      "leakage.internal");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json j = nlohmann::json::parse(testing::ReadFile(report));
   ASSERT_EQ(j["logs"].size(), 2u);
   EXPECT_EQ(j["logs"][1]["file"], dir.File("heavy.csv"));
   EXPECT_EQ(j["logs"][1]["channels"].size(), 3u);
-  ASSERT_EQ(j["parameters"].size(), 2u);
+  ASSERT_EQ(j["parameters"].size(), 4u);
   const nlohmann::json& bulk = j["parameters"][0];
   EXPECT_EQ(bulk["key"], "fluid.bulk_modulus");
   const double truth = WornRigTruth()[Param::kBulkModulus];
