@@ -13,6 +13,7 @@
 #include <tuple>
 
 #include "hsd/model/atomic_file.h"
+#include "hsd/model/experiments_file.h"
 #include "hsd/model/internal/text.h"
 #include "hsd/model/param_file.h"
 
@@ -141,18 +142,7 @@ std::pair<double, double> ParseTimeRange(const std::string& flag,
 LogReadOptions MakeLogReadOptions(const LogFormatCli& format) {
   LogReadOptions lo;
   lo.columns = ColumnMap::Parse(format.columns);
-  // "tab" because a tab is awkward to type in a shell, as hsd generate.
-  const std::string& separator = format.separator;
-  const std::string sep = separator == "tab" || separator == "\\t" ? "\t"
-                          : separator == "space"                   ? " "
-                                                                   : separator;
-  if (sep.size() > 1) {
-    throw InputError(
-        "--separator takes one character (or 'tab', 'space'), "
-        "got '" +
-        separator + "'");
-  }
-  lo.separator = sep.empty() ? 0 : sep[0];
+  lo.separator = ParseLogSeparator(format.separator, "--separator");
   lo.skip_lines = format.skip_lines;
   lo.drop_missing = format.drop_missing;
   if (format.windows.size() > 1) {
