@@ -196,13 +196,13 @@ TEST(CliParseErrors, UnknownOptionsAndCommandsSuggestTheNearest) {
                            "hsd: error: unknown command 'idenitfy' (did you "
                            "mean 'identify'?); the commands: simulate, "
                            "params, verify, tune, generate, identify, "
-                           "compare, calibrate, check, export, bode\n")
+                           "compare, calibrate, check, export, bode, profile\n")
                 .out,
             "");
   ExpectHsdError("frobnicate",
                  "hsd: error: unknown command 'frobnicate'; the commands: "
                  "simulate, params, verify, tune, generate, identify, "
-                 "compare, calibrate, check, export, bode\n");
+                 "compare, calibrate, check, export, bode, profile\n");
 }
 
 TEST(CliParseErrors, CliElevenErrorsReadLikeTheTools) {
