@@ -3,7 +3,7 @@
 # PYTHONPATH=build/python imports the build's module.
 # NO_EXTRAS: no link-time optimisation (minutes of CI for a thin wrapper).
 pybind11_add_module(hsd_python NO_EXTRAS hsd_module.cc hsd_convert.cc
-                   hsd_fleet_bindings.cc)
+                   hsd_fleet_bindings.cc hsd_profile_binding.cc)
 set_target_properties(hsd_python PROPERTIES
   OUTPUT_NAME _hsd
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/hsd)

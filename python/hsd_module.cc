@@ -42,6 +42,7 @@
 #include "hsd/model/simulator.h"
 #include "hsd_convert.h"
 #include "hsd_fleet_bindings.h"
+#include "hsd_profile_binding.h"
 #include "identify_cli.h"
 #include "tune_cli.h"
 #include "verify_internal.h"
@@ -562,4 +563,5 @@ PYBIND11_MODULE(_hsd, m) {
         "under the reference signal (default: hsd verify's); figures are "
         "the run's entry of hsd verify --report");
   AddFleetBindings(m);
+  AddProfileBinding(m);
 }

@@ -19,6 +19,7 @@ from ._hsd import (  # noqa: F401
     identify,
     load_params,
     param_table,
+    profile,
     save_params,
     simulate,
     tune,

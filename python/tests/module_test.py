@@ -149,6 +149,32 @@ cli = run("identify", "--data", w("short.csv"), "--free", "bogus.key",
 expect_error(lambda: hsd.identify(None, w("short.csv"), free=["bogus.key"]),
              ValueError, cli.stderr.strip()[len("hsd identify: error: "):])
 
+# --- profile: the same points, the same CSV as hsd profile ------------
+prof = ["--free", "friction.viscous,friction.coulomb", "--max-iterations",
+        "4", "--threads", "1"]
+cli = run("profile", "--params", TRUTH, "--data", w("short.csv"),
+          "--parameter", "friction.viscous", "--points", "3", "--range",
+          "640:660", "--out", w("profile.csv"), "--quiet", *prof)
+mod = hsd.profile(TRUTH, w("short.csv"), "friction.viscous", points=3,
+                  lower=640, upper=660,
+                  free=["friction.viscous,friction.coulomb"],
+                  max_iterations=4, threads=1)
+with open(w("profile.csv")) as f:
+    assert mod["csv"] == f.read(), mod["csv"]
+assert list(mod["value"]) == [640, 650, 660], mod["value"]
+assert mod["summary"] == cli.stdout.splitlines()[0], (mod["summary"],
+                                                       cli.stdout)
+# The 20 N s/m range lies inside the 95 % region (Wald +- 18 N s/m here):
+# open on both sides, bounded by the range's ends.
+assert mod["lower_open"] and mod["upper_open"], mod
+assert (mod["lower95"], mod["upper95"]) == (640, 660), mod
+cli = run("profile", "--data", w("short.csv"), "--parameter",
+          "friction.viscous,friction.coulomb", "--out", w("p.csv"), ok=(2,))
+expect_error(lambda: hsd.profile(None, w("short.csv"),
+                                 "friction.viscous,friction.coulomb"),
+             ValueError, cli.stderr.strip()[len("hsd profile: error: "):]
+             .replace("--parameter", "parameter"))
+
 # --- export: loadable without a TOML reader ------------------------------
 for fmt in ("json", "csv", "m"):
     run("export", "--params", w("cal.toml"), "--report", w("report.json"),

@@ -1,0 +1,127 @@
+// hsd._hsd.profile: hsd profile's fit and likelihood profile of one
+// parameter (identify/include/hsd/identify/profile.h), with the fit options
+// of hsd.identify turned into IdentifyOptions by the CLI's own builder and
+// the CSV of hsd profile --out, so that the two give the same bytes.
+#include "hsd_profile_binding.h"
+
+#include <pybind11/stl.h>
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "check_cli.h"
+#include "cli_common.h"
+#include "hsd/identify/identify.h"
+#include "hsd/identify/parameter_space.h"
+#include "hsd/identify/profile.h"
+#include "hsd/model/log.h"
+#include "hsd_convert.h"
+#include "identify_cli.h"
+
+namespace py = pybind11;
+
+namespace hsd::python {
+namespace {
+
+py::dict ProfileBinding(const py::object& params, const py::object& data,
+                        const std::string& parameter, int points, double lower,
+                        double upper, const app::FitCliOptions& fit,
+                        const std::vector<std::string>& columns,
+                        const std::string& separator) {
+  const Parameters start = ParamsArg(params);
+  const Log log = LogArg(data, columns, separator);
+  const IdentifyOptions o = app::MakeIdentifyOptions(fit);
+  const std::vector<Param> key = ParseParameterList(parameter);
+  if (key.size() != 1) {
+    throw std::invalid_argument("parameter takes one key, got '" + parameter +
+                                "'");
+  }
+  ProfileOptions po;
+  po.parameter = key[0];
+  po.points = points;
+  po.num_threads = o.num_threads;
+  po.lower = lower;
+  po.upper = upper;
+  std::string why;
+  if (!po.IsValid(&why)) throw std::invalid_argument(why);
+  app::RequireLogPassesChecks(log, start, o.free);
+  ProfileSummary p;
+  {
+    py::gil_scoped_release release;
+    const IdentifySummary f = Identify(start, log, o);
+    if (!f.ok()) throw std::runtime_error("the fit failed: " + f.message);
+    p = ProfileLikelihood(f, log, o, po);
+  }
+  std::vector<double> value, cost, delta;
+  std::vector<bool> ok;
+  for (const ProfilePoint& q : p.points) {
+    value.push_back(q.value);
+    cost.push_back(q.cost);
+    delta.push_back(q.delta);
+    ok.push_back(q.ok);
+  }
+  py::dict out;
+  out["parameter"] = std::string(Spec(p.parameter).key);
+  out["estimate"] = p.estimate;
+  out["wald_lower95"] = p.wald_lower;
+  out["wald_upper95"] = p.wald_upper;
+  out["lower95"] = p.lower95;
+  out["upper95"] = p.upper95;
+  out["lower_open"] = p.lower_open;
+  out["upper_open"] = p.upper_open;
+  out["threshold"] = p.threshold;
+  out["value"] = ToArray(value);
+  out["cost"] = ToArray(cost);
+  out["delta"] = ToArray(delta);
+  out["ok"] = ok;
+  out["csv"] = ProfileCsv(p);
+  out["summary"] = p.Brief();
+  return out;
+}
+
+}  // namespace
+
+void AddProfileBinding(py::module_& m) {
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  m.def(
+      "profile",
+      [](const py::object& params, const py::object& data,
+         const std::string& parameter, int points, double lower, double upper,
+         const std::vector<std::string>& free,
+         const std::vector<std::string>& fix, double segment_length,
+         std::uint64_t seed, int threads, int max_iterations, double rtol,
+         const std::vector<std::string>& columns,
+         const std::string& separator) {
+        app::FitCliOptions fit;
+        fit.free = free;
+        fit.fix = fix;
+        fit.segment_length = segment_length;
+        fit.seed = seed;
+        fit.threads = threads;
+        fit.max_iterations = max_iterations;
+        fit.rtol = rtol;
+        return ProfileBinding(params, data, parameter, points, lower, upper,
+                              fit, columns, separator);
+      },
+      py::arg("params"), py::arg("data"), py::arg("parameter"), py::kw_only(),
+      py::arg("points") = ProfileOptions().points, py::arg("lower") = kNaN,
+      py::arg("upper") = kNaN, py::arg("free") = std::vector<std::string>{},
+      py::arg("fix") = std::vector<std::string>{},
+      py::arg("segment_length") = app::FitCliOptions().segment_length,
+      py::arg("seed") = app::FitCliOptions().seed,
+      py::arg("threads") = app::DefaultThreads(),
+      py::arg("max_iterations") = app::FitCliOptions().max_iterations,
+      py::arg("rtol") = app::FitCliOptions().rtol,
+      py::arg("column") = std::vector<std::string>{}, py::arg("separator") = "",
+      "hsd profile: fits as hsd identify does, then profiles one parameter "
+      "(lower/upper: its range, NaN: the estimate +- 4 Wald std); returns "
+      "the likelihood-ratio 95 % interval next to the Wald one, the points "
+      "and the CSV of hsd profile --out");
+}
+
+}  // namespace hsd::python
