@@ -13,9 +13,7 @@
 #include <limits>
 #include <thread>
 
-#include "hsd/identify/verdict.h"
 #include "hsd/model/param_file.h"
-#include "hsd/model/state_checks.h"
 #include "workers.h"
 
 namespace hsd::internal {
@@ -28,9 +26,6 @@ constexpr double kZ95 = 1.959963984540054;
 // Eigenvalues of the normalised reduced information below this fraction of
 // the largest are taken as zero: the Jacobian is rank deficient.
 constexpr double kRankTolerance = 1e-12;
-// A parameter spans a direction of the information when its component is
-// at least this fraction of the largest one's.
-constexpr double kDirectionMember = 0.3;
 
 std::string Percent(double v) {
   char buf[32];
@@ -38,21 +33,9 @@ std::string Percent(double v) {
   return buf;
 }
 
-std::string Fixed(double v, int digits) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
+std::string Fixed(double v, int digits) { return FixedDigits(v, digits); }
 
 std::string Key(Param p) { return std::string(Spec(p).key); }
-
-std::string JoinKeys(const std::vector<Param>& ps) {
-  std::string out;
-  for (std::size_t i = 0; i < ps.size(); ++i) {
-    out += (i == 0 ? "" : ", ") + Key(ps[i]);
-  }
-  return out;
-}
 
 // What one segment's residual block says, over its parameter blocks theta
 // and z_j: per measured channel the Gauss-Newton information J_c^T J_c and
@@ -188,43 +171,6 @@ Eigen::MatrixXd PenaltyInformation(
   return info;
 }
 
-// Counts the segments whose states at the estimate are physically
-// impossible and warns with the first finding.
-void CheckStates(const ShootingProblem& problem, const std::vector<double>& th,
-                 const std::vector<double>& z, IdentifySummary* summary) {
-  std::vector<ModelOutput> x;
-  std::string error;
-  summary->impossible_segments = 0;
-  summary->impossible_state.clear();
-  if (!problem.Simulate(th.data(), z.data(), &x, &error)) return;
-  const Parameters p = problem.ParametersAt(th.data());
-  for (int j = 0; j < problem.num_segments(); ++j) {
-    const auto [k0, k1] = problem.segment(j);
-    for (int k = k0; k <= k1; ++k) {
-      const ModelOutput& s = x[static_cast<std::size_t>(k)];
-      const double state[4] = {s[0], s[1], s[2], s[3]};
-      const std::string why = ImpossibleState(p, state);
-      if (why.empty()) continue;
-      if (summary->impossible_segments++ == 0) {
-        char t[32];
-        std::snprintf(t, sizeof t, "%.6g", problem.time(k));
-        summary->impossible_state = "at t = " + std::string(t) + " s: " + why;
-      }
-      break;
-    }
-  }
-  if (summary->impossible_segments > 0) {
-    summary->warnings.push_back(
-        std::to_string(summary->impossible_segments) + " of " +
-        std::to_string(problem.num_segments()) +
-        " segments reach a physically impossible state at the estimate "
-        "(first " +
-        summary->impossible_state +
-        "): the fit is not a description of the rig there; check the start "
-        "values and bounds");
-  }
-}
-
 // The eigen decomposition of the block of info on the rows and columns
 // idx, each scaled by its norm so that no parameter's unit sets the scale.
 Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> NormalisedEigen(
@@ -308,145 +254,7 @@ void ReportOpenJoints(const ShootingProblem& problem,
       "or the model");
 }
 
-// Warns when the reduced chi-square is above its sampling spread.
-void CheckChiSquare(IdentifySummary* summary) {
-  // The chi-square against its sampling spread for this many residuals
-  // and noise levels estimated from these samples (ReducedChi2Spread,
-  // hsd/identify/verdict.h): a fixed threshold such as 1.5 is tens of
-  // spreads above 1 on a long log, where a local minimum 28 % above a
-  // feasible cost passed unwarned. The warning takes the verdict's band
-  // (3 spreads: a model that fits exceeds it with probability 0.13 %), so
-  // that identify warns exactly when calibrate's verdict notes the fit.
-  const VerdictOptions verdict;
-  const double spread =
-      ReducedChi2Spread(*summary, verdict.noise_estimate_relative_std);
-  summary->chi2_spreads = (summary->reduced_chi2 - 1) / spread;
-  if (summary->chi2_spreads > verdict.chi2_sigmas) {
-    char buf[96];
-    std::snprintf(buf, sizeof buf, "%.3g (%.1f spreads of %.2g above 1)",
-                  summary->reduced_chi2, summary->chi2_spreads, spread);
-    summary->warnings.push_back(
-        std::string("the reduced chi-square is ") + buf +
-        ": the residuals are larger than the noise explains: a local "
-        "minimum, wrong noise levels or a model that does not fit this rig; "
-        "try more starts (--starts) or check --noise; the intervals are "
-        "widened by that factor's square root");
-  }
-}
-
 }  // namespace
-
-std::vector<CollinearDirection> CollinearDirections(const Eigen::MatrixXd& info,
-                                                    double max_correlation) {
-  const Eigen::Index n = info.rows();
-  std::vector<CollinearDirection> out;
-  const Eigen::VectorXd d = info.diagonal().cwiseSqrt();
-  if (n == 0 || !(d.minCoeff() > 0) || !d.allFinite()) return out;
-  const Eigen::MatrixXd r =
-      d.cwiseInverse().asDiagonal() * info * d.cwiseInverse().asDiagonal();
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(r);
-  if (eig.info() != Eigen::Success) return out;
-  for (Eigen::Index k = 0; k < n; ++k) {
-    const double lambda = eig.eigenvalues()[k];
-    if (!(lambda < 1 - max_correlation)) continue;
-    const Eigen::VectorXd v = eig.eigenvectors().col(k);
-    const double vmax = v.cwiseAbs().maxCoeff();
-    // The sign that makes the largest component positive, for a stable text.
-    Eigen::Index top = 0;
-    v.cwiseAbs().maxCoeff(&top);
-    const double sign = v[top] < 0 ? -1.0 : 1.0;
-    CollinearDirection c;
-    c.eigenvalue = lambda;
-    for (Eigen::Index a = 0; a < n; ++a) {
-      if (std::abs(v[a]) >= kDirectionMember * vmax) {
-        c.members.push_back(static_cast<int>(a));
-        c.weights.push_back(sign * v[a]);
-      }
-    }
-    out.push_back(std::move(c));
-  }
-  return out;
-}
-
-void WarnCollinear(const Eigen::MatrixXd& info, const std::vector<int>& index,
-                   const std::vector<FreeParameter>& free,
-                   double max_correlation, IdentifySummary* summary) {
-  for (const CollinearDirection& d :
-       CollinearDirections(info, max_correlation)) {
-    if (d.members.size() < 3) continue;
-    std::vector<Param> ps;
-    std::string direction;
-    for (std::size_t a = 0; a < d.members.size(); ++a) {
-      const int i = index[static_cast<std::size_t>(d.members[a])];
-      ps.push_back(free[i].param);
-      summary->estimates[i].identifiable = false;
-      direction += (a == 0 ? "" : ", ") + Fixed(d.weights[a], 2) + " " +
-                   Key(free[i].param);
-    }
-    summary->warnings.push_back(
-        JoinKeys(ps) +
-        " cannot be told apart by this log: their normalised information "
-        "has the eigenvalue " +
-        Fixed(d.eigenvalue, 4) + ", below 1 - " + Fixed(max_correlation, 2) +
-        ", along (" + direction +
-        "): only a combination of them is determined, which no pair's "
-        "correlation shows; excite the drive more or fix one of them (--fix)");
-  }
-}
-
-void WarnSpreadOutsideIntervals(IdentifySummary* summary) {
-  const std::size_t n = summary->estimates.size();
-  if (summary->spread_min.size() != n || summary->spread_max.size() != n) {
-    return;
-  }
-  for (std::size_t i = 0; i < n; ++i) {
-    const ParameterEstimate& e = summary->estimates[i];
-    if (summary->spread_min[i] < e.lower95 ||
-        summary->spread_max[i] > e.upper95) {
-      summary->warnings.push_back(
-          std::string(Spec(e.param).key) +
-          ": starts within 1 % of the best cost reach " +
-          FormatNumber(summary->spread_min[i]) + " .. " +
-          FormatNumber(summary->spread_max[i]) +
-          ", outside its 95 % interval: the cost is flat or has several "
-          "minima there");
-    }
-  }
-}
-
-std::string ExcitationHint(Param p) {
-  switch (p) {
-    case Param::kBulkModulus:
-      return "fast pressure transients: steps or a multisine that reach the "
-             "hydraulic natural frequency (about 25 Hz at nominal values)";
-    case Param::kInternalLeakage:
-      return "holds with a pressure difference across the piston and the "
-             "valve nearly closed, so that the leakage is a visible part of "
-             "the chamber flows";
-    case Param::kExternalLeakage:
-      return "long holds at a high rod-side pressure p2 with the valve nearly "
-             "closed";
-    case Param::kViscousFriction:
-      return "motion at several different speeds in both directions";
-    case Param::kCoulombFriction:
-      return "slow motion in both directions with velocity reversals";
-    case Param::kStictionFriction:
-      return "starts from rest and velocity reversals, at speeds below the "
-             "Stribeck velocity";
-    case Param::kStribeckVelocity:
-      return "motion at speeds around the Stribeck velocity (about 0.01 m/s) "
-             "including starts from rest";
-    case Param::kSealCoefficient:
-      return "motion at different chamber pressure levels p1 + p2 (different "
-             "loads or supply pressures)";
-    case Param::kLoadMass:
-      return "strong accelerations: steps or a multisine above a few hertz";
-    case Param::kDischargeCoefficient:
-      return "large valve openings at several pressure drops";
-    default:
-      return "a richer excitation of u (steps, sweeps and holds)";
-  }
-}
 
 void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
              const std::vector<double>& states, const IdentifyOptions& options,

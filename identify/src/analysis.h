@@ -4,12 +4,17 @@
 #define HSD_IDENTIFY_SRC_ANALYSIS_H_
 
 #include <Eigen/Dense>
+#include <string>
 #include <vector>
 
 #include "hsd/identify/identify.h"
 #include "shooting_problem.h"
 
 namespace hsd::internal {
+
+// A parameter spans a direction of the information when its component is
+// at least this fraction of the largest one's.
+inline constexpr double kDirectionMember = 0.3;
 
 // Fills summary->estimates (std, intervals, identifiable), correlation,
 // covariance_ok, jacobian_rank, reduced_chi2, channels and the
@@ -49,6 +54,21 @@ void WarnSpreadOutsideIntervals(IdentifySummary* summary);
 
 // What excitation helps determine p, for the warnings.
 std::string ExcitationHint(Param p);
+
+// Counts the segments whose states at the estimate (th, z) are physically
+// impossible into summary and warns with the first finding.
+void CheckStates(const ShootingProblem& problem, const std::vector<double>& th,
+                 const std::vector<double>& z, IdentifySummary* summary);
+
+// Sets summary->chi2_spreads and warns when the reduced chi-square is above
+// the verdict's band of its sampling spread.
+void CheckChiSquare(IdentifySummary* summary);
+
+// v with `digits` digits after the point.
+std::string FixedDigits(double v, int digits);
+
+// The keys of ps, comma separated.
+std::string JoinKeys(const std::vector<Param>& ps);
 
 }  // namespace hsd::internal
 
