@@ -182,26 +182,7 @@ void Calibration::Judge() {
 }
 
 void Calibration::VerdictJson() {
-  json validation = json::array();
-  for (const ChannelValidation& c : verdict_.validation) {
-    validation.push_back(
-        {{"channel", c.name},
-         {"nominal_fit_percent", JsonFigure(c.nominal_fit_percent)},
-         {"calibrated_fit_percent", JsonFigure(c.calibrated_fit_percent)},
-         {"nominal_rms", JsonFigure(c.nominal_rms)},
-         {"calibrated_rms", JsonFigure(c.calibrated_rms)},
-         {"worse", c.worse}});
-  }
-  report_["verdict"] = {
-      {"level", ToString(verdict_.level)},
-      {"reasons", verdict_.reasons},
-      {"reservations", verdict_.reservations},
-      {"line", verdict_.Line()},
-      {"reduced_chi2", JsonFigure(verdict_.reduced_chi2)},
-      {"reduced_chi2_spread", JsonFigure(verdict_.chi2_spread)},
-      {"reduced_chi2_band", JsonFigure(verdict_.chi2_band)},
-      {"validation_mode", ToString(verdict_options_.validation_mode)},
-      {"validation", validation}};
+  report_["verdict"] = app::VerdictJson(verdict_, verdict_options_);
 }
 
 void Calibration::StageTune() {

@@ -64,4 +64,27 @@ nlohmann::json DesignFiguresJson(const DesignFigures& f) {
           {"steps", f.steps}};
 }
 
+nlohmann::json VerdictJson(const CalibrationVerdict& v,
+                           const VerdictOptions& options) {
+  nlohmann::json validation = nlohmann::json::array();
+  for (const ChannelValidation& c : v.validation) {
+    validation.push_back(
+        {{"channel", c.name},
+         {"nominal_fit_percent", JsonFigure(c.nominal_fit_percent)},
+         {"calibrated_fit_percent", JsonFigure(c.calibrated_fit_percent)},
+         {"nominal_rms", JsonFigure(c.nominal_rms)},
+         {"calibrated_rms", JsonFigure(c.calibrated_rms)},
+         {"worse", c.worse}});
+  }
+  return {{"level", ToString(v.level)},
+          {"reasons", v.reasons},
+          {"reservations", v.reservations},
+          {"line", v.Line()},
+          {"reduced_chi2", JsonFigure(v.reduced_chi2)},
+          {"reduced_chi2_spread", JsonFigure(v.chi2_spread)},
+          {"reduced_chi2_band", JsonFigure(v.chi2_band)},
+          {"validation_mode", ToString(options.validation_mode)},
+          {"validation", validation}};
+}
+
 }  // namespace hsd::app

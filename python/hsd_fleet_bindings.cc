@@ -85,27 +85,6 @@ json EstimatesJson(const IdentifySummary& s, const Parameters& start) {
   return params;
 }
 
-json VerdictJson(const CalibrationVerdict& v) {
-  json validation = json::array();
-  for (const ChannelValidation& c : v.validation) {
-    validation.push_back(
-        {{"channel", c.name},
-         {"nominal_fit_percent", JsonFigure(c.nominal_fit_percent)},
-         {"calibrated_fit_percent", JsonFigure(c.calibrated_fit_percent)},
-         {"nominal_rms", JsonFigure(c.nominal_rms)},
-         {"calibrated_rms", JsonFigure(c.calibrated_rms)},
-         {"worse", c.worse}});
-  }
-  return {{"level", ToString(v.level)},
-          {"reasons", v.reasons},
-          {"reservations", v.reservations},
-          {"line", v.Line()},
-          {"reduced_chi2", JsonFigure(v.reduced_chi2)},
-          {"reduced_chi2_spread", JsonFigure(v.chi2_spread)},
-          {"reduced_chi2_band", JsonFigure(v.chi2_band)},
-          {"validation", validation}};
-}
-
 py::dict CalibrateLog(const CalibrateLogArgs& a) {
   const Parameters start = app::LoadParameters(a.params, a.overrides);
   Log train, validation;
@@ -145,7 +124,7 @@ py::dict CalibrateLog(const CalibrateLogArgs& a) {
   json report = {{"identification", files.report},
                  {"parameters", EstimatesJson(fit, start)},
                  {"validation", split},
-                 {"verdict", VerdictJson(verdict)}};
+                 {"verdict", app::VerdictJson(verdict, VerdictOptions())}};
   py::dict out;
   out["toml"] = files.toml;
   out["report"] = ToPython(report);
