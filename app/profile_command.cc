@@ -15,6 +15,7 @@
 #include "hsd/model/internal/text.h"
 #include "hsd/model/log.h"
 #include "identify_cli.h"
+#include "profile_cli.h"
 
 namespace hsd::app {
 namespace {
@@ -63,27 +64,18 @@ int RunProfile(const ProfileCliOptions& c) {
     start = LoadParameters(c.params, c.overrides);
     log = ReadLog(c.data, MakeLogReadOptions(c.format));
     o = MakeIdentifyOptions(c.fit);
-    const std::vector<Param> key = ParseParameterList(c.parameter);
-    if (key.size() != 1) {
-      throw std::invalid_argument("--parameter takes one key, got '" +
-                                  c.parameter + "'");
-    }
-    po.parameter = key[0];
-    po.points = c.points;
-    po.num_threads = o.num_threads;
-    if (!c.range.empty()) ParseRange(c.range, &po.lower, &po.upper);
-    std::string why;
-    if (!po.IsValid(&why)) throw std::invalid_argument(why);
+    double lower = std::numeric_limits<double>::quiet_NaN();
+    double upper = lower;
+    if (!c.range.empty()) ParseRange(c.range, &lower, &upper);
+    po = MakeProfileOptions(c.parameter, c.points, o.num_threads, lower, upper);
     RequireLogPassesChecks(log, start, o.free);
   });
 
-  IdentifySummary fit;
   ProfileSummary profile;
   RunStage(kCmd, kExitForException, [&] {
-    fit = Identify(start, log, o);
-    if (!fit.ok()) throw std::runtime_error("the fit failed: " + fit.message);
-    if (!c.quiet) std::cerr << fit.BriefReport();
-    profile = ProfileLikelihood(fit, log, o, po);
+    profile = FitAndProfile(start, log, o, po, [&](const IdentifySummary& f) {
+                if (!c.quiet) std::cerr << f.BriefReport();
+              }).profile;
   });
   std::cout << profile.Brief() << "\n";
   std::cout << "  " << profile.points.size() << " points, "
@@ -104,6 +96,36 @@ int RunProfile(const ProfileCliOptions& c) {
 }
 
 }  // namespace
+
+ProfileOptions MakeProfileOptions(const std::string& parameter, int points,
+                                  int threads, double lower, double upper) {
+  const std::vector<Param> key = ParseParameterList(parameter);
+  if (key.size() != 1) {
+    throw std::invalid_argument("--parameter takes one key, got '" + parameter +
+                                "'");
+  }
+  ProfileOptions po;
+  po.parameter = key[0];
+  po.points = points;
+  po.num_threads = threads;
+  po.lower = lower;
+  po.upper = upper;
+  std::string why;
+  if (!po.IsValid(&why)) throw std::invalid_argument(why);
+  return po;
+}
+
+FitProfile FitAndProfile(
+    const Parameters& start, const Log& log, const IdentifyOptions& o,
+    const ProfileOptions& po,
+    const std::function<void(const IdentifySummary&)>& fitted) {
+  FitProfile r;
+  r.fit = Identify(start, log, o);
+  if (!r.fit.ok()) throw std::runtime_error("the fit failed: " + r.fit.message);
+  if (fitted) fitted(r.fit);
+  r.profile = ProfileLikelihood(r.fit, log, o, po);
+  return r;
+}
 
 void AddProfileCommand(CLI::App& app, Commands* commands) {
   const auto [sub, o] = AddCommand<ProfileCliOptions>(

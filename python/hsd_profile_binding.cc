@@ -1,7 +1,7 @@
 // hsd._hsd.profile: hsd profile's fit and likelihood profile of one
-// parameter (identify/include/hsd/identify/profile.h), with the fit options
-// of hsd.identify turned into IdentifyOptions by the CLI's own builder and
-// the CSV of hsd profile --out, so that the two give the same bytes.
+// parameter (identify/include/hsd/identify/profile.h) through the CLI's own
+// option builders and steps (profile_cli.h), with the CSV of hsd profile
+// --out, so that the two give the same bytes and the same messages.
 #include "hsd_profile_binding.h"
 
 #include <pybind11/stl.h>
@@ -17,11 +17,11 @@
 #include "check_cli.h"
 #include "cli_common.h"
 #include "hsd/identify/identify.h"
-#include "hsd/identify/parameter_space.h"
 #include "hsd/identify/profile.h"
 #include "hsd/model/log.h"
 #include "hsd_convert.h"
 #include "identify_cli.h"
+#include "profile_cli.h"
 
 namespace py = pybind11;
 
@@ -36,26 +36,13 @@ py::dict ProfileBinding(const py::object& params, const py::object& data,
   const Parameters start = ParamsArg(params);
   const Log log = LogArg(data, columns, separator);
   const IdentifyOptions o = app::MakeIdentifyOptions(fit);
-  const std::vector<Param> key = ParseParameterList(parameter);
-  if (key.size() != 1) {
-    throw std::invalid_argument("parameter takes one key, got '" + parameter +
-                                "'");
-  }
-  ProfileOptions po;
-  po.parameter = key[0];
-  po.points = points;
-  po.num_threads = o.num_threads;
-  po.lower = lower;
-  po.upper = upper;
-  std::string why;
-  if (!po.IsValid(&why)) throw std::invalid_argument(why);
+  const ProfileOptions po =
+      app::MakeProfileOptions(parameter, points, o.num_threads, lower, upper);
   app::RequireLogPassesChecks(log, start, o.free);
   ProfileSummary p;
   {
     py::gil_scoped_release release;
-    const IdentifySummary f = Identify(start, log, o);
-    if (!f.ok()) throw std::runtime_error("the fit failed: " + f.message);
-    p = ProfileLikelihood(f, log, o, po);
+    p = app::FitAndProfile(start, log, o, po).profile;
   }
   std::vector<double> value, cost, delta;
   std::vector<bool> ok;

@@ -172,8 +172,7 @@ cli = run("profile", "--data", w("short.csv"), "--parameter",
           "friction.viscous,friction.coulomb", "--out", w("p.csv"), ok=(2,))
 expect_error(lambda: hsd.profile(None, w("short.csv"),
                                  "friction.viscous,friction.coulomb"),
-             ValueError, cli.stderr.strip()[len("hsd profile: error: "):]
-             .replace("--parameter", "parameter"))
+             ValueError, cli.stderr.strip()[len("hsd profile: error: "):])
 
 # --- export: loadable without a TOML reader ------------------------------
 for fmt in ("json", "csv", "m"):
