@@ -33,8 +33,6 @@ std::string Percent(double v) {
   return buf;
 }
 
-std::string Fixed(double v, int digits) { return FixedDigits(v, digits); }
-
 std::string Key(Param p) { return std::string(Spec(p).key); }
 
 // What one segment's residual block says, over its parameter blocks theta
@@ -248,8 +246,9 @@ void ReportOpenJoints(const ShootingProblem& problem,
                 problem.time(problem.segment(worst_segment).second));
   summary->warnings.push_back(
       std::to_string(open) + " of " + std::to_string(joints) +
-      " segment joints are open (a state defect above " + Fixed(kOpenJoint, 0) +
-      " noise levels; the largest " + Fixed(worst, 1) + " at t = " + t +
+      " segment joints are open (a state defect above " +
+      FixedDigits(kOpenJoint, 0) + " noise levels; the largest " +
+      FixedDigits(worst, 1) + " at t = " + t +
       " s): the model cannot follow the log there; check the start values "
       "or the model");
 }
@@ -497,8 +496,9 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
         summary->estimates[b].identifiable = false;
         summary->warnings.push_back(
             Key(free[a].param) + " and " + Key(free[b].param) +
-            " cannot be told apart by this log (correlation " + Fixed(r, 3) +
-            ", |r| above " + Fixed(options.max_correlation, 2) + "); " +
+            " cannot be told apart by this log (correlation " +
+            FixedDigits(r, 3) + ", |r| above " +
+            FixedDigits(options.max_correlation, 2) + "); " +
             Key(free[a].param) + " needs " + ExcitationHint(free[a].param) +
             ", " + Key(free[b].param) + " needs " +
             ExcitationHint(free[b].param));
