@@ -1,16 +1,86 @@
 // The Gauss-Newton predicted decrease of a shooting fit (optimality.h).
 #include "optimality.h"
 
-#include <ceres/crs_matrix.h>
+#include <ceres/cost_function.h>
 #include <ceres/problem.h>
 
+#include <Eigen/Dense>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <cstddef>
 #include <limits>
 
+#include "workers.h"
+
 namespace hsd::internal {
+namespace {
+
+// One residual block's share of J^T J and J^T r over the columns of its
+// parameter blocks, in the order Ceres lists them.
+struct BlockNormal {
+  std::vector<int> columns;  // first column of each parameter block
+  std::vector<int> sizes;    // size of each parameter block
+  Eigen::MatrixXd h;         // J_b^T J_b
+  Eigen::VectorXd g;         // J_b^T r_b
+  bool ok = false;
+};
+
+// The normal equations of every residual block of *problem, evaluated one
+// block at a time on `threads` threads: only each block's (small, square)
+// share is kept, never the Jacobian of the whole log, whose rows grow with
+// the samples. column_of maps a parameter block to its first column.
+template <typename ColumnOf>
+std::vector<BlockNormal> BlockNormals(const ceres::Problem& problem,
+                                      const ColumnOf& column_of, int threads) {
+  std::vector<ceres::ResidualBlockId> ids;
+  problem.GetResidualBlocks(&ids);
+  std::vector<BlockNormal> out(ids.size());
+  std::atomic<std::size_t> next{0};
+  auto work = [&]() {
+    std::vector<double> residuals;
+    std::vector<std::vector<double>> jac;
+    std::vector<double*> blocks;
+    for (std::size_t b = next++; b < ids.size(); b = next++) {
+      const ceres::CostFunction* cost =
+          problem.GetCostFunctionForResidualBlock(ids[b]);
+      problem.GetParameterBlocksForResidualBlock(ids[b], &blocks);
+      const int rows = cost->num_residuals();
+      const std::vector<int32_t>& sizes = cost->parameter_block_sizes();
+      residuals.resize(static_cast<std::size_t>(rows));
+      jac.resize(sizes.size());
+      std::vector<double*> jp(sizes.size());
+      BlockNormal& bn = out[b];
+      int width = 0;
+      for (std::size_t i = 0; i < sizes.size(); ++i) {
+        jac[i].resize(static_cast<std::size_t>(rows) * sizes[i]);
+        jp[i] = jac[i].data();
+        bn.columns.push_back(column_of(blocks[i]));
+        bn.sizes.push_back(sizes[i]);
+        width += sizes[i];
+      }
+      if (!cost->Evaluate(blocks.data(), residuals.data(), jp.data())) continue;
+      using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
+                                     Eigen::RowMajor>;
+      Eigen::MatrixXd j(rows, width);
+      for (std::size_t i = 0, c = 0; i < sizes.size(); c += sizes[i], ++i) {
+        j.middleCols(static_cast<Eigen::Index>(c), sizes[i]) =
+            Eigen::Map<const RowMajor>(jac[i].data(), rows, sizes[i]);
+      }
+      const Eigen::Map<const Eigen::VectorXd> r(residuals.data(), rows);
+      bn.h = j.transpose() * j;
+      bn.g = j.transpose() * r;
+      bn.ok = bn.h.allFinite() && bn.g.allFinite();
+    }
+  };
+  RunOnWorkers(
+      std::max(1, std::min<int>(threads, static_cast<int>(ids.size()))), work);
+  return out;
+}
+
+}  // namespace
 
 double PredictedDecrease(const ShootingProblem& shooting,
                          ceres::Problem* problem, double* theta, double* states,
@@ -18,27 +88,35 @@ double PredictedDecrease(const ShootingProblem& shooting,
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   const int nt = shooting.num_theta();
   const int m = shooting.num_segments();
-  ceres::Problem::EvaluateOptions eo;
-  eo.parameter_blocks.push_back(theta);
-  for (int j = 0; j < m; ++j) eo.parameter_blocks.push_back(states + 4 * j);
-  eo.num_threads = num_threads;
-  double cost = 0;
-  std::vector<double> gradient;
-  ceres::CRSMatrix crs;
-  if (!problem->Evaluate(eo, &cost, nullptr, &gradient, &crs)) return kNaN;
-  const int n = crs.num_cols;
+  const int n = nt + 4 * m;
+  // Columns: theta, then the segment states in order.
+  auto column_of = [&](const double* block) {
+    return block == theta ? 0 : nt + static_cast<int>(block - states);
+  };
+  const std::vector<BlockNormal> normals =
+      BlockNormals(*problem, column_of, num_threads);
   std::vector<Eigen::Triplet<double>> triplets;
-  triplets.reserve(crs.values.size());
-  for (int r = 0; r < crs.num_rows; ++r) {
-    for (int i = crs.rows[r]; i < crs.rows[r + 1]; ++i) {
-      triplets.emplace_back(r, crs.cols[i], crs.values[i]);
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
+  for (const BlockNormal& bn : normals) {
+    if (!bn.ok) return kNaN;
+    for (std::size_t a = 0, ra = 0; a < bn.sizes.size();
+         ra += bn.sizes[a], ++a) {
+      for (int p = 0; p < bn.sizes[a]; ++p) {
+        const auto row = static_cast<Eigen::Index>(ra) + p;
+        g[bn.columns[a] + p] += bn.g[row];
+        for (std::size_t b = 0, rb = 0; b < bn.sizes.size();
+             rb += bn.sizes[b], ++b) {
+          for (int q = 0; q < bn.sizes[b]; ++q) {
+            triplets.emplace_back(bn.columns[a] + p, bn.columns[b] + q,
+                                  bn.h(row, static_cast<Eigen::Index>(rb) + q));
+          }
+        }
+      }
     }
   }
-  Eigen::SparseMatrix<double> j(crs.num_rows, n);
-  j.setFromTriplets(triplets.begin(), triplets.end());
-  const Eigen::SparseMatrix<double> h0 =
-      Eigen::SparseMatrix<double>(j.transpose()) * j;
-  Eigen::VectorXd g = Eigen::Map<const Eigen::VectorXd>(gradient.data(), n);
+  Eigen::SparseMatrix<double> h0(n, n);
+  h0.setFromTriplets(triplets.begin(), triplets.end());
+  triplets = {};
 
   // A parameter on its bound whose step would leave the box is held there
   // (the projected step Ceres takes), and the step re-solved without it.
