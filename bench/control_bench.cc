@@ -2,16 +2,18 @@
 // machines, printed with each figure:
 //  - BM_ClosedLoopLinearizing: 2 s of the nominal drive under the
 //    linearising controller sampled at 1 kHz (zero-order hold), at least
-//    500x real time;
+//    500x real time (and the same from the CPU time, the guide when other
+//    jobs share the cores);
 //  - BM_TuneDefault: a full hsd tune at the default settings (GN_DIRECT_L
 //    1000 + LN_BOBYQA 300 evaluations, 3 masses in parallel threads), under
-//    5 s wall;
+//    5 s wall (its CPU time, all threads, printed beside it);
 //  - BM_TuneUncertainty32: hsd tune --uncertainty 32 on the calibrated
 //    rig_a model (bench/data/rig_a_calibrated.toml, written by hsd identify
 //    on datasets/rig_a/train.csv), the model and 32 draws at 3 masses, 99
 //    closed loops per candidate, at the default settings, under 60 s wall.
 #include <benchmark/benchmark.h>
 
+#include <ctime>
 #include <filesystem>
 
 #include "hsd/controller/tuner.h"
@@ -21,6 +23,14 @@
 #include "hsd/model/signal_spec.h"
 
 namespace {
+
+// CPU time of the whole process, all threads [s]: on a shared machine the
+// wall time measures the neighbours too.
+double ProcessCpu() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
 
 // Gains of a default tune of datasets/nominal.toml (rounded): the loop the
 // tuner evaluates most, saturating for 7 % of the run.
@@ -43,6 +53,7 @@ void BM_ClosedLoopLinearizing(benchmark::State& state) {
   hsd::VerificationOptions options;
   options.duration = kDuration;
   hsd::VerificationRun run;
+  const double cpu0 = ProcessCpu();
   for (auto _ : state) {
     run = hsd::RunVerification(params, params, TunedGains(), *ref, options);
     if (!run.simulation.ok()) {
@@ -50,9 +61,12 @@ void BM_ClosedLoopLinearizing(benchmark::State& state) {
     }
     benchmark::DoNotOptimize(run.trajectory.plant.x.back());
   }
+  const double cpu = ProcessCpu() - cpu0;
   state.counters["real_time_factor"] =
       benchmark::Counter(kDuration * static_cast<double>(state.iterations()),
                          benchmark::Counter::kIsRate);
+  state.counters["cpu_real_time_factor"] =
+      kDuration * static_cast<double>(state.iterations()) / cpu;
   state.counters["steps"] = static_cast<double>(run.simulation.steps);
   state.counters["rhs_evals"] = static_cast<double>(run.simulation.rhs_evals);
   state.counters["itae"] = run.figures.run.itae;
@@ -70,10 +84,14 @@ hsd::TuneSummary MeasureTune(benchmark::State& state,
                              double floor_wall_s) {
   const hsd::Requirements requirements;
   hsd::TuneSummary summary;
+  const double cpu0 = ProcessCpu();
   for (auto _ : state) {
     summary = hsd::Tune(model, requirements, options);
     if (!summary.ok()) state.SkipWithError(summary.message.c_str());
   }
+  // Over the iterations (one tune each); the tune's threads included.
+  state.counters["cpu_s"] =
+      (ProcessCpu() - cpu0) / static_cast<double>(state.iterations());
   state.counters["evaluations"] = summary.evaluations;
   state.counters["cost"] = summary.best.cost;
   state.counters["tune_wall_s"] = summary.wall_time;

@@ -5,11 +5,12 @@
 // neighbours. Each benchmark prints its figure and floor:
 //  - BM_ReplayLoggedInput: hsd simulate --input on a 60 s log at 1 kHz (the
 //    P-loop log of hsd generate, its u changing at nearly every sample),
-//    real-time factor, floor 500x (goal 1000x); the integrator's restarts,
-//    which must be 0;
+//    real-time factor, floor 500x (goal 1000x), and the same from the
+//    process's CPU time (the guide when other jobs share the cores); the
+//    integrator's restarts, which must be 0;
 //  - BM_IdentifyRigA: hsd identify on datasets/rig_a/train.csv from
 //    datasets/nominal.toml with the default settings (threads: the cores),
-//    wall time, floor 3 s (goal 2 s);
+//    wall time, floor 3 s (goal 2 s), and its CPU time;
 //  - BM_PeakRss: the peak resident memory of hsd identify (two iterations,
 //    enough for every stage of a fit to run: the Jacobian, the predicted-
 //    decrease check, the covariance, the diagnostics) and of hsd simulate
@@ -53,15 +54,26 @@ std::filesystem::path Scratch() {
   return dir;
 }
 
-// Runs command through the shell; its wall time [s]. Throws on a non-zero
-// exit.
-double Timed(const std::string& command) {
+// User plus system CPU time [s] of the waited-for children so far.
+double ChildrenCpu() {
+  rusage usage{};
+  getrusage(RUSAGE_CHILDREN, &usage);
+  auto seconds = [](const timeval& t) { return t.tv_sec + 1e-6 * t.tv_usec; };
+  return seconds(usage.ru_utime) + seconds(usage.ru_stime);
+}
+
+// Runs command through the shell; its wall time [s] and, in *cpu, its CPU
+// time [s] (the shell's included, a few ms): on a shared machine the wall
+// time measures the neighbours too. Throws on a non-zero exit.
+double Timed(const std::string& command, double* cpu = nullptr) {
+  const double cpu0 = ChildrenCpu();
   const auto t0 = std::chrono::steady_clock::now();
   const int rc = std::system(command.c_str());
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
           .count();
   if (rc != 0) throw std::runtime_error("failed: " + command);
+  if (cpu != nullptr) *cpu = ChildrenCpu() - cpu0;
   return wall;
 }
 
@@ -97,10 +109,14 @@ void BM_ReplayLoggedInput(benchmark::State& state) {
           log + " 2>/dev/null");
   }
   double best = std::numeric_limits<double>::infinity();
+  double best_cpu = best;
   for (auto _ : state) {
     for (int r = 0; r < Repeats(); ++r) {
+      double cpu = 0;
       best = std::min(best, Timed(kHsd + " simulate --input " + log +
-                                  " --out " + out + " 2>" + err));
+                                      " --out " + out + " 2>" + err,
+                                  &cpu));
+      best_cpu = std::min(best_cpu, cpu);
     }
   }
   const std::string summary = ReadFile(err);
@@ -108,6 +124,8 @@ void BM_ReplayLoggedInput(benchmark::State& state) {
   const double steps = CountBefore(summary, " steps");
   state.counters["wall_s"] = best;
   state.counters["real_time_factor"] = kDuration / best;
+  state.counters["cpu_s"] = best_cpu;
+  state.counters["cpu_real_time_factor"] = kDuration / best_cpu;
   state.counters["floor_real_time_factor"] = 500;
   state.counters["restarts"] = restarts;
   state.counters["steps"] = steps;
@@ -121,10 +139,16 @@ void BM_IdentifyRigA(benchmark::State& state) {
                               "/datasets/rig_a/train.csv --out " +
                               (dir / "rig_a.toml").string() + " 2>/dev/null";
   double best = std::numeric_limits<double>::infinity();
+  double best_cpu = best;
   for (auto _ : state) {
-    for (int r = 0; r < Repeats(); ++r) best = std::min(best, Timed(command));
+    for (int r = 0; r < Repeats(); ++r) {
+      double cpu = 0;
+      best = std::min(best, Timed(command, &cpu));
+      best_cpu = std::min(best_cpu, cpu);
+    }
   }
   state.counters["wall_s"] = best;
+  state.counters["cpu_s"] = best_cpu;
   state.counters["floor_wall_s"] = 3;
 }
 BENCHMARK(BM_IdentifyRigA)->Unit(benchmark::kSecond)->Iterations(1);
