@@ -1,8 +1,6 @@
 // hsd bode: frequency responses of the drive linearised at an operating
 // point, of its closed loop with a gains file (linearising or PID), and
 // Welch's estimate from a log (hsd/controller/frequency_response.h).
-#include <sys/wait.h>
-
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -11,13 +9,12 @@
 #include <string>
 #include <vector>
 
-#include "calibrate.h"
 #include "cli_common.h"
 #include "commands.h"
 #include "hsd/controller/frequency_response.h"
 #include "hsd/controller/gains_file.h"
 #include "hsd/model/log.h"
-#include "interrupt.h"
+#include "plot_script.h"
 
 namespace hsd::app {
 namespace {
@@ -185,9 +182,7 @@ int RunBode(const BodeCliOptions& c) {
 // it, each set labelled with its file.
 int DrawBode(const BodeCliOptions& c) {
   RunStage(kCmd, kExitRunFailed, [&] {
-    const std::string python = calibrate::PlotPython();
-    const std::string script = calibrate::PlotScript();
-    std::vector<std::string> args = {python, script, "bode", c.out, c.plot};
+    std::vector<std::string> args = {c.out, c.plot};
     if (!c.data_out.empty()) {
       args.push_back("--data");
       args.push_back(c.data_out);
@@ -196,19 +191,7 @@ int DrawBode(const BodeCliOptions& c) {
       args.push_back("--label");
       args.push_back(p);
     }
-    std::string error;
-    const pid_t pid = SpawnChild(args, &error);
-    if (pid < 0)
-      throw std::runtime_error("cannot run " + python + ": " + error);
-    const int status = WaitChild(pid);
-    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-      throw std::runtime_error(
-          script + " bode failed (" +
-          (WIFEXITED(status)
-               ? "exit code " + std::to_string(WEXITSTATUS(status))
-               : std::string("killed by a signal")) +
-          ")");
-    }
+    RunPlotScript("bode", args);
   });
   return kExitOk;
 }

@@ -56,12 +56,7 @@ int RunCompareLogs(const CompareCliOptions& c) {
   for (const Experiment& e : data.experiments) {
     CompareResult result;
     RunStage(kCmd, kExitForException, [&] {
-      std::vector<Parameters> at = sets;
-      for (Parameters& p : at) {
-        for (const auto& [param, value] : e.set) p.Set(param, value);
-        std::string error;
-        if (!p.IsValid(&error)) throw InputError(e.name + ": " + error);
-      }
+      const std::vector<Parameters> at = SetsForExperiment(sets, e);
       RequireLogPassesChecks(e.log, at.front());
       result = Compare(e.log, at, o);
     });

@@ -354,6 +354,17 @@ FitData LoadFitData(const FitDataCli& o, const LogReadOptions& format) {
   return out;
 }
 
+std::vector<Parameters> SetsForExperiment(const std::vector<Parameters>& sets,
+                                          const Experiment& e) {
+  std::vector<Parameters> at = sets;
+  for (Parameters& p : at) {
+    for (const auto& [param, value] : e.set) p.Set(param, value);
+    std::string error;
+    if (!p.IsValid(&error)) throw InputError(e.name + ": " + error);
+  }
+  return at;
+}
+
 IdentifySummary IdentifyFitData(const Parameters& start, const FitData& data,
                                 IdentifyOptions options) {
   if (!data.several) return Identify(start, data.experiments[0].log, options);

@@ -110,6 +110,12 @@ struct FitData {
 // including --per-log with one --data.
 FitData LoadFitData(const FitDataCli& o, const LogReadOptions& format);
 
+// The parameter sets of one log of several (compare --experiments):
+// each of sets with e's known values (Experiment::set); throws InputError
+// "<e.name>: <why>" for a value a set rejects.
+std::vector<Parameters> SetsForExperiment(const std::vector<Parameters>& sets,
+                                          const Experiment& e);
+
 // The one-log Identify on a single --data, else the several-log one with
 // data.per_log.
 IdentifySummary IdentifyFitData(const Parameters& start, const FitData& data,

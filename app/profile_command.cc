@@ -1,7 +1,9 @@
 // hsd profile: the profile likelihood of one fitted parameter (every other
 // free parameter re-fitted with it held at points of a range) and its
-// likelihood-ratio 95 % interval next to the Wald one.
+// likelihood-ratio 95 % interval next to the Wald one, with --plot its
+// picture.
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <limits>
 #include <string>
@@ -15,6 +17,7 @@
 #include "hsd/model/internal/text.h"
 #include "hsd/model/log.h"
 #include "identify_cli.h"
+#include "plot_script.h"
 #include "profile_cli.h"
 
 namespace hsd::app {
@@ -31,6 +34,7 @@ struct ProfileCliOptions {
   int points = ProfileOptions().points;
   std::string range;
   std::string out;
+  std::string plot;
   FitCliOptions fit;
   bool quiet = false;
 };
@@ -53,6 +57,28 @@ void ParseRange(const std::string& text, double* lo, double* hi) {
   }
 }
 
+// tools/plot.py profile's arguments for the written profile: what the CSV
+// does not hold (the estimate, both intervals, the threshold, the open
+// sides, the scale), each number to the last digit.
+std::vector<std::string> PlotArguments(const ProfileSummary& p,
+                                       const ProfileCliOptions& c) {
+  const auto g = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    return std::string(buf);
+  };
+  std::vector<std::string> args = {
+      c.out,         c.plot,
+      "--estimate",  g(p.estimate),
+      "--wald",      g(p.wald_lower) + ":" + g(p.wald_upper),
+      "--interval",  g(p.lower95) + ":" + g(p.upper95),
+      "--threshold", g(p.threshold)};
+  if (p.lower_open) args.push_back("--lower-open");
+  if (p.upper_open) args.push_back("--upper-open");
+  if (Spec(p.parameter).log_scale) args.push_back("--log");
+  return args;
+}
+
 int RunProfile(const ProfileCliOptions& c) {
   Parameters start;
   Log log;
@@ -60,7 +86,10 @@ int RunProfile(const ProfileCliOptions& c) {
   ProfileOptions po;
   RunStage(kCmd, kExitBadInput, [&] {
     OutputPlan::Check({{"--params", c.params}, {"--data", c.data}},
-                      {{"--out", c.out}});
+                      {{"--out", c.out}, {"--plot", c.plot}});
+    if (!c.plot.empty() && c.out.empty()) {
+      throw InputError("--plot draws the profile it writes: give --out");
+    }
     start = LoadParameters(c.params, c.overrides);
     log = ReadLog(c.data, MakeLogReadOptions(c.format));
     o = MakeIdentifyOptions(c.fit);
@@ -91,6 +120,10 @@ int RunProfile(const ProfileCliOptions& c) {
   if (!c.out.empty()) {
     RunStage(kCmd, kExitRunFailed,
              [&] { WriteFileAtomically(c.out, ProfileCsv(profile)); });
+  }
+  if (!c.plot.empty()) {
+    RunStage(kCmd, kExitRunFailed,
+             [&] { RunPlotScript("profile", PlotArguments(profile, c)); });
   }
   return kExitOk;
 }
@@ -152,6 +185,12 @@ void AddProfileCommand(CLI::App& app, Commands* commands) {
   sub->add_option("--out", o->out,
                   "Profile (CSV): value, ok, cost, delta, iterations and the "
                   "re-fitted parameters");
+  sub->add_option("--plot", o->plot,
+                  "Picture (PNG) of --out: the profile's cost rise against "
+                  "the parameter, the 95 % threshold, the likelihood-ratio "
+                  "and the Wald intervals, drawn by tools/plot.py profile "
+                  "with matplotlib (HSD_PYTHON, HSD_PLOT_SCRIPT as for hsd "
+                  "calibrate)");
   AddFitOptions(sub, &o->fit);
   AddQuietOption(sub, &o->quiet, "No fit summary on stderr");
   sub->footer(ExitCodesHelp("the fit or every profile point failed"));

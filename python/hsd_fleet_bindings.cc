@@ -22,6 +22,7 @@
 #include "hsd/model/log.h"
 #include "hsd/model/param_file.h"
 #include "hsd_convert.h"
+#include "hsd_fit_args.h"
 #include "identify_cli.h"
 
 namespace hsd::python {
@@ -132,48 +133,39 @@ py::dict CalibrateLog(const CalibrateLogArgs& a) {
   return out;
 }
 
+// CalibrateLog with the arguments of calibrate_log.
+py::dict CalibrateLogBinding(const app::FitCliOptions& fit,
+                             const app::LogFormatCli& format,
+                             const std::string& params, const std::string& data,
+                             const std::string& validate, double holdout,
+                             const std::vector<std::string>& overrides) {
+  CalibrateLogArgs a;
+  a.params = params;
+  a.overrides = overrides;
+  a.data = data;
+  a.validate = validate;
+  a.holdout = holdout;
+  a.format = format;
+  a.fit = fit;
+  return CalibrateLog(a);
+}
+
 }  // namespace
 
 void AddFleetBindings(py::module_& m) {
-  m.def(
-      "calibrate_log",
-      [](const std::string& params, const std::string& data,
-         const std::string& validate, double holdout,
-         const std::vector<std::string>& overrides,
-         const std::vector<std::string>& free,
-         const std::vector<std::string>& fix, int starts, std::uint64_t seed,
-         int threads, const std::vector<std::string>& columns,
-         const std::string& separator) {
-        CalibrateLogArgs a;
-        a.params = params;
-        a.overrides = overrides;
-        a.data = data;
-        a.validate = validate;
-        a.holdout = holdout;
-        a.format.columns = columns;
-        a.format.separator = separator;
-        a.fit.free = free;
-        a.fit.fix = fix;
-        a.fit.starts = starts;
-        a.fit.seed = seed;
-        a.fit.threads = threads;
-        return CalibrateLog(a);
-      },
-      py::arg("params"), py::arg("data"), py::kw_only(),
-      py::arg("validate") = "", py::arg("holdout") = 0.25,
-      py::arg("set") = std::vector<std::string>{},
-      py::arg("free") = std::vector<std::string>{},
-      py::arg("fix") = std::vector<std::string>{},
-      py::arg("starts") = app::FitCliOptions().starts,
-      py::arg("seed") = app::FitCliOptions().seed, py::arg("threads") = 1,
-      py::arg("column") = std::vector<std::string>{}, py::arg("separator") = "",
-      "One log's calibration as hsd calibrate's identify and compare stages: "
-      "identify on data (its first 1 - holdout of the time span unless "
-      "validate names a validation log), compare nominal and calibrated on "
-      "the rest, and the verdict; returns the calibrated file text (toml), "
-      "the report (identification, parameters with std and 95 % intervals, "
-      "validation, verdict) and the fit's summary. params '' is the "
-      "nominal set; set holds KEY=VALUE overrides");
+  DefFit(m, "calibrate_log", &CalibrateLogBinding,
+         std::make_tuple(py::arg("params"), py::arg("data"), py::kw_only(),
+                         py::arg("validate") = "", py::arg("holdout") = 0.25,
+                         py::arg("set") = std::vector<std::string>{}),
+         /*default_threads=*/1,
+         "One log's calibration as hsd calibrate's identify and compare "
+         "stages: identify on data (its first 1 - holdout of the time span "
+         "unless validate names a validation log), compare nominal and "
+         "calibrated on the rest, and the verdict; returns the calibrated "
+         "file text (toml), the report (identification, parameters with std "
+         "and 95 % intervals, validation, verdict) and the fit's summary. "
+         "params '' is the nominal set; set holds KEY=VALUE overrides; the "
+         "fit keywords are hsd identify's");
 }
 
 }  // namespace hsd::python

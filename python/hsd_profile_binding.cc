@@ -20,6 +20,7 @@
 #include "hsd/identify/profile.h"
 #include "hsd/model/log.h"
 #include "hsd_convert.h"
+#include "hsd_fit_args.h"
 #include "identify_cli.h"
 #include "profile_cli.h"
 
@@ -28,13 +29,13 @@ namespace py = pybind11;
 namespace hsd::python {
 namespace {
 
-py::dict ProfileBinding(const py::object& params, const py::object& data,
+py::dict ProfileBinding(const app::FitCliOptions& fit,
+                        const app::LogFormatCli& format,
+                        const py::object& params, const py::object& data,
                         const std::string& parameter, int points, double lower,
-                        double upper, const app::FitCliOptions& fit,
-                        const std::vector<std::string>& columns,
-                        const std::string& separator) {
+                        double upper) {
   const Parameters start = ParamsArg(params);
-  const Log log = LogArg(data, columns, separator);
+  const Log log = LogArg(data, format.columns, format.separator);
   const IdentifyOptions o = app::MakeIdentifyOptions(fit);
   const ProfileOptions po =
       app::MakeProfileOptions(parameter, points, o.num_threads, lower, upper);
@@ -75,40 +76,16 @@ py::dict ProfileBinding(const py::object& params, const py::object& data,
 
 void AddProfileBinding(py::module_& m) {
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-  m.def(
-      "profile",
-      [](const py::object& params, const py::object& data,
-         const std::string& parameter, int points, double lower, double upper,
-         const std::vector<std::string>& free,
-         const std::vector<std::string>& fix, double segment_length,
-         std::uint64_t seed, int threads, int max_iterations, double rtol,
-         const std::vector<std::string>& columns,
-         const std::string& separator) {
-        app::FitCliOptions fit;
-        fit.free = free;
-        fit.fix = fix;
-        fit.segment_length = segment_length;
-        fit.seed = seed;
-        fit.threads = threads;
-        fit.max_iterations = max_iterations;
-        fit.rtol = rtol;
-        return ProfileBinding(params, data, parameter, points, lower, upper,
-                              fit, columns, separator);
-      },
-      py::arg("params"), py::arg("data"), py::arg("parameter"), py::kw_only(),
-      py::arg("points") = ProfileOptions().points, py::arg("lower") = kNaN,
-      py::arg("upper") = kNaN, py::arg("free") = std::vector<std::string>{},
-      py::arg("fix") = std::vector<std::string>{},
-      py::arg("segment_length") = app::FitCliOptions().segment_length,
-      py::arg("seed") = app::FitCliOptions().seed,
-      py::arg("threads") = app::DefaultThreads(),
-      py::arg("max_iterations") = app::FitCliOptions().max_iterations,
-      py::arg("rtol") = app::FitCliOptions().rtol,
-      py::arg("column") = std::vector<std::string>{}, py::arg("separator") = "",
-      "hsd profile: fits as hsd identify does, then profiles one parameter "
-      "(lower/upper: its range, NaN: the estimate +- 4 Wald std); returns "
-      "the likelihood-ratio 95 % interval next to the Wald one, the points "
-      "and the CSV of hsd profile --out");
+  DefFit(m, "profile", &ProfileBinding,
+         std::make_tuple(py::arg("params"), py::arg("data"),
+                         py::arg("parameter"), py::kw_only(),
+                         py::arg("points") = ProfileOptions().points,
+                         py::arg("lower") = kNaN, py::arg("upper") = kNaN),
+         app::DefaultThreads(),
+         "hsd profile: fits as hsd identify does, then profiles one "
+         "parameter (lower/upper: its range, NaN: the estimate +- 4 Wald "
+         "std); returns the likelihood-ratio 95 % interval next to the Wald "
+         "one, the points and the CSV of hsd profile --out");
 }
 
 }  // namespace hsd::python

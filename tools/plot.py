@@ -15,6 +15,13 @@ PNG. Usage:
     plot.py diagnostics JSON OUT.png     the mismatch diagnostics of hsd
                                          compare --diagnostics (first set
                                          unless --set N)
+    plot.py bode MODEL.csv OUT.png       hsd bode's responses (--data the
+                                         estimate, --label per set)
+    plot.py profile CSV OUT.png          hsd profile --out's profile with
+                                         --estimate E --wald LO:HI
+                                         --interval LO:HI --threshold T
+                                         [--lower-open] [--upper-open]
+                                         [--log] (hsd profile --plot)
 
 Exit codes: 0 drawn, 1 an input is unusable, 3 matplotlib or pandas is
 missing (hsd calibrate then skips the pictures and says so), 130 and 143
@@ -501,6 +508,76 @@ def bode(model_csv, out_png, data_csv=None, labels=None):
     plt.close(fig)
 
 
+def _interval(text):
+    """LO:HI to two floats (argparse's type)."""
+    try:
+        lo, hi = text.split(":")
+        return float(lo), float(hi)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"'{text}' is not LO:HI (two numbers)") from None
+
+
+def profile(csv_path, out_png, estimate, wald, interval, threshold,
+            lower_open=False, upper_open=False, log=False):
+    """hsd profile's picture: the cost rise over the reduced chi-square
+    (delta) at each point against the parameter, the 95 % threshold, the
+    likelihood-ratio interval (an open side drawn as an arrow to the
+    range's end) and the Wald interval, the estimate between."""
+    import pandas as pd
+    plt = _pyplot()
+    try:
+        d = _read_csv(csv_path)
+    except (OSError, ValueError, pd.errors.ParserError) as e:
+        sys.exit(f"plot.py: {csv_path}: not a profile CSV ({e})")
+    key = d.columns[0] if len(d.columns) else ""
+    missing = [c for c in ("ok", "cost", "delta") if c not in d.columns]
+    if missing or key in ("", "ok", "cost", "delta"):
+        sys.exit(f"plot.py: {csv_path}: not an hsd profile --out table: "
+                 f"the columns must be KEY,ok,cost,delta,... (missing "
+                 f"{', '.join(missing) or 'the parameter column'})")
+    values = pd.to_numeric(d[key], errors="coerce")
+    delta = pd.to_numeric(d["delta"], errors="coerce")
+    ok = pd.to_numeric(d["ok"], errors="coerce") == 1
+    if values.isna().any() or not ok.any():
+        sys.exit(f"plot.py: {csv_path}: the {key} column must hold numbers "
+                 "and one point at least must have ok = 1")
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    ax.plot(values[ok], delta[ok], "o-", color="C0", label="profile")
+    if (~ok).any():
+        top = max(threshold, delta[ok].max())
+        ax.plot(values[~ok], [top] * int((~ok).sum()), "x", color="C3",
+                label="re-fit failed")
+    ax.axhline(threshold, color="k", lw=0.8, ls="--",
+               label=f"95 % threshold χ²₁(0.95)/2 = {threshold:.3g}")
+    lo, hi = interval
+    ax.axvspan(lo, hi, color="C0", alpha=0.12,
+               label="likelihood-ratio 95 %" +
+               (" (open: " + ", ".join(
+                   s for s, o in (("lower", lower_open),
+                                  ("upper", upper_open)) if o) + ")"
+                if lower_open or upper_open else ""))
+    for end, is_open, sign in ((lo, lower_open, -1), (hi, upper_open, 1)):
+        if is_open:
+            ax.annotate("open", xy=(end, threshold), xytext=(end, 0.5 * threshold),
+                        ha="right" if sign < 0 else "left", color="C0",
+                        arrowprops=dict(arrowstyle="->", color="C0"))
+    ax.axvline(wald[0], color="C1", lw=1.2, ls=":", label="Wald 95 %")
+    ax.axvline(wald[1], color="C1", lw=1.2, ls=":")
+    ax.axvline(estimate, color="grey", lw=0.8, label="estimate")
+    if log:
+        ax.set_xscale("log")
+    ax.set_xlabel(key)
+    ax.set_ylabel("Δ cost / reduced χ² [-]")
+    ax.set_ylim(bottom=min(0.0, float(delta[ok].min())))
+    ax.set_title(f"profile likelihood of {key}")
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    _save(fig, out_png)
+    plt.close(fig)
+
+
 def main(argv):
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawTextHelpFormatter)
@@ -522,6 +599,17 @@ def main(argv):
     bd.add_argument("--data", help="hsd bode --data-out's estimate")
     bd.add_argument("--label", action="append",
                     help="name of each set in order (repeatable)")
+    pr = sub.add_parser("profile", help="the profile of hsd profile --out")
+    pr.add_argument("csv")
+    pr.add_argument("out_png")
+    pr.add_argument("--estimate", type=float, required=True)
+    pr.add_argument("--wald", type=_interval, required=True)
+    pr.add_argument("--interval", type=_interval, required=True)
+    pr.add_argument("--threshold", type=float, required=True)
+    pr.add_argument("--lower-open", action="store_true")
+    pr.add_argument("--upper-open", action="store_true")
+    pr.add_argument("--log", action="store_true",
+                    help="logarithmic axis (a log-scale parameter)")
     args = parser.parse_args(argv)
     if args.kind == "figure2":
         figure2(args.sim_csv, args.out_png, args.title)
@@ -529,6 +617,10 @@ def main(argv):
         calibrate(args.folder)
     elif args.kind == "bode":
         bode(args.model_csv, args.out_png, args.data, args.label)
+    elif args.kind == "profile":
+        profile(args.csv, args.out_png, args.estimate, args.wald,
+                args.interval, args.threshold, args.lower_open,
+                args.upper_open, args.log)
     elif args.kind == "diagnostics":
         return diagnostics(args.json, args.out_png, args.set)
     return 0

@@ -149,12 +149,107 @@ cli = run("identify", "--data", w("short.csv"), "--free", "bogus.key",
 expect_error(lambda: hsd.identify(None, w("short.csv"), free=["bogus.key"]),
              ValueError, cli.stderr.strip()[len("hsd identify: error: "):])
 
+# --- identify, compare on several logs: --data A --data B, --experiments --
+# 1.2 s of each rig_b log (20 kg and 125 kg); the second written as a rig
+# might: ';'-separated, the position in mm under its own name, which the
+# experiments file maps back.
+RIG_B = os.path.join(SRC, "datasets", "rig_b")
+START_B = os.path.join(RIG_B, "truth_20kg.toml")
+for name in ("m20", "m125"):
+    with open(os.path.join(RIG_B, name + ".csv")) as f:
+        head = f.readlines()[:1201]
+    with open(w(name + ".csv"), "w") as f:
+        f.writelines(head)
+m125 = pd.read_csv(w("m125.csv"))
+m125.insert(2, "pos_mm", m125.pop("x_p") * 1e3)
+m125.to_csv(w("m125_mm.csv"), sep=";", index=False)
+with open(w("exp.toml"), "w") as f:
+    f.write('[[log]]\ndata = "m20.csv"\nset = { "load.mass" = 20.0 }\n\n'
+            '[[log]]\ndata = "m125_mm.csv"\nset = { "load.mass" = 125.0 }\n'
+            'columns = { x_p = "pos_mm:mm" }\nseparator = ";"\n')
+assert hsd.read_experiments(w("exp.toml")) == [
+    {"data": "m20.csv", "path": w("m20.csv"), "set": {"load.mass": 20.0},
+     "columns": {}, "separator": "", "line": 2},
+    {"data": "m125_mm.csv", "path": w("m125_mm.csv"),
+     "set": {"load.mass": 125.0}, "columns": {"x_p": "pos_mm:mm"},
+     "separator": ";", "line": 6}], hsd.read_experiments(w("exp.toml"))
+
+
+def same_report(a, b):
+    """The reports of one fit, but for when and how long it ran."""
+    a, b = dict(a), dict(b)
+    for k in ("date", "wall_time_s"):
+        a.pop(k), b.pop(k)
+    assert a == b, [(k, a.get(k), b.get(k)) for k in set(a) | set(b)
+                    if a.get(k) != b.get(k)]
+
+
+multi = ["--free", "friction.viscous,friction.coulomb,load.mass",
+         "--max-iterations", "3", "--threads", "1"]
+run("identify", "--params", START_B, "--experiments", w("exp.toml"),
+    "--per-log", "load.mass", "--out", w("cal_b.toml"), "--report",
+    w("report_b.json"), "--quiet", *multi)
+with open(w("report_b.json")) as f:
+    cli = json.load(f)
+mod = hsd.identify(START_B, experiments=w("exp.toml"), per_log=["load.mass"],
+                   free=["friction.viscous,friction.coulomb,load.mass"],
+                   max_iterations=3, threads=1)
+same_report(mod["report"], cli)
+# Per log: its residual statistics and fit %, its own load.mass; the shared
+# estimates once; each log's set holds both.
+assert [l["file"] for l in cli["logs"]] == [w("m20.csv"), w("m125_mm.csv")]
+assert [p["key"] for p in cli["parameters"]] == \
+    ["friction.viscous", "friction.coulomb"], cli["parameters"]
+for l, s in zip(cli["logs"], mod["logs"]):
+    assert l["channels"] and "fit_percent" in l["channels"][0], l
+    assert [p["key"] for p in l["parameters"]] == ["load.mass"], l
+    assert s["name"] == l["file"], (s["name"], l["file"])
+    assert s["params"]["load.mass"] == l["parameters"][0]["estimate"]
+    assert s["params"]["friction.viscous"] == \
+        mod["params"]["friction.viscous"]
+calibrated = hsd.load_params(w("cal_b.toml"))
+assert mod["params"]["friction.coulomb"] == calibrated["friction.coulomb"]
+# --data A --data B: every parameter shared.
+run("identify", "--params", START_B, "--data", w("m20.csv"), "--data",
+    w("m125.csv"), "--out", w("cal_ab.toml"), "--report", w("report_ab.json"),
+    "--quiet", *fit)
+with open(w("report_ab.json")) as f:
+    same_report(hsd.identify(START_B, [w("m20.csv"), w("m125.csv")],
+                             free=["friction.viscous,friction.coulomb"],
+                             max_iterations=4, threads=1)["report"],
+                json.load(f))
+# compare: one table per log, each set with the log's known mass.
+cli = run("compare", "--experiments", w("exp.toml"), "--params", START_B)
+mod = hsd.compare(None, [START_B], experiments=w("exp.toml"))["logs"]
+assert [m["name"] for m in mod] == [w("m20.csv"), w("m125_mm.csv")]
+for m in mod:
+    assert "data: %s (%d samples, segments of 0.2 s)\n%s\n" % (
+        m["name"], len(m["t"]), m["table"]) in cli.stdout, (m, cli.stdout)
+assert mod[0]["table"] != mod[1]["table"]
+# The CLI's errors, word for word: a bad [[log]] key (the file's place
+# named) and --per-log with one log.
+with open(w("bad_exp.toml"), "w") as f:
+    f.write('[[log]]\ndata = "m20.csv"\nsett = { "load.mass" = 20.0 }\n')
+cli = run("identify", "--experiments", w("bad_exp.toml"), "--out",
+          w("z.toml"), ok=(2,)).stderr.strip()[len("hsd identify: error: "):]
+assert "sett" in cli and "bad_exp.toml:3" in cli, cli
+expect_error(lambda: hsd.read_experiments(w("bad_exp.toml")), ValueError, cli)
+expect_error(lambda: hsd.identify(None, experiments=w("bad_exp.toml")),
+             ValueError, cli)
+cli = run("identify", "--data", w("m20.csv"), "--per-log", "load.mass",
+          "--out", w("z.toml"), ok=(2,))
+expect_error(lambda: hsd.identify(None, w("m20.csv"), per_log=["load.mass"]),
+             ValueError, cli.stderr.strip()[len("hsd identify: error: "):])
+
 # --- profile: the same points, the same CSV as hsd profile ------------
 prof = ["--free", "friction.viscous,friction.coulomb", "--max-iterations",
         "4", "--threads", "1"]
 cli = run("profile", "--params", TRUTH, "--data", w("short.csv"),
           "--parameter", "friction.viscous", "--points", "3", "--range",
-          "640:660", "--out", w("profile.csv"), "--quiet", *prof)
+          "640:660", "--out", w("profile.csv"), "--plot", w("profile.png"),
+          "--quiet", *prof)
+with open(w("profile.png"), "rb") as png:
+    assert png.read(8) == b"\x89PNG\r\n\x1a\n"
 mod = hsd.profile(TRUTH, w("short.csv"), "friction.viscous", points=3,
                   lower=640, upper=660,
                   free=["friction.viscous,friction.coulomb"],
@@ -173,6 +268,26 @@ cli = run("profile", "--data", w("short.csv"), "--parameter",
 expect_error(lambda: hsd.profile(None, w("short.csv"),
                                  "friction.viscous,friction.coulomb"),
              ValueError, cli.stderr.strip()[len("hsd profile: error: "):])
+
+# The picture needs the profile it draws, and the script refuses a table
+# that is not one, saying why, and draws nothing.
+cli = run("profile", "--data", w("short.csv"), "--parameter",
+          "friction.viscous", "--plot", w("p.png"), ok=(2,))
+assert cli.stderr.strip() == \
+    "hsd profile: error: --plot draws the profile it writes: give --out", \
+    cli.stderr
+with open(w("not_profile.csv"), "w") as f:
+    f.write("friction.viscous,ok,cost\n640,1,3.5\n")
+bad = subprocess.run(
+    [sys.executable, os.path.join(SRC, "tools", "plot.py"), "profile",
+     w("not_profile.csv"), w("bad.png"), "--estimate", "650", "--wald",
+     "632:668", "--interval", "640:660", "--threshold", "1.92"],
+    capture_output=True, text=True, env=dict(os.environ, MPLBACKEND="Agg"))
+assert bad.returncode == 1 and bad.stderr == (
+    "plot.py: %s: not an hsd profile --out table: the columns must be "
+    "KEY,ok,cost,delta,... (missing delta)\n" % w("not_profile.csv")), \
+    (bad.returncode, bad.stderr)
+assert not os.path.exists(w("bad.png"))
 
 # --- export: loadable without a TOML reader ------------------------------
 for fmt in ("json", "csv", "m"):
