@@ -20,6 +20,7 @@ from ._hsd import (  # noqa: F401
     load_params,
     param_table,
     profile,
+    read_experiments,
     save_params,
     simulate,
     tune,

@@ -207,8 +207,8 @@ for l, s in zip(cli["logs"], mod["logs"]):
     assert s["params"]["load.mass"] == l["parameters"][0]["estimate"]
     assert s["params"]["friction.viscous"] == \
         mod["params"]["friction.viscous"]
-calibrated = hsd.load_params(w("cal_b.toml"))
-assert mod["params"]["friction.coulomb"] == calibrated["friction.coulomb"]
+cal_b = hsd.load_params(w("cal_b.toml"))
+assert mod["params"]["friction.coulomb"] == cal_b["friction.coulomb"]
 # --data A --data B: every parameter shared.
 run("identify", "--params", START_B, "--data", w("m20.csv"), "--data",
     w("m125.csv"), "--out", w("cal_ab.toml"), "--report", w("report_ab.json"),
@@ -223,8 +223,9 @@ cli = run("compare", "--experiments", w("exp.toml"), "--params", START_B)
 mod = hsd.compare(None, [START_B], experiments=w("exp.toml"))["logs"]
 assert [m["name"] for m in mod] == [w("m20.csv"), w("m125_mm.csv")]
 for m in mod:
-    assert "data: %s (%d samples, segments of 0.2 s)\n%s\n" % (
-        m["name"], len(m["t"]), m["table"]) in cli.stdout, (m, cli.stdout)
+    assert "data: %s (%d samples, segments of %g s)\n%s\n" % (
+        m["name"], len(m["t"]), m["report"]["segment_length_s"],
+        m["table"]) in cli.stdout, (m["name"], m["table"], cli.stdout)
 assert mod[0]["table"] != mod[1]["table"]
 # The CLI's errors, word for word: a bad [[log]] key (the file's place
 # named) and --per-log with one log.
