@@ -1,9 +1,11 @@
 # The Python module hsd: the package python/hsd (pure Python) around the
-# extension hsd._hsd (hsd_module.cc, hsd_convert.cc), both laid out in build/python so that
-# PYTHONPATH=build/python imports the build's module.
+# extension hsd._hsd (hsd_module.cc, hsd_convert.cc and the *_binding(s).cc),
+# both laid out in build/python so that PYTHONPATH=build/python imports the
+# build's module.
 # NO_EXTRAS: no link-time optimisation (minutes of CI for a thin wrapper).
 pybind11_add_module(hsd_python NO_EXTRAS hsd_module.cc hsd_convert.cc
-                   hsd_fleet_bindings.cc hsd_profile_binding.cc)
+                   hsd_fleet_bindings.cc hsd_fit_bindings.cc
+                   hsd_profile_binding.cc)
 set_target_properties(hsd_python PROPERTIES
   OUTPUT_NAME _hsd
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/hsd)

@@ -31,42 +31,33 @@ namespace {
 using app::JsonFigure;
 using nlohmann::json;
 
-struct CalibrateLogArgs {
-  std::string params;
-  std::vector<std::string> overrides;
-  std::string data;
-  std::string validate;
-  double holdout = 0.25;
-  app::LogFormatCli format;
-  app::FitCliOptions fit;
-};
-
 // The training and validation logs: data and validate, or without validate
 // data's first (1 - holdout) of its time span and the rest, read through
 // the log reader's window so that rows, gaps and lines stay the reader's.
-void ReadLogs(const CalibrateLogArgs& a, Log* train, Log* validation,
-              json* split) {
-  const LogReadOptions ro = app::MakeLogReadOptions(a.format);
-  if (!a.validate.empty()) {
-    *train = ReadLog(a.data, ro);
-    *validation = ReadLog(a.validate, ro);
-    *split = {{"validate", a.validate}};
+void ReadLogs(const std::string& data, const std::string& validate,
+              double holdout, const app::LogFormatCli& format, Log* train,
+              Log* validation, json* split) {
+  const LogReadOptions ro = app::MakeLogReadOptions(format);
+  if (!validate.empty()) {
+    *train = ReadLog(data, ro);
+    *validation = ReadLog(validate, ro);
+    *split = {{"validate", validate}};
     return;
   }
-  if (!(a.holdout > 0 && a.holdout < 1)) {
+  if (!(holdout > 0 && holdout < 1)) {
     throw std::invalid_argument("holdout must lie in (0, 1), not " +
-                                app::Figure(a.holdout));
+                                app::Figure(holdout));
   }
-  const Log full = ReadLog(a.data, ro);
+  const Log full = ReadLog(data, ro);
   const std::vector<double>& t = full.get(Channel::kT);
-  const double t_split = t.front() + (1 - a.holdout) * (t.back() - t.front());
+  const double t_split = t.front() + (1 - holdout) * (t.back() - t.front());
   LogReadOptions head = ro, tail = ro;
   head.window_end = std::min(ro.window_end, t_split);
   tail.window_start = std::max(ro.window_start, std::nextafter(t_split, 1e300));
-  *train = ReadLog(a.data, head);
-  *validation = ReadLog(a.data, tail);
+  *train = ReadLog(data, head);
+  *validation = ReadLog(data, tail);
   *split = {
-      {"validate", a.data}, {"holdout", a.holdout}, {"split_time_s", t_split}};
+      {"validate", data}, {"holdout", holdout}, {"split_time_s", t_split}};
 }
 
 json EstimatesJson(const IdentifySummary& s, const Parameters& start) {
@@ -86,12 +77,18 @@ json EstimatesJson(const IdentifySummary& s, const Parameters& start) {
   return params;
 }
 
-py::dict CalibrateLog(const CalibrateLogArgs& a) {
-  const Parameters start = app::LoadParameters(a.params, a.overrides);
+// calibrate_log's arguments: the fit keywords, params and its overrides
+// (set), data and validate or holdout.
+py::dict CalibrateLog(const app::FitCliOptions& fit_options,
+                      const app::LogFormatCli& format,
+                      const std::string& params, const std::string& data,
+                      const std::string& validate, double holdout,
+                      const std::vector<std::string>& overrides) {
+  const Parameters start = app::LoadParameters(params, overrides);
   Log train, validation;
   json split;
-  ReadLogs(a, &train, &validation, &split);
-  const IdentifyOptions o = app::MakeIdentifyOptions(a.fit);
+  ReadLogs(data, validate, holdout, format, &train, &validation, &split);
+  const IdentifyOptions o = app::MakeIdentifyOptions(fit_options);
   app::RequireLogPassesChecks(train, start, o.free);
   CompareOptions co;
   co.segment_length = o.segment_length;
@@ -106,7 +103,7 @@ py::dict CalibrateLog(const CalibrateLogArgs& a) {
     py::gil_scoped_release release;
     fit = Identify(start, train, o);
     if (!fit.ok()) throw std::runtime_error("the fit failed: " + fit.message);
-    files = app::FormatIdentifyOutputs(fit, o, a.data, a.params, "hsd.fleet");
+    files = app::FormatIdentifyOutputs(fit, o, data, params, "hsd.fleet");
     // Validated as written, like hsd calibrate: the file is what users get.
     const Parameters calibrated =
         ParseParameterToml(files.toml, "calibrated.toml");
@@ -133,27 +130,10 @@ py::dict CalibrateLog(const CalibrateLogArgs& a) {
   return out;
 }
 
-// CalibrateLog with the arguments of calibrate_log.
-py::dict CalibrateLogBinding(const app::FitCliOptions& fit,
-                             const app::LogFormatCli& format,
-                             const std::string& params, const std::string& data,
-                             const std::string& validate, double holdout,
-                             const std::vector<std::string>& overrides) {
-  CalibrateLogArgs a;
-  a.params = params;
-  a.overrides = overrides;
-  a.data = data;
-  a.validate = validate;
-  a.holdout = holdout;
-  a.format = format;
-  a.fit = fit;
-  return CalibrateLog(a);
-}
-
 }  // namespace
 
 void AddFleetBindings(py::module_& m) {
-  DefFit(m, "calibrate_log", &CalibrateLogBinding,
+  DefFit(m, "calibrate_log", &CalibrateLog,
          std::make_tuple(py::arg("params"), py::arg("data"), py::kw_only(),
                          py::arg("validate") = "", py::arg("holdout") = 0.25,
                          py::arg("set") = std::vector<std::string>{}),
