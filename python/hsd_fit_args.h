@@ -10,6 +10,7 @@
 #include <pybind11/stl.h>
 
 #include <cstdint>
+#include <initializer_list>
 #include <stdexcept>
 #include <string>
 #include <tuple>
@@ -42,7 +43,9 @@ inline auto FitKeywordArgs(int default_threads) {
       py::arg("separator") = "");
 }
 
-// What the CLI's IsMember check says of a value outside choices.
+// Throws std::invalid_argument naming the keyword when value is not one of
+// choices: the flags' CLI11 IsMember check, which MakeIdentifyOptions
+// leaves to the parser.
 inline void RequireChoice(const std::string& name, const std::string& value,
                           std::initializer_list<const char*> choices) {
   std::string list;

@@ -524,8 +524,9 @@ def profile(csv_path, out_png, estimate, wald, interval, threshold,
     (delta) at each point against the parameter, the 95 % threshold, the
     likelihood-ratio interval (an open side drawn as an arrow to the
     range's end) and the Wald interval, the estimate between."""
-    import pandas as pd
+    import math
     plt = _pyplot()
+    import pandas as pd
     try:
         d = _read_csv(csv_path)
     except (OSError, ValueError, pd.errors.ParserError) as e:
@@ -560,10 +561,11 @@ def profile(csv_path, out_png, estimate, wald, interval, threshold,
     for end, is_open, sign in ((lo, lower_open, -1), (hi, upper_open, 1)):
         if is_open:
             ax.annotate("open", xy=(end, threshold), xytext=(end, 0.5 * threshold),
-                        ha="right" if sign < 0 else "left", color="C0",
+                        ha="left" if sign < 0 else "right", color="C0",
                         arrowprops=dict(arrowstyle="->", color="C0"))
-    ax.axvline(wald[0], color="C1", lw=1.2, ls=":", label="Wald 95 %")
-    ax.axvline(wald[1], color="C1", lw=1.2, ls=":")
+    if all(math.isfinite(v) for v in wald):  # NaN: no Wald std
+        ax.axvline(wald[0], color="C1", lw=1.2, ls=":", label="Wald 95 %")
+        ax.axvline(wald[1], color="C1", lw=1.2, ls=":")
     ax.axvline(estimate, color="grey", lw=0.8, label="estimate")
     if log:
         ax.set_xscale("log")

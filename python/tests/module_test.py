@@ -242,6 +242,11 @@ cli = run("identify", "--data", w("m20.csv"), "--per-log", "load.mass",
 expect_error(lambda: hsd.identify(None, w("m20.csv"), per_log=["load.mass"]),
              ValueError, cli.stderr.strip()[len("hsd identify: error: "):])
 
+# A keyword's choices are the flag's.
+expect_error(lambda: hsd.identify(None, w("short.csv"), loss="hubr"),
+             ValueError, "loss must be one of 'none', 'huber', 'cauchy', not "
+             "'hubr'")
+
 # --- profile: the same points, the same CSV as hsd profile ------------
 prof = ["--free", "friction.viscous,friction.coulomb", "--max-iterations",
         "4", "--threads", "1"]
