@@ -29,8 +29,6 @@
 #include "hsd/controller/requirements.h"
 #include "hsd/controller/tuner.h"
 #include "hsd/controller/verification.h"
-#include "hsd/identify/compare.h"
-#include "hsd/identify/compare_report.h"
 #include "hsd/identify/identify.h"
 #include "hsd/identify/log_check.h"
 #include "hsd/identify/report.h"
@@ -41,6 +39,7 @@
 #include "hsd/model/signal_spec.h"
 #include "hsd/model/simulator.h"
 #include "hsd_convert.h"
+#include "hsd_fit_bindings.h"
 #include "hsd_fleet_bindings.h"
 #include "hsd_profile_binding.h"
 #include "identify_cli.h"
@@ -168,99 +167,6 @@ py::dict Check(const py::object& params, const py::object& data,
   out["errors"] = s.Errors();
   out["warnings"] = s.num_warnings();
   out["report"] = s.Report();
-  return out;
-}
-
-py::dict CompareBinding(const py::object& data, const py::list& params,
-                        double segment_length, double rtol,
-                        const std::vector<std::string>& columns,
-                        const std::string& separator) {
-  std::vector<Parameters> sets;
-  std::vector<std::string> labels;
-  for (const py::handle h : params) {
-    const py::object o = py::reinterpret_borrow<py::object>(h);
-    sets.push_back(ParamsArg(o));
-    labels.push_back(py::isinstance<py::dict>(o)
-                         ? "set " + std::to_string(sets.size())
-                         : PathOrEmpty(o));
-  }
-  if (sets.empty()) throw std::invalid_argument("give at least one set");
-  const Log log = LogArg(data, columns, separator);
-  app::RequireLogPassesChecks(log, sets.front());
-  CompareOptions o;
-  o.segment_length = segment_length;
-  o.rtol = rtol;
-  std::string error;
-  if (!o.IsValid(&error)) throw std::invalid_argument(error);
-  CompareResult result;
-  {
-    py::gil_scoped_release release;
-    result = Compare(log, sets, o);
-  }
-  py::dict out;
-  out["report"] = ToPython(CompareReportJson(result, labels, o, log.path));
-  out["table"] = FormatCompareTable(result, labels);
-  out["t"] = ToArray(result.t);
-  py::list traces;
-  for (const auto& pair : result.runs) {
-    py::dict modes;
-    for (const CompareRun& run : pair) {
-      py::dict channels;
-      for (std::size_t c = 0; c < result.channels.size(); ++c) {
-        if (c < run.predicted.size()) {
-          channels[py::str(result.channels[c].name)] =
-              ToArray(run.predicted[c]);
-        }
-      }
-      modes[py::str(ToString(run.mode))] = channels;
-    }
-    traces.append(modes);
-  }
-  out["predicted"] = traces;
-  return out;
-}
-
-py::dict IdentifyBinding(const py::object& params, const py::object& data,
-                         const app::FitCliOptions& fit,
-                         const std::vector<std::string>& columns,
-                         const std::string& separator,
-                         const py::object& progress) {
-  const Parameters start = ParamsArg(params);
-  const Log log = LogArg(data, columns, separator);
-  IdentifyOptions o = app::MakeIdentifyOptions(fit);
-  app::RequireLogPassesChecks(log, start, o.free);
-  auto callback = std::make_shared<Progress>();
-  if (!progress.is_none()) {
-    callback->callback = progress;
-    o.progress = [callback](std::string_view line) {
-      callback->Call([&] { return py::str(std::string(line)); });
-    };
-  }
-  IdentifySummary summary;
-  {
-    py::gil_scoped_release release;
-    summary = Identify(start, log, o);
-  }
-  callback->Rethrow();
-  if (!summary.ok()) {
-    throw std::runtime_error("the fit failed: " + summary.message);
-  }
-  py::dict out;
-  out["params"] = ParamsToDict(summary.calibrated);
-  if (py::isinstance<py::dict>(data)) {
-    IdentificationProvenance src;
-    src.data_file = log.path;
-    src.start_file = PathOrEmpty(params);
-    src.date = UtcNow();
-    src.version = ToolkitVersion();
-    out["report"] = ToPython(IdentificationReportJson(summary, o, src));
-  } else {
-    const app::IdentifyOutputs files = app::FormatIdentifyOutputs(
-        summary, o, log.path, PathOrEmpty(params), "hsd.identify");
-    out["toml"] = files.toml;
-    out["report"] = ToPython(files.report);
-  }
-  out["summary"] = summary.BriefReport();
   return out;
 }
 
@@ -457,55 +363,7 @@ PYBIND11_MODULE(_hsd, m) {
         py::arg("free") = std::vector<std::string>{},
         py::arg("column") = std::vector<std::string>{},
         py::arg("separator") = "", "hsd check: the log checks");
-  m.def("compare", &CompareBinding, py::arg("data"), py::arg("params"),
-        py::kw_only(),
-        py::arg("segment_length") = CompareOptions().segment_length,
-        py::arg("rtol") = CompareOptions().rtol,
-        py::arg("column") = std::vector<std::string>{},
-        py::arg("separator") = "",
-        "hsd compare: the fit of each parameter set on a log; the report is "
-        "the JSON of hsd compare --report");
-  m.def(
-      "identify",
-      [](const py::object& params, const py::object& data,
-         const std::vector<std::string>& free,
-         const std::vector<std::string>& fix,
-         const std::vector<std::string>& bounds,
-         const std::vector<std::string>& noise, double segment_length,
-         int starts, std::uint64_t seed, int threads, int max_iterations,
-         double rtol, const std::string& loss,
-         const std::vector<std::string>& columns, const std::string& separator,
-         const py::object& progress) {
-        app::FitCliOptions fit;
-        fit.free = free;
-        fit.fix = fix;
-        fit.bounds = bounds;
-        fit.noise = noise;
-        fit.segment_length = segment_length;
-        fit.starts = starts;
-        fit.seed = seed;
-        fit.threads = threads;
-        fit.max_iterations = max_iterations;
-        fit.rtol = rtol;
-        fit.loss = loss;
-        return IdentifyBinding(params, data, fit, columns, separator, progress);
-      },
-      py::arg("params"), py::arg("data"), py::kw_only(),
-      py::arg("free") = std::vector<std::string>{},
-      py::arg("fix") = std::vector<std::string>{},
-      py::arg("bound") = std::vector<std::string>{},
-      py::arg("noise") = std::vector<std::string>{},
-      py::arg("segment_length") = app::FitCliOptions().segment_length,
-      py::arg("starts") = app::FitCliOptions().starts,
-      py::arg("seed") = app::FitCliOptions().seed,
-      py::arg("threads") = app::DefaultThreads(),
-      py::arg("max_iterations") = app::FitCliOptions().max_iterations,
-      py::arg("rtol") = app::FitCliOptions().rtol,
-      py::arg("loss") = app::FitCliOptions().loss,
-      py::arg("column") = std::vector<std::string>{}, py::arg("separator") = "",
-      py::arg("progress") = py::none(),
-      "hsd identify: fits parameters to a log; returns the calibrated "
-      "params, the report (report.json) and the calibrated file text");
+  AddFitBindings(m);
   m.def(
       "tune",
       [](const py::object& params, const std::string& requirements,
