@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <stdexcept>
@@ -38,7 +39,7 @@ bool Holds(const std::string& bytes, double v) {
 TEST(ExportMat, Level5FileWithTheTablesValues) {
   const ExportTable t = SmallTable();
   if (!MatExportAvailable()) {
-    EXPECT_THROW(FormatExport(t, "mat"), std::invalid_argument);
+    EXPECT_ANY_THROW(FormatExport(t, "mat"));
     GTEST_SKIP() << "built without matio";
   }
   const std::string bytes = FormatExport(t, "mat");
@@ -57,6 +58,22 @@ TEST(ExportMat, Level5FileWithTheTablesValues) {
         "controller_kp", "fitted", "cylinder.piston_area", "covariance"}) {
     EXPECT_NE(bytes.find(name), std::string::npos) << name;
   }
+}
+
+// matio (with HDF5 and curl behind it) is opened only by the export
+// (export_mat.cc): a hsd that links it again loads some thirty more shared
+// libraries at every start.
+TEST(ExportMat, TheCommandDoesNotLinkMatio) {
+  FILE* pipe = popen("objdump -p '" HSD_BINARY "' 2>&1", "r");
+  ASSERT_NE(pipe, nullptr);
+  std::string dynamic;
+  char chunk[4096];
+  while (const std::size_t n = std::fread(chunk, 1, sizeof chunk, pipe)) {
+    dynamic.append(chunk, n);
+  }
+  ASSERT_EQ(pclose(pipe), 0) << dynamic;
+  ASSERT_NE(dynamic.find("NEEDED"), std::string::npos) << dynamic;
+  EXPECT_EQ(dynamic.find("libmatio"), std::string::npos) << dynamic;
 }
 
 }  // namespace

@@ -1,5 +1,8 @@
 // The MATLAB Level 5 MAT-file export of hsd/controller/export.h, written
-// with matio where the build found it (HSD_HAVE_MATIO).
+// with matio where the build found it (HSD_HAVE_MATIO). matio is opened with
+// dlopen on the first export, not linked: its HDF5 and curl dependencies
+// are some thirty shared libraries whose loading would otherwise cost every
+// hsd process, most of which never write a .mat file.
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -8,6 +11,7 @@
 #include "hsd/controller/export.h"
 
 #ifdef HSD_HAVE_MATIO
+#include <dlfcn.h>
 #include <matio.h>
 #include <unistd.h>
 
@@ -25,10 +29,66 @@ namespace hsd {
 #ifdef HSD_HAVE_MATIO
 namespace {
 
+// The matio functions the export calls, resolved from HSD_MATIO_SONAME.
+struct Matio {
+  decltype(&Mat_CreateVer) create_ver = nullptr;
+  decltype(&Mat_Close) close = nullptr;
+  decltype(&Mat_VarCreate) var_create = nullptr;
+  decltype(&Mat_VarCreateStruct) var_create_struct = nullptr;
+  decltype(&Mat_VarFree) var_free = nullptr;
+  decltype(&Mat_VarSetCell) var_set_cell = nullptr;
+  decltype(&Mat_VarSetStructFieldByName) var_set_struct_field = nullptr;
+  decltype(&Mat_VarWrite) var_write = nullptr;
+  // Empty when every function resolved; else what dlopen or dlsym said.
+  std::string error;
+};
+
+template <typename F>
+void Resolve(void* lib, const char* name, F* f, std::string* error) {
+  *f = reinterpret_cast<F>(dlsym(lib, name));
+  if (*f == nullptr && error->empty()) {
+    *error = std::string("no ") + name + " in " HSD_MATIO_SONAME;
+  }
+}
+
+const Matio& LoadMatio() {
+  static const Matio api = [] {
+    Matio m;
+    // Never closed: the functions stay valid for the process's life.
+    void* lib = dlopen(HSD_MATIO_SONAME, RTLD_NOW | RTLD_LOCAL);
+    if (lib == nullptr) {
+      const char* why = dlerror();
+      m.error = why != nullptr ? why : "cannot open " HSD_MATIO_SONAME;
+      return m;
+    }
+    Resolve(lib, "Mat_CreateVer", &m.create_ver, &m.error);
+    Resolve(lib, "Mat_Close", &m.close, &m.error);
+    Resolve(lib, "Mat_VarCreate", &m.var_create, &m.error);
+    Resolve(lib, "Mat_VarCreateStruct", &m.var_create_struct, &m.error);
+    Resolve(lib, "Mat_VarFree", &m.var_free, &m.error);
+    Resolve(lib, "Mat_VarSetCell", &m.var_set_cell, &m.error);
+    Resolve(lib, "Mat_VarSetStructFieldByName", &m.var_set_struct_field,
+            &m.error);
+    Resolve(lib, "Mat_VarWrite", &m.var_write, &m.error);
+    return m;
+  }();
+  return api;
+}
+
+// The loaded functions, or an error saying why a .mat file cannot be made.
+const Matio& Api() {
+  const Matio& m = LoadMatio();
+  if (!m.error.empty()) {
+    throw std::runtime_error("cannot load matio for the .mat export (" +
+                             m.error + "); use --format m or json");
+  }
+  return m;
+}
+
 // One variable of the tree being built; the tree's root frees the rest
 // (Mat_VarFree frees a struct's fields and a cell's elements).
 struct VarDeleter {
-  void operator()(matvar_t* v) const { Mat_VarFree(v); }
+  void operator()(matvar_t* v) const { Api().var_free(v); }
 };
 using Var = std::unique_ptr<matvar_t, VarDeleter>;
 
@@ -41,8 +101,8 @@ Var Checked(matvar_t* v) {
 
 Var Matrix(std::size_t rows, std::size_t cols, std::vector<double> data) {
   std::size_t dims[2] = {rows, cols};
-  return Checked(Mat_VarCreate(nullptr, MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims,
-                               data.data(), 0));
+  return Checked(Api().var_create(nullptr, MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims,
+                                  data.data(), 0));
 }
 
 Var Scalar(double v) { return Matrix(1, 1, {v}); }
@@ -50,8 +110,8 @@ Var Scalar(double v) { return Matrix(1, 1, {v}); }
 Var Text(const std::string& s) {
   std::size_t dims[2] = {1, s.size()};
   std::string copy = s;
-  return Checked(
-      Mat_VarCreate(nullptr, MAT_C_CHAR, MAT_T_UINT8, 2, dims, copy.data(), 0));
+  return Checked(Api().var_create(nullptr, MAT_C_CHAR, MAT_T_UINT8, 2, dims,
+                                  copy.data(), 0));
 }
 
 // A 1x1 struct of the given fields, which it takes over.
@@ -61,11 +121,11 @@ Var Struct(const std::vector<std::string>& names, std::vector<Var> fields) {
   for (const std::string& n : names) matlab.push_back(MatlabName(n));
   for (const std::string& n : matlab) c_names.push_back(n.c_str());
   std::size_t dims[2] = {1, 1};
-  Var s = Checked(Mat_VarCreateStruct(nullptr, 2, dims, c_names.data(),
-                                      static_cast<unsigned>(c_names.size())));
+  Var s = Checked(Api().var_create_struct(
+      nullptr, 2, dims, c_names.data(), static_cast<unsigned>(c_names.size())));
   for (std::size_t i = 0; i < fields.size(); ++i) {
-    Mat_VarSetStructFieldByName(s.get(), matlab[i].c_str(), 0,
-                                fields[i].release());
+    Api().var_set_struct_field(s.get(), matlab[i].c_str(), 0,
+                               fields[i].release());
   }
   return s;
 }
@@ -74,9 +134,9 @@ Var Struct(const std::vector<std::string>& names, std::vector<Var> fields) {
 Var Cell(const std::vector<std::string>& items) {
   std::size_t dims[2] = {1, items.size()};
   Var c = Checked(
-      Mat_VarCreate(nullptr, MAT_C_CELL, MAT_T_CELL, 2, dims, nullptr, 0));
+      Api().var_create(nullptr, MAT_C_CELL, MAT_T_CELL, 2, dims, nullptr, 0));
   for (std::size_t i = 0; i < items.size(); ++i) {
-    Mat_VarSetCell(c.get(), static_cast<int>(i), Text(items[i]).release());
+    Api().var_set_cell(c.get(), static_cast<int>(i), Text(items[i]).release());
   }
   return c;
 }
@@ -139,6 +199,7 @@ Var ExportStruct(const ExportTable& t) {
 }  // namespace
 
 std::string FormatMatExport(const ExportTable& table) {
+  Api();  // a missing matio is said before any file is made
   // matio writes files only: a private temporary one, read back.
   std::string path =
       (std::filesystem::temp_directory_path() / "hsd-export-XXXXXX").string();
@@ -154,10 +215,10 @@ std::string FormatMatExport(const ExportTable& table) {
   // the same bytes. matio keeps 115 characters of it, then a NUL.
   std::string header = "MATLAB 5.0 MAT-file, written by hsd export";
   header.resize(115, ' ');
-  mat_t* mat = Mat_CreateVer(path.c_str(), header.c_str(), MAT_FT_MAT5);
+  mat_t* mat = Api().create_ver(path.c_str(), header.c_str(), MAT_FT_MAT5);
   if (mat == nullptr) throw std::runtime_error("matio cannot create " + path);
-  const int written = Mat_VarWrite(mat, root.get(), MAT_COMPRESSION_NONE);
-  Mat_Close(mat);
+  const int written = Api().var_write(mat, root.get(), MAT_COMPRESSION_NONE);
+  Api().close(mat);
   if (written != 0) throw std::runtime_error("matio could not write " + path);
   std::ifstream in(path, std::ios::binary);
   std::stringstream bytes;
@@ -165,7 +226,7 @@ std::string FormatMatExport(const ExportTable& table) {
   return bytes.str();
 }
 
-bool MatExportAvailable() { return true; }
+bool MatExportAvailable() { return LoadMatio().error.empty(); }
 
 #else
 

@@ -1,6 +1,7 @@
-// CsvWriter: std::to_chars into the buffer's own storage.
+// CsvWriter: std::to_chars into a field buffer on the stack, appended.
 #include "hsd/model/internal/csv_writer.h"
 
+#include <array>
 #include <charconv>
 #include <utility>
 
@@ -11,19 +12,23 @@ void CsvWriter::Reserve(std::size_t rows, std::size_t bytes_per_row) {
 }
 
 void CsvWriter::Number(double v) {
-  // A comma, a sign, the digits, a point and an exponent up to "e-308".
-  const std::size_t max_field = static_cast<std::size_t>(precision_) + 16;
-  const std::size_t at = out_.size();
-  // Growing by doubling keeps appends amortised O(1); the bytes past the
-  // field are cut off again below.
-  if (out_.capacity() < at + max_field) out_.reserve(2 * (at + max_field));
-  out_.resize(at + max_field);
-  char* first = out_.data() + at;
+  // A comma, a sign, the digits, a point and an exponent up to "e-308" fit
+  // for the precisions the writers use; a larger one takes the heap path.
+  std::array<char, 48> field;
+  char* first = field.data();
   if (row_started_) *first++ = ',';
   row_started_ = true;
-  const auto r = std::to_chars(first, out_.data() + out_.size(), v,
+  const auto r = std::to_chars(first, field.data() + field.size(), v,
                                std::chars_format::general, precision_);
-  out_.resize(static_cast<std::size_t>(r.ptr - out_.data()));
+  if (r.ec == std::errc()) {
+    out_.append(field.data(), r.ptr);
+    return;
+  }
+  const std::size_t prefix = static_cast<std::size_t>(first - field.data());
+  std::string wide(prefix + static_cast<std::size_t>(precision_) + 16, ',');
+  const auto w = std::to_chars(wide.data() + prefix, wide.data() + wide.size(),
+                               v, std::chars_format::general, precision_);
+  out_.append(wide.data(), w.ptr);
 }
 
 std::string CsvWriter::Take() {
