@@ -219,18 +219,7 @@ int RunBodeAndDraw(const BodeCliOptions& c) {
   return DrawBode(c);
 }
 
-}  // namespace
-
-void AddBodeCommand(CLI::App& app, Commands* commands) {
-  const auto [sub, o] = AddCommand<BodeCliOptions>(
-      app, commands, kCmd, RunBodeAndDraw,
-      "Frequency responses of the drive linearised at rest at an operating "
-      "point (u to x_p, p1, p2; the hydraulic natural frequency and damping "
-      "printed), of the closed loop with --gains of the linearising or the "
-      "PID controller (x_ref to x_p, the "
-      "sensitivity, the -3 dB bandwidth), and with --data Welch's estimate "
-      "of the log's u to x_p with its coherence beside each set's model. "
-      "--plot (or tools/plot.py bode) draws them.");
+void AddBodeOptions(CLI::App* sub, BodeCliOptions* o) {
   AddInputFileOption(sub, "--params", &o->params,
                      "Parameter file (TOML); repeat for several sets, e.g. "
                      "nominal and calibrated; default: the built-in set");
@@ -268,7 +257,21 @@ void AddBodeCommand(CLI::App& app, Commands* commands) {
                   "Picture (PNG) of --out and --data-out, drawn by "
                   "tools/plot.py bode with matplotlib (HSD_PYTHON, "
                   "HSD_PLOT_SCRIPT as for hsd calibrate)");
-  sub->footer(ExitCodesHelp("an output could not be written"));
+}
+
+}  // namespace
+
+Command BodeCommand() {
+  return MakeCommand(
+      kCmd, AddBodeOptions, RunBodeAndDraw,
+      "Frequency responses of the drive linearised at rest at an operating "
+      "point (u to x_p, p1, p2; the hydraulic natural frequency and damping "
+      "printed), of the closed loop with --gains of the linearising or the "
+      "PID controller (x_ref to x_p, the "
+      "sensitivity, the -3 dB bandwidth), and with --data Welch's estimate "
+      "of the log's u to x_p with its coherence beside each set's model. "
+      "--plot (or tools/plot.py bode) draws them.",
+      ExitCodesHelp("an output could not be written"));
 }
 
 }  // namespace hsd::app

@@ -18,8 +18,7 @@ namespace {
 constexpr const char* kCmd = "check";
 
 struct CheckCliOptions {
-  std::string params;
-  std::vector<std::string> overrides;
+  ParamsCli params;
   std::string data;
   LogFormatCli format;
   std::vector<std::string> free;
@@ -38,7 +37,7 @@ int RunCheck(const CheckCliOptions& c) {
   Log log;
   LogCheckOptions o;
   RunStage(kCmd, kExitBadInput, [&] {
-    params = LoadParameters(c.params, c.overrides);
+    params = LoadParameters(c.params);
     log = ReadLog(c.data, MakeLogReadOptions(c.format));
     o.free = FreeList(c.free);
   });
@@ -49,6 +48,17 @@ int RunCheck(const CheckCliOptions& c) {
             << s.num_warnings()
             << (s.num_warnings() == 1 ? " warning\n" : " warnings\n");
   return errors > 0 ? kExitBadInput : kExitOk;
+}
+
+void AddCheckOptions(CLI::App* sub, CheckCliOptions* o) {
+  sub->add_option("--data", o->data, "Rig log (CSV) to check")->required();
+  AddParamsOptions(sub, &o->params,
+                   "Parameter file of the drive (stroke, supply pressure, "
+                   "controller.sample_time, friction)");
+  AddLogFormatOptions(sub, &o->format, "--data");
+  sub->add_option("--free", o->free,
+                  "Parameters whose excitation is summarised, KEY,KEY,... "
+                  "(repeatable); default: identify's default free set");
 }
 
 }  // namespace
@@ -67,9 +77,9 @@ void RequireLogPassesChecks(const Log& log, const Parameters& params,
                    "' reports every check)");
 }
 
-void AddCheckCommand(CLI::App& app, Commands* commands) {
-  const auto [sub, o] = AddCommand<CheckCliOptions>(
-      app, commands, kCmd, RunCheck,
+Command CheckCommand() {
+  return MakeCommand(
+      kCmd, AddCheckOptions, RunCheck,
       "Check a rig log before a fit: the column mapping and units in use, "
       "the sample rate against controller.sample_time, gaps, position "
       "against [0, stroke] and end-stop contact, pressures against [0, "
@@ -77,16 +87,7 @@ void AddCheckCommand(CLI::App& app, Commands* commands) {
       "force the pressures show but the log lacks, and the excitation of "
       "each parameter to fit; each with a verdict ok, warning or error. "
       "identify, compare and calibrate run the same checks and stop on an "
-      "error.");
-  sub->add_option("--data", o->data, "Rig log (CSV) to check")->required();
-  AddParamsOptions(sub, &o->params, &o->overrides,
-                   "Parameter file of the drive (stroke, supply pressure, "
-                   "controller.sample_time, friction)");
-  AddLogFormatOptions(sub, &o->format, "--data");
-  sub->add_option("--free", o->free,
-                  "Parameters whose excitation is summarised, KEY,KEY,... "
-                  "(repeatable); default: identify's default free set");
-  sub->footer(
+      "error.",
       "\nExit codes: 0 no error (warnings allowed), 2 bad input: the log "
       "cannot be read or a check found an error.\n");
 }

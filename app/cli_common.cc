@@ -99,6 +99,10 @@ Parameters LoadParameters(const std::string& path,
   return p;
 }
 
+Parameters LoadParameters(const ParamsCli& params) {
+  return LoadParameters(params.file, params.overrides);
+}
+
 std::string Figure(double v) {
   if (std::isnan(v)) return "n/a";
   if (std::isinf(v)) return v > 0 ? "not settled" : "-inf";
@@ -172,6 +176,11 @@ void AddParamsOptions(CLI::App* sub, std::string* params,
                     "Override one parameter of --params, KEY=VALUE in SI "
                     "units (repeatable)");
   }
+}
+
+void AddParamsOptions(CLI::App* sub, ParamsCli* params,
+                      const std::string& what) {
+  AddParamsOptions(sub, &params->file, &params->overrides, what);
 }
 
 void AddLogFormatOptions(CLI::App* sub, LogFormatCli* format,

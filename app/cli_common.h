@@ -86,6 +86,15 @@ int RunCommand(std::string_view command, const std::function<int()>& body);
 Parameters LoadParameters(const std::string& path,
                           const std::vector<std::string>& overrides);
 
+// The options of AddParamsOptions: the parameter set a command starts from.
+struct ParamsCli {
+  std::string file;                    // --params; "": the nominal set
+  std::vector<std::string> overrides;  // --set KEY=VALUE (repeatable)
+};
+
+// The set of --params with --set applied. Throws on bad input.
+Parameters LoadParameters(const ParamsCli& params);
+
 // A figure in a table: "%.4g", "n/a" for NaN, "not settled" for +inf.
 std::string Figure(double v);
 
@@ -123,6 +132,8 @@ CLI::Option* AddDefaultedOption(CLI::App* sub, const std::string& name,
 // overrides is not null, --set KEY=VALUE (repeatable).
 void AddParamsOptions(CLI::App* sub, std::string* params,
                       std::vector<std::string>* overrides,
+                      const std::string& what);
+void AddParamsOptions(CLI::App* sub, ParamsCli* params,
                       const std::string& what);
 
 // --column, --separator, --skip-lines, --window, --exclude and

@@ -12,18 +12,13 @@
 namespace hsd::app {
 
 void RegisterCommands(CLI::App& app, Commands* commands) {
-  AddSimulateCommand(app, commands);
-  AddParamsCommand(app, commands);
-  AddVerifyCommand(app, commands);
-  AddTuneCommand(app, commands);
-  AddGenerateCommand(app, commands);
-  AddIdentifyCommand(app, commands);
-  AddCompareCommand(app, commands);
-  AddCalibrateCommand(app, commands);
-  AddCheckCommand(app, commands);
-  AddExportCommand(app, commands);
-  AddBodeCommand(app, commands);
-  AddProfileCommand(app, commands);
+  const Command calibrate{"calibrate", "", "", AddCalibrateCommand};
+  for (const Command& c :
+       {SimulateCommand(), ParamsCommand(), VerifyCommand(), TuneCommand(),
+        GenerateCommand(), IdentifyCommand(), CompareCommand(), calibrate,
+        CheckCommand(), ExportCommand(), BodeCommand(), ProfileCommand()}) {
+    c.add(app, commands);
+  }
 }
 
 namespace {

@@ -6,6 +6,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -17,6 +18,7 @@ struct Commands {
   std::vector<std::pair<CLI::App*, std::function<int()>>> entries;
 };
 
+// Adds every subcommand to app, in the order "hsd --help" lists them.
 void RegisterCommands(CLI::App& app, Commands* commands);
 
 // Adds the subcommand name with its description and a fresh Options, which
@@ -33,6 +35,34 @@ std::pair<CLI::App*, Options*> AddCommand(
   return {sub, options.get()};
 }
 
+// What a subcommand file declares of its command: the name, the help text
+// of "hsd NAME --help" around the option list, and how it registers.
+struct Command {
+  std::string name;
+  std::string description;  // under the usage line; "": add writes its own
+  std::string footer;       // after the options: exit codes, lists, examples
+  // Creates the subcommand in app and its entry in commands.
+  std::function<void(CLI::App& app, Commands* commands)> add;
+};
+
+// The Command of an options struct: add_options registers its flags on a
+// fresh Options, run runs the command on it after parsing.
+template <typename Options>
+Command MakeCommand(
+    std::string name, void (*add_options)(CLI::App*, Options*),
+    std::type_identity_t<std::function<int(const Options&)>> run,
+    std::string description, std::string footer) {
+  Command c{std::move(name), std::move(description), std::move(footer), {}};
+  c.add = [name = c.name, description = c.description, footer = c.footer,
+           add_options, run](CLI::App& app, Commands* commands) {
+    const auto [sub, o] =
+        AddCommand<Options>(app, commands, name, run, description);
+    add_options(sub, o);
+    sub->footer(footer);
+  };
+  return c;
+}
+
 // Parses argv into app and runs the selected subcommand; returns the exit
 // code. Parse errors are printed in the tool's style, "hsd <command>:
 // error: ...", with a "did you mean" for an unknown subcommand or option
@@ -41,18 +71,19 @@ std::pair<CLI::App*, Options*> AddCommand(
 int ParseAndRun(CLI::App& app, const Commands& commands, int argc, char** argv);
 
 // Each subcommand file defines one of these.
-void AddSimulateCommand(CLI::App& app, Commands* commands);
-void AddParamsCommand(CLI::App& app, Commands* commands);
-void AddVerifyCommand(CLI::App& app, Commands* commands);
-void AddTuneCommand(CLI::App& app, Commands* commands);
-void AddGenerateCommand(CLI::App& app, Commands* commands);
-void AddIdentifyCommand(CLI::App& app, Commands* commands);
-void AddCompareCommand(CLI::App& app, Commands* commands);
+Command SimulateCommand();
+Command ParamsCommand();
+Command VerifyCommand();
+Command TuneCommand();
+Command GenerateCommand();
+Command IdentifyCommand();
+Command CompareCommand();
+Command CheckCommand();
+Command ExportCommand();
+Command BodeCommand();
+Command ProfileCommand();
+// hsd calibrate adds its subcommand with AddCommand itself.
 void AddCalibrateCommand(CLI::App& app, Commands* commands);
-void AddCheckCommand(CLI::App& app, Commands* commands);
-void AddExportCommand(CLI::App& app, Commands* commands);
-void AddBodeCommand(CLI::App& app, Commands* commands);
-void AddProfileCommand(CLI::App& app, Commands* commands);
 
 }  // namespace hsd::app
 

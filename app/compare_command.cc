@@ -140,14 +140,7 @@ int RunCompare(const CompareCliOptions& c) {
   return kExitOk;
 }
 
-}  // namespace
-
-void AddCompareCommand(CLI::App& app, Commands* commands) {
-  const auto [sub, o] = AddCommand<CompareCliOptions>(
-      app, commands, kCmd, RunCompare,
-      "Simulate parameter sets on a log's u and print the per-channel fit "
-      "% (MATLAB compare) and RMS error, for a free run over the whole log "
-      "and for shooting segments re-initialised from the data.");
+void AddCompareOptions(CLI::App* sub, CompareCliOptions* o) {
   AddFitDataOptions(sub, &o->data, "Log (CSV) with t, u, x_p, p1, p2",
                     /*per_log=*/false);
   AddInputFileOption(sub, "--params", &o->params,
@@ -172,7 +165,17 @@ void AddCompareCommand(CLI::App& app, Commands* commands) {
   AddRtolOption(sub, &o->rtol, "the free runs and segments",
                 "tighter than identify's, since the free run integrates "
                 "over the whole log and its error accumulates");
-  sub->footer(ExitCodesHelp("a simulation failed (the table says which)"));
+}
+
+}  // namespace
+
+Command CompareCommand() {
+  return MakeCommand(
+      kCmd, AddCompareOptions, RunCompare,
+      "Simulate parameter sets on a log's u and print the per-channel fit "
+      "% (MATLAB compare) and RMS error, for a free run over the whole log "
+      "and for shooting segments re-initialised from the data.",
+      ExitCodesHelp("a simulation failed (the table says which)"));
 }
 
 }  // namespace hsd::app

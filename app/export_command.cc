@@ -45,18 +45,7 @@ int RunExport(const ExportCliOptions& c) {
   return kExitOk;
 }
 
-}  // namespace
-
-void AddExportCommand(CLI::App& app, Commands* commands) {
-  const auto [sub, o] = AddCommand<ExportCliOptions>(
-      app, commands, kCmd, RunExport,
-      "Write a parameter file (its fitted values' std from the "
-      "[identification] table, with --report the correlation and "
-      "covariance) and a gains file flat, for tools without a TOML reader: "
-      "json (json.load, MATLAB jsondecode), csv (pandas.read_csv; one row "
-      "per key), m (a MATLAB script building the struct hsd) or mat (a "
-      "MATLAB Level 5 MAT-file holding that struct: load, "
-      "scipy.io.loadmat).");
+void AddExportOptions(CLI::App* sub, ExportCliOptions* o) {
   AddInputFileOption(sub, "--params", &o->params, "Parameter file (TOML)")
       ->required();
   AddInputFileOption(sub, "--gains", &o->gains, "Gains file (TOML)");
@@ -70,7 +59,21 @@ void AddExportCommand(CLI::App& app, Commands* commands) {
       ->capture_default_str()
       ->check(CLI::IsMember({"json", "csv", "m", "mat"}));
   sub->add_option("--out", o->out, "Output file; default: standard output");
-  sub->footer(ExitCodesHelp("the output could not be written"));
+}
+
+}  // namespace
+
+Command ExportCommand() {
+  return MakeCommand(
+      kCmd, AddExportOptions, RunExport,
+      "Write a parameter file (its fitted values' std from the "
+      "[identification] table, with --report the correlation and "
+      "covariance) and a gains file flat, for tools without a TOML reader: "
+      "json (json.load, MATLAB jsondecode), csv (pandas.read_csv; one row "
+      "per key), m (a MATLAB script building the struct hsd) or mat (a "
+      "MATLAB Level 5 MAT-file holding that struct: load, "
+      "scipy.io.loadmat).",
+      ExitCodesHelp("the output could not be written"));
 }
 
 }  // namespace hsd::app

@@ -304,19 +304,7 @@ int RunGenerate(GenerateOptions o) {
   return kExitOk;
 }
 
-}  // namespace
-
-void AddGenerateCommand(CLI::App& app, Commands* commands) {
-  const auto [sub, o] = AddCommand<GenerateOptions>(
-      app, commands, kCmd, RunGenerate,
-      "Emulate a test rig: run the drive with the --params (truth) "
-      "parameters in a proportional position loop u = kp (x_ref - x_p), "
-      "sampled with zero-order hold and clamped to spool.max_voltage, "
-      "following the reference --excitation; log u (the applied voltage), "
-      "x_p, p1, p2 through the sensor model (bias, Gaussian noise, "
-      "quantisation, ADC range, dropped rows), and write the log CSV plus "
-      "OUT.meta.json (command, truth file SHA-256, seed, sensor settings). "
-      "The same command and seed give the same bytes.");
+void AddGenerateOptions(CLI::App* sub, GenerateOptions* o) {
   AddParamsOptions(sub, &o->params, &o->overrides, "Truth parameter file");
   sub->add_option("--excitation", o->excitation,
                   "Position reference x_ref [m], a signal spec or a sequence "
@@ -395,19 +383,37 @@ void AddGenerateCommand(CLI::App& app, Commands* commands) {
   sub->add_option("--comment", o->comments,
                   "A '#' comment line at the top of the log (repeatable)");
   AddQuietOption(sub, &o->quiet, "No summary line on stderr");
-  sub->footer(
+}
+
+}  // namespace
+
+Command GenerateCommand() {
+  return MakeCommand(
+      kCmd, AddGenerateOptions, RunGenerate,
+      "Emulate a test rig: run the drive with the --params (truth) "
+      "parameters in a proportional position loop u = kp (x_ref - x_p), "
+      "sampled with zero-order hold and clamped to spool.max_voltage, "
+      "following the reference --excitation; log u (the applied voltage), "
+      "x_p, p1, p2 through the sensor model (bias, Gaussian noise, "
+      "quantisation, ADC range, dropped rows), and write the log CSV plus "
+      "OUT.meta.json (command, truth file SHA-256, seed, sensor settings). "
+      "The same command and seed give the same bytes.",
+
       ExitCodesHelp("the emulated run failed (an end stop, a solver "
                     "failure); no log written") +
-      "\nThe log has the columns t,u,x_p,p1,p2 (then the --extra ones) in SI "
-      "units\n(s, V, m, Pa, Pa; x_s m, v_p m/s, x_ref m, force N, p_s Pa) "
-      "unless "
-      "--column says\notherwise, one row per logger sample; numbers carry as "
-      "few digits as their\nquantisation allows. The controller runs at "
-      "--controller-rate; the logger takes\nevery (controller-rate / rate)-th "
-      "sample; u is the voltage applied from that\nsample on. Noise: each "
-      "channel has its own random stream derived from --seed.\n\nReference "
-      "signals (--excitation, in m; --force, in N):\n" +
-      SignalSpecHelp());
+          "\nThe log has the columns t,u,x_p,p1,p2 (then the --extra ones) in "
+          "SI "
+          "units\n(s, V, m, Pa, Pa; x_s m, v_p m/s, x_ref m, force N, p_s Pa) "
+          "unless "
+          "--column says\notherwise, one row per logger sample; numbers carry "
+          "as "
+          "few digits as their\nquantisation allows. The controller runs at "
+          "--controller-rate; the logger takes\nevery (controller-rate / "
+          "rate)-th "
+          "sample; u is the voltage applied from that\nsample on. Noise: each "
+          "channel has its own random stream derived from --seed.\n\nReference "
+          "signals (--excitation, in m; --force, in N):\n" +
+          SignalSpecHelp());
 }
 
 }  // namespace hsd::app

@@ -20,8 +20,7 @@ namespace {
 constexpr const char* kCmd = "identify";
 
 struct IdentifyCliOptions {
-  std::string params;
-  std::vector<std::string> overrides;
+  ParamsCli params;
   FitDataCli data;
   LogFormatCli format;
   std::string out;
@@ -67,13 +66,13 @@ int RunIdentify(const IdentifyCliOptions& c) {
   RunStage(kCmd, kExitBadInput, [&] {
     RequireFitData(c.data);
     OutputPlan plan;
-    plan.Input("--params", c.params);
+    plan.Input("--params", c.params.file);
     for (const std::string& d : c.data.data) plan.Input("--data", d);
     plan.Input("--experiments", c.data.experiments);
     plan.Output("--out", c.out);
     plan.Output("--report", c.report);
     plan.Check();
-    start = LoadParameters(c.params, c.overrides);
+    start = LoadParameters(c.params);
     data = LoadFitData(c.data, MakeLogReadOptions(c.format));
     // The logs an experiments file names are inputs too.
     OutputPlan logs;
@@ -118,8 +117,8 @@ int RunIdentify(const IdentifyCliOptions& c) {
   PrintDiagnostics(kCmd, summary.diagnostics, c.quiet);
 
   RunStage(kCmd, kExitRunFailed, [&] {
-    const IdentifyOutputs out =
-        FormatIdentifyOutputs(summary, o, data.paths, c.params, "hsd identify");
+    const IdentifyOutputs out = FormatIdentifyOutputs(
+        summary, o, data.paths, c.params.file, "hsd identify");
     WriteFileAtomically(c.out, out.toml);
     if (!c.report.empty()) {
       WriteFileAtomically(c.report, out.report.dump(2) + "\n");
@@ -128,17 +127,8 @@ int RunIdentify(const IdentifyCliOptions& c) {
   return kExitOk;
 }
 
-}  // namespace
-
-void AddIdentifyCommand(CLI::App& app, Commands* commands) {
-  const auto [sub, o] = AddCommand<IdentifyCliOptions>(
-      app, commands, kCmd, RunIdentify,
-      "Fit drive parameters (by default bulk modulus, leakages and friction) "
-      "to a rig log by multiple shooting: output error on x_p, p1, p2 (and "
-      "x_s when logged), each segment's start state estimated, the Jacobian "
-      "from CVODES forward sensitivities. Writes a complete parameter file "
-      "with an [identification] table.");
-  AddParamsOptions(sub, &o->params, &o->overrides, "Start parameter file");
+void AddIdentifyOptions(CLI::App* sub, IdentifyCliOptions* o) {
+  AddParamsOptions(sub, &o->params, "Start parameter file");
   AddFitDataOptions(sub, &o->data,
                     "Rig log (CSV) with t, u, x_p, p1, p2 (x_s, v_p, force "
                     "used when present)");
@@ -156,7 +146,19 @@ void AddIdentifyCommand(CLI::App& app, Commands* commands) {
                       " points each) next to the Wald one");
   AddQuietOption(sub, &o->quiet,
                  "No per-iteration progress and no summary on stderr");
-  sub->footer(
+}
+
+}  // namespace
+
+Command IdentifyCommand() {
+  return MakeCommand(
+      kCmd, AddIdentifyOptions, RunIdentify,
+      "Fit drive parameters (by default bulk modulus, leakages and friction) "
+      "to a rig log by multiple shooting: output error on x_p, p1, p2 (and "
+      "x_s when logged), each segment's start state estimated, the Jacobian "
+      "from CVODES forward sensitivities. Writes a complete parameter file "
+      "with an [identification] table.",
+
       ExitCodesHelp("the fit or a simulation failed, nothing written (an "
                     "iteration limit reached is 0, with a warning)"));
 }

@@ -39,22 +39,25 @@ int RunParams(const ParamsOptions& o) {
   }
 }
 
-}  // namespace
-
-void AddParamsCommand(CLI::App& app, Commands* commands) {
-  const auto [sub, o] = AddCommand<ParamsOptions>(
-      app, commands, "params", RunParams,
-      "List every parameter (key, unit, default, range), check a parameter "
-      "file, or write the nominal set as a commented template.");
+void AddParamsCommandOptions(CLI::App* sub, ParamsOptions* o) {
   sub->add_option("--check", o->check,
                   "Validate a parameter file and exit (0 when it is valid)");
   sub->add_option("--write", o->write,
                   "Write the nominal parameter set to this TOML file");
   sub->add_flag("--markdown", o->markdown,
                 "Print the reference as a Markdown table");
-  sub->footer(ExitCodesHelp("the file could not be written") +
-              "\nParameters (TOML key, unit, default, range):\n" +
-              ParameterHelpText());
+}
+
+}  // namespace
+
+Command ParamsCommand() {
+  return MakeCommand(
+      "params", AddParamsCommandOptions, RunParams,
+      "List every parameter (key, unit, default, range), check a parameter "
+      "file, or write the nominal set as a commented template.",
+      ExitCodesHelp("the file could not be written") +
+          "\nParameters (TOML key, unit, default, range):\n" +
+          ParameterHelpText());
 }
 
 }  // namespace hsd::app

@@ -23,8 +23,7 @@ namespace {
 constexpr const char* kCmd = "profile";
 
 struct ProfileCliOptions {
-  std::string params;
-  std::vector<std::string> overrides;
+  ParamsCli params;
   std::string data;
   LogFormatCli format;
   std::string parameter;
@@ -59,9 +58,9 @@ int RunProfile(const ProfileCliOptions& c) {
   IdentifyOptions o;
   ProfileOptions po;
   RunStage(kCmd, kExitBadInput, [&] {
-    OutputPlan::Check({{"--params", c.params}, {"--data", c.data}},
+    OutputPlan::Check({{"--params", c.params.file}, {"--data", c.data}},
                       {{"--out", c.out}});
-    start = LoadParameters(c.params, c.overrides);
+    start = LoadParameters(c.params);
     log = ReadLog(c.data, MakeLogReadOptions(c.format));
     o = MakeIdentifyOptions(c.fit);
     double lower = std::numeric_limits<double>::quiet_NaN();
@@ -127,15 +126,10 @@ FitProfile FitAndProfile(
   return r;
 }
 
-void AddProfileCommand(CLI::App& app, Commands* commands) {
-  const auto [sub, o] = AddCommand<ProfileCliOptions>(
-      app, commands, kCmd, RunProfile,
-      "Profile likelihood of one parameter: fit as hsd identify does, then "
-      "hold the parameter at points of a range, re-fit every other free "
-      "parameter at each, and print the likelihood-ratio 95 % interval "
-      "(where the cost rises by chi2_1(0.95) / 2 = 1.92 noise variances) "
-      "next to the Wald one.");
-  AddParamsOptions(sub, &o->params, &o->overrides, "Start parameter file");
+namespace {
+
+void AddProfileOptions(CLI::App* sub, ProfileCliOptions* o) {
+  AddParamsOptions(sub, &o->params, "Start parameter file");
   sub->add_option("--data", o->data, "Rig log (CSV), as for hsd identify")
       ->required();
   AddLogFormatOptions(sub, &o->format, "--data");
@@ -154,7 +148,19 @@ void AddProfileCommand(CLI::App& app, Commands* commands) {
                   "re-fitted parameters");
   AddFitOptions(sub, &o->fit);
   AddQuietOption(sub, &o->quiet, "No fit summary on stderr");
-  sub->footer(ExitCodesHelp("the fit or every profile point failed"));
+}
+
+}  // namespace
+
+Command ProfileCommand() {
+  return MakeCommand(
+      kCmd, AddProfileOptions, RunProfile,
+      "Profile likelihood of one parameter: fit as hsd identify does, then "
+      "hold the parameter at points of a range, re-fit every other free "
+      "parameter at each, and print the likelihood-ratio 95 % interval "
+      "(where the cost rises by chi2_1(0.95) / 2 = 1.92 noise variances) "
+      "next to the Wald one.",
+      ExitCodesHelp("the fit or every profile point failed"));
 }
 
 }  // namespace hsd::app

@@ -18,8 +18,7 @@ namespace hsd::app {
 namespace {
 
 struct SimulateOptions {
-  std::string params;
-  std::vector<std::string> overrides;
+  ParamsCli params;
   std::string input;
   LogFormatCli format;
   std::string signal;
@@ -63,9 +62,9 @@ int RunSimulate(const SimulateOptions& o) {
   std::vector<double> times;
   Parameters params;
   RunStage(cmd, kExitForException, [&] {
-    OutputPlan::Check({{"--params", o.params}, {"--input", o.input}},
+    OutputPlan::Check({{"--params", o.params.file}, {"--input", o.input}},
                       {{"--out", o.out}});
-    params = LoadParameters(o.params, o.overrides);
+    params = LoadParameters(o.params);
     if (!(o.rate > 0) || !std::isfinite(o.rate)) {
       throw InputError("--rate must be a positive number of Hz");
     }
@@ -140,15 +139,8 @@ int RunSimulate(const SimulateOptions& o) {
   return kExitOk;
 }
 
-}  // namespace
-
-void AddSimulateCommand(CLI::App& app, Commands* commands) {
-  const auto [sub, o] = AddCommand<SimulateOptions>(
-      app, commands, "simulate", RunSimulate,
-      "Simulate the drive open loop under a coil voltage from a log "
-      "(--input, held constant between samples) or a built-in signal "
-      "(--signal), and write the states as CSV.");
-  AddParamsOptions(sub, &o->params, &o->overrides, "Parameter file");
+void AddSimulateOptions(CLI::App* sub, SimulateOptions* o) {
+  AddParamsOptions(sub, &o->params, "Parameter file");
   sub->add_option("--input", o->input,
                   "Input log (CSV) with columns t [s] and u [V] (optional "
                   "force [N], held like u, and p_s [Pa], the supply "
@@ -182,9 +174,19 @@ void AddSimulateCommand(CLI::App& app, Commands* commands) {
                   "(s, V, m, m/s, m/s^2, Pa, Pa, m, m/s)")
       ->required();
   AddQuietOption(sub, &o->quiet, "No summary line on stderr");
-  sub->footer(ExitCodesHelp("the solver failed, or the piston reached an "
-                            "end stop under --end-stops error") +
-              "\nBuilt-in signals (--signal):\n" + SignalSpecHelp());
+}
+
+}  // namespace
+
+Command SimulateCommand() {
+  return MakeCommand(
+      "simulate", AddSimulateOptions, RunSimulate,
+      "Simulate the drive open loop under a coil voltage from a log "
+      "(--input, held constant between samples) or a built-in signal "
+      "(--signal), and write the states as CSV.",
+      ExitCodesHelp("the solver failed, or the piston reached an "
+                    "end stop under --end-stops error") +
+          "\nBuilt-in signals (--signal):\n" + SignalSpecHelp());
 }
 
 }  // namespace hsd::app

@@ -18,8 +18,7 @@ namespace {
 constexpr const char* kCmd = "tune";
 
 struct TuneOptions {
-  std::string params;
-  std::vector<std::string> overrides;
+  ParamsCli params;
   std::string out;
   TunerCliOptions tuner;
   bool quiet = false;
@@ -33,14 +32,15 @@ int RunTune(const TuneOptions& o) {
   PlantUncertainty uncertainty;
   RunStage(kCmd, kExitBadInput, [&] {
     OutputPlan::Check(
-        {{"--params", o.params}, {"--requirements", o.tuner.requirements}},
+        {{"--params", o.params.file}, {"--requirements", o.tuner.requirements}},
         {{"--out", o.out}});
-    model = LoadParameters(o.params, o.overrides);
+    model = LoadParameters(o.params);
     MakeTunerSetup(o.tuner, &requirements, &options);
-    uncertainty = LoadTuningUncertainty(o.tuner, o.params);
+    uncertainty = LoadTuningUncertainty(o.tuner, o.params.file);
     DrawTuningPlants(o.tuner, model, uncertainty, true, &options);
-    record.model_file = o.params;
-    record.model_sha256 = o.params.empty() ? "" : Sha256File(o.params);
+    record.model_file = o.params.file;
+    record.model_sha256 =
+        o.params.file.empty() ? "" : Sha256File(o.params.file);
   });
   for (const std::string& note : uncertainty.notes) PrintWarning(kCmd, note);
   if (!options.plants.empty() && !o.quiet) {
@@ -100,11 +100,20 @@ int RunTune(const TuneOptions& o) {
   return kExitOk;
 }
 
+void AddTuneOptions(CLI::App* sub, TuneOptions* o) {
+  AddParamsOptions(sub, &o->params, "Model parameter file");
+  sub->add_option("--out", o->out, "Gains file to write (gains.toml)")
+      ->required();
+  AddControllerOption(sub, &o->tuner.controller);
+  AddTunerOptions(sub, &o->tuner);
+  AddQuietOption(sub, &o->quiet, "No progress lines on stderr");
+}
+
 }  // namespace
 
-void AddTuneCommand(CLI::App& app, Commands* commands) {
-  const auto [sub, o] = AddCommand<TuneOptions>(
-      app, commands, kCmd, RunTune,
+Command TuneCommand() {
+  return MakeCommand(
+      kCmd, AddTuneOptions, RunTune,
       "Tune " + TunedGainsText(LinearizingFamily()) + " of " +
           std::string(LinearizingFamily().title) + ", or " +
           TunedGainsText(PidFamily()) + " of " +
@@ -120,16 +129,10 @@ void AddTuneCommand(CLI::App& app, Commands* commands) {
           "CVaR) over plants drawn from the identified uncertainty too; "
           "linearising gains whose linear closed loop is not "
           "Hurwitz are rejected without simulating. Progress goes to "
-          "stderr.");
-  AddParamsOptions(sub, &o->params, &o->overrides, "Model parameter file");
-  sub->add_option("--out", o->out, "Gains file to write (gains.toml)")
-      ->required();
-  AddControllerOption(sub, &o->tuner.controller);
-  AddTunerOptions(sub, &o->tuner);
-  AddQuietOption(sub, &o->quiet, "No progress lines on stderr");
-  sub->footer(RequirementsHelp() +
-              ExitCodesHelp("no usable design, or the best misses the "
-                            "requirements (the file is written then)"));
+          "stderr.",
+      RequirementsHelp() +
+          ExitCodesHelp("no usable design, or the best misses the "
+                        "requirements (the file is written then)"));
 }
 
 }  // namespace hsd::app

@@ -287,21 +287,7 @@ int RunVerify(const VerifyOptions& o) {
   return missed ? kExitRunFailed : kExitOk;
 }
 
-}  // namespace
-
-void AddVerifyCommand(CLI::App& app, Commands* commands) {
-  const auto [sub, o] = AddCommand<VerifyOptions>(
-      app, commands, kCmd, RunVerify,
-      "Run the linearising controller (docs/model.md section 4), or the one of "
-      "--controller, built on --model, in closed loop with --plant, and report "
-      "per reference step the rise "
-      "time (10-90 %), settling time (2 % band), overshoot and steady-state "
-      "error, at the end of its hold (the last half of the step's window) the "
-      "peak-to-peak position, the sign changes of u (1 mV dead band) and, "
-      "when they are regular, the limit cycle's frequency, and over the run "
-      "ITAE, RMS tracking error, peak |u| and the saturated fraction. Repeat "
-      "--gains (and --model) for side-by-side "
-      "columns.");
+void AddVerifyOptions(CLI::App* sub, VerifyOptions* o) {
   AddControllerOption(sub, &o->controller);
   AddInputFileOption(sub, "--plant", &o->plant, "Plant parameter file (TOML)")
       ->required();
@@ -362,20 +348,38 @@ void AddVerifyCommand(CLI::App& app, Commands* commands) {
   sub->add_option("--perturb", o->draws.perturb,
                   "KEY=LOWER%:UPPER% in every draw (as hsd tune)");
   AddQuietOption(sub, &o->quiet, "No file list on stderr");
-  sub->footer(
+}
+
+}  // namespace
+
+Command VerifyCommand() {
+  return MakeCommand(
+      kCmd, AddVerifyOptions, RunVerify,
+      "Run the linearising controller (docs/model.md section 4), or the one of "
+      "--controller, built on --model, in closed loop with --plant, and report "
+      "per reference step the rise "
+      "time (10-90 %), settling time (2 % band), overshoot and steady-state "
+      "error, at the end of its hold (the last half of the step's window) the "
+      "peak-to-peak position, the sign changes of u (1 mV dead band) and, "
+      "when they are regular, the limit cycle's frequency, and over the run "
+      "ITAE, RMS tracking error, peak |u| and the saturated fraction. Repeat "
+      "--gains (and --model) for side-by-side "
+      "columns.",
+
       ExitCodesHelp("a run failed or a requirement was missed; gains that "
                     "are not Hurwitz without --allow-unstable are bad input "
                     "(2)") +
-      "\n"
-      "Identified against nominal gains on the true plant (one column each):\n"
-      "  hsd tune --params datasets/nominal.toml --out nominal_gains.toml\n"
-      "  hsd tune --params identified.toml --out identified_gains.toml\n"
-      "  hsd verify --plant datasets/rig_a/truth.toml \\\n"
-      "      --model identified.toml --gains identified_gains.toml \\\n"
-      "      --model datasets/nominal.toml --gains nominal_gains.toml \\\n"
-      "      --mass 20 --mass 100 --mass 125\n"
-      "\nBuilt-in reference signals (--reference):\n" +
-      SignalSpecHelp());
+          "\n"
+          "Identified against nominal gains on the true plant (one column "
+          "each):\n"
+          "  hsd tune --params datasets/nominal.toml --out nominal_gains.toml\n"
+          "  hsd tune --params identified.toml --out identified_gains.toml\n"
+          "  hsd verify --plant datasets/rig_a/truth.toml \\\n"
+          "      --model identified.toml --gains identified_gains.toml \\\n"
+          "      --model datasets/nominal.toml --gains nominal_gains.toml \\\n"
+          "      --mass 20 --mass 100 --mass 125\n"
+          "\nBuilt-in reference signals (--reference):\n" +
+          SignalSpecHelp());
 }
 
 }  // namespace hsd::app
