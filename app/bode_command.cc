@@ -219,51 +219,11 @@ int RunBodeAndDraw(const BodeCliOptions& c) {
   return DrawBode(c);
 }
 
-void AddBodeOptions(CLI::App* sub, BodeCliOptions* o) {
-  AddInputFileOption(sub, "--params", &o->params,
-                     "Parameter file (TOML); repeat for several sets, e.g. "
-                     "nominal and calibrated; default: the built-in set");
-  sub->add_option("--position", o->point.position,
-                  "Piston position of the operating point [m]; default "
-                  "initial.position");
-  sub->add_option("--mass", o->point.mass,
-                  "Moving mass [kg]; default load.mass")
-      ->check(PositiveNumber());
-  AddInputFileOption(sub, "--gains", &o->gains,
-                     "Gains file of --controller, for the closed loop");
-  sub->add_option("--controller", o->controller,
-                  "Controller family of --gains: " + ControllerFamilyNames())
-      ->capture_default_str();
-  AddInputFileOption(sub, "--data", &o->data,
-                     "Log (CSV) with t, u, x_p for the spectral estimate");
-  AddLogFormatOptions(sub, &o->format, "--data");
-  AddDefaultedOption(sub, "--segment", &o->segment,
-                     "Samples per Welch segment of the estimate")
-      ->check(WholeNumberIn(8, 1 << 20));
-  AddDefaultedOption(sub, "--f-min", &o->f_min, "Lowest frequency [Hz]")
-      ->check(PositiveNumber());
-  AddDefaultedOption(sub, "--f-max", &o->f_max, "Highest frequency [Hz]")
-      ->check(PositiveNumber());
-  AddDefaultedOption(sub, "--points", &o->points, "Frequencies, log-spaced")
-      ->check(WholeNumberIn(2, 100000));
-  sub->add_option("--out", o->out,
-                  "Model responses (CSV): f_hz, then per set i "
-                  "x_p_mag_db_i, x_p_phase_deg_i, p1_..., p2_... [dB of SI "
-                  "per V], with --gains T_... and S_...");
-  sub->add_option("--data-out", o->data_out,
-                  "With --data: the estimate (CSV) f_hz, coherence, "
-                  "data_mag_db, data_phase_deg, then each set's x_p_...");
-  sub->add_option("--plot", o->plot,
-                  "Picture (PNG) of --out and --data-out, drawn by "
-                  "tools/plot.py bode with matplotlib (HSD_PYTHON, "
-                  "HSD_PLOT_SCRIPT as for hsd calibrate)");
-}
-
 }  // namespace
 
 Command BodeCommand() {
-  return MakeCommand(
-      kCmd, AddBodeOptions, RunBodeAndDraw,
+  return MakeCommand<BodeCliOptions>(
+      kCmd, RunBodeAndDraw,
       "Frequency responses of the drive linearised at rest at an operating "
       "point (u to x_p, p1, p2; the hydraulic natural frequency and damping "
       "printed), of the closed loop with --gains of the linearising or the "
@@ -271,7 +231,51 @@ Command BodeCommand() {
       "sensitivity, the -3 dB bandwidth), and with --data Welch's estimate "
       "of the log's u to x_p with its coherence beside each set's model. "
       "--plot (or tools/plot.py bode) draws them.",
-      ExitCodesHelp("an output could not be written"));
+      ExitCodesHelp("an output could not be written"),
+      [](CLI::App* sub, BodeCliOptions* o) {
+        AddInputFileOption(
+            sub, "--params", &o->params,
+            "Parameter file (TOML); repeat for several sets, e.g. "
+            "nominal and calibrated; default: the built-in set");
+        sub->add_option("--position", o->point.position,
+                        "Piston position of the operating point [m]; default "
+                        "initial.position");
+        sub->add_option("--mass", o->point.mass,
+                        "Moving mass [kg]; default load.mass")
+            ->check(PositiveNumber());
+        AddInputFileOption(sub, "--gains", &o->gains,
+                           "Gains file of --controller, for the closed loop");
+        sub->add_option(
+               "--controller", o->controller,
+               "Controller family of --gains: " + ControllerFamilyNames())
+            ->capture_default_str();
+        AddInputFileOption(
+            sub, "--data", &o->data,
+            "Log (CSV) with t, u, x_p for the spectral estimate");
+        AddLogFormatOptions(sub, &o->format, "--data");
+        AddDefaultedOption(sub, "--segment", &o->segment,
+                           "Samples per Welch segment of the estimate")
+            ->check(WholeNumberIn(8, 1 << 20));
+        AddDefaultedOption(sub, "--f-min", &o->f_min, "Lowest frequency [Hz]")
+            ->check(PositiveNumber());
+        AddDefaultedOption(sub, "--f-max", &o->f_max, "Highest frequency [Hz]")
+            ->check(PositiveNumber());
+        AddDefaultedOption(sub, "--points", &o->points,
+                           "Frequencies, log-spaced")
+            ->check(WholeNumberIn(2, 100000));
+        sub->add_option(
+            "--out", o->out,
+            "Model responses (CSV): f_hz, then per set i "
+            "x_p_mag_db_i, x_p_phase_deg_i, p1_..., p2_... [dB of SI "
+            "per V], with --gains T_... and S_...");
+        sub->add_option("--data-out", o->data_out,
+                        "With --data: the estimate (CSV) f_hz, coherence, "
+                        "data_mag_db, data_phase_deg, then each set's x_p_...");
+        sub->add_option("--plot", o->plot,
+                        "Picture (PNG) of --out and --data-out, drawn by "
+                        "tools/plot.py bode with matplotlib (HSD_PYTHON, "
+                        "HSD_PLOT_SCRIPT as for hsd calibrate)");
+      });
 }
 
 }  // namespace hsd::app

@@ -50,17 +50,6 @@ int RunCheck(const CheckCliOptions& c) {
   return errors > 0 ? kExitBadInput : kExitOk;
 }
 
-void AddCheckOptions(CLI::App* sub, CheckCliOptions* o) {
-  sub->add_option("--data", o->data, "Rig log (CSV) to check")->required();
-  AddParamsOptions(sub, &o->params,
-                   "Parameter file of the drive (stroke, supply pressure, "
-                   "controller.sample_time, friction)");
-  AddLogFormatOptions(sub, &o->format, "--data");
-  sub->add_option("--free", o->free,
-                  "Parameters whose excitation is summarised, KEY,KEY,... "
-                  "(repeatable); default: identify's default free set");
-}
-
 }  // namespace
 
 void RequireLogPassesChecks(const Log& log, const Parameters& params,
@@ -78,8 +67,8 @@ void RequireLogPassesChecks(const Log& log, const Parameters& params,
 }
 
 Command CheckCommand() {
-  return MakeCommand(
-      kCmd, AddCheckOptions, RunCheck,
+  return MakeCommand<CheckCliOptions>(
+      kCmd, RunCheck,
       "Check a rig log before a fit: the column mapping and units in use, "
       "the sample rate against controller.sample_time, gaps, position "
       "against [0, stroke] and end-stop contact, pressures against [0, "
@@ -89,7 +78,20 @@ Command CheckCommand() {
       "identify, compare and calibrate run the same checks and stop on an "
       "error.",
       "\nExit codes: 0 no error (warnings allowed), 2 bad input: the log "
-      "cannot be read or a check found an error.\n");
+      "cannot be read or a check found an error.\n",
+      [](CLI::App* sub, CheckCliOptions* o) {
+        sub->add_option("--data", o->data, "Rig log (CSV) to check")
+            ->required();
+        AddParamsOptions(
+            sub, &o->params,
+            "Parameter file of the drive (stroke, supply pressure, "
+            "controller.sample_time, friction)");
+        AddLogFormatOptions(sub, &o->format, "--data");
+        sub->add_option(
+            "--free", o->free,
+            "Parameters whose excitation is summarised, KEY,KEY,... "
+            "(repeatable); default: identify's default free set");
+      });
 }
 
 }  // namespace hsd::app

@@ -49,12 +49,15 @@ struct Command {
 // fresh Options, run runs the command on it after parsing.
 template <typename Options>
 Command MakeCommand(
-    std::string name, void (*add_options)(CLI::App*, Options*),
+    std::string name,
     std::type_identity_t<std::function<int(const Options&)>> run,
-    std::string description, std::string footer) {
+    std::string description, std::string footer,
+    std::type_identity_t<std::function<void(CLI::App*, Options*)>>
+        add_options) {
   Command c{std::move(name), std::move(description), std::move(footer), {}};
   c.add = [name = c.name, description = c.description, footer = c.footer,
-           add_options, run](CLI::App& app, Commands* commands) {
+           run = std::move(run), add_options = std::move(add_options)](
+              CLI::App& app, Commands* commands) {
     const auto [sub, o] =
         AddCommand<Options>(app, commands, name, run, description);
     add_options(sub, o);

@@ -140,42 +140,46 @@ int RunCompare(const CompareCliOptions& c) {
   return kExitOk;
 }
 
-void AddCompareOptions(CLI::App* sub, CompareCliOptions* o) {
-  AddFitDataOptions(sub, &o->data, "Log (CSV) with t, u, x_p, p1, p2",
-                    /*per_log=*/false);
-  AddInputFileOption(sub, "--params", &o->params,
-                     "Parameter file (TOML) to compare; repeat for each set")
-      ->required();
-  AddLogFormatOptions(sub, &o->format, "--data");
-  sub->add_option("--out", o->out,
-                  "Traces (CSV): t, the measured channels, then per set i "
-                  "and mode x_p_free_i, ..., x_p_segments_i, ... (SI)");
-  sub->add_option("--diagnostics", o->diagnostics,
-                  "Mismatch diagnostics of each set's segment run (JSON): "
-                  "residual correlations with their bands, binned residual "
-                  "maps, findings; tools/plot.py diagnostics draws it");
-  sub->add_option("--report", o->report,
-                  "Report (JSON) like identify's: per set and mode each "
-                  "channel's fit % and RMS, the segment run's diagnostics");
-  AddDefaultedOption(sub, "--segment-length", &o->segment_length,
-                     "Length of a segment of the segment fit [s]")
-      ->check(PositiveNumber());
-  AddFitEndStopsOption(sub, &o->fit_end_stops,
-                       IdentifyOptions().end_stop_distance, "the segment fit");
-  AddRtolOption(sub, &o->rtol, "the free runs and segments",
-                "tighter than identify's, since the free run integrates "
-                "over the whole log and its error accumulates");
-}
-
 }  // namespace
 
 Command CompareCommand() {
-  return MakeCommand(
-      kCmd, AddCompareOptions, RunCompare,
+  return MakeCommand<CompareCliOptions>(
+      kCmd, RunCompare,
       "Simulate parameter sets on a log's u and print the per-channel fit "
       "% (MATLAB compare) and RMS error, for a free run over the whole log "
       "and for shooting segments re-initialised from the data.",
-      ExitCodesHelp("a simulation failed (the table says which)"));
+      ExitCodesHelp("a simulation failed (the table says which)"),
+      [](CLI::App* sub, CompareCliOptions* o) {
+        AddFitDataOptions(sub, &o->data, "Log (CSV) with t, u, x_p, p1, p2",
+                          /*per_log=*/false);
+        AddInputFileOption(
+            sub, "--params", &o->params,
+            "Parameter file (TOML) to compare; repeat for each set")
+            ->required();
+        AddLogFormatOptions(sub, &o->format, "--data");
+        sub->add_option(
+            "--out", o->out,
+            "Traces (CSV): t, the measured channels, then per set i "
+            "and mode x_p_free_i, ..., x_p_segments_i, ... (SI)");
+        sub->add_option(
+            "--diagnostics", o->diagnostics,
+            "Mismatch diagnostics of each set's segment run (JSON): "
+            "residual correlations with their bands, binned residual "
+            "maps, findings; tools/plot.py diagnostics draws it");
+        sub->add_option(
+            "--report", o->report,
+            "Report (JSON) like identify's: per set and mode each "
+            "channel's fit % and RMS, the segment run's diagnostics");
+        AddDefaultedOption(sub, "--segment-length", &o->segment_length,
+                           "Length of a segment of the segment fit [s]")
+            ->check(PositiveNumber());
+        AddFitEndStopsOption(sub, &o->fit_end_stops,
+                             IdentifyOptions().end_stop_distance,
+                             "the segment fit");
+        AddRtolOption(sub, &o->rtol, "the free runs and segments",
+                      "tighter than identify's, since the free run integrates "
+                      "over the whole log and its error accumulates");
+      });
 }
 
 }  // namespace hsd::app

@@ -45,27 +45,11 @@ int RunExport(const ExportCliOptions& c) {
   return kExitOk;
 }
 
-void AddExportOptions(CLI::App* sub, ExportCliOptions* o) {
-  AddInputFileOption(sub, "--params", &o->params, "Parameter file (TOML)")
-      ->required();
-  AddInputFileOption(sub, "--gains", &o->gains, "Gains file (TOML)");
-  sub->add_option("--controller", o->controller,
-                  "Controller family of --gains: " + ControllerFamilyNames())
-      ->capture_default_str();
-  AddInputFileOption(sub, "--report", &o->report,
-                     "identify's report.json of --params, for the "
-                     "correlation and covariance of the fitted parameters");
-  sub->add_option("--format", o->format, "json, csv, m or mat")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"json", "csv", "m", "mat"}));
-  sub->add_option("--out", o->out, "Output file; default: standard output");
-}
-
 }  // namespace
 
 Command ExportCommand() {
-  return MakeCommand(
-      kCmd, AddExportOptions, RunExport,
+  return MakeCommand<ExportCliOptions>(
+      kCmd, RunExport,
       "Write a parameter file (its fitted values' std from the "
       "[identification] table, with --report the correlation and "
       "covariance) and a gains file flat, for tools without a TOML reader: "
@@ -73,7 +57,25 @@ Command ExportCommand() {
       "per key), m (a MATLAB script building the struct hsd) or mat (a "
       "MATLAB Level 5 MAT-file holding that struct: load, "
       "scipy.io.loadmat).",
-      ExitCodesHelp("the output could not be written"));
+      ExitCodesHelp("the output could not be written"),
+      [](CLI::App* sub, ExportCliOptions* o) {
+        AddInputFileOption(sub, "--params", &o->params, "Parameter file (TOML)")
+            ->required();
+        AddInputFileOption(sub, "--gains", &o->gains, "Gains file (TOML)");
+        sub->add_option(
+               "--controller", o->controller,
+               "Controller family of --gains: " + ControllerFamilyNames())
+            ->capture_default_str();
+        AddInputFileOption(
+            sub, "--report", &o->report,
+            "identify's report.json of --params, for the "
+            "correlation and covariance of the fitted parameters");
+        sub->add_option("--format", o->format, "json, csv, m or mat")
+            ->capture_default_str()
+            ->check(CLI::IsMember({"json", "csv", "m", "mat"}));
+        sub->add_option("--out", o->out,
+                        "Output file; default: standard output");
+      });
 }
 
 }  // namespace hsd::app

@@ -304,92 +304,11 @@ int RunGenerate(GenerateOptions o) {
   return kExitOk;
 }
 
-void AddGenerateOptions(CLI::App* sub, GenerateOptions* o) {
-  AddParamsOptions(sub, &o->params, &o->overrides, "Truth parameter file");
-  sub->add_option("--excitation", o->excitation,
-                  "Position reference x_ref [m], a signal spec or a sequence "
-                  "(see below); it must stay within [margin, stroke - "
-                  "margin]; hold segments close the valve")
-      ->required();
-  sub->add_option("--force", o->force,
-                  "Load force [N] over time, a signal spec (e.g. steps:...); "
-                  "default: the constant load.force");
-  sub->add_option("--duration", o->duration,
-                  "Run length [s]; default: the excitation's length when "
-                  "every segment has 'for SECONDS'");
-  sub->add_option("--out", o->out,
-                  "Output log (CSV); the sidecar is OUT.meta.json")
-      ->required();
-  AddDefaultedOption(sub, "--kp", &o->rig.kp,
-                     "Proportional gain [V/m]; the default is well damped from "
-                     "20 to 125 kg (see README)");
-  AddDefaultedOption(sub, "--ki", &o->rig.ki, "Integral gain [V/(m s)]");
-  AddDefaultedOption(sub, "--kd", &o->rig.kd,
-                     "Derivative gain on the piston velocity [V s/m]");
-  AddDefaultedOption(sub, "--controller-rate", &o->rig.controller_rate,
-                     "Controller sample rate [Hz], a whole multiple of --rate");
-  AddDefaultedOption(
-      sub, "--u-resolution", &o->rig.u_resolution,
-      "Resolution of the rig's analog output [V]; the controller "
-      "output is rounded to it; 0: none");
-  AddDefaultedOption(sub, "--feedback", &o->feedback,
-                     "Position the controller sees: 'true' (the true state) or "
-                     "'measured' (the logged x_p reading, noise included)")
-      ->check(CLI::IsMember({"true", "measured"}));
-  AddDefaultedOption(sub, "--margin", &o->rig.margin,
-                     "Distance the reference keeps from both ends of the "
-                     "stroke [m]");
-  sub->add_flag("--allow-end-stops", o->rig.allow_end_stops,
-                "Let the piston touch an end stop (the model's stiff "
-                "contact) instead of failing the run");
-  AddRtolOption(sub, &o->rig.simulator.rtol, "the emulated plant",
-                "far below the simulator's 1e-6: the log stands for a real "
-                "rig, so its integration error must be far below the "
-                "sensor noise");
-  std::string atol;
-  for (const double a : o->rig.simulator.atol) {
-    atol += (atol.empty() ? "" : ", ") + Num(a);
-  }
-  AddDefaultedOption(sub, "--atol-scale", &o->atol_scale,
-                     "Factor on the plant's absolute tolerances (" + atol +
-                         " for x_p, v_p, p1, p2, x_s, v_s in SI units)")
-      ->check(PositiveNumber());
-  AddDefaultedOption(sub, "--rate", &o->rig.sensor.sample_rate,
-                     "Logger sample rate [Hz]");
-  AddDefaultedOption(sub, "--seed", &o->seed,
-                     "Seed of the sensor noise and the dropped rows");
-  for (const SensorFlag& f : kSensorFlags) {
-    sub->add_option(f.flag, o->*f.texts, f.help);
-  }
-  sub->add_option("--range", o->range,
-                  "Converter range of a sensor channel, CHANNEL=MIN:MAX; "
-                  "readings are clipped to it (repeatable); defaults: "
-                  "p1=p2=p_s=0:25e6 Pa, the others unbounded");
-  AddDefaultedOption(sub, "--drop", &o->rig.sensor.drop_probability,
-                     "Probability that a row is missing from the log [-]");
-  sub->add_option("--extra", o->extra,
-                  "Also log these channels: x_s, v_p, x_ref, force, p_s "
-                  "(the supply pressure at the valve, the sag state of "
-                  "supply.sag_resistance > 0; comma-separated or repeated)")
-      ->delimiter(',');
-  sub->add_option("--column", o->columns,
-                  "Name and unit of a written channel, CHANNEL=COLUMN[:UNIT] "
-                  "as the log reader's --column takes it (repeatable), e.g. "
-                  "x_p=pos_mm:mm; default: the channel name in SI");
-  AddDefaultedOption(sub, "--separator", &o->separator,
-                     "Field separator: ',', ';' or 'tab'");
-  sub->add_flag("--decimal-comma", o->decimal_comma,
-                "Write 1,5 for 1.5 (with --separator ';' or 'tab')");
-  sub->add_option("--comment", o->comments,
-                  "A '#' comment line at the top of the log (repeatable)");
-  AddQuietOption(sub, &o->quiet, "No summary line on stderr");
-}
-
 }  // namespace
 
 Command GenerateCommand() {
-  return MakeCommand(
-      kCmd, AddGenerateOptions, RunGenerate,
+  return MakeCommand<GenerateOptions>(
+      kCmd, RunGenerate,
       "Emulate a test rig: run the drive with the --params (truth) "
       "parameters in a proportional position loop u = kp (x_ref - x_p), "
       "sampled with zero-order hold and clamped to spool.max_voltage, "
@@ -413,7 +332,99 @@ Command GenerateCommand() {
           "sample; u is the voltage applied from that\nsample on. Noise: each "
           "channel has its own random stream derived from --seed.\n\nReference "
           "signals (--excitation, in m; --force, in N):\n" +
-          SignalSpecHelp());
+          SignalSpecHelp(),
+      [](CLI::App* sub, GenerateOptions* o) {
+        AddParamsOptions(sub, &o->params, &o->overrides,
+                         "Truth parameter file");
+        sub->add_option(
+               "--excitation", o->excitation,
+               "Position reference x_ref [m], a signal spec or a sequence "
+               "(see below); it must stay within [margin, stroke - "
+               "margin]; hold segments close the valve")
+            ->required();
+        sub->add_option(
+            "--force", o->force,
+            "Load force [N] over time, a signal spec (e.g. steps:...); "
+            "default: the constant load.force");
+        sub->add_option("--duration", o->duration,
+                        "Run length [s]; default: the excitation's length when "
+                        "every segment has 'for SECONDS'");
+        sub->add_option("--out", o->out,
+                        "Output log (CSV); the sidecar is OUT.meta.json")
+            ->required();
+        AddDefaultedOption(
+            sub, "--kp", &o->rig.kp,
+            "Proportional gain [V/m]; the default is well damped from "
+            "20 to 125 kg (see README)");
+        AddDefaultedOption(sub, "--ki", &o->rig.ki, "Integral gain [V/(m s)]");
+        AddDefaultedOption(sub, "--kd", &o->rig.kd,
+                           "Derivative gain on the piston velocity [V s/m]");
+        AddDefaultedOption(
+            sub, "--controller-rate", &o->rig.controller_rate,
+            "Controller sample rate [Hz], a whole multiple of --rate");
+        AddDefaultedOption(
+            sub, "--u-resolution", &o->rig.u_resolution,
+            "Resolution of the rig's analog output [V]; the controller "
+            "output is rounded to it; 0: none");
+        AddDefaultedOption(
+            sub, "--feedback", &o->feedback,
+            "Position the controller sees: 'true' (the true state) or "
+            "'measured' (the logged x_p reading, noise included)")
+            ->check(CLI::IsMember({"true", "measured"}));
+        AddDefaultedOption(sub, "--margin", &o->rig.margin,
+                           "Distance the reference keeps from both ends of the "
+                           "stroke [m]");
+        sub->add_flag("--allow-end-stops", o->rig.allow_end_stops,
+                      "Let the piston touch an end stop (the model's stiff "
+                      "contact) instead of failing the run");
+        AddRtolOption(
+            sub, &o->rig.simulator.rtol, "the emulated plant",
+            "far below the simulator's 1e-6: the log stands for a real "
+            "rig, so its integration error must be far below the "
+            "sensor noise");
+        std::string atol;
+        for (const double a : o->rig.simulator.atol) {
+          atol += (atol.empty() ? "" : ", ") + Num(a);
+        }
+        AddDefaultedOption(sub, "--atol-scale", &o->atol_scale,
+                           "Factor on the plant's absolute tolerances (" +
+                               atol +
+                               " for x_p, v_p, p1, p2, x_s, v_s in SI units)")
+            ->check(PositiveNumber());
+        AddDefaultedOption(sub, "--rate", &o->rig.sensor.sample_rate,
+                           "Logger sample rate [Hz]");
+        AddDefaultedOption(sub, "--seed", &o->seed,
+                           "Seed of the sensor noise and the dropped rows");
+        for (const SensorFlag& f : kSensorFlags) {
+          sub->add_option(f.flag, o->*f.texts, f.help);
+        }
+        sub->add_option("--range", o->range,
+                        "Converter range of a sensor channel, CHANNEL=MIN:MAX; "
+                        "readings are clipped to it (repeatable); defaults: "
+                        "p1=p2=p_s=0:25e6 Pa, the others unbounded");
+        AddDefaultedOption(
+            sub, "--drop", &o->rig.sensor.drop_probability,
+            "Probability that a row is missing from the log [-]");
+        sub->add_option(
+               "--extra", o->extra,
+               "Also log these channels: x_s, v_p, x_ref, force, p_s "
+               "(the supply pressure at the valve, the sag state of "
+               "supply.sag_resistance > 0; comma-separated or repeated)")
+            ->delimiter(',');
+        sub->add_option(
+            "--column", o->columns,
+            "Name and unit of a written channel, CHANNEL=COLUMN[:UNIT] "
+            "as the log reader's --column takes it (repeatable), e.g. "
+            "x_p=pos_mm:mm; default: the channel name in SI");
+        AddDefaultedOption(sub, "--separator", &o->separator,
+                           "Field separator: ',', ';' or 'tab'");
+        sub->add_flag("--decimal-comma", o->decimal_comma,
+                      "Write 1,5 for 1.5 (with --separator ';' or 'tab')");
+        sub->add_option(
+            "--comment", o->comments,
+            "A '#' comment line at the top of the log (repeatable)");
+        AddQuietOption(sub, &o->quiet, "No summary line on stderr");
+      });
 }
 
 }  // namespace hsd::app

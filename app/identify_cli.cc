@@ -110,11 +110,16 @@ double ParseMemorySize(const std::string& text) {
 }
 
 void AddFitOptions(CLI::App* sub, FitCliOptions* o) {
-  sub->add_option("--free", o->free,
-                  "Parameters to fit, KEY,KEY,... (repeatable); default: "
-                  "fluid.bulk_modulus, leakage.internal, leakage.external, "
-                  "friction.viscous, friction.coulomb, friction.stiction, "
-                  "friction.stribeck_velocity, friction.seal_coefficient");
+  // The default free set as the help names it: the extensions of
+  // docs/model.md section 8 in it are left out of the list.
+  std::string free;
+  for (const Param p : DefaultFreeParameters()) {
+    if (IsExtension(p, nullptr)) continue;
+    free += (free.empty() ? "" : ", ") + std::string(Spec(p).key);
+  }
+  sub->add_option(
+      "--free", o->free,
+      "Parameters to fit, KEY,KEY,... (repeatable); default: " + free);
   sub->add_option("--fix", o->fix,
                   "Parameters to keep at their start value, KEY,KEY,... "
                   "(removed from the free set; repeatable)");

@@ -127,32 +127,11 @@ int RunIdentify(const IdentifyCliOptions& c) {
   return kExitOk;
 }
 
-void AddIdentifyOptions(CLI::App* sub, IdentifyCliOptions* o) {
-  AddParamsOptions(sub, &o->params, "Start parameter file");
-  AddFitDataOptions(sub, &o->data,
-                    "Rig log (CSV) with t, u, x_p, p1, p2 (x_s, v_p, force "
-                    "used when present)");
-  AddLogFormatOptions(sub, &o->format, "--data");
-  sub->add_option("--out", o->out, "Calibrated parameter file (TOML)")
-      ->required();
-  sub->add_option("--report", o->report,
-                  "Report (JSON): estimates, correlation matrix, residual "
-                  "statistics, fit %, multistart spread");
-  AddFitOptions(sub, &o->fit);
-  sub->add_option("--profile", o->profile,
-                  "KEY,... or all: add the profile-likelihood 95 % interval "
-                  "of these free parameters (hsd profile, " +
-                      std::to_string(ProfileOptions().points) +
-                      " points each) next to the Wald one");
-  AddQuietOption(sub, &o->quiet,
-                 "No per-iteration progress and no summary on stderr");
-}
-
 }  // namespace
 
 Command IdentifyCommand() {
-  return MakeCommand(
-      kCmd, AddIdentifyOptions, RunIdentify,
+  return MakeCommand<IdentifyCliOptions>(
+      kCmd, RunIdentify,
       "Fit drive parameters (by default bulk modulus, leakages and friction) "
       "to a rig log by multiple shooting: output error on x_p, p1, p2 (and "
       "x_s when logged), each segment's start state estimated, the Jacobian "
@@ -160,7 +139,30 @@ Command IdentifyCommand() {
       "with an [identification] table.",
 
       ExitCodesHelp("the fit or a simulation failed, nothing written (an "
-                    "iteration limit reached is 0, with a warning)"));
+                    "iteration limit reached is 0, with a warning)"),
+      [](CLI::App* sub, IdentifyCliOptions* o) {
+        AddParamsOptions(sub, &o->params, "Start parameter file");
+        AddFitDataOptions(
+            sub, &o->data,
+            "Rig log (CSV) with t, u, x_p, p1, p2 (x_s, v_p, force "
+            "used when present)");
+        AddLogFormatOptions(sub, &o->format, "--data");
+        sub->add_option("--out", o->out, "Calibrated parameter file (TOML)")
+            ->required();
+        sub->add_option(
+            "--report", o->report,
+            "Report (JSON): estimates, correlation matrix, residual "
+            "statistics, fit %, multistart spread");
+        AddFitOptions(sub, &o->fit);
+        sub->add_option(
+            "--profile", o->profile,
+            "KEY,... or all: add the profile-likelihood 95 % interval "
+            "of these free parameters (hsd profile, " +
+                std::to_string(ProfileOptions().points) +
+                " points each) next to the Wald one");
+        AddQuietOption(sub, &o->quiet,
+                       "No per-iteration progress and no summary on stderr");
+      });
 }
 
 }  // namespace hsd::app

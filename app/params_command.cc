@@ -51,13 +51,14 @@ void AddParamsCommandOptions(CLI::App* sub, ParamsOptions* o) {
 }  // namespace
 
 Command ParamsCommand() {
-  return MakeCommand(
-      "params", AddParamsCommandOptions, RunParams,
+  return MakeCommand<ParamsOptions>(
+      "params", RunParams,
       "List every parameter (key, unit, default, range), check a parameter "
       "file, or write the nominal set as a commented template.",
       ExitCodesHelp("the file could not be written") +
           "\nParameters (TOML key, unit, default, range):\n" +
-          ParameterHelpText());
+          ParameterHelpText(),
+      AddParamsCommandOptions);
 }
 
 }  // namespace hsd::app

@@ -153,14 +153,15 @@ void AddProfileOptions(CLI::App* sub, ProfileCliOptions* o) {
 }  // namespace
 
 Command ProfileCommand() {
-  return MakeCommand(
-      kCmd, AddProfileOptions, RunProfile,
+  return MakeCommand<ProfileCliOptions>(
+      kCmd, RunProfile,
       "Profile likelihood of one parameter: fit as hsd identify does, then "
       "hold the parameter at points of a range, re-fit every other free "
       "parameter at each, and print the likelihood-ratio 95 % interval "
       "(where the cost rises by chi2_1(0.95) / 2 = 1.92 noise variances) "
       "next to the Wald one.",
-      ExitCodesHelp("the fit or every profile point failed"));
+      ExitCodesHelp("the fit or every profile point failed"),
+      AddProfileOptions);
 }
 
 }  // namespace hsd::app

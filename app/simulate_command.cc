@@ -139,54 +139,59 @@ int RunSimulate(const SimulateOptions& o) {
   return kExitOk;
 }
 
-void AddSimulateOptions(CLI::App* sub, SimulateOptions* o) {
-  AddParamsOptions(sub, &o->params, "Parameter file");
-  sub->add_option("--input", o->input,
-                  "Input log (CSV) with columns t [s] and u [V] (optional "
-                  "force [N], held like u, and p_s [Pa], the supply "
-                  "pressure at the valve, linear between samples); u is "
-                  "held constant between samples");
-  AddLogFormatOptions(sub, &o->format, "--input");
-  sub->add_option("--signal", o->signal,
-                  "Built-in coil voltage [V] instead of --input, "
-                  "NAME[:key=value,...]; see the signal list below");
-  sub->add_option("--duration", o->duration,
-                  "Run length [s]; default: the span of --input, or 1 s")
-      ->check(NonNegativeNumber());
-  sub->add_option("--rate", o->rate,
-                  "Output sample rate [Hz]; default 1000 with --signal, one "
-                  "row per input sample with --input")
-      ->check(PositiveNumber())
-      ->each([given = &o->rate_given](const std::string&) { *given = true; });
-  AddRtolOption(sub, &o->rtol, "the open-loop run",
-                "one trajectory to read or plot, its integration error far "
-                "below what a sensor resolves");
-  AddDefaultedOption(sub, "--atol-scale", &o->atol_scale,
-                     "Factor on the default absolute tolerances (1e-8 m, "
-                     "1e-5 m/s, 100 Pa, 100 Pa, 1e-9 m, 1e-6 m/s)")
-      ->check(PositiveNumber());
-  sub->add_option("--end-stops", o->end_stops,
-                  "End stops: 'contact' (stiff spring-damper, default) or "
-                  "'error' (stop the run when x_p reaches 0 or L)")
-      ->check(CLI::IsMember({"contact", "error"}));
-  sub->add_option("--out", o->out,
-                  "Output CSV: t,u,x_p,v_p,a_p,p1,p2,x_s,v_s in SI units "
-                  "(s, V, m, m/s, m/s^2, Pa, Pa, m, m/s)")
-      ->required();
-  AddQuietOption(sub, &o->quiet, "No summary line on stderr");
-}
-
 }  // namespace
 
 Command SimulateCommand() {
-  return MakeCommand(
-      "simulate", AddSimulateOptions, RunSimulate,
+  return MakeCommand<SimulateOptions>(
+      "simulate", RunSimulate,
       "Simulate the drive open loop under a coil voltage from a log "
       "(--input, held constant between samples) or a built-in signal "
       "(--signal), and write the states as CSV.",
       ExitCodesHelp("the solver failed, or the piston reached an "
                     "end stop under --end-stops error") +
-          "\nBuilt-in signals (--signal):\n" + SignalSpecHelp());
+          "\nBuilt-in signals (--signal):\n" + SignalSpecHelp(),
+      [](CLI::App* sub, SimulateOptions* o) {
+        AddParamsOptions(sub, &o->params, "Parameter file");
+        sub->add_option(
+            "--input", o->input,
+            "Input log (CSV) with columns t [s] and u [V] (optional "
+            "force [N], held like u, and p_s [Pa], the supply "
+            "pressure at the valve, linear between samples); u is "
+            "held constant between samples");
+        AddLogFormatOptions(sub, &o->format, "--input");
+        sub->add_option("--signal", o->signal,
+                        "Built-in coil voltage [V] instead of --input, "
+                        "NAME[:key=value,...]; see the signal list below");
+        sub->add_option("--duration", o->duration,
+                        "Run length [s]; default: the span of --input, or 1 s")
+            ->check(NonNegativeNumber());
+        sub->add_option(
+               "--rate", o->rate,
+               "Output sample rate [Hz]; default 1000 with --signal, one "
+               "row per input sample with --input")
+            ->check(PositiveNumber())
+            ->each([given = &o->rate_given](const std::string&) {
+              *given = true;
+            });
+        AddRtolOption(
+            sub, &o->rtol, "the open-loop run",
+            "one trajectory to read or plot, its integration error far "
+            "below what a sensor resolves");
+        AddDefaultedOption(sub, "--atol-scale", &o->atol_scale,
+                           "Factor on the default absolute tolerances (1e-8 m, "
+                           "1e-5 m/s, 100 Pa, 100 Pa, 1e-9 m, 1e-6 m/s)")
+            ->check(PositiveNumber());
+        sub->add_option(
+               "--end-stops", o->end_stops,
+               "End stops: 'contact' (stiff spring-damper, default) or "
+               "'error' (stop the run when x_p reaches 0 or L)")
+            ->check(CLI::IsMember({"contact", "error"}));
+        sub->add_option("--out", o->out,
+                        "Output CSV: t,u,x_p,v_p,a_p,p1,p2,x_s,v_s in SI units "
+                        "(s, V, m, m/s, m/s^2, Pa, Pa, m, m/s)")
+            ->required();
+        AddQuietOption(sub, &o->quiet, "No summary line on stderr");
+      });
 }
 
 }  // namespace hsd::app

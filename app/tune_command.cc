@@ -100,20 +100,11 @@ int RunTune(const TuneOptions& o) {
   return kExitOk;
 }
 
-void AddTuneOptions(CLI::App* sub, TuneOptions* o) {
-  AddParamsOptions(sub, &o->params, "Model parameter file");
-  sub->add_option("--out", o->out, "Gains file to write (gains.toml)")
-      ->required();
-  AddControllerOption(sub, &o->tuner.controller);
-  AddTunerOptions(sub, &o->tuner);
-  AddQuietOption(sub, &o->quiet, "No progress lines on stderr");
-}
-
 }  // namespace
 
 Command TuneCommand() {
-  return MakeCommand(
-      kCmd, AddTuneOptions, RunTune,
+  return MakeCommand<TuneOptions>(
+      kCmd, RunTune,
       "Tune " + TunedGainsText(LinearizingFamily()) + " of " +
           std::string(LinearizingFamily().title) + ", or " +
           TunedGainsText(PidFamily()) + " of " +
@@ -132,7 +123,15 @@ Command TuneCommand() {
           "stderr.",
       RequirementsHelp() +
           ExitCodesHelp("no usable design, or the best misses the "
-                        "requirements (the file is written then)"));
+                        "requirements (the file is written then)"),
+      [](CLI::App* sub, TuneOptions* o) {
+        AddParamsOptions(sub, &o->params, "Model parameter file");
+        sub->add_option("--out", o->out, "Gains file to write (gains.toml)")
+            ->required();
+        AddControllerOption(sub, &o->tuner.controller);
+        AddTunerOptions(sub, &o->tuner);
+        AddQuietOption(sub, &o->quiet, "No progress lines on stderr");
+      });
 }
 
 }  // namespace hsd::app

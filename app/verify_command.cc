@@ -287,74 +287,11 @@ int RunVerify(const VerifyOptions& o) {
   return missed ? kExitRunFailed : kExitOk;
 }
 
-void AddVerifyOptions(CLI::App* sub, VerifyOptions* o) {
-  AddControllerOption(sub, &o->controller);
-  AddInputFileOption(sub, "--plant", &o->plant, "Plant parameter file (TOML)")
-      ->required();
-  AddInputFileOption(sub, "--model", &o->models,
-                     "Parameter file the controller linearises with: once for "
-                     "every --gains, or once per --gains in the same order; "
-                     "default: the plant file");
-  AddInputFileOption(sub, "--gains", &o->gains,
-                     "Gains file (hsd tune --out) of the --controller family, "
-                     "repeatable: one column each; default: the controller.* "
-                     "keys of the model file (linearizing), the family's "
-                     "defaults (others)");
-  sub->add_option("--reference", o->references,
-                  "Position reference x_ref [m], NAME[:key=value,...] "
-                  "(repeatable); default: the --requirements reference set, "
-                  "else a 50 mm step up from initial.position at t = 0 and "
-                  "back down at half the run");
-  sub->add_option("--mass", o->masses,
-                  "Plant load.mass [kg] (repeatable); the controller keeps "
-                  "its model's mass; default: the --requirements masses plus "
-                  "the plant's, else the plant's");
-  AddInputFileOption(sub, "--requirements", &o->requirements,
-                     "Requirements file (req.toml, see hsd tune): check every "
-                     "column against it; exit code 1 when one is missed");
-  sub->add_option("--duration", o->duration,
-                  "Run length [s]; default: the requirements' duration, or "
-                  "1 s")
-      ->check(NonNegativeNumber());
-  AddRtolOption(sub, &o->rtol, "the closed loops",
-                "the tolerance hsd tune scores designs at, so the figures "
-                "verify what was tuned");
-  sub->add_option("--out", o->out,
-                  "Closed-loop traces (CSV: t,x_ref,u,x_p,v_p,a_p,p1,p2,x_s,"
-                  "v_s,force, SI); with several runs one file each, named "
-                  "FILE.g<k>.m<mass>.r<k>.csv for the dimensions that vary");
-  sub->add_option("--report", o->report,
-                  "All figures as JSON (inf and NaN written as null)");
-  sub->add_flag("--allow-unstable", o->allow_unstable,
-                "Simulate gains whose linear closed loop is not Hurwitz "
-                "(otherwise an error, exit code 2) with a warning");
-  sub->add_flag("--margins", o->margins,
-                "Also report per mass and column the delay margin (the "
-                "largest extra delay at the valve input before instability) "
-                "and the gain margin of the outer (position-error) loop, the "
-                "closed loop linearised at rest at initial.position");
-  sub->add_option("--uncertainty", o->draws.uncertainty,
-                  "Also run every design on N fresh draws of the --plant "
-                  "file's identified uncertainty (as hsd tune --uncertainty, "
-                  "at the requirement masses) and report the fraction that "
-                  "meets every requirement, its 95 % lower confidence bound "
-                  "(Wilson score, one-sided) and the costliest draw")
-      ->check(CLI::NonNegativeNumber);
-  AddDefaultedOption(sub, "--seed", &o->draws.seed,
-                     "Seed of the draws (hsd tune's default is 1, so that "
-                     "the default draws here are fresh ones)");
-  AddDefaultedOption(sub, "--confidence", &o->draws.confidence,
-                     "Region the draws are truncated to (as hsd tune)");
-  sub->add_option("--perturb", o->draws.perturb,
-                  "KEY=LOWER%:UPPER% in every draw (as hsd tune)");
-  AddQuietOption(sub, &o->quiet, "No file list on stderr");
-}
-
 }  // namespace
 
 Command VerifyCommand() {
-  return MakeCommand(
-      kCmd, AddVerifyOptions, RunVerify,
+  return MakeCommand<VerifyOptions>(
+      kCmd, RunVerify,
       "Run the linearising controller (docs/model.md section 4), or the one of "
       "--controller, built on --model, in closed loop with --plant, and report "
       "per reference step the rise "
@@ -379,7 +316,81 @@ Command VerifyCommand() {
           "      --model datasets/nominal.toml --gains nominal_gains.toml \\\n"
           "      --mass 20 --mass 100 --mass 125\n"
           "\nBuilt-in reference signals (--reference):\n" +
-          SignalSpecHelp());
+          SignalSpecHelp(),
+      [](CLI::App* sub, VerifyOptions* o) {
+        AddControllerOption(sub, &o->controller);
+        AddInputFileOption(sub, "--plant", &o->plant,
+                           "Plant parameter file (TOML)")
+            ->required();
+        AddInputFileOption(
+            sub, "--model", &o->models,
+            "Parameter file the controller linearises with: once for "
+            "every --gains, or once per --gains in the same order; "
+            "default: the plant file");
+        AddInputFileOption(
+            sub, "--gains", &o->gains,
+            "Gains file (hsd tune --out) of the --controller family, "
+            "repeatable: one column each; default: the controller.* "
+            "keys of the model file (linearizing), the family's "
+            "defaults (others)");
+        sub->add_option(
+            "--reference", o->references,
+            "Position reference x_ref [m], NAME[:key=value,...] "
+            "(repeatable); default: the --requirements reference set, "
+            "else a 50 mm step up from initial.position at t = 0 and "
+            "back down at half the run");
+        sub->add_option(
+            "--mass", o->masses,
+            "Plant load.mass [kg] (repeatable); the controller keeps "
+            "its model's mass; default: the --requirements masses plus "
+            "the plant's, else the plant's");
+        AddInputFileOption(
+            sub, "--requirements", &o->requirements,
+            "Requirements file (req.toml, see hsd tune): check every "
+            "column against it; exit code 1 when one is missed");
+        sub->add_option(
+               "--duration", o->duration,
+               "Run length [s]; default: the requirements' duration, or "
+               "1 s")
+            ->check(NonNegativeNumber());
+        AddRtolOption(
+            sub, &o->rtol, "the closed loops",
+            "the tolerance hsd tune scores designs at, so the figures "
+            "verify what was tuned");
+        sub->add_option(
+            "--out", o->out,
+            "Closed-loop traces (CSV: t,x_ref,u,x_p,v_p,a_p,p1,p2,x_s,"
+            "v_s,force, SI); with several runs one file each, named "
+            "FILE.g<k>.m<mass>.r<k>.csv for the dimensions that vary");
+        sub->add_option("--report", o->report,
+                        "All figures as JSON (inf and NaN written as null)");
+        sub->add_flag("--allow-unstable", o->allow_unstable,
+                      "Simulate gains whose linear closed loop is not Hurwitz "
+                      "(otherwise an error, exit code 2) with a warning");
+        sub->add_flag(
+            "--margins", o->margins,
+            "Also report per mass and column the delay margin (the "
+            "largest extra delay at the valve input before instability) "
+            "and the gain margin of the outer (position-error) loop, the "
+            "closed loop linearised at rest at initial.position");
+        sub->add_option(
+               "--uncertainty", o->draws.uncertainty,
+               "Also run every design on N fresh draws of the --plant "
+               "file's identified uncertainty (as hsd tune --uncertainty, "
+               "at the requirement masses) and report the fraction that "
+               "meets every requirement, its 95 % lower confidence bound "
+               "(Wilson score, one-sided) and the costliest draw")
+            ->check(CLI::NonNegativeNumber);
+        AddDefaultedOption(
+            sub, "--seed", &o->draws.seed,
+            "Seed of the draws (hsd tune's default is 1, so that "
+            "the default draws here are fresh ones)");
+        AddDefaultedOption(sub, "--confidence", &o->draws.confidence,
+                           "Region the draws are truncated to (as hsd tune)");
+        sub->add_option("--perturb", o->draws.perturb,
+                        "KEY=LOWER%:UPPER% in every draw (as hsd tune)");
+        AddQuietOption(sub, &o->quiet, "No file list on stderr");
+      });
 }
 
 }  // namespace hsd::app

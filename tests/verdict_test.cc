@@ -446,27 +446,35 @@ CalibrationVerdict GoodCalibrationWith(
   return v;
 }
 
+// A good calibration whose holds make one finding: of level, with line,
+// and nothing of the other kind (a reason makes no reservation and back).
+void ExpectOneCycleFinding(const std::vector<ClosedLoopHold>& holds,
+                           VerdictLevel level, const std::string& line) {
+  const CalibrationVerdict v = GoodCalibrationWith(holds);
+  EXPECT_EQ(v.level, level);
+  EXPECT_TRUE(level == VerdictLevel::kNotToBeUsed ? v.reservations.empty()
+                                                  : v.reasons.empty());
+  EXPECT_EQ(v.Line(), line);
+}
+
 TEST(JudgeClosedLoop, ADesignThatCyclesOnTheTruthIsNotToBeUsed) {
-  const CalibrationVerdict v = GoodCalibrationWith(BothPlants(
-      Holds("calibrated", false, 3e-6, 2), Holds("truth", true, 1.02e-3, 9)));
-  EXPECT_EQ(v.level, VerdictLevel::kNotToBeUsed);
-  EXPECT_TRUE(v.reservations.empty());
-  EXPECT_EQ(v.Line(),
-            "verdict: not to be used: the calibrated design limit-cycles on "
-            "the truth plant at 125 kg (hold peak-to-peak 1.02 mm > 0.5 mm, "
-            "9 sign changes of u, 2.04 Hz)");
+  ExpectOneCycleFinding(
+      BothPlants(Holds("calibrated", false, 3e-6, 2),
+                 Holds("truth", true, 1.02e-3, 9)),
+      VerdictLevel::kNotToBeUsed,
+      "verdict: not to be used: the calibrated design limit-cycles on "
+      "the truth plant at 125 kg (hold peak-to-peak 1.02 mm > 0.5 mm, "
+      "9 sign changes of u, 2.04 Hz)");
 }
 
 TEST(JudgeClosedLoop, ACycleOnTheCalibratedModelIsAReservation) {
   // Within the peak-to-peak limit, but more reversals than allowed.
-  const CalibrationVerdict v =
-      GoodCalibrationWith(Holds("calibrated", false, 2e-4, 12, 4));
-  EXPECT_EQ(v.level, VerdictLevel::kUsableWithReservations);
-  EXPECT_TRUE(v.reasons.empty());
-  EXPECT_EQ(v.Line(),
-            "verdict: usable with reservations: the calibrated design "
-            "limit-cycles on the calibrated plant at 125 kg (hold "
-            "peak-to-peak 0.2 mm, 12 sign changes of u > 4)");
+  ExpectOneCycleFinding(Holds("calibrated", false, 2e-4, 12, 4),
+                        VerdictLevel::kUsableWithReservations,
+                        "verdict: usable with reservations: the calibrated "
+                        "design limit-cycles on the calibrated plant at 125 "
+                        "kg (hold peak-to-peak 0.2 mm, 12 sign changes of u "
+                        "> 4)");
 }
 
 TEST(JudgeClosedLoop, HoldsWithinTheirRequirementsLeaveTheVerdict) {
