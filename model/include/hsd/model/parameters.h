@@ -58,6 +58,7 @@ enum class Param : int {
   kCoulombFriction,
   kStictionFriction,
   kStribeckVelocity,
+  kStribeckExponent,
   kSealCoefficient,
   kSmoothingVelocity,
   kInternalLeakage,
