@@ -454,41 +454,6 @@ TEST(PhysicsFriction, PartialsMatchJetAroundZeroVelocity) {
   EXPECT_EQ(checked, 2 * 14 * 4);
 }
 
-// A Stribeck exponent other than 2 takes the pow branch: its partials
-// against the Jet's, and the curve's value at v = v_st, where
-// exp(-|1|^delta) = e^-1 for every exponent.
-TEST(PhysicsFriction, StribeckExponentPartialsMatchJet) {
-  for (const double exponent : {1.0, 1.5, 3.0}) {
-    ParamVector<double> p = Parameters().values();
-    p[Index(Param::kStribeckExponent)] = exponent;
-    p[Index(Param::kSealCoefficient)] = 0;
-    const Friction<double> fr(p);
-    const Friction<Jet> fr_jet(ToJet(p));
-    const double vst = p[Index(Param::kStribeckVelocity)];
-    const double veps = p[Index(Param::kSmoothingVelocity)];
-    const double dv_scale =
-        p[Index(Param::kViscousFriction)] +
-        exponent * p[Index(Param::kStictionFriction)] / vst +
-        (p[Index(Param::kCoulombFriction)] +
-         p[Index(Param::kStictionFriction)]) /
-            veps;
-    for (const double v :
-         {-2 * vst, -vst, -0.3 * vst, 0.0, 0.3 * vst, vst, 2 * vst}) {
-      const auto l = fr.Linearize(v, 3e6, 4e6);
-      const Jet f = fr_jet.Force(Jet(v, 0), Jet(3e6, 1), Jet(4e6, 2));
-      ExpectPartial(l.d_velocity, f.v[0], dv_scale,
-                    "dF/dv at v = " + std::to_string(v) +
-                        ", delta = " + std::to_string(exponent));
-    }
-    const double dry = p[Index(Param::kCoulombFriction)] +
-                       p[Index(Param::kStictionFriction)] * std::exp(-1.0);
-    EXPECT_NEAR(
-        fr.Force(vst, 0, 0),
-        p[Index(Param::kViscousFriction)] * vst + dry * std::tanh(vst / veps),
-        1e-12 * dry);
-  }
-}
-
 TEST(PhysicsEndStops, PartialsMatchJetInAndOutOfContact) {
   const ParamVector<double> p = Parameters().values();
   const EndStops<double> stops(p);

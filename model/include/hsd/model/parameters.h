@@ -58,7 +58,6 @@ enum class Param : int {
   kCoulombFriction,
   kStictionFriction,
   kStribeckVelocity,
-  kStribeckExponent,
   kSealCoefficient,
   kSmoothingVelocity,
   kInternalLeakage,

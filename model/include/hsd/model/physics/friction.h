@@ -1,7 +1,7 @@
 // The friction force F_tc of the piston seals (docs/model.md section 2):
 // viscous, plus Coulomb, Stribeck and pressure-loaded seal friction times a
 // smoothed sign,
-//   F_tc = f_l v + (F_tk + F_tp exp(-|v/v_st|^delta_st) + F_tu) tanh(v/v_eps),
+//   F_tc = f_l v + (F_tk + F_tp exp(-(v/v_st)^2) + F_tu) tanh(v/v_eps),
 //   F_tu = (f_u A_u / 2)(p1 + p2),  A_u = pi D l_u.
 // Value and hand-derived partials together; a new friction law is a change
 // of this file (and its parameter rows and test) only.
@@ -19,19 +19,20 @@ namespace hsd::physics {
 template <typename T>
 class Friction {
  public:
-  static constexpr std::array<Param, 9> kParams = {
-      Param::kViscousFriction,  Param::kCoulombFriction,
-      Param::kStictionFriction, Param::kStribeckVelocity,
-      Param::kStribeckExponent, Param::kSmoothingVelocity,
-      Param::kSealCoefficient,  Param::kBore,
-      Param::kSealLength};
+  static constexpr std::array<Param, 8> kParams = {Param::kViscousFriction,
+                                                   Param::kCoulombFriction,
+                                                   Param::kStictionFriction,
+                                                   Param::kStribeckVelocity,
+                                                   Param::kSmoothingVelocity,
+                                                   Param::kSealCoefficient,
+                                                   Param::kBore,
+                                                   Param::kSealLength};
 
   explicit Friction(const ParamVector<T>& p)
       : viscous_(p[Index(Param::kViscousFriction)]),
         coulomb_(p[Index(Param::kCoulombFriction)]),
         stiction_(p[Index(Param::kStictionFriction)]),
         stribeck_velocity_(p[Index(Param::kStribeckVelocity)]),
-        stribeck_exponent_(p[Index(Param::kStribeckExponent)]),
         smoothing_velocity_(p[Index(Param::kSmoothingVelocity)]),
         seal_half_(p[Index(Param::kSealCoefficient)] *
                    (std::numbers::pi * p[Index(Param::kBore)] *
@@ -53,38 +54,24 @@ class Friction {
     const Terms k = Evaluate(v, p1, p2);
     return {ForceOf(v, k),
             viscous_ +
-                k.stribeck * (-k.shape_slope / stribeck_velocity_) * k.sign +
+                k.stribeck * (-2.0 * k.ratio / stribeck_velocity_) * k.sign +
                 (k.dry * (1.0 - k.sign * k.sign)) / smoothing_velocity_,
             seal_half_ * k.sign};
   }
 
  private:
   struct Terms {
-    T ratio;        // r = v / v_st
-    T shape_slope;  // d|r|^delta_st / dr
-    T stribeck;     // F_tp exp(-|r|^delta_st)
-    T dry;          // F_tk + F_tp exp(-(v/v_st)^2) + F_tu
-    T sign;         // tanh(v / v_eps)
+    T ratio;     // v / v_st
+    T stribeck;  // F_tp exp(-(v/v_st)^2)
+    T dry;       // F_tk + F_tp exp(-(v/v_st)^2) + F_tu
+    T sign;      // tanh(v / v_eps)
   };
   Terms Evaluate(const T& v, const T& p1, const T& p2) const {
-    using std::abs;
     using std::exp;
-    using std::pow;
     using std::tanh;
     Terms k;
     k.ratio = v / stribeck_velocity_;
-    // The Gaussian curve (delta_st = 2) as a product: the same bits as
-    // before the exponent was a parameter, and no pow at every step.
-    T shape;
-    if (stribeck_exponent_ == 2.0) {
-      shape = k.ratio * k.ratio;
-      k.shape_slope = 2.0 * k.ratio;
-    } else {
-      const T a = abs(k.ratio);
-      shape = pow(a, stribeck_exponent_);
-      k.shape_slope = a == 0.0 ? T(0.0) : stribeck_exponent_ * shape / k.ratio;
-    }
-    k.stribeck = stiction_ * exp(-shape);
+    k.stribeck = stiction_ * exp(-k.ratio * k.ratio);
     k.dry = coulomb_ + k.stribeck + seal_half_ * (p1 + p2);
     k.sign = tanh(v / smoothing_velocity_);
     return k;
@@ -97,7 +84,6 @@ class Friction {
   T coulomb_;
   T stiction_;
   T stribeck_velocity_;
-  T stribeck_exponent_;
   T smoothing_velocity_;
   T seal_half_;  // f_u A_u / 2 [N/Pa]
 };
