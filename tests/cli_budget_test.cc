@@ -20,6 +20,22 @@
 namespace hsd {
 namespace {
 
+// A closed-loop log of the nominal drive, duration [s] long.
+Log NominalLog(double duration) {
+  testing::TestLogOptions o;
+  o.duration = duration;
+  return testing::MakeClosedLoopLog(Parameters(), o);
+}
+
+// A fit of friction.viscous alone in at most max_iterations iterations:
+// the cheapest fit that still runs the whole pipeline.
+IdentifyOptions ViscousOnly(int max_iterations) {
+  IdentifyOptions o;
+  o.free = {Param::kViscousFriction};
+  o.max_iterations = max_iterations;
+  return o;
+}
+
 using testing::ExpectHsdError;
 using testing::Quote;
 using testing::RunHsd;
@@ -143,12 +159,8 @@ TEST(Budget, ATuneWhoseRunsExceedTheStepBudgetNamesIt) {
 // the progress callback, which runs inside the fit on the solver's thread
 // as Ceres' own logging does.
 TEST(Budget, LinesCeresLogsBecomeWarningsNotTerminalLines) {
-  testing::TestLogOptions o;
-  o.duration = 0.3;
-  const Log log = testing::MakeClosedLoopLog(Parameters(), o);
-  IdentifyOptions options;
-  options.free = {Param::kViscousFriction};
-  options.max_iterations = 2;
+  const Log log = NominalLog(0.3);
+  IdentifyOptions options = ViscousOnly(2);
   int planted = 0;
   options.progress = [&](std::string_view) {
     if (planted++ == 0) LOG(WARNING) << "planted line";
@@ -222,12 +234,8 @@ TEST(Budget, DynamicsTheLogCannotResolveAreNamedBeforeTheFit) {
 // cap side faster than the valve fills it: the segments integrated at the
 // estimate cavitate, which the summary counts and names.
 TEST(ImpossibleStates, IdentifyCountsTheSegmentsThatReachOne) {
-  testing::TestLogOptions lo;
-  lo.duration = 1.0;
-  const Log log = testing::MakeClosedLoopLog(Parameters(), lo);
-  IdentifyOptions o;
-  o.free = {Param::kViscousFriction};
-  o.max_iterations = 0;
+  const Log log = NominalLog(1.0);
+  IdentifyOptions o = ViscousOnly(0);
   for (OutputChannel& c : o.channels) {
     c.noise_sigma =
         c.kind == QuantityKind::kPressure ? testing::kSigmaP : testing::kSigmaX;
