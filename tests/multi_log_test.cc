@@ -135,6 +135,43 @@ TEST(MultiLogIdentify, MassFittedPerLogIsRecoveredForEachLog) {
   }
 }
 
+TEST(MultiLogIdentify, AWarningOfOneLogNamesTheLog) {
+  // Log 2's x_p jumps by 200 noise levels at 0.5 s (a sensor that
+  // slipped): its joint there opens, log 1's do not.
+  const Parameters truth = WornRigTruth();
+  Log slipped = testing::WornRigLog(1.0, 8);
+  std::vector<double>& x = slipped.channels[Index(Channel::kXp)].values;
+  for (std::size_t k = 500; k < x.size(); ++k) x[k] += 200 * testing::kSigmaX;
+  IdentifyOptions o = testing::GivenNoiseOptions();
+  o.free = {Param::kBulkModulus, Param::kViscousFriction};
+  o.staged_start = false;
+  const std::vector<Experiment> logs = {
+      {"clean.csv", testing::WornRigLog(1.0, 9), {}},
+      {"slipped.csv", slipped, {}}};
+  const IdentifySummary s = Identify(truth, logs, o);
+  ASSERT_TRUE(s.ok()) << s.message;
+  EXPECT_EQ(s.open_joints, 1);
+  const std::string head =
+      "log 2 (slipped.csv): 1 of 9 segment joints are open (a state defect "
+      "above 10 noise levels; the largest ";
+  const std::string tail =
+      " at t = 0.5 s): the model cannot follow the log there; check the "
+      "start values or the model";
+  int named = 0;
+  for (const std::string& w : s.warnings) {
+    EXPECT_NE(w.rfind("log 1", 0), 0u) << w;
+    if (w.rfind(head, 0) != 0) continue;
+    ++named;
+    ASSERT_GT(w.size(), head.size() + tail.size());
+    EXPECT_EQ(w.substr(w.size() - tail.size()), tail);
+    // The largest defect, with one decimal, in between.
+    const std::string defect =
+        w.substr(head.size(), w.size() - head.size() - tail.size());
+    EXPECT_GT(std::stod(defect), 10) << defect;
+  }
+  EXPECT_EQ(named, 1);
+}
+
 TEST(MultiLogIdentify, BadExperimentsAreRejectedWithAClearMessage) {
   const Log log = LogAt(kLight, 1);
   IdentifyOptions o = FourFree();

@@ -221,36 +221,41 @@ std::vector<double> ChannelVarianceRatios(
 // about one, so ten is the model failing to run through the joint.
 constexpr double kOpenJoint = 10;
 
-// Warns of the joints where the fitted trajectory does not connect.
+// Warns, per log, of the joints where the fitted trajectory does not
+// connect.
 void ReportOpenJoints(const ShootingProblem& problem,
                       const std::vector<SegmentInformation>& blocks,
                       IdentifySummary* summary) {
-  int open = 0, joints = 0;
-  double worst = 0;
-  int worst_segment = -1;
-  for (std::size_t j = 0; j < blocks.size(); ++j) {
-    if (blocks[j].continuity.rows() == 0) continue;
-    ++joints;
-    const double d = blocks[j].defect.cwiseAbs().maxCoeff();
-    if (!(d > kOpenJoint)) continue;
-    ++open;
-    if (d > worst) {
-      worst = d;
-      worst_segment = static_cast<int>(j);
+  summary->open_joints = 0;
+  for (const LogSpan& span : LogSpans(problem, *summary)) {
+    int open = 0, joints = 0;
+    double worst = 0;
+    int worst_segment = -1;
+    for (int j = span.first_segment; j < span.end_segment; ++j) {
+      const SegmentInformation& b = blocks[static_cast<std::size_t>(j)];
+      if (b.continuity.rows() == 0) continue;
+      ++joints;
+      const double d = b.defect.cwiseAbs().maxCoeff();
+      if (!(d > kOpenJoint)) continue;
+      ++open;
+      if (d > worst) {
+        worst = d;
+        worst_segment = j;
+      }
     }
+    summary->open_joints += open;
+    if (open == 0) continue;
+    char t[32];
+    std::snprintf(t, sizeof t, "%.6g",
+                  problem.time(problem.segment(worst_segment).second));
+    summary->warnings.push_back(
+        span.prefix + std::to_string(open) + " of " + std::to_string(joints) +
+        " segment joints are open (a state defect above " +
+        FixedDigits(kOpenJoint, 0) + " noise levels; the largest " +
+        FixedDigits(worst, 1) + " at t = " + t +
+        " s): the model cannot follow the log there; check the start values "
+        "or the model");
   }
-  summary->open_joints = open;
-  if (open == 0) return;
-  char t[32];
-  std::snprintf(t, sizeof t, "%.6g",
-                problem.time(problem.segment(worst_segment).second));
-  summary->warnings.push_back(
-      std::to_string(open) + " of " + std::to_string(joints) +
-      " segment joints are open (a state defect above " +
-      FixedDigits(kOpenJoint, 0) + " noise levels; the largest " +
-      FixedDigits(worst, 1) + " at t = " + t +
-      " s): the model cannot follow the log there; check the start values "
-      "or the model");
 }
 
 }  // namespace

@@ -55,8 +55,18 @@ void WarnSpreadOutsideIntervals(IdentifySummary* summary);
 // What excitation helps determine p, for the warnings.
 std::string ExcitationHint(Param p);
 
+// The segments of one log of the problem and how its warnings name it.
+struct LogSpan {
+  // "log 2 (m140.csv): " with several logs (the names those of
+  // summary->logs, when given), empty for one.
+  std::string prefix;
+  int first_segment = 0, end_segment = 0;  // [first, end)
+};
+std::vector<LogSpan> LogSpans(const ShootingProblem& problem,
+                              const IdentifySummary& summary);
+
 // Counts the segments whose states at the estimate (th, z) are physically
-// impossible into summary and warns with the first finding.
+// impossible into summary and warns, per log, with the first finding.
 void CheckStates(const ShootingProblem& problem, const std::vector<double>& th,
                  const std::vector<double>& z, IdentifySummary* summary);
 

@@ -13,6 +13,7 @@
 #include "hsd/identify/verdict.h"
 #include "hsd/model/param_file.h"
 #include "hsd/model/state_checks.h"
+#include "multi_log_problem.h"
 
 namespace hsd::internal {
 namespace {
@@ -35,8 +36,31 @@ std::string JoinKeys(const std::vector<Param>& ps) {
   return out;
 }
 
+std::vector<LogSpan> LogSpans(const ShootingProblem& problem,
+                              const IdentifySummary& summary) {
+  const auto* multi = dynamic_cast<const MultiLogProblem*>(&problem);
+  if (multi == nullptr || multi->num_logs() < 2) {
+    return {{"", 0, problem.num_segments()}};
+  }
+  std::vector<LogSpan> spans;
+  int first = 0;
+  for (int i = 0; i < multi->num_logs(); ++i) {
+    const std::string number = "log " + std::to_string(i + 1);
+    const std::size_t li = static_cast<std::size_t>(i);
+    const std::string name =
+        li < summary.logs.size() ? summary.logs[li].name : std::string();
+    LogSpan& s = spans.emplace_back();
+    s.prefix = number +
+               (name.empty() || name == number ? "" : " (" + name + ")") + ": ";
+    s.first_segment = first;
+    first += multi->log(i).num_segments();
+    s.end_segment = first;
+  }
+  return spans;
+}
+
 // Counts the segments whose states at the estimate are physically
-// impossible and warns with the first finding.
+// impossible and warns, per log, with the first finding.
 void CheckStates(const ShootingProblem& problem, const std::vector<double>& th,
                  const std::vector<double>& z, IdentifySummary* summary) {
   std::vector<ModelOutput> x;
@@ -45,28 +69,35 @@ void CheckStates(const ShootingProblem& problem, const std::vector<double>& th,
   summary->impossible_state.clear();
   if (!problem.Simulate(th.data(), z.data(), &x, &error)) return;
   const Parameters p = problem.ParametersAt(th.data());
-  for (int j = 0; j < problem.num_segments(); ++j) {
-    const auto [k0, k1] = problem.segment(j);
-    for (int k = k0; k <= k1; ++k) {
-      const ModelOutput& s = x[static_cast<std::size_t>(k)];
-      const double state[4] = {s[0], s[1], s[2], s[3]};
-      const std::string why = ImpossibleState(p, state);
-      if (why.empty()) continue;
-      if (summary->impossible_segments++ == 0) {
-        char t[32];
-        std::snprintf(t, sizeof t, "%.6g", problem.time(k));
-        summary->impossible_state = "at t = " + std::string(t) + " s: " + why;
+  for (const LogSpan& span : LogSpans(problem, *summary)) {
+    int impossible = 0;
+    std::string first;
+    for (int j = span.first_segment; j < span.end_segment; ++j) {
+      const auto [k0, k1] = problem.segment(j);
+      for (int k = k0; k <= k1; ++k) {
+        const ModelOutput& s = x[static_cast<std::size_t>(k)];
+        const double state[4] = {s[0], s[1], s[2], s[3]};
+        const std::string why = ImpossibleState(p, state);
+        if (why.empty()) continue;
+        if (impossible++ == 0) {
+          char t[32];
+          std::snprintf(t, sizeof t, "%.6g", problem.time(k));
+          first = "at t = " + std::string(t) + " s: " + why;
+        }
+        break;
       }
-      break;
     }
-  }
-  if (summary->impossible_segments > 0) {
+    if (impossible == 0) continue;
+    if (summary->impossible_segments == 0) {
+      summary->impossible_state = span.prefix + first;
+    }
+    summary->impossible_segments += impossible;
     summary->warnings.push_back(
-        std::to_string(summary->impossible_segments) + " of " +
-        std::to_string(problem.num_segments()) +
+        span.prefix + std::to_string(impossible) + " of " +
+        std::to_string(span.end_segment - span.first_segment) +
         " segments reach a physically impossible state at the estimate "
         "(first " +
-        summary->impossible_state +
+        first +
         "): the fit is not a description of the rig there; check the start "
         "values and bounds");
   }

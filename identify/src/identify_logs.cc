@@ -205,6 +205,8 @@ IdentifySummary Identify(const Parameters& start,
     }
     return logs[0].diagnostics;
   };
+  // The names, for the per-log warnings of the analysis.
+  summary.logs = logs;
   summary = internal::SolveProblem(problem, global, options, std::move(summary),
                                    t0, diagnose);
 
