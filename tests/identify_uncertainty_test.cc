@@ -46,10 +46,12 @@ IdentifySummary AnalyzeAt(const ShootingProblem& sp,
   return s;
 }
 
-// The covariance of theta from the dense Jacobian of every residual block:
-// the measurement rows, each channel's divided by the square root of its
-// residual variance ratio, and the continuity rows at their weight give
-// H = J^T J, whose inverse's theta block is the covariance.
+// The covariance of theta from the dense Jacobian of every residual block
+// (the measurement rows and the continuity rows at their weight): the
+// theta block of H^-1 B H^-1 for H = J^T J and B the same sum with each
+// channel's measurement rows scaled by its variance ratio (the sandwich of
+// a least-squares fit whose residuals have those variances in units of
+// the sigmas it was weighted by).
 Eigen::MatrixXd DenseCovariance(const ShootingProblem& sp,
                                 std::vector<double> theta,
                                 std::vector<double> states,
@@ -68,6 +70,7 @@ Eigen::MatrixXd DenseCovariance(const ShootingProblem& sp,
     eo.parameter_blocks.push_back(states.data() + 4 * j);
   }
   Eigen::MatrixXd h = Eigen::MatrixXd::Zero(n, n);
+  Eigen::MatrixXd b = Eigen::MatrixXd::Zero(n, n);
   for (const ceres::ResidualBlockId id : ids) {
     std::vector<double*> blocks;
     cp.GetParameterBlocksForResidualBlock(id, &blocks);
@@ -83,10 +86,12 @@ Eigen::MatrixXd DenseCovariance(const ShootingProblem& sp,
       }
       const double scale =
           r < measured ? ratio[static_cast<std::size_t>(r % nc)] : 1.0;
-      h += row.transpose() * row / scale;
+      h += row.transpose() * row;
+      b += scale * row.transpose() * row;
     }
   }
-  const Eigen::MatrixXd cov = h.inverse();
+  const Eigen::MatrixXd h_inverse = h.inverse();
+  const Eigen::MatrixXd cov = h_inverse * b * h_inverse;
   return cov.topLeftCorner(nt, nt);
 }
 
@@ -134,6 +139,55 @@ TEST(IdentifyUncertainty, CovarianceMatchesADenseReference) {
   }
   // The reference has correlations worth comparing.
   EXPECT_GT(largest_correlation, 0.3);
+}
+
+// The noise level given for p1 is half the log's: with reestimate_noise
+// the covariance is that of the fit's real residual variances (4 times
+// the given one in p1, 1 in x_p and p2), which the dense reference
+// computes from the truth. Without the re-estimate every channel's
+// information is divided by the reduced chi-square alike (about 2 here),
+// 0.7 or 1.4 times the reference's std.
+TEST(IdentifyUncertainty, ReestimatedNoiseGivesTheCovarianceOfAWrongSigma) {
+  const Parameters truth = WornRigTruth();
+  const Log log = testing::WornRigLog(0.5, 21);
+  IdentifyOptions o = testing::GivenNoiseOptions();
+  o.free = {Param::kBulkModulus, Param::kViscousFriction,
+            Param::kCoulombFriction, Param::kInternalLeakage};
+  ASSERT_EQ(o.channels[1].name, "p1");
+  o.channels[1].noise_sigma /= 2;
+  const ShootingProblem sp(truth, log,
+                           MakeFreeParameters(truth, o.free, {}, nullptr), o);
+  const std::vector<double> theta = sp.StartTheta();
+  const std::vector<double> states = sp.StartStates();
+  // At the truth the Jacobian is that of the estimate to a few % (the
+  // estimate is within its std of the truth).
+  const Eigen::MatrixXd cov =
+      DenseCovariance(sp, theta, states, {1.0, 4.0, 1.0});
+  o.staged_start = false;
+  o.reestimate_noise = true;
+  const IdentifySummary s = Identify(truth, log, o);
+  ASSERT_TRUE(s.ok() && s.covariance_ok) << s.message;
+  // sigma_optimum: the real noise, within 3 sampling std of sigma's
+  // estimate from 500 samples (sqrt(1 / 1000) = 3 %).
+  EXPECT_NEAR(s.channels[1].sigma_optimum, kSigmaP, 0.1 * kSigmaP);
+  EXPECT_NEAR(s.channels[0].sigma_optimum, kSigmaX, 0.1 * kSigmaX);
+  o.reestimate_noise = false;
+  const IdentifySummary flat = Identify(truth, log, o);
+  ASSERT_TRUE(flat.ok() && flat.covariance_ok) << flat.message;
+  int off = 0;
+  for (int a = 0; a < sp.num_theta(); ++a) {
+    const FreeParameter& f = sp.free()[a];
+    const double st = std::sqrt(cov(a, a));
+    const double reference =
+        f.log_scale ? s.estimates[a].estimate * st : f.ref * st;
+    // The same 10 % as sigma_optimum's.
+    EXPECT_NEAR(s.estimates[a].std, reference, 0.1 * reference)
+        << Spec(f.param).key;
+    off += std::abs(flat.estimates[a].std / reference - 1) > 0.2;
+  }
+  // The parameters that p1 determines most, and the others, are far off
+  // without the re-estimate.
+  EXPECT_GE(off, 3);
 }
 
 TEST(IdentifyUncertainty, AnEstimateOnABoundIsWarned) {

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <string>
 
 #include "hsd/identify/identify.h"
@@ -170,6 +171,37 @@ TEST(MultiLogIdentify, AWarningOfOneLogNamesTheLog) {
     EXPECT_GT(std::stod(defect), 10) << defect;
   }
   EXPECT_EQ(named, 1);
+}
+
+TEST(MultiLogIdentify, NoiseIsReestimatedPerLog) {
+  // Log 2's p1 carries twice the noise given for it (an added normal
+  // noise of sqrt(3) sigma): only its p1 level is re-estimated up.
+  const Parameters truth = WornRigTruth();
+  Log noisy = testing::WornRigLog(1.0, 8);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> extra(0.0,
+                                         std::sqrt(3.0) * testing::kSigmaP);
+  for (double& v : noisy.channels[Index(Channel::kP1)].values) v += extra(rng);
+  IdentifyOptions o = testing::GivenNoiseOptions();
+  o.free = {Param::kBulkModulus, Param::kViscousFriction};
+  o.staged_start = false;
+  o.reestimate_noise = true;
+  const std::vector<Experiment> logs = {
+      {"a.csv", testing::WornRigLog(1.0, 9), {}}, {"b.csv", noisy, {}}};
+  const IdentifySummary s = Identify(truth, logs, o);
+  ASSERT_TRUE(s.ok()) << s.message;
+  ASSERT_EQ(s.logs.size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    ASSERT_EQ(s.logs[i].channels.size(), 3u);
+    for (const ChannelResidualStats& c : s.logs[i].channels) {
+      const double given =
+          c.name == "x_p" ? testing::kSigmaX : testing::kSigmaP;
+      const double real = i == 1 && c.name == "p1" ? 2 * given : given;
+      // 1000 samples: the level's sampling std is sqrt(1 / 2000) = 2 %.
+      EXPECT_NEAR(c.sigma_optimum, real, 0.1 * real)
+          << s.logs[i].name << " " << c.name;
+    }
+  }
 }
 
 TEST(MultiLogIdentify, BadExperimentsAreRejectedWithAClearMessage) {

@@ -1,20 +1,16 @@
 #include "analysis.h"
 
-#include <ceres/cost_function.h>
 #include <ceres/problem.h>
 
 #include <Eigen/Dense>
-#include <Eigen/Sparse>
-#include <Eigen/SparseCholesky>
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <limits>
-#include <thread>
 
+#include "covariance.h"
 #include "hsd/model/param_file.h"
-#include "workers.h"
+#include "multi_log_problem.h"
 
 namespace hsd::internal {
 namespace {
@@ -35,140 +31,6 @@ std::string Percent(double v) {
 
 std::string Key(Param p) { return std::string(Spec(p).key); }
 
-// What one segment's residual block says, over its parameter blocks theta
-// and z_j: per measured channel the Gauss-Newton information J_c^T J_c and
-// the sum of squared residuals, and (unless it is the last of its run) the
-// continuity rows divided by the weight, whose z_{j+1} part is -I
-// (segment_cost.cc), with the state defect they measure.
-struct SegmentInformation {
-  std::vector<Eigen::MatrixXd> h;  // per channel, (nt + 4) square
-  std::vector<double> ssr;         // per channel, sum r^2 [-]
-  Eigen::MatrixXd continuity;      // 4 x (nt + 4); empty for the last
-  Eigen::Vector4d defect = Eigen::Vector4d::Zero();  // [state scales]
-  double cost = 0;  // 1/2 |r|^2, as Ceres sums it
-  bool ok = false;
-};
-
-// Evaluates every residual block of *cp with its Jacobian, one segment at
-// a time on `threads` threads, keeping only each block's information: the
-// Jacobian of the whole log (its rows grow with the samples) is never
-// held. Blocks are summed in segment order, so the result does not depend
-// on the thread count. Rows are sample-major with `channels` rows per
-// sample, the 4 continuity rows last.
-std::vector<SegmentInformation> SegmentInformations(const ceres::Problem& cp,
-                                                    int channels, double weight,
-                                                    int threads) {
-  std::vector<ceres::ResidualBlockId> ids;
-  cp.GetResidualBlocks(&ids);
-  std::vector<SegmentInformation> out(ids.size());
-  std::atomic<std::size_t> next{0};
-  auto work = [&]() {
-    std::vector<double> residuals;
-    std::vector<std::vector<double>> jac;
-    for (std::size_t b = next++; b < ids.size(); b = next++) {
-      const ceres::CostFunction* cost =
-          cp.GetCostFunctionForResidualBlock(ids[b]);
-      std::vector<double*> blocks;
-      cp.GetParameterBlocksForResidualBlock(ids[b], &blocks);
-      const int rows = cost->num_residuals();
-      const std::vector<int32_t>& sizes = cost->parameter_block_sizes();
-      residuals.resize(static_cast<std::size_t>(rows));
-      jac.resize(sizes.size());
-      std::vector<double*> jp(sizes.size());
-      for (std::size_t i = 0; i < sizes.size(); ++i) {
-        jac[i].resize(static_cast<std::size_t>(rows) * sizes[i]);
-        jp[i] = jac[i].data();
-      }
-      SegmentInformation& info = out[b];
-      if (!cost->Evaluate(blocks.data(), residuals.data(), jp.data())) continue;
-      using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
-                                     Eigen::RowMajor>;
-      const int nt = sizes[0];
-      Eigen::MatrixXd j(rows, nt + 4);
-      j.leftCols(nt) = Eigen::Map<const RowMajor>(jac[0].data(), rows, nt);
-      j.rightCols(4) = Eigen::Map<const RowMajor>(jac[1].data(), rows, 4);
-      const Eigen::Map<const Eigen::VectorXd> r(residuals.data(), rows);
-      const bool last = sizes.size() == 2;
-      const int measured = last ? rows : rows - 4;
-      info.h.assign(static_cast<std::size_t>(channels),
-                    Eigen::MatrixXd::Zero(nt + 4, nt + 4));
-      info.ssr.assign(static_cast<std::size_t>(channels), 0.0);
-      bool finite = true;
-      for (int c = 0; c < channels; ++c) {
-        Eigen::MatrixXd jc(measured / channels, nt + 4);
-        for (int k = c, i = 0; k < measured; k += channels, ++i) {
-          jc.row(i) = j.row(k);
-          info.ssr[c] += r[k] * r[k];
-        }
-        info.h[c] = jc.transpose() * jc;
-        finite = finite && info.h[c].allFinite();
-      }
-      if (!last) {
-        info.continuity = j.bottomRows(4) / weight;
-        info.defect = r.tail(4) / weight;
-        finite = finite && info.continuity.allFinite();
-      }
-      info.cost = 0.5 * r.squaredNorm();
-      info.ok = finite && std::isfinite(info.cost);
-    }
-  };
-  const int workers =
-      std::max(1, std::min<int>(threads, static_cast<int>(ids.size())));
-  internal::RunOnWorkers(workers, work);
-  return out;
-}
-
-// The information about theta left after the segment states are
-// eliminated (Schur complement of J^T J), each channel's measurement rows
-// divided by channel_scale (the ratio of its residual variance to its
-// sigma^2) and the continuity rows at their weight. *norm receives the
-// column norms of J_theta; *eliminated whether the states' block could be
-// factorised.
-Eigen::MatrixXd PenaltyInformation(
-    const std::vector<SegmentInformation>& blocks, int nt, double weight,
-    const std::vector<double>& channel_scale, Eigen::VectorXd* norm,
-    bool* eliminated) {
-  const int m = static_cast<int>(blocks.size());
-  Eigen::MatrixXd info = Eigen::MatrixXd::Zero(nt, nt);
-  Eigen::MatrixXd h_zt = Eigen::MatrixXd::Zero(4 * m, nt);
-  std::vector<Eigen::Triplet<double>> h_zz_entries;
-  for (int j = 0; j < m; ++j) {
-    const SegmentInformation& b = blocks[static_cast<std::size_t>(j)];
-    const bool last = b.continuity.rows() == 0;
-    const int state_blocks = last ? 1 : 2;
-    const int n = nt + 4 * state_blocks;
-    Eigen::MatrixXd h = Eigen::MatrixXd::Zero(n, n);
-    for (std::size_t c = 0; c < b.h.size(); ++c) {
-      h.topLeftCorner(nt + 4, nt + 4) += b.h[c] / channel_scale[c];
-    }
-    if (!last) {
-      Eigen::MatrixXd jc(4, n);
-      jc.leftCols(nt + 4) = weight * b.continuity;
-      jc.rightCols(4) = -weight * Eigen::Matrix4d::Identity();
-      h += jc.transpose() * jc;
-    }
-    info += h.topLeftCorner(nt, nt);
-    for (int a = 0; a < state_blocks; ++a) {
-      h_zt.middleRows(4 * (j + a), 4) += h.block(nt + 4 * a, 0, 4, nt);
-      for (int q = 0; q < state_blocks; ++q) {
-        for (int r = 0; r < 4; ++r) {
-          for (int c = 0; c < 4; ++c) {
-            h_zz_entries.emplace_back(4 * (j + a) + r, 4 * (j + q) + c,
-                                      h(nt + 4 * a + r, nt + 4 * q + c));
-          }
-        }
-      }
-    }
-  }
-  Eigen::SparseMatrix<double> h_zz(4 * m, 4 * m);
-  h_zz.setFromTriplets(h_zz_entries.begin(), h_zz_entries.end());
-  *norm = info.diagonal().cwiseSqrt();
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(h_zz);
-  *eliminated = ldlt.info() == Eigen::Success;
-  if (*eliminated) info -= h_zt.transpose() * ldlt.solve(h_zt);
-  return info;
-}
-
 // The eigen decomposition of the block of info on the rows and columns
 // idx, each scaled by its norm so that no parameter's unit sets the scale.
 Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> NormalisedEigen(
@@ -184,38 +46,104 @@ Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> NormalisedEigen(
   return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(normalised);
 }
 
-// Per channel, the noise level the residuals at the estimate give
-// (sigma_optimum of summary->channels: sigma times the square root of the
-// ratio of its residual variance to sigma^2, the degrees of freedom shared
-// in proportion to the samples). The covariance divides every channel's
-// information by max(1, reduced chi-square): a fit worse than the noise
-// explains widens the intervals, a better one keeps them.
-std::vector<double> ChannelVarianceRatios(
-    const ShootingProblem& problem,
-    const std::vector<SegmentInformation>& blocks, int dof,
-    IdentifySummary* summary) {
-  const std::size_t nc = problem.channels().size();
-  const double inflate = std::isfinite(summary->reduced_chi2)
-                             ? std::max(1.0, summary->reduced_chi2)
-                             : 1.0;
-  std::vector<double> ratio(nc, inflate);
-  if (summary->channels.size() != nc || dof <= 0) return ratio;
-  double measured = 0;
-  for (const ChannelResidualStats& c : summary->channels) {
-    measured += static_cast<double>(c.samples);
+// The logs of problem (one unless it is a MultiLogProblem) and the first
+// segment of each, with one past the last.
+std::vector<const ShootingProblem*> Logs(const ShootingProblem& problem,
+                                         std::vector<int>* first_segment) {
+  std::vector<const ShootingProblem*> logs;
+  const auto* multi = dynamic_cast<const MultiLogProblem*>(&problem);
+  if (multi == nullptr) {
+    logs.push_back(&problem);
+  } else {
+    for (int i = 0; i < multi->num_logs(); ++i) logs.push_back(&multi->log(i));
   }
-  for (std::size_t c = 0; c < nc; ++c) {
-    double ssr = 0;
-    for (const SegmentInformation& b : blocks) ssr += b.ssr[c];
-    ChannelResidualStats& stats = summary->channels[c];
-    if (stats.samples <= 0) continue;
-    const double r = ssr / static_cast<double>(stats.samples) * measured / dof;
-    if (r > 0 && std::isfinite(r))
-      stats.sigma_optimum = stats.sigma * std::sqrt(r);
+  first_segment->assign(1, 0);
+  for (const ShootingProblem* l : logs) {
+    first_segment->push_back(first_segment->back() + l->num_segments());
   }
-  return ratio;
+  return logs;
 }
 
+// The variance factor of each log's channels, indexed [log][channel]:
+// the variance of its residuals at the estimate in units of its sigma^2,
+// E[psi^2] / E[psi']^2 of the loss' influence psi (Huber's asymptotic
+// variance of an M-estimate): the residual variance without a loss, and a
+// robust scale with one, which the outliers the loss bounds do not
+// inflate. The residuals' degrees of freedom are shared in proportion to
+// the samples. A given sigma is kept unless the residuals are larger; an
+// estimated one takes the re-estimate, which does not move in the steps of
+// a quantised sensor. Without reestimate every factor is inflate. Fills
+// sigma_optimum (unfloored) of summary->channels (pooled over the logs)
+// and, with several logs, of summary->logs[i].channels.
+std::vector<std::vector<double>> VarianceFactors(
+    const ShootingProblem& problem,
+    const std::vector<SegmentInformation>& blocks, int dof, bool reestimate,
+    double inflate, IdentifySummary* summary) {
+  std::vector<int> first;
+  const std::vector<const ShootingProblem*> logs = Logs(problem, &first);
+  const std::size_t nl = logs.size();
+  const std::size_t nc = problem.channels().size();
+  struct Sums {
+    double psi2 = 0, dpsi = 0;
+    long samples = 0;
+    void Add(const Sums& o) {
+      psi2 += o.psi2;
+      dpsi += o.dpsi;
+      samples += o.samples;
+    }
+  };
+  std::vector<std::vector<Sums>> sums(nl, std::vector<Sums>(nc));
+  double measured = 0;
+  for (std::size_t l = 0; l < nl; ++l) {
+    for (int j = first[l]; j < first[l + 1]; ++j) {
+      const SegmentInformation& b = blocks[static_cast<std::size_t>(j)];
+      for (std::size_t c = 0; c < nc && c < b.psi2.size(); ++c) {
+        sums[l][c].Add({b.psi2[c], b.dpsi[c], b.samples[c]});
+        measured += static_cast<double>(b.samples[c]);
+      }
+    }
+  }
+  auto factor = [&](const Sums& s, bool floor) {
+    if (s.samples <= 0 || dof <= 0 || !(s.dpsi > 0)) return 1.0;
+    const double n = static_cast<double>(s.samples);
+    const double mean_dpsi = s.dpsi / n;
+    const double v = s.psi2 / (n * dof / measured) / (mean_dpsi * mean_dpsi);
+    if (!(v > 0) || !std::isfinite(v)) return 1.0;
+    return floor ? std::max(1.0, v) : v;
+  };
+  std::vector<std::vector<double>> out(nl, std::vector<double>(nc, 1.0));
+  for (std::size_t l = 0; l < nl; ++l) {
+    for (std::size_t c = 0; c < nc; ++c) {
+      out[l][c] = reestimate
+                      ? factor(sums[l][c],
+                               !logs[l]->sigma_estimated(static_cast<int>(c)))
+                      : inflate;
+    }
+  }
+  if (summary->channels.size() == nc) {
+    for (std::size_t c = 0; c < nc; ++c) {
+      Sums pooled;
+      for (std::size_t l = 0; l < nl; ++l) pooled.Add(sums[l][c]);
+      ChannelResidualStats& stats = summary->channels[c];
+      stats.sigma_optimum = stats.sigma * std::sqrt(factor(pooled, false));
+    }
+  }
+  if (nl > 1) {
+    summary->logs.resize(nl);
+    for (std::size_t l = 0; l < nl; ++l) {
+      summary->logs[l].channels.clear();
+      const std::vector<OutputChannel>& channels = logs[l]->channels();
+      for (std::size_t c = 0; c < nc && c < channels.size(); ++c) {
+        ChannelResidualStats& stats = summary->logs[l].channels.emplace_back();
+        stats.name = channels[c].name;
+        stats.sigma = channels[c].noise_sigma;
+        stats.sigma_optimum =
+            stats.sigma * std::sqrt(factor(sums[l][c], false));
+      }
+    }
+  }
+  return out;
+}
 // A joint whose state defect exceeds this many state scales (about noise
 // levels) is open: the weight lets a joint of a model that fits open by
 // about one, so ten is the model failing to run through the joint.
@@ -273,8 +201,9 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
   problem.AddResidualBlocks(&cp, th.data(), z.data(), options.jacobian,
                             nullptr);
   const int nc = static_cast<int>(problem.channels().size());
-  const std::vector<SegmentInformation> blocks = SegmentInformations(
-      cp, nc, options.continuity_weight, options.num_threads);
+  const std::vector<SegmentInformation> blocks =
+      SegmentInformations(cp, nc, options.continuity_weight, options.loss,
+                          options.loss_scale, options.num_threads);
   double cost = 0;
   bool evaluated = !blocks.empty();
   for (const SegmentInformation& b : blocks) {
@@ -325,17 +254,29 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
         "failure): no uncertainty can be given");
     return;
   }
-  const std::vector<double> scale =
-      ChannelVarianceRatios(problem, blocks, dof, summary);
   ReportOpenJoints(problem, blocks, summary);
 
   // The information about theta after the segment states are eliminated,
   // normalised by the column norms of J_theta so that its eigenvalues
-  // compare across units.
-  Eigen::VectorXd norm;
-  bool eliminated = false;
-  Eigen::MatrixXd info = PenaltyInformation(
-      blocks, nt, options.continuity_weight, scale, &norm, &eliminated);
+  // compare across units, and the sandwich of the noise levels
+  // re-estimated per log and channel.
+  std::vector<int> first;
+  Logs(problem, &first);
+  const std::vector<std::vector<double>> factors =
+      VarianceFactors(problem, blocks, dof, options.reestimate_noise,
+                      std::isfinite(summary->reduced_chi2)
+                          ? std::max(1.0, summary->reduced_chi2)
+                          : 1.0,
+                      summary);
+  std::vector<std::vector<double>> variance(blocks.size());
+  for (std::size_t l = 0; l + 1 < first.size(); ++l) {
+    for (int j = first[l]; j < first[l + 1]; ++j) variance[j] = factors[l];
+  }
+  const PenaltySystem sys =
+      PenaltyInformation(blocks, nt, options.continuity_weight, variance);
+  const Eigen::MatrixXd& info = sys.info;
+  const Eigen::VectorXd& norm = sys.norm;
+  const bool eliminated = sys.eliminated;
 
   std::vector<bool> undetermined(static_cast<std::size_t>(nt), false);
   std::vector<Param> no_effect;
@@ -417,11 +358,16 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
       const Eigen::MatrixXd inverse = eig.eigenvectors() *
                                       lambda.cwiseInverse().asDiagonal() *
                                       eig.eigenvectors().transpose();
+      Eigen::MatrixXd info_inverse(nk, nk), meat(nk, nk);
       for (int a = 0; a < nk; ++a) {
         for (int b = 0; b < nk; ++b) {
-          cov(kept[a], kept[b]) =
-              inverse(a, b) / (norm[kept[a]] * norm[kept[b]]);
+          info_inverse(a, b) = inverse(a, b) / (norm[kept[a]] * norm[kept[b]]);
+          meat(a, b) = sys.meat(kept[a], kept[b]);
         }
+      }
+      const Eigen::MatrixXd c = info_inverse * meat * info_inverse;
+      for (int a = 0; a < nk; ++a) {
+        for (int b = 0; b < nk; ++b) cov(kept[a], kept[b]) = c(a, b);
       }
       summary->covariance_ok = true;
     }
@@ -433,7 +379,6 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
       for (int i = 0; i < nt; ++i) undetermined[i] = true;
     }
   }
-  // The noise levels are in the information (ChannelVarianceRatios).
   std::vector<double> std_theta(static_cast<std::size_t>(nt), kInf);
   for (int i = 0; i < nt; ++i) {
     if (undetermined[i] || !(cov(i, i) >= 0)) continue;

@@ -248,6 +248,14 @@ IdentifySummary Identify(const Parameters& start,
         ", which are fitted per log: each log's estimates are listed with "
         "the log in the summary and in the report (logs)");
   }
+  // Analyze re-estimated each log's noise levels (analysis.h).
+  for (std::size_t i = 0; i < logs.size() && i < summary.logs.size(); ++i) {
+    const std::vector<ChannelResidualStats>& re = summary.logs[i].channels;
+    std::vector<ChannelResidualStats>& c = logs[i].channels;
+    for (std::size_t k = 0; k < c.size() && k < re.size(); ++k) {
+      if (c[k].name == re[k].name) c[k].sigma_optimum = re[k].sigma_optimum;
+    }
+  }
   summary.logs = std::move(logs);
   summary.wall_time =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)

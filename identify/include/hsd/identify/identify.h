@@ -145,6 +145,12 @@ struct IdentifyOptions {
   // |correlation| [-] above which a parameter is reported as not determined.
   double max_relative_std = 0.5;
   double max_correlation = 0.95;
+  // The covariance takes each log's and channel's noise level re-estimated
+  // from the residuals at the estimate (ChannelResidualStats::
+  // sigma_optimum; a robust scale with a loss) as the sandwich of the fit
+  // weighted by the levels it was given. false: the information is divided
+  // by max(1, reduced chi-square) alike for every channel.
+  bool reestimate_noise = false;
   // The mismatch diagnostics of the fitted trajectory.
   DiagnosticsOptions diagnostics;
   // Memory the fit may take [bytes], checked against
@@ -210,9 +216,11 @@ struct ChannelResidualStats {
   QuantityKind kind = QuantityKind::kDimensionless;  // unit: SiUnit(kind)
   double sigma = 0;              // noise std used [SI unit of the channel]
   bool sigma_estimated = false;  // estimated from the data, not given
-  // The noise std the residuals at the estimate give (the sigma the
-  // covariance uses when estimated; a given one is kept unless this is
-  // larger) [SI unit of the channel]; 0: not computed.
+  // The noise std the residuals at the estimate give: their RMS, or with
+  // a robust loss its scale E[psi^2] / E[psi']^2, the degrees of freedom
+  // shared by the samples (with IdentifyOptions::reestimate_noise the
+  // sigma the covariance uses when estimated; a given one is kept unless
+  // this is larger) [SI unit of the channel]; 0: not computed.
   double sigma_optimum = 0;
   long samples = 0;    // finite samples used
   double mean = 0;     // mean residual model - data [SI]
