@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <string>
 
 #include "hsd/identify/identify.h"
@@ -132,6 +133,74 @@ TEST(MultiLogIdentify, MassFittedPerLogIsRecoveredForEachLog) {
   for (const ParameterEstimate& e : s.estimates) {
     EXPECT_LE(e.lower95, WornRigTruth()[e.param]) << Spec(e.param).key;
     EXPECT_GE(e.upper95, WornRigTruth()[e.param]) << Spec(e.param).key;
+  }
+}
+
+TEST(MultiLogIdentify, AWarningOfOneLogNamesTheLog) {
+  // Log 2's x_p jumps by 200 noise levels at 0.5 s (a sensor that
+  // slipped): its joint there opens, log 1's do not.
+  const Parameters truth = WornRigTruth();
+  Log slipped = testing::WornRigLog(1.0, 8);
+  std::vector<double>& x = slipped.channels[Index(Channel::kXp)].values;
+  for (std::size_t k = 500; k < x.size(); ++k) x[k] += 200 * testing::kSigmaX;
+  IdentifyOptions o = testing::GivenNoiseOptions();
+  o.free = {Param::kBulkModulus, Param::kViscousFriction};
+  o.staged_start = false;
+  const std::vector<Experiment> logs = {
+      {"clean.csv", testing::WornRigLog(1.0, 9), {}},
+      {"slipped.csv", slipped, {}}};
+  const IdentifySummary s = Identify(truth, logs, o);
+  ASSERT_TRUE(s.ok()) << s.message;
+  EXPECT_EQ(s.open_joints, 1);
+  const std::string head =
+      "log 2 (slipped.csv): 1 of 9 segment joints are open (a state defect "
+      "above 10 noise levels; the largest ";
+  const std::string tail =
+      " at t = 0.5 s): the model cannot follow the log there; check the "
+      "start values or the model";
+  int named = 0;
+  for (const std::string& w : s.warnings) {
+    EXPECT_NE(w.rfind("log 1", 0), 0u) << w;
+    if (w.rfind(head, 0) != 0) continue;
+    ++named;
+    ASSERT_GT(w.size(), head.size() + tail.size());
+    EXPECT_EQ(w.substr(w.size() - tail.size()), tail);
+    // The largest defect, with one decimal, in between.
+    const std::string defect =
+        w.substr(head.size(), w.size() - head.size() - tail.size());
+    EXPECT_GT(std::stod(defect), 10) << defect;
+  }
+  EXPECT_EQ(named, 1);
+}
+
+TEST(MultiLogIdentify, NoiseIsReestimatedPerLog) {
+  // Log 2's p1 carries twice the noise given for it (an added normal
+  // noise of sqrt(3) sigma): only its p1 level is re-estimated up.
+  const Parameters truth = WornRigTruth();
+  Log noisy = testing::WornRigLog(1.0, 8);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> extra(0.0,
+                                         std::sqrt(3.0) * testing::kSigmaP);
+  for (double& v : noisy.channels[Index(Channel::kP1)].values) v += extra(rng);
+  IdentifyOptions o = testing::GivenNoiseOptions();
+  o.free = {Param::kBulkModulus, Param::kViscousFriction};
+  o.staged_start = false;
+  o.reestimate_noise = true;
+  const std::vector<Experiment> logs = {
+      {"a.csv", testing::WornRigLog(1.0, 9), {}}, {"b.csv", noisy, {}}};
+  const IdentifySummary s = Identify(truth, logs, o);
+  ASSERT_TRUE(s.ok()) << s.message;
+  ASSERT_EQ(s.logs.size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    ASSERT_EQ(s.logs[i].channels.size(), 3u);
+    for (const ChannelResidualStats& c : s.logs[i].channels) {
+      const double given =
+          c.name == "x_p" ? testing::kSigmaX : testing::kSigmaP;
+      const double real = i == 1 && c.name == "p1" ? 2 * given : given;
+      // 1000 samples: the level's sampling std is sqrt(1 / 2000) = 2 %.
+      EXPECT_NEAR(c.sigma_optimum, real, 0.1 * real)
+          << s.logs[i].name << " " << c.name;
+    }
   }
 }
 
