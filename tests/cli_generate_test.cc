@@ -281,6 +281,7 @@ TEST(CliGenerateTest, HelpDocumentsEverySignalAndOption) {
                            "--noise",
                            "--quantum",
                            "--bias",
+                           "--gain",
                            "--range",
                            "--drop",
                            "--extra",

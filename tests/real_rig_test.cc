@@ -5,9 +5,13 @@
 // it is recovered within its 95 % interval and the finding is gone. For
 // the overlap, the design tuned on that fit comes to rest on the plant
 // (no limit cycle). docs/model.md section 5.9 lists what fires.
+#include <ceres/crs_matrix.h>
+#include <ceres/problem.h>
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <stdexcept>
@@ -22,9 +26,11 @@
 #include "hsd/controller/verification.h"
 #include "hsd/identify/diagnostics.h"
 #include "hsd/identify/identify.h"
+#include "hsd/identify/report.h"
 #include "hsd/model/signal_spec.h"
 #include "hsd/model/state_checks.h"
 #include "identify_test_util.h"
+#include "shooting_problem.h"
 #include "tuner_test_util.h"
 
 namespace hsd {
@@ -213,6 +219,94 @@ TEST(RealRig, SagNotFreedIsNamedSupplySag) {
   EXPECT_EQ(f->pattern, "residuals grow with the flow drawn from P");
   EXPECT_EQ(f->advice, std::vector<std::string>{"supply.sag_resistance"});
   EXPECT_EQ(FindingOf(s, "air"), nullptr) << Findings(s);
+
+  // report.json carries the rate regression the finding is judged from:
+  // the pressures' sag z values, the strongest that of the finding; x_p has
+  // none.
+  const nlohmann::json report =
+      IdentificationReportJson(s, testing::GivenNoiseOptions(), {});
+  const nlohmann::json& diagnostics = report["diagnostics"];
+  double strongest = 0;
+  for (const nlohmann::json& c : diagnostics["channels"]) {
+    const nlohmann::json& rates = c["rates"];
+    if (c["channel"] == "x_p") {
+      EXPECT_TRUE(rates.is_null()) << rates;
+      continue;
+    }
+    ASSERT_TRUE(rates.is_object()) << c["channel"];
+    for (const char* key : {"air_coefficient", "air_z", "air_amplitude",
+                            "sag_coefficient", "sag_z", "sag_amplitude"}) {
+      EXPECT_TRUE(rates[key].is_number()) << c["channel"] << " " << key;
+    }
+    strongest = std::max(strongest, rates["sag_z"].get<double>());
+  }
+  EXPECT_EQ(strongest, f->value);
+  EXPECT_GT(strongest, diagnostics["threshold_z"].get<double>());
+}
+
+TEST(RealRig, SagFreedIsRecovered) {
+  // Each segment starts the sag state from the flow drawn before it: a
+  // quasi-steady start at the segment's state misses the 0.05 s lag and
+  // gave R_sag 22 standard deviations low on this log.
+  const Parameters truth = SagTruth();
+  const IdentifySummary s = Fit(RigLog(truth), {Param::kSagResistance});
+  ExpectRecovered(s, truth, {Param::kSagResistance});
+  const ParameterEstimate& e = EstimateOf(s, Param::kSagResistance);
+  EXPECT_LT(std::abs(e.estimate - truth[Param::kSagResistance]) / e.std, 2)
+      << e.estimate << " +- " << e.std;
+}
+
+TEST(SagStart, SensitivityJacobianMatchesCeresNumericJacobian) {
+  // 0.2 s of the sagging rig in two segments: the second starts the sag
+  // state from the flow history before it, whose derivatives enter every
+  // parameter's column (the supply's and two that shape the pressures).
+  const Parameters truth = SagTruth();
+  testing::TestLogOptions lo;
+  lo.duration = 0.2;
+  const Log log = testing::MakeClosedLoopLog(truth, lo);
+  IdentifyOptions o = testing::GivenNoiseOptions(1e-12, 1e-8);
+  o.numeric_method = NumericMethod::kRidders;
+  o.numeric_relative_step = 1e-3;
+  const std::vector<Param> free = {Param::kBulkModulus, Param::kViscousFriction,
+                                   Param::kSagResistance,
+                                   Param::kSagTimeConstant};
+  const internal::ShootingProblem sp(
+      truth, log, MakeFreeParameters(truth, free, {}, nullptr), o);
+  ASSERT_EQ(sp.num_segments(), 2);
+  auto jacobian = [&](JacobianMode mode) {
+    std::vector<double> theta = sp.StartTheta();
+    std::vector<double> states = sp.StartStates();
+    ceres::Problem cp;
+    sp.AddResidualBlocks(&cp, theta.data(), states.data(), mode, nullptr);
+    ceres::Problem::EvaluateOptions eo;
+    eo.parameter_blocks.push_back(theta.data());
+    for (int j = 0; j < sp.num_segments(); ++j) {
+      eo.parameter_blocks.push_back(states.data() + 4 * j);
+    }
+    double cost = 0;
+    ceres::CRSMatrix crs;
+    EXPECT_TRUE(cp.Evaluate(eo, &cost, nullptr, nullptr, &crs));
+    Eigen::MatrixXd j = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+    for (int r = 0; r < crs.num_rows; ++r) {
+      for (int i = crs.rows[r]; i < crs.rows[r + 1]; ++i) {
+        j(r, crs.cols[i]) = crs.values[i];
+      }
+    }
+    return j;
+  };
+  const Eigen::MatrixXd js = jacobian(JacobianMode::kSensitivity);
+  const Eigen::MatrixXd jn = jacobian(JacobianMode::kNumeric);
+  ASSERT_EQ(js.rows(), jn.rows());
+  const int nt = static_cast<int>(free.size());
+  ASSERT_EQ(js.cols(), nt + 4 * 2);
+  // As the stiff supply's (Identify.SensitivityJacobianMatches...): the
+  // difference is the differentiation's, 1e-4 per parameter column.
+  for (int c = 0; c < nt; ++c) {
+    EXPECT_LT((js.col(c) - jn.col(c)).norm() / jn.col(c).norm(), 1e-4)
+        << Spec(free[static_cast<std::size_t>(c)]).key;
+  }
+  const Eigen::MatrixXd dz = js.rightCols(8) - jn.rightCols(8);
+  EXPECT_LT(dz.norm() / jn.rightCols(8).norm(), 1e-5);
 }
 
 TEST(RealRig, CleanLogsNameNeitherAirNorSag) {

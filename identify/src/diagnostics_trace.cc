@@ -125,6 +125,17 @@ nlohmann::json DiagnosticsJson(const MismatchDiagnostics& d) {
     json channel = c;
     channel["channel"] = c.name;
     channel["unit"] = SiUnit(c.kind).name;
+    // The rate regression of a chamber pressure (docs/model.md section
+    // 5.9): what the air and supply_sag findings are judged from.
+    channel["rates"] = nullptr;
+    if (c.rates_ok) {
+      channel["rates"] = {{"air_coefficient", Number(c.air_coefficient)},
+                          {"air_z", Number(c.air_z)},
+                          {"air_amplitude", Number(c.air_amplitude)},
+                          {"sag_coefficient", Number(c.sag_coefficient)},
+                          {"sag_z", Number(c.sag_z)},
+                          {"sag_amplitude", Number(c.sag_amplitude)}};
+    }
     channels.push_back(channel);
   }
   j["channels"] = channels;

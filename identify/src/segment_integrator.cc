@@ -22,8 +22,8 @@
 // The supply port sees p_s0 (supply.pressure), the logged p_s when the log
 // has one, or the sag state of docs/model.md section 8: then every block
 // holds a fifth row, p_s with dp_s/dt = (p_s0 - R_sag Q_P - p_s) / T_sag,
-// started at its quasi-steady value for the segment's start state (see
-// SupplyStart), and the Newton blocks are 5 x 5.
+// started from the flow drawn before the segment (or quasi-steady at the
+// log's start; see SupplyStart), and the Newton blocks are 5 x 5.
 #include "segment_integrator.h"
 
 #include <ceres/jet.h>
@@ -73,6 +73,31 @@ T SupplyRate(const ParamVector<T>& p, const T* x, double xs, const T& ps) {
   const T spool(xs);
   const physics::ValveFlows<T> q = valve.Flows(x[kP1], x[kP2], spool, ps);
   return supply.PressureRate(ps, physics::ServoValve<T>::SupplyFlow(q, spool));
+}
+
+// The sag state at sample k0, filtered from sample first on from the flow
+// that the measured pressures and the spool drew (docs/model.md section
+// 8): one exact step of dp_s/dt = (p_s0 - R_sag Q_P - p_s) / T_sag per
+// sample interval with Q_P held, from the quasi-steady p_s0 - R_sag Q_P at
+// p_s0 at sample first.
+template <typename T>
+T LaggedSupply(const ParamVector<T>& p, const HydraulicLog& log, int first,
+               int k0) {
+  const T t_sag = p[Index(Param::kSagTimeConstant)];
+  auto rate = [&](int k, const T& ps) {
+    const auto i = static_cast<std::size_t>(k);
+    const T x[kNumHydraulic] = {T(0), T(0), T(log.p1[i]), T(log.p2[i])};
+    return SupplyRate<T>(p, x, log.spool->At(log.t[i]).x, ps);
+  };
+  const T nominal = p[Index(Param::kSupplyPressure)];
+  T ps = nominal + t_sag * rate(first, nominal);
+  for (int k = first; k < k0; ++k) {
+    const double dt = log.t[static_cast<std::size_t>(k) + 1] -
+                      log.t[static_cast<std::size_t>(k)];
+    using std::exp;
+    ps += (1.0 - exp(-dt / t_sag)) * t_sag * rate(k, ps);
+  }
+  return ps;
 }
 
 }  // namespace
@@ -157,7 +182,8 @@ struct SegmentIntegrator::Impl {
     return log.sag ? y[kNumHydraulic] : parts->valve.supply_pressure();
   }
 
-  // The sag state's start at sample k0: the quasi-steady p_s that the
+  // The sag state's start at sample k0: filtered from the measured flow
+  // before k0 (LaggedSupply), else the quasi-steady p_s that the
   // segment's start state x0 draws, the root of dp_s/dt = 0 in
   // [p_s0 - R_sag Q_P(p_s0), p_s0] (Q_P grows with p_s), and into sens
   // (num_sens entries) its derivatives with respect to theta and the scaled
@@ -358,6 +384,38 @@ int SegmentIntegrator::System::Jacobian(double t, const double* y,
 
 double SegmentIntegrator::Impl::SupplyStart(const double* x0, int k0,
                                             double* sens) const {
+  // The supply's lag remembers the flow drawn before the segment: filtered
+  // over the 6 T_sag before k0 (within the run of regular samples with both
+  // pressures measured), p_s at k0 no longer depends on the segment state.
+  // A quasi-steady start at x0 instead misses the lag and biases R_sag
+  // towards 0, as an error in a regressor does.
+  int first = k0;
+  {
+    const double t_sag = p[Index(Param::kSagTimeConstant)];
+    const auto i0 = static_cast<std::size_t>(k0);
+    while (first > 0 &&
+           log.t[i0] - log.t[static_cast<std::size_t>(first) - 1] <=
+               6 * t_sag) {
+      const auto i = static_cast<std::size_t>(first) - 1;
+      if (!(log.t[i + 1] - log.t[i] <= log.gap) || !std::isfinite(log.p1[i]) ||
+          !std::isfinite(log.p2[i])) {
+        break;
+      }
+      --first;
+    }
+  }
+  if (first < k0) {
+    if (sens != nullptr) {
+      for (std::size_t chunk = 0; chunk < p_jet.size(); ++chunk) {
+        const Jet ps = LaggedSupply<Jet>(p_jet[chunk], log, first, k0);
+        const int begin = static_cast<int>(chunk) * kChunk;
+        const int count = std::min(kChunk, n_dyn - begin);
+        for (int i = 0; i < count; ++i) sens[begin + i] = ps.v[i];
+      }
+      for (int m = 0; m < kNumHydraulic; ++m) sens[n_dyn + m] = 0;
+    }
+    return LaggedSupply<double>(p, log, first, k0);
+  }
   using Jet1 = ceres::Jet<double, 1>;
   using Jet4 = ceres::Jet<double, kNumHydraulic>;
   const double xs = log.spool->At(log.t[static_cast<std::size_t>(k0)]).x;

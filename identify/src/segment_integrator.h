@@ -38,6 +38,12 @@ struct HydraulicLog {
   // Does each segment integrate the sag state p_s (supply.sag_resistance > 0
   // or free, and no logged p_s)?
   bool sag = false;
+  // With the sag state: the measured chamber pressures per sample, the
+  // start's sensor offsets removed [Pa] (NaN where missing), whose flow
+  // history gives each segment's start of p_s; a sample interval above gap
+  // [s] ends that history.
+  std::vector<double> p1, p2;
+  double gap = 0;
 
   double ForceAt(int k) const {
     return force.empty() ? constant_force : force[static_cast<size_t>(k)];

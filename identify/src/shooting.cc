@@ -302,6 +302,18 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
   } else {
     h.sag = sag_free || start[Param::kSagResistance] > 0;
   }
+  if (h.sag) {
+    h.p1 = im.p1;
+    h.p2 = im.p2;
+    for (const OutputChannel& ch : im.channels) {
+      std::vector<double>* p = ch.state == kP1   ? &h.p1
+                               : ch.state == kP2 ? &h.p2
+                                                 : nullptr;
+      if (p == nullptr || !ch.offset) continue;
+      for (double& v : *p) v -= start[*ch.offset];
+    }
+    h.gap = gap;
+  }
   h.base = start.values();
   h.free = im.free;
   im.layout.integrators = std::make_unique<IntegratorPool>(
