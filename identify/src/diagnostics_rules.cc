@@ -257,13 +257,24 @@ void ChannelRules(const ChannelDiagnostics& c, const MismatchDiagnostics& d,
         "log `x_s` or free `spool.force_gain`", {"x_s", "spool.force_gain"}));
   }
 
+  // A rate regression of the opposite sign contradicts a map's cause: air,
+  // too, leaves residuals that change with the flow, and a sag residuals
+  // that change with the pressure. x_p, which has no regression of its
+  // own, takes the chamber pressures': contradicted when every one is.
+  auto contradicted = [&](double ChannelDiagnostics::*z) {
+    if (c.rates_ok) return c.*z < 0;
+    int with = 0, opposite = 0;
+    for (const ChannelDiagnostics& other : d.channels) {
+      if (!other.rates_ok) continue;
+      ++with;
+      opposite += other.*z < 0;
+    }
+    return with > 0 && opposite == with;
+  };
   const ResidualMap* draw = attributed("supply_draw");
-  // A slope over the supply draw is a sag only where the rate regression
-  // does not give a sag of the opposite sign: air, too, leaves residuals
-  // that change with the flow.
   const bool sag = draw != nullptr &&
                    SlopeMatters(*draw, thr, o.min_effect, c.std) &&
-                   !(c.rates_ok && c.sag_z < 0);
+                   !contradicted(&ChannelDiagnostics::sag_z);
   SpoolRules(c, d, o, sag, out);
 
   if (const ResidualMap* m = attributed("v_p")) {
@@ -281,7 +292,7 @@ void ChannelRules(const ChannelDiagnostics& c, const MismatchDiagnostics& d,
     if (SlopeMatters(*m, thr, o.min_effect, c.std)) {
       z = std::max(z, std::abs(m->slope_z));
     }
-    if (z > thr) {
+    if (z > thr && !contradicted(&ChannelDiagnostics::air_z)) {
       out->push_back(Make(
           "air", c.name, "residuals change with the chamber pressure",
           ZStatistic(z, thr), z, thr, "air in the oil (softer at low pressure)",

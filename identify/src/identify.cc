@@ -21,6 +21,7 @@
 #include "hsd/model/internal/text.h"
 #include "hsd/model/param_file.h"
 #include "identify_internal.h"
+#include "joint_repair.h"
 #include "shooting_problem.h"
 #include "solve_start.h"
 #include "workers.h"
@@ -340,6 +341,8 @@ IdentifySummary SolveProblem(const ShootingProblem& problem,
       runs[i] =
           internal::SolveStart(problem, thetas[i], states0, options, i,
                                ceres_threads, &counters, &progress_mutex, t0);
+      internal::RepairOpenJoints(problem, options, i, ceres_threads, &counters,
+                                 &progress_mutex, t0, &runs[i]);
     }
   };
   internal::RunOnWorkers(workers, work);
