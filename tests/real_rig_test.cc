@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "diagnostics_internal.h"
 #include "hsd/controller/linearizing_controller.h"
 #include "hsd/controller/requirements.h"
 #include "hsd/controller/rig_emulator.h"
@@ -307,6 +308,80 @@ TEST(SagStart, SensitivityJacobianMatchesCeresNumericJacobian) {
   }
   const Eigen::MatrixXd dz = js.rightCols(8) - jn.rightCols(8);
   EXPECT_LT(dz.norm() / jn.rightCols(8).norm(), 1e-5);
+}
+
+// A hand-made diagnosis: x_p's residual grows over the supply draw and
+// p1's over its pressure (each slope 10 standard errors, over a range of
+// the residual's standard deviation), with the pressures' rate regressions
+// of the given z values (below the threshold themselves).
+MismatchDiagnostics MapsAndRates(double sag_z_p1, double sag_z_p2,
+                                 double air_z_p1) {
+  MismatchDiagnostics d;
+  d.ok = true;
+  d.max_lag = 1;
+  d.band_z = 2.58;
+  d.num_tests = 250;
+  d.family_level = 0.01;
+  d.threshold = 4.11;
+  d.sample_time = 1e-3;
+  auto channel = [](const std::string& name, QuantityKind kind,
+                    const std::string& variable) {
+    ChannelDiagnostics c;
+    c.name = name;
+    c.kind = kind;
+    c.samples = 1000;
+    c.std = 1;
+    c.autocorrelation = {1, 0};
+    c.cross_correlation = {0, 0, 0};
+    ResidualMap m;
+    m.variable = variable;
+    m.slope = 1;
+    m.slope_z = 10;
+    m.explained = 0.5;
+    for (const double center : {0.0, 1.0}) {
+      ResidualBin b;
+      b.center = center;
+      b.tested = true;
+      m.bins.push_back(b);
+    }
+    c.maps = {m};
+    return c;
+  };
+  d.channels.push_back(channel("x_p", QuantityKind::kLength, "supply_draw"));
+  d.channels.push_back(channel("p1", QuantityKind::kPressure, "pressure"));
+  d.channels.push_back(channel("p2", QuantityKind::kPressure, "t_unused"));
+  for (ChannelDiagnostics* c : {&d.channels[1], &d.channels[2]}) {
+    c->rates_ok = true;
+  }
+  d.channels[1].sag_z = sag_z_p1;
+  d.channels[1].air_z = air_z_p1;
+  d.channels[2].sag_z = sag_z_p2;
+  return d;
+}
+
+bool Names(const std::vector<Finding>& findings, const std::string& id,
+           const std::string& channel) {
+  for (const Finding& f : findings) {
+    if (f.id == id && f.channel == channel) return true;
+  }
+  return false;
+}
+
+TEST(DiagnosticRules, ARateRegressionOfTheOppositeSignContradictsAMapsCause) {
+  const DiagnosticsOptions o;
+  // x_p has no regression of its own: the pressures' decide, and only both
+  // negative contradict its slope over the draw (air in the oil leaves
+  // one there too).
+  EXPECT_FALSE(Names(internal::DiagnosticFindings(MapsAndRates(-3, -1, 1), o),
+                     "supply_sag", "x_p"));
+  EXPECT_TRUE(Names(internal::DiagnosticFindings(MapsAndRates(-3, 1, 1), o),
+                    "supply_sag", "x_p"));
+  // A slope over the chamber pressure is air unless the air regression is
+  // negative (a supply sag leaves one there too).
+  EXPECT_FALSE(Names(internal::DiagnosticFindings(MapsAndRates(1, 1, -2), o),
+                     "air", "p1"));
+  EXPECT_TRUE(Names(internal::DiagnosticFindings(MapsAndRates(1, 1, 2), o),
+                    "air", "p1"));
 }
 
 TEST(RealRig, CleanLogsNameNeitherAirNorSag) {

@@ -5,25 +5,30 @@
 # (rig_a's truth, excitations, noise, seeds and 1 kHz P loop, from
 # tools/make_datasets.sh) is calibrated with `hsd calibrate`'s defaults,
 # the true plant given as --truth. Prints a markdown table (effect, exit
-# code, verdict, named causes, reduced chi-square against its band,
-# validation fit calibrated / nominal per channel, limit cycle of the
-# calibrated design on the truth) and writes it to DIR/table.md.
+# code, verdict, its reasons, the findings of the fit's and the
+# validation's mismatch diagnostics, reduced chi-square against its band,
+# validation fit calibrated / nominal per channel, whether the calibrated
+# design limit-cycles on the truth) and writes it to DIR/table.md.
 #
 #   tools/real_rig_table.sh [--hsd PATH] [--out DIR] [--rows NAME,NAME]
+#                           [--tabulate]
 #
 # PATH defaults to build/app/hsd, DIR to /tmp/hsd_real_rig; NAME is a row's
 # effect (none, overlap, asymmetry, air, sag, offsets, all); default: all
-# rows. Each row takes one to a few minutes on 2 cores.
+# rows. Each row takes a few minutes on 2 cores. --tabulate only writes the
+# table from the calibrations already in DIR.
 set -euo pipefail
 
 hsd=""
 out=/tmp/hsd_real_rig
 rows="none,overlap,asymmetry,air,sag,offsets,all"
+tabulate=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --hsd) hsd="$(realpath "$2")"; shift ;;
     --out) out="$2"; shift ;;
     --rows) rows="$2"; shift ;;
+    --tabulate) tabulate=1 ;;
     *) echo "real_rig_table: unknown argument '$1'" >&2; exit 2 ;;
   esac
   shift
@@ -31,7 +36,7 @@ done
 cd "$(dirname "$0")/.."
 root=$(pwd)
 if [ -z "$hsd" ]; then hsd="$root/build/app/hsd"; fi
-if [ ! -x "$hsd" ]; then
+if [ "$tabulate" -eq 0 ] && [ ! -x "$hsd" ]; then
   echo "real_rig_table: no hsd executable at $hsd (build first or give --hsd)" >&2
   exit 2
 fi
@@ -113,64 +118,90 @@ validate_force="steps:times=3;9;16;21,levels=700;-1000;400;0"
 # One table row from a calibration's report.json.
 table_row() {
   /usr/bin/python3 - "$@" <<'EOF'
-import json, sys
+import json, re, sys
 label, code, path = sys.argv[1], sys.argv[2], sys.argv[3]
 try:
     r = json.load(open(path))
 except (OSError, ValueError):
-    print(f"| {label} | {code} | (no report) | | | | |")
+    print(f"| {label} | {code} | (no report) | | | | | |")
     sys.exit(0)
 v = r.get("verdict", {})
 level = v.get("level", "(no verdict)")
-# The causes: the reasons of a calibration not to be used, and the
-# findings of the fit's and the validation's mismatch diagnostics.
-causes = list(v.get("reasons", [])) if level == "not to be used" else []
-ids = []
-def findings(d, where):
+# The reasons of a calibration not to be used, in short.
+reasons, worse = [], []
+for x in v.get("reasons", []) if level == "not to be used" else []:
+    m = re.match(r"validation (\S+) fit", x)
+    if m:
+        worse.append(m.group(1))
+    elif x.startswith("reduced chi-square"):
+        reasons.append("chi-square")
+    elif "did not converge" in x:
+        reasons.append("iteration limit")
+    elif "ended on its" in x:
+        reasons.append(x.split(" ended on its ")[0] + " on a bound")
+    elif "limit-cycles on the truth" in x:
+        reasons.append("limit cycle on the truth")
+    else:
+        reasons.append(x)
+if worse:
+    reasons.insert(0, "validation worse on " + ", ".join(worse))
+# The findings of the fit's and of the validation's diagnostics, strongest
+# first, each id once.
+def ids(d):
+    out = []
     for f in (d or {}).get("findings", []):
-        ids.append(f"{f['id']} ({f['channel']}, {where})")
-findings(r.get("identification", {}).get("diagnostics"), "fit")
+        if f["id"] not in out:
+            out.append(f["id"])
+    return ", ".join(out) or "none"
+fit = ids(r.get("identification", {}).get("diagnostics"))
+val = "-"
 for s in r.get("compare", {}).get("sets", []):
     if s.get("label") == "calibrated":
-        findings(s.get("segments", {}).get("diagnostics"), "validation")
-named = "; ".join(causes + ids) or "none"
+        val = ids(s.get("segments", {}).get("diagnostics"))
 chi2, band = v.get("reduced_chi2"), v.get("reduced_chi2_band")
-chi = f"{chi2:.3g} (1 +- {band:.2g})" if chi2 is not None and band is not None else "-"
-fits = ", ".join(f"{c['channel']} {c['calibrated_fit_percent']:.1f} / {c['nominal_fit_percent']:.1f}"
+chi = (f"{chi2:.3g} (1 +- {band:.2g})"
+       if chi2 is not None and band is not None else "-")
+fits = ", ".join(f"{c['channel']} {c['calibrated_fit_percent']:.1f} / "
+                 f"{c['nominal_fit_percent']:.1f}"
                  for c in v.get("validation", []))
 cycle = "-"
 for s in r.get("verify", {}).get("summary", []):
     if s["plant"] == "truth" and s["design"] == "calibrated":
         w = s["worst_over_masses"]
-        cycle = ("yes" if w["limit_cycle"] or not s["requirements_met"] and
-                 any("hold" in x for x in s["violations"]) else "no")
+        hold = any("hold" in x for x in s["violations"])
+        cycle = "yes" if w["limit_cycle"] or hold else "no"
         cycle += f" ({w['hold_peak_to_peak'] * 1e3:.3g} mm)"
-print(f"| {label} | {code} | {level} | {named} | {chi} | {fits} | {cycle} |")
+print(f"| {label} | {code} | {level} | {'; '.join(reasons) or '-'} | "
+      f"fit: {fit}; validation: {val} | {chi} | {fits} | {cycle} |")
 EOF
 }
 
-header="| effect | exit | verdict | named causes | reduced chi-square | validation fit % calibrated / nominal | limit cycle on truth (hold p-p) |
-|---|---|---|---|---|---|---|"
+header="| effect | exit | verdict | reasons | findings named | reduced chi-square | validation fit % calibrated / nominal | limit cycle on truth (hold p-p) |
+|---|---|---|---|---|---|---|---|"
 table="$header"
 IFS=, read -ra names <<< "$rows"
 for name in "${names[@]}"; do
   dir="$out/$name"
   mkdir -p "$dir"
-  # shellcheck disable=SC2046
-  write_truth $(keys_of "$name") > "$dir/truth.toml"
-  # shellcheck disable=SC2046
-  "$hsd" generate --quiet --params "$dir/truth.toml" \
-    --excitation "$train_excitation" --force "$train_force" \
-    --extra force --seed 1 $(sensors_of "$name") --out "$dir/train.csv"
-  # shellcheck disable=SC2046
-  "$hsd" generate --quiet --params "$dir/truth.toml" \
-    --excitation "$validate_excitation" --force "$validate_force" \
-    --extra force --seed 2 $(sensors_of "$name") --out "$dir/validate.csv"
-  code=0
-  "$hsd" calibrate --quiet --no-plots --data "$dir/train.csv" \
-    --validate "$dir/validate.csv" --truth "$dir/truth.toml" \
-    --out "$dir/calibration" > "$dir/stdout.txt" 2> "$dir/stderr.txt" ||
-    code=$?
+  if [ "$tabulate" -eq 0 ]; then
+    # shellcheck disable=SC2046
+    write_truth $(keys_of "$name") > "$dir/truth.toml"
+    # shellcheck disable=SC2046
+    "$hsd" generate --quiet --params "$dir/truth.toml" \
+      --excitation "$train_excitation" --force "$train_force" \
+      --extra force --seed 1 $(sensors_of "$name") --out "$dir/train.csv"
+    # shellcheck disable=SC2046
+    "$hsd" generate --quiet --params "$dir/truth.toml" \
+      --excitation "$validate_excitation" --force "$validate_force" \
+      --extra force --seed 2 $(sensors_of "$name") --out "$dir/validate.csv"
+    code=0
+    "$hsd" calibrate --quiet --no-plots --data "$dir/train.csv" \
+      --validate "$dir/validate.csv" --truth "$dir/truth.toml" \
+      --out "$dir/calibration" > "$dir/stdout.txt" 2> "$dir/stderr.txt" ||
+      code=$?
+    echo "$code" > "$dir/exit_code"
+  fi
+  code=$(cat "$dir/exit_code" 2>/dev/null || echo "-")
   row=$(table_row "$(label_of "$name")" "$code" "$dir/calibration/report.json")
   echo "real_rig_table: $row" >&2
   table+=$'\n'"$row"
