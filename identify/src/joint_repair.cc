@@ -119,7 +119,13 @@ void RepairOpenJoints(const ShootingProblem& problem,
   const long jacobians = run->jacobian_evaluations + again.jacobian_evaluations;
   const long residuals = run->residual_evaluations + again.residual_evaluations;
   const int iterations = first.iterations + again.result.iterations;
-  if (again.result.termination != IdentifyTermination::kFailure &&
+  // A lower cost at the iteration limit does not replace a converged fit:
+  // on a model that misses part of the signal, joints open everywhere and
+  // re-seeding them only spends the budget.
+  const bool converged =
+      again.result.termination == IdentifyTermination::kConverged ||
+      first.termination != IdentifyTermination::kConverged;
+  if (again.result.termination != IdentifyTermination::kFailure && converged &&
       again.result.final_cost < first.final_cost) {
     again.result.start = first.start;
     again.result.initial_cost = first.initial_cost;

@@ -32,8 +32,8 @@ int ReseedOpenJoints(const ShootingProblem& problem, const double* theta,
 
 // When run (a start that did not fail) has open joints, fits again from
 // its estimate with those segments re-seeded (ReseedOpenJoints) and keeps
-// the fit of the lower cost; the counts of both are kept. The arguments
-// after options are SolveStart's.
+// the fit of the lower cost, unless only the first converged; the counts
+// of both are kept. The arguments after options are SolveStart's.
 void RepairOpenJoints(const ShootingProblem& problem,
                       const IdentifyOptions& options, int index, int threads,
                       ShootingCounters* counters, std::mutex* progress_mutex,
