@@ -5,15 +5,20 @@
 // it is recovered within its 95 % interval and the finding is gone. For
 // the overlap, the design tuned on that fit comes to rest on the plant
 // (no limit cycle). docs/model.md section 5.9 lists what fires.
+#include <ceres/crs_matrix.h>
+#include <ceres/problem.h>
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "diagnostics_internal.h"
 #include "hsd/controller/linearizing_controller.h"
 #include "hsd/controller/requirements.h"
 #include "hsd/controller/rig_emulator.h"
@@ -22,9 +27,11 @@
 #include "hsd/controller/verification.h"
 #include "hsd/identify/diagnostics.h"
 #include "hsd/identify/identify.h"
+#include "hsd/identify/report.h"
 #include "hsd/model/signal_spec.h"
 #include "hsd/model/state_checks.h"
 #include "identify_test_util.h"
+#include "shooting_problem.h"
 #include "tuner_test_util.h"
 
 namespace hsd {
@@ -213,6 +220,168 @@ TEST(RealRig, SagNotFreedIsNamedSupplySag) {
   EXPECT_EQ(f->pattern, "residuals grow with the flow drawn from P");
   EXPECT_EQ(f->advice, std::vector<std::string>{"supply.sag_resistance"});
   EXPECT_EQ(FindingOf(s, "air"), nullptr) << Findings(s);
+
+  // report.json carries the rate regression the finding is judged from:
+  // the pressures' sag z values, the strongest that of the finding; x_p has
+  // none.
+  const nlohmann::json report =
+      IdentificationReportJson(s, testing::GivenNoiseOptions(), {});
+  const nlohmann::json& diagnostics = report["diagnostics"];
+  double strongest = 0;
+  for (const nlohmann::json& c : diagnostics["channels"]) {
+    const nlohmann::json& rates = c["rates"];
+    if (c["channel"] == "x_p") {
+      EXPECT_TRUE(rates.is_null()) << rates;
+      continue;
+    }
+    ASSERT_TRUE(rates.is_object()) << c["channel"];
+    for (const char* key : {"air_coefficient", "air_z", "air_amplitude",
+                            "sag_coefficient", "sag_z", "sag_amplitude"}) {
+      EXPECT_TRUE(rates[key].is_number()) << c["channel"] << " " << key;
+    }
+    strongest = std::max(strongest, rates["sag_z"].get<double>());
+  }
+  EXPECT_EQ(strongest, f->value);
+  EXPECT_GT(strongest, diagnostics["threshold_z"].get<double>());
+}
+
+TEST(RealRig, SagFreedIsRecovered) {
+  // Each segment starts the sag state from the flow drawn before it: a
+  // quasi-steady start at the segment's state misses the 0.05 s lag and
+  // gave R_sag 22 standard deviations low on this log.
+  const Parameters truth = SagTruth();
+  const IdentifySummary s = Fit(RigLog(truth), {Param::kSagResistance});
+  ExpectRecovered(s, truth, {Param::kSagResistance});
+  const ParameterEstimate& e = EstimateOf(s, Param::kSagResistance);
+  EXPECT_LT(std::abs(e.estimate - truth[Param::kSagResistance]) / e.std, 2)
+      << e.estimate << " +- " << e.std;
+}
+
+TEST(SagStart, SensitivityJacobianMatchesCeresNumericJacobian) {
+  // 0.2 s of the sagging rig in two segments: the second starts the sag
+  // state from the flow history before it, whose derivatives enter every
+  // parameter's column (the supply's and two that shape the pressures).
+  const Parameters truth = SagTruth();
+  testing::TestLogOptions lo;
+  lo.duration = 0.2;
+  const Log log = testing::MakeClosedLoopLog(truth, lo);
+  IdentifyOptions o = testing::GivenNoiseOptions(1e-12, 1e-8);
+  o.numeric_method = NumericMethod::kRidders;
+  o.numeric_relative_step = 1e-3;
+  const std::vector<Param> free = {Param::kBulkModulus, Param::kViscousFriction,
+                                   Param::kSagResistance,
+                                   Param::kSagTimeConstant};
+  const internal::ShootingProblem sp(
+      truth, log, MakeFreeParameters(truth, free, {}, nullptr), o);
+  ASSERT_EQ(sp.num_segments(), 2);
+  auto jacobian = [&](JacobianMode mode) {
+    std::vector<double> theta = sp.StartTheta();
+    std::vector<double> states = sp.StartStates();
+    ceres::Problem cp;
+    sp.AddResidualBlocks(&cp, theta.data(), states.data(), mode, nullptr);
+    ceres::Problem::EvaluateOptions eo;
+    eo.parameter_blocks.push_back(theta.data());
+    for (int j = 0; j < sp.num_segments(); ++j) {
+      eo.parameter_blocks.push_back(states.data() + 4 * j);
+    }
+    double cost = 0;
+    ceres::CRSMatrix crs;
+    EXPECT_TRUE(cp.Evaluate(eo, &cost, nullptr, nullptr, &crs));
+    Eigen::MatrixXd j = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+    for (int r = 0; r < crs.num_rows; ++r) {
+      for (int i = crs.rows[r]; i < crs.rows[r + 1]; ++i) {
+        j(r, crs.cols[i]) = crs.values[i];
+      }
+    }
+    return j;
+  };
+  const Eigen::MatrixXd js = jacobian(JacobianMode::kSensitivity);
+  const Eigen::MatrixXd jn = jacobian(JacobianMode::kNumeric);
+  ASSERT_EQ(js.rows(), jn.rows());
+  const int nt = static_cast<int>(free.size());
+  ASSERT_EQ(js.cols(), nt + 4 * 2);
+  // As the stiff supply's (Identify.SensitivityJacobianMatches...): the
+  // difference is the differentiation's, 1e-4 per parameter column.
+  for (int c = 0; c < nt; ++c) {
+    EXPECT_LT((js.col(c) - jn.col(c)).norm() / jn.col(c).norm(), 1e-4)
+        << Spec(free[static_cast<std::size_t>(c)]).key;
+  }
+  const Eigen::MatrixXd dz = js.rightCols(8) - jn.rightCols(8);
+  EXPECT_LT(dz.norm() / jn.rightCols(8).norm(), 1e-5);
+}
+
+// A hand-made diagnosis: x_p's residual grows over the supply draw and
+// p1's over its pressure (each slope 10 standard errors, over a range of
+// the residual's standard deviation), with the pressures' rate regressions
+// of the given z values (below the threshold themselves).
+MismatchDiagnostics MapsAndRates(double sag_z_p1, double sag_z_p2,
+                                 double air_z_p1) {
+  MismatchDiagnostics d;
+  d.ok = true;
+  d.max_lag = 1;
+  d.band_z = 2.58;
+  d.num_tests = 250;
+  d.family_level = 0.01;
+  d.threshold = 4.11;
+  d.sample_time = 1e-3;
+  auto channel = [](const std::string& name, QuantityKind kind,
+                    const std::string& variable) {
+    ChannelDiagnostics c;
+    c.name = name;
+    c.kind = kind;
+    c.samples = 1000;
+    c.std = 1;
+    c.autocorrelation = {1, 0};
+    c.cross_correlation = {0, 0, 0};
+    ResidualMap m;
+    m.variable = variable;
+    m.slope = 1;
+    m.slope_z = 10;
+    m.explained = 0.5;
+    for (const double center : {0.0, 1.0}) {
+      ResidualBin b;
+      b.center = center;
+      b.tested = true;
+      m.bins.push_back(b);
+    }
+    c.maps = {m};
+    return c;
+  };
+  d.channels.push_back(channel("x_p", QuantityKind::kLength, "supply_draw"));
+  d.channels.push_back(channel("p1", QuantityKind::kPressure, "pressure"));
+  d.channels.push_back(channel("p2", QuantityKind::kPressure, "t_unused"));
+  for (ChannelDiagnostics* c : {&d.channels[1], &d.channels[2]}) {
+    c->rates_ok = true;
+  }
+  d.channels[1].sag_z = sag_z_p1;
+  d.channels[1].air_z = air_z_p1;
+  d.channels[2].sag_z = sag_z_p2;
+  return d;
+}
+
+bool Names(const std::vector<Finding>& findings, const std::string& id,
+           const std::string& channel) {
+  for (const Finding& f : findings) {
+    if (f.id == id && f.channel == channel) return true;
+  }
+  return false;
+}
+
+TEST(DiagnosticRules, ARateRegressionOfTheOppositeSignContradictsAMapsCause) {
+  const DiagnosticsOptions o;
+  // x_p has no regression of its own: the pressures' decide, and only both
+  // negative contradict its slope over the draw (air in the oil leaves
+  // one there too).
+  EXPECT_FALSE(Names(internal::DiagnosticFindings(MapsAndRates(-3, -1, 1), o),
+                     "supply_sag", "x_p"));
+  EXPECT_TRUE(Names(internal::DiagnosticFindings(MapsAndRates(-3, 1, 1), o),
+                    "supply_sag", "x_p"));
+  // A slope over the chamber pressure is air unless the air regression is
+  // negative (a supply sag leaves one there too).
+  EXPECT_FALSE(Names(internal::DiagnosticFindings(MapsAndRates(1, 1, -2), o),
+                     "air", "p1"));
+  EXPECT_TRUE(Names(internal::DiagnosticFindings(MapsAndRates(1, 1, 2), o),
+                    "air", "p1"));
 }
 
 TEST(RealRig, CleanLogsNameNeitherAirNorSag) {
