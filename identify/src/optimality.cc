@@ -14,7 +14,7 @@ namespace hsd::internal {
 
 double PredictedDecrease(const ShootingProblem& shooting,
                          ceres::Problem* problem, double* theta, double* states,
-                         int num_threads) {
+                         int num_threads, double* theta_part) {
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   const int nt = shooting.num_theta();
   const int m = shooting.num_segments();
@@ -44,7 +44,10 @@ double PredictedDecrease(const ShootingProblem& shooting,
   // (the projected step Ceres takes), and the step re-solved without it.
   std::vector<bool> held(static_cast<std::size_t>(n), false);
   const std::vector<FreeParameter>& free = shooting.free();
-  for (int round = 0; round <= nt; ++round) {
+  // Round nt + 1 holds every free parameter: the states' own share.
+  double total = kNaN;
+  for (int round = 0; round <= nt + 1; ++round) {
+    if (round == nt + 1) std::fill(held.begin(), held.begin() + nt, true);
     std::vector<Eigen::Triplet<double>> ht;
     for (int c = 0; c < h0.outerSize(); ++c) {
       for (Eigen::SparseMatrix<double>::InnerIterator it(h0, c); it; ++it) {
@@ -84,12 +87,20 @@ double PredictedDecrease(const ShootingProblem& shooting,
         changed = true;
       }
     }
-    if (!changed) {
+    if (round == nt + 1 || !changed) {
       const double d = -0.5 * gr.dot(step);
-      return std::isfinite(d) ? std::max(d, 0.0) : kNaN;
+      const double decrease = std::isfinite(d) ? std::max(d, 0.0) : kNaN;
+      if (round <= nt) total = decrease;
+      if (theta_part == nullptr) return total;
+      if (round == nt + 1) {
+        *theta_part = std::max(total - decrease, 0.0);
+        return total;
+      }
+      round = nt;
     }
   }
-  return kNaN;
+  if (theta_part != nullptr) *theta_part = kNaN;
+  return total;
 }
 
 }  // namespace hsd::internal

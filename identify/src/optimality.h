@@ -21,10 +21,13 @@ namespace hsd::internal {
 // on a bound. A shift of the estimate by one standard deviation changes
 // the cost by 0.5, so a decrease far below 0.5 means the fit is at its
 // optimum within a small part of its uncertainty. NaN when the Jacobian
-// cannot be evaluated.
+// cannot be evaluated. *theta_part (when not nullptr): the part of it the
+// free parameters make, the total less what a step of the segment states
+// alone predicts, which bounds every estimate's distance from the
+// Gauss-Newton optimum to sqrt(2 theta_part) standard deviations.
 double PredictedDecrease(const ShootingProblem& shooting,
                          ceres::Problem* problem, double* theta, double* states,
-                         int num_threads);
+                         int num_threads, double* theta_part = nullptr);
 
 }  // namespace hsd::internal
 

@@ -87,11 +87,25 @@ bool SegmentCost::Evaluate(double const* const* parameters, double* residuals,
     double* j_z = jacobians != nullptr ? jacobians[1] : nullptr;
     double* j_next = jacobians != nullptr && !last_ ? jacobians[2] : nullptr;
     const bool sens = j_theta != nullptr || j_z != nullptr;
-    if (counters_ != nullptr) ++counters_->integrations;
-
     const int nt = static_cast<int>(log_.free.size());
     const int nc = static_cast<int>(layout_.sigma.size());
     const int rows = num_residuals();
+
+    // The memo holds theta, z and z_next in that order.
+    const bool memo = jacobians == nullptr;
+    const auto nts = static_cast<std::size_t>(nt);
+    const std::size_t nu =
+        nts + static_cast<std::size_t>((last_ ? 1 : 2) * kNumHydraulic);
+    auto same = [&](const double* v, std::size_t at, std::size_t n) {
+      return std::equal(v, v + n, memo_unknowns_.begin() + at);
+    };
+    if (memo && memo_unknowns_.size() == nu && same(theta, 0, nts) &&
+        same(z, nts, kNumHydraulic) &&
+        (last_ || same(z_next, nts + kNumHydraulic, kNumHydraulic))) {
+      std::copy(memo_residuals_.begin(), memo_residuals_.end(), residuals);
+      return true;
+    }
+    if (counters_ != nullptr) ++counters_->integrations;
     if (j_next != nullptr) {
       std::fill(j_next, j_next + rows * kNumHydraulic, 0.0);
     }
@@ -188,6 +202,15 @@ bool SegmentCost::Evaluate(double const* const* parameters, double* residuals,
     }
     for (int r = 0; r < rows; ++r) {
       if (!std::isfinite(residuals[r])) return false;
+    }
+    if (memo) {
+      memo_unknowns_.assign(theta, theta + nt);
+      memo_unknowns_.insert(memo_unknowns_.end(), z, z + kNumHydraulic);
+      if (!last_) {
+        memo_unknowns_.insert(memo_unknowns_.end(), z_next,
+                              z_next + kNumHydraulic);
+      }
+      memo_residuals_.assign(residuals, residuals + rows);
     }
     return true;
   } catch (const std::exception&) {

@@ -103,6 +103,11 @@ class SegmentCost final : public ceres::CostFunction {
   bool last_;
   ShootingCounters* counters_;
   std::vector<int> theta_column_;  // SensitivityColumns(log.free)
+  // The unknowns and residuals of the last residual-only evaluation: with
+  // bounds, Ceres' projected line search evaluates the full step and then
+  // the same candidate again, which is answered from here. Ceres
+  // evaluates a block from one thread at a time.
+  mutable std::vector<double> memo_unknowns_, memo_residuals_;
 };
 
 // The residual functor of the numeric Jacobian: the same residuals without

@@ -104,6 +104,37 @@ class ProgressCallback final : public ceres::IterationCallback {
   Clock::time_point t0_;
 };
 
+// Ends a solve at a rejected step whose model predicted a gain below one
+// unit of chi-square per free parameter (a cost of 0.5 each): the fit is on
+// the cost's statistical scale and the integration's accuracy, not the
+// model, limits the steps, so the Gauss-Newton check after the solve says
+// whether it is done. Ceres' own tolerances, relative to the size of all
+// unknowns, would go on through a tail of such rejected steps.
+class NoiseScaleStop final : public ceres::IterationCallback {
+ public:
+  explicit NoiseScaleStop(int num_theta) : gain_(0.5 * num_theta) {}
+
+  ceres::CallbackReturnType operator()(
+      const ceres::IterationSummary& s) override {
+    if (s.iteration == 0 || s.step_is_successful || !s.step_is_valid ||
+        !(s.relative_decrease < 0)) {
+      return ceres::SOLVER_CONTINUE;
+    }
+    // relative_decrease = cost_change / the model's predicted change.
+    const double predicted = s.cost_change / s.relative_decrease;
+    return predicted < gain_ ? ceres::SOLVER_TERMINATE_SUCCESSFULLY
+                             : ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  double gain_;
+};
+
+bool Converged(const ceres::Solver::Summary& cs) {
+  return cs.termination_type == ceres::CONVERGENCE ||
+         cs.termination_type == ceres::USER_SUCCESS;
+}
+
 ceres::LinearSolverType ToCeres(StepSolver s) {
   switch (s) {
     case StepSolver::kDenseSchur:
@@ -213,9 +244,14 @@ StartRun SolveStart(const ShootingProblem& problem,
   // which the scaled segment states dominate (x_p / sigma_x ~ 5e4 each): on
   // a long log a step of 1e-2 in theta counts as "converged" while the cost
   // is still far above its optimum. So a run stops only when a full
-  // Gauss-Newton step predicts less than decrease_tolerance; otherwise it
-  // restarts from where it stopped with a fresh trust region.
+  // Gauss-Newton step predicts less than decrease_tolerance from the free
+  // parameters (what is left to the segment states alone does not move
+  // them); otherwise it restarts from where it stopped, with a fresh trust
+  // region after Ceres' own convergence and with the last one after
+  // NoiseScaleStop's.
   run.result.predicted_decrease = kNaN;
+  NoiseScaleStop noise_stop(problem.num_theta());
+  if (options.decrease_tolerance > 0) so.callbacks.push_back(&noise_stop);
   const int budget = options.max_iterations;
   for (int round = 0;; ++round) {
     so.max_num_iterations = std::max(0, budget - iterations);
@@ -228,8 +264,9 @@ StartRun SolveStart(const ShootingProblem& problem,
                         cs.termination_type == ceres::FAILURE ||
                         cs.termination_type == ceres::USER_FAILURE;
     if (failed || !(options.decrease_tolerance > 0)) break;
-    const double decrease = internal::PredictedDecrease(
-        problem, &cp, run.theta.data(), run.states.data(), threads);
+    double decrease = kNaN;
+    internal::PredictedDecrease(problem, &cp, run.theta.data(),
+                                run.states.data(), threads, &decrease);
     run.result.predicted_decrease = decrease;
     if (!(decrease > options.decrease_tolerance)) break;
     // A restart that gained less than the tolerance would gain nothing
@@ -237,9 +274,13 @@ StartRun SolveStart(const ShootingProblem& problem,
     const bool stalled = round > 0 && cs.initial_cost - cs.final_cost <
                                           options.decrease_tolerance;
     if (stalled || round >= options.max_restarts || iterations >= budget ||
-        cs.termination_type != ceres::CONVERGENCE) {
+        !Converged(cs)) {
       break;
     }
+    so.initial_trust_region_radius =
+        cs.termination_type == ceres::USER_SUCCESS
+            ? cs.iterations.back().trust_region_radius
+            : options.initial_trust_region_radius;
     ++run.result.restarts;
   }
   run.ceres_termination = ceres::TerminationTypeToString(cs.termination_type);
@@ -250,7 +291,7 @@ StartRun SolveStart(const ShootingProblem& problem,
   if (!cs.IsSolutionUsable() || cs.termination_type == ceres::FAILURE ||
       cs.termination_type == ceres::USER_FAILURE) {
     run.result.termination = IdentifyTermination::kFailure;
-  } else if (cs.termination_type == ceres::CONVERGENCE) {
+  } else if (Converged(cs)) {
     run.result.termination = IdentifyTermination::kConverged;
   } else {
     run.result.termination = IdentifyTermination::kMaxIterations;
