@@ -1,21 +1,27 @@
-// Identification speed (issue 4): the default free set on
-// datasets/rig_a/train.csv from datasets/nominal.toml, one thread, with the
-// CVODES forward-sensitivity Jacobian and with Ceres' numeric (central
-// difference) Jacobian. Reports wall time, iterations, Jacobian
-// evaluations, segment integrations and the time ratio.
-// Floors (issue 4): under 10 s wall on one core for the sensitivity path,
-// and at least 3x faster than the numeric path.
-// HSD_BENCH_SECONDS=T uses only the first T seconds of the log.
+// Identification speed (issue 15): `hsd identify`'s work on
+// datasets/rig_a/train.csv from datasets/nominal.toml at default settings
+// (threads: the available cores), wall and CPU time against the floor of
+// 3 s wall on 2 cores (goal 2 s); and the CVODES forward-sensitivity
+// Jacobian against Ceres' numeric (central difference) one on one thread
+// (issue 4: at least 3x faster). Both report iterations, Jacobian and
+// residual evaluations and segment integrations.
+// HSD_BENCH_SECONDS=T uses only the first T seconds of the log;
+// HSD_BENCH_FREE=K fits only the first K parameters of the default free
+// set; HSD_BENCH_SEGMENT=S sets the segment length [s] (the cost model of
+// README's performance section).
 #include <benchmark/benchmark.h>
+#include <time.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "hsd/identify/identify.h"
+#include "hsd/identify/parameter_space.h"
 #include "hsd/model/log.h"
 #include "hsd/model/param_file.h"
 
@@ -23,7 +29,8 @@ namespace {
 
 struct Run {
   hsd::IdentifySummary summary;
-  double wall = 0;
+  double wall = 0;  // [s]
+  double cpu = 0;   // process CPU time [s]
 };
 
 hsd::Log TrainLog() {
@@ -42,22 +49,39 @@ hsd::Log TrainLog() {
   return log;
 }
 
-Run Identify(const hsd::Log& log, hsd::JacobianMode mode) {
+double CpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+Run Identify(const hsd::Log& log, hsd::JacobianMode mode, int threads) {
   const hsd::Parameters start = hsd::LoadParameterFile(
       std::string(HSD_SOURCE_DIR) + "/datasets/nominal.toml");
   hsd::IdentifyOptions o;
   o.jacobian = mode;
-  o.num_threads = 1;
+  o.num_threads = threads;
+  if (const char* k = std::getenv("HSD_BENCH_FREE")) {
+    o.free = hsd::DefaultFreeParameters();
+    o.free.resize(
+        std::min(o.free.size(), static_cast<std::size_t>(std::atoi(k))));
+  }
+  if (const char* seg = std::getenv("HSD_BENCH_SEGMENT")) {
+    o.segment_length = std::atof(seg);
+  }
   Run r;
+  const double cpu0 = CpuSeconds();
   const auto t0 = std::chrono::steady_clock::now();
   r.summary = hsd::Identify(start, log, o);
   r.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
                .count();
+  r.cpu = CpuSeconds() - cpu0;
   return r;
 }
 
 void Report(benchmark::State& state, const std::string& prefix, const Run& r) {
   state.counters[prefix + "wall_s"] = r.wall;
+  state.counters[prefix + "cpu_s"] = r.cpu;
   state.counters[prefix + "iterations"] = r.summary.iterations;
   state.counters[prefix + "jacobian_evals"] =
       static_cast<double>(r.summary.jacobian_evaluations);
@@ -68,13 +92,37 @@ void Report(benchmark::State& state, const std::string& prefix, const Run& r) {
   state.counters[prefix + "final_cost"] = r.summary.final_cost;
 }
 
+// The figure of issue 15: default settings, threads the available cores
+// (as `hsd identify`'s --threads default), floor 3 s wall on 2 cores.
 void BM_IdentifyRigA(benchmark::State& state) {
+  const hsd::Log log = TrainLog();
+  const int threads =
+      std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  Run run;
+  for (auto _ : state) {
+    run = Identify(log, hsd::JacobianMode::kSensitivity, threads);
+    if (!run.summary.ok()) state.SkipWithError(run.summary.message.c_str());
+  }
+  state.counters["samples"] = log.num_rows;
+  state.counters["segments"] = run.summary.num_segments;
+  state.counters["free"] = static_cast<double>(run.summary.estimates.size());
+  state.counters["threads"] = threads;
+  Report(state, "", run);
+  state.counters["floor_wall_s"] = 3.0;
+  state.counters["goal_wall_s"] = 2.0;
+  state.counters["floor_met"] = run.wall <= 3.0 ? 1 : 0;
+}
+BENCHMARK(BM_IdentifyRigA)->Unit(benchmark::kSecond)->Iterations(1);
+
+// Issue 4: the sensitivity Jacobian at least 3x faster than the numeric
+// one, both on one thread.
+void BM_IdentifyRigASensitivityVsNumeric(benchmark::State& state) {
   const hsd::Log log = TrainLog();
   Run sens, numeric;
   for (auto _ : state) {
-    sens = Identify(log, hsd::JacobianMode::kSensitivity);
+    sens = Identify(log, hsd::JacobianMode::kSensitivity, 1);
     if (!sens.summary.ok()) state.SkipWithError(sens.summary.message.c_str());
-    numeric = Identify(log, hsd::JacobianMode::kNumeric);
+    numeric = Identify(log, hsd::JacobianMode::kNumeric, 1);
     if (!numeric.summary.ok()) {
       state.SkipWithError(numeric.summary.message.c_str());
     }
@@ -83,8 +131,11 @@ void BM_IdentifyRigA(benchmark::State& state) {
   Report(state, "sens_", sens);
   Report(state, "numeric_", numeric);
   state.counters["numeric_over_sens"] = numeric.wall / sens.wall;
+  state.counters["floor_numeric_over_sens"] = 3.0;
 }
-BENCHMARK(BM_IdentifyRigA)->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_IdentifyRigASensitivityVsNumeric)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1);
 
 // Whether the default run reaches the optimum on realistic P-loop logs
 // (issue 13): the reduced chi-square and wall time of the default run and

@@ -5,10 +5,12 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <stdexcept>
 
 #include "channel_eval.h"
@@ -19,6 +21,7 @@
 #include "segment_integrator.h"
 #include "shooting_layout.h"
 #include "shooting_problem.h"
+#include "workers.h"
 
 namespace hsd {
 namespace {
@@ -53,6 +56,7 @@ struct ShootingProblem::Impl {
   int velocity_window = 11;
   double numeric_step = 1e-6;
   bool numeric_ridders = false;
+  int num_threads = 1;  // of Simulate
 
   // x_p, p1, p2 measured, v_p logged or from the local fit, scaled.
   std::vector<double> StartStates() const {
@@ -91,6 +95,7 @@ ShootingProblem::ShootingProblem(const Parameters& start, const Log& log,
   im.start = start;
   im.free = std::move(free);
   im.velocity_window = options.velocity_window;
+  im.num_threads = options.num_threads;
   im.numeric_step = options.numeric_relative_step;
   im.numeric_ridders = options.numeric_method == NumericMethod::kRidders;
 
@@ -462,22 +467,50 @@ bool ShootingProblem::Simulate(const double* theta, const double* states,
                                std::vector<ModelOutput>* x,
                                std::string* error) const {
   const Impl& im = *impl_;
-  SegmentIntegrator integrator(im.hlog, im.layout.state_scale,
-                               im.layout.tolerances);
   // Samples no segment covers stay NaN.
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   x->assign(im.hlog.t.size(), {kNaN, kNaN, kNaN, kNaN, kNaN});
-  for (int j = 0; j < num_segments(); ++j) {
-    const auto [k0, k1] = im.segments[static_cast<std::size_t>(j)];
-    double x0[kNumHydraulic];
-    for (int i = 0; i < kNumHydraulic; ++i) {
-      x0[i] = states[kNumHydraulic * j + i] * im.layout.state_scale[i];
+  // Segments on several threads: a joint sample is the next segment's
+  // start state, which that segment writes, so no two write one sample.
+  const int m = num_segments();
+  std::atomic<int> next{0};
+  std::mutex mutex;
+  int failed = m;  // the first failed segment, whose error is reported
+  std::string first_error;
+  auto work = [&]() {
+    SegmentIntegrator integrator(im.hlog, im.layout.state_scale,
+                                 im.layout.tolerances);
+    std::string e;
+    for (int j = next++; j < m; j = next++) {
+      {
+        const std::lock_guard<std::mutex> lock(mutex);
+        if (failed < j) return;
+      }
+      const auto [k0, k1] = im.segments[static_cast<std::size_t>(j)];
+      double x0[kNumHydraulic];
+      for (int i = 0; i < kNumHydraulic; ++i) {
+        x0[i] = states[kNumHydraulic * j + i] * im.layout.state_scale[i];
+      }
+      const int k_end = im.joined[static_cast<std::size_t>(j)] ? k1 - 1 : k1;
+      auto record = [&, k0 = k0](int i, const double* s, const double*) {
+        if (k0 + i > k_end) return;
+        const auto k = static_cast<std::size_t>(k0 + i);
+        (*x)[k] = {s[0], s[1], s[2], s[3], im.layout.spool_x[k]};
+      };
+      if (!integrator.Run(theta, x0, k0, k1, false, record, &e)) {
+        const std::lock_guard<std::mutex> lock(mutex);
+        if (j < failed) {
+          failed = j;
+          first_error = e;
+        }
+        return;
+      }
     }
-    auto record = [&, k0 = k0](int i, const double* s, const double*) {
-      const auto k = static_cast<std::size_t>(k0 + i);
-      (*x)[k] = {s[0], s[1], s[2], s[3], im.layout.spool_x[k]};
-    };
-    if (!integrator.Run(theta, x0, k0, k1, false, record, error)) return false;
+  };
+  RunOnWorkers(std::max(1, std::min(im.num_threads, m)), work);
+  if (failed < m) {
+    if (error != nullptr) *error = first_error;
+    return false;
   }
   return true;
 }

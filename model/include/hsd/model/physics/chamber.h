@@ -108,6 +108,12 @@ class Chamber {
     // sensitivity with respect to the air fraction.
     if constexpr (std::is_same_v<T, double>) {
       if (air_fraction_ == 0.0) return {bulk_modulus_, 0.0};
+    } else {
+      // An air fraction that is 0 with no derivative (not fitted) gives
+      // E_ol and a zero slope exactly through the formula too.
+      if (air_fraction_.a == 0.0 && air_fraction_.v.isZero()) {
+        return {bulk_modulus_, T(0.0)};
+      }
     }
     using std::pow;
     const double floor = kMinAbsoluteFraction * kAtmosphere;
