@@ -107,13 +107,14 @@ struct IdentifyOptions {
   double function_tolerance = 1e-6;
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-8;
-  // The statistical stopping rule: a start ends only when a full
-  // Gauss-Newton step from its point predicts a cost decrease below this
-  // [-]. One standard deviation of the estimate is a cost change of 0.5,
-  // so 0.05 leaves the estimate within about a third of its uncertainty of
-  // the optimum. Ceres' tolerances, which are relative to the size of all
-  // unknowns (dominated by the segment states), stop a run far earlier on
-  // a long log. 0: Ceres' tolerances alone.
+  // The statistical stopping rule: a start ends only when the free
+  // parameters' share of the cost decrease a full Gauss-Newton step from
+  // its point predicts is below this [-] (the segment states' own share
+  // moves no estimate). One standard deviation of the estimate is a cost
+  // change of 0.5, so 0.05 leaves the estimate within about a third of its
+  // uncertainty of the optimum. Ceres' tolerances, which are relative to the
+  // size of all unknowns (dominated by the segment states), stop a run far
+  // earlier on a long log. 0: Ceres' tolerances alone.
   double decrease_tolerance = 0.05;
   // Restarts (a fresh trust region from the point reached) of a start that
   // Ceres stopped while the predicted decrease is above decrease_tolerance
@@ -232,8 +233,9 @@ struct StartResult {
   int iterations = 0;
   std::vector<double> start;      // per free parameter [unit]
   std::vector<double> estimates;  // per free parameter [unit]
-  // Cost decrease a full Gauss-Newton step predicts at the end [-] (NaN:
-  // not computed), and the restarts it took to bring it below
+  // The free parameters' share of the cost decrease a full Gauss-Newton
+  // step predicts at the end [-] (NaN: not computed), and the restarts it
+  // took to bring it below
   // IdentifyOptions::decrease_tolerance.
   double predicted_decrease = 0;
   int restarts = 0;
@@ -293,8 +295,9 @@ struct IdentifySummary {
   double chi2_spreads = 0;
   double initial_cost = 0, final_cost = 0;  // 0.5 sum r^2 [-]
   int iterations = 0;                       // of the best start
-  // Of the best start: the cost decrease a further Gauss-Newton step
-  // predicts [-] (below decrease_tolerance at the optimum) and its restarts.
+  // Of the best start: the free parameters' share of the cost decrease a
+  // further Gauss-Newton step predicts [-] (below decrease_tolerance at the
+  // optimum) and its restarts.
   double predicted_decrease = 0;
   int restarts = 0;
   int num_samples = 0, num_segments = 0, num_residuals = 0;
