@@ -4,13 +4,17 @@
 // user-input errors.
 #include "hsd/identify/identify.h"
 
+#include <ceres/cost_function.h>
 #include <ceres/crs_matrix.h>
 #include <ceres/problem.h>
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <memory>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "hsd/identify/report.h"
 #include "hsd/model/param_file.h"
@@ -298,6 +302,67 @@ TEST(Identify, SensitivityJacobianMatchesCeresNumericJacobian) {
   for (int c = 0; c < 8; ++c) {
     EXPECT_LT((js.col(c) - jn.col(c)).norm() / jn.col(c).norm(), 1e-4)
         << "column " << c;
+  }
+}
+
+TEST(Identify, ARepeatedResidualEvaluationIsAnsweredWithoutIntegrating) {
+  // Ceres' projected line search evaluates its full step and then the same
+  // candidate again: the segment answers the second from its memo.
+  const Log log = testing::WornRigLog(0.3);
+  const IdentifyOptions o = testing::GivenNoiseOptions();
+  const ShootingProblem sp = DefaultProblem(Parameters(), log, o);
+  internal::ShootingCounters counters;
+  const std::unique_ptr<ceres::CostFunction> cost =
+      sp.SegmentCostFunction(0, JacobianMode::kSensitivity, &counters);
+  std::vector<double> theta = sp.StartTheta();
+  std::vector<double> states = sp.StartStates();
+  const double* blocks[] = {theta.data(), states.data(), states.data() + 4};
+  const auto rows = static_cast<std::size_t>(cost->num_residuals());
+  std::vector<double> first(rows), again(rows), moved(rows);
+  ASSERT_TRUE(cost->Evaluate(blocks, first.data(), nullptr));
+  ASSERT_TRUE(cost->Evaluate(blocks, again.data(), nullptr));
+  EXPECT_EQ(counters.integrations, 1);
+  EXPECT_EQ(first, again);
+  // Another point integrates; so does the first one again (the memo holds
+  // the last point only), to the same residuals.
+  theta[0] += 1e-3;
+  ASSERT_TRUE(cost->Evaluate(blocks, moved.data(), nullptr));
+  EXPECT_EQ(counters.integrations, 2);
+  EXPECT_NE(first, moved);
+  theta[0] -= 1e-3;
+  ASSERT_TRUE(cost->Evaluate(blocks, again.data(), nullptr));
+  EXPECT_EQ(counters.integrations, 3);
+  EXPECT_EQ(first, again);
+  // A Jacobian evaluation always integrates.
+  std::vector<double> jt(rows * theta.size()), jz(rows * 4), jn(rows * 4);
+  double* jacobians[] = {jt.data(), jz.data(), jn.data()};
+  ASSERT_TRUE(cost->Evaluate(blocks, again.data(), jacobians));
+  EXPECT_EQ(counters.integrations, 4);
+}
+
+TEST(Identify, SimulationOnSeveralThreadsEqualsOneThread) {
+  const Log log = testing::WornRigLog(0.3);
+  IdentifyOptions o = testing::GivenNoiseOptions();
+  o.segment_length = 0.05;
+  const ShootingProblem one = DefaultProblem(Parameters(), log, o);
+  o.num_threads = 3;
+  const ShootingProblem three = DefaultProblem(Parameters(), log, o);
+  ASSERT_EQ(one.num_segments(), 6);
+  const std::vector<double> theta = one.StartTheta();
+  const std::vector<double> states = one.StartStates();
+  std::vector<ModelOutput> x1, x3;
+  std::string error;
+  ASSERT_TRUE(one.Simulate(theta.data(), states.data(), &x1, &error)) << error;
+  ASSERT_TRUE(three.Simulate(theta.data(), states.data(), &x3, &error))
+      << error;
+  ASSERT_EQ(x1.size(), x3.size());
+  for (std::size_t k = 0; k < x1.size(); ++k) {
+    for (int i = 0; i < 5; ++i) {
+      // Bit for bit (NaN where no segment covers a sample).
+      const bool same = x1[k][i] == x3[k][i] ||
+                        (std::isnan(x1[k][i]) && std::isnan(x3[k][i]));
+      ASSERT_TRUE(same) << "sample " << k << " entry " << i;
+    }
   }
 }
 
