@@ -5,7 +5,6 @@
 #include "hsd/identify/identify.h"
 
 #include <ceres/cost_function.h>
-#include <ceres/crs_matrix.h>
 #include <ceres/problem.h>
 #include <gtest/gtest.h>
 
@@ -20,6 +19,7 @@
 #include "hsd/model/param_file.h"
 #include "identify_test_util.h"
 #include "shooting_problem.h"
+#include "shooting_test_util.h"
 #include "test_util.h"
 
 namespace hsd {
@@ -28,6 +28,7 @@ namespace {
 using internal::ShootingProblem;
 using testing::kSigmaP;
 using testing::kSigmaX;
+using testing::ProblemJacobian;
 using testing::WornRigTruth;
 
 double RelativeError(const ParameterEstimate& e, const Parameters& truth) {
@@ -249,29 +250,6 @@ ShootingProblem DefaultProblem(const Parameters& start, const Log& log,
   return ShootingProblem(
       start, log,
       MakeFreeParameters(start, DefaultFreeParameters(), {}, nullptr), o);
-}
-
-// The Jacobian of the whole problem as a dense matrix, at (theta, states).
-Eigen::MatrixXd ProblemJacobian(const ShootingProblem& sp, JacobianMode mode,
-                                std::vector<double> theta,
-                                std::vector<double> states) {
-  ceres::Problem cp;
-  sp.AddResidualBlocks(&cp, theta.data(), states.data(), mode, nullptr);
-  ceres::Problem::EvaluateOptions eo;
-  eo.parameter_blocks.push_back(theta.data());
-  for (int j = 0; j < sp.num_segments(); ++j) {
-    eo.parameter_blocks.push_back(states.data() + 4 * j);
-  }
-  double cost = 0;
-  ceres::CRSMatrix crs;
-  EXPECT_TRUE(cp.Evaluate(eo, &cost, nullptr, nullptr, &crs));
-  Eigen::MatrixXd j = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
-  for (int r = 0; r < crs.num_rows; ++r) {
-    for (int i = crs.rows[r]; i < crs.rows[r + 1]; ++i) {
-      j(r, crs.cols[i]) = crs.values[i];
-    }
-  }
-  return j;
 }
 
 TEST(Identify, SensitivityJacobianMatchesCeresNumericJacobian) {

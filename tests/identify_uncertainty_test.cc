@@ -95,12 +95,19 @@ Eigen::MatrixXd DenseCovariance(const ShootingProblem& sp,
   return cov.topLeftCorner(nt, nt);
 }
 
-TEST(IdentifyUncertainty, CovarianceMatchesADenseReference) {
-  const Parameters truth = WornRigTruth();
-  const Log log = testing::WornRigLog(0.5, 21);
+// The given noise levels, and four parameters free that the half-second
+// worn-rig log determines well (a small dense reference).
+IdentifyOptions FourFreeOptions() {
   IdentifyOptions o = testing::GivenNoiseOptions();
   o.free = {Param::kBulkModulus, Param::kViscousFriction,
             Param::kCoulombFriction, Param::kInternalLeakage};
+  return o;
+}
+
+TEST(IdentifyUncertainty, CovarianceMatchesADenseReference) {
+  const Parameters truth = WornRigTruth();
+  const Log log = testing::WornRigLog(0.5, 21);
+  IdentifyOptions o = FourFreeOptions();
   const ShootingProblem sp(truth, log,
                            MakeFreeParameters(truth, o.free, {}, nullptr), o);
   const std::vector<double> theta = sp.StartTheta();
@@ -150,9 +157,7 @@ TEST(IdentifyUncertainty, CovarianceMatchesADenseReference) {
 TEST(IdentifyUncertainty, ReestimatedNoiseGivesTheCovarianceOfAWrongSigma) {
   const Parameters truth = WornRigTruth();
   const Log log = testing::WornRigLog(0.5, 21);
-  IdentifyOptions o = testing::GivenNoiseOptions();
-  o.free = {Param::kBulkModulus, Param::kViscousFriction,
-            Param::kCoulombFriction, Param::kInternalLeakage};
+  IdentifyOptions o = FourFreeOptions();
   ASSERT_EQ(o.channels[1].name, "p1");
   o.channels[1].noise_sigma /= 2;
   const ShootingProblem sp(truth, log,

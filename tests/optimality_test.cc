@@ -65,18 +65,8 @@ double DenseDecrease(const internal::ShootingProblem& shooting,
     }
     const Eigen::VectorXd step = h.ldlt().solve(-gr);
     if (round == 0 && free_step != nullptr) *free_step = step;
-    bool changed = false;
-    for (int i = 0; i < nt; ++i) {
-      const FreeParameter& f = shooting.free()[static_cast<std::size_t>(i)];
-      const double lo = f.theta_lower(), hi = f.theta_upper();
-      const double tol = 1e-9 * (1 + std::max(std::abs(lo), std::abs(hi)));
-      const bool out = (theta[i] <= lo + tol && step[i] < 0) ||
-                       (theta[i] >= hi - tol && step[i] > 0);
-      if (out && !held[static_cast<std::size_t>(i)]) {
-        held[static_cast<std::size_t>(i)] = true;
-        changed = true;
-      }
-    }
+    const bool changed = internal::HoldParametersLeavingTheBox(
+        shooting.free(), theta, step.data(), &held);
     if (!changed) {
       if (num_held != nullptr) {
         *num_held =

@@ -5,8 +5,6 @@
 // it is recovered within its 95 % interval and the finding is gone. For
 // the overlap, the design tuned on that fit comes to rest on the plant
 // (no limit cycle). docs/model.md section 5.9 lists what fires.
-#include <ceres/crs_matrix.h>
-#include <ceres/problem.h>
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -32,6 +30,7 @@
 #include "hsd/model/state_checks.h"
 #include "identify_test_util.h"
 #include "shooting_problem.h"
+#include "shooting_test_util.h"
 #include "tuner_test_util.h"
 
 namespace hsd {
@@ -274,29 +273,10 @@ TEST(SagStart, SensitivityJacobianMatchesCeresNumericJacobian) {
   const internal::ShootingProblem sp(
       truth, log, MakeFreeParameters(truth, free, {}, nullptr), o);
   ASSERT_EQ(sp.num_segments(), 2);
-  auto jacobian = [&](JacobianMode mode) {
-    std::vector<double> theta = sp.StartTheta();
-    std::vector<double> states = sp.StartStates();
-    ceres::Problem cp;
-    sp.AddResidualBlocks(&cp, theta.data(), states.data(), mode, nullptr);
-    ceres::Problem::EvaluateOptions eo;
-    eo.parameter_blocks.push_back(theta.data());
-    for (int j = 0; j < sp.num_segments(); ++j) {
-      eo.parameter_blocks.push_back(states.data() + 4 * j);
-    }
-    double cost = 0;
-    ceres::CRSMatrix crs;
-    EXPECT_TRUE(cp.Evaluate(eo, &cost, nullptr, nullptr, &crs));
-    Eigen::MatrixXd j = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
-    for (int r = 0; r < crs.num_rows; ++r) {
-      for (int i = crs.rows[r]; i < crs.rows[r + 1]; ++i) {
-        j(r, crs.cols[i]) = crs.values[i];
-      }
-    }
-    return j;
-  };
-  const Eigen::MatrixXd js = jacobian(JacobianMode::kSensitivity);
-  const Eigen::MatrixXd jn = jacobian(JacobianMode::kNumeric);
+  const Eigen::MatrixXd js = testing::ProblemJacobian(
+      sp, JacobianMode::kSensitivity, sp.StartTheta(), sp.StartStates());
+  const Eigen::MatrixXd jn = testing::ProblemJacobian(
+      sp, JacobianMode::kNumeric, sp.StartTheta(), sp.StartStates());
   ASSERT_EQ(js.rows(), jn.rows());
   const int nt = static_cast<int>(free.size());
   ASSERT_EQ(js.cols(), nt + 4 * 2);

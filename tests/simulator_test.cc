@@ -61,6 +61,19 @@ SimulatorOptions TightOptions() {
   return o;
 }
 
+// The held-input path (the exact spool between samples) and the six-state
+// path it must agree with, both at TightOptions.
+struct HeldAndReference {
+  Simulator held;
+  Simulator reference;
+};
+
+HeldAndReference TightHeldAndReference(const Parameters& p) {
+  SimulatorOptions six = TightOptions();
+  six.exact_spool_hold = false;
+  return {Simulator(p, TightOptions()), Simulator(p, six)};
+}
+
 double Pi() { return std::numbers::pi; }
 
 // ---------------------------------------------------------------------------
@@ -857,15 +870,12 @@ TEST(SimulatorHeldReplay, MatchesTheRestartingPathWithoutRestartsAtSamples) {
     for (double t : in.u.times()) {
       if (t > t0) times.push_back(t);
     }
-    SimulatorOptions o = TightOptions();
-    Simulator held(p, o);
-    o.exact_spool_hold = false;
-    Simulator reference(p, o);
+    HeldAndReference sims = TightHeldAndReference(p);
     Trajectory a, b;
     const SimulationSummary sa =
-        held.Run(in.u, &in.force, t0, p.InitialState(), times, &a);
+        sims.held.Run(in.u, &in.force, t0, p.InitialState(), times, &a);
     const SimulationSummary sb =
-        reference.Run(in.u, &in.force, t0, p.InitialState(), times, &b);
+        sims.reference.Run(in.u, &in.force, t0, p.InitialState(), times, &b);
     ASSERT_TRUE(sa.ok()) << sa.BriefReport();
     ASSERT_TRUE(sb.ok()) << sb.BriefReport();
     EXPECT_EQ(sa.restarts, 2) << "t0 " << t0;
@@ -927,15 +937,12 @@ TEST(SimulatorHeldReplay, LoggedSupplyPressureNeedsNoRestarts) {
   const FunctionSignal supply(
       [&times, &ps](double t) { return InterpolateLinear(times, ps, t); },
       times);
-  SimulatorOptions o = TightOptions();
-  Simulator held(p, o);
-  o.exact_spool_hold = false;
-  Simulator reference(p, o);
+  HeldAndReference sims = TightHeldAndReference(p);
   Trajectory a, b;
   const SimulationSummary sa =
-      held.Run(in.u, nullptr, &supply, 0.0, p.InitialState(), times, &a);
-  const SimulationSummary sb =
-      reference.Run(in.u, nullptr, &supply, 0.0, p.InitialState(), times, &b);
+      sims.held.Run(in.u, nullptr, &supply, 0.0, p.InitialState(), times, &a);
+  const SimulationSummary sb = sims.reference.Run(in.u, nullptr, &supply, 0.0,
+                                                  p.InitialState(), times, &b);
   ASSERT_TRUE(sa.ok()) << sa.BriefReport();
   ASSERT_TRUE(sb.ok()) << sb.BriefReport();
   EXPECT_EQ(sa.restarts, 0);
@@ -949,7 +956,7 @@ TEST(SimulatorHeldReplay, LoggedSupplyPressureNeedsNoRestarts) {
   // The supply moves the piston: a stiff supply ends elsewhere.
   Trajectory stiff;
   ASSERT_TRUE(
-      held.Run(in.u, nullptr, 0.0, p.InitialState(), times, &stiff).ok());
+      sims.held.Run(in.u, nullptr, 0.0, p.InitialState(), times, &stiff).ok());
   EXPECT_GT(Gap(a, stiff).diff[kXp], 1e3 * g.diff[kXp]);
 }
 

@@ -84,6 +84,23 @@ std::vector<BlockNormal> BlockNormals(const ceres::Problem& problem,
 
 }  // namespace
 
+bool HoldParametersLeavingTheBox(const std::vector<FreeParameter>& free,
+                                 const double* theta, const double* step,
+                                 std::vector<bool>* held) {
+  bool changed = false;
+  for (std::size_t i = 0; i < free.size(); ++i) {
+    const double lo = free[i].theta_lower(), hi = free[i].theta_upper();
+    const double tol = 1e-9 * (1 + std::max(std::abs(lo), std::abs(hi)));
+    const bool out = (theta[i] <= lo + tol && step[i] < 0) ||
+                     (theta[i] >= hi - tol && step[i] > 0);
+    if (out && !(*held)[i]) {
+      (*held)[i] = true;
+      changed = true;
+    }
+  }
+  return changed;
+}
+
 double PredictedDecrease(const ShootingProblem& shooting,
                          ceres::Problem* problem, double* theta, double* states,
                          int num_threads, double* theta_part) {
@@ -155,18 +172,8 @@ double PredictedDecrease(const ShootingProblem& shooting,
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(h);
     if (ldlt.info() != Eigen::Success) return kNaN;
     const Eigen::VectorXd step = ldlt.solve(-gr);
-    bool changed = false;
-    for (int i = 0; i < nt; ++i) {
-      const FreeParameter& f = free[static_cast<std::size_t>(i)];
-      const double lo = f.theta_lower(), hi = f.theta_upper();
-      const double tol = 1e-9 * (1 + std::max(std::abs(lo), std::abs(hi)));
-      const bool out = (theta[i] <= lo + tol && step[i] < 0) ||
-                       (theta[i] >= hi - tol && step[i] > 0);
-      if (out && !held[static_cast<std::size_t>(i)]) {
-        held[static_cast<std::size_t>(i)] = true;
-        changed = true;
-      }
-    }
+    const bool changed =
+        HoldParametersLeavingTheBox(free, theta, step.data(), &held);
     if (round == nt + 1 || !changed) {
       const double d = -0.5 * gr.dot(step);
       const double decrease = std::isfinite(d) ? std::max(d, 0.0) : kNaN;

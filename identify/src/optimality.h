@@ -29,6 +29,13 @@ double PredictedDecrease(const ShootingProblem& shooting,
                          ceres::Problem* problem, double* theta, double* states,
                          int num_threads, double* theta_part = nullptr);
 
+// Marks held each free parameter (entry i of theta, step and *held, in the
+// fitting scale) that sits on a bound of free[i] with the step leaving the
+// box there; true when it marked one not held before.
+bool HoldParametersLeavingTheBox(const std::vector<FreeParameter>& free,
+                                 const double* theta, const double* step,
+                                 std::vector<bool>* held);
+
 }  // namespace hsd::internal
 
 #endif  // HSD_IDENTIFY_SRC_OPTIMALITY_H_
