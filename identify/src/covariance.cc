@@ -11,11 +11,10 @@
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <memory>
 
-#include "workers.h"
+#include "block_jacobians.h"
 
 namespace hsd::internal {
 namespace {
@@ -63,73 +62,52 @@ std::vector<SegmentInformation> SegmentInformations(const ceres::Problem& cp,
   } else if (loss == RobustLoss::kCauchy) {
     rho = std::make_unique<ceres::CauchyLoss>(loss_scale);
   }
-  std::vector<ceres::ResidualBlockId> ids;
-  cp.GetResidualBlocks(&ids);
-  std::vector<SegmentInformation> out(ids.size());
-  std::atomic<std::size_t> next{0};
-  auto work = [&]() {
-    std::vector<double> residuals;
-    std::vector<std::vector<double>> jac;
-    for (std::size_t b = next++; b < ids.size(); b = next++) {
-      const ceres::CostFunction* cost =
-          cp.GetCostFunctionForResidualBlock(ids[b]);
-      std::vector<double*> blocks;
-      cp.GetParameterBlocksForResidualBlock(ids[b], &blocks);
-      const int rows = cost->num_residuals();
-      const std::vector<int32_t>& sizes = cost->parameter_block_sizes();
-      residuals.resize(static_cast<std::size_t>(rows));
-      jac.resize(sizes.size());
-      std::vector<double*> jp(sizes.size());
-      for (std::size_t i = 0; i < sizes.size(); ++i) {
-        jac[i].resize(static_cast<std::size_t>(rows) * sizes[i]);
-        jp[i] = jac[i].data();
-      }
-      SegmentInformation& info = out[b];
-      if (!cost->Evaluate(blocks.data(), residuals.data(), jp.data())) continue;
-      using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
-                                     Eigen::RowMajor>;
-      const int nt = sizes[0];
-      Eigen::MatrixXd j(rows, nt + 4);
-      j.leftCols(nt) = Eigen::Map<const RowMajor>(jac[0].data(), rows, nt);
-      j.rightCols(4) = Eigen::Map<const RowMajor>(jac[1].data(), rows, 4);
-      const Eigen::Map<const Eigen::VectorXd> r(residuals.data(), rows);
-      const bool last = sizes.size() == 2;
-      const int measured = last ? rows : rows - 4;
-      const auto nc = static_cast<std::size_t>(channels);
-      info.h.assign(nc, Eigen::MatrixXd::Zero(nt + 4, nt + 4));
-      info.ssr.assign(nc, 0.0);
-      info.psi2.assign(nc, 0.0);
-      info.dpsi.assign(nc, 0.0);
-      info.samples.assign(nc, 0);
-      bool finite = true;
-      for (int c = 0; c < channels; ++c) {
-        Eigen::MatrixXd jc(measured / channels, nt + 4);
-        for (int k = c, i = 0; k < measured; k += channels, ++i) {
-          jc.row(i) = j.row(k);
-          info.ssr[c] += r[k] * r[k];
-          // A missing sample's row is zero (segment_cost.cc).
-          if (r[k] == 0 && j.row(k).isZero(0)) continue;
-          double psi = 0, dpsi = 0;
-          Influence(rho.get(), r[k], &psi, &dpsi);
-          info.psi2[c] += psi * psi;
-          info.dpsi[c] += dpsi;
-          ++info.samples[c];
+  std::vector<SegmentInformation> out(
+      static_cast<std::size_t>(cp.NumResidualBlocks()));
+  ForEachBlockJacobian(
+      cp, threads,
+      [&](std::size_t b, const std::vector<double*>&,
+          const std::vector<int32_t>& sizes, const Eigen::MatrixXd& full,
+          const Eigen::Map<const Eigen::VectorXd>& r) {
+        SegmentInformation& info = out[b];
+        const int rows = static_cast<int>(r.size());
+        const int nt = sizes[0];
+        // Over (theta, z_j), as PenaltyInformation reads it; the columns of
+        // the next segment's states are left out.
+        const auto j = full.leftCols(nt + 4);
+        const bool last = sizes.size() == 2;
+        const int measured = last ? rows : rows - 4;
+        const auto nc = static_cast<std::size_t>(channels);
+        info.h.assign(nc, Eigen::MatrixXd::Zero(nt + 4, nt + 4));
+        info.ssr.assign(nc, 0.0);
+        info.psi2.assign(nc, 0.0);
+        info.dpsi.assign(nc, 0.0);
+        info.samples.assign(nc, 0);
+        bool finite = true;
+        for (int c = 0; c < channels; ++c) {
+          Eigen::MatrixXd jc(measured / channels, nt + 4);
+          for (int k = c, i = 0; k < measured; k += channels, ++i) {
+            jc.row(i) = j.row(k);
+            info.ssr[c] += r[k] * r[k];
+            // A missing sample's row is zero (segment_cost.cc).
+            if (r[k] == 0 && j.row(k).isZero(0)) continue;
+            double psi = 0, dpsi = 0;
+            Influence(rho.get(), r[k], &psi, &dpsi);
+            info.psi2[c] += psi * psi;
+            info.dpsi[c] += dpsi;
+            ++info.samples[c];
+          }
+          info.h[c] = jc.transpose() * jc;
+          finite = finite && info.h[c].allFinite();
         }
-        info.h[c] = jc.transpose() * jc;
-        finite = finite && info.h[c].allFinite();
-      }
-      if (!last) {
-        info.continuity = j.bottomRows(4) / weight;
-        info.defect = r.tail(4) / weight;
-        finite = finite && info.continuity.allFinite();
-      }
-      info.cost = 0.5 * r.squaredNorm();
-      info.ok = finite && std::isfinite(info.cost);
-    }
-  };
-  const int workers =
-      std::max(1, std::min<int>(threads, static_cast<int>(ids.size())));
-  internal::RunOnWorkers(workers, work);
+        if (!last) {
+          info.continuity = j.bottomRows(4) / weight;
+          info.defect = r.tail(4) / weight;
+          finite = finite && info.continuity.allFinite();
+        }
+        info.cost = 0.5 * r.squaredNorm();
+        info.ok = finite && std::isfinite(info.cost);
+      });
   return out;
 }
 

@@ -8,14 +8,13 @@
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <vector>
 
-#include "workers.h"
+#include "block_jacobians.h"
 
 namespace hsd::internal {
 namespace {
@@ -37,48 +36,22 @@ struct BlockNormal {
 template <typename ColumnOf>
 std::vector<BlockNormal> BlockNormals(const ceres::Problem& problem,
                                       const ColumnOf& column_of, int threads) {
-  std::vector<ceres::ResidualBlockId> ids;
-  problem.GetResidualBlocks(&ids);
-  std::vector<BlockNormal> out(ids.size());
-  std::atomic<std::size_t> next{0};
-  auto work = [&]() {
-    std::vector<double> residuals;
-    std::vector<std::vector<double>> jac;
-    std::vector<double*> blocks;
-    for (std::size_t b = next++; b < ids.size(); b = next++) {
-      const ceres::CostFunction* cost =
-          problem.GetCostFunctionForResidualBlock(ids[b]);
-      problem.GetParameterBlocksForResidualBlock(ids[b], &blocks);
-      const int rows = cost->num_residuals();
-      const std::vector<int32_t>& sizes = cost->parameter_block_sizes();
-      residuals.resize(static_cast<std::size_t>(rows));
-      jac.resize(sizes.size());
-      std::vector<double*> jp(sizes.size());
-      BlockNormal& bn = out[b];
-      int width = 0;
-      for (std::size_t i = 0; i < sizes.size(); ++i) {
-        jac[i].resize(static_cast<std::size_t>(rows) * sizes[i]);
-        jp[i] = jac[i].data();
-        bn.columns.push_back(column_of(blocks[i]));
-        bn.sizes.push_back(sizes[i]);
-        width += sizes[i];
-      }
-      if (!cost->Evaluate(blocks.data(), residuals.data(), jp.data())) continue;
-      using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
-                                     Eigen::RowMajor>;
-      Eigen::MatrixXd j(rows, width);
-      for (std::size_t i = 0, c = 0; i < sizes.size(); c += sizes[i], ++i) {
-        j.middleCols(static_cast<Eigen::Index>(c), sizes[i]) =
-            Eigen::Map<const RowMajor>(jac[i].data(), rows, sizes[i]);
-      }
-      const Eigen::Map<const Eigen::VectorXd> r(residuals.data(), rows);
-      bn.h = j.transpose() * j;
-      bn.g = j.transpose() * r;
-      bn.ok = bn.h.allFinite() && bn.g.allFinite();
-    }
-  };
-  RunOnWorkers(
-      std::max(1, std::min<int>(threads, static_cast<int>(ids.size()))), work);
+  std::vector<BlockNormal> out(
+      static_cast<std::size_t>(problem.NumResidualBlocks()));
+  ForEachBlockJacobian(
+      problem, threads,
+      [&](std::size_t b, const std::vector<double*>& blocks,
+          const std::vector<int32_t>& sizes, const Eigen::MatrixXd& j,
+          const Eigen::Map<const Eigen::VectorXd>& r) {
+        BlockNormal& bn = out[b];
+        for (std::size_t i = 0; i < sizes.size(); ++i) {
+          bn.columns.push_back(column_of(blocks[i]));
+          bn.sizes.push_back(sizes[i]);
+        }
+        bn.h = j.transpose() * j;
+        bn.g = j.transpose() * r;
+        bn.ok = bn.h.allFinite() && bn.g.allFinite();
+      });
   return out;
 }
 
