@@ -3,7 +3,6 @@
 // Welch's estimate from a log (hsd/controller/frequency_response.h).
 #include <cmath>
 #include <cstdio>
-#include <iostream>
 #include <numbers>
 #include <stdexcept>
 #include <string>

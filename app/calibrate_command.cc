@@ -48,7 +48,7 @@ std::string PreviousOf(std::string out) {
 }  // namespace
 
 void Calibration::Progress(const std::string& line) const {
-  if (!c_.quiet) std::cerr << "hsd calibrate: " << line << "\n";
+  if (!c_.quiet) PrintToStderr("hsd calibrate: " + line + "\n");
 }
 
 void Calibration::Wrote(const std::string& key, const std::string& name) {

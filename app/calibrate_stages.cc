@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -22,6 +21,7 @@
 #include "hsd/model/file_hash.h"
 #include "hsd/model/param_file.h"
 #include "hsd/model/signal_spec.h"
+#include "interrupt.h"
 
 namespace hsd::app::calibrate {
 
@@ -69,7 +69,7 @@ void Calibration::StageIdentify() {
   IdentifyOptions o = identify_options_;
   if (!c_.quiet) {
     o.progress = [](std::string_view line) {
-      std::cerr << "hsd calibrate: identify: " << line << "\n";
+      PrintToStderr("hsd calibrate: identify: " + std::string(line) + "\n");
     };
   }
   const std::string unresolved = UnresolvedDynamicsWarning(nominal_, train_);
@@ -78,7 +78,7 @@ void Calibration::StageIdentify() {
   if (!unresolved.empty()) {
     identify_.warnings.insert(identify_.warnings.begin(), unresolved);
   }
-  if (!c_.quiet) std::cerr << identify_.BriefReport();
+  if (!c_.quiet) PrintToStderr(identify_.BriefReport());
   if (!identify_.ok()) {
     throw StageFailure("the fit failed: " + identify_.message, kExitRunFailed);
   }
@@ -208,15 +208,16 @@ void Calibration::StageTune() {
     if (!c_.quiet) {
       const std::string label = d.label;
       o.progress = [label](const TuneProgress& p) {
-        std::fprintf(stderr,
-                     "hsd calibrate: tune (%s model): %s: %d evaluations, "
-                     "best cost %.6g, %.1f s\n",
-                     label.c_str(), p.stage.c_str(), p.evaluations, p.best_cost,
-                     p.elapsed);
+        char line[100];
+        std::snprintf(line, sizeof line,
+                      ": %d evaluations, best cost %.6g, %.1f s\n",
+                      p.evaluations, p.best_cost, p.elapsed);
+        PrintToStderr("hsd calibrate: tune (" + label + " model): " + p.stage +
+                      line);
       };
     }
     d.tune = Tune(d.model, requirements_, o);
-    if (!c_.quiet) std::cerr << d.tune.BriefReport() << "\n";
+    if (!c_.quiet) PrintToStderr(d.tune.BriefReport() + "\n");
     if (!d.tune.ok()) {
       throw StageFailure(
           "tuning on the " + d.label + " model: " + d.tune.message,

@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <iostream>
 #include <stdexcept>
 #include <system_error>
 #include <thread>
@@ -16,6 +15,7 @@
 #include "hsd/model/experiments_file.h"
 #include "hsd/model/internal/text.h"
 #include "hsd/model/param_file.h"
+#include "interrupt.h"
 
 namespace hsd::app {
 namespace fs = std::filesystem;
@@ -41,15 +41,18 @@ std::string ExitCodesHelp(std::string_view failed,
 }
 
 void PrintError(std::string_view command, std::string_view message) {
-  std::cerr << "hsd " << command << ": error: " << message << "\n";
+  PrintToStderr("hsd " + std::string(command) +
+                ": error: " + std::string(message) + "\n");
 }
 
 void PrintWarning(std::string_view command, std::string_view message) {
-  std::cerr << "hsd " << command << ": warning: " << message << "\n";
+  PrintToStderr("hsd " + std::string(command) +
+                ": warning: " + std::string(message) + "\n");
 }
 
 void PrintNote(std::string_view command, std::string_view message) {
-  std::cerr << "hsd " << command << ": note: " << message << "\n";
+  PrintToStderr("hsd " + std::string(command) +
+                ": note: " + std::string(message) + "\n");
 }
 
 void RunStage(std::string_view command, int on_failure,

@@ -1,6 +1,5 @@
 #include "commands.h"
 
-#include <iostream>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -8,6 +7,7 @@
 
 #include "cli_common.h"
 #include "hsd/model/internal/text.h"
+#include "interrupt.h"
 
 namespace hsd::app {
 
@@ -82,7 +82,7 @@ std::string ParsedCommand(const CLI::App& app) {
 
 void PrintTopError(std::string_view command, std::string_view message) {
   if (command.empty()) {
-    std::cerr << "hsd: error: " << message << "\n";
+    PrintToStderr("hsd: error: " + std::string(message) + "\n");
   } else {
     PrintError(command, message);
   }

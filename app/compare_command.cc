@@ -14,6 +14,7 @@
 #include "hsd/identify/identify.h"
 #include "hsd/model/log.h"
 #include "identify_cli.h"
+#include "interrupt.h"
 
 namespace hsd::app {
 namespace {
@@ -112,7 +113,7 @@ int RunCompare(const CompareCliOptions& c) {
   for (std::size_t i = 0; i < result.runs.size(); ++i) {
     const std::string set = "set " + std::to_string(i + 1) + ": ";
     if (result.runs[i][1].ok) {
-      std::cerr << set;
+      PrintToStderr(set);
       PrintDiagnostics(kCmd, result.runs[i][1].diagnostics, false, set);
     }
   }

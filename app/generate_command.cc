@@ -6,7 +6,6 @@
 #include <cmath>
 #include <fstream>
 #include <iomanip>
-#include <iostream>
 #include <iterator>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -22,6 +21,7 @@
 #include "hsd/model/internal/text.h"
 #include "hsd/model/param_file.h"
 #include "hsd/model/signal_spec.h"
+#include "interrupt.h"
 #include "run_bounds.h"
 
 namespace hsd::app {
@@ -300,7 +300,7 @@ int RunGenerate(GenerateOptions o) {
     WriteFileAtomically(o.out, csv);
     WriteFileAtomically(o.out + ".meta.json", meta.dump(2) + "\n");
   });
-  if (!o.quiet) std::cerr << summary.BriefReport() << "\n";
+  if (!o.quiet) PrintToStderr(summary.BriefReport() + "\n");
   return kExitOk;
 }
 

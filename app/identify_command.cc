@@ -1,7 +1,6 @@
 // hsd identify: fit drive parameters to a rig log (multiple shooting,
 // Ceres, CVODES sensitivities) and write a calibrated parameter file.
 #include <cmath>
-#include <iostream>
 #include <memory>
 
 #include "check_cli.h"
@@ -13,6 +12,7 @@
 #include "hsd/model/atomic_file.h"
 #include "hsd/model/log.h"
 #include "identify_cli.h"
+#include "interrupt.h"
 
 namespace hsd::app {
 namespace {
@@ -92,7 +92,7 @@ int RunIdentify(const IdentifyCliOptions& c) {
     }
     if (!c.quiet) {
       o.progress = [](std::string_view line) {
-        std::cerr << "hsd identify: " << line << "\n";
+        PrintToStderr("hsd identify: " + std::string(line) + "\n");
       };
     }
   });
@@ -105,7 +105,7 @@ int RunIdentify(const IdentifyCliOptions& c) {
   if (!unresolved.empty()) {
     summary.warnings.insert(summary.warnings.begin(), unresolved);
   }
-  if (!c.quiet) std::cerr << summary.BriefReport();
+  if (!c.quiet) PrintToStderr(summary.BriefReport());
   if (!summary.ok())
     return RunFailed(kCmd, "the fit failed: " + summary.message);
   if (!c.profile.empty()) {

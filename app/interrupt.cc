@@ -39,6 +39,20 @@ State& TheState() {
   return *state;
 }
 std::atomic<bool> g_interrupted{false};
+// Guards stderr; the handling thread takes it and never lets go.
+std::mutex g_stderr_mutex;
+
+void WriteAll(int fd, std::string_view text) {
+  const char* p = text.data();
+  std::size_t left = text.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    p += n;
+    left -= static_cast<std::size_t>(n);
+  }
+}
 
 [[noreturn]] void WaitForTheEnd() {
   for (;;) std::this_thread::sleep_for(std::chrono::hours(1));
@@ -105,16 +119,8 @@ std::string KeptFiles(const std::vector<std::string>& targets) {
     }
     line = "hsd" + (s.command.empty() ? "" : " " + s.command) +
            ": interrupted; " + kept + "\n";
-    const char* p = line.data();
-    std::size_t left = line.size();
-    while (left > 0) {
-      const ssize_t n = ::write(STDERR_FILENO, p, left);
-      if (n <= 0 && errno != EINTR) break;
-      if (n > 0) {
-        p += n;
-        left -= static_cast<std::size_t>(n);
-      }
-    }
+    g_stderr_mutex.lock();
+    WriteAll(STDERR_FILENO, line);
     ::_exit(sig == SIGINT ? kExitSigint : kExitSigterm);
   }
 }
@@ -142,6 +148,11 @@ void InstallInterruptHandling(int argc, char** argv) {
 }
 
 bool Interrupted() { return g_interrupted; }
+
+void PrintToStderr(std::string_view text) {
+  std::lock_guard<std::mutex> lock(g_stderr_mutex);
+  if (!g_interrupted) WriteAll(STDERR_FILENO, text);
+}
 
 void WaitIfInterrupted() {
   if (g_interrupted) WaitForTheEnd();

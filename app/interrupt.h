@@ -12,6 +12,7 @@
 
 #include <functional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace hsd::app {
@@ -27,6 +28,12 @@ void InstallInterruptHandling(int argc, char** argv);
 
 // True once an interrupt is being handled.
 bool Interrupted();
+
+// Writes text to stderr in one piece, under the lock the interrupt's line
+// takes: lines from the fit's threads never split one another or the
+// interrupt's line, and once an interrupt is being handled nothing more is
+// written, so its line is the last. Every stderr write of hsd goes here.
+void PrintToStderr(std::string_view text);
 
 // Returns at once unless an interrupt is being handled; then never returns
 // (the handling thread ends the process). Called where a failure could be

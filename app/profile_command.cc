@@ -17,6 +17,7 @@
 #include "hsd/model/internal/text.h"
 #include "hsd/model/log.h"
 #include "identify_cli.h"
+#include "interrupt.h"
 #include "plot_script.h"
 #include "profile_cli.h"
 
@@ -102,7 +103,7 @@ int RunProfile(const ProfileCliOptions& c) {
   ProfileSummary profile;
   RunStage(kCmd, kExitForException, [&] {
     profile = FitAndProfile(start, log, o, po, [&](const IdentifySummary& f) {
-                if (!c.quiet) std::cerr << f.BriefReport();
+                if (!c.quiet) PrintToStderr(f.BriefReport());
               }).profile;
   });
   std::cout << profile.Brief() << "\n";

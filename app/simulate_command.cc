@@ -1,7 +1,6 @@
 // hsd simulate: the open-loop drive under a logged or built-in coil voltage.
 #include <algorithm>
 #include <cmath>
-#include <iostream>
 #include <memory>
 
 #include "cli_common.h"
@@ -12,6 +11,7 @@
 #include "hsd/model/signal_spec.h"
 #include "hsd/model/simulator.h"
 #include "hsd/model/state_checks.h"
+#include "interrupt.h"
 #include "run_bounds.h"
 
 namespace hsd::app {
@@ -135,7 +135,7 @@ int RunSimulate(const SimulateOptions& o) {
     break;
   }
   WriteOutput(cmd, o.out, [&] { return FormatTrajectoryCsv(trajectory); });
-  if (!o.quiet) std::cerr << summary.BriefReport() << "\n";
+  if (!o.quiet) PrintToStderr(summary.BriefReport() + "\n");
   return kExitOk;
 }
 

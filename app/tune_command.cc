@@ -10,6 +10,7 @@
 #include "hsd/controller/gains_file.h"
 #include "hsd/controller/pid.h"
 #include "hsd/model/file_hash.h"
+#include "interrupt.h"
 #include "tune_cli.h"
 
 namespace hsd::app {
@@ -44,24 +45,28 @@ int RunTune(const TuneOptions& o) {
   });
   for (const std::string& note : uncertainty.notes) PrintWarning(kCmd, note);
   if (!options.plants.empty() && !o.quiet) {
-    std::fprintf(stderr,
-                 "hsd tune: %zu plants besides the model (%zu identified "
-                 "parameters, %zu perturbations), each at %zu masses\n",
-                 options.plants.size(), uncertainty.parameters.size(),
-                 uncertainty.perturbations.size(),
-                 DesignMasses(requirements, model).size());
+    char line[200];
+    std::snprintf(line, sizeof line,
+                  "hsd tune: %zu plants besides the model (%zu identified "
+                  "parameters, %zu perturbations), each at %zu masses\n",
+                  options.plants.size(), uncertainty.parameters.size(),
+                  uncertainty.perturbations.size(),
+                  DesignMasses(requirements, model).size());
+    PrintToStderr(line);
   }
   if (!o.quiet) {
     options.progress = [](const TuneProgress& p) {
-      std::fprintf(stderr,
-                   "hsd tune: %s: %d evaluations, best cost %.6g, %.1f s\n",
-                   p.stage.c_str(), p.evaluations, p.best_cost, p.elapsed);
+      char line[100];
+      std::snprintf(line, sizeof line,
+                    ": %d evaluations, best cost %.6g, %.1f s\n", p.evaluations,
+                    p.best_cost, p.elapsed);
+      PrintToStderr("hsd tune: " + p.stage + line);
     };
   }
   TuneSummary summary;
   RunStage(kCmd, kExitForException,
            [&] { summary = Tune(model, requirements, options); });
-  std::cerr << summary.BriefReport() << "\n";
+  PrintToStderr(summary.BriefReport() + "\n");
   if (!summary.ok()) return RunFailed(kCmd, summary.message);
   record.requirements = requirements;
   record.references = ReferenceSet(requirements, model);

@@ -24,6 +24,7 @@
 #include "hsd/model/file_hash.h"
 #include "hsd/model/param_file.h"
 #include "hsd/model/signal_spec.h"
+#include "interrupt.h"
 #include "tune_cli.h"
 #include "verify_internal.h"
 
@@ -254,7 +255,7 @@ void WriteTraces(const VerifyOptions& o, const VerifySetup& s, RunGrid& grid) {
             TracePath(o.out, c, grid.nc, s.masses[m], grid.nm, r, grid.nr);
         WriteFileAtomically(path,
                             FormatClosedLoopCsv(grid.at(c, m, r).trajectory));
-        if (!o.quiet) std::cerr << "hsd verify: wrote " << path << "\n";
+        if (!o.quiet) PrintToStderr("hsd verify: wrote " + path + "\n");
       }
     }
   }

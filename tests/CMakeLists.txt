@@ -1,9 +1,10 @@
 include(GoogleTest)
 file(GLOB HSD_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
-# cli_common.cc: the exit-code mapping and option helpers are unit-tested;
-# identify/src: the tests reach the shooting problem behind Identify.
+# cli_common.cc: the exit-code mapping and option helpers are unit-tested
+# (interrupt.cc: their stderr writes); identify/src: the tests reach the shooting problem behind Identify.
 add_executable(hsd_tests ${HSD_TEST_SOURCES} test_util.cc
-                         ${PROJECT_SOURCE_DIR}/app/cli_common.cc)
+                         ${PROJECT_SOURCE_DIR}/app/cli_common.cc
+                         ${PROJECT_SOURCE_DIR}/app/interrupt.cc)
 target_include_directories(hsd_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
                                              ${PROJECT_SOURCE_DIR}/app
                                              ${PROJECT_SOURCE_DIR}/identify/src)

@@ -12,6 +12,7 @@
 #include <chrono>
 #include <filesystem>
 #include <map>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -332,6 +333,12 @@ TEST_F(Interrupt, ASignalDuringAFitOrASearchKeepsThePreviousOutput) {
     const std::string err = run.err();
     ASSERT_GE(err.size(), line.size()) << err;
     EXPECT_EQ(err.substr(err.size() - line.size()), line) << err;
+    // The fit's threads print whole lines, none after the interrupt's.
+    std::istringstream lines(err);
+    for (std::string l; std::getline(lines, l);) {
+      EXPECT_EQ(l.rfind("hsd " + cmd + ": ", 0), 0u) << l << "\n" << err;
+      EXPECT_EQ(l.find("hsd ", 1), std::string::npos) << l << "\n" << err;
+    }
     EXPECT_EQ(ReadFile(out), "previous\n");
     EXPECT_EQ(Names(dir_.path()), std::vector<std::string>{"out.toml"});
   }
