@@ -1,13 +1,14 @@
-// CsvWriter writes every number byte for byte as printf's %.12g did, which
-// the output files of simulate, compare and the closed loop keep.
+// CsvWriter writes every number in its shortest round-trip form: read back
+// with std::from_chars (as ReadLog reads), each is the same double bit for
+// bit, in no more characters than that form needs.
 #include "hsd/model/internal/csv_writer.h"
 
 #include <gtest/gtest.h>
 
 #include <bit>
+#include <charconv>
 #include <cmath>
 #include <cstdint>
-#include <cstdio>
 #include <limits>
 #include <random>
 #include <string>
@@ -15,12 +16,6 @@
 
 namespace hsd::internal {
 namespace {
-
-std::string Printf(const char* format, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, format, v);
-  return buf;
-}
 
 // Edge cases (zeros, non-finite values, the extremes, the switch between
 // fixed and exponent notation at 1e-5 and 1e12, halfway cases of the 12th
@@ -57,26 +52,61 @@ std::vector<double> Values() {
   return v;
 }
 
-TEST(CsvWriter, NumbersAreByteIdenticalToPrintfG) {
-  for (const int precision : {6, 12, 17}) {
-    const std::string format = "%." + std::to_string(precision) + "g";
-    CsvWriter w(precision);
-    std::string expected;
-    int column = 0;
-    for (const double v : Values()) {
-      if (column > 0) expected += ",";
-      expected += Printf(format.c_str(), v);
-      w.Number(v);
-      if (++column == 7) {
-        expected += "\n";
-        w.EndRow();
-        column = 0;
-      }
+// Splits text at ',' and '\n'.
+std::vector<std::string> Fields(const std::string& text) {
+  std::vector<std::string> fields(1);
+  for (const char c : text) {
+    if (c == ',' || c == '\n') {
+      fields.emplace_back();
+    } else {
+      fields.back().push_back(c);
     }
-    const std::string got = w.Take();
-    ASSERT_EQ(got.size(), expected.size()) << "precision " << precision;
-    EXPECT_TRUE(got == expected) << "precision " << precision;
   }
+  fields.pop_back();  // after the last '\n'
+  return fields;
+}
+
+TEST(CsvWriter, EveryNumberReadsBackBitForBit) {
+  const std::vector<double> values = Values();
+  CsvWriter w;
+  int column = 0;
+  for (const double v : values) {
+    w.Number(v);
+    if (++column == 7) {
+      w.EndRow();
+      column = 0;
+    }
+  }
+  if (column > 0) w.EndRow();
+  const std::vector<std::string> fields = Fields(w.Take());
+  ASSERT_EQ(fields.size(), values.size());
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    double back = 0;
+    const std::string& f = fields[i];
+    const auto r = std::from_chars(f.data(), f.data() + f.size(), back);
+    ASSERT_EQ(r.ec, std::errc()) << f;
+    ASSERT_EQ(r.ptr, f.data() + f.size()) << f;
+    if (std::isnan(values[i])) {
+      EXPECT_TRUE(std::isnan(back)) << f;
+    } else {
+      EXPECT_EQ(std::bit_cast<std::uint64_t>(back),
+                std::bit_cast<std::uint64_t>(values[i]))
+          << f;
+    }
+    // 17 significant digits always round-trip; the shortest form never
+    // needs more ("-d.dddddddddddddddde-308": 24 characters).
+    EXPECT_LE(f.size(), 24u) << f;
+  }
+}
+
+TEST(CsvWriter, ShortestForms) {
+  CsvWriter w;
+  for (const double v :
+       {0.1, 1.0 / 3, -2e-9, 60.0, 0.001 * 3, 2985348.0, 1e22, -0.0, 5e-324}) {
+    w.Number(v);
+  }
+  EXPECT_EQ(w.Take(),
+            "0.1,0.3333333333333333,-2e-09,60,0.003,2985348,1e+22,-0,5e-324");
 }
 
 TEST(CsvWriter, RowsFieldsAndTake) {

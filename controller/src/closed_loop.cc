@@ -48,7 +48,7 @@ void ClosedLoopTrajectory::Clear() {
 }
 
 std::string FormatClosedLoopCsv(const ClosedLoopTrajectory& tr) {
-  internal::CsvWriter w(12);
+  internal::CsvWriter w;
   w.Reserve(tr.plant.t.size() + 1, 11 * 19);
   w.Text("t,x_ref,u,x_p,v_p,a_p,p1,p2,x_s,v_s,force\n");
   for (std::size_t k = 0; k < tr.plant.t.size(); ++k) {

@@ -221,7 +221,7 @@ std::string FormatCompareCsv(const Log& log, const CompareResult& result) {
     }
   }
   out += "\n";
-  internal::CsvWriter w(12);
+  internal::CsvWriter w;
   w.Text(out);
   for (std::size_t k = 0; k < result.t.size(); ++k) {
     w.Number(result.t[k]);

@@ -75,7 +75,7 @@ void Trajectory::Clear() {
 }
 
 std::string FormatTrajectoryCsv(const Trajectory& tr) {
-  internal::CsvWriter w(12);
+  internal::CsvWriter w;
   w.Reserve(tr.t.size() + 1, 9 * 19);
   w.Text("t,u,x_p,v_p,a_p,p1,p2,x_s,v_s\n");
   for (std::size_t k = 0; k < tr.t.size(); ++k) {

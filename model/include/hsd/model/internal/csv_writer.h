@@ -1,10 +1,10 @@
 // Internal to the hsd libraries, not public API. The writer of the
 // toolkit's numeric CSV tables (simulation, closed-loop and compare
-// output): rows of numbers appended to one growing text buffer with
-// std::to_chars, which formats a double without a locale or a format
-// string to parse, byte for byte as printf's %.<precision>g does (the C++
-// standard specifies to_chars with a precision as printf in the "C"
-// locale), several times faster than snprintf.
+// output): rows of numbers formatted with std::to_chars in its shortest
+// round-trip form (the fewest digits that read back as the same double,
+// so a table read again reproduces every value bit for bit) straight into
+// one growing buffer, without a locale, a format string or a copy per
+// field.
 #ifndef HSD_MODEL_INTERNAL_CSV_WRITER_H_
 #define HSD_MODEL_INTERNAL_CSV_WRITER_H_
 
@@ -16,24 +16,18 @@ namespace hsd::internal {
 
 class CsvWriter {
  public:
-  // precision: significant digits of every number [-], as in %.<p>g.
-  explicit CsvWriter(int precision = 12) : precision_(precision) {}
-
   // Reserves room for rows more rows of about bytes_per_row bytes each.
   void Reserve(std::size_t rows, std::size_t bytes_per_row);
   // Appends text as it is (a header line, with its '\n').
-  void Text(std::string_view text) { out_.append(text); }
+  void Text(std::string_view text);
   // Appends v as the row's next field (a ',' before all but the first).
   void Number(double v);
   // Appends text as the row's next field (a ',' before all but the first).
-  void Field(std::string_view text) {
-    if (row_started_) out_.push_back(',');
-    row_started_ = true;
-    out_.append(text);
-  }
+  void Field(std::string_view text);
   // Ends the row with '\n'.
   void EndRow() {
-    out_.push_back('\n');
+    *Room(1) = '\n';
+    ++size_;
     row_started_ = false;
   }
 
@@ -41,8 +35,16 @@ class CsvWriter {
   std::string Take();
 
  private:
-  std::string out_;
-  int precision_;
+  // A pointer to at least n writable bytes at the end of the text.
+  char* Room(std::size_t n) {
+    if (buffer_.size() - size_ < n) Grow(n);
+    return buffer_.data() + size_;
+  }
+  void Grow(std::size_t n);
+
+  // buffer_[0, size_) is the text; the rest is room for more.
+  std::string buffer_;
+  std::size_t size_ = 0;
   bool row_started_ = false;
 };
 
