@@ -91,7 +91,7 @@ expect_error(lambda: hsd.save_params({"cylinder.piston_aera": 1}, w("y.toml")),
              ValueError,
              cli[len("override 'cylinder.piston_aera=1': "):])
 
-# --- simulate: the CLI's output columns, equal to its 12 digits ---------
+# --- simulate: the CLI's output columns, bit for bit (shortest form) ----
 run("simulate", "--params", TRUTH, "--input", w("short.csv"), "--out",
     w("sim.csv"), "--quiet")
 cli = pd.read_csv(w("sim.csv"), dtype=str)
@@ -100,9 +100,11 @@ mod = hsd.simulate(TRUTH, log["t"].to_numpy(), log["u"].to_numpy(),
 assert list(mod) == list(cli.columns), (list(mod), list(cli.columns))
 for c in cli.columns:
     assert len(mod[c]) == len(cli[c]), c
-    text = ["%.12g" % v for v in mod[c]]
-    bad = [i for i in range(len(text)) if text[i] != cli[c][i]]
-    assert not bad, (c, bad[:3], text[bad[0]], cli[c][bad[0]])
+    # float() rounds correctly: the shortest round-trip text reads back as
+    # the very double the module returns.
+    back = [float(v) for v in cli[c]]
+    bad = [i for i in range(len(back)) if back[i] != mod[c][i]]
+    assert not bad, (c, bad[:3], repr(mod[c][bad[0]]), cli[c][bad[0]])
 # A dict of parameters is the file's values.
 mod2 = hsd.simulate(params, log["t"].to_numpy(), log["u"].to_numpy(),
                     force=log["force"].to_numpy())
@@ -385,7 +387,7 @@ for k in ("itae", "rms_error", "peak_u", "saturated_fraction", "steps"):
     assert ver["figures"][k] == cli_run[k], (k, ver["figures"][k], cli_run[k])
 traces = pd.read_csv(w("verify.csv"), dtype=str)
 for c in ("t", "x_ref", "u", "x_p", "p1"):
-    assert ["%.12g" % v for v in ver[c]] == list(traces[c]), c
+    assert [float(v) for v in traces[c]] == list(ver[c]), c
 
 # --- bode ---------------------------------------------------------------
 f = np.logspace(0, 2, 50)
