@@ -130,31 +130,44 @@ constexpr int kHeadLines = 64;
 
 // The first kHeadLines lines that are neither comments nor blank, found
 // with the same comment policy the CSV reader applies, from physical line
-// first_line on.
-std::vector<HeadLine> ReadHead(const std::string& path, int first_line) {
-  std::vector<HeadLine> head;
-  try {
-    io::LineReader reader(path);
-    while (const char* line = reader.next_line()) {
-      if (static_cast<int>(reader.get_file_line()) < first_line) continue;
-      if (!CommentPolicy::is_comment(line)) {
-        head.push_back({static_cast<int>(reader.get_file_line()), line});
-        if (head.size() >= kHeadLines) break;
-      }
-    }
-  } catch (const io::error::base&) {
-    RethrowParserError(path, 0, 0);
+// first_line on. The line reader sees a prefix of text that ends at a line
+// end, so that it copies only the head; the whole text when the prefix
+// holds too few lines.
+std::vector<HeadLine> ReadHead(const std::string& path, std::string_view text,
+                               int first_line) {
+  constexpr std::size_t kPrefixBytes = 1 << 16;
+  std::size_t prefix = text.size();
+  if (text.size() > kPrefixBytes) {
+    const std::size_t end = text.rfind('\n', kPrefixBytes);
+    if (end != std::string_view::npos) prefix = end + 1;
   }
-  return head;
+  for (;;) {
+    std::vector<HeadLine> head;
+    try {
+      io::LineReader reader(path, text.data(), text.data() + prefix);
+      while (const char* line = reader.next_line()) {
+        if (static_cast<int>(reader.get_file_line()) < first_line) continue;
+        if (!CommentPolicy::is_comment(line)) {
+          head.push_back({static_cast<int>(reader.get_file_line()), line});
+          if (head.size() >= kHeadLines) break;
+        }
+      }
+    } catch (const io::error::base&) {
+      RethrowParserError(path, 0, 0);
+    }
+    if (head.size() >= kHeadLines || prefix == text.size()) return head;
+    prefix = text.size();
+  }
 }
 
 // The header: the first line after skip_lines lines, or, when skip_lines is
 // -1, the first line whose field count the next (up to 3) lines repeat and
 // every line before it falls short of (a preamble of a title, a date and
 // settings); the first line when no line qualifies.
-Header FindHeader(const std::string& path, const LogReadOptions& options) {
+Header FindHeader(const std::string& path, std::string_view text,
+                  const LogReadOptions& options) {
   const std::vector<HeadLine> head =
-      ReadHead(path, std::max(options.skip_lines, 0) + 1);
+      ReadHead(path, text, std::max(options.skip_lines, 0) + 1);
   if (head.empty()) {
     throw LogError(path, 0, "",
                    options.skip_lines > 0
@@ -196,38 +209,24 @@ Header FindHeader(const std::string& path, const LogReadOptions& options) {
   return h;
 }
 
-// Reads the file from its header line on, so that the CSV reader never
-// sees a preamble, and collapses runs of whitespace into tabs for a
+// Feeds the file's text from its header line on, so that the CSV reader
+// never sees a preamble, and collapses runs of whitespace into tabs for a
 // whitespace-separated file.
 class HeadlessSource : public io::ByteSourceBase {
  public:
-  HeadlessSource(const std::string& path, int skip, bool collapse)
-      : file_(std::fopen(path.c_str(), "rb"), &std::fclose),
-        skip_(skip),
-        collapse_(collapse) {
-    if (file_ == nullptr) {
-      io::error::can_not_open_file err;
-      err.set_errno(errno);
-      err.set_file_name(path.c_str());
-      throw err;
-    }
-  }
+  HeadlessSource(std::string_view text, int skip, bool collapse)
+      : text_(text), skip_(skip), collapse_(collapse) {}
 
   int read(char* buffer, int size) override {
-    if (skip_ == 0 && !collapse_) {
-      return static_cast<int>(
-          std::fread(buffer, 1, static_cast<std::size_t>(size), file_.get()));
-    }
     int n = 0;
-    while (n < size) {
-      const int c = getc_unlocked(file_.get());
-      if (c == EOF) break;
+    while (n < size && next_ < text_.size()) {
+      const char c = text_[next_++];
       if (skip_ > 0) {
         skip_ -= c == '\n';
         continue;
       }
       if (!collapse_) {
-        buffer[n++] = static_cast<char>(c);
+        buffer[n++] = c;
         continue;
       }
       if (c == ' ' || c == '\t') {
@@ -240,18 +239,19 @@ class HeadlessSource : public io::ByteSourceBase {
         buffer[n++] = '\t';
         pending_ = false;
         if (n == size) {
-          std::ungetc(c, file_.get());
+          --next_;  // c goes into the next block
           break;
         }
       }
-      buffer[n++] = static_cast<char>(c);
+      buffer[n++] = c;
       line_start_ = c == '\n';
     }
     return n;
   }
 
  private:
-  std::unique_ptr<FILE, int (*)(FILE*)> file_;
+  std::string_view text_;
+  std::size_t next_ = 0;
   int skip_;
   bool collapse_;
   bool pending_ = false;
@@ -290,7 +290,8 @@ enum class TimeForm { kNumber, kEpoch, kStamp };
 constexpr double kEpochThreshold = 1e8;
 
 template <char kSep>
-Log ReadWithSeparator(const std::string& path, const Header& header,
+Log ReadWithSeparator(const std::string& path, std::string_view text,
+                      int num_lines, const Header& header,
                       const LogReadOptions& options, bool whitespace) {
   ColumnMap columns = options.columns;
   const std::vector<std::string> found = SplitHeader<kSep>(path, header);
@@ -310,18 +311,19 @@ Log ReadWithSeparator(const std::string& path, const Header& header,
     }
   }
 
-  // Not movable, hence on the heap: its constructor opens the file and may
-  // throw like read_header. A preamble or whitespace separators need the
-  // file read through HeadlessSource, which starts at the header.
+  // Not movable, hence on the heap: its constructor may throw like
+  // read_header. A preamble or whitespace separators need the text read
+  // through HeadlessSource, which starts at the header.
   std::unique_ptr<Reader<kSep>> owned_reader;
   try {
     if (header.preamble > 0 || whitespace) {
       owned_reader = std::make_unique<Reader<kSep>>(
           path,
-          std::make_unique<HeadlessSource>(path, header.preamble, whitespace));
+          std::make_unique<HeadlessSource>(text, header.preamble, whitespace));
       owned_reader->set_file_line(static_cast<unsigned>(header.preamble));
     } else {
-      owned_reader = std::make_unique<Reader<kSep>>(path);
+      owned_reader = std::make_unique<Reader<kSep>>(path, text.data(),
+                                                    text.data() + text.size());
     }
     std::apply(
         [&owned_reader](const auto&... n) {
@@ -401,6 +403,14 @@ Log ReadWithSeparator(const std::string& path, const Header& header,
     if (unit.si_offset != 0) v += unit.si_offset;
     return v;
   };
+  // At most one row a line (and max_rows rows): the columns never grow by
+  // copying.
+  const auto rows =
+      static_cast<std::size_t>(std::min<long>(num_lines, options.max_rows + 1));
+  for (int i = 0; i < kNumChannels; ++i) {
+    if (present[i]) log.channels[i].values.reserve(rows);
+  }
+  log.lines.reserve(rows);
   TimeForm time_form = TimeForm::kNumber;
   internal::logs::TimeParts origin;
   double last_time = 0;
@@ -550,20 +560,25 @@ Log ReadLog(const std::string& path, const LogReadOptions& options) {
   if (!options.IsValid(&error)) {
     throw std::invalid_argument("log reader options: " + error);
   }
-  internal::logs::CheckTextFile(path);
-  Header header = FindHeader(path, options);
+  int num_lines = 0;
+  const std::string text = internal::logs::ReadTextFile(path, &num_lines);
+  Header header = FindHeader(path, text, options);
   const char sep =
       options.separator != 0 ? options.separator : DetectSeparator(header.text);
   switch (sep) {
     case ';':
-      return ReadWithSeparator<';'>(path, header, options, false);
+      return ReadWithSeparator<';'>(path, text, num_lines, header, options,
+                                    false);
     case '\t':
-      return ReadWithSeparator<'\t'>(path, header, options, false);
+      return ReadWithSeparator<'\t'>(path, text, num_lines, header, options,
+                                     false);
     case ' ':
       header.text = CollapseWhitespace(header.text);
-      return ReadWithSeparator<'\t'>(path, header, options, true);
+      return ReadWithSeparator<'\t'>(path, text, num_lines, header, options,
+                                     true);
     default:
-      return ReadWithSeparator<','>(path, header, options, false);
+      return ReadWithSeparator<','>(path, text, num_lines, header, options,
+                                    false);
   }
 }
 

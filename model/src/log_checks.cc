@@ -78,7 +78,7 @@ std::string Quoted(std::string_view text) {
          std::to_string(text.size()) + " characters)";
 }
 
-void CheckTextFile(const std::string& path) {
+std::string ReadTextFile(const std::string& path, int* num_lines) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) {
     throw LogError(path, 0, "", "is a directory, not a log file");
@@ -89,12 +89,20 @@ void CheckTextFile(const std::string& path) {
     throw LogError(path, 0, "",
                    std::string("cannot open: ") + std::strerror(errno));
   }
-  std::vector<unsigned char> buffer(1 << 16);
-  int line = 1;
-  long long offset = 0;
+  // One read into a buffer of the file's size (grown for a file that grows
+  // or has no size, such as a pipe): every later pass reads memory.
+  std::string text;
+  if (std::fseek(file.get(), 0, SEEK_END) == 0) {
+    const long size = std::ftell(file.get());
+    if (size > 0) text.resize(static_cast<std::size_t>(size) + 1);
+    std::rewind(file.get());
+  }
+  if (text.empty()) text.resize(1 << 16);
+  std::size_t used = 0;
   for (;;) {
+    if (used == text.size()) text.resize(2 * text.size());
     const std::size_t n =
-        std::fread(buffer.data(), 1, buffer.size(), file.get());
+        std::fread(text.data() + used, 1, text.size() - used, file.get());
     if (n == 0) {
       if (std::ferror(file.get())) {
         throw LogError(path, 0, "",
@@ -102,24 +110,27 @@ void CheckTextFile(const std::string& path) {
       }
       break;
     }
-    for (std::size_t i = 0; i < n; ++i) {
-      const unsigned char c = buffer[i];
-      if (c == '\n') {
-        ++line;
-      } else if (IsBinaryByte(c)) {
-        throw LogError(path, line, "",
-                       "not a text file (byte " + Hex(c) + " at offset " +
-                           std::to_string(offset + static_cast<long long>(i)) +
-                           "); a log must be CSV text");
-      }
-    }
-    offset += static_cast<long long>(n);
+    used += n;
   }
-  if (offset == 0) {
+  text.resize(used);
+  int line = 1;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const unsigned char c = static_cast<unsigned char>(text[i]);
+    if (c == '\n') {
+      ++line;
+    } else if (IsBinaryByte(c)) {
+      throw LogError(path, line, "",
+                     "not a text file (byte " + Hex(c) + " at offset " +
+                         std::to_string(i) + "); a log must be CSV text");
+    }
+  }
+  if (text.empty()) {
     throw LogError(path, 0, "",
                    "empty file (expected a header line with the column "
                    "names, then one row per sample)");
   }
+  if (num_lines != nullptr) *num_lines = line;
+  return text;
 }
 
 std::string ChannelLabel(Channel c) {

@@ -77,9 +77,10 @@ void ApplyUnitsRow(const std::string& path, int units_line,
 // as p1.
 bool LooksLikeDifferentialPressure(std::string_view name);
 
-// Fails for a path that cannot be read, an empty file and a file that is not
-// text, before the CSV parser sees it.
-void CheckTextFile(const std::string& path);
+// The file's bytes, read once; fails for a path that cannot be read, an
+// empty file and a file that is not text, before the CSV parser sees it.
+// *num_lines (optional) receives the number of '\n' plus one.
+std::string ReadTextFile(const std::string& path, int* num_lines = nullptr);
 
 // "'x_p'".
 std::string ChannelLabel(Channel c);
