@@ -15,6 +15,7 @@
 #include <utility>
 #include <vector>
 
+#include "hsd/model/internal/huge_pages.h"
 #include "hsd/model/log.h"
 #include "log_internal.h"
 
@@ -94,7 +95,11 @@ std::string ReadTextFile(const std::string& path, int* num_lines) {
   std::string text;
   if (std::fseek(file.get(), 0, SEEK_END) == 0) {
     const long size = std::ftell(file.get());
-    if (size > 0) text.resize(static_cast<std::size_t>(size) + 1);
+    if (size > 0) {
+      text.reserve(static_cast<std::size_t>(size) + 1);
+      internal::PreferHugePages(text.data(), text.capacity());
+      text.resize(static_cast<std::size_t>(size) + 1);
+    }
     std::rewind(file.get());
   }
   if (text.empty()) text.resize(1 << 16);

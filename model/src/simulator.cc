@@ -23,6 +23,7 @@
 
 #include "held_input_integrator.h"
 #include "hsd/model/internal/cvodes_driver.h"
+#include "hsd/model/internal/huge_pages.h"
 #include "simulator_internal.h"
 
 namespace hsd {
@@ -350,6 +351,7 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
 
   out->t.reserve(times.size());
   out->x.reserve(times.size());
+  internal::PreferHugePages(out->x.data(), out->x.capacity() * sizeof(State));
   out->u.reserve(times.size());
   out->accel.reserve(times.size());
   out->supply.reserve(times.size());
