@@ -27,6 +27,7 @@
 #pragma GCC diagnostic pop
 #endif
 
+#include "hsd/model/internal/huge_pages.h"
 #include "log_internal.h"
 
 namespace hsd {
@@ -209,15 +210,26 @@ Header FindHeader(const std::string& path, std::string_view text,
   return h;
 }
 
-// Feeds the file's text from its header line on, so that the CSV reader
-// never sees a preamble, and collapses runs of whitespace into tabs for a
-// whitespace-separated file.
+// Feeds the file's text to the CSV reader: from its header line on, so
+// that the reader never sees a preamble, with runs of whitespace collapsed
+// into tabs for a whitespace-separated file.
 class HeadlessSource : public io::ByteSourceBase {
  public:
   HeadlessSource(std::string_view text, int skip, bool collapse)
       : text_(text), skip_(skip), collapse_(collapse) {}
 
   int read(char* buffer, int size) override {
+    // The parser's buffer (tens of MB, untouched so far) is first written
+    // here: in huge pages its first touch is a few faults, not one a page.
+    if (first_read_) internal::PreferHugePages(buffer, size);
+    first_read_ = false;
+    if (skip_ == 0 && !collapse_) {
+      const std::size_t n =
+          std::min(static_cast<std::size_t>(size), text_.size() - next_);
+      std::memcpy(buffer, text_.data() + next_, n);
+      next_ += n;
+      return static_cast<int>(n);
+    }
     int n = 0;
     while (n < size && next_ < text_.size()) {
       const char c = text_[next_++];
@@ -256,6 +268,7 @@ class HeadlessSource : public io::ByteSourceBase {
   bool collapse_;
   bool pending_ = false;
   bool line_start_ = true;
+  bool first_read_ = true;
 };
 
 // The header's column names, split by the CSV library's own column chopping,
@@ -312,19 +325,13 @@ Log ReadWithSeparator(const std::string& path, std::string_view text,
   }
 
   // Not movable, hence on the heap: its constructor may throw like
-  // read_header. A preamble or whitespace separators need the text read
-  // through HeadlessSource, which starts at the header.
+  // read_header.
   std::unique_ptr<Reader<kSep>> owned_reader;
   try {
-    if (header.preamble > 0 || whitespace) {
-      owned_reader = std::make_unique<Reader<kSep>>(
-          path,
-          std::make_unique<HeadlessSource>(text, header.preamble, whitespace));
-      owned_reader->set_file_line(static_cast<unsigned>(header.preamble));
-    } else {
-      owned_reader = std::make_unique<Reader<kSep>>(path, text.data(),
-                                                    text.data() + text.size());
-    }
+    owned_reader = std::make_unique<Reader<kSep>>(
+        path,
+        std::make_unique<HeadlessSource>(text, header.preamble, whitespace));
+    owned_reader->set_file_line(static_cast<unsigned>(header.preamble));
     std::apply(
         [&owned_reader](const auto&... n) {
           owned_reader->read_header(
