@@ -1,5 +1,6 @@
 // CSV speed (issue 15): rows per second of the simulation output writer
-// (FormatTrajectoryCsv, 9 numbers a row at %.12g) and of the log reader
+// (FormatTrajectoryCsv, 9 numbers a row in shortest round-trip form) and
+// of the log reader
 // (ReadLog on a rig log t,u,x_p,p1,p2 as hsd generate writes it), on
 // 60000 rows. No floor of their own: they are the reading and writing
 // inside the whole-process replay figure of process_bench.
