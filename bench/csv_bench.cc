@@ -1,8 +1,8 @@
 // CSV speed (issue 15): rows per second of the simulation output writer
 // (FormatTrajectoryCsv, 9 numbers a row in shortest round-trip form) and
 // of the log reader (ReadLog on a rig log t,u,x_p,p1,p2 as hsd generate
-// writes it), on 60000 rows. No floor of their own: they are the reading and writing
-// inside the whole-process replay figure of process_bench.
+// writes it), on 60000 rows. No floor of their own: they are the reading
+// and writing inside the whole-process replay figure of process_bench.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
