@@ -58,6 +58,26 @@ TEST_F(LogImportTest, PreambleIsDetected) {
   EXPECT_EQ(log.get(Channel::kP2)[1], 4e6);
 }
 
+// The head is looked for in the first 64 KB of the text and, when those
+// hold too few lines, in the whole text: 80 KB of comments before the
+// preamble change nothing.
+TEST_F(LogImportTest, PreambleIsDetectedBehindLongComments) {
+  std::string comments;
+  for (int i = 0; i < 2000; ++i) {
+    comments +=
+        "# acquisition note " + std::to_string(i) + " ......................\n";
+  }
+  ASSERT_GT(comments.size(), 80000u);
+  const Log log =
+      Read(comments +
+           "Test rig 3, export v2\nDate: 2026-12-01\nOperator;A. B.\n"
+           "t,u,x_p,p1,p2\n0,1,0.05,3e6,4e6\n0.001,1,0.05,3e6,4.5e6\n");
+  EXPECT_EQ(log.header_line, 2004);
+  EXPECT_EQ(log.preamble_lines, 2003);
+  EXPECT_EQ(log.lines, (std::vector<int>{2005, 2006}));
+  EXPECT_EQ(log.get(Channel::kP2)[1], 4.5e6);
+}
+
 TEST_F(LogImportTest, DataRowsAreNeverTakenForAHeaderAfterAPreamble) {
   // Rows with one field more than the header: the header stays line 1 (a
   // data row, or one with an empty field, is no header) and the reader
