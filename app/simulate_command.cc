@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <utility>
 
 #include "cli_common.h"
 #include "commands.h"
@@ -83,8 +84,11 @@ int RunSimulate(const SimulateOptions& o) {
       const std::vector<double>& t = log.get(Channel::kT);
       t0 = t.front();
       t_end = o.duration > 0 ? t0 + o.duration : t.back();
-      u = std::make_unique<SampledSignal>(t, log.get(Channel::kU));
+      // The log's u is not needed after this: the signal takes it over.
+      u = std::make_unique<SampledSignal>(
+          t, std::move(log.channels[Index(Channel::kU)].values));
       if (!o.rate_given) {
+        times.reserve(t.size());
         for (double tk : t) {
           if (tk <= t_end) times.push_back(tk);
         }
