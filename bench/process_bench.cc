@@ -150,6 +150,7 @@ void BM_IdentifyRigA(benchmark::State& state) {
   state.counters["wall_s"] = best;
   state.counters["cpu_s"] = best_cpu;
   state.counters["floor_wall_s"] = 3;
+  state.counters["goal_wall_s"] = 2;
 }
 BENCHMARK(BM_IdentifyRigA)->Unit(benchmark::kSecond)->Iterations(1);
 
