@@ -9,7 +9,6 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
-#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <stdexcept>
@@ -317,77 +316,6 @@ TEST(Identify, ARepeatedResidualEvaluationIsAnsweredWithoutIntegrating) {
   double* jacobians[] = {jt.data(), jz.data(), jn.data()};
   ASSERT_TRUE(cost->Evaluate(blocks, again.data(), jacobians));
   EXPECT_EQ(counters.integrations, 4);
-}
-
-TEST(Identify, AHeldParameterGetsAZeroColumnAndTheOthersStay) {
-  // Stage 1 holds stiction and the Stribeck velocity: their sensitivity
-  // columns are left out of the integration, the rest of the Jacobian is
-  // the full one to the integration's accuracy, and releasing them gives
-  // the full Jacobian back exactly.
-  const Log log = testing::WornRigLog(0.3);
-  const IdentifyOptions o = testing::GivenNoiseOptions();
-  const ShootingProblem sp = DefaultProblem(Parameters(), log, o);
-  std::vector<int> held;
-  for (int i = 0; i < sp.num_theta(); ++i) {
-    const Param p = sp.free()[static_cast<std::size_t>(i)].param;
-    if (p == Param::kStictionFriction || p == Param::kStribeckVelocity) {
-      held.push_back(i);
-    }
-  }
-  ASSERT_EQ(held.size(), 2u);
-  const std::unique_ptr<ceres::CostFunction> plain =
-      sp.SegmentCostFunction(0, JacobianMode::kSensitivity, nullptr);
-  std::vector<int> held_now = held;
-  const std::unique_ptr<ceres::CostFunction> holding =
-      sp.SegmentCostFunction(0, JacobianMode::kSensitivity, nullptr, &held_now);
-  std::vector<double> theta = sp.StartTheta();
-  std::vector<double> states = sp.StartStates();
-  const double* blocks[] = {theta.data(), states.data(), states.data() + 4};
-  const auto rows = static_cast<std::size_t>(plain->num_residuals());
-  const std::size_t nt = theta.size();
-  auto evaluate = [&](const ceres::CostFunction& cost, Eigen::VectorXd* r,
-                      Eigen::MatrixXd* j) {
-    std::vector<double> res(rows), jt(rows * nt), jz(rows * 4), jn(rows * 4);
-    double* jacobians[] = {jt.data(), jz.data(), jn.data()};
-    ASSERT_TRUE(cost.Evaluate(blocks, res.data(), jacobians));
-    const auto n = static_cast<Eigen::Index>(rows);
-    const auto cols = static_cast<Eigen::Index>(nt);
-    using RowMajor =
-        Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-    *r = Eigen::Map<const Eigen::VectorXd>(res.data(), n);
-    j->resize(n, cols + 8);
-    j->leftCols(cols) = Eigen::Map<const RowMajor>(jt.data(), n, cols);
-    j->middleCols(cols, 4) = Eigen::Map<const RowMajor>(jz.data(), n, 4);
-    j->rightCols(4) = Eigen::Map<const RowMajor>(jn.data(), n, 4);
-  };
-  Eigen::VectorXd r_full, r_held, r_again;
-  Eigen::MatrixXd j_full, j_held, j_again;
-  evaluate(*plain, &r_full, &j_full);
-  evaluate(*holding, &r_held, &j_held);
-  for (const int c : held) {
-    EXPECT_TRUE(j_held.col(c).isZero(0)) << "held column " << c;
-    EXPECT_GT(j_full.col(c).norm(), 0) << "column " << c;
-  }
-  // Fewer columns in the error test take other steps: the difference is
-  // the integration's (rtol 1e-7 of states whose model - data residuals are
-  // at the noise level); measured 1.8e-5 for the residuals and at most
-  // 2.5e-5 for a column, below the 1e-4 that the sensitivities keep to the
-  // numeric Jacobian.
-  EXPECT_LT((r_held - r_full).norm() / r_full.norm(), 5e-5);
-  for (Eigen::Index c = 0; c < j_full.cols(); ++c) {
-    if (std::find(held.begin(), held.end(), c) != held.end()) continue;
-    const double norm = j_full.col(c).norm();
-    if (norm == 0) {
-      EXPECT_TRUE(j_held.col(c).isZero(0)) << "column " << c;
-      continue;
-    }
-    EXPECT_LT((j_held.col(c) - j_full.col(c)).norm() / norm, 1e-4)
-        << "column " << c;
-  }
-  held_now.clear();
-  evaluate(*holding, &r_again, &j_again);
-  EXPECT_EQ(r_again, r_full);
-  EXPECT_EQ(j_again, j_full);
 }
 
 TEST(Identify, SimulationOnSeveralThreadsEqualsOneThread) {

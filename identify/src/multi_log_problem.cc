@@ -195,9 +195,9 @@ Parameters MultiLogProblem::ParametersAt(const double* theta) const {
   return LogParametersAt(0, theta);
 }
 
-void MultiLogProblem::AddResidualBlocks(
-    ceres::Problem* problem, double* theta, double* states, JacobianMode mode,
-    ShootingCounters* counters, const std::vector<int>* /*held*/) const {
+void MultiLogProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
+                                        double* states, JacobianMode mode,
+                                        ShootingCounters* counters) const {
   const int nt = num_theta();
   for (std::size_t i = 0; i < logs_.size(); ++i) {
     const ShootingProblem& l = *logs_[i];

@@ -53,12 +53,9 @@ class MultiLogProblem final : public ShootingProblem {
   std::vector<double> StartTheta() const override;
   std::vector<double> StartStates() const override;
   Parameters ParametersAt(const double* theta) const override;
-  using ShootingProblem::AddResidualBlocks;
-  // held is not passed on (each log's theta is gathered from the joint
-  // one): every column is computed.
   void AddResidualBlocks(ceres::Problem* problem, double* theta, double* states,
-                         JacobianMode mode, ShootingCounters* counters,
-                         const std::vector<int>* held) const override;
+                         JacobianMode mode,
+                         ShootingCounters* counters) const override;
   bool Simulate(const double* theta, const double* states,
                 std::vector<ModelOutput>* x, std::string* error) const override;
   // Pooled over the logs: samples, mean, RMS, std and largest |residual|

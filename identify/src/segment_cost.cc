@@ -58,15 +58,14 @@ int SegmentCost::NumResiduals(const ResidualLayout& layout, int k0, int k1,
 }
 
 SegmentCost::SegmentCost(const HydraulicLog& log, const ResidualLayout& layout,
-                         int k0, int k1, bool last, ShootingCounters* counters,
-                         const std::vector<int>* held)
+                         int k0, int k1, bool last, ShootingCounters* counters)
     : log_(log),
       layout_(layout),
       k0_(k0),
       k1_(k1),
       last_(last),
       counters_(counters),
-      held_(held) {
+      theta_column_(SensitivityColumns(log.free)) {
   set_num_residuals(NumResiduals(layout, k0, k1, last));
   mutable_parameter_block_sizes()->push_back(static_cast<int>(log.free.size()));
   mutable_parameter_block_sizes()->push_back(kNumHydraulic);
@@ -113,13 +112,10 @@ bool SegmentCost::Evaluate(double const* const* parameters, double* residuals,
     const ceres::LossFunction* loss = layout_.loss_function.get();
     const int k_end = last_ ? k1_ : k1_ - 1;
     const IntegratorPool::Lease integrator = layout_.integrators->Acquire();
-    static const std::vector<int> kNone;
-    integrator->Hold(sens && held_ != nullptr ? *held_ : kNone);
     const int block = integrator->block();
     // A sensor offset has no sensitivity column: its only derivative is
-    // that of the measurement equation below; a held parameter has none
-    // either, and its columns stay zero.
-    const std::vector<int>& theta_column = integrator->theta_columns();
+    // that of the measurement equation below.
+    const std::vector<int>& theta_column = theta_column_;
     const int state_column = integrator->num_sens() - kNumHydraulic;
     // The residual rows of a sample from its states and sensitivities as
     // the integrator reaches it: the trajectory is never stored.

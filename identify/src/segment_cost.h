@@ -88,8 +88,7 @@ struct ResidualLayout {
 class SegmentCost final : public ceres::CostFunction {
  public:
   SegmentCost(const HydraulicLog& log, const ResidualLayout& layout, int k0,
-              int k1, bool last, ShootingCounters* counters,
-              const std::vector<int>* held = nullptr);
+              int k1, bool last, ShootingCounters* counters);
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
@@ -103,9 +102,7 @@ class SegmentCost final : public ceres::CostFunction {
   int k0_, k1_;
   bool last_;
   ShootingCounters* counters_;
-  // The theta indices whose Jacobian columns are left zero, or nullptr
-  // (ShootingProblem::AddResidualBlocks).
-  const std::vector<int>* held_;
+  std::vector<int> theta_column_;  // SensitivityColumns(log.free)
   // The unknowns and residuals of the last residual-only evaluation: with
   // bounds, Ceres' projected line search evaluates the full step and then
   // the same candidate again, which is answered from here. Ceres

@@ -31,8 +31,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <map>
-#include <memory>
 #include <optional>
 #include <vector>
 
@@ -147,18 +145,13 @@ struct SegmentIntegrator::Impl {
   std::array<double, kNumHydraulic> scale;
   IntegratorTolerances tol;
   int n_theta;
-  // The free parameters that have a sensitivity column, in theta order:
-  // all of SensitivityColumns, and those of the runs (all but the held).
-  std::vector<int> all_dynamic;
+  // The free parameters that have a sensitivity column, in theta order.
   std::vector<int> dynamic;
   int n_dyn;
   int ns;
-  // Per theta index, its sensitivity column in the runs, or -1.
-  std::vector<int> column;
   int nb;                       // rows per block: 4, or 5 with the sag state
   std::optional<System> plain;  // states only
-  // States and sensitivities, per number of sensitivity columns.
-  std::map<int, std::unique_ptr<System>> augmented;
+  std::optional<System> augmented;  // states and sensitivities
   System* active = nullptr;
 
   // The parameters of the current run, as doubles and as one dual-number
@@ -176,26 +169,10 @@ struct SegmentIntegrator::Impl {
         scale(s),
         tol(t),
         n_theta(static_cast<int>(l.free.size())),
-        all_dynamic(DynamicColumns(l.free)),
+        dynamic(DynamicColumns(l.free)),
+        n_dyn(static_cast<int>(dynamic.size())),
+        ns(n_dyn + kNumHydraulic),
         nb(kNumHydraulic + (l.sag ? 1 : 0)) {
-    Hold({});
-  }
-
-  // The runs leave out the sensitivity columns of the theta indices held.
-  void Hold(const std::vector<int>& held) {
-    dynamic.clear();
-    for (const int q : all_dynamic) {
-      if (std::find(held.begin(), held.end(), q) == held.end()) {
-        dynamic.push_back(q);
-      }
-    }
-    n_dyn = static_cast<int>(dynamic.size());
-    ns = n_dyn + kNumHydraulic;
-    column.assign(static_cast<std::size_t>(n_theta), -1);
-    for (int i = 0; i < n_dyn; ++i) {
-      column[static_cast<std::size_t>(dynamic[static_cast<std::size_t>(i)])] =
-          i;
-    }
     p_jet.resize(static_cast<std::size_t>((n_dyn + kChunk - 1) / kChunk));
   }
 
@@ -250,12 +227,8 @@ struct SegmentIntegrator::Impl {
   }
 
   System& Select(bool sensitivities) {
-    if (!sensitivities) {
-      if (!plain) plain.emplace(this, 0);
-      return *plain;
-    }
-    std::unique_ptr<System>& slot = augmented[ns];
-    if (!slot) slot = std::make_unique<System>(this, ns);
+    std::optional<System>& slot = sensitivities ? augmented : plain;
+    if (!slot) slot.emplace(this, sensitivities ? ns : 0);
     return *slot;
   }
 
@@ -501,22 +474,10 @@ SegmentIntegrator::SegmentIntegrator(
     const std::array<double, kNumHydraulic>& state_scale,
     const IntegratorTolerances& tolerances)
     : impl_(std::make_unique<Impl>(log, state_scale, tolerances)),
+      num_sens_(impl_->ns),
       block_(impl_->nb) {}
 
 SegmentIntegrator::~SegmentIntegrator() = default;
-
-void SegmentIntegrator::Hold(const std::vector<int>& held) {
-  if (held != held_) {
-    held_ = held;
-    impl_->Hold(held);
-  }
-}
-
-int SegmentIntegrator::num_sens() const { return impl_->ns; }
-
-const std::vector<int>& SegmentIntegrator::theta_columns() const {
-  return impl_->column;
-}
 
 bool SegmentIntegrator::Run(const double* theta, const double* x0, int k0,
                             int k1, bool sensitivities,

@@ -92,17 +92,9 @@ class SegmentIntegrator {
   bool Run(const double* theta, const double* x0, int k0, int k1,
            bool sensitivities, const SampleVisitor& visit, std::string* error);
 
-  // The following runs carry no sensitivity column for these theta
-  // indices (parameters the fit holds, whose derivatives it ignores): each
-  // column costs a Newton block and a share of the error test.
-  void Hold(const std::vector<int>& held);
-
   // Sensitivity columns: the free parameters that enter the dynamics (see
-  // SensitivityColumns) and are not held, then the 4 scaled states.
-  int num_sens() const;
-  // Per theta index, its sensitivity column, or -1 (a sensor offset, or
-  // held).
-  const std::vector<int>& theta_columns() const;
+  // SensitivityColumns), then the 4 scaled states.
+  int num_sens() const { return num_sens_; }
   // Entries per column of what Run hands over: the 4 states, and p_s [Pa]
   // after them when the segment integrates the sag state.
   int block() const { return block_; }
@@ -111,7 +103,7 @@ class SegmentIntegrator {
   struct Impl;
   struct System;
   std::unique_ptr<Impl> impl_;
-  std::vector<int> held_;
+  int num_sens_;
   int block_;
 };
 

@@ -416,17 +416,15 @@ bool ShootingProblem::joined(int j) const {
 }
 
 std::unique_ptr<ceres::CostFunction> ShootingProblem::SegmentCostFunction(
-    int j, JacobianMode mode, ShootingCounters* counters,
-    const std::vector<int>* held) const {
+    int j, JacobianMode mode, ShootingCounters* counters) const {
   const Impl& im = *impl_;
   const int nt = num_theta();
   const auto [k0, k1] = im.segments[static_cast<std::size_t>(j)];
   // Unjoined: the segment's own last sample is fitted and there is no
   // continuity residual (at a gap, and at the end of the log).
   const bool last = !im.joined[static_cast<std::size_t>(j)];
-  auto segment = std::make_unique<SegmentCost>(
-      im.hlog, im.layout, k0, k1, last, counters,
-      mode == JacobianMode::kSensitivity ? held : nullptr);
+  auto segment =
+      std::make_unique<SegmentCost>(im.hlog, im.layout, k0, k1, last, counters);
   std::unique_ptr<ceres::CostFunction> cost;
   if (mode == JacobianMode::kSensitivity) {
     cost = std::move(segment);
@@ -460,17 +458,15 @@ std::unique_ptr<ceres::CostFunction> ShootingProblem::SegmentCostFunction(
 
 void ShootingProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
                                         double* states, JacobianMode mode,
-                                        ShootingCounters* counters,
-                                        const std::vector<int>* held) const {
+                                        ShootingCounters* counters) const {
   const Impl& im = *impl_;
   const int m = num_segments();
   const int nt = num_theta();
   for (int j = 0; j < m; ++j) {
     std::vector<double*> blocks = {theta, states + kNumHydraulic * j};
     if (joined(j)) blocks.push_back(states + kNumHydraulic * (j + 1));
-    problem->AddResidualBlock(
-        SegmentCostFunction(j, mode, counters, held).release(), nullptr,
-        blocks);
+    problem->AddResidualBlock(SegmentCostFunction(j, mode, counters).release(),
+                              nullptr, blocks);
   }
   for (int i = 0; i < nt; ++i) {
     const FreeParameter& f = im.free[static_cast<std::size_t>(i)];

@@ -86,18 +86,9 @@ class ShootingProblem {
   // theta (num_theta doubles), the segment's states and the next segment's
   // states (4 doubles each at states + 4 j), and theta's bounds. The arrays
   // must outlive the problem. counters may be nullptr.
-  void AddResidualBlocks(ceres::Problem* problem, double* theta, double* states,
-                         JacobianMode mode, ShootingCounters* counters) const {
-    AddResidualBlocks(problem, theta, states, mode, counters, nullptr);
-  }
-  // The same, with the theta indices whose Jacobian columns the caller
-  // ignores (held by a manifold) in *held, read at every evaluation: their
-  // columns come out zero, at the cost of none of their sensitivities.
-  // held may be nullptr; it must outlive the problem.
   virtual void AddResidualBlocks(ceres::Problem* problem, double* theta,
                                  double* states, JacobianMode mode,
-                                 ShootingCounters* counters,
-                                 const std::vector<int>* held) const;
+                                 ShootingCounters* counters) const;
 
   // The model output at every sample, integrated segment by segment from
   // the given segment states (x_s from the spool trajectory); NaN where no
@@ -114,8 +105,7 @@ class ShootingProblem {
   // states and, when joined(j), the next segment's), as AddResidualBlocks
   // adds it.
   std::unique_ptr<ceres::CostFunction> SegmentCostFunction(
-      int j, JacobianMode mode, ShootingCounters* counters,
-      const std::vector<int>* held = nullptr) const;
+      int j, JacobianMode mode, ShootingCounters* counters) const;
   // Does segment j end where segment j + 1 starts (a continuity residual)?
   bool joined(int j) const;
 

@@ -165,12 +165,8 @@ StartRun SolveStart(const ShootingProblem& problem,
     run.result.start.push_back(problem.free()[i].FromTheta(theta0[i]));
   }
   ceres::Problem cp;
-  // The parameters stage 1 holds, while it runs: Ceres drops their
-  // Jacobian columns (SubsetManifold), so the segments integrate no
-  // sensitivities for them (2 of the default set's 12 columns).
-  std::vector<int> held_now;
   problem.AddResidualBlocks(&cp, run.theta.data(), run.states.data(),
-                            options.jacobian, counters, &held_now);
+                            options.jacobian, counters);
   ceres::Solver::Options so;
   so.minimizer_type = ceres::TRUST_REGION;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -237,9 +233,7 @@ StartRun SolveStart(const ShootingProblem& problem,
           t0);
       stage1.callbacks = {stage1_callback.get()};
     }
-    held_now = held;
     ceres::Solve(stage1, &cp, &cs);
-    held_now.clear();
     initial_cost = cs.initial_cost;
     iterations += static_cast<int>(cs.iterations.size()) - 1;
     run.jacobian_evaluations += cs.num_jacobian_evaluations;
