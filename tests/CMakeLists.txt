@@ -1,7 +1,8 @@
 include(GoogleTest)
 file(GLOB HSD_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
 # cli_common.cc: the exit-code mapping and option helpers are unit-tested
-# (interrupt.cc: their stderr writes); identify/src: the tests reach the shooting problem behind Identify.
+# (interrupt.cc: their stderr writes); identify/src: the tests reach the
+# shooting problem behind Identify.
 add_executable(hsd_tests ${HSD_TEST_SOURCES} test_util.cc
                          ${PROJECT_SOURCE_DIR}/app/cli_common.cc
                          ${PROJECT_SOURCE_DIR}/app/interrupt.cc)
@@ -15,6 +16,22 @@ foreach(lib hsd_controller hsd_identify)
     target_link_libraries(hsd_tests PRIVATE ${lib})
   endif()
 endforeach()
+if(HSD_SANITIZE)
+  # The test files compile at -O0: instrumented at -O1 they take up to three
+  # times as long, and the suite's run time is in the libraries. The
+  # libraries' archives come first on the link line, so that the linker keeps
+  # their -O1 copies of the inline and template functions that both define
+  # (the model's physics, Eigen's products), not the test files' -O0 ones.
+  target_compile_options(hsd_tests PRIVATE -O0)
+  set(hsd_test_archives)
+  foreach(lib hsd_identify hsd_controller hsd_model)
+    if(TARGET ${lib})
+      list(APPEND hsd_test_archives $<TARGET_FILE:${lib}>)
+    endif()
+  endforeach()
+  target_link_options(hsd_tests PRIVATE "LINKER:--whole-archive"
+                      ${hsd_test_archives} "LINKER:--no-whole-archive")
+endif()
 # The CLI tests run the real executable.
 add_dependencies(hsd_tests hsd)
 target_compile_definitions(hsd_tests PRIVATE

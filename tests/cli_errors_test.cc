@@ -6,7 +6,6 @@
 #include <gtest/gtest.h>
 
 #include <CLI/CLI.hpp>
-#include <chrono>
 #include <filesystem>
 #include <new>
 #include <stdexcept>
@@ -158,7 +157,6 @@ TEST_F(CliErrors, CalibrateRefusesAnInputInsideItsOutputFolder) {
 TEST_F(CliErrors, AMissingOutputFolderIsBadInputBeforeAnyWork) {
   const std::string missing = dir_.File("nowhere");
   const std::string out = dir_.File("cal.toml");
-  const auto t0 = std::chrono::steady_clock::now();
   ExpectRefused("identify --data " + Quote(log_) + " --out " +
                     Quote(missing + "/cal.toml"),
                 "--out '" + missing + "/cal.toml': the folder '" + missing +
@@ -179,10 +177,8 @@ TEST_F(CliErrors, AMissingOutputFolderIsBadInputBeforeAnyWork) {
                 "--out '" + missing + "/g.toml': the folder '" + missing +
                     "' does not exist; nothing was written",
                 {});
-  // Refused up front: no fit, no tuning ran (each would take seconds).
-  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
-                .count(),
-            5.0);
+  // Refused up front: stderr is the one error line, so no fit and no
+  // tuning started (each prints progress lines).
 }
 
 TEST(CliParseErrors, UnknownOptionsAndCommandsSuggestTheNearest) {

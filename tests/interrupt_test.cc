@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <map>
@@ -120,8 +121,15 @@ TEST_F(Interrupt, ASecondCalibrateOnTheSameOutFailsAtOnce) {
   const std::string out = dir_.File("out");
   HsdProcess first(Calibrate(out, true));
   ASSERT_TRUE(first.WaitForStderr("] tune\n", 60)) << first.err();
+  // The second run's validation log cannot be read: the lock error proves
+  // that the lock is taken before any log is read.
+  const std::string unreadable = dir_.File("unreadable.csv");
+  WriteFile(unreadable, "t,u,x_p\nnot,a,number\n");
+  std::vector<std::string> args = Calibrate(out, false);
+  *std::find(args.begin(), args.end(), logs_->File("validate.csv")) =
+      unreadable;
   const auto t0 = std::chrono::steady_clock::now();
-  const auto second = RunHsd(Shell(Calibrate(out, false)) + " --quiet");
+  const auto second = RunHsd(Shell(args) + " --quiet");
   const double took = Since(t0);
   EXPECT_EQ(second.exit_code, 2) << second.err;
   const std::string expected = "hsd calibrate: error: --out '" + out +
@@ -131,11 +139,12 @@ TEST_F(Interrupt, ASecondCalibrateOnTheSameOutFailsAtOnce) {
   EXPECT_NE(second.err.find("; lock file '" + out + ".lock')\n"),
             std::string::npos)
       << second.err;
-  // At once: before reading the logs, let alone fitting.
-  EXPECT_LT(took, 3.0);
+  // Not after waiting for the first run, whose tune alone takes minutes.
+  EXPECT_LT(took, 60.0);
   first.Signal(SIGTERM);
   EXPECT_EQ(first.Wait(kPromptExit), 143) << first.err();
-  EXPECT_EQ(Names(dir_.path()), std::vector<std::string>{}) << first.err();
+  EXPECT_EQ(Names(dir_.path()), std::vector<std::string>{"unreadable.csv"})
+      << first.err();
 }
 
 // A signal in the tune stage: the previous folder is untouched byte for
