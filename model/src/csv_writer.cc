@@ -15,10 +15,6 @@ namespace {
 // "-2.2250738585072014e-308" (24 characters).
 constexpr std::size_t kMaxNumberField = 1 + 24;
 
-}  // namespace
-
-namespace {
-
 // Resizes buffer to bytes, its new memory hinted for huge pages before
 // resize first touches it.
 void Resize(std::string* buffer, std::size_t bytes) {
