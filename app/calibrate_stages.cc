@@ -2,7 +2,6 @@
 // libraries and writes its outputs atomically into the staging folder.
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -22,6 +21,7 @@
 #include "hsd/model/param_file.h"
 #include "hsd/model/signal_spec.h"
 #include "interrupt.h"
+#include "tune_cli.h"
 
 namespace hsd::app::calibrate {
 
@@ -208,12 +208,8 @@ void Calibration::StageTune() {
     if (!c_.quiet) {
       const std::string label = d.label;
       o.progress = [label](const TuneProgress& p) {
-        char line[100];
-        std::snprintf(line, sizeof line,
-                      ": %d evaluations, best cost %.6g, %.1f s\n",
-                      p.evaluations, p.best_cost, p.elapsed);
-        PrintToStderr("hsd calibrate: tune (" + label + " model): " + p.stage +
-                      line);
+        PrintToStderr(
+            TuneProgressLine("hsd calibrate: tune (" + label + " model)", p));
       };
     }
     d.tune = Tune(d.model, requirements_, o);

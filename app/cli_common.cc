@@ -40,19 +40,27 @@ std::string ExitCodesHelp(std::string_view failed,
          "removed, children stopped).\n";
 }
 
+namespace {
+
+// "hsd COMMAND: KIND: MESSAGE" on stderr.
+void PrintTagged(std::string_view command, std::string_view kind,
+                 std::string_view message) {
+  PrintToStderr("hsd " + std::string(command) + ": " + std::string(kind) +
+                ": " + std::string(message) + "\n");
+}
+
+}  // namespace
+
 void PrintError(std::string_view command, std::string_view message) {
-  PrintToStderr("hsd " + std::string(command) +
-                ": error: " + std::string(message) + "\n");
+  PrintTagged(command, "error", message);
 }
 
 void PrintWarning(std::string_view command, std::string_view message) {
-  PrintToStderr("hsd " + std::string(command) +
-                ": warning: " + std::string(message) + "\n");
+  PrintTagged(command, "warning", message);
 }
 
 void PrintNote(std::string_view command, std::string_view message) {
-  PrintToStderr("hsd " + std::string(command) +
-                ": note: " + std::string(message) + "\n");
+  PrintTagged(command, "note", message);
 }
 
 void RunStage(std::string_view command, int on_failure,

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "cli_common.h"
@@ -334,6 +335,14 @@ std::string FormatDesignLines(const TuneSummary& summary,
     if (!v.empty()) *missed = true;
   }
   return out;
+}
+
+std::string TuneProgressLine(std::string_view prefix, const TuneProgress& p) {
+  char figures[100];
+  std::snprintf(figures, sizeof figures,
+                ": %d evaluations, best cost %.6g, %.1f s\n", p.evaluations,
+                p.best_cost, p.elapsed);
+  return std::string(prefix) + ": " + p.stage + figures;
 }
 
 }  // namespace hsd::app

@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "hsd/controller/requirements.h"
@@ -72,6 +73,10 @@ PlantUncertainty LoadTuningUncertainty(const TunerCliOptions& c,
 void DrawTuningPlants(const TunerCliOptions& c, const Parameters& model,
                       const PlantUncertainty& u, bool corners,
                       TunerOptions* options);
+
+// "PREFIX: STAGE: N evaluations, best cost C, T s\n": a search's progress
+// line (hsd tune; hsd calibrate's tuning stages).
+std::string TuneProgressLine(std::string_view prefix, const TuneProgress& p);
 
 // "fluid.bulk_modulus 1.1e9, friction.viscous 950": the uncertain
 // parameters' values in plant.

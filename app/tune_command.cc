@@ -56,11 +56,7 @@ int RunTune(const TuneOptions& o) {
   }
   if (!o.quiet) {
     options.progress = [](const TuneProgress& p) {
-      char line[100];
-      std::snprintf(line, sizeof line,
-                    ": %d evaluations, best cost %.6g, %.1f s\n", p.evaluations,
-                    p.best_cost, p.elapsed);
-      PrintToStderr("hsd tune: " + p.stage + line);
+      PrintToStderr(TuneProgressLine("hsd tune", p));
     };
   }
   TuneSummary summary;

@@ -15,25 +15,17 @@ namespace {
 // "-2.2250738585072014e-308" (24 characters).
 constexpr std::size_t kMaxNumberField = 1 + 24;
 
-// Resizes buffer to bytes, its new memory hinted for huge pages before
-// resize first touches it.
-void Resize(std::string* buffer, std::size_t bytes) {
-  buffer->reserve(bytes);
-  PreferHugePages(buffer->data(), buffer->capacity());
-  buffer->resize(bytes);
-}
-
 }  // namespace
 
 void CsvWriter::Reserve(std::size_t rows, std::size_t bytes_per_row) {
   const std::size_t need = size_ + rows * bytes_per_row;
-  if (need > buffer_.size()) Resize(&buffer_, need);
+  if (need > buffer_.size()) ResizeInHugePages(&buffer_, need);
 }
 
 void CsvWriter::Grow(std::size_t n) {
   // Doubling keeps the appends amortised O(1) when Reserve guessed short.
-  Resize(&buffer_,
-         std::max({size_ + n, 2 * buffer_.size(), std::size_t{4096}}));
+  ResizeInHugePages(
+      &buffer_, std::max({size_ + n, 2 * buffer_.size(), std::size_t{4096}}));
 }
 
 void CsvWriter::Text(std::string_view text) {

@@ -25,4 +25,10 @@ void PreferHugePages(const void* data, std::size_t bytes) {
 #endif
 }
 
+void ResizeInHugePages(std::string* buffer, std::size_t bytes) {
+  buffer->reserve(bytes);
+  PreferHugePages(buffer->data(), buffer->capacity());
+  buffer->resize(bytes);
+}
+
 }  // namespace hsd::internal

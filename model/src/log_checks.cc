@@ -96,9 +96,7 @@ std::string ReadTextFile(const std::string& path, int* num_lines) {
   if (std::fseek(file.get(), 0, SEEK_END) == 0) {
     const long size = std::ftell(file.get());
     if (size > 0) {
-      text.reserve(static_cast<std::size_t>(size) + 1);
-      internal::PreferHugePages(text.data(), text.capacity());
-      text.resize(static_cast<std::size_t>(size) + 1);
+      internal::ResizeInHugePages(&text, static_cast<std::size_t>(size) + 1);
     }
     std::rewind(file.get());
   }

@@ -9,6 +9,7 @@
 #define HSD_MODEL_INTERNAL_HUGE_PAGES_H_
 
 #include <cstddef>
+#include <string>
 
 namespace hsd::internal {
 
@@ -17,6 +18,10 @@ namespace hsd::internal {
 // other systems and where the kernel declines. Call it before the first
 // touch (after reserve, before resize or the first write).
 void PreferHugePages(const void* data, std::size_t bytes);
+
+// buffer->resize(bytes), the memory it newly takes hinted for huge pages
+// before the resize first touches it.
+void ResizeInHugePages(std::string* buffer, std::size_t bytes);
 
 }  // namespace hsd::internal
 
