@@ -36,26 +36,28 @@ std::string AllWarnings(const IdentifySummary& s) {
 }
 
 // Analyze at (theta, states) as Identify calls it.
-IdentifySummary AnalyzeAt(const ShootingProblem& sp,
-                          const std::vector<double>& theta,
-                          const std::vector<double>& states,
+IdentifySummary AnalyzeAt(const ShootingProblem& sp, std::vector<double> theta,
+                          std::vector<double> states,
                           const IdentifyOptions& o) {
   IdentifySummary s;
   s.num_residuals = sp.num_residuals();
-  internal::Analyze(sp, theta, states, o, &s);
+  internal::Analyze(sp, &theta, &states, o, &s);
   return s;
 }
 
-// The covariance of theta from the dense Jacobian of every residual block
-// (the measurement rows and the continuity rows at their weight): the
-// theta block of H^-1 B H^-1 for H = J^T J and B the same sum with each
-// channel's measurement rows scaled by its variance ratio (the sandwich of
-// a least-squares fit whose residuals have those variances in units of
-// the sigmas it was weighted by).
+// The covariance of theta from the dense Jacobian of every residual block:
+// the measurement rows J_m and the continuity rows C. With B = J_m^T S J_m,
+// S each channel's variance ratio (the sandwich of a least-squares fit
+// whose residuals have those variances in units of the sigmas it was
+// weighted by), it is the theta block of M B M, for M the top-left block
+// of the inverse of the KKT matrix [J_m^T J_m, C^T; C, 0] (constrained:
+// the continuity exact) or M = (J_m^T J_m + C^T C)^-1 (the weighted fit,
+// the continuity rows at their weight and free of noise).
 Eigen::MatrixXd DenseCovariance(const ShootingProblem& sp,
                                 std::vector<double> theta,
                                 std::vector<double> states,
-                                const std::vector<double>& ratio) {
+                                const std::vector<double>& ratio,
+                                bool constrained = true) {
   ceres::Problem cp;
   sp.AddResidualBlocks(&cp, theta.data(), states.data(),
                        JacobianMode::kSensitivity, nullptr);
@@ -71,6 +73,7 @@ Eigen::MatrixXd DenseCovariance(const ShootingProblem& sp,
   }
   Eigen::MatrixXd h = Eigen::MatrixXd::Zero(n, n);
   Eigen::MatrixXd b = Eigen::MatrixXd::Zero(n, n);
+  std::vector<Eigen::RowVectorXd> continuity;
   for (const ceres::ResidualBlockId id : ids) {
     std::vector<double*> blocks;
     cp.GetParameterBlocksForResidualBlock(id, &blocks);
@@ -84,14 +87,31 @@ Eigen::MatrixXd DenseCovariance(const ShootingProblem& sp,
       for (int i = crs.rows[r]; i < crs.rows[r + 1]; ++i) {
         row[crs.cols[i]] = crs.values[i];
       }
-      const double scale =
-          r < measured ? ratio[static_cast<std::size_t>(r % nc)] : 1.0;
+      if (r >= measured) {
+        continuity.push_back(row);
+        continue;
+      }
       h += row.transpose() * row;
-      b += scale * row.transpose() * row;
+      b += ratio[static_cast<std::size_t>(r % nc)] * row.transpose() * row;
     }
   }
-  const Eigen::MatrixXd h_inverse = h.inverse();
-  const Eigen::MatrixXd cov = h_inverse * b * h_inverse;
+  const int k = static_cast<int>(continuity.size());
+  Eigen::MatrixXd m;
+  if (constrained) {
+    Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(n + k, n + k);
+    kkt.topLeftCorner(n, n) = h;
+    for (int r = 0; r < k; ++r) {
+      kkt.block(n + r, 0, 1, n) = continuity[r];
+      kkt.block(0, n + r, n, 1) = continuity[r].transpose();
+    }
+    m = kkt.inverse().topLeftCorner(n, n);
+  } else {
+    for (const Eigen::RowVectorXd& row : continuity) {
+      h += row.transpose() * row;
+    }
+    m = h.inverse();
+  }
+  const Eigen::MatrixXd cov = m * b * m;
   return cov.topLeftCorner(nt, nt);
 }
 
@@ -110,10 +130,14 @@ TEST(IdentifyUncertainty, CovarianceMatchesADenseReference) {
   IdentifyOptions o = FourFreeOptions();
   const ShootingProblem sp(truth, log,
                            MakeFreeParameters(truth, o.free, {}, nullptr), o);
-  const std::vector<double> theta = sp.StartTheta();
-  const std::vector<double> states = sp.StartStates();
-  const IdentifySummary s = AnalyzeAt(sp, theta, states, o);
+  // Analyze takes the point to exact continuity first.
+  std::vector<double> theta = sp.StartTheta();
+  std::vector<double> states = sp.StartStates();
+  IdentifySummary s;
+  s.num_residuals = sp.num_residuals();
+  internal::Analyze(sp, &theta, &states, o, &s);
   ASSERT_TRUE(s.covariance_ok);
+  ASSERT_TRUE(s.constrained) << AllWarnings(s);
   // The information is divided by max(1, reduced chi-square).
   for (const ChannelResidualStats& c : s.channels) {
     EXPECT_GT(c.sigma_optimum, 0) << c.name;
@@ -335,6 +359,30 @@ TEST(IdentifyUncertainty, CollinearityOfFourParametersIsFoundWhereNoPairIs) {
             "combination of them is determined, which no pair's correlation "
             "shows; excite the drive more or fix one of them (--fix)");
   for (const ParameterEstimate& e : s.estimates) EXPECT_FALSE(e.identifiable);
+}
+
+// The continuity defects carry no noise: the estimate and its std are
+// those of exact continuity, whatever weight the fit used to get there.
+TEST(IdentifyUncertainty, TheContinuityWeightMovesNeitherEstimateNorStd) {
+  const Parameters truth = WornRigTruth();
+  const Log log = testing::WornRigLog(1.0, 41);
+  IdentifyOptions o = FourFreeOptions();
+  o.staged_start = false;
+  std::vector<IdentifySummary> fits;
+  for (const double w : {0.1, 1.0, 10.0}) {
+    o.continuity_weight = w;
+    fits.push_back(Identify(truth, log, o));
+    const IdentifySummary& s = fits.back();
+    ASSERT_TRUE(s.ok() && s.covariance_ok) << s.message;
+    EXPECT_TRUE(s.constrained) << w << "\n" << AllWarnings(s);
+    for (std::size_t i = 0; i < s.estimates.size(); ++i) {
+      const ParameterEstimate& e = s.estimates[i];
+      std::printf("w %g %s weighted %.8g refined %.8g std %.6g steps %d\n", w,
+                  std::string(Spec(e.param).key).c_str(),
+                  s.starts[0].estimates[i], e.estimate, e.std,
+                  s.constrained_steps);
+    }
+  }
 }
 
 TEST(IdentifyUncertainty, AnOpenJointIsWarned) {

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <limits>
 
+#include "constrained.h"
 #include "covariance.h"
 #include "hsd/model/param_file.h"
 #include "multi_log_problem.h"
@@ -149,13 +150,14 @@ std::vector<std::vector<double>> VarianceFactors(
 // about one, so ten is the model failing to run through the joint.
 constexpr double kOpenJoint = 10;
 
-// Warns, per log, of the joints where the fitted trajectory does not
-// connect.
-void ReportOpenJoints(const ShootingProblem& problem,
-                      const std::vector<SegmentInformation>& blocks,
-                      IdentifySummary* summary) {
-  summary->open_joints = 0;
-  for (const LogSpan& span : LogSpans(problem, *summary)) {
+// The warnings, per log, of the joints where the fitted trajectory does
+// not connect (into *warnings); returns the number of open joints.
+int ReportOpenJoints(const ShootingProblem& problem,
+                     const std::vector<SegmentInformation>& blocks,
+                     const IdentifySummary& summary,
+                     std::vector<std::string>* warnings) {
+  int total = 0;
+  for (const LogSpan& span : LogSpans(problem, summary)) {
     int open = 0, joints = 0;
     double worst = 0;
     int worst_segment = -1;
@@ -171,12 +173,12 @@ void ReportOpenJoints(const ShootingProblem& problem,
         worst_segment = j;
       }
     }
-    summary->open_joints += open;
+    total += open;
     if (open == 0) continue;
     char t[32];
     std::snprintf(t, sizeof t, "%.6g",
                   problem.time(problem.segment(worst_segment).second));
-    summary->warnings.push_back(
+    warnings->push_back(
         span.prefix + std::to_string(open) + " of " + std::to_string(joints) +
         " segment joints are open (a state defect above " +
         FixedDigits(kOpenJoint, 0) + " noise levels; the largest " +
@@ -184,32 +186,53 @@ void ReportOpenJoints(const ShootingProblem& problem,
         " s): the model cannot follow the log there; check the start values "
         "or the model");
   }
+  return total;
 }
 
 }  // namespace
 
-void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
-             const std::vector<double>& states, const IdentifyOptions& options,
+void Analyze(const ShootingProblem& problem, std::vector<double>* theta,
+             std::vector<double>* states, const IdentifyOptions& options,
              IdentifySummary* summary) {
   const int nt = problem.num_theta();
   const int m = problem.num_segments();
   const std::vector<FreeParameter>& free = problem.free();
-  std::vector<double> th = theta;
-  std::vector<double> z = states;
+  std::vector<double>& th = *theta;
+  std::vector<double>& z = *states;
 
-  ceres::Problem cp;
-  problem.AddResidualBlocks(&cp, th.data(), z.data(), options.jacobian,
-                            nullptr);
-  const int nc = static_cast<int>(problem.channels().size());
-  const std::vector<SegmentInformation> blocks =
-      SegmentInformations(cp, nc, options.continuity_weight, options.loss,
-                          options.loss_scale, options.num_threads);
-  double cost = 0;
-  bool evaluated = !blocks.empty();
-  for (const SegmentInformation& b : blocks) {
-    evaluated = evaluated && b.ok;
-    cost += b.cost;
+  std::vector<SegmentInformation> blocks;
+  const bool evaluated = EvaluateBlocks(problem, &th, &z, options, &blocks);
+  // Joints are judged at the weighted fit, where an open one shows. With
+  // none open, the estimate moves to the optimum of exact continuity: the
+  // defects carry no noise, so the weighted fit is a less efficient
+  // estimate whose value and covariance depend on the weight. Open joints
+  // are a model that cannot run through them: they are not forced shut,
+  // and the weighted fit, flagged, is kept.
+  summary->open_joints = 0;
+  summary->constrained = false;
+  summary->constrained_steps = 0;
+  std::vector<std::string> joint_warnings;
+  if (evaluated) {
+    summary->open_joints =
+        ReportOpenJoints(problem, blocks, *summary, &joint_warnings);
+    if (summary->open_joints == 0) {
+      const RefineSummary r =
+          RefineConstrained(problem, options, &th, &z, &blocks);
+      summary->constrained = r.converged;
+      summary->constrained_steps = r.steps;
+      if (!r.converged) {
+        summary->warnings.push_back(
+            "the estimate could not be taken to a continuous trajectory "
+            "(the Gauss-Newton steps with exact continuity did not converge "
+            "in " +
+            std::to_string(kRefineSteps) +
+            " steps): the estimate and its uncertainty are those of the "
+            "weighted fit, which depend on --continuity-weight");
+      }
+    }
   }
+  double cost = 0;
+  for (const SegmentInformation& b : blocks) cost += b.cost;
 
   // Residual statistics and the reduced chi-square, with the noise levels
   // the fit used (the chi-square test needs levels that do not come from
@@ -254,7 +277,17 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
         "failure): no uncertainty can be given");
     return;
   }
-  ReportOpenJoints(problem, blocks, summary);
+  for (std::string& w : joint_warnings) {
+    summary->warnings.push_back(std::move(w));
+  }
+  if (summary->open_joints > 0) {
+    summary->warnings.push_back(
+        "with open joints the estimate and its uncertainty are those of the "
+        "fit at continuity weight " +
+        FixedDigits(options.continuity_weight, 3) +
+        " (--continuity-weight), not of exact continuity, and depend on that "
+        "weight");
+  }
 
   // The information about theta after the segment states are eliminated,
   // normalised by the column norms of J_theta so that its eigenvalues
@@ -272,8 +305,16 @@ void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
   for (std::size_t l = 0; l + 1 < first.size(); ++l) {
     for (int j = first[l]; j < first[l + 1]; ++j) variance[j] = factors[l];
   }
-  const PenaltySystem sys =
-      PenaltyInformation(blocks, nt, options.continuity_weight, variance);
+  PenaltySystem sys;
+  if (summary->constrained) {
+    ConstrainedSystem c = ReduceConstrained(blocks, nt, variance);
+    sys.info = std::move(c.info);
+    sys.meat = std::move(c.meat);
+    sys.norm = std::move(c.norm);
+    sys.eliminated = c.ok;
+  } else {
+    sys = PenaltyInformation(blocks, nt, options.continuity_weight, variance);
+  }
   const Eigen::MatrixXd& info = sys.info;
   const Eigen::VectorXd& norm = sys.norm;
   const bool eliminated = sys.eliminated;

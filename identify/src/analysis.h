@@ -16,11 +16,14 @@ namespace hsd::internal {
 // at least this fraction of the largest one's.
 inline constexpr double kDirectionMember = 0.3;
 
-// Fills summary->estimates (std, intervals, identifiable), correlation,
-// covariance_ok, jacobian_rank, reduced_chi2, channels and the
-// identifiability warnings for the estimate (theta, states).
-void Analyze(const ShootingProblem& problem, const std::vector<double>& theta,
-             const std::vector<double>& states, const IdentifyOptions& options,
+// Takes the fit of the weighted problem (*theta, *states) to the optimum
+// with exact continuity unless joints are open there (RefineConstrained,
+// constrained.h), and fills summary->estimates (std, intervals,
+// identifiable), correlation, covariance_ok, constrained,
+// constrained_steps, open_joints, jacobian_rank, reduced_chi2, channels
+// and the identifiability warnings for that estimate.
+void Analyze(const ShootingProblem& problem, std::vector<double>* theta,
+             std::vector<double>* states, const IdentifyOptions& options,
              IdentifySummary* summary);
 
 // A direction of small information: its eigenvalue of the

@@ -1,7 +1,8 @@
 // The information of the shooting problem's segment blocks and the
-// covariance of theta from it: the continuity defects as weighted
-// residuals, the measurements' residual scales re-estimated at the
-// estimate (analysis.h).
+// covariance of theta from it with the continuity defects as weighted
+// residuals (the sandwich of the weighted fit's estimate), the
+// measurements' residual scales re-estimated at the estimate
+// (analysis.h).
 #include "covariance.h"
 
 #include <ceres/cost_function.h>
@@ -79,6 +80,7 @@ std::vector<SegmentInformation> SegmentInformations(const ceres::Problem& cp,
         const int measured = last ? rows : rows - 4;
         const auto nc = static_cast<std::size_t>(channels);
         info.h.assign(nc, Eigen::MatrixXd::Zero(nt + 4, nt + 4));
+        info.g = j.topRows(measured).transpose() * r.head(measured);
         info.ssr.assign(nc, 0.0);
         info.psi2.assign(nc, 0.0);
         info.dpsi.assign(nc, 0.0);
@@ -141,7 +143,6 @@ PenaltySystem PenaltyInformation(
       jc.leftCols(nt + 4) = weight * b.continuity;
       jc.rightCols(4) = -weight * Eigen::Matrix4d::Identity();
       h += jc.transpose() * jc;
-      hb += jc.transpose() * jc;
     }
     info += h.topLeftCorner(nt, nt);
     for (int a = 0; a < state_blocks; ++a) {

@@ -22,6 +22,7 @@ namespace hsd::internal {
 // measure.
 struct SegmentInformation {
   std::vector<Eigen::MatrixXd> h;  // per channel, (nt + 4) square
+  Eigen::VectorXd g;               // J^T r of the measurements, nt + 4
   std::vector<double> ssr;         // per channel, sum r^2 [-]
   // Per channel, over the samples with data: sum psi(e)^2 and sum psi'(e)
   // of the loss' influence function psi at the residual e in sigma (e and
@@ -49,10 +50,12 @@ std::vector<SegmentInformation> SegmentInformations(const ceres::Problem& cp,
 // The information about theta left after the segment states are
 // eliminated (Schur complement of J^T J, the continuity rows at their
 // weight), and the sandwich of the covariance info^-1 meat info^-1: meat
-// is L B L^T for B the information with each channel's measurement rows
+// is L B L^T for B the measurements' information with each channel's rows
 // scaled by its variance factor (variance[j][c] for segment j) and L the
 // states' elimination. The fit weighs the residuals by the noise levels
-// it was given; meat carries the residuals' own scales.
+// it was given; meat carries the residuals' own scales, and only the
+// measurements': the defects carry no noise, so that this is the
+// covariance of the weighted fit's own estimate.
 struct PenaltySystem {
   Eigen::MatrixXd info, meat;  // nt square
   Eigen::VectorXd norm;        // column norms of J_theta

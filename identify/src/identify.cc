@@ -407,8 +407,11 @@ IdentifySummary SolveProblem(const ShootingProblem& problem,
     }
   }
 
-  internal::Analyze(problem, b.theta, b.states, options, &summary);
-  summary.diagnostics = diagnose(b.theta, b.states);
+  // Analyze moves the estimate to exact continuity (analysis.h).
+  std::vector<double> theta = b.theta, states = b.states;
+  internal::Analyze(problem, &theta, &states, options, &summary);
+  summary.calibrated = problem.ParametersAt(theta.data());
+  summary.diagnostics = diagnose(theta, states);
   NoteNegligibleExtensions(&summary);
   if (summary.termination == IdentifyTermination::kConverged &&
       summary.predicted_decrease > kMaxPredictedDecrease) {

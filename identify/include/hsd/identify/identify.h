@@ -296,8 +296,15 @@ struct IdentifySummary {
   int impossible_segments = 0;
   std::string impossible_state;
   bool covariance_ok = false;  // ceres::Covariance succeeded
-  int jacobian_rank = 0;       // numerical rank of the theta information
-  double reduced_chi2 = 0;     // 2 cost / (residuals - unknowns)
+  // The estimate and covariance are those of exact continuity (the fit
+  // refined to the constrained optimum, docs/model.md section 5.6), which
+  // do not depend on IdentifyOptions::continuity_weight; false: those of
+  // the weighted fit (open joints, or the refinement did not converge),
+  // and constrained_steps the Gauss-Newton steps it took.
+  bool constrained = false;
+  int constrained_steps = 0;
+  int jacobian_rank = 0;    // numerical rank of the theta information
+  double reduced_chi2 = 0;  // 2 cost / (residuals - unknowns)
   // (reduced_chi2 - 1) over its sampling spread (ReducedChi2Spread,
   // hsd/identify/verdict.h); a warning above VerdictOptions::chi2_sigmas.
   double chi2_spreads = 0;

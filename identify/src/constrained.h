@@ -1,0 +1,90 @@
+// The shooting problem with its continuity defects as exact constraints
+// (docs/model.md section 5.6: the model's trajectory is continuous): the
+// measurements' information about theta along the constraint, the
+// constrained Gauss-Newton step, and the refinement that takes the fit of
+// the weighted problem to the constrained optimum, where neither the
+// estimate nor its covariance depends on the continuity weight. Internal
+// to hsd_identify.
+#ifndef HSD_IDENTIFY_SRC_CONSTRAINED_H_
+#define HSD_IDENTIFY_SRC_CONSTRAINED_H_
+
+#include <Eigen/Dense>
+#include <vector>
+
+#include "covariance.h"
+#include "hsd/identify/identify.h"
+#include "shooting_problem.h"
+
+namespace hsd::internal {
+
+// The measurements' information about theta with the continuity defects
+// as constraints, linearised at the blocks: the states and the joints'
+// multipliers are eliminated from the KKT system of the constrained
+// Gauss-Newton step (a sparse LU of the banded KKT matrix, which stays well
+// conditioned on long runs of joined segments, where products of segment
+// sensitivities do not).
+struct ConstrainedSystem {
+  bool ok = false;           // the KKT matrix could be factorised
+  Eigen::MatrixXd info;      // nt square, the fit's weights
+  Eigen::VectorXd gradient;  // nt, the reduced gradient of the cost
+  // nt square: L B L^T for B the measurements' information with each
+  // channel's rows scaled by its variance factor and L the elimination of
+  // the states: the covariance is info^-1 meat info^-1.
+  Eigen::MatrixXd meat;
+  Eigen::VectorXd norm;  // column norms of the measurements' J_theta
+  // The step of the scaled states: dz = -(state_g + state_k dtheta).
+  Eigen::MatrixXd state_k;
+  Eigen::VectorXd state_g;
+};
+
+// variance[j][c]: the variance factor of segment j's channel c (1 keeps
+// the fit's weights).
+ConstrainedSystem ReduceConstrained(
+    const std::vector<SegmentInformation>& blocks, int nt,
+    const std::vector<std::vector<double>>& variance);
+
+// The Gauss-Newton step of the constrained problem from sys: the change of
+// theta (zero in the entries of `held`, which stay where they are) and of
+// the scaled segment states (4 per segment). Directions whose normalised
+// information is below tolerance of the largest take no step. Returns
+// dtheta^T info dtheta, the step's length in squared standard deviations.
+double ConstrainedStep(const ConstrainedSystem& sys,
+                       const std::vector<bool>& held, double tolerance,
+                       Eigen::VectorXd* dtheta, std::vector<double>* dz);
+
+// The blocks of problem at (th, z) (SegmentInformations with the options'
+// weight, loss and threads); false when a segment fails.
+bool EvaluateBlocks(const ShootingProblem& problem, std::vector<double>* th,
+                    std::vector<double>* z, const IdentifyOptions& options,
+                    std::vector<SegmentInformation>* blocks);
+
+struct RefineSummary {
+  bool converged = false;
+  int steps = 0;  // steps taken, each one more Jacobian pass
+  // The length of the last step computed (sqrt of ConstrainedStep's) and
+  // of the first, in standard deviations.
+  double last_length = 0, first_length = 0;
+};
+
+// A refinement ends when the next step is below this length in standard
+// deviations: no estimate would move by more than that fraction of its std.
+inline constexpr double kRefineConverged = 0.05;
+// Steps of the refinement: from a weighted fit, one step closes the joints
+// to first order and carries the estimate to within the second-order
+// error; more is a model the constraint fits badly.
+inline constexpr int kRefineSteps = 3;
+
+// Takes (th, z), the optimum of the weighted problem with *blocks
+// evaluated there, to the optimum of the constrained one (the limit of an
+// infinite continuity weight) by Gauss-Newton steps, each evaluated anew;
+// parameters on a bound stay there. Each step must be shorter than half
+// the one before. When the steps do not converge within kRefineSteps,
+// (th, z) and *blocks are left as they were.
+RefineSummary RefineConstrained(const ShootingProblem& problem,
+                                const IdentifyOptions& options,
+                                std::vector<double>* th, std::vector<double>* z,
+                                std::vector<SegmentInformation>* blocks);
+
+}  // namespace hsd::internal
+
+#endif  // HSD_IDENTIFY_SRC_CONSTRAINED_H_
