@@ -8,15 +8,19 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <mutex>
 #include <string>
 #include <vector>
 
 #include "analysis.h"
+#include "constrained.h"
+#include "covariance.h"
 #include "hsd/identify/identify.h"
 #include "hsd/identify/profile.h"
 #include "hsd/model/param_file.h"
 #include "identify_test_util.h"
 #include "shooting_problem.h"
+#include "solve_start.h"
 #include "test_util.h"
 
 namespace hsd {
@@ -130,9 +134,44 @@ TEST(IdentifyUncertainty, CovarianceMatchesADenseReference) {
   IdentifyOptions o = FourFreeOptions();
   const ShootingProblem sp(truth, log,
                            MakeFreeParameters(truth, o.free, {}, nullptr), o);
-  // Analyze takes the point to exact continuity first.
-  std::vector<double> theta = sp.StartTheta();
-  std::vector<double> states = sp.StartStates();
+  // The weighted fit's optimum, which Analyze takes to exact continuity.
+  internal::ShootingCounters counters;
+  std::mutex mutex;
+  const internal::StartRun run =
+      internal::SolveStart(sp, sp.StartTheta(), sp.StartStates(), o, 0, 1,
+                           &counters, &mutex, internal::Clock::now());
+  ASSERT_EQ(run.result.termination, IdentifyTermination::kConverged);
+  // The weighted fit's own covariance (PenaltyInformation, kept where
+  // joints are open): its sandwich against the dense one, the continuity
+  // rows free of noise.
+  {
+    std::vector<double> th = run.theta, z = run.states;
+    std::vector<internal::SegmentInformation> blocks;
+    ASSERT_TRUE(internal::EvaluateBlocks(sp, &th, &z, o, &blocks));
+    const internal::PenaltySystem pen = internal::PenaltyInformation(
+        blocks, sp.num_theta(), o.continuity_weight,
+        std::vector<std::vector<double>>(blocks.size(),
+                                         std::vector<double>(3, 1.0)));
+    ASSERT_TRUE(pen.eliminated);
+    const Eigen::MatrixXd inverse = pen.info.inverse();
+    const Eigen::MatrixXd got = inverse * pen.meat * inverse;
+    const Eigen::MatrixXd want =
+        DenseCovariance(sp, th, z, {1.0, 1.0, 1.0}, false);
+    for (int a = 0; a < sp.num_theta(); ++a) {
+      for (int b = 0; b < sp.num_theta(); ++b) {
+        EXPECT_NEAR(got(a, b), want(a, b),
+                    1e-6 * std::sqrt(want(a, a) * want(b, b)))
+            << a << ", " << b;
+      }
+    }
+    // Its bread (the defects counted as measurements) is wider: (J^T J)^-1
+    // - (J^T J)^-1 J_m^T J_m (J^T J)^-1 is (J^T J)^-1 C^T C (J^T J)^-1.
+    for (int a = 0; a < sp.num_theta(); ++a) {
+      EXPECT_GT(inverse(a, a), got(a, a)) << a;
+    }
+  }
+  std::vector<double> theta = run.theta;
+  std::vector<double> states = run.states;
   IdentifySummary s;
   s.num_residuals = sp.num_residuals();
   internal::Analyze(sp, &theta, &states, o, &s);
@@ -375,14 +414,29 @@ TEST(IdentifyUncertainty, TheContinuityWeightMovesNeitherEstimateNorStd) {
     const IdentifySummary& s = fits.back();
     ASSERT_TRUE(s.ok() && s.covariance_ok) << s.message;
     EXPECT_TRUE(s.constrained) << w << "\n" << AllWarnings(s);
-    for (std::size_t i = 0; i < s.estimates.size(); ++i) {
+    EXPECT_GE(s.constrained_steps, 1) << w;
+  }
+  // Each refinement ends within kRefineConverged (0.1 std) of the
+  // constrained optimum, so two are within 0.2 std of each other (measured
+  // 0.02), and their covariances are evaluated that close: the std agree
+  // to 1 % (measured 0.03 %). The weighted fits themselves are up to 0.8
+  // std apart (friction.viscous), which the refinement must remove.
+  double weighted_apart = 0;
+  for (std::size_t i = 0; i < fits[1].estimates.size(); ++i) {
+    const ParameterEstimate& ref = fits[1].estimates[i];
+    for (const IdentifySummary& s : fits) {
       const ParameterEstimate& e = s.estimates[i];
-      std::printf("w %g %s weighted %.8g refined %.8g std %.6g steps %d\n", w,
-                  std::string(Spec(e.param).key).c_str(),
-                  s.starts[0].estimates[i], e.estimate, e.std,
-                  s.constrained_steps);
+      EXPECT_NEAR(e.estimate, ref.estimate, 0.2 * ref.std)
+          << Spec(e.param).key << " at weight index " << &s - fits.data();
+      EXPECT_NEAR(e.std, ref.std, 0.01 * ref.std)
+          << Spec(e.param).key << " at weight index " << &s - fits.data();
+      weighted_apart = std::max(
+          weighted_apart,
+          std::abs(s.starts[0].estimates[i] - fits[1].starts[0].estimates[i]) /
+              ref.std);
     }
   }
+  EXPECT_GT(weighted_apart, 0.5);
 }
 
 TEST(IdentifyUncertainty, AnOpenJointIsWarned) {

@@ -221,18 +221,20 @@ void Analyze(const ShootingProblem& problem, std::vector<double>* theta,
       summary->constrained = r.converged;
       summary->constrained_steps = r.steps;
       if (!r.converged) {
-        summary->warnings.push_back(
-            "the estimate could not be taken to a continuous trajectory "
-            "(the Gauss-Newton steps with exact continuity did not converge "
-            "in " +
-            std::to_string(kRefineSteps) +
-            " steps): the estimate and its uncertainty are those of the "
-            "weighted fit, which depend on --continuity-weight");
+        summary->notes.push_back(
+            "the estimate and its uncertainty are those of the fit at "
+            "continuity weight " +
+            FixedDigits(options.continuity_weight, 3) +
+            " (--continuity-weight) and depend on that weight: the "
+            "Gauss-Newton steps to exact continuity did not converge (on a "
+            "long log it makes each run of joined segments one "
+            "single-shooting problem)");
       }
     }
   }
   double cost = 0;
   for (const SegmentInformation& b : blocks) cost += b.cost;
+  summary->estimate_cost = summary->constrained ? cost : summary->final_cost;
 
   // Residual statistics and the reduced chi-square, with the noise levels
   // the fit used (the chi-square test needs levels that do not come from
@@ -281,7 +283,7 @@ void Analyze(const ShootingProblem& problem, std::vector<double>* theta,
     summary->warnings.push_back(std::move(w));
   }
   if (summary->open_joints > 0) {
-    summary->warnings.push_back(
+    summary->notes.push_back(
         "with open joints the estimate and its uncertainty are those of the "
         "fit at continuity weight " +
         FixedDigits(options.continuity_weight, 3) +

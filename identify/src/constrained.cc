@@ -10,6 +10,9 @@
 #include <Eigen/SparseLU>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
 #include <utility>
 
 namespace hsd::internal {
@@ -152,14 +155,22 @@ double ConstrainedStep(const ConstrainedSystem& sys,
     g[p] = sys.gradient[moving[p]];
     for (int q = 0; q < nm; ++q) a(p, q) = sys.info(moving[p], moving[q]);
   }
+  const Eigen::MatrixXd inverse =
+      nm > 0 ? PseudoInverse(a, tolerance) : Eigen::MatrixXd();
   const Eigen::VectorXd step =
-      nm > 0 ? Eigen::VectorXd(-PseudoInverse(a, tolerance) * g)
-             : Eigen::VectorXd();
+      nm > 0 ? Eigen::VectorXd(-inverse * g) : Eigen::VectorXd();
   *dtheta = Eigen::VectorXd::Zero(nt);
-  for (int p = 0; p < nm; ++p) (*dtheta)[moving[p]] = step[p];
+  double longest = 0;
+  if (nm > 0) {
+    for (int p = 0; p < nm; ++p) {
+      (*dtheta)[moving[p]] = step[p];
+      const double sd = std::sqrt(std::max(0.0, inverse(p, p)));
+      if (sd > 0) longest = std::max(longest, std::abs(step[p]) / sd);
+    }
+  }
   const Eigen::VectorXd d = -(sys.state_g + sys.state_k * *dtheta);
   dz->assign(d.data(), d.data() + d.size());
-  return dtheta->dot(sys.info * *dtheta);
+  return longest;
 }
 
 bool EvaluateBlocks(const ShootingProblem& problem, std::vector<double>* th,
@@ -195,10 +206,21 @@ RefineSummary RefineConstrained(const ShootingProblem& problem,
     if (!sys.ok) return out;
     Eigen::VectorXd dth;
     std::vector<double> dz;
-    const double length = std::sqrt(std::max(
-        0.0, ConstrainedStep(sys, held, kStepRankTolerance, &dth, &dz)));
+    const double length =
+        ConstrainedStep(sys, held, kStepRankTolerance, &dth, &dz);
     if (!std::isfinite(length) || !dth.allFinite()) return out;
-    if (step == 0) out.first_length = length;
+    if (std::getenv("HSD_DEBUG_REFINE")) {
+      double c = 0, d = 0;
+      for (const SegmentInformation& b : *at) {
+        c += b.cost;
+        d = std::max(d, b.defect.cwiseAbs().maxCoeff());
+      }
+      std::fprintf(stderr, "refine %d length %g cost %.6f defect %g t %ld\n",
+                   step, length, c, d, (long)std::clock());
+    }
+    if (step == 0) {
+      out.first_length = length;
+    }
     const bool shrinking = step == 0 || length < 0.5 * out.last_length;
     out.last_length = length;
     if (!shrinking) return out;

@@ -47,7 +47,8 @@ ConstrainedSystem ReduceConstrained(
 // theta (zero in the entries of `held`, which stay where they are) and of
 // the scaled segment states (4 per segment). Directions whose normalised
 // information is below tolerance of the largest take no step. Returns
-// dtheta^T info dtheta, the step's length in squared standard deviations.
+// the step's length: the largest move of a parameter in its standard
+// deviations (of info^-1).
 double ConstrainedStep(const ConstrainedSystem& sys,
                        const std::vector<bool>& held, double tolerance,
                        Eigen::VectorXd* dtheta, std::vector<double>* dz);
@@ -66,20 +67,24 @@ struct RefineSummary {
   double last_length = 0, first_length = 0;
 };
 
-// A refinement ends when the next step is below this length in standard
-// deviations: no estimate would move by more than that fraction of its std.
-inline constexpr double kRefineConverged = 0.05;
+// A refinement ends when the next step is below this length (the largest
+// move of a parameter in its standard deviations): well inside what the
+// intervals resolve, and above the integration error of a short log's
+// steps (0.03-0.07 at rtol 1e-7 on a 1 s worn-rig log).
+inline constexpr double kRefineConverged = 0.1;
 // Steps of the refinement: from a weighted fit, one step closes the joints
 // to first order and carries the estimate to within the second-order
-// error; more is a model the constraint fits badly.
-inline constexpr int kRefineSteps = 3;
+// error. On a long log exact continuity makes long runs of joined segments
+// one single-shooting problem, too nonlinear for the steps to converge
+// (on datasets/rig_a/train.csv they stall at 0.46 std after three).
+inline constexpr int kRefineSteps = 4;
 
 // Takes (th, z), the optimum of the weighted problem with *blocks
 // evaluated there, to the optimum of the constrained one (the limit of an
 // infinite continuity weight) by Gauss-Newton steps, each evaluated anew;
-// parameters on a bound stay there. Each step must be shorter than half
-// the one before. When the steps do not converge within kRefineSteps,
-// (th, z) and *blocks are left as they were.
+// parameters on a bound stay there. It converges at a step below
+// kRefineConverged within kRefineSteps, each step shorter than half the
+// one before; otherwise (th, z) and *blocks are left as they were.
 RefineSummary RefineConstrained(const ShootingProblem& problem,
                                 const IdentifyOptions& options,
                                 std::vector<double>* th, std::vector<double>* z,

@@ -178,7 +178,7 @@ ProfileSummary ProfileLikelihood(const IdentifySummary& fit, const Log& log,
       try {
         const IdentifySummary s = Identify(start, log, o);
         p.ok = s.ok();
-        p.cost = s.final_cost;
+        p.cost = s.estimate_cost;
         p.iterations = s.iterations;
         p.message = s.message;
         for (const ParameterEstimate& e : s.estimates) {
@@ -191,7 +191,7 @@ ProfileSummary ProfileLikelihood(const IdentifySummary& fit, const Log& log,
   };
   internal::RunOnWorkers(std::min(po.num_threads, po.points), work);
 
-  out.best_cost = reference.final_cost;
+  out.best_cost = reference.estimate_cost;
   for (const ProfilePoint& p : out.points) {
     if (p.ok) out.best_cost = std::min(out.best_cost, p.cost);
   }

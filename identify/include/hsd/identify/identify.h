@@ -303,6 +303,9 @@ struct IdentifySummary {
   // and constrained_steps the Gauss-Newton steps it took.
   bool constrained = false;
   int constrained_steps = 0;
+  // 0.5 sum r^2 at the reported estimate: final_cost, or with constrained
+  // the measurements' cost at exact continuity (what a profile compares).
+  double estimate_cost = 0;
   int jacobian_rank = 0;    // numerical rank of the theta information
   double reduced_chi2 = 0;  // 2 cost / (residuals - unknowns)
   // (reduced_chi2 - 1) over its sampling spread (ReducedChi2Spread,
