@@ -10,9 +10,6 @@
 #include <Eigen/SparseLU>
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
-#include <ctime>
 #include <utility>
 
 namespace hsd::internal {
@@ -209,30 +206,20 @@ RefineSummary RefineConstrained(const ShootingProblem& problem,
     const double length =
         ConstrainedStep(sys, held, kStepRankTolerance, &dth, &dz);
     if (!std::isfinite(length) || !dth.allFinite()) return out;
-    if (std::getenv("HSD_DEBUG_REFINE")) {
-      double c = 0, d = 0;
-      for (const SegmentInformation& b : *at) {
-        c += b.cost;
-        d = std::max(d, b.defect.cwiseAbs().maxCoeff());
-      }
-      std::fprintf(stderr, "refine %d length %g cost %.6f defect %g t %ld\n",
-                   step, length, c, d, (long)std::clock());
-    }
-    if (step == 0) {
-      out.first_length = length;
-    }
+    if (step == 0) out.first_length = length;
     const bool shrinking = step == 0 || length < 0.5 * out.last_length;
     out.last_length = length;
     if (!shrinking) return out;
-    if (length < kRefineConverged) {
+    // The first step is always taken: however little it moves theta, it
+    // closes the joints, which the weighted fit leaves open by about a
+    // noise level.
+    if (step > 0 && length < kRefineConverged) {
       // The step left is below what the intervals resolve: the point
       // evaluated is the estimate.
       out.converged = true;
-      if (step > 0) {
-        *th = std::move(th1);
-        *z = std::move(z1);
-        *blocks = std::move(b1);
-      }
+      *th = std::move(th1);
+      *z = std::move(z1);
+      *blocks = std::move(b1);
       return out;
     }
     if (step == kRefineSteps) return out;

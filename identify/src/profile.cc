@@ -115,7 +115,9 @@ ProfileSummary ProfileLikelihood(const IdentifySummary& fit, const Log& log,
   out.wald_lower = est->lower95;
   out.wald_upper = est->upper95;
   out.threshold = kThreshold95;
-  out.chi2_scale = std::isfinite(fit.reduced_chi2) && fit.reduced_chi2 > 0
+  // As the covariance's (analysis.cc): inflated by a fit worse than the
+  // noise explains, never narrowed by a better one.
+  out.chi2_scale = std::isfinite(fit.reduced_chi2) && fit.reduced_chi2 > 1
                        ? fit.reduced_chi2
                        : 1.0;
   double lo = po.lower, hi = po.upper;
