@@ -411,7 +411,10 @@ IdentifySummary SolveProblem(const ShootingProblem& problem,
   std::vector<double> theta = b.theta, states = b.states;
   internal::Analyze(problem, &theta, &states, options, &summary);
   summary.calibrated = problem.ParametersAt(theta.data());
-  summary.diagnostics = diagnose(theta, states);
+  // The mismatch diagnostics read the weighted fit, whose joints let the
+  // trajectory follow the log: at exact continuity a missing effect spreads
+  // over each run of joined segments.
+  summary.diagnostics = diagnose(b.theta, b.states);
   NoteNegligibleExtensions(&summary);
   if (summary.termination == IdentifyTermination::kConverged &&
       summary.predicted_decrease > kMaxPredictedDecrease) {
