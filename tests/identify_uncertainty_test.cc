@@ -8,15 +8,19 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <mutex>
 #include <string>
 #include <vector>
 
 #include "analysis.h"
+#include "constrained.h"
+#include "covariance.h"
 #include "hsd/identify/identify.h"
 #include "hsd/identify/profile.h"
 #include "hsd/model/param_file.h"
 #include "identify_test_util.h"
 #include "shooting_problem.h"
+#include "solve_start.h"
 #include "test_util.h"
 
 namespace hsd {
@@ -36,26 +40,28 @@ std::string AllWarnings(const IdentifySummary& s) {
 }
 
 // Analyze at (theta, states) as Identify calls it.
-IdentifySummary AnalyzeAt(const ShootingProblem& sp,
-                          const std::vector<double>& theta,
-                          const std::vector<double>& states,
+IdentifySummary AnalyzeAt(const ShootingProblem& sp, std::vector<double> theta,
+                          std::vector<double> states,
                           const IdentifyOptions& o) {
   IdentifySummary s;
   s.num_residuals = sp.num_residuals();
-  internal::Analyze(sp, theta, states, o, &s);
+  internal::Analyze(sp, &theta, &states, o, &s);
   return s;
 }
 
-// The covariance of theta from the dense Jacobian of every residual block
-// (the measurement rows and the continuity rows at their weight): the
-// theta block of H^-1 B H^-1 for H = J^T J and B the same sum with each
-// channel's measurement rows scaled by its variance ratio (the sandwich of
-// a least-squares fit whose residuals have those variances in units of
-// the sigmas it was weighted by).
+// The covariance of theta from the dense Jacobian of every residual block:
+// the measurement rows J_m and the continuity rows C. With B = J_m^T S J_m,
+// S each channel's variance ratio (the sandwich of a least-squares fit
+// whose residuals have those variances in units of the sigmas it was
+// weighted by), it is the theta block of M B M, for M the top-left block
+// of the inverse of the KKT matrix [J_m^T J_m, C^T; C, 0] (constrained:
+// the continuity exact) or M = (J_m^T J_m + C^T C)^-1 (the weighted fit,
+// the continuity rows at their weight and free of noise).
 Eigen::MatrixXd DenseCovariance(const ShootingProblem& sp,
                                 std::vector<double> theta,
                                 std::vector<double> states,
-                                const std::vector<double>& ratio) {
+                                const std::vector<double>& ratio,
+                                bool constrained = true) {
   ceres::Problem cp;
   sp.AddResidualBlocks(&cp, theta.data(), states.data(),
                        JacobianMode::kSensitivity, nullptr);
@@ -71,6 +77,7 @@ Eigen::MatrixXd DenseCovariance(const ShootingProblem& sp,
   }
   Eigen::MatrixXd h = Eigen::MatrixXd::Zero(n, n);
   Eigen::MatrixXd b = Eigen::MatrixXd::Zero(n, n);
+  std::vector<Eigen::RowVectorXd> continuity;
   for (const ceres::ResidualBlockId id : ids) {
     std::vector<double*> blocks;
     cp.GetParameterBlocksForResidualBlock(id, &blocks);
@@ -84,14 +91,31 @@ Eigen::MatrixXd DenseCovariance(const ShootingProblem& sp,
       for (int i = crs.rows[r]; i < crs.rows[r + 1]; ++i) {
         row[crs.cols[i]] = crs.values[i];
       }
-      const double scale =
-          r < measured ? ratio[static_cast<std::size_t>(r % nc)] : 1.0;
+      if (r >= measured) {
+        continuity.push_back(row);
+        continue;
+      }
       h += row.transpose() * row;
-      b += scale * row.transpose() * row;
+      b += ratio[static_cast<std::size_t>(r % nc)] * row.transpose() * row;
     }
   }
-  const Eigen::MatrixXd h_inverse = h.inverse();
-  const Eigen::MatrixXd cov = h_inverse * b * h_inverse;
+  const int k = static_cast<int>(continuity.size());
+  Eigen::MatrixXd m;
+  if (constrained) {
+    Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(n + k, n + k);
+    kkt.topLeftCorner(n, n) = h;
+    for (int r = 0; r < k; ++r) {
+      kkt.block(n + r, 0, 1, n) = continuity[r];
+      kkt.block(0, n + r, n, 1) = continuity[r].transpose();
+    }
+    m = kkt.inverse().topLeftCorner(n, n);
+  } else {
+    for (const Eigen::RowVectorXd& row : continuity) {
+      h += row.transpose() * row;
+    }
+    m = h.inverse();
+  }
+  const Eigen::MatrixXd cov = m * b * m;
   return cov.topLeftCorner(nt, nt);
 }
 
@@ -110,10 +134,49 @@ TEST(IdentifyUncertainty, CovarianceMatchesADenseReference) {
   IdentifyOptions o = FourFreeOptions();
   const ShootingProblem sp(truth, log,
                            MakeFreeParameters(truth, o.free, {}, nullptr), o);
-  const std::vector<double> theta = sp.StartTheta();
-  const std::vector<double> states = sp.StartStates();
-  const IdentifySummary s = AnalyzeAt(sp, theta, states, o);
+  // The weighted fit's optimum, which Analyze takes to exact continuity.
+  internal::ShootingCounters counters;
+  std::mutex mutex;
+  const internal::StartRun run =
+      internal::SolveStart(sp, sp.StartTheta(), sp.StartStates(), o, 0, 1,
+                           &counters, &mutex, internal::Clock::now());
+  ASSERT_EQ(run.result.termination, IdentifyTermination::kConverged);
+  // The weighted fit's own covariance (PenaltyInformation, kept where
+  // joints are open): its sandwich against the dense one, the continuity
+  // rows free of noise.
+  {
+    std::vector<double> th = run.theta, z = run.states;
+    std::vector<internal::SegmentInformation> blocks;
+    ASSERT_TRUE(internal::EvaluateBlocks(sp, &th, &z, o, &blocks));
+    const internal::PenaltySystem pen = internal::PenaltyInformation(
+        blocks, sp.num_theta(), o.continuity_weight,
+        std::vector<std::vector<double>>(blocks.size(),
+                                         std::vector<double>(3, 1.0)));
+    ASSERT_TRUE(pen.eliminated);
+    const Eigen::MatrixXd inverse = pen.info.inverse();
+    const Eigen::MatrixXd got = inverse * pen.meat * inverse;
+    const Eigen::MatrixXd want =
+        DenseCovariance(sp, th, z, {1.0, 1.0, 1.0}, false);
+    for (int a = 0; a < sp.num_theta(); ++a) {
+      for (int b = 0; b < sp.num_theta(); ++b) {
+        EXPECT_NEAR(got(a, b), want(a, b),
+                    1e-6 * std::sqrt(want(a, a) * want(b, b)))
+            << a << ", " << b;
+      }
+    }
+    // Its bread (the defects counted as measurements) is wider: (J^T J)^-1
+    // - (J^T J)^-1 J_m^T J_m (J^T J)^-1 is (J^T J)^-1 C^T C (J^T J)^-1.
+    for (int a = 0; a < sp.num_theta(); ++a) {
+      EXPECT_GT(inverse(a, a), got(a, a)) << a;
+    }
+  }
+  std::vector<double> theta = run.theta;
+  std::vector<double> states = run.states;
+  IdentifySummary s;
+  s.num_residuals = sp.num_residuals();
+  internal::Analyze(sp, &theta, &states, o, &s);
   ASSERT_TRUE(s.covariance_ok);
+  ASSERT_TRUE(s.constrained) << AllWarnings(s);
   // The information is divided by max(1, reduced chi-square).
   for (const ChannelResidualStats& c : s.channels) {
     EXPECT_GT(c.sigma_optimum, 0) << c.name;
@@ -335,6 +398,45 @@ TEST(IdentifyUncertainty, CollinearityOfFourParametersIsFoundWhereNoPairIs) {
             "combination of them is determined, which no pair's correlation "
             "shows; excite the drive more or fix one of them (--fix)");
   for (const ParameterEstimate& e : s.estimates) EXPECT_FALSE(e.identifiable);
+}
+
+// The continuity defects carry no noise: the estimate and its std are
+// those of exact continuity, whatever weight the fit used to get there.
+TEST(IdentifyUncertainty, TheContinuityWeightMovesNeitherEstimateNorStd) {
+  const Parameters truth = WornRigTruth();
+  const Log log = testing::WornRigLog(1.0, 41);
+  IdentifyOptions o = FourFreeOptions();
+  o.staged_start = false;
+  std::vector<IdentifySummary> fits;
+  for (const double w : {0.1, 1.0, 10.0}) {
+    o.continuity_weight = w;
+    fits.push_back(Identify(truth, log, o));
+    const IdentifySummary& s = fits.back();
+    ASSERT_TRUE(s.ok() && s.covariance_ok) << s.message;
+    EXPECT_TRUE(s.constrained) << w << "\n" << AllWarnings(s);
+    EXPECT_GE(s.constrained_steps, 1) << w;
+  }
+  // Each refinement ends within kRefineConverged (0.1 std) of the
+  // constrained optimum, so two are within 0.2 std of each other (measured
+  // 0.02), and their covariances are evaluated that close: the std agree
+  // to 1 % (measured 0.03 %). The weighted fits themselves are up to 0.8
+  // std apart (friction.viscous), which the refinement must remove.
+  double weighted_apart = 0;
+  for (std::size_t i = 0; i < fits[1].estimates.size(); ++i) {
+    const ParameterEstimate& ref = fits[1].estimates[i];
+    for (const IdentifySummary& s : fits) {
+      const ParameterEstimate& e = s.estimates[i];
+      EXPECT_NEAR(e.estimate, ref.estimate, 0.2 * ref.std)
+          << Spec(e.param).key << " at weight index " << &s - fits.data();
+      EXPECT_NEAR(e.std, ref.std, 0.01 * ref.std)
+          << Spec(e.param).key << " at weight index " << &s - fits.data();
+      weighted_apart = std::max(
+          weighted_apart,
+          std::abs(s.starts[0].estimates[i] - fits[1].starts[0].estimates[i]) /
+              ref.std);
+    }
+  }
+  EXPECT_GT(weighted_apart, 0.5);
 }
 
 TEST(IdentifyUncertainty, AnOpenJointIsWarned) {

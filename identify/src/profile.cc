@@ -115,7 +115,9 @@ ProfileSummary ProfileLikelihood(const IdentifySummary& fit, const Log& log,
   out.wald_lower = est->lower95;
   out.wald_upper = est->upper95;
   out.threshold = kThreshold95;
-  out.chi2_scale = std::isfinite(fit.reduced_chi2) && fit.reduced_chi2 > 0
+  // As the covariance's (analysis.cc): inflated by a fit worse than the
+  // noise explains, never narrowed by a better one.
+  out.chi2_scale = std::isfinite(fit.reduced_chi2) && fit.reduced_chi2 > 1
                        ? fit.reduced_chi2
                        : 1.0;
   double lo = po.lower, hi = po.upper;
@@ -178,7 +180,7 @@ ProfileSummary ProfileLikelihood(const IdentifySummary& fit, const Log& log,
       try {
         const IdentifySummary s = Identify(start, log, o);
         p.ok = s.ok();
-        p.cost = s.final_cost;
+        p.cost = s.estimate_cost;
         p.iterations = s.iterations;
         p.message = s.message;
         for (const ParameterEstimate& e : s.estimates) {
@@ -191,7 +193,7 @@ ProfileSummary ProfileLikelihood(const IdentifySummary& fit, const Log& log,
   };
   internal::RunOnWorkers(std::min(po.num_threads, po.points), work);
 
-  out.best_cost = reference.final_cost;
+  out.best_cost = reference.estimate_cost;
   for (const ProfilePoint& p : out.points) {
     if (p.ok) out.best_cost = std::min(out.best_cost, p.cost);
   }
