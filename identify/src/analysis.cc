@@ -207,7 +207,10 @@ void Analyze(const ShootingProblem& problem, std::vector<double>* theta,
   // defects carry no noise, so the weighted fit is a less efficient
   // estimate whose value and covariance depend on the weight. Open joints
   // are a model that cannot run through them: they are not forced shut,
-  // and the weighted fit, flagged, is kept.
+  // and the weighted fit, flagged, is kept. A fit stopped short of its
+  // optimum (the iteration limit) is reported as its last iterate, as its
+  // warning says: steps from there would continue the fit, on another
+  // cost, and hide that it did not converge.
   summary->open_joints = 0;
   summary->constrained = false;
   summary->constrained_steps = 0;
@@ -215,7 +218,8 @@ void Analyze(const ShootingProblem& problem, std::vector<double>* theta,
   if (evaluated) {
     summary->open_joints =
         ReportOpenJoints(problem, blocks, *summary, &joint_warnings);
-    if (summary->open_joints == 0) {
+    if (summary->open_joints == 0 &&
+        summary->termination == IdentifyTermination::kConverged) {
       const RefineSummary r =
           RefineConstrained(problem, options, &th, &z, &blocks);
       summary->constrained = r.converged;
@@ -230,6 +234,13 @@ void Analyze(const ShootingProblem& problem, std::vector<double>* theta,
             "long log it makes each run of joined segments one "
             "single-shooting problem)");
       }
+    } else if (summary->open_joints == 0) {
+      summary->notes.push_back(
+          "the estimate and its uncertainty are those of the last iterate "
+          "at continuity weight " +
+          FixedDigits(options.continuity_weight, 3) +
+          " (--continuity-weight): a fit that did not converge is not "
+          "taken to exact continuity");
     }
   }
   double cost = 0;

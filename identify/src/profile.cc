@@ -179,10 +179,20 @@ ProfileSummary ProfileLikelihood(const IdentifySummary& fit, const Log& log,
       start.Set(po.parameter, p.value);
       try {
         const IdentifySummary s = Identify(start, log, o);
-        p.ok = s.ok();
-        p.cost = s.estimate_cost;
+        // A point compares with the full fit at the same kind of optimum:
+        // both at exact continuity, or both at the weight (the weighted
+        // cost, which counts the defects). A point that reached exact
+        // continuity where the full fit did not is compared by its
+        // weighted fit's cost; the converse cannot be compared.
+        p.ok = s.ok() && (s.constrained || !reference.constrained);
+        p.cost = reference.constrained ? s.estimate_cost : s.final_cost;
+        if (s.ok() && !p.ok) {
+          p.message =
+              "the re-fit did not reach exact continuity, where the full fit "
+              "is: their costs do not compare";
+        }
         p.iterations = s.iterations;
-        p.message = s.message;
+        if (p.message.empty()) p.message = s.message;
         for (const ParameterEstimate& e : s.estimates) {
           p.others.push_back(e.estimate);
         }
@@ -193,7 +203,8 @@ ProfileSummary ProfileLikelihood(const IdentifySummary& fit, const Log& log,
   };
   internal::RunOnWorkers(std::min(po.num_threads, po.points), work);
 
-  out.best_cost = reference.estimate_cost;
+  out.best_cost =
+      reference.constrained ? reference.estimate_cost : reference.final_cost;
   for (const ProfilePoint& p : out.points) {
     if (p.ok) out.best_cost = std::min(out.best_cost, p.cost);
   }
