@@ -39,12 +39,13 @@ std::string AllWarnings(const IdentifySummary& s) {
   return all;
 }
 
-// Analyze at (theta, states) as Identify calls it.
+// Analyze at (theta, states) as Identify calls it after a converged fit.
 IdentifySummary AnalyzeAt(const ShootingProblem& sp, std::vector<double> theta,
                           std::vector<double> states,
                           const IdentifyOptions& o) {
   IdentifySummary s;
   s.num_residuals = sp.num_residuals();
+  s.termination = IdentifyTermination::kConverged;
   internal::Analyze(sp, &theta, &states, o, &s);
   return s;
 }
@@ -174,6 +175,7 @@ TEST(IdentifyUncertainty, CovarianceMatchesADenseReference) {
   std::vector<double> states = run.states;
   IdentifySummary s;
   s.num_residuals = sp.num_residuals();
+  s.termination = run.result.termination;
   internal::Analyze(sp, &theta, &states, o, &s);
   ASSERT_TRUE(s.covariance_ok);
   ASSERT_TRUE(s.constrained) << AllWarnings(s);

@@ -36,14 +36,19 @@
 namespace hsd {
 namespace {
 
+// The logs of the sag recovery over several seeds [s].
+constexpr double kSagSeconds = 1.0;
+
 // 2.5 % of the spool's opening at 10 V (1 mm): the emulated rig.
 constexpr double kOverlap = 2.5e-5;
 
-// 2 s of the worn rig with the extensions of with on, noisy at the rig's
-// sensor levels (seed 21, as the sensor-offset tests).
-Log RigLog(const Parameters& with, std::uint64_t seed = 21) {
+// duration s (2 by default) of the worn rig with the extensions of with
+// on, noisy at the rig's sensor levels (seed 21, as the sensor-offset
+// tests).
+Log RigLog(const Parameters& with, std::uint64_t seed = 21,
+           double duration = 2.0) {
   testing::TestLogOptions lo;
-  lo.duration = 2.0;
+  lo.duration = duration;
   Log log = testing::MakeClosedLoopLog(with, lo);
   testing::AddNoise(&log, testing::kSigmaX, testing::kSigmaP, seed);
   return log;
@@ -247,13 +252,38 @@ TEST(RealRig, SagNotFreedIsNamedSupplySag) {
 TEST(RealRig, SagFreedIsRecovered) {
   // Each segment starts the sag state from the flow drawn before it: a
   // quasi-steady start at the segment's state misses the 0.05 s lag and
-  // gave R_sag 22 standard deviations low on this log.
+  // gave R_sag 22 standard deviations low on a 2 s log. One draw cannot
+  // tell a bias of a few std from the tail (2.6 std at one seed), so the
+  // errors of several noise seeds are tested together: their sum of
+  // squares in std is chi-square with one degree per seed, below its 99 %
+  // quantile for an unbiased estimate with honest std (RMS 1.74 of 5), and
+  // a bias above that RMS fails; none may be beyond 3 std (0.27 % each).
+  // The sag state restarts at every joint from the measured flow, so the
+  // fit keeps its weighted covariance (analysis.cc): the constrained one
+  // gave RMS 1.68 with one seed at -3.4 std on these logs.
   const Parameters truth = SagTruth();
-  const IdentifySummary s = Fit(RigLog(truth), {Param::kSagResistance});
-  ExpectRecovered(s, truth, {Param::kSagResistance});
-  const ParameterEstimate& e = EstimateOf(s, Param::kSagResistance);
-  EXPECT_LT(std::abs(e.estimate - truth[Param::kSagResistance]) / e.std, 2)
-      << e.estimate << " +- " << e.std;
+  const double sag = truth[Param::kSagResistance];
+  double sum_z2 = 0, worst = 0;
+  std::string zs;
+  const std::vector<std::uint64_t> seeds = {21, 22, 23, 24, 25};
+  for (const std::uint64_t seed : seeds) {
+    const IdentifySummary s =
+        Fit(RigLog(truth, seed, kSagSeconds), {Param::kSagResistance});
+    ASSERT_TRUE(s.ok()) << seed << ": " << s.message;
+    EXPECT_EQ(s.termination, IdentifyTermination::kConverged) << seed;
+    EXPECT_FALSE(s.constrained) << seed;
+    EXPECT_NEAR(s.reduced_chi2, 1.0, 0.1) << seed;
+    EXPECT_TRUE(s.diagnostics.ok) << seed << ": " << s.diagnostics.message;
+    EXPECT_TRUE(s.diagnostics.findings.empty()) << seed << ": " << Findings(s);
+    const ParameterEstimate& e = EstimateOf(s, Param::kSagResistance);
+    EXPECT_FALSE(e.negligible) << seed;
+    const double z = (e.estimate - sag) / e.std;
+    sum_z2 += z * z;
+    worst = std::max(worst, std::abs(z));
+    zs += " " + std::to_string(z);
+  }
+  EXPECT_LT(std::sqrt(sum_z2 / seeds.size()), 1.74) << "z:" << zs;
+  EXPECT_LT(worst, 3) << "z:" << zs;
 }
 
 TEST(SagStart, SensitivityJacobianMatchesCeresNumericJacobian) {

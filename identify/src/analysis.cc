@@ -218,8 +218,25 @@ void Analyze(const ShootingProblem& problem, std::vector<double>* theta,
   if (evaluated) {
     summary->open_joints =
         ReportOpenJoints(problem, blocks, *summary, &joint_warnings);
-    if (summary->open_joints == 0 &&
-        summary->termination == IdentifyTermination::kConverged) {
+    // A sagging supply's state (docs/model.md section 8) starts every
+    // segment from the measured flow, not from the segment before: the
+    // measurement noise enters it as an input, and closing the joints of
+    // the other states does not make the model's trajectory continuous.
+    // The constrained covariance does not count that noise (its std of
+    // supply.sag_resistance came out too narrow: RMS error 1.7 std over
+    // five seeds, against 1.0 for the weighted fit's).
+    const bool sag_restarts =
+        problem.ParametersAt(th.data())[Param::kSagResistance] > 0;
+    if (sag_restarts && summary->open_joints == 0) {
+      summary->notes.push_back(
+          "the estimate and its uncertainty are those of the fit at "
+          "continuity weight " +
+          FixedDigits(options.continuity_weight, 3) +
+          " (--continuity-weight): the sagging supply's state starts each "
+          "segment from the measured flow, so closing the joints would not "
+          "make the model's trajectory continuous");
+    } else if (summary->open_joints == 0 &&
+               summary->termination == IdentifyTermination::kConverged) {
       const RefineSummary r =
           RefineConstrained(problem, options, &th, &z, &blocks);
       summary->constrained = r.converged;
