@@ -210,12 +210,22 @@ IdentifySummary Identify(const Parameters& start,
   summary = internal::SolveProblem(problem, global, options, std::move(summary),
                                    t0, diagnose);
 
-  // Split the estimates: the shared ones stay, each log gets its own.
+  // Split the estimates: the shared ones stay, each log gets its own. A
+  // log's calibrated set holds the reported estimates (the diagnostics
+  // read the weighted fit, which exact continuity moves).
   if (summary.estimates.size() == global.size()) {
     for (std::size_t i = 0; i < logs.size(); ++i) {
       for (int q = 0; q < np; ++q) {
         logs[i].estimates.push_back(summary.estimates[static_cast<std::size_t>(
             n_shared + static_cast<int>(i) * np + q)]);
+      }
+      if (!summary.ok()) continue;
+      for (int q = 0; q < n_shared; ++q) {
+        const ParameterEstimate& e = summary.estimates[q];
+        logs[i].calibrated.Set(e.param, e.estimate);
+      }
+      for (const ParameterEstimate& e : logs[i].estimates) {
+        logs[i].calibrated.Set(e.param, e.estimate);
       }
     }
   }
