@@ -74,10 +74,16 @@ struct RefineSummary {
 inline constexpr double kRefineConverged = 0.1;
 // Steps of the refinement: from a weighted fit, one step closes the joints
 // to first order and carries the estimate to within the second-order
-// error. On a long log exact continuity makes long runs of joined segments
-// one single-shooting problem, too nonlinear for the steps to converge
-// (on datasets/rig_a/train.csv they stall at 0.46 std after three).
-inline constexpr int kRefineSteps = 4;
+// error (the 1-2 s test logs converge after one or two). On a long log
+// exact continuity makes long runs of joined segments one single-shooting
+// problem, too nonlinear for the steps to converge (on
+// datasets/rig_a/train.csv they wander at 0.3-1.7 std for as many steps
+// as are taken, at rtol 1e-9 as at 1e-7), and its estimate is biased
+// there: over five noise seeds of that log friction.stribeck_velocity
+// lies 4-6 of its constrained std from the truth, always above, where the
+// weighted fit's errors are those of its std. A third step would only
+// cost another pass over the log before the weighted fit is kept.
+inline constexpr int kRefineSteps = 2;
 
 // Takes (th, z), the optimum of the weighted problem with *blocks
 // evaluated there, to the optimum of the constrained one (the limit of an
