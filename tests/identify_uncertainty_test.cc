@@ -39,6 +39,12 @@ std::string AllWarnings(const IdentifySummary& s) {
   return all;
 }
 
+std::string AllNotes(const IdentifySummary& s) {
+  std::string all;
+  for (const std::string& n : s.notes) all += n + "\n";
+  return all;
+}
+
 // Analyze at (theta, states) as Identify calls it after a converged fit.
 IdentifySummary AnalyzeAt(const ShootingProblem& sp, std::vector<double> theta,
                           std::vector<double> states,
@@ -439,6 +445,36 @@ TEST(IdentifyUncertainty, TheContinuityWeightMovesNeitherEstimateNorStd) {
     }
   }
   EXPECT_GT(weighted_apart, 0.5);
+}
+
+// A fit stopped at the iteration limit is its last iterate, as its
+// warning says: refined, it would be continued on the constrained cost and
+// look converged. Its cost is the weighted fit's (what a profile of it
+// compares).
+TEST(IdentifyUncertainty, AFitAtTheIterationLimitIsNotRefined) {
+  const Parameters truth = WornRigTruth();
+  Parameters start = truth;
+  start.Set(Param::kViscousFriction, 1.02 * truth[Param::kViscousFriction]);
+  IdentifyOptions o = FourFreeOptions();
+  o.staged_start = false;
+  o.max_iterations = 3;
+  const IdentifySummary s = Identify(start, testing::WornRigLog(0.5, 21), o);
+  ASSERT_TRUE(s.ok()) << s.message;
+  ASSERT_EQ(s.termination, IdentifyTermination::kMaxIterations);
+  EXPECT_FALSE(s.constrained);
+  EXPECT_EQ(s.constrained_steps, 0);
+  EXPECT_EQ(s.estimate_cost, s.final_cost);
+  const std::string note =
+      "the estimate and its uncertainty are those of the last iterate at "
+      "continuity weight 1.000 (--continuity-weight): a fit that did not "
+      "converge is not taken to exact continuity";
+  EXPECT_NE(std::find(s.notes.begin(), s.notes.end(), note), s.notes.end())
+      << AllNotes(s) << AllWarnings(s);
+  // The reported estimate is the last iterate's.
+  for (std::size_t i = 0; i < s.estimates.size(); ++i) {
+    EXPECT_EQ(s.estimates[i].estimate, s.starts[0].estimates[i])
+        << Spec(s.estimates[i].param).key;
+  }
 }
 
 TEST(IdentifyUncertainty, AnOpenJointIsWarned) {
