@@ -9,6 +9,7 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <mutex>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -507,6 +508,32 @@ TEST(IdentifyUncertainty, AnOpenJointIsWarned) {
 
 namespace hsd {
 namespace {
+
+// A profile point compares with the full fit at the same kind of optimum:
+// re-fits stopped at the iteration limit stay at the weight, whose cost
+// counts the defects, while the full fit is at exact continuity.
+TEST(ProfileLikelihood, PointsShortOfExactContinuityAreNotCompared) {
+  const Parameters truth = testing::WornRigTruth();
+  const Log log = testing::WornRigLog(0.5, 12);
+  IdentifyOptions o = testing::GivenNoiseOptions();
+  o.free = {Param::kBulkModulus, Param::kViscousFriction};
+  o.staged_start = false;
+  const IdentifySummary fit = Identify(truth, log, o);
+  ASSERT_TRUE(fit.ok() && fit.constrained) << fit.message;
+  ProfileOptions po;
+  po.parameter = Param::kViscousFriction;
+  po.points = 3;
+  o.max_iterations = 1;
+  try {
+    ProfileLikelihood(fit, log, o, po);
+    ADD_FAILURE() << "no throw";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "no profile point of friction.viscous could be fitted; the "
+              "first: the re-fit did not reach exact continuity, where the "
+              "full fit is: their costs do not compare");
+  }
+}
 
 TEST(ProfileLikelihood, MatchesTheWaldIntervalOfANearlyQuadraticCost) {
   const Parameters truth = testing::WornRigTruth();
