@@ -407,7 +407,13 @@ IdentifySummary SolveProblem(const ShootingProblem& problem,
     }
   }
 
-  internal::Analyze(problem, b.theta, b.states, options, &summary);
+  // Analyze moves the estimate to exact continuity (analysis.h).
+  std::vector<double> theta = b.theta, states = b.states;
+  internal::Analyze(problem, &theta, &states, options, &summary);
+  summary.calibrated = problem.ParametersAt(theta.data());
+  // The mismatch diagnostics read the weighted fit, whose joints let the
+  // trajectory follow the log: at exact continuity a missing effect spreads
+  // over each run of joined segments.
   summary.diagnostics = diagnose(b.theta, b.states);
   NoteNegligibleExtensions(&summary);
   if (summary.termination == IdentifyTermination::kConverged &&
