@@ -1,6 +1,6 @@
-// PredictedDecrease (identify/src/optimality.h), which sums the normal
-// equations one segment at a time, against the same step computed from the
-// whole Jacobian as Ceres' Problem::Evaluate returns it.
+// PredictedDecrease and CheckGaussNewton (identify/src/optimality.h), which
+// sum the normal equations one segment at a time, against the same step
+// computed from the whole Jacobian as Ceres' Problem::Evaluate returns it.
 #include "optimality.h"
 
 #include <ceres/crs_matrix.h>
@@ -149,6 +149,39 @@ TEST(PredictedDecrease, HoldsAParameterOnTheBoundItsStepWouldLeave) {
   EXPECT_GE(held, 1);
   EXPECT_LT(dense, free_decrease);
   EXPECT_NEAR(bounded.Blockwise(2), dense, kRelative * dense);
+}
+
+// The step and the cost the final Gauss-Newton step of a fit uses
+// (solve_start.cc): the same round-off bound as the decrease, relative to
+// the step's largest entry, and the cost of Ceres' own evaluation with the
+// Jacobian (a residual-only one integrates without the sensitivities in
+// the error test, and differs by far more than round-off).
+TEST(CheckGaussNewton, GivesTheStepAndTheCostOfTheWholeJacobian) {
+  Fit fit;
+  Eigen::VectorXd dense_step;
+  const double dense = fit.Dense(&dense_step);
+  ceres::Problem::EvaluateOptions eo;
+  double cost = 0;
+  ceres::CRSMatrix crs;
+  ASSERT_TRUE(fit.problem.Evaluate(eo, &cost, nullptr, nullptr, &crs));
+  for (int threads : {1, 2}) {
+    const internal::GaussNewtonCheck check =
+        internal::CheckGaussNewton(fit.shooting, &fit.problem, fit.theta.data(),
+                                   fit.states.data(), threads);
+    EXPECT_NEAR(check.total, dense, kRelative * dense) << threads;
+    EXPECT_NEAR(check.cost, cost, kRelative * cost) << threads;
+    ASSERT_EQ(static_cast<Eigen::Index>(check.step.size()), dense_step.size());
+    const double scale = dense_step.cwiseAbs().maxCoeff();
+    ASSERT_GT(scale, 0);
+    for (Eigen::Index i = 0; i < dense_step.size(); ++i) {
+      EXPECT_NEAR(check.step[static_cast<std::size_t>(i)], dense_step[i],
+                  1e-8 * scale)
+          << "entry " << i << ", " << threads << " threads";
+    }
+    // The free parameters' share is part of the total.
+    EXPECT_GT(check.theta_part, 0);
+    EXPECT_LE(check.theta_part, check.total);
+  }
 }
 
 }  // namespace

@@ -26,6 +26,7 @@ struct BlockNormal {
   std::vector<int> sizes;    // size of each parameter block
   Eigen::MatrixXd h;         // J_b^T J_b
   Eigen::VectorXd g;         // J_b^T r_b
+  double cost = 0;           // 0.5 |r_b|^2
   bool ok = false;
 };
 
@@ -50,6 +51,7 @@ std::vector<BlockNormal> BlockNormals(const ceres::Problem& problem,
         }
         bn.h = j.transpose() * j;
         bn.g = j.transpose() * r;
+        bn.cost = 0.5 * r.squaredNorm();
         bn.ok = bn.h.allFinite() && bn.g.allFinite();
       });
   return out;
@@ -77,7 +79,17 @@ bool HoldParametersLeavingTheBox(const std::vector<FreeParameter>& free,
 double PredictedDecrease(const ShootingProblem& shooting,
                          ceres::Problem* problem, double* theta, double* states,
                          int num_threads, double* theta_part) {
+  const GaussNewtonCheck check =
+      CheckGaussNewton(shooting, problem, theta, states, num_threads);
+  if (theta_part != nullptr) *theta_part = check.theta_part;
+  return check.total;
+}
+
+GaussNewtonCheck CheckGaussNewton(const ShootingProblem& shooting,
+                                  ceres::Problem* problem, double* theta,
+                                  double* states, int num_threads) {
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  GaussNewtonCheck out;
   const int nt = shooting.num_theta();
   const int m = shooting.num_segments();
   const int n = nt + 4 * m;
@@ -89,8 +101,10 @@ double PredictedDecrease(const ShootingProblem& shooting,
       BlockNormals(*problem, column_of, num_threads);
   std::vector<Eigen::Triplet<double>> triplets;
   Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
+  double cost = 0;
   for (const BlockNormal& bn : normals) {
-    if (!bn.ok) return kNaN;
+    if (!bn.ok) return out;
+    cost += bn.cost;
     for (std::size_t a = 0, ra = 0; a < bn.sizes.size();
          ra += bn.sizes[a], ++a) {
       for (int p = 0; p < bn.sizes[a]; ++p) {
@@ -109,13 +123,13 @@ double PredictedDecrease(const ShootingProblem& shooting,
   Eigen::SparseMatrix<double> h0(n, n);
   h0.setFromTriplets(triplets.begin(), triplets.end());
   triplets = {};
+  out.cost = cost;
 
   // A parameter on its bound whose step would leave the box is held there
   // (the projected step Ceres takes), and the step re-solved without it.
   std::vector<bool> held(static_cast<std::size_t>(n), false);
   const std::vector<FreeParameter>& free = shooting.free();
   // Round nt + 1 holds every free parameter: the states' own share.
-  double total = kNaN;
   for (int round = 0; round <= nt + 1; ++round) {
     if (round == nt + 1) std::fill(held.begin(), held.begin() + nt, true);
     std::vector<Eigen::Triplet<double>> ht;
@@ -143,24 +157,23 @@ double PredictedDecrease(const ShootingProblem& shooting,
     Eigen::SparseMatrix<double> h(n, n);
     h.setFromTriplets(ht.begin(), ht.end());
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(h);
-    if (ldlt.info() != Eigen::Success) return kNaN;
+    if (ldlt.info() != Eigen::Success) return out;
     const Eigen::VectorXd step = ldlt.solve(-gr);
     const bool changed =
         HoldParametersLeavingTheBox(free, theta, step.data(), &held);
     if (round == nt + 1 || !changed) {
       const double d = -0.5 * gr.dot(step);
       const double decrease = std::isfinite(d) ? std::max(d, 0.0) : kNaN;
-      if (round <= nt) total = decrease;
-      if (theta_part == nullptr) return total;
-      if (round == nt + 1) {
-        *theta_part = std::max(total - decrease, 0.0);
-        return total;
+      if (round <= nt) {
+        out.total = decrease;
+        if (std::isfinite(decrease)) out.step.assign(step.begin(), step.end());
+        round = nt;
+      } else {
+        out.theta_part = std::max(out.total - decrease, 0.0);
       }
-      round = nt;
     }
   }
-  if (theta_part != nullptr) *theta_part = kNaN;
-  return total;
+  return out;
 }
 
 }  // namespace hsd::internal

@@ -1,6 +1,6 @@
 // One start of the fit (internal::SolveStart): the Ceres options and the
-// solve loop with the Gauss-Newton stopping rule, the per-iteration
-// progress and the collection of Ceres' own log lines.
+// solve loop with the Gauss-Newton stopping rule and final step, the
+// per-iteration progress and the collection of Ceres' own log lines.
 #include "solve_start.h"
 
 #include <ceres/iteration_callback.h>
@@ -147,6 +147,48 @@ ceres::LinearSolverType ToCeres(StepSolver s) {
   return ceres::SPARSE_NORMAL_CHOLESKY;
 }
 
+// Where Ceres stopped, the free parameters are within sqrt(2 theta_part)
+// standard deviations of the Gauss-Newton optimum, but where in that
+// ball depends on the rounding (thread count, linear solver): its steps
+// are judged by residual-only integrations, whose cost differs from the
+// Jacobian integration's at the same point by about one unit (the
+// sensitivities take part in the step-size control), so it rejects the
+// last steps along the valley of the sensor offsets and the segment
+// states. The Gauss-Newton step of check, which the Jacobian gives with
+// no such bias, lands on the optimum from anywhere in that ball (its
+// theta_part falls to about 1e-4): it is kept, with the check and the
+// cost at the new point, unless the new point cannot be evaluated or its
+// cost is higher by more than a shift of one standard deviation gives.
+void TakeGaussNewtonStep(const ShootingProblem& problem, ceres::Problem* cp,
+                         int threads, const GaussNewtonCheck& check,
+                         StartRun* run, double* cost) {
+  constexpr double kOneStd = 0.5;
+  const int nt = problem.num_theta();
+  if (check.step.size() != static_cast<std::size_t>(nt) + run->states.size() ||
+      !std::isfinite(check.cost)) {
+    return;
+  }
+  const std::vector<double> theta0 = run->theta, states0 = run->states;
+  for (int i = 0; i < nt; ++i) {
+    const FreeParameter& f = problem.free()[static_cast<std::size_t>(i)];
+    run->theta[i] = std::clamp(run->theta[i] + check.step[i], f.theta_lower(),
+                               f.theta_upper());
+  }
+  for (std::size_t i = 0; i < run->states.size(); ++i) {
+    run->states[i] += check.step[static_cast<std::size_t>(nt) + i];
+  }
+  const GaussNewtonCheck after = CheckGaussNewton(
+      problem, cp, run->theta.data(), run->states.data(), threads);
+  if (!std::isfinite(after.cost) || !std::isfinite(after.theta_part) ||
+      after.cost > check.cost + kOneStd) {
+    run->theta = theta0;
+    run->states = states0;
+    return;
+  }
+  *cost = after.cost;
+  run->result.predicted_decrease = after.theta_part;
+}
+
 }  // namespace
 
 std::vector<std::string> TakeCeresLog() { return CeresLogSink::Get().Take(); }
@@ -248,11 +290,14 @@ StartRun SolveStart(const ShootingProblem& problem,
   // parameters (what is left to the segment states alone does not move
   // them); otherwise it restarts from where it stopped, with a fresh trust
   // region after Ceres' own convergence and with the last one after
-  // NoiseScaleStop's.
+  // NoiseScaleStop's. A run that stops at the tolerance ends with the
+  // check's Gauss-Newton step (TakeGaussNewtonStep).
   run.result.predicted_decrease = kNaN;
   NoiseScaleStop noise_stop(problem.num_theta());
   if (options.decrease_tolerance > 0) so.callbacks.push_back(&noise_stop);
   const int budget = options.max_iterations;
+  GaussNewtonCheck check;
+  bool at_tolerance = false;
   for (int round = 0;; ++round) {
     so.max_num_iterations = std::max(0, budget - iterations);
     ceres::Solve(so, &cp, &cs);
@@ -264,10 +309,11 @@ StartRun SolveStart(const ShootingProblem& problem,
                         cs.termination_type == ceres::FAILURE ||
                         cs.termination_type == ceres::USER_FAILURE;
     if (failed || !(options.decrease_tolerance > 0)) break;
-    double decrease = kNaN;
-    internal::PredictedDecrease(problem, &cp, run.theta.data(),
-                                run.states.data(), threads, &decrease);
+    check = CheckGaussNewton(problem, &cp, run.theta.data(), run.states.data(),
+                             threads);
+    const double decrease = check.theta_part;
     run.result.predicted_decrease = decrease;
+    at_tolerance = Converged(cs) && !(decrease > options.decrease_tolerance);
     if (!(decrease > options.decrease_tolerance)) break;
     // A restart that gained less than the tolerance would gain nothing
     // more: the step the model predicts is not there (a kink, a bound).
@@ -283,10 +329,14 @@ StartRun SolveStart(const ShootingProblem& problem,
             : options.initial_trust_region_radius;
     ++run.result.restarts;
   }
+  double final_cost = cs.final_cost;
+  if (at_tolerance) {
+    TakeGaussNewtonStep(problem, &cp, threads, check, &run, &final_cost);
+  }
   run.ceres_termination = ceres::TerminationTypeToString(cs.termination_type);
   run.result.message = cs.message;
   run.result.initial_cost = initial_cost;
-  run.result.final_cost = cs.final_cost;
+  run.result.final_cost = final_cost;
   run.result.iterations = iterations;
   if (!cs.IsSolutionUsable() || cs.termination_type == ceres::FAILURE ||
       cs.termination_type == ceres::USER_FAILURE) {

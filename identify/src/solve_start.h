@@ -1,7 +1,8 @@
 // One start of identification's fit, internal to hsd_identify: Ceres'
 // Levenberg-Marquardt on the shooting problem from one start point, run
 // again from where it stopped until a Gauss-Newton step predicts less than
-// IdentifyOptions::decrease_tolerance (docs/model.md section 5.5).
+// IdentifyOptions::decrease_tolerance, and then that step taken
+// (docs/model.md section 5.5).
 #ifndef HSD_IDENTIFY_SRC_SOLVE_START_H_
 #define HSD_IDENTIFY_SRC_SOLVE_START_H_
 
