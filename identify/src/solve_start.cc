@@ -156,8 +156,8 @@ ceres::LinearSolverType ToCeres(StepSolver s) {
 // last steps along the valley of the sensor offsets and the segment
 // states. The Gauss-Newton step of check, which the Jacobian gives with
 // no such bias, lands on the optimum from anywhere in that ball (its
-// theta_part falls to about 1e-4): it is kept, with the check and the
-// cost at the new point, unless the new point cannot be evaluated or its
+// theta_part falls to about 1e-4, 0.014 std): it is kept, with the check and
+// the cost at the new point, unless the new point cannot be evaluated or its
 // cost is higher by more than a shift of one standard deviation gives.
 void TakeGaussNewtonStep(const ShootingProblem& problem, ceres::Problem* cp,
                          int threads, const GaussNewtonCheck& check,
@@ -329,8 +329,13 @@ StartRun SolveStart(const ShootingProblem& problem,
             : options.initial_trust_region_radius;
     ++run.result.restarts;
   }
+  // A step that would move no estimate by more than 0.02 std
+  // (sqrt(2 theta_part)) is left: the Jacobian integration's own noise is of
+  // that order (theta_part 1e-5 to 3e-4 after a step, cost changes of 0.01
+  // to 0.04 on short logs), and skipping it saves a Jacobian pass.
+  constexpr double kNegligibleThetaPart = 2e-4;
   double final_cost = cs.final_cost;
-  if (at_tolerance) {
+  if (at_tolerance && check.theta_part > kNegligibleThetaPart) {
     TakeGaussNewtonStep(problem, &cp, threads, check, &run, &final_cost);
   }
   run.ceres_termination = ceres::TerminationTypeToString(cs.termination_type);
