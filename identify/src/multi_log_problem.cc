@@ -197,21 +197,43 @@ Parameters MultiLogProblem::ParametersAt(const double* theta) const {
 
 void MultiLogProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
                                         double* states, JacobianMode mode,
-                                        ShootingCounters* counters) const {
+                                        ShootingCounters* counters,
+                                        bool separate_continuity) const {
   const int nt = num_theta();
+  const bool separate =
+      separate_continuity && mode == JacobianMode::kSensitivity;
   for (std::size_t i = 0; i < logs_.size(); ++i) {
     const ShootingProblem& l = *logs_[i];
     double* z = states + 4 * first_segment_[i];
+    auto gathered = [&](std::unique_ptr<ceres::CostFunction> cost) {
+      if (identity_[i]) return cost;
+      return std::unique_ptr<ceres::CostFunction>(
+          std::make_unique<GatheredThetaCost>(std::move(cost), nt,
+                                              &columns_[i]));
+    };
+    std::vector<std::unique_ptr<ceres::CostFunction>> continuity;
+    std::vector<int> joints;
     for (int j = 0; j < l.num_segments(); ++j) {
-      std::unique_ptr<ceres::CostFunction> cost =
-          l.SegmentCostFunction(j, mode, counters);
-      if (!identity_[i]) {
-        cost = std::make_unique<GatheredThetaCost>(std::move(cost), nt,
-                                                   &columns_[i]);
+      std::unique_ptr<ceres::CostFunction> cost;
+      if (separate) {
+        auto costs = l.SeparateSegmentCostFunctions(j, counters);
+        cost = std::move(costs.first);
+        if (costs.second) {
+          continuity.push_back(gathered(std::move(costs.second)));
+          joints.push_back(j);
+        }
+      } else {
+        cost = l.SegmentCostFunction(j, mode, counters);
       }
       std::vector<double*> blocks = {theta, z + 4 * j};
-      if (l.joined(j)) blocks.push_back(z + 4 * (j + 1));
-      problem->AddResidualBlock(cost.release(), nullptr, blocks);
+      if (!separate && l.joined(j)) blocks.push_back(z + 4 * (j + 1));
+      problem->AddResidualBlock(gathered(std::move(cost)).release(), nullptr,
+                                blocks);
+    }
+    for (std::size_t c = 0; c < continuity.size(); ++c) {
+      const int j = joints[c];
+      problem->AddResidualBlock(continuity[c].release(), nullptr, theta,
+                                z + 4 * j, z + 4 * (j + 1));
     }
   }
   for (int i = 0; i < nt; ++i) {

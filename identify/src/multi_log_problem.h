@@ -54,8 +54,8 @@ class MultiLogProblem final : public ShootingProblem {
   std::vector<double> StartStates() const override;
   Parameters ParametersAt(const double* theta) const override;
   void AddResidualBlocks(ceres::Problem* problem, double* theta, double* states,
-                         JacobianMode mode,
-                         ShootingCounters* counters) const override;
+                         JacobianMode mode, ShootingCounters* counters,
+                         bool separate_continuity = false) const override;
   bool Simulate(const double* theta, const double* states,
                 std::vector<ModelOutput>* x, std::string* error) const override;
   // Pooled over the logs: samples, mean, RMS, std and largest |residual|

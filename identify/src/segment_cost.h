@@ -81,14 +81,34 @@ struct ResidualLayout {
   std::unique_ptr<IntegratorPool> integrators;
 };
 
+// A joined segment's state at its last sample and its sensitivities, as
+// its measurement block (SegmentCost with a SegmentEnd) leaves them for its
+// continuity block (ContinuityCost) when the continuity rows are a residual
+// block of their own.
+struct SegmentEndValues {
+  std::vector<double> unknowns;  // theta, then z_j, of that integration
+  bool sensitivities = false;    // integrated with them
+  std::array<double, kNumHydraulic> state{};  // [SI]
+  // d state[s] / d sensitivity column c at ds[kNumHydraulic c + s].
+  std::vector<double> ds;
+};
+struct SegmentEnd {
+  std::mutex mutex;
+  bool valid = false;
+  SegmentEndValues values;
+};
+
 // Residuals of the samples k0 .. k_last (k1 - 1, or k1 for the last
-// segment) for every channel, then, unless last, 4 continuity residuals
-// w (x(t_k1) / scale - z_next). Parameter blocks: theta, z_j and, unless
-// last, z_{j+1}.
+// segment) for every channel, then, unless last or end is given, 4
+// continuity residuals w (x(t_k1) / scale - z_next). Parameter blocks:
+// theta, z_j and, unless last or end is given, z_{j+1}. With end (a
+// joined segment whose continuity rows are a ContinuityCost), each
+// integration leaves its end state there.
 class SegmentCost final : public ceres::CostFunction {
  public:
   SegmentCost(const HydraulicLog& log, const ResidualLayout& layout, int k0,
-              int k1, bool last, ShootingCounters* counters);
+              int k1, bool last, ShootingCounters* counters,
+              std::shared_ptr<SegmentEnd> end = nullptr);
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
@@ -96,18 +116,57 @@ class SegmentCost final : public ceres::CostFunction {
   static int NumResiduals(const ResidualLayout& layout, int k0, int k1,
                           bool last);
 
+  // Integrates at (theta, z) with or without sensitivities and returns the
+  // end state in *out (for a ContinuityCost whose SegmentEnd holds another
+  // integration); never answers from the memo.
+  bool EndValuesAt(const double* theta, const double* z, bool sensitivities,
+                   SegmentEndValues* out) const;
+
+  int num_theta() const { return static_cast<int>(theta_column_.size()); }
+  // The sensitivity column of each theta entry (-1: none).
+  const std::vector<int>& theta_column() const { return theta_column_; }
+
  private:
+  // The rows of Evaluate (j_next only for the joined rows) and, when
+  // end_out is given, the end state.
+  bool Compute(const double* theta, const double* z, const double* z_next,
+               double* residuals, double* j_theta, double* j_z, double* j_next,
+               bool sensitivities, SegmentEndValues* end_out) const;
+
   const HydraulicLog& log_;
   const ResidualLayout& layout_;
   int k0_, k1_;
   bool last_;
   ShootingCounters* counters_;
   std::vector<int> theta_column_;  // SensitivityColumns(log.free)
+  std::shared_ptr<SegmentEnd> end_;
   // The unknowns and residuals of the last residual-only evaluation: with
   // bounds, Ceres' projected line search evaluates the full step and then
   // the same candidate again, which is answered from here. Ceres
   // evaluates a block from one thread at a time.
   mutable std::vector<double> memo_unknowns_, memo_residuals_;
+};
+
+// The 4 continuity residuals w (x(t_k1) / scale - z_next) of a joined
+// segment as a residual block of their own, on theta, z_j and z_{j+1}:
+// the segment's measurement rows then carry no columns of z_{j+1}, a
+// quarter of a joined block's. The end state comes from the measurement
+// block's integration at the same unknowns (added before it, so Ceres
+// evaluates it first); when that holds another point or mode, this block
+// integrates the segment itself. The residuals and derivatives are those
+// of the joined block, bit for bit.
+class ContinuityCost final : public ceres::CostFunction {
+ public:
+  ContinuityCost(const SegmentCost* segment, const ResidualLayout& layout,
+                 std::shared_ptr<SegmentEnd> end);
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  const SegmentCost* segment_;
+  const ResidualLayout& layout_;
+  std::shared_ptr<SegmentEnd> end_;
 };
 
 // The residual functor of the numeric Jacobian: the same residuals without

@@ -456,17 +456,55 @@ std::unique_ptr<ceres::CostFunction> ShootingProblem::SegmentCostFunction(
   return cost;
 }
 
+std::pair<std::unique_ptr<ceres::CostFunction>,
+          std::unique_ptr<ceres::CostFunction>>
+ShootingProblem::SeparateSegmentCostFunctions(
+    int j, ShootingCounters* counters) const {
+  const Impl& im = *impl_;
+  const auto [k0, k1] = im.segments[static_cast<std::size_t>(j)];
+  if (!joined(j)) {
+    return {SegmentCostFunction(j, JacobianMode::kSensitivity, counters),
+            nullptr};
+  }
+  auto end = std::make_shared<SegmentEnd>();
+  auto segment = std::make_unique<SegmentCost>(im.hlog, im.layout, k0, k1,
+                                               false, counters, end);
+  auto continuity =
+      std::make_unique<ContinuityCost>(segment.get(), im.layout, end);
+  return {std::move(segment), std::move(continuity)};
+}
+
 void ShootingProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
                                         double* states, JacobianMode mode,
-                                        ShootingCounters* counters) const {
+                                        ShootingCounters* counters,
+                                        bool separate_continuity) const {
   const Impl& im = *impl_;
   const int m = num_segments();
   const int nt = num_theta();
-  for (int j = 0; j < m; ++j) {
-    std::vector<double*> blocks = {theta, states + kNumHydraulic * j};
-    if (joined(j)) blocks.push_back(states + kNumHydraulic * (j + 1));
-    problem->AddResidualBlock(SegmentCostFunction(j, mode, counters).release(),
-                              nullptr, blocks);
+  if (separate_continuity && mode == JacobianMode::kSensitivity) {
+    // The measurement blocks first: Ceres evaluates the blocks in order on
+    // each thread, so a continuity block finds its segment's integration.
+    std::vector<std::unique_ptr<ceres::CostFunction>> continuity(
+        static_cast<std::size_t>(m));
+    for (int j = 0; j < m; ++j) {
+      auto costs = SeparateSegmentCostFunctions(j, counters);
+      continuity[static_cast<std::size_t>(j)] = std::move(costs.second);
+      problem->AddResidualBlock(costs.first.release(), nullptr, theta,
+                                states + kNumHydraulic * j);
+    }
+    for (int j = 0; j < m; ++j) {
+      if (!continuity[static_cast<std::size_t>(j)]) continue;
+      problem->AddResidualBlock(
+          continuity[static_cast<std::size_t>(j)].release(), nullptr, theta,
+          states + kNumHydraulic * j, states + kNumHydraulic * (j + 1));
+    }
+  } else {
+    for (int j = 0; j < m; ++j) {
+      std::vector<double*> blocks = {theta, states + kNumHydraulic * j};
+      if (joined(j)) blocks.push_back(states + kNumHydraulic * (j + 1));
+      problem->AddResidualBlock(
+          SegmentCostFunction(j, mode, counters).release(), nullptr, blocks);
+    }
   }
   for (int i = 0; i < nt; ++i) {
     const FreeParameter& f = im.free[static_cast<std::size_t>(i)];

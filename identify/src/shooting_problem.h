@@ -85,10 +85,15 @@ class ShootingProblem {
   // Adds one residual block per segment to *problem, with parameter blocks
   // theta (num_theta doubles), the segment's states and the next segment's
   // states (4 doubles each at states + 4 j), and theta's bounds. The arrays
-  // must outlive the problem. counters may be nullptr.
+  // must outlive the problem. counters may be nullptr. separate_continuity
+  // (sensitivity Jacobians only): each joined segment's continuity rows are
+  // a block of their own instead, after all the measurement blocks (which
+  // then have no z_{j+1}), with the same residuals and derivatives; the
+  // fit's solves use it, whatever reads the blocks' layout does not.
   virtual void AddResidualBlocks(ceres::Problem* problem, double* theta,
                                  double* states, JacobianMode mode,
-                                 ShootingCounters* counters) const;
+                                 ShootingCounters* counters,
+                                 bool separate_continuity = false) const;
 
   // The model output at every sample, integrated segment by segment from
   // the given segment states (x_s from the spool trajectory); NaN where no
@@ -106,6 +111,12 @@ class ShootingProblem {
   // adds it.
   std::unique_ptr<ceres::CostFunction> SegmentCostFunction(
       int j, JacobianMode mode, ShootingCounters* counters) const;
+  // Segment j's measurement rows on (theta, z_j) and, when joined(j), its
+  // continuity rows on (theta, z_j, z_{j+1}) (else nullptr), sharing one
+  // integration; sensitivity Jacobians.
+  std::pair<std::unique_ptr<ceres::CostFunction>,
+            std::unique_ptr<ceres::CostFunction>>
+  SeparateSegmentCostFunctions(int j, ShootingCounters* counters) const;
   // Does segment j end where segment j + 1 starts (a continuity residual)?
   bool joined(int j) const;
 

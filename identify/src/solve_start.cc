@@ -207,8 +207,12 @@ StartRun SolveStart(const ShootingProblem& problem,
     run.result.start.push_back(problem.free()[i].FromTheta(theta0[i]));
   }
   ceres::Problem cp;
+  // The continuity rows in blocks of their own: a joined segment's block
+  // would carry the 4 columns of z_{j+1} on every row, a fifth of the
+  // Jacobian that Ceres zeroes, multiplies and scales at every iteration.
   problem.AddResidualBlocks(&cp, run.theta.data(), run.states.data(),
-                            options.jacobian, counters);
+                            options.jacobian, counters,
+                            /*separate_continuity=*/true);
   ceres::Solver::Options so;
   so.minimizer_type = ceres::TRUST_REGION;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
