@@ -210,9 +210,12 @@ StartRun SolveStart(const ShootingProblem& problem,
   // The continuity rows in blocks of their own: a joined segment's block
   // would carry the 4 columns of z_{j+1} on every row, a fifth of the
   // Jacobian that Ceres zeroes, multiplies and scales at every iteration.
-  problem.AddResidualBlocks(&cp, run.theta.data(), run.states.data(),
-                            options.jacobian, counters,
-                            /*separate_continuity=*/true);
+  // Not for the Schur solver, which reorders the residual blocks by their
+  // states, so that a continuity block would rarely find its segment's
+  // integration and integrate it again.
+  problem.AddResidualBlocks(
+      &cp, run.theta.data(), run.states.data(), options.jacobian, counters,
+      /*separate_continuity=*/options.step_solver != StepSolver::kDenseSchur);
   ceres::Solver::Options so;
   so.minimizer_type = ceres::TRUST_REGION;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
