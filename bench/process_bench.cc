@@ -151,6 +151,7 @@ void BM_IdentifyRigA(benchmark::State& state) {
   state.counters["cpu_s"] = best_cpu;
   state.counters["floor_wall_s"] = 3;
   state.counters["goal_wall_s"] = 2;
+  state.counters["floor_met"] = best <= 3 ? 1 : 0;
 }
 BENCHMARK(BM_IdentifyRigA)->Unit(benchmark::kSecond)->Iterations(1);
 
