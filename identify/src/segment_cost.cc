@@ -338,4 +338,15 @@ bool ContinuityCost::Evaluate(double const* const* parameters,
   return true;
 }
 
+std::pair<std::unique_ptr<SegmentCost>, std::unique_ptr<ContinuityCost>>
+SeparateSegmentCosts(const HydraulicLog& log, const ResidualLayout& layout,
+                     int k0, int k1, ShootingCounters* counters) {
+  auto end = std::make_shared<SegmentEnd>();
+  auto segment = std::make_unique<SegmentCost>(log, layout, k0, k1,
+                                               /*last=*/false, counters, end);
+  auto continuity =
+      std::make_unique<ContinuityCost>(segment.get(), layout, std::move(end));
+  return {std::move(segment), std::move(continuity)};
+}
+
 }  // namespace hsd::internal

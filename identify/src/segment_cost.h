@@ -10,6 +10,7 @@
 #include <array>
 #include <memory>
 #include <mutex>
+#include <utility>
 #include <vector>
 
 #include "hsd/identify/output_channel.h"
@@ -168,6 +169,12 @@ class ContinuityCost final : public ceres::CostFunction {
   const ResidualLayout& layout_;
   std::shared_ptr<SegmentEnd> end_;
 };
+
+// A joined segment's measurement block and its continuity block, sharing
+// one SegmentEnd.
+std::pair<std::unique_ptr<SegmentCost>, std::unique_ptr<ContinuityCost>>
+SeparateSegmentCosts(const HydraulicLog& log, const ResidualLayout& layout,
+                     int k0, int k1, ShootingCounters* counters);
 
 // The residual functor of the numeric Jacobian: the same residuals without
 // sensitivities, so the two Jacobians differ only in how they are made.

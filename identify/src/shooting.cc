@@ -466,12 +466,7 @@ ShootingProblem::SeparateSegmentCostFunctions(
     return {SegmentCostFunction(j, JacobianMode::kSensitivity, counters),
             nullptr};
   }
-  auto end = std::make_shared<SegmentEnd>();
-  auto segment = std::make_unique<SegmentCost>(im.hlog, im.layout, k0, k1,
-                                               false, counters, end);
-  auto continuity =
-      std::make_unique<ContinuityCost>(segment.get(), im.layout, end);
-  return {std::move(segment), std::move(continuity)};
+  return SeparateSegmentCosts(im.hlog, im.layout, k0, k1, counters);
 }
 
 void ShootingProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
@@ -481,30 +476,28 @@ void ShootingProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
   const Impl& im = *impl_;
   const int m = num_segments();
   const int nt = num_theta();
-  if (separate_continuity && mode == JacobianMode::kSensitivity) {
-    // The measurement blocks first: Ceres evaluates the blocks in order on
-    // each thread, so a continuity block finds its segment's integration.
-    std::vector<std::unique_ptr<ceres::CostFunction>> continuity(
-        static_cast<std::size_t>(m));
-    for (int j = 0; j < m; ++j) {
+  const bool separate =
+      separate_continuity && mode == JacobianMode::kSensitivity;
+  // The measurement blocks first: Ceres evaluates the blocks in order on
+  // each thread, so a continuity block finds its segment's integration.
+  std::vector<std::pair<int, std::unique_ptr<ceres::CostFunction>>> joints;
+  for (int j = 0; j < m; ++j) {
+    std::vector<double*> blocks = {theta, states + kNumHydraulic * j};
+    std::unique_ptr<ceres::CostFunction> cost;
+    if (separate) {
       auto costs = SeparateSegmentCostFunctions(j, counters);
-      continuity[static_cast<std::size_t>(j)] = std::move(costs.second);
-      problem->AddResidualBlock(costs.first.release(), nullptr, theta,
-                                states + kNumHydraulic * j);
-    }
-    for (int j = 0; j < m; ++j) {
-      if (!continuity[static_cast<std::size_t>(j)]) continue;
-      problem->AddResidualBlock(
-          continuity[static_cast<std::size_t>(j)].release(), nullptr, theta,
-          states + kNumHydraulic * j, states + kNumHydraulic * (j + 1));
-    }
-  } else {
-    for (int j = 0; j < m; ++j) {
-      std::vector<double*> blocks = {theta, states + kNumHydraulic * j};
+      cost = std::move(costs.first);
+      if (costs.second) joints.emplace_back(j, std::move(costs.second));
+    } else {
+      cost = SegmentCostFunction(j, mode, counters);
       if (joined(j)) blocks.push_back(states + kNumHydraulic * (j + 1));
-      problem->AddResidualBlock(
-          SegmentCostFunction(j, mode, counters).release(), nullptr, blocks);
     }
+    problem->AddResidualBlock(cost.release(), nullptr, blocks);
+  }
+  for (auto& [j, cost] : joints) {
+    problem->AddResidualBlock(cost.release(), nullptr, theta,
+                              states + kNumHydraulic * j,
+                              states + kNumHydraulic * (j + 1));
   }
   for (int i = 0; i < nt; ++i) {
     const FreeParameter& f = im.free[static_cast<std::size_t>(i)];
