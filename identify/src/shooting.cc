@@ -456,17 +456,48 @@ std::unique_ptr<ceres::CostFunction> ShootingProblem::SegmentCostFunction(
   return cost;
 }
 
+std::pair<std::unique_ptr<ceres::CostFunction>,
+          std::unique_ptr<ceres::CostFunction>>
+ShootingProblem::SeparateSegmentCostFunctions(
+    int j, ShootingCounters* counters) const {
+  const Impl& im = *impl_;
+  const auto [k0, k1] = im.segments[static_cast<std::size_t>(j)];
+  if (!joined(j)) {
+    return {SegmentCostFunction(j, JacobianMode::kSensitivity, counters),
+            nullptr};
+  }
+  return SeparateSegmentCosts(im.hlog, im.layout, k0, k1, counters);
+}
+
 void ShootingProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
                                         double* states, JacobianMode mode,
-                                        ShootingCounters* counters) const {
+                                        ShootingCounters* counters,
+                                        bool separate_continuity) const {
   const Impl& im = *impl_;
   const int m = num_segments();
   const int nt = num_theta();
+  const bool separate =
+      separate_continuity && mode == JacobianMode::kSensitivity;
+  // The measurement blocks first: Ceres evaluates the blocks in order on
+  // each thread, so a continuity block finds its segment's integration.
+  std::vector<std::pair<int, std::unique_ptr<ceres::CostFunction>>> joints;
   for (int j = 0; j < m; ++j) {
     std::vector<double*> blocks = {theta, states + kNumHydraulic * j};
-    if (joined(j)) blocks.push_back(states + kNumHydraulic * (j + 1));
-    problem->AddResidualBlock(SegmentCostFunction(j, mode, counters).release(),
-                              nullptr, blocks);
+    std::unique_ptr<ceres::CostFunction> cost;
+    if (separate) {
+      auto costs = SeparateSegmentCostFunctions(j, counters);
+      cost = std::move(costs.first);
+      if (costs.second) joints.emplace_back(j, std::move(costs.second));
+    } else {
+      cost = SegmentCostFunction(j, mode, counters);
+      if (joined(j)) blocks.push_back(states + kNumHydraulic * (j + 1));
+    }
+    problem->AddResidualBlock(cost.release(), nullptr, blocks);
+  }
+  for (auto& [j, cost] : joints) {
+    problem->AddResidualBlock(cost.release(), nullptr, theta,
+                              states + kNumHydraulic * j,
+                              states + kNumHydraulic * (j + 1));
   }
   for (int i = 0; i < nt; ++i) {
     const FreeParameter& f = im.free[static_cast<std::size_t>(i)];

@@ -1,6 +1,6 @@
 // One start of the fit (internal::SolveStart): the Ceres options and the
-// solve loop with the Gauss-Newton stopping rule, the per-iteration
-// progress and the collection of Ceres' own log lines.
+// solve loop with the Gauss-Newton stopping rule and final step, the
+// per-iteration progress and the collection of Ceres' own log lines.
 #include "solve_start.h"
 
 #include <ceres/iteration_callback.h>
@@ -147,6 +147,48 @@ ceres::LinearSolverType ToCeres(StepSolver s) {
   return ceres::SPARSE_NORMAL_CHOLESKY;
 }
 
+// Where Ceres stopped, the free parameters are within sqrt(2 theta_part)
+// standard deviations of the Gauss-Newton optimum, but where in that
+// ball depends on the rounding (thread count, linear solver): its steps
+// are judged by residual-only integrations, whose cost differs from the
+// Jacobian integration's at the same point by about one unit (the
+// sensitivities take part in the step-size control), so it rejects the
+// last steps along the valley of the sensor offsets and the segment
+// states. The Gauss-Newton step of check, which the Jacobian gives with
+// no such bias, lands on the optimum from anywhere in that ball (its
+// theta_part falls to about 1e-4, 0.014 std): it is kept, with the check and
+// the cost at the new point, unless the new point cannot be evaluated or its
+// cost is higher by more than a shift of one standard deviation gives.
+void TakeGaussNewtonStep(const ShootingProblem& problem, ceres::Problem* cp,
+                         int threads, const GaussNewtonCheck& check,
+                         StartRun* run, double* cost) {
+  constexpr double kOneStd = 0.5;
+  const int nt = problem.num_theta();
+  if (check.step.size() != static_cast<std::size_t>(nt) + run->states.size() ||
+      !std::isfinite(check.cost)) {
+    return;
+  }
+  const std::vector<double> theta0 = run->theta, states0 = run->states;
+  for (int i = 0; i < nt; ++i) {
+    const FreeParameter& f = problem.free()[static_cast<std::size_t>(i)];
+    run->theta[i] = std::clamp(run->theta[i] + check.step[i], f.theta_lower(),
+                               f.theta_upper());
+  }
+  for (std::size_t i = 0; i < run->states.size(); ++i) {
+    run->states[i] += check.step[static_cast<std::size_t>(nt) + i];
+  }
+  const GaussNewtonCheck after = CheckGaussNewton(
+      problem, cp, run->theta.data(), run->states.data(), threads);
+  if (!std::isfinite(after.cost) || !std::isfinite(after.theta_part) ||
+      after.cost > check.cost + kOneStd) {
+    run->theta = theta0;
+    run->states = states0;
+    return;
+  }
+  *cost = after.cost;
+  run->result.predicted_decrease = after.theta_part;
+}
+
 }  // namespace
 
 std::vector<std::string> TakeCeresLog() { return CeresLogSink::Get().Take(); }
@@ -165,8 +207,15 @@ StartRun SolveStart(const ShootingProblem& problem,
     run.result.start.push_back(problem.free()[i].FromTheta(theta0[i]));
   }
   ceres::Problem cp;
-  problem.AddResidualBlocks(&cp, run.theta.data(), run.states.data(),
-                            options.jacobian, counters);
+  // The continuity rows in blocks of their own: a joined segment's block
+  // would carry the 4 columns of z_{j+1} on every row, a fifth of the
+  // Jacobian that Ceres zeroes, multiplies and scales at every iteration.
+  // Not for the Schur solver, which reorders the residual blocks by their
+  // states, so that a continuity block would rarely find its segment's
+  // integration and integrate it again.
+  problem.AddResidualBlocks(
+      &cp, run.theta.data(), run.states.data(), options.jacobian, counters,
+      /*separate_continuity=*/options.step_solver != StepSolver::kDenseSchur);
   ceres::Solver::Options so;
   so.minimizer_type = ceres::TRUST_REGION;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -248,11 +297,14 @@ StartRun SolveStart(const ShootingProblem& problem,
   // parameters (what is left to the segment states alone does not move
   // them); otherwise it restarts from where it stopped, with a fresh trust
   // region after Ceres' own convergence and with the last one after
-  // NoiseScaleStop's.
+  // NoiseScaleStop's. A run that stops at the tolerance ends with the
+  // check's Gauss-Newton step (TakeGaussNewtonStep).
   run.result.predicted_decrease = kNaN;
   NoiseScaleStop noise_stop(problem.num_theta());
   if (options.decrease_tolerance > 0) so.callbacks.push_back(&noise_stop);
   const int budget = options.max_iterations;
+  GaussNewtonCheck check;
+  bool at_tolerance = false;
   for (int round = 0;; ++round) {
     so.max_num_iterations = std::max(0, budget - iterations);
     ceres::Solve(so, &cp, &cs);
@@ -264,10 +316,11 @@ StartRun SolveStart(const ShootingProblem& problem,
                         cs.termination_type == ceres::FAILURE ||
                         cs.termination_type == ceres::USER_FAILURE;
     if (failed || !(options.decrease_tolerance > 0)) break;
-    double decrease = kNaN;
-    internal::PredictedDecrease(problem, &cp, run.theta.data(),
-                                run.states.data(), threads, &decrease);
+    check = CheckGaussNewton(problem, &cp, run.theta.data(), run.states.data(),
+                             threads);
+    const double decrease = check.theta_part;
     run.result.predicted_decrease = decrease;
+    at_tolerance = Converged(cs) && !(decrease > options.decrease_tolerance);
     if (!(decrease > options.decrease_tolerance)) break;
     // A restart that gained less than the tolerance would gain nothing
     // more: the step the model predicts is not there (a kink, a bound).
@@ -283,10 +336,19 @@ StartRun SolveStart(const ShootingProblem& problem,
             : options.initial_trust_region_radius;
     ++run.result.restarts;
   }
+  // A step that would move no estimate by more than 0.02 std
+  // (sqrt(2 theta_part)) is left: the Jacobian integration's own noise is of
+  // that order (theta_part 1e-5 to 3e-4 after a step, cost changes of 0.01
+  // to 0.04 on short logs), and skipping it saves a Jacobian pass.
+  constexpr double kNegligibleThetaPart = 2e-4;
+  double final_cost = cs.final_cost;
+  if (at_tolerance && check.theta_part > kNegligibleThetaPart) {
+    TakeGaussNewtonStep(problem, &cp, threads, check, &run, &final_cost);
+  }
   run.ceres_termination = ceres::TerminationTypeToString(cs.termination_type);
   run.result.message = cs.message;
   run.result.initial_cost = initial_cost;
-  run.result.final_cost = cs.final_cost;
+  run.result.final_cost = final_cost;
   run.result.iterations = iterations;
   if (!cs.IsSolutionUsable() || cs.termination_type == ceres::FAILURE ||
       cs.termination_type == ceres::USER_FAILURE) {
