@@ -1,7 +1,11 @@
 // hsd simulate: the open-loop drive under a logged or built-in coil voltage.
 #include <algorithm>
 #include <cmath>
+#include <condition_variable>
 #include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
 #include <utility>
 
 #include "cli_common.h"
@@ -47,6 +51,64 @@ std::unique_ptr<Signal> LoggedSupply(const std::vector<double>& t,
   return std::make_unique<FunctionSignal>(
       [t, ps](double time) { return InterpolateLinear(t, ps, time); }, t);
 }
+
+// FormatTrajectoryCsv on a thread of its own, fed the rows Simulator::Run
+// has recorded so far; Finish returns the same bytes.
+class RowFormatter {
+ public:
+  explicit RowFormatter(std::size_t rows)
+      : csv_(rows), thread_([this] { Work(); }) {}
+  ~RowFormatter() { Stop(); }
+  RowFormatter(const RowFormatter&) = delete;
+  RowFormatter& operator=(const RowFormatter&) = delete;
+
+  // Rows [0, rows.count) are final: format them.
+  void Post(const RecordedRows& rows) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      rows_ = rows;
+    }
+    wake_.notify_one();
+  }
+  // The text of every posted row, once the thread has formatted them.
+  std::string Finish() {
+    Stop();
+    return csv_.Take();
+  }
+
+ private:
+  void Work() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      wake_.wait(lock,
+                 [&] { return stop_ || rows_.count > csv_.rows_formatted(); });
+      if (rows_.count > csv_.rows_formatted()) {
+        const RecordedRows rows = rows_;
+        lock.unlock();
+        csv_.Append(rows);
+        lock.lock();
+      } else if (stop_) {
+        return;
+      }
+    }
+  }
+  void Stop() {
+    if (!thread_.joinable()) return;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_one();
+    thread_.join();
+  }
+
+  TrajectoryCsvFormatter csv_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  RecordedRows rows_;  // under mutex_
+  bool stop_ = false;  // under mutex_
+  std::thread thread_;
+};
 
 int RunSimulate(const SimulateOptions& o) {
   const char* cmd = "simulate";
@@ -120,9 +182,14 @@ int RunSimulate(const SimulateOptions& o) {
   State x0;
   const auto init = params.InitialState();
   for (int i = 0; i < kNumStates; ++i) x0[i] = init[i];
+  // The second core formats the rows while the integration goes on.
+  RowFormatter formatter(times.size());
   const SimulationSummary summary =
-      sim.Run(*u, force.get(), supply.get(), t0, x0, times, &trajectory);
+      sim.Run(*u, force.get(), supply.get(), t0, x0, times, &trajectory,
+              [&](const RecordedRows& rows) { formatter.Post(rows); });
   if (!summary.ok()) return RunFailed(cmd, summary.message);
+  formatter.Post({trajectory.t.data(), trajectory.x.data(), trajectory.u.data(),
+                  trajectory.accel.data(), trajectory.t.size()});
   if (summary.end_stop_contact) {
     PrintWarning(cmd, "the piston reached an end stop at t = " +
                           std::to_string(summary.first_contact_time) +
@@ -138,7 +205,7 @@ int RunSimulate(const SimulateOptions& o) {
                           "parameters)");
     break;
   }
-  WriteOutput(cmd, o.out, [&] { return FormatTrajectoryCsv(trajectory); });
+  WriteOutput(cmd, o.out, [&] { return formatter.Finish(); });
   if (!o.quiet) PrintToStderr(summary.BriefReport() + "\n");
   return kExitOk;
 }

@@ -960,5 +960,55 @@ TEST(SimulatorHeldReplay, LoggedSupplyPressureNeedsNoRestarts) {
   EXPECT_GT(Gap(a, stiff).diff[kXp], 1e3 * g.diff[kXp]);
 }
 
+// The rows Run reports during the integration (in blocks of 4096, for a
+// thread that formats them meanwhile) are final: at each report the rows
+// [0, count) hold what the finished trajectory holds, and formatting them
+// in those pieces gives FormatTrajectoryCsv's bytes. The report changes
+// nothing in the run. 9 s of a 1 kHz held input: two full blocks.
+TEST(SimulatorHeldReplay, ReportedRowsAreFinalAndFormatInPieces) {
+  const Parameters p;
+  std::vector<double> t, v;
+  for (int k = 0; k <= 9000; ++k) {
+    t.push_back(1e-3 * k);
+    v.push_back(1.5 * std::sin(2 * Pi() * 2 * t.back()) + (k % 7) * 0.01);
+  }
+  const SampledSignal u(t, v);
+  Simulator sim(p, SimulatorOptions());
+  Trajectory plain, reported;
+  ASSERT_TRUE(sim.Run(u, nullptr, 0.0, p.InitialState(), t, &plain).ok());
+  std::vector<std::size_t> counts;
+  std::vector<Trajectory> snapshots;
+  TrajectoryCsvFormatter pieces(t.size());
+  const SimulationSummary s =
+      sim.Run(u, nullptr, nullptr, 0.0, p.InitialState(), t, &reported,
+              [&](const RecordedRows& rows) {
+                counts.push_back(rows.count);
+                Trajectory& copy = snapshots.emplace_back();
+                copy.t.assign(rows.t, rows.t + rows.count);
+                copy.x.assign(rows.x, rows.x + rows.count);
+                copy.u.assign(rows.u, rows.u + rows.count);
+                copy.accel.assign(rows.accel, rows.accel + rows.count);
+                pieces.Append(rows);
+                EXPECT_EQ(pieces.rows_formatted(), rows.count);
+              });
+  ASSERT_TRUE(s.ok()) << s.BriefReport();
+  EXPECT_EQ(counts, (std::vector<std::size_t>{4096, 8192}));
+  EXPECT_EQ(reported.t, plain.t);
+  EXPECT_EQ(reported.x, plain.x);
+  EXPECT_EQ(reported.accel, plain.accel);
+  for (const Trajectory& copy : snapshots) {
+    const std::size_t n = copy.t.size();
+    EXPECT_TRUE(std::equal(copy.t.begin(), copy.t.end(), reported.t.begin()));
+    EXPECT_TRUE(std::equal(copy.x.begin(), copy.x.end(), reported.x.begin()));
+    EXPECT_TRUE(std::equal(copy.u.begin(), copy.u.end(), reported.u.begin()));
+    EXPECT_TRUE(std::equal(copy.accel.begin(), copy.accel.end(),
+                           reported.accel.begin()))
+        << n << " rows";
+  }
+  pieces.Append({reported.t.data(), reported.x.data(), reported.u.data(),
+                 reported.accel.data(), reported.t.size()});
+  EXPECT_EQ(pieces.Take(), FormatTrajectoryCsv(reported));
+}
+
 }  // namespace
 }  // namespace hsd

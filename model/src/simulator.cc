@@ -301,6 +301,14 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
                                  const Signal* supply, double t0,
                                  const State& x0, std::span<const double> times,
                                  Trajectory* out) {
+  return Run(u, force, supply, t0, x0, times, out, RowsCallback());
+}
+
+SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
+                                 const Signal* supply, double t0,
+                                 const State& x0, std::span<const double> times,
+                                 Trajectory* out,
+                                 const RowsCallback& rows_recorded) {
   Impl& im = *impl_;
   SimulationSummary s;
   const auto start = std::chrono::steady_clock::now();
@@ -347,6 +355,13 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
     out->u.push_back(DriveModel::SaturatedVoltage(im.params.values(), in.u));
     out->accel.push_back(dx[kVp]);
     out->supply.push_back(ps);
+    // Blocks of a few thousand rows: a reader on another thread keeps up
+    // with a handful of wake-ups per run.
+    constexpr std::size_t kBlock = 4096;
+    if (rows_recorded && out->t.size() % kBlock == 0) {
+      rows_recorded({out->t.data(), out->x.data(), out->u.data(),
+                     out->accel.data(), out->t.size()});
+    }
   };
 
   out->t.reserve(times.size());

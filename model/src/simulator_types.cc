@@ -2,8 +2,10 @@
 // summary text, the trajectory CSV and the output-time grid.
 #include <array>
 #include <cmath>
+#include <memory>
 #include <sstream>
 #include <stdexcept>
+#include <string_view>
 
 #include "hsd/model/internal/csv_writer.h"
 #include "hsd/model/internal/text.h"
@@ -74,19 +76,52 @@ void Trajectory::Clear() {
   supply.clear();
 }
 
+namespace {
+
+constexpr std::string_view kTrajectoryHeader =
+    "t,u,x_p,v_p,a_p,p1,p2,x_s,v_s\n";
+// The bytes of a row to reserve: 9 fields of up to about 19 characters.
+constexpr std::size_t kTrajectoryRowBytes = 9 * 19;
+
+void AppendRow(double t, double u, const State& x, double accel,
+               internal::CsvWriter* w) {
+  for (const double v :
+       {t, u, x[kXp], x[kVp], accel, x[kP1], x[kP2], x[kXs], x[kVs]}) {
+    w->Number(v);
+  }
+  w->EndRow();
+}
+
+}  // namespace
+
 std::string FormatTrajectoryCsv(const Trajectory& tr) {
   internal::CsvWriter w;
-  w.Reserve(tr.t.size() + 1, 9 * 19);
-  w.Text("t,u,x_p,v_p,a_p,p1,p2,x_s,v_s\n");
+  w.Reserve(tr.t.size() + 1, kTrajectoryRowBytes);
+  w.Text(kTrajectoryHeader);
   for (std::size_t k = 0; k < tr.t.size(); ++k) {
-    const State& x = tr.x[k];
-    for (const double v : {tr.t[k], tr.u[k], x[kXp], x[kVp], tr.accel[k],
-                           x[kP1], x[kP2], x[kXs], x[kVs]}) {
-      w.Number(v);
-    }
-    w.EndRow();
+    AppendRow(tr.t[k], tr.u[k], tr.x[k], tr.accel[k], &w);
   }
   return w.Take();
+}
+
+TrajectoryCsvFormatter::TrajectoryCsvFormatter(std::size_t rows)
+    : writer_(std::make_unique<internal::CsvWriter>()) {
+  writer_->Reserve(rows + 1, kTrajectoryRowBytes);
+  writer_->Text(kTrajectoryHeader);
+}
+
+TrajectoryCsvFormatter::~TrajectoryCsvFormatter() = default;
+
+void TrajectoryCsvFormatter::Append(const RecordedRows& rows) {
+  for (; formatted_ < rows.count; ++formatted_) {
+    const std::size_t k = formatted_;
+    AppendRow(rows.t[k], rows.u[k], rows.x[k], rows.accel[k], writer_.get());
+  }
+}
+
+std::string TrajectoryCsvFormatter::Take() {
+  formatted_ = 0;
+  return writer_->Take();
 }
 
 std::vector<double> UniformTimes(double t0, double t_end, double dt) {

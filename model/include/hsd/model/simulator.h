@@ -4,6 +4,8 @@
 #ifndef HSD_MODEL_SIMULATOR_H_
 #define HSD_MODEL_SIMULATOR_H_
 
+#include <cstddef>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -14,6 +16,10 @@
 #include "hsd/model/signal.h"
 
 namespace hsd {
+
+namespace internal {
+class CsvWriter;
+}  // namespace internal
 
 // What to do when the piston reaches an end of its stroke.
 enum class EndStopPolicy {
@@ -102,6 +108,37 @@ struct Trajectory {
 // The simulation output file: header t,u,x_p,v_p,a_p,p1,p2,x_s,v_s, SI.
 std::string FormatTrajectoryCsv(const Trajectory& trajectory);
 
+// The first rows of a trajectory that Simulator::Run is still filling,
+// through pointers that stay valid (Run reserves every output row before
+// it records the first): another thread may read them while Run appends.
+struct RecordedRows {
+  const double* t = nullptr;
+  const State* x = nullptr;
+  const double* u = nullptr;
+  const double* accel = nullptr;
+  std::size_t count = 0;  // rows [0, count) are final
+};
+// Called by Simulator::Run, on its thread, after every block of recorded rows.
+using RowsCallback = std::function<void(const RecordedRows& rows)>;
+
+// FormatTrajectoryCsv in pieces, for a thread that formats the rows Run has
+// recorded while it integrates the rest: the same bytes.
+class TrajectoryCsvFormatter {
+ public:
+  // Reserves room for rows rows and writes the header.
+  explicit TrajectoryCsvFormatter(std::size_t rows);
+  ~TrajectoryCsvFormatter();
+  // Appends rows [rows_formatted(), rows.count) of rows.
+  void Append(const RecordedRows& rows);
+  std::size_t rows_formatted() const { return formatted_; }
+  // The text; the formatter is empty afterwards.
+  std::string Take();
+
+ private:
+  std::unique_ptr<internal::CsvWriter> writer_;
+  std::size_t formatted_ = 0;
+};
+
 class Simulator {
  public:
   // Throws std::invalid_argument when the options or parameters are invalid.
@@ -125,6 +162,12 @@ class Simulator {
   SimulationSummary Run(const Signal& u, const Signal* force,
                         const Signal* supply, double t0, const State& x0,
                         std::span<const double> times, Trajectory* out);
+  // The same, calling rows_recorded (unless empty) after every block of
+  // recorded rows.
+  SimulationSummary Run(const Signal& u, const Signal* force,
+                        const Signal* supply, double t0, const State& x0,
+                        std::span<const double> times, Trajectory* out,
+                        const RowsCallback& rows_recorded);
 
   // Stepping interface for closed loops: Reset, then AdvanceTo with the
   // input held constant over each interval. x receives the state at t1.
