@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <condition_variable>
+#include <exception>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -10,6 +11,7 @@
 
 #include "cli_common.h"
 #include "commands.h"
+#include "hsd/model/atomic_file.h"
 #include "hsd/model/internal/text.h"
 #include "hsd/model/log.h"
 #include "hsd/model/signal.h"
@@ -52,17 +54,24 @@ std::unique_ptr<Signal> LoggedSupply(const std::vector<double>& t,
       [t, ps](double time) { return InterpolateLinear(t, ps, time); }, t);
 }
 
-// FormatTrajectoryCsv on a thread of its own, fed the rows Simulator::Run
-// has recorded so far; Finish returns the same bytes.
-class RowFormatter {
+// The output file, written on a thread of its own while the integration
+// goes on: each block of rows Simulator::Run has recorded is formatted
+// (FormatTrajectoryCsv's bytes) and written to the atomic write's temporary
+// file, so only the last block, the fsync and the rename follow the run.
+// Commit publishes the file; destroyed without Commit (a failed run), the
+// writer removes it and leaves any previous file as it was.
+class StreamedOutput {
  public:
-  explicit RowFormatter(std::size_t rows)
-      : csv_(rows), thread_([this] { Work(); }) {}
-  ~RowFormatter() { Stop(); }
-  RowFormatter(const RowFormatter&) = delete;
-  RowFormatter& operator=(const RowFormatter&) = delete;
+  // Rows to reserve room for: one block as Simulator::Run reports them.
+  static constexpr std::size_t kBlockRows = 4096;
 
-  // Rows [0, rows.count) are final: format them.
+  explicit StreamedOutput(std::string path)
+      : path_(std::move(path)), csv_(kBlockRows), thread_([this] { Work(); }) {}
+  ~StreamedOutput() { Close(/*publish=*/false); }
+  StreamedOutput(const StreamedOutput&) = delete;
+  StreamedOutput& operator=(const StreamedOutput&) = delete;
+
+  // Rows [0, rows.count) are final: format and write them.
   void Post(const RecordedRows& rows) {
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -70,43 +79,61 @@ class RowFormatter {
     }
     wake_.notify_one();
   }
-  // The text of every posted row, once the thread has formatted them.
-  std::string Finish() {
-    Stop();
-    return csv_.Take();
+  // Writes the rows not yet written and publishes the file; throws what
+  // the write threw (WriteFileAtomically's errors).
+  void Commit(const RecordedRows& rows) {
+    Post(rows);
+    Close(/*publish=*/true);
+    if (error_) std::rethrow_exception(error_);
   }
 
  private:
+  struct Abandoned {};
+
   void Work() {
-    std::unique_lock<std::mutex> lock(mutex_);
-    for (;;) {
-      wake_.wait(lock,
-                 [&] { return stop_ || rows_.count > csv_.rows_formatted(); });
-      if (rows_.count > csv_.rows_formatted()) {
-        const RecordedRows rows = rows_;
-        lock.unlock();
-        csv_.Append(rows);
-        lock.lock();
-      } else if (stop_) {
-        return;
-      }
+    try {
+      WriteFileAtomically(path_, [this](const WritePiece& write) {
+        std::unique_lock<std::mutex> lock(mutex_);
+        for (;;) {
+          wake_.wait(lock, [&] {
+            return closing_ || rows_.count > csv_.rows_formatted();
+          });
+          const RecordedRows rows = rows_;
+          const bool closing = closing_, publish = publish_;
+          lock.unlock();
+          if (closing && !publish) throw Abandoned{};
+          csv_.Append(rows);
+          write(csv_.text());
+          csv_.Clear();
+          if (closing) return;
+          lock.lock();
+        }
+      });
+    } catch (const Abandoned&) {
+      // The run failed: no file, and nothing to report.
+    } catch (...) {
+      error_ = std::current_exception();
     }
   }
-  void Stop() {
+  void Close(bool publish) {
     if (!thread_.joinable()) return;
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      stop_ = true;
+      closing_ = true;
+      publish_ = publish;
     }
     wake_.notify_one();
     thread_.join();
   }
 
-  TrajectoryCsvFormatter csv_;
+  const std::string path_;
+  TrajectoryCsvFormatter csv_;  // the thread's
+  std::exception_ptr error_;    // set by the thread, read after it ends
   std::mutex mutex_;
   std::condition_variable wake_;
-  RecordedRows rows_;  // under mutex_
-  bool stop_ = false;  // under mutex_
+  RecordedRows rows_;     // under mutex_
+  bool closing_ = false;  // under mutex_
+  bool publish_ = false;  // under mutex_
   std::thread thread_;
 };
 
@@ -182,14 +209,13 @@ int RunSimulate(const SimulateOptions& o) {
   State x0;
   const auto init = params.InitialState();
   for (int i = 0; i < kNumStates; ++i) x0[i] = init[i];
-  // The second core formats the rows while the integration goes on.
-  RowFormatter formatter(times.size());
+  // The second core formats and writes the rows while the integration
+  // goes on.
+  StreamedOutput output(o.out);
   const SimulationSummary summary =
       sim.Run(*u, force.get(), supply.get(), t0, x0, times, &trajectory,
-              [&](const RecordedRows& rows) { formatter.Post(rows); });
+              [&](const RecordedRows& rows) { output.Post(rows); });
   if (!summary.ok()) return RunFailed(cmd, summary.message);
-  formatter.Post({trajectory.t.data(), trajectory.x.data(), trajectory.u.data(),
-                  trajectory.accel.data(), trajectory.t.size()});
   if (summary.end_stop_contact) {
     PrintWarning(cmd, "the piston reached an end stop at t = " +
                           std::to_string(summary.first_contact_time) +
@@ -205,7 +231,11 @@ int RunSimulate(const SimulateOptions& o) {
                           "parameters)");
     break;
   }
-  WriteOutput(cmd, o.out, [&] { return formatter.Finish(); });
+  RunStage(cmd, kExitRunFailed, [&] {
+    output.Commit({trajectory.t.data(), trajectory.x.data(),
+                   trajectory.u.data(), trajectory.accel.data(),
+                   trajectory.t.size()});
+  });
   if (!o.quiet) PrintToStderr(summary.BriefReport() + "\n");
   return kExitOk;
 }

@@ -105,6 +105,13 @@ class PendingFile {
 }  // namespace
 
 void WriteFileAtomically(const std::string& path, std::string_view content) {
+  WriteFileAtomically(path,
+                      [content](const WritePiece& write) { write(content); });
+}
+
+void WriteFileAtomically(
+    const std::string& path,
+    const std::function<void(const WritePiece&)>& produce) {
   namespace fs = std::filesystem;
   const fs::path target(path);
   if (target.filename().empty()) Fail(path, "not a file name", EISDIR);
@@ -120,19 +127,26 @@ void WriteFileAtomically(const std::string& path, std::string_view content) {
   PendingFile pending;
   const int fd = pending.Create(&tmpl, path);
   if (fd < 0) Fail(path, "cannot create a temporary file in its folder", errno);
-  const char* data = content.data();
-  std::size_t left = content.size();
-  while (left > 0) {
-    const ssize_t n = ::write(fd, data, left);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      const int err = errno;
-      ::close(fd);
-      ::unlink(tmpl.c_str());
-      Fail(path, "write failed", err);
+  auto write = [&](std::string_view content) {
+    const char* data = content.data();
+    std::size_t left = content.size();
+    while (left > 0) {
+      const ssize_t n = ::write(fd, data, left);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        const int err = errno;
+        Fail(path, "write failed", err);
+      }
+      data += n;
+      left -= static_cast<std::size_t>(n);
     }
-    data += n;
-    left -= static_cast<std::size_t>(n);
+  };
+  try {
+    produce(write);
+  } catch (...) {
+    ::close(fd);
+    ::unlink(tmpl.c_str());
+    throw;
   }
   // mkstemp makes the file 0600; outputs are ordinary user files.
   ::fchmod(fd, 0644);

@@ -119,6 +119,12 @@ void TrajectoryCsvFormatter::Append(const RecordedRows& rows) {
   }
 }
 
+std::string_view TrajectoryCsvFormatter::text() const {
+  return writer_->text();
+}
+
+void TrajectoryCsvFormatter::Clear() { writer_->Clear(); }
+
 std::string TrajectoryCsvFormatter::Take() {
   formatted_ = 0;
   return writer_->Take();

@@ -6,6 +6,7 @@
 #ifndef HSD_MODEL_ATOMIC_FILE_H_
 #define HSD_MODEL_ATOMIC_FILE_H_
 
+#include <functional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -16,6 +17,12 @@ namespace hsd {
 // std::runtime_error naming the path and the system error on failure; the
 // target is untouched then.
 void WriteFileAtomically(const std::string& path, std::string_view content);
+// The same with the content written in pieces, in order, as produce makes
+// them (produce calls write for each). When produce throws, the temporary
+// file is removed and the exception propagates; the target is untouched.
+using WritePiece = std::function<void(std::string_view piece)>;
+void WriteFileAtomically(const std::string& path,
+                         const std::function<void(const WritePiece&)>& produce);
 
 // Removes the temporary files of every atomic write in progress and returns
 // their target paths. From then on WriteFileAtomically, in this and every

@@ -9,6 +9,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "hsd/model/drive_model.h"
@@ -133,6 +134,10 @@ class TrajectoryCsvFormatter {
   std::size_t rows_formatted() const { return formatted_; }
   // The text; the formatter is empty afterwards.
   std::string Take();
+  // The text since the last Clear (the header first), valid until the next
+  // Append; Clear empties it and keeps the room and the count of rows.
+  std::string_view text() const;
+  void Clear();
 
  private:
   std::unique_ptr<internal::CsvWriter> writer_;

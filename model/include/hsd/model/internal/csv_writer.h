@@ -33,6 +33,14 @@ class CsvWriter {
 
   // The text written so far; the writer is empty afterwards.
   std::string Take();
+  // The text written so far, valid until the next append.
+  std::string_view text() const { return {buffer_.data(), size_}; }
+  // Empties the text and keeps the room, for a writer that sends each
+  // block of rows on before it formats the next.
+  void Clear() {
+    size_ = 0;
+    row_started_ = false;
+  }
 
  private:
   // A pointer to at least n writable bytes at the end of the text.
