@@ -370,6 +370,10 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
   out->u.reserve(times.size());
   out->accel.reserve(times.size());
   out->supply.reserve(times.size());
+  for (const std::vector<double>* v :
+       {&out->t, &out->u, &out->accel, &out->supply}) {
+    internal::PreferHugePages(v->data(), v->capacity() * sizeof(double));
+  }
 
   // A zero-order-hold voltage with a held (or constant) load force goes to
   // the held-input path: no restart at the samples of u (or of a logged,

@@ -14,9 +14,10 @@
 namespace hsd::internal {
 
 // Asks the kernel to back the 2 MiB-aligned part of [data, data + bytes)
-// with huge pages when it is touched; a no-op for shorter regions, on
-// other systems and where the kernel declines. Call it before the first
-// touch (after reserve, before resize or the first write).
+// with huge pages, and maps the whole pages of the region at once (no
+// fault a page): for a region the caller is about to write in full. Each
+// is a no-op on other systems and where the kernel declines. Call it
+// before the first touch (after reserve, before resize or the first write).
 void PreferHugePages(const void* data, std::size_t bytes);
 
 // buffer->resize(bytes), the memory it newly takes hinted for huge pages
