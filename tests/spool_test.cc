@@ -88,5 +88,29 @@ TEST(SpoolTrajectory, ChainsIntervalsOfAHeldInput) {
   EXPECT_DOUBLE_EQ(spool.StaticPosition(10.0), 0.3 * 0.5 * 10 / 1500);
 }
 
+// The hinted search finds the same sample as the plain one wherever the
+// hint points: forward by one or many samples, backward, on a sample time,
+// after the last sample and with a hint past the end; the state is the
+// same bit for bit.
+TEST(SpoolTrajectory, AHintedSearchGivesThePlainResult) {
+  const Parameters p;
+  const SampledSignal u({0.0, 0.01, 0.025, 0.04}, {1.0, -2.0, 5.0, 0.0});
+  const SpoolTrajectory traj(p, u, {1e-5, 0.0});
+  std::size_t hint = 0;
+  for (const double t :
+       {0.0, 0.005, 0.01, 0.012, 0.03, 0.05, 0.02, 0.0, 0.04, 0.039, 0.041}) {
+    for (const std::size_t start :
+         {hint, std::size_t{0}, std::size_t{3}, std::size_t{9}}) {
+      std::size_t h = start;
+      const SpoolState a = traj.At(t, &h), b = traj.At(t);
+      EXPECT_EQ(a.x, b.x) << "t " << t << " hint " << start;
+      EXPECT_EQ(a.v, b.v) << "t " << t << " hint " << start;
+    }
+    traj.At(t, &hint);
+  }
+  traj.At(0.03, &hint);
+  EXPECT_EQ(hint, 2u);  // the sample at 0.025 s
+}
+
 }  // namespace
 }  // namespace hsd

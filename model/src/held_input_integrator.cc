@@ -96,6 +96,8 @@ bool HeldInputIntegrator::Run(const SampledSignal& u,
   }
   const SpoolTrajectory spool(params_, *held_u, {x0[kXs], x0[kVs]});
   run_spool_ = &spool;
+  spool_hint_ = 0;
+  std::size_t output_hint = 0;  // the sample of the last output time
   run_supply_ = supply;
   fresh_ = false;  // AdvanceTo starts afresh after a run
   struct Detach {
@@ -185,7 +187,7 @@ bool HeldInputIntegrator::Run(const SampledSignal& u,
     }
     State x;
     for (int i = 0; i < kN; ++i) x[i] = yo[i];
-    const SpoolState sp = spool.At(t_out);
+    const SpoolState sp = spool.At(t_out, &output_hint);
     x[kXs] = sp.x;
     x[kVs] = sp.v;
     if (sags_) supply_ = yo[kN];
@@ -196,7 +198,7 @@ bool HeldInputIntegrator::Run(const SampledSignal& u,
 }
 
 SpoolState HeldInputIntegrator::SpoolAt(double t) const {
-  if (run_spool_ != nullptr) return run_spool_->At(t);
+  if (run_spool_ != nullptr) return run_spool_->At(t, &spool_hint_);
   if (options_.ideal_spool) return {spool_.StaticPosition(input_.u), 0.0};
   return spool_.Propagate(spool0_, input_.u, std::max(0.0, t - t_hold_));
 }

@@ -104,6 +104,9 @@ class HeldInputIntegrator final : public CvodesSystem {
   double t_hold_ = 0;
   // The spool over the whole input during Run; nullptr otherwise.
   const SpoolTrajectory* run_spool_ = nullptr;
+  // The sample of run_spool_ the right-hand side last evaluated: the next
+  // evaluation is nearly always in it or the one after.
+  mutable std::size_t spool_hint_ = 0;
   // The supply pressure during Run (nullptr: the model's), and its next
   // break ahead of the integration.
   const Signal* run_supply_ = nullptr;

@@ -71,11 +71,24 @@ SpoolTrajectory::SpoolTrajectory(const Parameters& params,
 }
 
 SpoolState SpoolTrajectory::At(double t) const {
+  std::size_t k = 0;
+  return At(t, &k);
+}
+
+SpoolState SpoolTrajectory::At(double t, std::size_t* hint) const {
   const std::vector<double>& times = u_.times();
-  auto it = std::upper_bound(times.begin(), times.end(), t);
-  std::size_t k = it == times.begin()
-                      ? 0
-                      : static_cast<std::size_t>(it - times.begin()) - 1;
+  // The last sample at or before t (the first sample before them all).
+  auto holds = [&](std::size_t k) {
+    return k < times.size() && times[k] <= t &&
+           (k + 1 == times.size() || t < times[k + 1]);
+  };
+  std::size_t k = *hint;
+  if (!holds(k) && !holds(++k)) {
+    auto it = std::upper_bound(times.begin(), times.end(), t);
+    k = it == times.begin() ? 0
+                            : static_cast<std::size_t>(it - times.begin()) - 1;
+  }
+  *hint = k;
   const double tau = std::max(0.0, t - times[k]);
   return spool_.Propagate(at_samples_[k], u_.values()[k], tau);
 }

@@ -10,6 +10,7 @@
 #ifndef HSD_MODEL_SPOOL_H_
 #define HSD_MODEL_SPOOL_H_
 
+#include <cstddef>
 #include <vector>
 
 #include "hsd/model/parameters.h"
@@ -47,6 +48,10 @@ class SpoolTrajectory {
                   const SpoolState& s0);
   // Exact at any t >= the first sample time.
   SpoolState At(double t) const;
+  // The same, starting the search for t's sample at *hint (the sample of
+  // the previous call; updated): a caller moving forward in time finds it
+  // at once.
+  SpoolState At(double t, std::size_t* hint) const;
 
  private:
   ExactSpool spool_;
