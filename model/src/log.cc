@@ -221,7 +221,12 @@ class HeadlessSource : public io::ByteSourceBase {
   int read(char* buffer, int size) override {
     // The parser's buffer (tens of MB, untouched so far) is first written
     // here: in huge pages its first touch is a few faults, not one a page.
-    if (first_read_) internal::PreferHugePages(buffer, size);
+    // Only what the text fills (no more than what is left of it, whitespace
+    // collapsed or not) is mapped.
+    if (first_read_) {
+      internal::PreferHugePages(buffer, std::min(static_cast<std::size_t>(size),
+                                                 text_.size() - next_));
+    }
     first_read_ = false;
     if (skip_ == 0 && !collapse_) {
       const std::size_t n =
