@@ -119,7 +119,8 @@ struct RecordedRows {
   const double* accel = nullptr;
   std::size_t count = 0;  // rows [0, count) are final
 };
-// Called by Simulator::Run, on its thread, after every block of recorded rows.
+// Called by Simulator::Run, on its thread, after every 4096 recorded rows;
+// the rows after the last full block are the trajectory's once Run returns.
 using RowsCallback = std::function<void(const RecordedRows& rows)>;
 
 // FormatTrajectoryCsv in pieces, for a thread that formats the rows Run has
@@ -167,7 +168,7 @@ class Simulator {
   SimulationSummary Run(const Signal& u, const Signal* force,
                         const Signal* supply, double t0, const State& x0,
                         std::span<const double> times, Trajectory* out);
-  // The same, calling rows_recorded (unless empty) after every block of
+  // The same, calling rows_recorded (unless empty) after every 4096
   // recorded rows.
   SimulationSummary Run(const Signal& u, const Signal* force,
                         const Signal* supply, double t0, const State& x0,
