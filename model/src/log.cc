@@ -221,7 +221,12 @@ class HeadlessSource : public io::ByteSourceBase {
   int read(char* buffer, int size) override {
     // The parser's buffer (tens of MB, untouched so far) is first written
     // here: in huge pages its first touch is a few faults, not one a page.
-    if (first_read_) internal::PreferHugePages(buffer, size);
+    // Only what the text fills (no more than what is left of it, whitespace
+    // collapsed or not) is mapped.
+    if (first_read_) {
+      internal::PreferHugePages(buffer, std::min(static_cast<std::size_t>(size),
+                                                 text_.size() - next_));
+    }
     first_read_ = false;
     if (skip_ == 0 && !collapse_) {
       const std::size_t n =
@@ -415,9 +420,13 @@ Log ReadWithSeparator(const std::string& path, std::string_view text,
   const auto rows =
       static_cast<std::size_t>(std::min<long>(num_lines, options.max_rows + 1));
   for (int i = 0; i < kNumChannels; ++i) {
-    if (present[i]) log.channels[i].values.reserve(rows);
+    if (!present[i]) continue;
+    std::vector<double>& values = log.channels[i].values;
+    values.reserve(rows);
+    internal::PreferHugePages(values.data(), rows * sizeof(double));
   }
   log.lines.reserve(rows);
+  internal::PreferHugePages(log.lines.data(), rows * sizeof(log.lines[0]));
   TimeForm time_form = TimeForm::kNumber;
   internal::logs::TimeParts origin;
   double last_time = 0;

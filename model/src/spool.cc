@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "hsd/model/internal/huge_pages.h"
 #include "hsd/model/physics/spool_dynamics.h"
 
 namespace hsd {
@@ -59,6 +60,8 @@ SpoolTrajectory::SpoolTrajectory(const Parameters& params,
     : spool_(params), u_(u) {
   const std::vector<double>& t = u.times();
   const std::vector<double>& v = u.values();
+  at_samples_.reserve(t.size());
+  internal::PreferHugePages(at_samples_.data(), t.size() * sizeof(SpoolState));
   at_samples_.resize(t.size());
   at_samples_[0] = s0;
   for (std::size_t k = 1; k < t.size(); ++k) {
@@ -68,11 +71,24 @@ SpoolTrajectory::SpoolTrajectory(const Parameters& params,
 }
 
 SpoolState SpoolTrajectory::At(double t) const {
+  std::size_t k = 0;
+  return At(t, &k);
+}
+
+SpoolState SpoolTrajectory::At(double t, std::size_t* hint) const {
   const std::vector<double>& times = u_.times();
-  auto it = std::upper_bound(times.begin(), times.end(), t);
-  std::size_t k = it == times.begin()
-                      ? 0
-                      : static_cast<std::size_t>(it - times.begin()) - 1;
+  // The last sample at or before t (the first sample before them all).
+  auto holds = [&](std::size_t k) {
+    return k < times.size() && times[k] <= t &&
+           (k + 1 == times.size() || t < times[k + 1]);
+  };
+  std::size_t k = *hint;
+  if (!holds(k) && !holds(++k)) {
+    auto it = std::upper_bound(times.begin(), times.end(), t);
+    k = it == times.begin() ? 0
+                            : static_cast<std::size_t>(it - times.begin()) - 1;
+  }
+  *hint = k;
   const double tau = std::max(0.0, t - times[k]);
   return spool_.Propagate(at_samples_[k], u_.values()[k], tau);
 }
