@@ -541,6 +541,11 @@ TEST(ProfileLikelihood, MatchesTheWaldIntervalOfANearlyQuadraticCost) {
   IdentifyOptions o = testing::GivenNoiseOptions();
   o.free = {Param::kBulkModulus, Param::kViscousFriction};
   o.staged_start = false;
+  // The shape is checked to 0.05 in cost: at the default rtol 1e-7 the
+  // adaptive integration's own noise in the cost is about 0.1 on this log
+  // (a re-fit at the estimate ended 0.115 above the full fit, whose
+  // Gauss-Newton step predicted 0.01 more), at 1e-9 about 0.01.
+  o.rtol = 1e-9;
   const IdentifySummary fit = Identify(truth, log, o);
   ASSERT_TRUE(fit.ok()) << fit.message;
   ProfileOptions po;
