@@ -77,6 +77,14 @@ std::string Calibration::SummaryText() const {
     os << "  * not determined by this log (named in a warning on stderr, "
           "with the excitation that would help)\n";
   }
+  // The intervals of the weighted fit move with an arbitrary setting: a
+  // reader of the summary alone must not take them for exact continuity's.
+  if (!identify_.constrained) {
+    os << "  the intervals are those of the fit at continuity weight "
+       << FormatNumber(identify_options_.continuity_weight)
+       << ", not of exact continuity, and depend on that weight (the notes "
+          "on stderr and in report.json say why)\n";
+  }
 
   if (compare_.runs.size() == 2) {
     os << "\nvalidation on " << c_.validate << " (" << compare_.t.size()

@@ -269,6 +269,18 @@ TEST_F(CliCalibrate, WritesEveryOutputAndASummary) {
   // noise and validates on every channel, so the calibration is usable,
   // the summary's last line says so and report.json holds the same.
   EXPECT_EQ(LastLine(r.out), "verdict: usable") << r.out;
+  // The summary says whose intervals it shows exactly when the fit kept
+  // the weighted fit's (a note in report.json names the setting).
+  bool weighted = false;
+  for (const auto& n : j["identification"]["notes"]) {
+    weighted = weighted || n.get<std::string>().find("(--continuity-weight)") !=
+                               std::string::npos;
+  }
+  EXPECT_EQ(
+      r.out.find("\n  the intervals are those of the fit at continuity "
+                 "weight 1, not of exact continuity") != std::string::npos,
+      weighted)
+      << r.out;
   const nlohmann::json& v = j["verdict"];
   EXPECT_EQ(v["level"], "usable");
   EXPECT_EQ(v["line"], "verdict: usable");
@@ -318,6 +330,14 @@ TEST_F(CliCalibrate, AnUnloggedLoadForceIsNotToBeUsed) {
             std::string::npos)
       << r.out;
   EXPECT_EQ(r.out.find("% below the nominal design's"), std::string::npos);
+  // A fit that cannot follow the log is not taken to exact continuity:
+  // the summary says whose intervals it shows.
+  EXPECT_NE(r.out.find("\n  the intervals are those of the fit at continuity "
+                       "weight 1, not of exact continuity, and depend on that "
+                       "weight (the notes on stderr and in report.json say "
+                       "why)\n"),
+            std::string::npos)
+      << r.out;
   EXPECT_EQ(ReadFile(dir + "/summary.txt"), r.out);
   ExpectEveryFile(dir, j);
 }
