@@ -290,9 +290,7 @@ void Analyze(const ShootingProblem& problem, std::vector<double>* theta,
         std::clamp(free[i].FromTheta(th[i]), free[i].lower, free[i].upper);
     e.lower_bound = free[i].lower;
     e.upper_bound = free[i].upper;
-    const double width = free[i].theta_upper() - free[i].theta_lower();
-    e.at_bound = th[i] - free[i].theta_lower() < 1e-6 * width ||
-                 free[i].theta_upper() - th[i] < 1e-6 * width;
+    e.at_bound = AtBound(free[i], th[i]);
     e.std = kInf;
     e.lower95 = -kInf;
     e.upper95 = kInf;

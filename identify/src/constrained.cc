@@ -37,17 +37,17 @@ Eigen::MatrixXd PseudoInverse(const Eigen::MatrixXd& a, double tolerance) {
          eig.eigenvectors().transpose() * d.cwiseInverse().asDiagonal();
 }
 
-bool AtBound(const FreeParameter& f, double theta) {
-  const double width = f.theta_upper() - f.theta_lower();
-  return theta - f.theta_lower() < 1e-6 * width ||
-         f.theta_upper() - theta < 1e-6 * width;
-}
-
 // Eigenvalues of the normalised information below this fraction of the
 // largest take no step (analysis.cc's rank tolerance).
 constexpr double kStepRankTolerance = 1e-12;
 
 }  // namespace
+
+bool AtBound(const FreeParameter& f, double theta) {
+  const double width = f.theta_upper() - f.theta_lower();
+  return theta - f.theta_lower() < 1e-6 * width ||
+         f.theta_upper() - theta < 1e-6 * width;
+}
 
 ConstrainedSystem ReduceConstrained(
     const std::vector<SegmentInformation>& blocks, int nt,

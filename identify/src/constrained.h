@@ -17,6 +17,10 @@
 
 namespace hsd::internal {
 
+// Whether theta lies on f's bound (within 1e-6 of the range on the
+// internal scale): such a parameter takes no step and is reported at_bound.
+bool AtBound(const FreeParameter& f, double theta);
+
 // The measurements' information about theta with the continuity defects
 // as constraints, linearised at the blocks: the states and the joints'
 // multipliers are eliminated from the KKT system of the constrained
