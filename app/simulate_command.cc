@@ -62,11 +62,11 @@ std::unique_ptr<Signal> LoggedSupply(const std::vector<double>& t,
 // writer removes it and leaves any previous file as it was.
 class StreamedOutput {
  public:
-  // Rows to reserve room for: one block as Simulator::Run reports them.
-  static constexpr std::size_t kBlockRows = 4096;
-
+  // Room for one block of rows as Simulator::Run reports them.
   explicit StreamedOutput(std::string path)
-      : path_(std::move(path)), csv_(kBlockRows), thread_([this] { Work(); }) {}
+      : path_(std::move(path)),
+        csv_(kRecordedRowsBlock),
+        thread_([this] { Work(); }) {}
   ~StreamedOutput() { Close(/*publish=*/false); }
   StreamedOutput(const StreamedOutput&) = delete;
   StreamedOutput& operator=(const StreamedOutput&) = delete;

@@ -40,8 +40,7 @@ void PreferHugePages(const void* data, std::size_t bytes) {
 }
 
 void ResizeInHugePages(std::string* buffer, std::size_t bytes) {
-  buffer->reserve(bytes);
-  PreferHugePages(buffer->data(), buffer->capacity());
+  ReserveInHugePages(buffer, bytes);
   buffer->resize(bytes);
 }
 

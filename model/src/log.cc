@@ -421,12 +421,9 @@ Log ReadWithSeparator(const std::string& path, std::string_view text,
       static_cast<std::size_t>(std::min<long>(num_lines, options.max_rows + 1));
   for (int i = 0; i < kNumChannels; ++i) {
     if (!present[i]) continue;
-    std::vector<double>& values = log.channels[i].values;
-    values.reserve(rows);
-    internal::PreferHugePages(values.data(), rows * sizeof(double));
+    internal::ReserveInHugePages(&log.channels[i].values, rows);
   }
-  log.lines.reserve(rows);
-  internal::PreferHugePages(log.lines.data(), rows * sizeof(log.lines[0]));
+  internal::ReserveInHugePages(&log.lines, rows);
   TimeForm time_form = TimeForm::kNumber;
   internal::logs::TimeParts origin;
   double last_time = 0;

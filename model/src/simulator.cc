@@ -355,24 +355,15 @@ SimulationSummary Simulator::Run(const Signal& u, const Signal* force,
     out->u.push_back(DriveModel::SaturatedVoltage(im.params.values(), in.u));
     out->accel.push_back(dx[kVp]);
     out->supply.push_back(ps);
-    // Blocks of a few thousand rows: a reader on another thread keeps up
-    // with a handful of wake-ups per run.
-    constexpr std::size_t kBlock = 4096;
-    if (rows_recorded && out->t.size() % kBlock == 0) {
+    if (rows_recorded && out->t.size() % kRecordedRowsBlock == 0) {
       rows_recorded({out->t.data(), out->x.data(), out->u.data(),
                      out->accel.data(), out->t.size()});
     }
   };
 
-  out->t.reserve(times.size());
-  out->x.reserve(times.size());
-  internal::PreferHugePages(out->x.data(), out->x.capacity() * sizeof(State));
-  out->u.reserve(times.size());
-  out->accel.reserve(times.size());
-  out->supply.reserve(times.size());
-  for (const std::vector<double>* v :
-       {&out->t, &out->u, &out->accel, &out->supply}) {
-    internal::PreferHugePages(v->data(), v->capacity() * sizeof(double));
+  internal::ReserveInHugePages(&out->x, times.size());
+  for (std::vector<double>* v : {&out->t, &out->u, &out->accel, &out->supply}) {
+    internal::ReserveInHugePages(v, times.size());
   }
 
   // A zero-order-hold voltage with a held (or constant) load force goes to

@@ -60,8 +60,7 @@ SpoolTrajectory::SpoolTrajectory(const Parameters& params,
     : spool_(params), u_(u) {
   const std::vector<double>& t = u.times();
   const std::vector<double>& v = u.values();
-  at_samples_.reserve(t.size());
-  internal::PreferHugePages(at_samples_.data(), t.size() * sizeof(SpoolState));
+  internal::ReserveInHugePages(&at_samples_, t.size());
   at_samples_.resize(t.size());
   at_samples_[0] = s0;
   for (std::size_t k = 1; k < t.size(); ++k) {

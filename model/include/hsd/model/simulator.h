@@ -119,9 +119,12 @@ struct RecordedRows {
   const double* accel = nullptr;
   std::size_t count = 0;  // rows [0, count) are final
 };
-// Called by Simulator::Run, on its thread, after every 4096 recorded rows;
-// the rows after the last full block are the trajectory's once Run returns.
+// Called by Simulator::Run, on its thread, after every kRecordedRowsBlock
+// recorded rows; the rows after the last full block are the trajectory's
+// once Run returns. Blocks of a few thousand rows: a reader on another
+// thread keeps up with a handful of wake-ups per run.
 using RowsCallback = std::function<void(const RecordedRows& rows)>;
+inline constexpr std::size_t kRecordedRowsBlock = 4096;
 
 // FormatTrajectoryCsv in pieces, for a thread that formats the rows Run has
 // recorded while it integrates the rest: the same bytes.
@@ -168,8 +171,8 @@ class Simulator {
   SimulationSummary Run(const Signal& u, const Signal* force,
                         const Signal* supply, double t0, const State& x0,
                         std::span<const double> times, Trajectory* out);
-  // The same, calling rows_recorded (unless empty) after every 4096
-  // recorded rows.
+  // The same, calling rows_recorded (unless empty) after every
+  // kRecordedRowsBlock recorded rows.
   SimulationSummary Run(const Signal& u, const Signal* force,
                         const Signal* supply, double t0, const State& x0,
                         std::span<const double> times, Trajectory* out,

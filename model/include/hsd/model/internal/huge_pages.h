@@ -20,6 +20,14 @@ namespace hsd::internal {
 // before the first touch (after reserve, before resize or the first write).
 void PreferHugePages(const void* data, std::size_t bytes);
 
+// v->reserve(n) (a std::vector or std::string), the memory it holds then
+// hinted for huge pages before the first write touches it.
+template <typename Container>
+void ReserveInHugePages(Container* v, std::size_t n) {
+  v->reserve(n);
+  PreferHugePages(v->data(), v->capacity() * sizeof(*v->data()));
+}
+
 // buffer->resize(bytes), the memory it newly takes hinted for huge pages
 // before the resize first touches it.
 void ResizeInHugePages(std::string* buffer, std::size_t bytes);
