@@ -162,6 +162,12 @@ ProfileSummary ProfileLikelihood(const IdentifySummary& fit, const Log& log,
           reference.message);
     }
   }
+  // The cost a fit compares with the full fit's: at exact continuity when
+  // the full fit reached it, else the weighted cost (which counts the
+  // defects).
+  const auto compared_cost = [&reference](const IdentifySummary& s) {
+    return reference.constrained ? s.estimate_cost : s.final_cost;
+  };
   o.free = out.others;
   o.bounds.clear();
   for (const ParameterBound& b : options.bounds) {
@@ -185,7 +191,7 @@ ProfileSummary ProfileLikelihood(const IdentifySummary& fit, const Log& log,
         // continuity where the full fit did not is compared by its
         // weighted fit's cost; the converse cannot be compared.
         p.ok = s.ok() && (s.constrained || !reference.constrained);
-        p.cost = reference.constrained ? s.estimate_cost : s.final_cost;
+        p.cost = compared_cost(s);
         if (s.ok() && !p.ok) {
           p.message =
               "the re-fit did not reach exact continuity, where the full fit "
@@ -203,8 +209,7 @@ ProfileSummary ProfileLikelihood(const IdentifySummary& fit, const Log& log,
   };
   internal::RunOnWorkers(std::min(po.num_threads, po.points), work);
 
-  out.best_cost =
-      reference.constrained ? reference.estimate_cost : reference.final_cost;
+  out.best_cost = compared_cost(reference);
   for (const ProfilePoint& p : out.points) {
     if (p.ok) out.best_cost = std::min(out.best_cost, p.cost);
   }
