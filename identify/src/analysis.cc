@@ -214,6 +214,7 @@ void Analyze(const ShootingProblem& problem, std::vector<double>* theta,
   summary->open_joints = 0;
   summary->constrained = false;
   summary->constrained_steps = 0;
+  double cost_change = 0;
   std::vector<std::string> joint_warnings;
   if (evaluated) {
     summary->open_joints =
@@ -239,6 +240,7 @@ void Analyze(const ShootingProblem& problem, std::vector<double>* theta,
                summary->termination == IdentifyTermination::kConverged) {
       const RefineSummary r =
           RefineConstrained(problem, options, &th, &z, &blocks);
+      cost_change = r.cost_change;
       summary->constrained = r.converged;
       summary->constrained_steps = r.steps;
       if (!r.converged) {
@@ -260,7 +262,7 @@ void Analyze(const ShootingProblem& problem, std::vector<double>* theta,
           "taken to exact continuity");
     }
   }
-  double cost = 0;
+  double cost = cost_change;
   for (const SegmentInformation& b : blocks) cost += b.cost;
   summary->estimate_cost = summary->constrained ? cost : summary->final_cost;
 

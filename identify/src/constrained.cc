@@ -41,6 +41,25 @@ Eigen::MatrixXd PseudoInverse(const Eigen::MatrixXd& a, double tolerance) {
 // largest take no step (analysis.cc's rank tolerance).
 constexpr double kStepRankTolerance = 1e-12;
 
+// The change of the measurements' cost 1/2 |r|^2 that the step (dtheta,
+// dz) predicts from the blocks' linearisation: what closing the joints
+// that are left still adds (or a step along the constraint gains).
+double PredictedCostChange(const std::vector<SegmentInformation>& blocks,
+                           const Eigen::VectorXd& dtheta,
+                           const std::vector<double>& dz) {
+  const auto nt = dtheta.size();
+  double change = 0;
+  Eigen::VectorXd d(nt + 4);
+  d.head(nt) = dtheta;
+  for (std::size_t j = 0; j < blocks.size(); ++j) {
+    const SegmentInformation& b = blocks[j];
+    for (int s = 0; s < 4; ++s) d[nt + s] = dz[4 * j + s];
+    for (const Eigen::MatrixXd& h : b.h) change += 0.5 * d.dot(h * d);
+    if (b.g.size() == d.size()) change += b.g.dot(d);
+  }
+  return change;
+}
+
 }  // namespace
 
 bool AtBound(const FreeParameter& f, double theta) {
@@ -209,20 +228,21 @@ RefineSummary RefineConstrained(const ShootingProblem& problem,
     if (step == 0) out.first_length = length;
     const bool shrinking = step == 0 || length < 0.5 * out.last_length;
     out.last_length = length;
-    if (!shrinking) return out;
     // The first step is always taken: however little it moves theta, it
     // closes the joints, which the weighted fit leaves open by about a
-    // noise level.
+    // noise level. A step left below kRefineConverged ends the refinement
+    // whether or not it shrank (at that size it is the integration's own
+    // noise, which does not halve from step to step).
     if (step > 0 && length < kRefineConverged) {
-      // The step left is below what the intervals resolve: the point
-      // evaluated is the estimate.
       out.converged = true;
+      out.cost_change = PredictedCostChange(*at, dth, dz);
       *th = std::move(th1);
       *z = std::move(z1);
       *blocks = std::move(b1);
       return out;
     }
-    if (step == kRefineSteps) return out;
+    const bool diverging = !shrinking && !(length < kRefineConverged);
+    if (diverging || step == kRefineSteps) return out;
     for (int i = 0; i < nt; ++i) {
       th1[i] = std::clamp(th1[i] + dth[i], free[i].theta_lower(),
                           free[i].theta_upper());

@@ -69,6 +69,9 @@ struct RefineSummary {
   // The length of the last step computed (sqrt of ConstrainedStep's) and
   // of the first, in standard deviations.
   double last_length = 0, first_length = 0;
+  // When converged: the change of the measurements' cost 1/2 |r|^2 [-]
+  // that the step left (not taken) predicts.
+  double cost_change = 0;
 };
 
 // A refinement ends when the next step is below this length (the largest
@@ -93,8 +96,12 @@ inline constexpr int kRefineSteps = 2;
 // evaluated there, to the optimum of the constrained one (the limit of an
 // infinite continuity weight) by Gauss-Newton steps, each evaluated anew;
 // parameters on a bound stay there. It converges at a step below
-// kRefineConverged within kRefineSteps, each step shorter than half the
-// one before; otherwise (th, z) and *blocks are left as they were.
+// kRefineConverged within kRefineSteps, each step taken shorter than half
+// the one before, and leaves (th, z) and *blocks at the point before that
+// step, with cost_change what the step adds to the cost: closing the
+// joints that are left still raises it by up to a few tenths, which a
+// comparison of costs (the profile's) would see. Otherwise (th, z) and
+// *blocks are left as they were.
 RefineSummary RefineConstrained(const ShootingProblem& problem,
                                 const IdentifyOptions& options,
                                 std::vector<double>* th, std::vector<double>* z,

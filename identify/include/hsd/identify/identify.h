@@ -304,7 +304,9 @@ struct IdentifySummary {
   bool constrained = false;
   int constrained_steps = 0;
   // 0.5 sum r^2 at the reported estimate: final_cost, or with constrained
-  // the measurements' cost at exact continuity (what a profile compares).
+  // the measurements' cost at exact continuity (what a profile compares):
+  // that at the estimate plus what closing the joints left adds, as the
+  // refinement's last Gauss-Newton step predicts.
   double estimate_cost = 0;
   int jacobian_rank = 0;    // numerical rank of the theta information
   double reduced_chi2 = 0;  // 2 cost / (residuals - unknowns)
