@@ -9,6 +9,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "compressed_cost.h"
+
 namespace hsd::internal {
 namespace {
 
@@ -198,10 +200,12 @@ Parameters MultiLogProblem::ParametersAt(const double* theta) const {
 void MultiLogProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
                                         double* states, JacobianMode mode,
                                         ShootingCounters* counters,
-                                        bool separate_continuity) const {
+                                        bool separate_continuity,
+                                        bool compress) const {
   const int nt = num_theta();
   const bool separate =
       separate_continuity && mode == JacobianMode::kSensitivity;
+  const bool compressed = compress && mode == JacobianMode::kSensitivity;
   for (std::size_t i = 0; i < logs_.size(); ++i) {
     const ShootingProblem& l = *logs_[i];
     double* z = states + 4 * first_segment_[i];
@@ -227,8 +231,9 @@ void MultiLogProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
       }
       std::vector<double*> blocks = {theta, z + 4 * j};
       if (!separate && l.joined(j)) blocks.push_back(z + 4 * (j + 1));
-      problem->AddResidualBlock(gathered(std::move(cost)).release(), nullptr,
-                                blocks);
+      cost = gathered(std::move(cost));
+      if (compressed) cost = Compress(std::move(cost));
+      problem->AddResidualBlock(cost.release(), nullptr, blocks);
     }
     for (std::size_t c = 0; c < continuity.size(); ++c) {
       const int j = joints[c];

@@ -55,7 +55,8 @@ class MultiLogProblem final : public ShootingProblem {
   Parameters ParametersAt(const double* theta) const override;
   void AddResidualBlocks(ceres::Problem* problem, double* theta, double* states,
                          JacobianMode mode, ShootingCounters* counters,
-                         bool separate_continuity = false) const override;
+                         bool separate_continuity = false,
+                         bool compress = false) const override;
   bool Simulate(const double* theta, const double* states,
                 std::vector<ModelOutput>* x, std::string* error) const override;
   // Pooled over the logs: samples, mean, RMS, std and largest |residual|

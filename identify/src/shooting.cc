@@ -14,6 +14,7 @@
 #include <stdexcept>
 
 #include "channel_eval.h"
+#include "compressed_cost.h"
 #include "hsd/identify/identify.h"
 #include "hsd/model/drive_model.h"
 #include "hsd/model/internal/text.h"
@@ -472,12 +473,14 @@ ShootingProblem::SeparateSegmentCostFunctions(
 void ShootingProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
                                         double* states, JacobianMode mode,
                                         ShootingCounters* counters,
-                                        bool separate_continuity) const {
+                                        bool separate_continuity,
+                                        bool compress) const {
   const Impl& im = *impl_;
   const int m = num_segments();
   const int nt = num_theta();
   const bool separate =
       separate_continuity && mode == JacobianMode::kSensitivity;
+  const bool compressed = compress && mode == JacobianMode::kSensitivity;
   // The measurement blocks first: Ceres evaluates the blocks in order on
   // each thread, so a continuity block finds its segment's integration.
   std::vector<std::pair<int, std::unique_ptr<ceres::CostFunction>>> joints;
@@ -492,6 +495,7 @@ void ShootingProblem::AddResidualBlocks(ceres::Problem* problem, double* theta,
       cost = SegmentCostFunction(j, mode, counters);
       if (joined(j)) blocks.push_back(states + kNumHydraulic * (j + 1));
     }
+    if (compressed) cost = Compress(std::move(cost));
     problem->AddResidualBlock(cost.release(), nullptr, blocks);
   }
   for (auto& [j, cost] : joints) {

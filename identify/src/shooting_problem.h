@@ -90,10 +90,15 @@ class ShootingProblem {
   // a block of their own instead, after all the measurement blocks (which
   // then have no z_{j+1}), with the same residuals and derivatives; the
   // fit's solves use it, whatever reads the blocks' layout does not.
+  // compress (sensitivity Jacobians only): each segment's measurement block
+  // is a CompressedCost (compressed_cost.h), the same Gauss-Newton content
+  // in fewer rows; only for solvers, which read nothing but the cost, its
+  // gradient and the normal equations.
   virtual void AddResidualBlocks(ceres::Problem* problem, double* theta,
                                  double* states, JacobianMode mode,
                                  ShootingCounters* counters,
-                                 bool separate_continuity = false) const;
+                                 bool separate_continuity = false,
+                                 bool compress = false) const;
 
   // The model output at every sample, integrated segment by segment from
   // the given segment states (x_s from the spool trajectory); NaN where no

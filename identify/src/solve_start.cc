@@ -18,7 +18,9 @@
 #include <string>
 #include <string_view>
 #include <utility>
+#include <vector>
 
+#include "compressed_cost.h"
 #include "optimality.h"
 
 namespace hsd::internal {
@@ -206,7 +208,12 @@ StartRun SolveStart(const ShootingProblem& problem,
   for (int i = 0; i < problem.num_theta(); ++i) {
     run.result.start.push_back(problem.free()[i].FromTheta(theta0[i]));
   }
-  ceres::Problem cp;
+  ParallelPass pass(threads);
+  ceres::Problem::Options po;
+  const bool compress = options.compress_segments &&
+                        options.jacobian == JacobianMode::kSensitivity;
+  if (compress) po.evaluation_callback = &pass;
+  ceres::Problem cp(po);
   // The continuity rows in blocks of their own: a joined segment's block
   // would carry the 4 columns of z_{j+1} on every row, a fifth of the
   // Jacobian that Ceres zeroes, multiplies and scales at every iteration.
@@ -215,7 +222,20 @@ StartRun SolveStart(const ShootingProblem& problem,
   // integration and integrate it again.
   problem.AddResidualBlocks(
       &cp, run.theta.data(), run.states.data(), options.jacobian, counters,
-      /*separate_continuity=*/options.step_solver != StepSolver::kDenseSchur);
+      /*separate_continuity=*/options.step_solver != StepSolver::kDenseSchur,
+      compress);
+  if (compress) {
+    std::vector<ceres::ResidualBlockId> ids;
+    cp.GetResidualBlocks(&ids);
+    for (const ceres::ResidualBlockId id : ids) {
+      const auto* cost = dynamic_cast<const CompressedCost*>(
+          cp.GetCostFunctionForResidualBlock(id));
+      if (cost == nullptr) continue;  // a continuity block
+      std::vector<double*> blocks;
+      cp.GetParameterBlocksForResidualBlock(id, &blocks);
+      pass.Add(cost, std::move(blocks));
+    }
+  }
   ceres::Solver::Options so;
   so.minimizer_type = ceres::TRUST_REGION;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;

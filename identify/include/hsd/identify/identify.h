@@ -131,6 +131,11 @@ struct IdentifyOptions {
   double initial_trust_region_radius = 1.0;
   // Linear solver of each step.
   StepSolver step_solver = StepSolver::kSparseNormalCholesky;
+  // Ceres sees each segment's measurement rows reduced to their
+  // Gauss-Newton content (a QR of the segment's Jacobian: the same cost,
+  // gradient and normal equations, hence the same steps, in 1 + the
+  // segment's unknowns rows instead of one per sample and channel).
+  bool compress_segments = true;
   // Error control on the sensitivities as well as the states (their rows
   // take the states' tolerances): more steps, a more accurate Jacobian.
   bool sensitivity_error_control = true;
