@@ -7,4 +7,16 @@ target_link_libraries(hsd_model
   PUBLIC SUNDIALS::cvodes_shared SUNDIALS::nvecserial_shared
          SUNDIALS::sunmatrixdense_shared SUNDIALS::sunlinsoldense_shared
          nlohmann_json::nlohmann_json
-  PRIVATE tomlplusplus::tomlplusplus OpenSSL::Crypto Threads::Threads)
+  PRIVATE tomlplusplus::tomlplusplus Threads::Threads ${CMAKE_DL_LIBS})
+# libcrypto (the SHA-256 of file_hash.cc) is opened with dlopen by its
+# soname on the first digest, not linked, so that a process that hashes
+# nothing does not load it; only its headers are used here.
+execute_process(COMMAND objdump -p ${OPENSSL_CRYPTO_LIBRARY}
+                OUTPUT_VARIABLE crypto_dynamic ERROR_QUIET)
+string(REGEX MATCH "SONAME +([^ \n]+)" crypto_soname "${crypto_dynamic}")
+if(NOT CMAKE_MATCH_1)
+  message(FATAL_ERROR "hsd: no soname in ${OPENSSL_CRYPTO_LIBRARY}")
+endif()
+target_include_directories(hsd_model PRIVATE ${OPENSSL_INCLUDE_DIR})
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/file_hash.cc
+  PROPERTIES COMPILE_DEFINITIONS HSD_CRYPTO_SONAME="${CMAKE_MATCH_1}")

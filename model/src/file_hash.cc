@@ -1,5 +1,10 @@
+// SHA-256 of bytes and files, with OpenSSL's libcrypto opened with dlopen on
+// the first digest, not linked: only the commands that record or check a
+// file's hash (calibrate, tune, verify) use it, and its loading would
+// otherwise cost every hsd process's start-up.
 #include "hsd/model/file_hash.h"
 
+#include <dlfcn.h>
 #include <openssl/evp.h>
 
 #include <cerrno>
@@ -11,9 +16,60 @@
 namespace hsd {
 namespace {
 
+// The libcrypto functions the digests call.
+struct Crypto {
+  decltype(&EVP_sha256) sha256 = nullptr;
+  decltype(&EVP_Digest) digest = nullptr;
+  decltype(&EVP_MD_CTX_new) ctx_new = nullptr;
+  decltype(&EVP_MD_CTX_free) ctx_free = nullptr;
+  decltype(&EVP_DigestInit_ex) init = nullptr;
+  decltype(&EVP_DigestUpdate) update = nullptr;
+  decltype(&EVP_DigestFinal_ex) finish = nullptr;
+};
+
+template <typename F>
+void Resolve(void* lib, const char* name, F* f, std::string* error) {
+  *f = reinterpret_cast<F>(dlsym(lib, name));
+  if (*f == nullptr && error->empty()) {
+    *error = std::string("no ") + name + " in " HSD_CRYPTO_SONAME;
+  }
+}
+
+// The loaded functions; throws when libcrypto cannot be opened.
+const Crypto& Api() {
+  static std::string error;
+  static const Crypto api = [] {
+    Crypto c;
+    // Never closed: the functions stay valid for the process's life.
+    void* lib = dlopen(HSD_CRYPTO_SONAME, RTLD_NOW | RTLD_LOCAL);
+    if (lib == nullptr) {
+      const char* why = dlerror();
+      error = why != nullptr ? why : "cannot open " HSD_CRYPTO_SONAME;
+      return c;
+    }
+    Resolve(lib, "EVP_sha256", &c.sha256, &error);
+    Resolve(lib, "EVP_Digest", &c.digest, &error);
+    Resolve(lib, "EVP_MD_CTX_new", &c.ctx_new, &error);
+    Resolve(lib, "EVP_MD_CTX_free", &c.ctx_free, &error);
+    Resolve(lib, "EVP_DigestInit_ex", &c.init, &error);
+    Resolve(lib, "EVP_DigestUpdate", &c.update, &error);
+    Resolve(lib, "EVP_DigestFinal_ex", &c.finish, &error);
+    return c;
+  }();
+  if (!error.empty()) {
+    throw std::runtime_error("SHA-256 failed: cannot load libcrypto (" + error +
+                             ")");
+  }
+  return api;
+}
+
 struct DigestContext {
-  EVP_MD_CTX* ctx = EVP_MD_CTX_new();
-  ~DigestContext() { EVP_MD_CTX_free(ctx); }
+  explicit DigestContext(const Crypto& c) : api(c), ctx(c.ctx_new()) {}
+  ~DigestContext() { api.ctx_free(ctx); }
+  DigestContext(const DigestContext&) = delete;
+  DigestContext& operator=(const DigestContext&) = delete;
+  const Crypto& api;
+  EVP_MD_CTX* ctx;
 };
 
 std::string Hex(const unsigned char* digest, unsigned int n) {
@@ -29,10 +85,11 @@ std::string Hex(const unsigned char* digest, unsigned int n) {
 }  // namespace
 
 std::string Sha256Hex(std::string_view bytes) {
+  const Crypto& c = Api();
   unsigned char digest[EVP_MAX_MD_SIZE];
   unsigned int n = 0;
-  if (EVP_Digest(bytes.data(), bytes.size(), digest, &n, EVP_sha256(),
-                 nullptr) != 1) {
+  if (c.digest(bytes.data(), bytes.size(), digest, &n, c.sha256(), nullptr) !=
+      1) {
     throw std::runtime_error("SHA-256 failed");
   }
   return Hex(digest, n);
@@ -43,24 +100,23 @@ std::string Sha256File(const std::string& path) {
   if (!in) {
     throw std::runtime_error(path + ": cannot open: " + std::strerror(errno));
   }
-  DigestContext d;
-  if (d.ctx == nullptr ||
-      EVP_DigestInit_ex(d.ctx, EVP_sha256(), nullptr) != 1) {
+  const Crypto& c = Api();
+  DigestContext d(c);
+  if (d.ctx == nullptr || c.init(d.ctx, c.sha256(), nullptr) != 1) {
     throw std::runtime_error("SHA-256 failed");
   }
   char buf[1 << 16];
   while (in) {
     in.read(buf, sizeof buf);
     if (in.gcount() > 0 &&
-        EVP_DigestUpdate(d.ctx, buf, static_cast<std::size_t>(in.gcount())) !=
-            1) {
+        c.update(d.ctx, buf, static_cast<std::size_t>(in.gcount())) != 1) {
       throw std::runtime_error("SHA-256 failed");
     }
   }
   if (in.bad()) throw std::runtime_error(path + ": read error");
   unsigned char digest[EVP_MAX_MD_SIZE];
   unsigned int n = 0;
-  if (EVP_DigestFinal_ex(d.ctx, digest, &n) != 1) {
+  if (c.finish(d.ctx, digest, &n) != 1) {
     throw std::runtime_error("SHA-256 failed");
   }
   return Hex(digest, n);
