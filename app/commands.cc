@@ -11,16 +11,6 @@
 
 namespace hsd::app {
 
-void RegisterCommands(CLI::App& app, Commands* commands) {
-  const Command calibrate{"calibrate", "", "", AddCalibrateCommand};
-  for (const Command& c :
-       {SimulateCommand(), ParamsCommand(), VerifyCommand(), TuneCommand(),
-        GenerateCommand(), IdentifyCommand(), CompareCommand(), calibrate,
-        CheckCommand(), ExportCommand(), BodeCommand(), ProfileCommand()}) {
-    c.add(app, commands);
-  }
-}
-
 namespace {
 
 // The long option names of sub ("--threads"), for "did you mean".
@@ -89,6 +79,24 @@ void PrintTopError(std::string_view command, std::string_view message) {
 }
 
 }  // namespace
+
+int Main(int argc, char** argv,
+         void (*register_commands)(CLI::App& app, Commands* commands)) {
+  InstallInterruptHandling(argc, argv);
+  CLI::App app{
+      "hsd: identification and tuning toolkit for hydraulic servo drives.\n"
+      "Simulate the valve-cylinder drive, emulate rig logs, identify its\n"
+      "friction, leakage and bulk modulus, and tune its controller.\n"
+      "All files are SI unless a --column mapping says otherwise.\n"
+      "Exit codes of every command: 0 ok, 1 the run failed, 2 bad input;\n"
+      "3 is reserved for a calibration verdict \"not to be used\"."};
+  app.set_version_flag("--version", std::string("hsd ") + HSD_VERSION);
+  app.require_subcommand(1);
+  app.fallthrough(false);
+  Commands commands;
+  register_commands(app, &commands);
+  return ParseAndRun(app, commands, argc, argv);
+}
 
 int ParseAndRun(CLI::App& app, const Commands& commands, int argc,
                 char** argv) {

@@ -6,6 +6,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -18,8 +19,22 @@ struct Commands {
   std::vector<std::pair<CLI::App*, std::function<int()>>> entries;
 };
 
-// Adds every subcommand to app, in the order "hsd --help" lists them.
+// Adds every subcommand to app, in the order "hsd --help" lists them
+// (commands_all.cc).
 void RegisterCommands(CLI::App& app, Commands* commands);
+
+// The commands that need neither the fitting libraries (Ceres and what it
+// loads) nor anything else the others link: the hsd executable runs these
+// itself and hands every other command line to hsd-full, whose start-up
+// maps those libraries (commands_light.cc).
+bool IsLightCommand(std::string_view name);
+// Adds the light commands to app, in RegisterCommands' order.
+void RegisterLightCommands(CLI::App& app, Commands* commands);
+
+// The whole of main: the interrupt handling, the top-level app with the
+// subcommands register_commands adds, then ParseAndRun.
+int Main(int argc, char** argv,
+         void (*register_commands)(CLI::App& app, Commands* commands));
 
 // Adds the subcommand name with its description and a fresh Options, which
 // run gets after parsing; returns the subcommand and the Options for the
