@@ -246,40 +246,23 @@ Log ReadWithSeparator(const std::string& path, std::string_view text,
     if (unit.si_offset != 0) v += unit.si_offset;
     return v;
   };
-  // At most one row a line, and max_rows rows: the columns are sized once
-  // and never grow by copying. With two parts the second one's rows go
-  // after room for every line of the first, and move down over what the
-  // first part did not fill (comments, dropped rows) at the end.
-  const auto rows_of = [&](long lines) {
-    return static_cast<std::size_t>(
-        std::max<long>(0, std::min<long>(lines, options.max_rows)));
+  // At most one row a line (and max_rows rows): the columns never grow by
+  // copying.
+  const auto reserve = [&](Log* out, long lines) {
+    const auto rows =
+        static_cast<std::size_t>(std::min<long>(lines, options.max_rows + 1));
+    for (int i = 0; i < kNumChannels; ++i) {
+      if (present[i])
+        internal::ReserveInHugePages(&out->channels[i].values, rows);
+    }
+    internal::ReserveInHugePages(&out->lines, rows);
   };
-  const std::size_t second_at =
-      split.offset > 0 ? rows_of(split.line - 1 - header.line) : 0;
-  const std::size_t capacity =
-      split.offset > 0 ? second_at + rows_of(num_lines - split.line + 1)
-                       : rows_of(num_lines);
-  // Where the rows go: column i's values and the lines, from row 0 on.
-  struct Sink {
-    std::array<double*, kNumChannels> values{};
-    int* lines = nullptr;
-  };
-  Sink sink;
-  for (int i = 0; i < kNumChannels; ++i) {
-    if (!present[i]) continue;
-    std::vector<double>& v = log.channels[i].values;
-    internal::ReserveInHugePages(&v, capacity);
-    v.resize(capacity);
-    sink.values[i] = v.data();
-  }
-  internal::ReserveInHugePages(&log.lines, capacity);
-  log.lines.resize(capacity);
-  sink.lines = log.lines.data();
+  reserve(&log, num_lines);
   // Reads the rows reader yields into out, in file order, until the end of
   // its text or until *stop is set; after_first runs once after the first
   // row.
   const auto read_rows = [&](Reader<kSep>& reader, RowState& st, Log& out,
-                             Sink sink, const std::atomic<bool>* stop,
+                             const std::atomic<bool>* stop,
                              const std::function<void()>& after_first) {
     std::array<char*, kNumChannels> fields{};
     std::array<double, kNumChannels> row{};
@@ -405,78 +388,62 @@ Log ReadWithSeparator(const std::string& path, std::string_view text,
                            " data rows (max_rows); split it into shorter logs");
       }
       for (int i = 0; i < kNumChannels; ++i) {
-        if (present[i]) sink.values[i][out.num_rows] = row[i];
+        if (present[i]) out.channels[i].values.push_back(row[i]);
       }
-      sink.lines[out.num_rows] = line;
+      out.lines.push_back(line);
       ++out.num_rows;
     }
   };
 
   // A large file is read in two parts at once: this thread reads the rows
-  // up to a line start near the middle, a second reader the rest, once the
-  // first row has fixed how the time is written. Whatever the second part
-  // cannot decide alone (an error there, a time not after the first part's
-  // last, more than max_rows rows) is left to one sequential pass, so that
-  // every message and line number is the sequential reader's.
+  // up to a line start near the middle, a second reader the rest, started
+  // once the first row has fixed how the time is written. Whatever the
+  // second part cannot decide alone (an error there, a time not after the
+  // first part's last, more than max_rows rows) is left to one sequential
+  // pass, so that every message and line number is the sequential reader's.
   RowState st;
   Log part;
   RowState part_st;
   std::exception_ptr part_error;
   std::atomic<bool> stop{false};
   std::thread worker;
-  // The second reader copies its text while this one does; it reads rows
-  // once the first row has been read (go), or leaves (stop).
-  std::atomic<bool> go{false};
   struct Joiner {
     std::atomic<bool>* stop;
-    std::atomic<bool>* go;
     std::thread* worker;
     ~Joiner() {
-      if (!worker->joinable()) return;
       stop->store(true);
-      go->store(true);
-      go->notify_one();
-      worker->join();
+      if (worker->joinable()) worker->join();
     }
-  } joiner{&stop, &go, &worker};
-  if (split.offset > 0) {
-    Sink second_sink = sink;
-    for (double*& v : second_sink.values) {
-      if (v != nullptr) v += second_at;
+  } joiner{&stop, &worker};
+  const auto start_second_part = [&] {
+    part.units_line = log.units_line;
+    part.time_origin = log.time_origin;
+    for (int i = 0; i < kNumChannels; ++i) {
+      part.channels[i].present = log.channels[i].present;
+      part.channels[i].unit = log.channels[i].unit;
     }
-    second_sink.lines += second_at;
-    worker = std::thread([&, second_sink] {
+    part_st = st;
+    part_st.last_time_text.clear();
+    part_st.checked_time = false;
+    reserve(&part, num_lines - split.line + 1);
+    worker = std::thread([&] {
       try {
         std::unique_ptr<Reader<kSep>> second =
             OpenReader<kSep>(path, names, header.line, num_columns,
                              std::make_unique<ResumedSource>(
                                  header.text, text.substr(split.offset)),
                              static_cast<unsigned>(split.line - 2));
-        go.wait(false);
-        if (stop.load()) return;
-        read_rows(*second, part_st, part, second_sink, &stop, nullptr);
+        read_rows(*second, part_st, part, &stop, nullptr);
       } catch (...) {
         part_error = std::current_exception();
       }
     });
-  }
-  const auto start_second_part = [&] {
-    part.units_line = log.units_line;
-    part.time_origin = log.time_origin;
-    for (int i = 0; i < kNumChannels; ++i) {
-      part.channels[i].unit = log.channels[i].unit;
-    }
-    part_st = st;
-    part_st.last_time_text.clear();
-    part_st.checked_time = false;
-    go.store(true);
-    go.notify_one();
   };
-  read_rows(reader, st, log, sink, nullptr,
+  read_rows(reader, st, log, nullptr,
             split.offset > 0 ? std::function<void()>(start_second_part)
                              : std::function<void()>());
   if (split.offset > 0) {
-    if (!go.load()) {
+    if (!worker.joinable()) {
       return ReadWithSeparator<kSep>(path, text, num_lines, header, options,
                                      whitespace, false);
     }
@@ -488,25 +455,17 @@ Log ReadWithSeparator(const std::string& path, std::string_view text,
       return ReadWithSeparator<kSep>(path, text, num_lines, header, options,
                                      whitespace, false);
     }
-    const auto n = static_cast<std::size_t>(log.num_rows);
-    const auto m = static_cast<std::size_t>(part.num_rows);
-    if (n < second_at) {
-      for (int i = 0; i < kNumChannels; ++i) {
-        if (!present[i]) continue;
-        double* v = log.channels[i].values.data();
-        std::memmove(v + n, v + second_at, m * sizeof(double));
-      }
-      int* lines = log.lines.data();
-      std::memmove(lines + n, lines + second_at, m * sizeof(int));
+    for (int i = 0; i < kNumChannels; ++i) {
+      if (!present[i]) continue;
+      std::vector<double>& v = log.channels[i].values;
+      const std::vector<double>& w = part.channels[i].values;
+      v.insert(v.end(), w.begin(), w.end());
     }
+    log.lines.insert(log.lines.end(), part.lines.begin(), part.lines.end());
     log.num_rows += part.num_rows;
     log.num_dropped += part.num_dropped;
     log.num_outside += part.num_outside;
   }
-  for (int i = 0; i < kNumChannels; ++i) {
-    if (present[i]) log.channels[i].values.resize(log.num_rows);
-  }
-  log.lines.resize(log.num_rows);
 
   if (log.num_rows == 0) {
     if (log.num_outside > 0) {
