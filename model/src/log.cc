@@ -3,20 +3,16 @@
 #include "hsd/model/log.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <exception>
 #include <filesystem>
-#include <functional>
 #include <limits>
 #include <memory>
 #include <system_error>
-#include <thread>
 #include <tuple>
 #include <utility>
 
@@ -311,108 +307,10 @@ enum class TimeForm { kNumber, kEpoch, kStamp };
 // Epoch values (seconds since 1970, or ms) are this large in their unit.
 constexpr double kEpochThreshold = 1e8;
 
-// What the row loop carries from one row to the next.
-struct RowState {
-  TimeForm time_form = TimeForm::kNumber;
-  internal::logs::TimeParts origin;
-  bool first = true;
-  bool started = false;  // the after-first-row hook has run
-  double last_time = 0;
-  int last_line = 0;
-  std::string last_time_text;
-  // The time of the first row the increasing-time check saw.
-  bool checked_time = false;
-  double first_checked_time = 0;
-};
-
-// Where a second reader takes over: the byte offset of a line start and its
-// 1-based line; offset 0 when the file is read in one part.
-struct Split {
-  std::size_t offset = 0;
-  int line = 0;
-};
-
-// Below this many bytes one reader is faster than starting a second.
-constexpr std::size_t kSplitBytes = 1 << 16;
-
-// The first line start at or after the middle of text, when the file is
-// large enough and the line lies past the header and a units row (the second
-// reader sees neither); a whitespace-separated file is read in one part.
-Split FindSplit(std::string_view text, const Header& header, bool whitespace) {
-  if (whitespace || text.size() < kSplitBytes) return {};
-  const std::size_t end = text.find('\n', text.size() / 2);
-  if (end == std::string_view::npos || end + 1 >= text.size()) return {};
-  Split split;
-  split.offset = end + 1;
-  split.line = 1 + static_cast<int>(
-                       std::count(text.begin(), text.begin() + end + 1, '\n'));
-  if (split.line <= std::max(header.line, header.units_line) + 1) return {};
-  return split;
-}
-
-// The second part of a file for a second reader: the header line, then the
-// text from a line start on, so that it maps the same columns.
-class ResumedSource : public io::ByteSourceBase {
- public:
-  ResumedSource(const std::string& header, std::string_view text)
-      : head_(header + "\n"), text_(text) {}
-
-  int read(char* buffer, int size) override {
-    const std::size_t total = head_.size() + text_.size();
-    const std::size_t want =
-        std::min(static_cast<std::size_t>(size), total - next_);
-    if (first_read_) internal::PreferHugePages(buffer, want);
-    first_read_ = false;
-    std::size_t n = 0;
-    if (next_ < head_.size()) {
-      n = std::min(want, head_.size() - next_);
-      std::memcpy(buffer, head_.data() + next_, n);
-    }
-    if (want > n) {
-      std::memcpy(buffer + n, text_.data() + (next_ + n - head_.size()),
-                  want - n);
-    }
-    next_ += want;
-    return static_cast<int>(want);
-  }
-
- private:
-  std::string head_;
-  std::string_view text_;
-  std::size_t next_ = 0;
-  bool first_read_ = true;
-};
-
-// A CSV reader of source that has read the header line (the source's first
-// line, numbered first_line + 1) and maps the columns names.
-template <char kSep>
-std::unique_ptr<Reader<kSep>> OpenReader(
-    const std::string& path, const std::array<std::string, kNumChannels>& names,
-    int header_line, int num_columns,
-    std::unique_ptr<io::ByteSourceBase> source, unsigned first_line) {
-  // Not movable, hence on the heap: its constructor may throw like
-  // read_header.
-  std::unique_ptr<Reader<kSep>> reader;
-  try {
-    reader = std::make_unique<Reader<kSep>>(path, std::move(source));
-    reader->set_file_line(first_line);
-    std::apply(
-        [&reader](const auto&... n) {
-          reader->read_header(
-              io::ignore_extra_column | io::ignore_missing_column, n...);
-        },
-        names);
-  } catch (const io::error::base&) {
-    RethrowParserError(path, header_line, num_columns);
-  }
-  return reader;
-}
-
 template <char kSep>
 Log ReadWithSeparator(const std::string& path, std::string_view text,
                       int num_lines, const Header& header,
-                      const LogReadOptions& options, bool whitespace,
-                      bool allow_split = true) {
+                      const LogReadOptions& options, bool whitespace) {
   ColumnMap columns = options.columns;
   const std::vector<std::string> found = SplitHeader<kSep>(path, header);
   const int num_columns = static_cast<int>(found.size());
@@ -431,15 +329,24 @@ Log ReadWithSeparator(const std::string& path, std::string_view text,
     }
   }
 
-  const Split split =
-      allow_split ? FindSplit(text, header, whitespace) : Split{};
-  const std::unique_ptr<Reader<kSep>> first_reader = OpenReader<kSep>(
-      path, names, header.line, num_columns,
-      std::make_unique<HeadlessSource>(
-          split.offset > 0 ? text.substr(0, split.offset) : text,
-          header.preamble, whitespace),
-      static_cast<unsigned>(header.preamble));
-  Reader<kSep>& reader = *first_reader;
+  // Not movable, hence on the heap: its constructor may throw like
+  // read_header.
+  std::unique_ptr<Reader<kSep>> owned_reader;
+  try {
+    owned_reader = std::make_unique<Reader<kSep>>(
+        path,
+        std::make_unique<HeadlessSource>(text, header.preamble, whitespace));
+    owned_reader->set_file_line(static_cast<unsigned>(header.preamble));
+    std::apply(
+        [&owned_reader](const auto&... n) {
+          owned_reader->read_header(
+              io::ignore_extra_column | io::ignore_missing_column, n...);
+        },
+        names);
+  } catch (const io::error::base&) {
+    RethrowParserError(path, header.line, num_columns);
+  }
+  Reader<kSep>& reader = *owned_reader;
   std::array<bool, kNumChannels> present{};
   for (int i = 0; i < kNumChannels; ++i) {
     present[i] = reader.has_column(names[i]);
@@ -494,6 +401,8 @@ Log ReadWithSeparator(const std::string& path, std::string_view text,
 
   constexpr int kT = Index(Channel::kT);
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  std::array<char*, kNumChannels> fields{};
+  std::array<double, kNumChannels> row{};
   std::array<double, kNumChannels> scale{}, offset{};
   for (int i = 0; i < kNumChannels; ++i) {
     scale[i] = columns.scale(Channel(i));
@@ -508,223 +417,134 @@ Log ReadWithSeparator(const std::string& path, std::string_view text,
   };
   // At most one row a line (and max_rows rows): the columns never grow by
   // copying.
-  const auto reserve = [&](Log* out, long lines) {
-    const auto rows =
-        static_cast<std::size_t>(std::min<long>(lines, options.max_rows + 1));
-    for (int i = 0; i < kNumChannels; ++i) {
-      if (present[i])
-        internal::ReserveInHugePages(&out->channels[i].values, rows);
+  const auto rows =
+      static_cast<std::size_t>(std::min<long>(num_lines, options.max_rows + 1));
+  for (int i = 0; i < kNumChannels; ++i) {
+    if (!present[i]) continue;
+    internal::ReserveInHugePages(&log.channels[i].values, rows);
+  }
+  internal::ReserveInHugePages(&log.lines, rows);
+  TimeForm time_form = TimeForm::kNumber;
+  internal::logs::TimeParts origin;
+  double last_time = 0;
+  int last_line = 0;
+  bool first = true;
+  std::string last_time_text;
+  for (;;) {
+    bool more;
+    try {
+      more = std::apply([&reader](auto&... f) { return reader.read_row(f...); },
+                        fields);
+    } catch (const io::error::base&) {
+      RethrowParserError(path, header.line, num_columns);
     }
-    internal::ReserveInHugePages(&out->lines, rows);
-  };
-  reserve(&log, num_lines);
-  // Reads the rows reader yields into out, in file order, until the end of
-  // its text or until *stop is set; after_first runs once after the first
-  // row.
-  const auto read_rows = [&](Reader<kSep>& reader, RowState& st, Log& out,
-                             const std::atomic<bool>* stop,
-                             const std::function<void()>& after_first) {
-    std::array<char*, kNumChannels> fields{};
-    std::array<double, kNumChannels> row{};
-    for (;;) {
-      if (stop != nullptr && stop->load(std::memory_order_relaxed)) return;
-      bool more;
-      try {
-        more = std::apply(
-            [&reader](auto&... f) { return reader.read_row(f...); }, fields);
-      } catch (const io::error::base&) {
-        RethrowParserError(path, header.line, num_columns);
-      }
-      if (!more) return;
-      const int line = static_cast<int>(reader.get_file_line());
-      if (line == out.units_line) continue;
-      bool drop = false;
-      for (int i = 0; i < kNumChannels; ++i) {
-        if (!present[i]) continue;
-        const std::string_view text = fields[i];
-        Field kind = ParseNumber(text, kSep != ',', &row[i]);
-        if (i == kT && st.first && st.time_form == TimeForm::kNumber) {
-          internal::logs::TimeParts parts;
-          if (kind == Field::kNotNumber &&
-              internal::logs::ParseTimestamp(text, kSep != ',', &parts)) {
-            st.time_form = TimeForm::kStamp;
-          } else if (kind == Field::kNumber &&
-                     std::abs(row[i]) >= kEpochThreshold &&
-                     internal::logs::SplitDecimal(text, kSep != ',', &parts)) {
-            st.time_form = TimeForm::kEpoch;
-          }
-          if (st.time_form != TimeForm::kNumber) {
-            st.origin = parts;
-            out.time_rebased = true;
-            out.time_origin = std::string(text);
-          }
-        }
-        if (i == kT && st.time_form != TimeForm::kNumber && !text.empty()) {
-          internal::logs::TimeParts parts;
-          const bool ok =
-              st.time_form == TimeForm::kStamp
-                  ? internal::logs::ParseTimestamp(text, kSep != ',', &parts)
-                  : internal::logs::SplitDecimal(text, kSep != ',', &parts);
-          if (!ok) {
-            throw LogError(
-                path, line, names[i],
-                "time " + Quoted(text) + " is not " +
-                    (st.time_form == TimeForm::kStamp
-                         ? "a timestamp like the st.first row's "
-                         : "a decimal number like the st.first row's ") +
-                    Quoted(out.time_origin));
-          }
-          // Exact whole units, then the fractions: nothing of the epoch's
-          // magnitude is left to round the intervals. A timestamp is in s.
-          double t = static_cast<double>(parts.whole - st.origin.whole) +
-                     (parts.fraction - st.origin.fraction);
-          if (scale[i] != 1 || offset[i] != 0) t = t * scale[i] + offset[i];
-          row[i] = st.time_form == TimeForm::kStamp
-                       ? t
-                       : t * out.channels[i].unit.to_si;
-          continue;
-        }
-        switch (kind) {
-          case Field::kNumber:
-            row[i] = to_si(i, row[i]);
-            break;
-          case Field::kEmpty:
-          case Field::kNonFinite:
-            if (!options.drop_missing) {
-              throw LogError(
-                  path, line, names[i],
-                  (kind == Field::kEmpty
-                       ? std::string("empty value")
-                       : "value " + Quoted(text) + " is not a finite number") +
-                      " (--drop-missing would skip the row)");
-            }
-            drop = drop || required[i];
-            row[i] = kNaN;
-            break;
-          case Field::kNotNumber:
-            throw LogError(path, line, names[i],
-                           "value " + Quoted(text) + " is not a number");
-          case Field::kOutOfRange:
-            throw LogError(
-                path, line, names[i],
-                "value " + Quoted(text) + " is out of the range of a double");
-        }
-      }
-      st.first = false;
-      if (after_first && !st.started) {
-        st.started = true;
-        after_first();
-      }
-      if (drop) {
-        ++out.num_dropped;
-        continue;
-      }
-      if (!st.last_time_text.empty() && !(row[kT] > st.last_time)) {
-        throw LogError(path, line, names[kT],
-                       "time " + Quoted(fields[kT]) + " is not after time " +
-                           Quoted(st.last_time_text) + " on line " +
-                           std::to_string(st.last_line) +
-                           "; the time must increase strictly");
-      }
-      if (!st.checked_time) {
-        st.checked_time = true;
-        st.first_checked_time = row[kT];
-      }
-      st.last_time = row[kT];
-      st.last_line = line;
-      st.last_time_text = fields[kT];
-      if (!(row[kT] >= options.window_start && row[kT] <= options.window_end) ||
-          std::any_of(options.exclude.begin(), options.exclude.end(),
-                      [t = row[kT]](const std::pair<double, double>& e) {
-                        return t >= e.first && t <= e.second;
-                      })) {
-        ++out.num_outside;
-        continue;
-      }
-      if (out.num_rows >= options.max_rows) {
-        throw LogError(path, line, "",
-                       "the log has more than " +
-                           std::to_string(options.max_rows) +
-                           " data rows (max_rows); split it into shorter logs");
-      }
-      for (int i = 0; i < kNumChannels; ++i) {
-        if (present[i]) out.channels[i].values.push_back(row[i]);
-      }
-      out.lines.push_back(line);
-      ++out.num_rows;
-    }
-  };
-
-  // A large file is read in two parts at once: this thread reads the rows
-  // up to a line start near the middle, a second reader the rest, started
-  // once the first row has fixed how the time is written. Whatever the
-  // second part cannot decide alone (an error there, a time not after the
-  // first part's last, more than max_rows rows) is left to one sequential
-  // pass, so that every message and line number is the sequential reader's.
-  RowState st;
-  Log part;
-  RowState part_st;
-  std::exception_ptr part_error;
-  std::atomic<bool> stop{false};
-  std::thread worker;
-  struct Joiner {
-    std::atomic<bool>* stop;
-    std::thread* worker;
-    ~Joiner() {
-      stop->store(true);
-      if (worker->joinable()) worker->join();
-    }
-  } joiner{&stop, &worker};
-  const auto start_second_part = [&] {
-    part.units_line = log.units_line;
-    part.time_origin = log.time_origin;
-    for (int i = 0; i < kNumChannels; ++i) {
-      part.channels[i].present = log.channels[i].present;
-      part.channels[i].unit = log.channels[i].unit;
-    }
-    part_st = st;
-    part_st.last_time_text.clear();
-    part_st.checked_time = false;
-    reserve(&part, num_lines - split.line + 1);
-    worker = std::thread([&] {
-      try {
-        std::unique_ptr<Reader<kSep>> second =
-            OpenReader<kSep>(path, names, header.line, num_columns,
-                             std::make_unique<ResumedSource>(
-                                 header.text, text.substr(split.offset)),
-                             static_cast<unsigned>(split.line - 2));
-        read_rows(*second, part_st, part, &stop, nullptr);
-      } catch (...) {
-        part_error = std::current_exception();
-      }
-    });
-  };
-  read_rows(reader, st, log, nullptr,
-            split.offset > 0 ? std::function<void()>(start_second_part)
-                             : std::function<void()>());
-  if (split.offset > 0) {
-    if (!worker.joinable()) {
-      return ReadWithSeparator<kSep>(path, text, num_lines, header, options,
-                                     whitespace, false);
-    }
-    worker.join();
-    if (part_error ||
-        (part_st.checked_time && !st.last_time_text.empty() &&
-         !(part_st.first_checked_time > st.last_time)) ||
-        static_cast<long>(log.num_rows) + part.num_rows > options.max_rows) {
-      return ReadWithSeparator<kSep>(path, text, num_lines, header, options,
-                                     whitespace, false);
-    }
+    if (!more) break;
+    const int line = static_cast<int>(reader.get_file_line());
+    if (line == log.units_line) continue;
+    bool drop = false;
     for (int i = 0; i < kNumChannels; ++i) {
       if (!present[i]) continue;
-      std::vector<double>& v = log.channels[i].values;
-      const std::vector<double>& w = part.channels[i].values;
-      v.insert(v.end(), w.begin(), w.end());
+      const std::string_view text = fields[i];
+      Field kind = ParseNumber(text, kSep != ',', &row[i]);
+      if (i == kT && first && time_form == TimeForm::kNumber) {
+        internal::logs::TimeParts parts;
+        if (kind == Field::kNotNumber &&
+            internal::logs::ParseTimestamp(text, kSep != ',', &parts)) {
+          time_form = TimeForm::kStamp;
+        } else if (kind == Field::kNumber &&
+                   std::abs(row[i]) >= kEpochThreshold &&
+                   internal::logs::SplitDecimal(text, kSep != ',', &parts)) {
+          time_form = TimeForm::kEpoch;
+        }
+        if (time_form != TimeForm::kNumber) {
+          origin = parts;
+          log.time_rebased = true;
+          log.time_origin = std::string(text);
+        }
+      }
+      if (i == kT && time_form != TimeForm::kNumber && !text.empty()) {
+        internal::logs::TimeParts parts;
+        const bool ok =
+            time_form == TimeForm::kStamp
+                ? internal::logs::ParseTimestamp(text, kSep != ',', &parts)
+                : internal::logs::SplitDecimal(text, kSep != ',', &parts);
+        if (!ok) {
+          throw LogError(path, line, names[i],
+                         "time " + Quoted(text) + " is not " +
+                             (time_form == TimeForm::kStamp
+                                  ? "a timestamp like the first row's "
+                                  : "a decimal number like the first row's ") +
+                             Quoted(log.time_origin));
+        }
+        // Exact whole units, then the fractions: nothing of the epoch's
+        // magnitude is left to round the intervals. A timestamp is in s.
+        double t = static_cast<double>(parts.whole - origin.whole) +
+                   (parts.fraction - origin.fraction);
+        if (scale[i] != 1 || offset[i] != 0) t = t * scale[i] + offset[i];
+        row[i] =
+            time_form == TimeForm::kStamp ? t : t * log.channels[i].unit.to_si;
+        continue;
+      }
+      switch (kind) {
+        case Field::kNumber:
+          row[i] = to_si(i, row[i]);
+          break;
+        case Field::kEmpty:
+        case Field::kNonFinite:
+          if (!options.drop_missing) {
+            throw LogError(
+                path, line, names[i],
+                (kind == Field::kEmpty
+                     ? std::string("empty value")
+                     : "value " + Quoted(text) + " is not a finite number") +
+                    " (--drop-missing would skip the row)");
+          }
+          drop = drop || required[i];
+          row[i] = kNaN;
+          break;
+        case Field::kNotNumber:
+          throw LogError(path, line, names[i],
+                         "value " + Quoted(text) + " is not a number");
+        case Field::kOutOfRange:
+          throw LogError(
+              path, line, names[i],
+              "value " + Quoted(text) + " is out of the range of a double");
+      }
     }
-    log.lines.insert(log.lines.end(), part.lines.begin(), part.lines.end());
-    log.num_rows += part.num_rows;
-    log.num_dropped += part.num_dropped;
-    log.num_outside += part.num_outside;
+    first = false;
+    if (drop) {
+      ++log.num_dropped;
+      continue;
+    }
+    if (!last_time_text.empty() && !(row[kT] > last_time)) {
+      throw LogError(path, line, names[kT],
+                     "time " + Quoted(fields[kT]) + " is not after time " +
+                         Quoted(last_time_text) + " on line " +
+                         std::to_string(last_line) +
+                         "; the time must increase strictly");
+    }
+    last_time = row[kT];
+    last_line = line;
+    last_time_text = fields[kT];
+    if (!(row[kT] >= options.window_start && row[kT] <= options.window_end) ||
+        std::any_of(options.exclude.begin(), options.exclude.end(),
+                    [t = row[kT]](const std::pair<double, double>& e) {
+                      return t >= e.first && t <= e.second;
+                    })) {
+      ++log.num_outside;
+      continue;
+    }
+    if (log.num_rows >= options.max_rows) {
+      throw LogError(path, line, "",
+                     "the log has more than " +
+                         std::to_string(options.max_rows) +
+                         " data rows (max_rows); split it into shorter logs");
+    }
+    for (int i = 0; i < kNumChannels; ++i) {
+      if (present[i]) log.channels[i].values.push_back(row[i]);
+    }
+    log.lines.push_back(line);
+    ++log.num_rows;
   }
 
   if (log.num_rows == 0) {
