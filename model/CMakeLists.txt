@@ -14,9 +14,13 @@ target_link_libraries(hsd_model
 execute_process(COMMAND objdump -p ${OPENSSL_CRYPTO_LIBRARY}
                 OUTPUT_VARIABLE crypto_dynamic ERROR_QUIET)
 string(REGEX MATCH "SONAME +([^ \n]+)" crypto_soname "${crypto_dynamic}")
-if(NOT CMAKE_MATCH_1)
-  message(FATAL_ERROR "hsd: no soname in ${OPENSSL_CRYPTO_LIBRARY}")
+set(HSD_CRYPTO_SONAME "${CMAKE_MATCH_1}")
+if(NOT HSD_CRYPTO_SONAME)
+  # Without objdump: the file the development symlink points to, which is
+  # named by the soname.
+  get_filename_component(crypto_real ${OPENSSL_CRYPTO_LIBRARY} REALPATH)
+  get_filename_component(HSD_CRYPTO_SONAME ${crypto_real} NAME)
 endif()
 target_include_directories(hsd_model PRIVATE ${OPENSSL_INCLUDE_DIR})
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/file_hash.cc
-  PROPERTIES COMPILE_DEFINITIONS HSD_CRYPTO_SONAME="${CMAKE_MATCH_1}")
+  PROPERTIES COMPILE_DEFINITIONS HSD_CRYPTO_SONAME="${HSD_CRYPTO_SONAME}")
