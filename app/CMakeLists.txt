@@ -15,7 +15,7 @@ endforeach()
 # the light ones (commands_light.cc) and hands the rest to hsd-full. The
 # linker takes from the archive only the objects hsd calls, and
 # --as-needed drops the shared libraries of the others (Ceres' glog,
-# cholmod, lapack, ...), which cost every start-up about 13 ms of loading.
+# cholmod, lapack, ...), whose loading would otherwise cost every start-up.
 add_executable(hsd_full main.cc)
 set_target_properties(hsd_full PROPERTIES OUTPUT_NAME hsd-full)
 target_link_libraries(hsd_full PRIVATE hsd_cli)
