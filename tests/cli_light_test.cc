@@ -23,17 +23,21 @@ TEST(CliLight, LinksNoneOfTheFittingLibraries) {
   }
 }
 
+// hsd's result for args is hsd-full's, run as hsd would have run it (the
+// same argv[0]).
+void ExpectHsdFullResult(const std::string& args) {
+  const CommandResult light = RunShell(Quote(kHsd) + " " + args);
+  const CommandResult full = RunShell("bash -c 'exec -a \"$0\" \"$1\" " + args +
+                                      "' " + Quote(kHsd) + " " + Quote(kFull));
+  EXPECT_EQ(light.exit_code, full.exit_code) << args;
+  EXPECT_EQ(light.out, full.out) << args;
+  EXPECT_EQ(light.err, full.err) << args;
+}
+
 TEST(CliLight, OtherCommandLinesRunInHsdFull) {
   for (const std::string args :
        {"identify --help", "--version", "--help", "identfy", "bode --rat 1"}) {
-    const CommandResult light = RunShell(Quote(kHsd) + " " + args);
-    // hsd-full as hsd would have run it: the same argv[0].
-    const CommandResult full =
-        RunShell("bash -c 'exec -a \"$0\" \"$1\" " + args + "' " + Quote(kHsd) +
-                 " " + Quote(kFull));
-    EXPECT_EQ(light.exit_code, full.exit_code) << args;
-    EXPECT_EQ(light.out, full.out) << args;
-    EXPECT_EQ(light.err, full.err) << args;
+    ExpectHsdFullResult(args);
   }
   EXPECT_EQ(RunShell(Quote(kHsd) + " identfy").exit_code, 2);
 }
@@ -42,13 +46,7 @@ TEST(CliLight, LightCommandsMatchHsdFull) {
   for (const std::string args :
        {"simulate --help", "params --help", "tune --help", "generate --help",
         "export --help", "simulate --inpt x", "params --list"}) {
-    const CommandResult light = RunShell(Quote(kHsd) + " " + args);
-    const CommandResult full =
-        RunShell("bash -c 'exec -a \"$0\" \"$1\" " + args + "' " + Quote(kHsd) +
-                 " " + Quote(kFull));
-    EXPECT_EQ(light.exit_code, full.exit_code) << args;
-    EXPECT_EQ(light.out, full.out) << args;
-    EXPECT_EQ(light.err, full.err) << args;
+    ExpectHsdFullResult(args);
   }
 }
 

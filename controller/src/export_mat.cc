@@ -11,7 +11,6 @@
 #include "hsd/controller/export.h"
 
 #ifdef HSD_HAVE_MATIO
-#include <dlfcn.h>
 #include <matio.h>
 #include <unistd.h>
 
@@ -22,6 +21,8 @@
 #include <fstream>
 #include <memory>
 #include <sstream>
+
+#include "hsd/model/internal/shared_library.h"
 #endif
 
 namespace hsd {
@@ -43,33 +44,19 @@ struct Matio {
   std::string error;
 };
 
-template <typename F>
-void Resolve(void* lib, const char* name, F* f, std::string* error) {
-  *f = reinterpret_cast<F>(dlsym(lib, name));
-  if (*f == nullptr && error->empty()) {
-    *error = std::string("no ") + name + " in " HSD_MATIO_SONAME;
-  }
-}
-
 const Matio& LoadMatio() {
   static const Matio api = [] {
     Matio m;
-    // Never closed: the functions stay valid for the process's life.
-    void* lib = dlopen(HSD_MATIO_SONAME, RTLD_NOW | RTLD_LOCAL);
-    if (lib == nullptr) {
-      const char* why = dlerror();
-      m.error = why != nullptr ? why : "cannot open " HSD_MATIO_SONAME;
-      return m;
-    }
-    Resolve(lib, "Mat_CreateVer", &m.create_ver, &m.error);
-    Resolve(lib, "Mat_Close", &m.close, &m.error);
-    Resolve(lib, "Mat_VarCreate", &m.var_create, &m.error);
-    Resolve(lib, "Mat_VarCreateStruct", &m.var_create_struct, &m.error);
-    Resolve(lib, "Mat_VarFree", &m.var_free, &m.error);
-    Resolve(lib, "Mat_VarSetCell", &m.var_set_cell, &m.error);
-    Resolve(lib, "Mat_VarSetStructFieldByName", &m.var_set_struct_field,
-            &m.error);
-    Resolve(lib, "Mat_VarWrite", &m.var_write, &m.error);
+    internal::SharedLibrary lib(HSD_MATIO_SONAME);
+    lib.Resolve("Mat_CreateVer", &m.create_ver);
+    lib.Resolve("Mat_Close", &m.close);
+    lib.Resolve("Mat_VarCreate", &m.var_create);
+    lib.Resolve("Mat_VarCreateStruct", &m.var_create_struct);
+    lib.Resolve("Mat_VarFree", &m.var_free);
+    lib.Resolve("Mat_VarSetCell", &m.var_set_cell);
+    lib.Resolve("Mat_VarSetStructFieldByName", &m.var_set_struct_field);
+    lib.Resolve("Mat_VarWrite", &m.var_write);
+    m.error = lib.error();
     return m;
   }();
   return api;

@@ -4,7 +4,6 @@
 // otherwise cost every hsd process's start-up.
 #include "hsd/model/file_hash.h"
 
-#include <dlfcn.h>
 #include <openssl/evp.h>
 
 #include <cerrno>
@@ -12,6 +11,8 @@
 #include <fstream>
 #include <memory>
 #include <stdexcept>
+
+#include "hsd/model/internal/shared_library.h"
 
 namespace hsd {
 namespace {
@@ -27,33 +28,20 @@ struct Crypto {
   decltype(&EVP_DigestFinal_ex) finish = nullptr;
 };
 
-template <typename F>
-void Resolve(void* lib, const char* name, F* f, std::string* error) {
-  *f = reinterpret_cast<F>(dlsym(lib, name));
-  if (*f == nullptr && error->empty()) {
-    *error = std::string("no ") + name + " in " HSD_CRYPTO_SONAME;
-  }
-}
-
 // The loaded functions; throws when libcrypto cannot be opened.
 const Crypto& Api() {
   static std::string error;
   static const Crypto api = [] {
     Crypto c;
-    // Never closed: the functions stay valid for the process's life.
-    void* lib = dlopen(HSD_CRYPTO_SONAME, RTLD_NOW | RTLD_LOCAL);
-    if (lib == nullptr) {
-      const char* why = dlerror();
-      error = why != nullptr ? why : "cannot open " HSD_CRYPTO_SONAME;
-      return c;
-    }
-    Resolve(lib, "EVP_sha256", &c.sha256, &error);
-    Resolve(lib, "EVP_Digest", &c.digest, &error);
-    Resolve(lib, "EVP_MD_CTX_new", &c.ctx_new, &error);
-    Resolve(lib, "EVP_MD_CTX_free", &c.ctx_free, &error);
-    Resolve(lib, "EVP_DigestInit_ex", &c.init, &error);
-    Resolve(lib, "EVP_DigestUpdate", &c.update, &error);
-    Resolve(lib, "EVP_DigestFinal_ex", &c.finish, &error);
+    internal::SharedLibrary lib(HSD_CRYPTO_SONAME);
+    lib.Resolve("EVP_sha256", &c.sha256);
+    lib.Resolve("EVP_Digest", &c.digest);
+    lib.Resolve("EVP_MD_CTX_new", &c.ctx_new);
+    lib.Resolve("EVP_MD_CTX_free", &c.ctx_free);
+    lib.Resolve("EVP_DigestInit_ex", &c.init);
+    lib.Resolve("EVP_DigestUpdate", &c.update);
+    lib.Resolve("EVP_DigestFinal_ex", &c.finish);
+    error = lib.error();
     return c;
   }();
   if (!error.empty()) {
