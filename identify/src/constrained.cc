@@ -241,8 +241,7 @@ RefineSummary RefineConstrained(const ShootingProblem& problem,
       *blocks = std::move(b1);
       return out;
     }
-    const bool diverging = !shrinking && !(length < kRefineConverged);
-    if (diverging || step == kRefineSteps) return out;
+    if (!shrinking || step == kRefineSteps) return out;
     for (int i = 0; i < nt; ++i) {
       th1[i] = std::clamp(th1[i] + dth[i], free[i].theta_lower(),
                           free[i].theta_upper());

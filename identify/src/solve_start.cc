@@ -230,7 +230,8 @@ StartRun SolveStart(const ShootingProblem& problem,
     for (const ceres::ResidualBlockId id : ids) {
       const auto* cost = dynamic_cast<const CompressedCost*>(
           cp.GetCostFunctionForResidualBlock(id));
-      if (cost == nullptr) continue;  // a continuity block
+      // A continuity block, or one too short to gain from compression.
+      if (cost == nullptr) continue;
       std::vector<double*> blocks;
       cp.GetParameterBlocksForResidualBlock(id, &blocks);
       pass.Add(cost, std::move(blocks));

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <memory>
 #include <stdexcept>
+#include <string>
 
 #include "hsd/model/internal/shared_library.h"
 
@@ -26,11 +27,12 @@ struct Crypto {
   decltype(&EVP_DigestInit_ex) init = nullptr;
   decltype(&EVP_DigestUpdate) update = nullptr;
   decltype(&EVP_DigestFinal_ex) finish = nullptr;
+  // Empty when every function resolved; else what dlopen or dlsym said.
+  std::string error;
 };
 
 // The loaded functions; throws when libcrypto cannot be opened.
 const Crypto& Api() {
-  static std::string error;
   static const Crypto api = [] {
     Crypto c;
     internal::SharedLibrary lib(HSD_CRYPTO_SONAME);
@@ -41,12 +43,12 @@ const Crypto& Api() {
     lib.Resolve("EVP_DigestInit_ex", &c.init);
     lib.Resolve("EVP_DigestUpdate", &c.update);
     lib.Resolve("EVP_DigestFinal_ex", &c.finish);
-    error = lib.error();
+    c.error = lib.error();
     return c;
   }();
-  if (!error.empty()) {
-    throw std::runtime_error("SHA-256 failed: cannot load libcrypto (" + error +
-                             ")");
+  if (!api.error.empty()) {
+    throw std::runtime_error("SHA-256 failed: cannot load libcrypto (" +
+                             api.error + ")");
   }
   return api;
 }
