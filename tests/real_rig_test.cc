@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdint>
 #include <memory>
+#include <regex>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -224,6 +225,24 @@ TEST(RealRig, SagNotFreedIsNamedSupplySag) {
   EXPECT_EQ(f->pattern, "residuals grow with the flow drawn from P");
   EXPECT_EQ(f->advice, std::vector<std::string>{"supply.sag_resistance"});
   EXPECT_EQ(FindingOf(s, "air"), nullptr) << Findings(s);
+
+  // Exact continuity lies far from the weighted fit of a plant the model
+  // lacks (about 150 of its std): the steps to it are not started
+  // (constrained.h, kRefineReach) and the note says how far it is.
+  EXPECT_FALSE(s.constrained);
+  EXPECT_EQ(s.constrained_steps, 0);
+  const std::regex far(
+      "the estimate and its uncertainty are those of the fit at continuity "
+      "weight 1\\.000 \\(--continuity-weight\\) and depend on that weight: "
+      "exact continuity lies ([0-9.]+) of its standard deviations from this "
+      "fit, beyond the reach of Gauss-Newton steps \\(on a long log it makes "
+      "each run of joined segments one single-shooting problem\\)");
+  std::smatch match;
+  const auto note = std::find_if(
+      s.notes.begin(), s.notes.end(),
+      [&](const std::string& n) { return std::regex_match(n, match, far); });
+  ASSERT_NE(note, s.notes.end()) << ::testing::PrintToString(s.notes);
+  EXPECT_GT(std::stod(match[1].str()), 20.0) << *note;
 
   // report.json carries the rate regression the finding is judged from:
   // the pressures' sag z values, the strongest that of the finding; x_p has

@@ -244,13 +244,20 @@ void Analyze(const ShootingProblem& problem, std::vector<double>* theta,
       summary->constrained = r.converged;
       summary->constrained_steps = r.steps;
       if (!r.converged) {
+        const std::string why =
+            r.first_length > kRefineReach
+                ? "exact continuity lies " + FixedDigits(r.first_length, 1) +
+                      " of its standard deviations from this fit, beyond the "
+                      "reach of Gauss-Newton steps"
+                : std::string(
+                      "the Gauss-Newton steps to exact continuity did not "
+                      "converge");
         summary->notes.push_back(
             "the estimate and its uncertainty are those of the fit at "
             "continuity weight " +
             FixedDigits(options.continuity_weight, 3) +
-            " (--continuity-weight) and depend on that weight: the "
-            "Gauss-Newton steps to exact continuity did not converge (on a "
-            "long log it makes each run of joined segments one "
+            " (--continuity-weight) and depend on that weight: " + why +
+            " (on a long log it makes each run of joined segments one "
             "single-shooting problem)");
       }
     } else if (summary->open_joints == 0) {

@@ -225,7 +225,10 @@ RefineSummary RefineConstrained(const ShootingProblem& problem,
     const double length =
         ConstrainedStep(sys, held, kStepRankTolerance, &dth, &dz);
     if (!std::isfinite(length) || !dth.allFinite()) return out;
-    if (step == 0) out.first_length = length;
+    if (step == 0) {
+      out.first_length = length;
+      if (!(length <= kRefineReach)) return out;
+    }
     const bool shrinking = step == 0 || length < 0.5 * out.last_length;
     out.last_length = length;
     // The first step is always taken: however little it moves theta, it

@@ -91,17 +91,26 @@ inline constexpr double kRefineConverged = 0.1;
 // weighted fit's errors are those of its std. A third step would only
 // cost another pass over the log before the weighted fit is kept.
 inline constexpr int kRefineSteps = 2;
+// A first step longer than this (in the constrained standard deviations)
+// is not taken: exact continuity then lies beyond the reach of the steps.
+// On the test logs that converge (0.5-8 s) the first step is 0.01-8.6
+// long and each step shrinks it by a factor of 10-100; on logs of 15-39 s
+// it is 50-100 long, and whether two steps get below kRefineConverged is
+// decided by where the weighted fit stopped (on a 18 s log: 50 -> 0.69 ->
+// 0.099 from one end point, 50 -> 0.41 -> 0.71 from another, 0.05 std
+// away), with an estimate biased in its own std where they do (above).
+inline constexpr double kRefineReach = 20;
 
 // Takes (th, z), the optimum of the weighted problem with *blocks
 // evaluated there, to the optimum of the constrained one (the limit of an
 // infinite continuity weight) by Gauss-Newton steps, each evaluated anew;
 // parameters on a bound stay there. It converges at a step below
 // kRefineConverged within kRefineSteps, each step taken shorter than half
-// the one before, and leaves (th, z) and *blocks at the point before that
-// step, with cost_change what the step adds to the cost: closing the
-// joints that are left still raises it by up to a few tenths, which a
-// comparison of costs (the profile's) would see. Otherwise (th, z) and
-// *blocks are left as they were.
+// the one before and the first within kRefineReach, and leaves (th, z) and
+// *blocks at the point before that step, with cost_change what the step adds to
+// the cost: closing the joints that are left still raises it by up to a few
+// tenths, which a comparison of costs (the profile's) would see. Otherwise (th,
+// z) and *blocks are left as they were.
 RefineSummary RefineConstrained(const ShootingProblem& problem,
                                 const IdentifyOptions& options,
                                 std::vector<double>* th, std::vector<double>* z,
