@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstddef>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "hsd/identify/identify.h"
@@ -133,6 +134,44 @@ TEST(CompressedCost, AResidualOnlyEvaluationElsewhereHasTheExactCost) {
     EXPECT_NEAR(c.r.norm(), f.r.norm(), 1e-13 * f.r.norm()) << round;
     EvaluateBlock(*compressed, x, y, true);
   }
+}
+
+// inner, counting the evaluations that ask for a Jacobian.
+class CountingJacobians final : public ceres::CostFunction {
+ public:
+  CountingJacobians(std::unique_ptr<ceres::CostFunction> inner, int* count)
+      : inner_(std::move(inner)), count_(count) {
+    set_num_residuals(inner_->num_residuals());
+    *mutable_parameter_block_sizes() = inner_->parameter_block_sizes();
+  }
+  bool Evaluate(double const* const* p, double* r,
+                double** jacobians) const override {
+    if (jacobians != nullptr) ++*count_;
+    return inner_->Evaluate(p, r, jacobians);
+  }
+
+ private:
+  std::unique_ptr<ceres::CostFunction> inner_;
+  int* count_;
+};
+
+// The cost at a fit's start, before any Jacobian evaluation, takes a
+// residual-only evaluation of the block (the norm alone needs no Q).
+TEST(CompressedCost, AFirstResidualOnlyEvaluationAsksForNoJacobian) {
+  int jacobians = 0;
+  std::unique_ptr<ceres::CostFunction> compressed =
+      internal::Compress(std::make_unique<CountingJacobians>(
+          std::make_unique<Quadratic>(40), &jacobians));
+  ASSERT_EQ(compressed->num_residuals(), 6);
+  const double x[] = {0.2, -0.4, 0.7}, y[] = {1.1, 0.3};
+  const Block c = EvaluateBlock(*compressed, x, y, false);
+  EXPECT_EQ(jacobians, 0);
+  const Block f = EvaluateBlock(Quadratic(40), x, y, false);
+  EXPECT_NEAR(c.r.norm(), f.r.norm(), 1e-13 * f.r.norm());
+  // A Jacobian at that point is computed, not taken from the norm alone.
+  const Block cj = EvaluateBlock(*compressed, x, y, true);
+  EXPECT_EQ(jacobians, 1);
+  EXPECT_GT(cj.j.norm(), 0.0);
 }
 
 TEST(CompressedCost, ConstantBlocksAndShortBlocks) {

@@ -89,7 +89,7 @@ bool CompressedCost::Prepare(double const* const* parameters,
   Scratch& s = ThreadScratch();
   const int rows = inner_->num_residuals();
   const int n = columns_;
-  has_r_ = jacobian || !factorised_;
+  has_r_ = jacobian;
   if (has_r_) {
     if (!Factorise(parameters)) return false;
   } else {
@@ -98,12 +98,19 @@ bool CompressedCost::Prepare(double const* const* parameters,
       return false;
     }
   }
-  const Eigen::VectorXd qtr =
-      qr_.householderQ().adjoint() *
-      Eigen::Map<const Eigen::VectorXd>(s.residuals.data(), rows);
   residuals_.resize(static_cast<std::size_t>(n) + 1);
-  Eigen::Map<Eigen::VectorXd>(residuals_.data(), n) = qtr.head(n);
-  residuals_[static_cast<std::size_t>(n)] = qtr.tail(rows - n).norm();
+  const Eigen::Map<const Eigen::VectorXd> r(s.residuals.data(), rows);
+  if (factorised_) {
+    const Eigen::VectorXd qtr = qr_.householderQ().adjoint() * r;
+    Eigen::Map<Eigen::VectorXd>(residuals_.data(), n) = qtr.head(n);
+    residuals_[static_cast<std::size_t>(n)] = qtr.tail(rows - n).norm();
+  } else {
+    // No Q yet (a cost before any Jacobian evaluation): the norm alone,
+    // in the last row, which is all that a residual-only evaluation is
+    // read for.
+    std::fill_n(residuals_.begin(), n, 0.0);
+    residuals_[static_cast<std::size_t>(n)] = r.norm();
+  }
   // R is the upper triangle of the packed factors; below it are the
   // Householder vectors.
   if (has_r_) {

@@ -12,9 +12,10 @@
 // zeroes, scales and multiplies on one thread between the parallel
 // evaluations. A residual-only evaluation (a trial point) applies the Q of
 // the last Jacobian evaluation: its norm, the cost Ceres judges the trial
-// by, is exact at any point. Constant parameter blocks (a null Jacobian)
-// are factorised with the others, which keeps J = Q R column by column.
-// Each block keeps its last result, so that a pass run ahead of Ceres'
+// by, is exact at any point (before any Jacobian evaluation the block
+// reports that norm alone, in its last row). Constant parameter blocks (a null
+// Jacobian) are factorised with the others, which keeps J = Q R column by
+// column. Each block keeps its last result, so that a pass run ahead of Ceres'
 // (ParallelPass) leaves Ceres' own pass only copies to make. Internal to
 // hsd_identify.
 #ifndef HSD_IDENTIFY_SRC_COMPRESSED_COST_H_

@@ -169,6 +169,14 @@ bool IdentifyOptions::IsValid(std::string* error) const {
     return fail("staged_iterations = " + std::to_string(staged_iterations) +
                 " must be >= 0");
   }
+  if (staged_segment_stride < 1) {
+    return fail("staged_segment_stride = " +
+                std::to_string(staged_segment_stride) + " must be at least 1");
+  }
+  if (staged_min_segments < 1) {
+    return fail("staged_min_segments = " + std::to_string(staged_min_segments) +
+                " must be at least 1");
+  }
   if (!(decrease_tolerance >= 0) || !std::isfinite(decrease_tolerance)) {
     return fail("decrease_tolerance = " + Num(decrease_tolerance) +
                 " must be >= 0 and finite");

@@ -21,7 +21,9 @@
 #include <vector>
 
 #include "compressed_cost.h"
+#include "noise_scale_stop.h"
 #include "optimality.h"
+#include "segment_integrator.h"
 
 namespace hsd::internal {
 namespace {
@@ -106,31 +108,28 @@ class ProgressCallback final : public ceres::IterationCallback {
   Clock::time_point t0_;
 };
 
-// Ends a solve at a rejected step whose model predicted a gain below one
-// unit of chi-square per free parameter (a cost of 0.5 each): the fit is on
-// the cost's statistical scale and the integration's accuracy, not the
-// model, limits the steps, so the Gauss-Newton check after the solve says
-// whether it is done. Ceres' own tolerances, relative to the size of all
-// unknowns, would go on through a tail of such rejected steps.
-class NoiseScaleStop final : public ceres::IterationCallback {
- public:
-  explicit NoiseScaleStop(int num_theta) : gain_(0.5 * num_theta) {}
-
-  ceres::CallbackReturnType operator()(
-      const ceres::IterationSummary& s) override {
-    if (s.iteration == 0 || s.step_is_successful || !s.step_is_valid ||
-        !(s.relative_decrease < 0)) {
-      return ceres::SOLVER_CONTINUE;
-    }
-    // relative_decrease = cost_change / the model's predicted change.
-    const double predicted = s.cost_change / s.relative_decrease;
-    return predicted < gain_ ? ceres::SOLVER_TERMINATE_SUCCESSFULLY
-                             : ceres::SOLVER_CONTINUE;
+// Hands the compressed blocks of *cp to *pass, in Ceres' order.
+void RegisterCompressed(ceres::Problem* cp, ParallelPass* pass) {
+  std::vector<ceres::ResidualBlockId> ids;
+  cp->GetResidualBlocks(&ids);
+  for (const ceres::ResidualBlockId id : ids) {
+    const auto* cost = dynamic_cast<const CompressedCost*>(
+        cp->GetCostFunctionForResidualBlock(id));
+    // A continuity block, or one too short to gain from compression.
+    if (cost == nullptr) continue;
+    std::vector<double*> blocks;
+    cp->GetParameterBlocksForResidualBlock(id, &blocks);
+    pass->Add(cost, std::move(blocks));
   }
+}
 
- private:
-  double gain_;
-};
+std::string Ordinal(int k) {
+  const char* suffix = k % 10 == 1 && k % 100 != 11   ? "st"
+                       : k % 10 == 2 && k % 100 != 12 ? "nd"
+                       : k % 10 == 3 && k % 100 != 13 ? "rd"
+                                                      : "th";
+  return std::to_string(k) + suffix;
+}
 
 bool Converged(const ceres::Solver::Summary& cs) {
   return cs.termination_type == ceres::CONVERGENCE ||
@@ -195,6 +194,50 @@ void TakeGaussNewtonStep(const ShootingProblem& problem, ceres::Problem* cp,
 
 std::vector<std::string> TakeCeresLog() { return CeresLogSink::Get().Take(); }
 
+int WarmUpStride(int segments, const IdentifyOptions& options) {
+  // A numeric Jacobian's blocks carry their continuity rows.
+  if (options.jacobian != JacobianMode::kSensitivity) return 1;
+  return std::clamp(segments / options.staged_min_segments, 1,
+                    options.staged_segment_stride);
+}
+
+std::unique_ptr<ceres::Problem> WarmUpProblem(const ShootingProblem& problem,
+                                              double* theta, double* states,
+                                              const IdentifyOptions& options,
+                                              ShootingCounters* counters,
+                                              int stride, ParallelPass* pass) {
+  ceres::Problem::Options po;
+  po.enable_fast_removal = true;
+  if (pass != nullptr) po.evaluation_callback = pass;
+  auto sub = std::make_unique<ceres::Problem>(po);
+  problem.AddResidualBlocks(sub.get(), theta, states, options.jacobian,
+                            counters, /*separate_continuity=*/true,
+                            pass != nullptr);
+  const int m = problem.num_segments();
+  std::vector<bool> kept(static_cast<std::size_t>(m), false);
+  std::vector<ceres::ResidualBlockId> ids;
+  sub->GetResidualBlocks(&ids);
+  for (const ceres::ResidualBlockId id : ids) {
+    std::vector<double*> blocks;
+    sub->GetParameterBlocksForResidualBlock(id, &blocks);
+    // Measurement blocks are on (theta, z_j), continuity blocks on
+    // (theta, z_j, z_j+1).
+    const auto j = static_cast<int>((blocks[1] - states) / kNumHydraulic);
+    if (blocks.size() == 2 && j % stride == 0) {
+      kept[static_cast<std::size_t>(j)] = true;
+    } else {
+      sub->RemoveResidualBlock(id);
+    }
+  }
+  for (int j = 0; j < m; ++j) {
+    if (!kept[static_cast<std::size_t>(j)]) {
+      sub->RemoveParameterBlock(states + kNumHydraulic * j);
+    }
+  }
+  if (pass != nullptr) RegisterCompressed(sub.get(), pass);
+  return sub;
+}
+
 StartRun SolveStart(const ShootingProblem& problem,
                     const std::vector<double>& theta0,
                     const std::vector<double>& states0,
@@ -224,19 +267,7 @@ StartRun SolveStart(const ShootingProblem& problem,
       &cp, run.theta.data(), run.states.data(), options.jacobian, counters,
       /*separate_continuity=*/options.step_solver != StepSolver::kDenseSchur,
       compress);
-  if (compress) {
-    std::vector<ceres::ResidualBlockId> ids;
-    cp.GetResidualBlocks(&ids);
-    for (const ceres::ResidualBlockId id : ids) {
-      const auto* cost = dynamic_cast<const CompressedCost*>(
-          cp.GetCostFunctionForResidualBlock(id));
-      // A continuity block, or one too short to gain from compression.
-      if (cost == nullptr) continue;
-      std::vector<double*> blocks;
-      cp.GetParameterBlocksForResidualBlock(id, &blocks);
-      pass.Add(cost, std::move(blocks));
-    }
-  }
+  if (compress) RegisterCompressed(&cp, &pass);
   ceres::Solver::Options so;
   so.minimizer_type = ceres::TRUST_REGION;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -286,8 +317,25 @@ StartRun SolveStart(const ShootingProblem& problem,
   double initial_cost = -1;
   int iterations = 0;
   if (!held.empty()) {
-    cp.SetManifold(run.theta.data(),
-                   new ceres::SubsetManifold(problem.num_theta(), held));
+    const int stride = WarmUpStride(problem.num_segments(), options);
+    // The cost at the start is the whole problem's, whatever stage 1 fits.
+    if (stride > 1) {
+      ceres::Problem::EvaluateOptions eo;
+      eo.num_threads = threads;
+      double cost = 0;
+      if (cp.Evaluate(eo, &cost, nullptr, nullptr, nullptr)) {
+        initial_cost = cost;
+      }
+    }
+    ParallelPass sub_pass(threads);
+    std::unique_ptr<ceres::Problem> sub;
+    if (stride > 1) {
+      sub = WarmUpProblem(problem, run.theta.data(), run.states.data(), options,
+                          counters, stride, compress ? &sub_pass : nullptr);
+    }
+    ceres::Problem& warm = sub ? *sub : cp;
+    warm.SetManifold(run.theta.data(),
+                     new ceres::SubsetManifold(problem.num_theta(), held));
     // Only a warm-up: with the held parameters off, it cannot converge to
     // the noise level.
     ceres::Solver::Options stage1 = so;
@@ -299,16 +347,17 @@ StartRun SolveStart(const ShootingProblem& problem,
           options.progress, progress_mutex,
           (options.starts > 1 ? "start " + std::to_string(index) + ": "
                               : std::string()) +
-              "stage 1: ",
+              (stride > 1 ? "stage 1 (every " + Ordinal(stride) + " segment): "
+                          : std::string("stage 1: ")),
           t0);
       stage1.callbacks = {stage1_callback.get()};
     }
-    ceres::Solve(stage1, &cp, &cs);
-    initial_cost = cs.initial_cost;
+    ceres::Solve(stage1, &warm, &cs);
+    if (initial_cost < 0 && stride == 1) initial_cost = cs.initial_cost;
     iterations += static_cast<int>(cs.iterations.size()) - 1;
     run.jacobian_evaluations += cs.num_jacobian_evaluations;
     run.residual_evaluations += cs.num_residual_evaluations;
-    cp.SetManifold(run.theta.data(), nullptr);
+    if (!sub) cp.SetManifold(run.theta.data(), nullptr);
   }
   // Ceres' parameter tolerance is relative to the norm of all unknowns,
   // which the scaled segment states dominate (x_p / sigma_x ~ 5e4 each): on

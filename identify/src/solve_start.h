@@ -7,12 +7,18 @@
 #define HSD_IDENTIFY_SRC_SOLVE_START_H_
 
 #include <chrono>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <vector>
 
+#include "compressed_cost.h"
 #include "hsd/identify/identify.h"
 #include "shooting_problem.h"
+
+namespace ceres {
+class Problem;
+}  // namespace ceres
 
 namespace hsd::internal {
 
@@ -36,6 +42,25 @@ StartRun SolveStart(const ShootingProblem& problem,
                     const IdentifyOptions& options, int index, int threads,
                     ShootingCounters* counters, std::mutex* progress_mutex,
                     Clock::time_point t0);
+
+// The stride k of the warm-up's segments for a problem of `segments`
+// segments: the largest of 1 .. options.staged_segment_stride that keeps
+// options.staged_min_segments (IdentifyOptions); 1 for a numeric
+// Jacobian, whose blocks carry their continuity rows.
+int WarmUpStride(int segments, const IdentifyOptions& options);
+
+// The warm-up's problem on the arrays theta and states: the measurement
+// blocks of every stride-th segment on theta and that segment's states,
+// without continuity rows (their neighbours are not in it), the other
+// segments' states left out. Built by removing blocks from the fit's own
+// layout, so that the blocks are those of the fit (multi-log layouts
+// included). pass, when not nullptr, takes the compressed blocks and is
+// the problem's evaluation callback (it must outlive the problem).
+std::unique_ptr<ceres::Problem> WarmUpProblem(const ShootingProblem& problem,
+                                              double* theta, double* states,
+                                              const IdentifyOptions& options,
+                                              ShootingCounters* counters,
+                                              int stride, ParallelPass* pass);
 
 // The lines Ceres logged (through glog) since the last call, each
 // "Ceres (file:line): message"; the first call sets the collection up, so

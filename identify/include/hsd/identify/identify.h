@@ -129,6 +129,14 @@ struct IdentifyOptions {
   // cannot fit what the held parameters explain, cost passes the second
   // stage repeats with every parameter free.
   int staged_iterations = 5;
+  // On a long log that first stage fits only every k-th segment, each on
+  // its own (no continuity rows), with k the largest of 1 ..
+  // staged_segment_stride [-] that keeps at least staged_min_segments [-]
+  // of them: a warm-up needs the parameters' effects, not every sample,
+  // and costs a k-th of its passes. k = 1 (a short log, or a stride of 1)
+  // fits every segment with the continuity rows, as the second stage.
+  int staged_segment_stride = 4;
+  int staged_min_segments = 50;
   // Initial trust region radius of Levenberg-Marquardt (in Ceres' Jacobi-
   // scaled unknowns) [-]. Ceres' default 1e4 let the first steps throw the
   // weakly determined friction parameters onto their bounds.
