@@ -8,6 +8,7 @@
 #include <ceres/problem.h>
 #include <ceres/solver.h>
 #include <glog/logging.h>
+#include <malloc.h>
 
 #include <algorithm>
 #include <cmath>
@@ -358,6 +359,14 @@ StartRun SolveStart(const ShootingProblem& problem,
     run.jacobian_evaluations += cs.num_jacobian_evaluations;
     run.residual_evaluations += cs.num_residual_evaluations;
     if (!sub) cp.SetManifold(run.theta.data(), nullptr);
+    if (sub) {
+      // The warm-up's blocks were allocated by the pass's threads, in their
+      // own malloc arenas, where freed memory stays resident unless
+      // trimmed: without this the fit's peak resident set grew by the
+      // warm-up's factors (about 40 bytes a sample) above its heap peak.
+      sub.reset();
+      malloc_trim(0);
+    }
   }
   // Ceres' parameter tolerance is relative to the norm of all unknowns,
   // which the scaled segment states dominate (x_p / sigma_x ~ 5e4 each): on
