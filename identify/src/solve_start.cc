@@ -222,13 +222,14 @@ std::unique_ptr<ceres::Problem> WarmUpProblem(const ShootingProblem& problem,
     std::vector<double*> blocks;
     sub->GetParameterBlocksForResidualBlock(id, &blocks);
     // Measurement blocks are on (theta, z_j), continuity blocks on
-    // (theta, z_j, z_j+1).
-    const auto j = static_cast<int>((blocks[1] - states) / kNumHydraulic);
-    if (blocks.size() == 2 && j % stride == 0) {
-      kept[static_cast<std::size_t>(j)] = true;
-    } else {
-      sub->RemoveResidualBlock(id);
+    // (theta, z_j, z_j+1); a block on theta alone would stay.
+    bool keep = blocks.size() <= 2;
+    for (std::size_t b = 1; b < blocks.size(); ++b) {
+      const auto j = static_cast<int>((blocks[b] - states) / kNumHydraulic);
+      keep = keep && j % stride == 0;
+      if (keep) kept[static_cast<std::size_t>(j)] = true;
     }
+    if (!keep) sub->RemoveResidualBlock(id);
   }
   for (int j = 0; j < m; ++j) {
     if (!kept[static_cast<std::size_t>(j)]) {
