@@ -245,7 +245,7 @@ void Analyze(const ShootingProblem& problem, std::vector<double>* theta,
       summary->constrained_steps = r.steps;
       if (!r.converged) {
         const std::string why =
-            r.first_length > kRefineReach
+            r.beyond_reach
                 ? "exact continuity lies " + FixedDigits(r.first_length, 1) +
                       " of its standard deviations from this fit, beyond the "
                       "reach of Gauss-Newton steps"

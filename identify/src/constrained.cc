@@ -227,7 +227,8 @@ RefineSummary RefineConstrained(const ShootingProblem& problem,
     if (!std::isfinite(length) || !dth.allFinite()) return out;
     if (step == 0) {
       out.first_length = length;
-      if (!(length <= kRefineReach)) return out;
+      out.beyond_reach = !(length <= kRefineReach);
+      if (out.beyond_reach) return out;
     }
     const bool shrinking = step == 0 || length < 0.5 * out.last_length;
     out.last_length = length;

@@ -69,6 +69,8 @@ struct RefineSummary {
   // The length of the last step computed (sqrt of ConstrainedStep's) and
   // of the first, in standard deviations.
   double last_length = 0, first_length = 0;
+  // The first step was longer than kRefineReach, so none was taken.
+  bool beyond_reach = false;
   // When converged: the change of the measurements' cost 1/2 |r|^2 [-]
   // that the step left (not taken) predicts.
   double cost_change = 0;
@@ -95,7 +97,7 @@ inline constexpr int kRefineSteps = 2;
 // is not taken: exact continuity then lies beyond the reach of the steps.
 // On the test logs that converge (0.5-8 s) the first step is 0.01-8.6
 // long and each step shrinks it by a factor of 10-100; on logs of 15-39 s
-// it is 50-100 long, and whether two steps get below kRefineConverged is
+// it is 50-105 long, and whether two steps get below kRefineConverged is
 // decided by where the weighted fit stopped (on a 18 s log: 50 -> 0.69 ->
 // 0.099 from one end point, 50 -> 0.41 -> 0.71 from another, 0.05 std
 // away), with an estimate biased in its own std where they do (above).
@@ -106,11 +108,11 @@ inline constexpr double kRefineReach = 20;
 // infinite continuity weight) by Gauss-Newton steps, each evaluated anew;
 // parameters on a bound stay there. It converges at a step below
 // kRefineConverged within kRefineSteps, each step taken shorter than half
-// the one before and the first within kRefineReach, and leaves (th, z) and
-// *blocks at the point before that step, with cost_change what the step adds to
-// the cost: closing the joints that are left still raises it by up to a few
-// tenths, which a comparison of costs (the profile's) would see. Otherwise (th,
-// z) and *blocks are left as they were.
+// the one before and the first within kRefineReach, and leaves (th, z)
+// and *blocks at the point before that step, with cost_change what the
+// step adds to the cost: closing the joints that are left still raises it
+// by up to a few tenths, which a comparison of costs (the profile's) would
+// see. Otherwise (th, z) and *blocks are left as they were.
 RefineSummary RefineConstrained(const ShootingProblem& problem,
                                 const IdentifyOptions& options,
                                 std::vector<double>* th, std::vector<double>* z,

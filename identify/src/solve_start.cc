@@ -320,18 +320,16 @@ StartRun SolveStart(const ShootingProblem& problem,
   int iterations = 0;
   if (!held.empty()) {
     const int stride = WarmUpStride(problem.num_segments(), options);
-    // The cost at the start is the whole problem's, whatever stage 1 fits.
+    ParallelPass sub_pass(threads);
+    std::unique_ptr<ceres::Problem> sub;
     if (stride > 1) {
+      // The cost at the start is the whole problem's, not the warm-up's.
       ceres::Problem::EvaluateOptions eo;
       eo.num_threads = threads;
       double cost = 0;
       if (cp.Evaluate(eo, &cost, nullptr, nullptr, nullptr)) {
         initial_cost = cost;
       }
-    }
-    ParallelPass sub_pass(threads);
-    std::unique_ptr<ceres::Problem> sub;
-    if (stride > 1) {
       sub = WarmUpProblem(problem, run.theta.data(), run.states.data(), options,
                           counters, stride, compress ? &sub_pass : nullptr);
     }
@@ -355,11 +353,9 @@ StartRun SolveStart(const ShootingProblem& problem,
       stage1.callbacks = {stage1_callback.get()};
     }
     ceres::Solve(stage1, &warm, &cs);
-    if (initial_cost < 0 && stride == 1) initial_cost = cs.initial_cost;
     iterations += static_cast<int>(cs.iterations.size()) - 1;
     run.jacobian_evaluations += cs.num_jacobian_evaluations;
     run.residual_evaluations += cs.num_residual_evaluations;
-    if (!sub) cp.SetManifold(run.theta.data(), nullptr);
     if (sub) {
       // The warm-up's blocks were allocated by the pass's threads, in their
       // own malloc arenas, where freed memory stays resident unless
@@ -367,6 +363,9 @@ StartRun SolveStart(const ShootingProblem& problem,
       // warm-up's factors (about 40 bytes a sample) above its heap peak.
       sub.reset();
       malloc_trim(0);
+    } else {
+      initial_cost = cs.initial_cost;
+      cp.SetManifold(run.theta.data(), nullptr);
     }
   }
   // Ceres' parameter tolerance is relative to the norm of all unknowns,
