@@ -502,6 +502,16 @@ TEST(Identify, BadInputIsRejectedWithAClearMessage) {
   EXPECT_EQ(message(log, bad),
             "invalid identify options: segment_length = -1 s must be "
             "positive");
+  IdentifyOptions stride;
+  stride.staged_segment_stride = 0;
+  EXPECT_EQ(message(log, stride),
+            "invalid identify options: staged_segment_stride = 0 must be at "
+            "least 1");
+  IdentifyOptions kept;
+  kept.staged_min_segments = 0;
+  EXPECT_EQ(message(log, kept),
+            "invalid identify options: staged_min_segments = 0 must be at "
+            "least 1");
   EXPECT_EQ(testing::ThrownMessage([] {
               ParseParameterList("fluid.bulk_modulus, friction.coulom");
             }),
